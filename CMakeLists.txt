@@ -1,0 +1,49 @@
+# Nacre: appearance of automotive effect paints.
+# One library target per folder; the physics (model/) links only the standard library and Eigen,
+# the firmware (firmware-host/) links nothing of the host's, and the device stack comes in only in drivers/.
+cmake_minimum_required(VERSION 3.25)
+project(Nacre VERSION 0.1.0 LANGUAGES CXX)
+
+set(NACRE_IS_TOP_PROJECT OFF)
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(NACRE_IS_TOP_PROJECT ON)
+endif()
+
+option(NACRE_WERROR "Treat warnings as errors" ${NACRE_IS_TOP_PROJECT})
+option(NACRE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(NACRE_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(NACRE_BUILD_TESTS "Build the tests" ${NACRE_IS_TOP_PROJECT})
+option(NACRE_BUILD_BENCHMARKS "Build the benchmarks" ${NACRE_IS_TOP_PROJECT})
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(NACRE_SOURCE_DATA_DIR ${CMAKE_SOURCE_DIR}/data)
+
+include(cmake/NacreHelpers.cmake)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+if(NACRE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+
+add_subdirectory(model)
+add_subdirectory(firmware-host)
+add_subdirectory(sim)
+add_subdirectory(drivers)
+add_subdirectory(apps)
+if(NACRE_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

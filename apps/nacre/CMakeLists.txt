@@ -1,0 +1,14 @@
+# The `nacre` command-line tool. Each subcommand lives in its own cmd_<name>.cpp and registers itself
+# (see cli.h), so adding a command touches no shared file.
+file(GLOB NACRE_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+add_executable(nacre main.cpp cli.cpp ${NACRE_CMD_SOURCES})
+target_link_libraries(nacre PRIVATE nacre_apps_deps CLI11::CLI11)
+target_compile_definitions(nacre PRIVATE NACRE_VERSION="${PROJECT_VERSION}")
+nacre_set_warnings(nacre)
+
+# Everything the subcommands use; an interface target so that the list lives in one place.
+add_library(nacre_apps_deps INTERFACE)
+target_link_libraries(nacre_apps_deps INTERFACE nacre_core nacre_spectra)
+# Folders append to NACRE_APP_LIBS (a global property) as their libraries appear.
+get_property(app_libs GLOBAL PROPERTY NACRE_APP_LIBS)
+target_link_libraries(nacre_apps_deps INTERFACE ${app_libs})

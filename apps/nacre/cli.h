@@ -1,0 +1,51 @@
+// The `nacre` tool's command framework. A subcommand is a file cmd_<name>.cpp that registers a setup
+// function at static-initialisation time:
+//
+//   namespace { void Setup(CLI::App& app) { auto* sub = app.add_subcommand("thin-film", "...");
+//                                           sub->callback([...] { ... }); } }
+//   NACRE_REGISTER_COMMAND(Setup);
+//
+// Exit status: 0 success, 2 bad input (one line on stderr saying what is wrong and where), 1 internal
+// failure. Inside a callback, bad input is reported by throwing BadInput (or calling Fail with a
+// non-OK Status); main() turns it into the line on stderr and exit status 2.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <stdexcept>
+#include <string>
+
+#include "model/core/status.h"
+
+namespace nacre::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitInternal = 1;
+inline constexpr int kExitBadInput = 2;
+
+struct BadInput : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+struct InternalError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+using SetupFn = void (*)(CLI::App& app);
+bool RegisterCommand(SetupFn setup);
+void SetupAll(CLI::App& app);
+
+// Throws BadInput with the status message when `status` is not OK.
+inline void FailIfError(const Status& status) {
+  if (!status.ok()) throw BadInput(status.message());
+}
+template <typename T>
+T ValueOrFail(StatusOr<T> s) {
+  FailIfError(s.ok() ? Status::Ok() : s.status());
+  return std::move(s).value();
+}
+
+}  // namespace nacre::cli
+
+#define NACRE_CLI_CONCAT_(a, b) a##b
+#define NACRE_CLI_CONCAT(a, b) NACRE_CLI_CONCAT_(a, b)
+#define NACRE_REGISTER_COMMAND(fn) \
+  static const bool NACRE_CLI_CONCAT(nacre_registered_, __LINE__) = ::nacre::cli::RegisterCommand(fn)

@@ -1,0 +1,93 @@
+# Helpers shared by every folder: warnings, sanitizers, and one-line declarations of tests,
+# fuzz targets and benchmarks.
+
+# nacre_set_warnings(target): the project's warning set, errors when NACRE_WERROR.
+function(nacre_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                         -Wconversion-null -Wno-unused-parameter)
+  if(NACRE_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+if(NACRE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# nacre_add_library(name SOURCES ... [PUBLIC_LIBS ...] [PRIVATE_LIBS ...])
+# A static library whose public headers live beside its sources and are included as
+# "<folder>/<header>.h" from the repository root's folder (e.g. "model/optics/fresnel.h").
+function(nacre_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  add_library(nacre::${name} ALIAS ${name})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_LIBS} PRIVATE ${ARG_PRIVATE_LIBS})
+  nacre_set_warnings(${name})
+endfunction()
+
+# nacre_add_test(name SOURCES ... LIBS ... [LABELS ...] [TIMEOUT s] [ENV ...])
+# One GoogleTest executable per call; registered with CTest as a whole (one CTest entry per executable
+# keeps the 2-core CI cheap) and run from the source data folder's parent so tests can read data/.
+function(nacre_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS;ENV" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE NACRE_DATA_DIR="${NACRE_SOURCE_DATA_DIR}")
+  nacre_set_warnings(${name})
+  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+                       ENVIRONMENT "${ARG_ENV}")
+endfunction()
+
+# nacre_add_fuzzer(name SOURCES ... LIBS ... [SECONDS n] [CORPUS dir])
+# A libFuzzer target, built only with NACRE_FUZZ (clang). CTest runs it for SECONDS (default 5);
+# scripts/fuzz runs it for as long as asked.
+function(nacre_add_fuzzer name)
+  cmake_parse_arguments(ARG "" "SECONDS;CORPUS" "SOURCES;LIBS" ${ARGN})
+  if(NOT NACRE_FUZZ)
+    return()
+  endif()
+  if(NOT ARG_SECONDS)
+    set(ARG_SECONDS 5)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  set(corpus_args)
+  if(ARG_CORPUS)
+    set(corpus_args ${ARG_CORPUS})
+  endif()
+  add_test(NAME ${name}
+           COMMAND ${name} -max_total_time=${ARG_SECONDS} -print_final_stats=1 ${corpus_args})
+  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 120)
+endfunction()
+
+# nacre_add_bench(name SOURCES ... LIBS ...): a benchmark program (not run by CTest).
+function(nacre_add_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  if(NOT NACRE_BUILD_BENCHMARKS)
+    return()
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  target_compile_definitions(${name} PRIVATE NACRE_DATA_DIR="${NACRE_SOURCE_DATA_DIR}")
+  nacre_set_warnings(${name})
+endfunction()
+
+# nacre_embed_text(target var_name file): compiles FILE's text into TARGET as
+# `extern const char* const var_name` (namespace nacre::embedded), so the tool needs no data folder at run time.
+function(nacre_embed_text target var_name file)
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/embedded_${var_name}.cpp)
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DIN=${file} -DOUT=${out} -DVAR=${var_name} -P ${CMAKE_SOURCE_DIR}/cmake/EmbedText.cmake
+    DEPENDS ${file} ${CMAKE_SOURCE_DIR}/cmake/EmbedText.cmake
+    COMMENT "Embedding ${file}")
+  target_sources(${target} PRIVATE ${out})
+endfunction()

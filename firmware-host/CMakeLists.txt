@@ -1,0 +1,1 @@
+# firmware-host: see README.md in this folder.

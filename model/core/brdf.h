@@ -1,0 +1,40 @@
+// SpectralBrdf: the one seam between the paint models and everything that uses a BRDF (the simulated
+// rig's sample, the comparison of models, the fit, rendering). The fast model, the full Monte Carlo model
+// and the white reference tile all implement it.
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "model/core/geometry.h"
+
+namespace nacre {
+
+class SpectralBrdf {
+ public:
+  virtual ~SpectralBrdf() = default;
+
+  // Wavelengths (nm) at which Eval() returns values, in increasing order.
+  virtual const std::vector<double>& wavelengths_nm() const = 0;
+
+  // f(wi, wo, lambda) in sr^-1 for each wavelength, written to f_out (size == wavelengths_nm().size()).
+  // wi points toward the light and wo toward the detector, unit vectors with z > 0, in the frame of
+  // docs/conventions.md. The mirror reflection of the top surface is excluded; see
+  // SurfaceReflectance(). Must be safe to call from several threads at once.
+  virtual void Eval(const Vector3& wi, const Vector3& wo, std::span<double> f_out) const = 0;
+
+  // Fresnel reflectance of the smooth top surface at incidence cos_theta (the delta peak that Eval()
+  // leaves out), one value per wavelength. Zero for a surface without a mirror part.
+  virtual void SurfaceReflectance(double cos_theta, std::span<double> r_out) const = 0;
+
+  virtual std::string Name() const = 0;
+
+  std::vector<double> Eval(const Vector3& wi, const Vector3& wo) const {
+    std::vector<double> f(wavelengths_nm().size());
+    Eval(wi, wo, f);
+    return f;
+  }
+};
+
+}  // namespace nacre

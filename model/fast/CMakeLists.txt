@@ -1,0 +1,1 @@
+# model/fast: see README.md in this folder.

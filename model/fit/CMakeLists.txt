@@ -1,0 +1,1 @@
+# model/fit: see README.md in this folder.

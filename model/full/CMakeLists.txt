@@ -1,0 +1,1 @@
+# model/full: see README.md in this folder.

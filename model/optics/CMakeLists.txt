@@ -1,0 +1,1 @@
+# model/optics: see README.md in this folder.

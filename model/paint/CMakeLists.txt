@@ -1,0 +1,1 @@
+# model/paint: see README.md in this folder.

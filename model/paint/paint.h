@@ -1,0 +1,103 @@
+// The paint composition: the C++ form of a "nacre.paint/1" JSON document (docs/composition.md).
+// ParsePaint() validates the document against the schema and physical ranges and resolves every spectrum
+// (numbers, tables, library names, Kubelka–Munk coefficients) into PiecewiseLinearSpectrum, so that the
+// models see only plain, checked data. Layers run from the air side down.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "model/core/status.h"
+#include "model/spectra/spectrum.h"
+
+namespace nacre {
+
+// Binder index by Cauchy's formula n(λ) = a + b/λ² + c/λ⁴ with λ in µm; {"n": 1.5} gives a = 1.5.
+struct Binder {
+  double cauchy_a = 1.5;
+  double cauchy_b_um2 = 0;
+  double cauchy_c_um4 = 0;
+  double density_kg_m3 = 1100;
+  double n(double lambda_nm) const {
+    const double l2 = (lambda_nm * 1e-3) * (lambda_nm * 1e-3);
+    return cauchy_a + cauchy_b_um2 / l2 + cauchy_c_um4 / (l2 * l2);
+  }
+};
+
+// Absorbing/scattering pigment, much smaller than the wavelength. Coefficients are per µm at pvc = 1
+// and scale linearly with pvc; the phase function is Henyey–Greenstein with asymmetry g.
+struct Pigment {
+  std::string name;
+  double pvc = 0;
+  double g = 0;
+  PiecewiseLinearSpectrum absorption_per_um;  // sigma_a at pvc = 1
+  PiecewiseLinearSpectrum scattering_per_um;  // sigma_s at pvc = 1
+  double density_kg_m3 = 0;
+};
+
+enum class FlakeKind { kMirror, kInterference };
+
+struct Film {
+  std::string material;  // a name in the materials library
+  double thickness_nm = 0;
+};
+
+struct Flake {
+  std::string name;
+  FlakeKind kind = FlakeKind::kMirror;
+  double pvc = 0;
+  double thickness_um = 0;
+  double diameter_um = 0;
+  double orientation_sigma_deg = 0;
+  // Mirror flakes: exactly one of material (a conductor or dielectric in the library) or reflectance.
+  std::string material;
+  std::optional<PiecewiseLinearSpectrum> reflectance;
+  // Interference flakes: the films in order; the binder is on both sides.
+  std::vector<Film> stack;
+  double density_kg_m3 = 0;
+  // Area concentration c = pvc / thickness (one-sided flake area per unit volume), in µm^-1.
+  double AreaConcentrationPerUm() const { return pvc / thickness_um; }
+};
+
+// Scales every concentration in the layer linearly from its top (air side) to its bottom.
+struct DepthProfile {
+  double pvc_scale_top = 1;
+  double pvc_scale_bottom = 1;
+  // The scale at relative depth s in [0, 1] (0 = top of the layer).
+  double ScaleAt(double s) const { return pvc_scale_top + (pvc_scale_bottom - pvc_scale_top) * s; }
+  bool IsUniform() const { return pvc_scale_top == pvc_scale_bottom; }
+};
+
+struct Layer {
+  std::string name;
+  double thickness_um = 0;
+  Binder binder;
+  std::vector<Pigment> pigments;
+  std::vector<Flake> flakes;
+  DepthProfile depth_profile;
+};
+
+enum class SubstrateKind { kLambertian, kBlack, kConductor, kTransparent };
+
+struct Substrate {
+  SubstrateKind kind = SubstrateKind::kBlack;
+  PiecewiseLinearSpectrum albedo;  // kLambertian
+  std::string material;            // kConductor
+  double n = 1.0;                  // kTransparent: index of the medium below
+};
+
+struct Paint {
+  std::string name;
+  std::vector<Layer> layers;  // from the air side down
+  Substrate substrate;
+};
+
+// Parses and validates a "nacre.paint/1" document. Errors name the JSON path and the expected range, e.g.
+// "layers[1].flakes[0].pvc: 1.7 is outside [0, 1)".
+StatusOr<Paint> ParsePaint(std::string_view json_text);
+// Reads a file and parses it; errors start with the file name.
+StatusOr<Paint> LoadPaint(const std::string& path);
+
+}  // namespace nacre
