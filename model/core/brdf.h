@@ -3,6 +3,7 @@
 // and the white reference tile all implement it.
 #pragma once
 
+#include <algorithm>
 #include <span>
 #include <string>
 #include <vector>
@@ -29,6 +30,24 @@ class SpectralBrdf {
   virtual void SurfaceReflectance(double cos_theta, std::span<double> r_out) const = 0;
 
   virtual std::string Name() const = 0;
+
+  // One (wi, wo) pair of a batch.
+  struct Query {
+    Vector3 wi;
+    Vector3 wo;
+  };
+  // Evaluates many queries at once, which lets a model share work between them (the Monte Carlo model
+  // traces one set of paths per incidence direction). Layout: f_out[q * nw + l] for query q and
+  // wavelength l, nw = wavelengths_nm().size(). When u_out is not empty (same layout) it receives the
+  // standard error of each value: zero for deterministic models. The default calls Eval() per query.
+  virtual void EvalBatch(std::span<const Query> queries, std::span<double> f_out,
+                         std::span<double> u_out) const {
+    const size_t nw = wavelengths_nm().size();
+    for (size_t q = 0; q < queries.size(); ++q) {
+      Eval(queries[q].wi, queries[q].wo, f_out.subspan(q * nw, nw));
+      if (!u_out.empty()) std::fill_n(u_out.begin() + static_cast<long>(q * nw), nw, 0.0);
+    }
+  }
 
   std::vector<double> Eval(const Vector3& wi, const Vector3& wo) const {
     std::vector<double> f(wavelengths_nm().size());
