@@ -49,7 +49,9 @@ class SpectralBrdf {
     }
   }
 
-  std::vector<double> Eval(const Vector3& wi, const Vector3& wo) const {
+  // Convenience: Eval() into a new vector. (A different name, so that overriding Eval() in a derived
+  // class does not hide it.)
+  std::vector<double> EvalSpectrum(const Vector3& wi, const Vector3& wo) const {
     std::vector<double> f(wavelengths_nm().size());
     Eval(wi, wo, f);
     return f;
