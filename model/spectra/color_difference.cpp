@@ -136,6 +136,7 @@ DeltaE2000Terms DeltaE2000Detail(const Lab& lab1, const Lab& lab2, const DeltaE2
     t.h_bar_p_deg = h_sum < 360 ? (h_sum + 360) / 2 : (h_sum - 360) / 2;
     dh += dh > 180 ? -360 : 360;
   }
+  t.dhp_deg = dh;
   t.dHp = 2 * std::sqrt(t.C1p * t.C2p) * std::sin(dh * kDegToRad / 2);
 
   const double L_bar = (lab1.L + lab2.L) / 2;

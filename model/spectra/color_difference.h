@@ -50,6 +50,7 @@ struct DeltaE2000Terms {
   double a1p, a2p;          // a'
   double C1p, C2p;          // C'
   double h1p_deg, h2p_deg;  // h' in [0, 360)
+  double dhp_deg;           // Δh' in [−180, 180]
   double h_bar_p_deg;       // mean hue h̄'
   double G, T, SL, SC, SH, RT;
   double dLp, dCp, dHp;     // ΔL', ΔC', ΔH'
