@@ -1,1 +1,4 @@
+# Tests of model/optics and of the `nacre thin-film` command.
 nacre_add_test(optics_fresnel_test SOURCES fresnel_test.cpp LIBS nacre_optics LABELS optics)
+nacre_add_test(optics_thin_film_test SOURCES thin_film_test.cpp LIBS nacre_optics LABELS optics)
+nacre_add_test(optics_materials_test SOURCES materials_test.cpp LIBS nacre_optics LABELS optics)
