@@ -1,0 +1,322 @@
+#include "drivers/scan/plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace nacre::scan {
+namespace {
+
+double Wrap360(double deg) {
+  double d = std::fmod(deg, 360.0);
+  if (d < 0) d += 360.0;
+  return d;
+}
+
+double Separation(const std::array<double, 4>& j) {
+  const Vector3 s = DirectionFromAngles(Radians(j[0]), Radians(j[1]));
+  const Vector3 d = DirectionFromAngles(Radians(j[2]), Radians(j[3]));
+  return Degrees(std::acos(std::clamp(s.dot(d), -1.0, 1.0)));
+}
+
+// Position along a rest-to-rest trapezoidal profile of total distance `dist` at time t.
+double TrapezoidPosition(double dist, const AxisKinematics& k, double t) {
+  const double a = k.max_accel_deg_s2, v = k.max_speed_deg_s;
+  const double total = AxisMoveTime(dist, k);
+  if (t >= total) return dist;
+  const double t_acc = std::min(v / a, total / 2);
+  const double v_peak = a * t_acc;
+  if (t < t_acc) return 0.5 * a * t * t;
+  const double cruise_end = total - t_acc;
+  const double d_acc = 0.5 * a * t_acc * t_acc;
+  if (t < cruise_end) return d_acc + v_peak * (t - t_acc);
+  const double td = total - t;
+  return dist - 0.5 * a * td * td;
+}
+
+const AxisKinematics& Axis(const RigKinematics& k, int i) {
+  switch (i) {
+    case 0: return k.source_zenith;
+    case 1: return k.source_azimuth;
+    case 2: return k.detector_zenith;
+    default: return k.detector_azimuth;
+  }
+}
+
+// Signed shortest azimuth difference in (-180, 180].
+double AzimuthDelta(double from, double to) {
+  double d = std::fmod(to - from, 360.0);
+  if (d > 180) d -= 360;
+  if (d <= -180) d += 360;
+  return d;
+}
+
+// A move of the axes selected by `mask` (others stay); returns its time, or infinity when the
+// simultaneous paths pass through the forbidden zone (checked at 48 instants).
+double LegTime(const std::array<double, 4>& from, const std::array<double, 4>& to, unsigned mask,
+               const RigKinematics& k, std::array<double, 4>* end) {
+  std::array<double, 4> delta{};
+  double t_max = 0;
+  for (int i = 0; i < 4; ++i) {
+    if (!(mask & (1u << i))) continue;
+    delta[i] = (i % 2 == 1) ? AzimuthDelta(from[i], to[i]) : to[i] - from[i];
+    t_max = std::max(t_max, AxisMoveTime(std::abs(delta[i]), Axis(k, i)));
+  }
+  constexpr int kChecks = 48;
+  for (int s = 0; s <= kChecks; ++s) {
+    const double t = t_max * s / kChecks;
+    std::array<double, 4> p = from;
+    for (int i = 0; i < 4; ++i) {
+      if (delta[i] == 0) continue;
+      p[i] = from[i] + std::copysign(TrapezoidPosition(std::abs(delta[i]), Axis(k, i), t), delta[i]);
+    }
+    if (Separation(p) < k.min_separation_deg) return INFINITY;
+  }
+  *end = from;
+  for (int i = 0; i < 4; ++i)
+    if (mask & (1u << i)) (*end)[i] = to[i];
+  return t_max;
+}
+
+StatusOr<double> NumberAt(const nlohmann::json& j, const std::string& key, const std::string& where) {
+  if (!j.contains(key)) return Status::Error(where + "." + key + ": missing; expected a number");
+  if (!j[key].is_number()) return Status::Error(where + "." + key + ": expected a number");
+  return j[key].get<double>();
+}
+
+}  // namespace
+
+ScanPlan AstmE2194Plan() {
+  ScanPlan p{"astm-e2194", {}};
+  for (const auto& g : AstmE2194Geometries()) p.geometries.push_back(g.geometry);
+  return p;
+}
+
+ScanPlan InPlaneSweep(double theta_i_deg, double theta_o_min_deg, double theta_o_max_deg, double step_deg,
+                      double min_separation_deg) {
+  NACRE_CHECK_GT(step_deg, 0);
+  ScanPlan p{"in-plane", {}};
+  const Vector3 wi = DirectionFromDeg({theta_i_deg, 0});
+  const int n = static_cast<int>(std::floor((theta_o_max_deg - theta_o_min_deg) / step_deg + 1e-9));
+  for (int s = 0; s <= n; ++s) {
+    const double t = theta_o_min_deg + s * step_deg;
+    const Geometry g{{theta_i_deg, 0}, {std::abs(t), t < 0 ? 0.0 : 180.0}};
+    const Vector3 wo = DirectionFromDeg(g.out);
+    if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg) continue;
+    p.geometries.push_back(g);
+  }
+  return p;
+}
+
+ScanPlan HemisphericalGrid(const std::vector<double>& theta_i_deg, double theta_o_step_deg,
+                           double theta_o_max_deg, double phi_o_step_deg, double min_separation_deg) {
+  NACRE_CHECK_GT(theta_o_step_deg, 0);
+  NACRE_CHECK_GT(phi_o_step_deg, 0);
+  ScanPlan p{"hemisphere", {}};
+  for (double ti : theta_i_deg) {
+    const Vector3 wi = DirectionFromDeg({ti, 0});
+    p.geometries.push_back({{ti, 0}, {0, 0}});
+    if (Degrees(std::acos(std::clamp(wi.z(), -1.0, 1.0))) < min_separation_deg) p.geometries.pop_back();
+    for (double to = theta_o_step_deg; to <= theta_o_max_deg + 1e-9; to += theta_o_step_deg) {
+      for (double po = 0; po < 360 - 1e-9; po += phi_o_step_deg) {
+        const Geometry g{{ti, 0}, {to, po}};
+        const Vector3 wo = DirectionFromDeg(g.out);
+        if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg) continue;
+        p.geometries.push_back(g);
+      }
+    }
+  }
+  return p;
+}
+
+StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& source) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(json_text);
+  } catch (const nlohmann::json::parse_error& e) {
+    return Status::Error(source + ": not valid JSON: " + e.what());
+  }
+  if (!j.is_object()) return Status::Error(source + ": expected a JSON object");
+  if (j.value("schema", "") != "nacre.plan/1")
+    return Status::Error(source + ": schema: expected \"nacre.plan/1\"");
+  if (!j.contains("kind") || !j["kind"].is_string())
+    return Status::Error(source + ": kind: expected one of astm-e2194, in-plane, hemisphere, list");
+  const std::string kind = j["kind"];
+  const double min_sep = j.value("min_separation_deg", 5.0);
+  const std::string where = source + ": ";
+  auto num = [&](const std::string& key) { return NumberAt(j, key, "plan"); };
+  ScanPlan plan;
+  if (kind == "astm-e2194") {
+    plan = AstmE2194Plan();
+  } else if (kind == "in-plane") {
+    auto ti = num("theta_i_deg"), lo = num("theta_o_min_deg"), hi = num("theta_o_max_deg"), st = num("step_deg");
+    for (auto* v : {&ti, &lo, &hi, &st})
+      if (!v->ok()) return v->status().WithContext(source);
+    if (!(*st > 0)) return Status::Error(where + "plan.step_deg: expected a number > 0");
+    if (!(*hi >= *lo)) return Status::Error(where + "plan.theta_o_max_deg: expected >= theta_o_min_deg");
+    if (std::abs(*lo) >= 90 || std::abs(*hi) >= 90 || *ti < 0 || *ti >= 90)
+      return Status::Error(where + "plan: angles must lie in (-90°, 90°)");
+    plan = InPlaneSweep(*ti, *lo, *hi, *st, min_sep);
+  } else if (kind == "hemisphere") {
+    if (!j.contains("theta_i_deg") || !j["theta_i_deg"].is_array())
+      return Status::Error(where + "plan.theta_i_deg: expected an array of numbers");
+    std::vector<double> tis;
+    for (const auto& v : j["theta_i_deg"]) {
+      if (!v.is_number() || v.get<double>() < 0 || v.get<double>() >= 90)
+        return Status::Error(where + "plan.theta_i_deg: expected numbers in [0, 90)");
+      tis.push_back(v.get<double>());
+    }
+    auto st = num("theta_o_step_deg"), mx = num("theta_o_max_deg"), ps = num("phi_o_step_deg");
+    for (auto* v : {&st, &mx, &ps})
+      if (!v->ok()) return v->status().WithContext(source);
+    if (!(*st > 0) || !(*ps > 0)) return Status::Error(where + "plan: steps must be > 0");
+    if (!(*mx > 0 && *mx < 90)) return Status::Error(where + "plan.theta_o_max_deg: expected (0, 90)");
+    plan = HemisphericalGrid(tis, *st, *mx, *ps, min_sep);
+  } else if (kind == "list") {
+    if (!j.contains("geometries") || !j["geometries"].is_array())
+      return Status::Error(where + "plan.geometries: expected an array of [theta_i, phi_i, theta_o, phi_o]");
+    plan.name = "list";
+    for (size_t i = 0; i < j["geometries"].size(); ++i) {
+      const auto& g = j["geometries"][i];
+      const std::string at = where + "plan.geometries[" + std::to_string(i) + "]";
+      if (!g.is_array() || g.size() != 4) return Status::Error(at + ": expected [theta_i, phi_i, theta_o, phi_o]");
+      for (const auto& v : g)
+        if (!v.is_number()) return Status::Error(at + ": expected 4 numbers (degrees)");
+      const Geometry geo{{g[0].get<double>(), g[1].get<double>()}, {g[2].get<double>(), g[3].get<double>()}};
+      if (geo.in.theta_deg < 0 || geo.in.theta_deg >= 90 || geo.out.theta_deg < 0 || geo.out.theta_deg >= 90)
+        return Status::Error(at + ": zenith angles must lie in [0, 90)");
+      plan.geometries.push_back(geo);
+    }
+  } else {
+    return Status::Error(where + "kind: '" + kind + "'; expected one of astm-e2194, in-plane, hemisphere, list");
+  }
+  if (j.contains("name") && j["name"].is_string()) plan.name = j["name"];
+  if (plan.geometries.empty()) return Status::Error(where + "the plan has no geometries");
+  return plan;
+}
+
+StatusOr<ScanPlan> LoadPlanFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::Error(path + ": cannot open for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ParsePlan(ss.str(), path);
+}
+
+std::array<double, 4> JointsOf(const Geometry& g) {
+  return {g.in.theta_deg, Wrap360(g.in.phi_deg), g.out.theta_deg, Wrap360(g.out.phi_deg)};
+}
+
+double AxisMoveTime(double distance_deg, const AxisKinematics& k) {
+  const double d = std::abs(distance_deg);
+  if (d == 0) return 0;
+  const double a = k.max_accel_deg_s2, v = k.max_speed_deg_s;
+  const double d_ramp = v * v / a;  // accelerate to v and back to rest
+  if (d <= d_ramp) return 2 * std::sqrt(d / a);
+  return 2 * v / a + (d - d_ramp) / v;
+}
+
+bool InForbiddenZone(const Geometry& g, const RigKinematics& k) {
+  return Separation(JointsOf(g)) < k.min_separation_deg;
+}
+
+double MoveTime(const Geometry& from, const Geometry& to, const RigKinematics& k) {
+  const auto a = JointsOf(from), b = JointsOf(to);
+  std::array<double, 4> end;
+  const double direct = LegTime(a, b, 0xF, k, &end);
+  if (std::isfinite(direct)) return direct + k.settle_s;
+  // Two legs: the source's axes then the detector's, or the other way round.
+  double best = INFINITY;
+  for (unsigned first : {0x3u, 0xCu}) {
+    std::array<double, 4> mid, fin;
+    const double t1 = LegTime(a, b, first, k, &mid);
+    if (!std::isfinite(t1)) continue;
+    const double t2 = LegTime(mid, b, 0xFu & ~first, k, &fin);
+    best = std::min(best, t1 + t2 + 2 * k.settle_s);
+  }
+  if (std::isfinite(best)) return best;
+  // Three legs via the detector raised to the zenith's opposite side of the source: a conservative
+  // estimate of the firmware's detour (every axis moved in turn, one at a time).
+  double sequential = 0;
+  for (int i = 0; i < 4; ++i) {
+    const double d = (i % 2 == 1) ? AzimuthDelta(a[i], b[i]) : b[i] - a[i];
+    sequential += AxisMoveTime(std::abs(d) + (i == 2 ? 2 * k.min_separation_deg : 0), Axis(k, i));
+  }
+  return sequential + 4 * k.settle_s;
+}
+
+PlanOrder OrderForTravel(const ScanPlan& plan, const RigKinematics& k, const Geometry& start) {
+  const size_t n = plan.geometries.size();
+  PlanOrder result;
+  if (n == 0) return result;
+  // Travel-time matrix; row n is the start position.
+  std::vector<double> t((n + 1) * n);
+  auto T = [&](size_t from, size_t to) -> double& { return t[from * n + to]; };
+  for (size_t i = 0; i <= n; ++i) {
+    const Geometry& gi = i == n ? start : plan.geometries[i];
+    for (size_t j = 0; j < n; ++j) T(i, j) = MoveTime(gi, plan.geometries[j], k);
+  }
+  auto cost = [&](const std::vector<size_t>& order) {
+    double c = T(n, order[0]);
+    for (size_t i = 1; i < order.size(); ++i) c += T(order[i - 1], order[i]);
+    return c;
+  };
+  std::vector<size_t> naive(n);
+  for (size_t i = 0; i < n; ++i) naive[i] = i;
+  result.naive_travel_s = cost(naive);
+
+  // Nearest neighbour from the start.
+  std::vector<size_t> order;
+  std::vector<bool> used(n, false);
+  size_t at = n;
+  for (size_t step = 0; step < n; ++step) {
+    size_t best = n;
+    for (size_t j = 0; j < n; ++j)
+      if (!used[j] && (best == n || T(at, j) < T(at, best))) best = j;
+    used[best] = true;
+    order.push_back(best);
+    at = best;
+  }
+  // 2-opt on the open path. Moves are nearly but not exactly symmetric (axes differ), so the reversed
+  // segment's cost is taken from prefix sums of the forward and the backward edge costs: O(1) a candidate.
+  double current = cost(order);
+  std::vector<double> fwd(n, 0.0), bwd(n, 0.0);  // fwd[k] = sum of T(o[m], o[m+1]) for m < k
+  auto prefix = [&] {
+    for (size_t m = 1; m < n; ++m) {
+      fwd[m] = fwd[m - 1] + T(order[m - 1], order[m]);
+      bwd[m] = bwd[m - 1] + T(order[m], order[m - 1]);
+    }
+  };
+  prefix();
+  bool improved = true;
+  for (int pass = 0; improved && pass < 100; ++pass) {
+    improved = false;
+    for (size_t i = 0; i + 1 < n; ++i) {
+      for (size_t j = i + 1; j < n; ++j) {
+        const size_t before = i == 0 ? n : order[i - 1];  // n: the start position
+        const double old_in = T(before, order[i]);
+        const double new_in = T(before, order[j]);
+        const double old_out = j + 1 < n ? T(order[j], order[j + 1]) : 0.0;
+        const double new_out = j + 1 < n ? T(order[i], order[j + 1]) : 0.0;
+        const double delta = (new_in - old_in) + (new_out - old_out) + (bwd[j] - bwd[i]) - (fwd[j] - fwd[i]);
+        if (delta < -1e-9) {
+          std::reverse(order.begin() + static_cast<long>(i), order.begin() + static_cast<long>(j) + 1);
+          prefix();
+          current = cost(order);
+          improved = true;
+        }
+      }
+    }
+  }
+  if (current > result.naive_travel_s) {  // never worse than the plan's own order
+    order = naive;
+    current = result.naive_travel_s;
+  }
+  result.order = std::move(order);
+  result.travel_s = current;
+  return result;
+}
+
+}  // namespace nacre::scan

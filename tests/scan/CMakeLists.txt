@@ -1,0 +1,1 @@
+nacre_add_test(scan_test SOURCES plan_test.cpp sample_store_test.cpp LIBS nacre_scan)
