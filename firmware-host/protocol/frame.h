@@ -102,14 +102,14 @@ class FrameDecoder {
   const Stats& stats() const { return stats_; }
 
  private:
-  // Incremental COBS state: `code_` is the current block's code byte, `left_` the data bytes still to come.
+  // Incremental COBS state: `left_` data bytes of the current block are still to come; `zero_pending_` when
+  // the block ended below 0xFF, so a zero precedes the next block's data.
   std::array<uint8_t, kMaxRawFrame + 1> raw_{};
   size_t size_ = 0;
   size_t encoded_ = 0;  // encoded bytes seen in this frame
-  uint8_t code_ = 0;
   uint8_t left_ = 0;
+  bool zero_pending_ = false;
   bool overflow_ = false;
-  bool cobs_error_ = false;
   Stats stats_;
 };
 

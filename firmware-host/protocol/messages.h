@@ -336,10 +336,12 @@ struct MeasurementDoneEvent {
 // ---- Codec ---------------------------------------------------------------------------------------------
 // EncodePayload writes the payload bytes of `m` into `out` and returns their number (0 when `out` is too
 // small or a count field exceeds its array). DecodePayload checks size and field ranges and returns kOk,
-// kPayloadLength or kPayloadValue; *m is only valid on kOk.
+// kPayloadLength or kPayloadValue; *m is only valid on kOk. On kPayloadValue, *bad_offset (if given) is the
+// byte offset of the offending field; on kPayloadLength it is the expected size (for variable payloads, the
+// size implied by the count field).
 #define NACRE_PROTO_CODEC(T)                                      \
   size_t EncodePayload(const T& m, std::span<uint8_t> out);       \
-  ErrorCode DecodePayload(std::span<const uint8_t> in, T* m);
+  ErrorCode DecodePayload(std::span<const uint8_t> in, T* m, uint32_t* bad_offset = nullptr);
 NACRE_PROTO_CODEC(IdentifyRequest)
 NACRE_PROTO_CODEC(PingRequest)
 NACRE_PROTO_CODEC(GetStatusRequest)
