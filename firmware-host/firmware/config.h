@@ -23,7 +23,7 @@ struct RigConfig {
   int32_t min_separation_mdeg = 5000;  // forbidden: source/detector directions closer than this
   proto::Pose park;                    // where the watchdog parks the arms (and Home starts from)
   HomingConfig homing;
-  int32_t following_error_mdeg = 500;  // encoder vs setpoint deviation that raises kFollowingError
+  int32_t following_error_mdeg = 1000; // encoder vs setpoint deviation that raises kFollowingError
   uint32_t watchdog_timeout_ms = 5000;
   uint32_t watchdog_min_ms = 200;
   uint32_t watchdog_max_ms = 600000;
@@ -34,6 +34,8 @@ struct RigConfig {
   uint32_t max_integration_us = 10000000;
   uint16_t max_averages = 1000;
   uint32_t spectrometer_timeout_margin_us = 100000;  // an exposure later than t + margin is a fault
+  uint32_t shutter_settle_us = 20000;                // shutter travel before the first exposure
+  int32_t temperature_hysteresis_mc = 5000;          // over-temperature clears below limit - hysteresis
   uint8_t fw_major = 1, fw_minor = 0, fw_patch = 0, hw_revision = 2;
   std::array<char, proto::kModelSize> model{'N', 'A', 'C', 'R', 'E', '-', 'G', 'R', '4'};
 };

@@ -47,11 +47,129 @@ class Firmware {
   uint32_t faults() const { return faults_; }
 
  private:
-  // Filled in by firmware.cpp; private layout is not part of the interface.
+  // ---- Link and dispatch ----
+  void HandleFrame(Link link, const proto::FrameDecoder::Result& result);
+  // Executes a request (size and flags already checked) and encodes its response into tx_; returns its size.
+  size_t Execute(const proto::FrameView& frame);
+  size_t Error(const proto::FrameView& frame, proto::ErrorCode code, uint32_t detail);
+  template <typename M>
+  size_t Respond(const proto::FrameView& frame, const M& m);
+  template <typename M>
+  void SendEvent(const M& m);
+  size_t OnIdentify(const proto::FrameView& f);
+  size_t OnHome(const proto::FrameView& f, const proto::HomeRequest& req);
+  size_t OnMoveTo(const proto::FrameView& f, const proto::MoveToRequest& req);
+  size_t OnMeasure(const proto::FrameView& f, const proto::MeasureRequest& req);
+  size_t OnGetWavelengths(const proto::FrameView& f, const proto::GetWavelengthsRequest& req);
+  size_t OnClearFaults(const proto::FrameView& f, const proto::ClearFaultsRequest& req);
+
+  // ---- Motion ----
+  enum class Phase : uint8_t { kIdle, kLegs, kStopping, kHomingAxis };
+  enum class HomeStep : uint8_t { kSeekFast, kBackoff, kSeekSlow, kPostMove };
+  proto::Pose EncoderPose() const;   // logical positions from the encoders
+  void CommandSetpoints(const proto::Pose& logical);
+  void StartLegs(proto::MotionKind kind, uint32_t motion_id);
+  void StartNextLeg();
+  void StartHomingAxis();
+  void StepMotion();
+  void StepHoming();
+  void FinishMotion(proto::ErrorCode result);
+  void HaltMotion(proto::ErrorCode result);  // hold at the encoder positions at once
+  // Plans legs_ from `from` to `goal` through safe via-points; false when no candidate is clear.
+  bool PlanSafeLegs(const proto::Pose& from, const proto::Pose& goal);
+  bool LegsClear(const proto::Pose& from, const proto::Pose* legs, int count) const;
+  bool motion_active() const { return phase_ != Phase::kIdle; }
+
+  // ---- Measurement, lamp, faults, watchdog ----
+  void StepMeasurement();
+  void FinishMeasurement(proto::ErrorCode result);
+  void StepLamp();
+  void MonitorFaults();
+  void RaiseFault(uint32_t bits, proto::ErrorCode code, uint8_t axis);
+  void StepWatchdog();
+  proto::LampState lamp_state() const;
+
   Hal& hal_;
   RigConfig config_;
-  uint32_t faults_ = 0;
+  uint64_t now_us_ = 0;
+  uint64_t start_us_ = 0;
+  uint16_t pixel_count_ = 0;
+
+  // Links.
+  std::array<proto::FrameDecoder, kLinkCount> decoders_{};
+  Link event_link_ = Link::kUsb;
+  std::array<uint8_t, proto::kMaxEncodedFrame> tx_{};
+  uint16_t event_seq_ = 0;
+  uint32_t duplicates_ = 0;
+  uint32_t rx_errors_ = 0;
+  uint32_t rx_frames_ = 0;
+  // Replay cache: the last kReplaySlots responses with the key (seq, CRC) of their requests.
+  static constexpr int kReplaySlots = 8;
+  struct Replay {
+    bool valid = false;
+    uint16_t seq = 0;
+    uint32_t request_crc = 0;
+    uint16_t size = 0;
+    std::array<uint8_t, proto::kMaxEncodedFrame> bytes{};
+  };
+  std::array<Replay, kReplaySlots> replay_{};
+  int replay_next_ = 0;
+
+  // Axes.
+  std::array<int32_t, kAxisCount> offset_mdeg_{};    // logical = raw + offset
+  std::array<int32_t, kAxisCount> setpoint_raw_{};  // last commanded
   uint8_t homed_mask_ = 0;
+  Phase phase_ = Phase::kIdle;
+  proto::MotionKind kind_ = proto::MotionKind::kMove;
+  bool parking_ = false;
+  uint32_t motion_id_ = 0;
+  uint32_t next_motion_id_ = 1;
+  proto::Pose target_{};
+  Trajectory trajectory_;
+  static constexpr int kMaxLegs = 5;
+  std::array<proto::Pose, kMaxLegs> legs_{};
+  int leg_count_ = 0;
+  int leg_index_ = 0;
+  // Homing: axis order, current axis, step and its reference point.
+  int home_stage_ = 0;  // 0: legs to the park pose, 1: axes, 2: leg back to the park pose
+  int home_axis_index_ = 0;
+  HomeStep home_step_ = HomeStep::kSeekFast;
+  int32_t home_step_start_raw_ = 0;
+  uint64_t home_step_start_us_ = 0;
+  int32_t home_step_target_raw_ = 0;
+  bool pending_park_ = false;
+  proto::ErrorCode stop_result_ = proto::ErrorCode::kStopped;
+
+  // Lamp and shutter.
+  bool lamp_on_ = false;
+  bool lamp_failed_ = false;
+  uint64_t lamp_on_since_us_ = 0;
+  uint64_t lamp_bad_since_us_ = 0;
+  bool lamp_bad_ = false;
+  bool shutter_open_ = false;
+
+  // Measurement.
+  bool measuring_ = false;
+  uint32_t measurement_id_ = 0;
+  uint32_t next_measurement_id_ = 1;
+  proto::MeasureRequest measure_{};
+  bool shutter_before_ = false;
+  uint16_t exposures_done_ = 0;
+  bool exposing_ = false;
+  uint64_t measure_start_us_ = 0;
+  uint64_t exposure_deadline_us_ = 0;
+  uint64_t settle_until_us_ = 0;
+  uint32_t peak_counts_ = 0;
+  std::array<uint32_t, kMaxPixels> sum_{};
+  std::array<uint32_t, kMaxPixels> read_{};
+  std::array<bool, kMaxPixels> saturated_{};
+
+  // Faults and watchdog.
+  uint32_t faults_ = 0;
+  uint64_t last_rx_us_ = 0;
+  uint32_t watchdog_timeout_ms_ = 0;
+  bool watchdog_armed_ = false;  // from the first good frame on
+  bool watchdog_fired_ = false;
 };
 
 }  // namespace nacre::fw
