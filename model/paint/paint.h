@@ -35,9 +35,16 @@ struct Pigment {
   PiecewiseLinearSpectrum absorption_per_um;  // sigma_a at pvc = 1
   PiecewiseLinearSpectrum scattering_per_um;  // sigma_s at pvc = 1
   double density_kg_m3 = 0;
+  bool density_is_default = false;  // true when the document gave none (kDefaultPigmentDensityKgM3)
 };
 
+// The density assumed for a pigment whose document gives none: typical of organic pigments.
+inline constexpr double kDefaultPigmentDensityKgM3 = 1500;
+// The density assumed for a mirror flake given only by a reflectance spectrum: aluminium's.
+inline constexpr double kDefaultMirrorFlakeDensityKgM3 = 2700;
+
 enum class FlakeKind { kMirror, kInterference };
+const char* ToString(FlakeKind kind);  // "mirror", "interference" as in the document
 
 struct Film {
   std::string material;  // a name in the materials library
@@ -50,13 +57,22 @@ struct Flake {
   double pvc = 0;
   double thickness_um = 0;
   double diameter_um = 0;
+  double diameter_sigma_um = 0;  // standard deviation of the diameter; 0 = all flakes the same size
   double orientation_sigma_deg = 0;
   // Mirror flakes: exactly one of material (a conductor or dielectric in the library) or reflectance.
   std::string material;
   std::optional<PiecewiseLinearSpectrum> reflectance;
   // Interference flakes: the films in order; the binder is on both sides.
   std::vector<Film> stack;
+  // Given by the document, or from the material(s): a mirror flake's material; an interference flake's
+  // films weighted by thickness, the rest of thickness_um (if any) at the binder's density.
   double density_kg_m3 = 0;
+  bool density_is_default = false;  // reflectance-only mirror flake without a density
+  double StackThicknessNm() const {
+    double t = 0;
+    for (const Film& f : stack) t += f.thickness_nm;
+    return t;
+  }
   // Area concentration c = pvc / thickness (one-sided flake area per unit volume), in µm^-1.
   double AreaConcentrationPerUm() const { return pvc / thickness_um; }
 };
@@ -77,9 +93,17 @@ struct Layer {
   std::vector<Pigment> pigments;
   std::vector<Flake> flakes;
   DepthProfile depth_profile;
+  // Sum of every pigment's and flake's pvc (before the depth profile).
+  double TotalPvc() const {
+    double t = 0;
+    for (const Pigment& p : pigments) t += p.pvc;
+    for (const Flake& f : flakes) t += f.pvc;
+    return t;
+  }
 };
 
 enum class SubstrateKind { kLambertian, kBlack, kConductor, kTransparent };
+const char* ToString(SubstrateKind kind);  // "lambertian", "black", "conductor", "transparent"
 
 struct Substrate {
   SubstrateKind kind = SubstrateKind::kBlack;
@@ -99,5 +123,7 @@ struct Paint {
 StatusOr<Paint> ParsePaint(std::string_view json_text);
 // Reads a file and parses it; errors start with the file name.
 StatusOr<Paint> LoadPaint(const std::string& path);
+// The JSON Schema every document is validated against (data/schema/paint.schema.json, embedded).
+std::string_view PaintSchemaJson();
 
 }  // namespace nacre

@@ -1,0 +1,786 @@
+#include "model/paint/paint.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+#include <valijson/adapters/nlohmann_json_adapter.hpp>
+#include <valijson/schema.hpp>
+#include <valijson/schema_parser.hpp>
+#include <valijson/validation_results.hpp>
+#include <valijson/validator.hpp>
+
+#include "model/optics/materials.h"
+#include "model/paint/spectrum_library.h"
+
+namespace nacre::embedded {
+extern const char* const kPaintSchemaJson;
+}  // namespace nacre::embedded
+
+namespace nacre {
+
+const char* ToString(FlakeKind kind) {
+  switch (kind) {
+    case FlakeKind::kMirror: return "mirror";
+    case FlakeKind::kInterference: return "interference";
+  }
+  return "?";
+}
+
+const char* ToString(SubstrateKind kind) {
+  switch (kind) {
+    case SubstrateKind::kLambertian: return "lambertian";
+    case SubstrateKind::kBlack: return "black";
+    case SubstrateKind::kConductor: return "conductor";
+    case SubstrateKind::kTransparent: return "transparent";
+  }
+  return "?";
+}
+
+std::string_view PaintSchemaJson() { return embedded::kPaintSchemaJson; }
+
+namespace {
+
+using json = nlohmann::json;
+
+// Documents nested deeper than this are refused (a paint is 5 levels deep; this keeps a hostile input
+// from exhausting the stack in recursive code).
+constexpr int kMaxDepth = 32;
+
+std::string Num(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, r.ptr);
+}
+
+// For computed values (sums, products): 6 significant digits.
+std::string Short(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+std::string Key(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+std::string Index(const std::string& path, size_t i) { return path + "[" + std::to_string(i) + "]"; }
+std::string Where(const std::string& path) { return path.empty() ? "(document)" : path; }
+
+std::string TypeName(const json& v) {
+  switch (v.type()) {
+    case json::value_t::null: return "null";
+    case json::value_t::boolean: return "a boolean";
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned:
+    case json::value_t::number_float: return "a number";
+    case json::value_t::string: return "a string";
+    case json::value_t::array: return "an array";
+    case json::value_t::object: return "an object";
+    default: return "a value";
+  }
+}
+
+// Shows a value in a message: numbers and short strings as they are, containers by type.
+std::string Show(const json& v) {
+  if (v.is_number() || v.is_boolean() || v.is_null()) return v.dump();
+  if (v.is_string()) {
+    std::string s = v.dump();
+    if (s.size() > 40) s = s.substr(0, 37) + "...\"";
+    return s;
+  }
+  return TypeName(v);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// JSON syntax: nlohmann's parser with a callback that refuses duplicate keys (which would silently drop
+// data) and excessive nesting.
+
+struct ParseRefusal {
+  std::string message;
+};
+
+class DuplicateKeyGuard {
+ public:
+  bool operator()(int depth, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start:
+        if (depth > kMaxDepth) {
+          throw ParseRefusal{Where(PathString()) + ": nested deeper than " + std::to_string(kMaxDepth) +
+                             " levels; expected a paint document"};
+        }
+        StartElement();
+        frames_.push_back(Frame{event == json::parse_event_t::object_start, {}, "", 0});
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!frames_.empty()) frames_.pop_back();
+        break;
+      case json::parse_event_t::key: {
+        Frame& f = frames_.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second) {
+          throw ParseRefusal{PathString() + ": duplicate field; each field may appear once"};
+        }
+        break;
+      }
+      case json::parse_event_t::value:
+        StartElement();
+        break;
+    }
+    return true;
+  }
+
+ private:
+  struct Frame {
+    bool is_object;
+    std::set<std::string> keys;
+    std::string key;
+    size_t next_index;
+  };
+  void StartElement() {
+    if (!frames_.empty() && !frames_.back().is_object) ++frames_.back().next_index;
+  }
+  std::string PathString() const {
+    std::string p;
+    for (const Frame& f : frames_) {
+      if (f.is_object) {
+        if (!f.key.empty()) p = Key(p, f.key);
+      } else if (f.next_index > 0) {
+        p = Index(p, f.next_index - 1);
+      }
+    }
+    return p;
+  }
+  std::vector<Frame> frames_;
+};
+
+// 1-based line and column of the byte at `offset`.
+std::pair<size_t, size_t> LineColumn(std::string_view text, size_t offset) {
+  size_t line = 1, column = 1;
+  for (size_t i = 0; i < std::min(offset, text.size()); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return {line, column};
+}
+
+StatusOr<json> ParseJson(std::string_view text) {
+  DuplicateKeyGuard guard;
+  try {
+    json doc = json::parse(text.begin(), text.end(),
+                           [&guard](int depth, json::parse_event_t event, json& parsed) {
+                             return guard(depth, event, parsed);
+                           });
+    return doc;
+  } catch (const ParseRefusal& r) {
+    return Status::Error(r.message);
+  } catch (const json::parse_error& e) {
+    // e.byte is the 1-based offset of the character where parsing failed.
+    const auto [line, column] =
+        LineColumn(text, e.byte > 0 ? static_cast<size_t>(e.byte - 1) : size_t{0});
+    std::string detail = e.what();
+    const size_t at = detail.find("syntax error");
+    if (at != std::string::npos) detail = detail.substr(at);
+    return Status::Error("line " + std::to_string(line) + ", column " + std::to_string(column) +
+                         ": JSON " + detail);
+  } catch (const json::out_of_range& e) {
+    // A number literal too large for a double ("1e999"): locate its first occurrence for the message.
+    std::string detail = e.what();
+    const size_t q1 = detail.find('\'');
+    const size_t q2 = q1 == std::string::npos ? q1 : detail.find('\'', q1 + 1);
+    std::string where;
+    if (q2 != std::string::npos) {
+      const size_t at = text.find(detail.substr(q1 + 1, q2 - q1 - 1));
+      if (at != std::string_view::npos) {
+        const auto [line, column] = LineColumn(text, at);
+        where = "line " + std::to_string(line) + ", column " + std::to_string(column) + ": ";
+      }
+      detail = detail.substr(q1, q2 - q1 + 1);
+    }
+    return Status::Error(where + "JSON number " + detail + " is out of range; expected a finite number");
+  } catch (const json::exception& e) {
+    return Status::Error(std::string("JSON error: ") + e.what());
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Schema validation with valijson, and the translation of its findings into "path: what was expected".
+
+struct CompiledSchema {
+  json doc;
+  valijson::Schema schema;
+};
+
+const CompiledSchema& PaintSchema() {
+  static const CompiledSchema* compiled = [] {
+    auto* c = new CompiledSchema;
+    c->doc = json::parse(PaintSchemaJson());
+    valijson::SchemaParser parser(valijson::SchemaParser::kDraft7);
+    valijson::adapters::NlohmannJsonAdapter adapter(c->doc);
+    parser.populateSchema(adapter, c->schema);
+    return c;
+  }();
+  return *compiled;
+}
+
+class SchemaExplainer {
+ public:
+  explicit SchemaExplainer(const json& root) : root_(root) {}
+
+  // The message for a schema violation found by valijson at `tokens` (keys and indices) of `instance`.
+  std::string Explain(const json& instance, const std::vector<std::string>& tokens,
+                      const std::string& fallback) const {
+    const json* node = &root_;
+    const json* value = &instance;
+    std::string path;
+    for (const std::string& token : tokens) {
+      const json* branch = Branch(*node, *value);
+      if (branch == nullptr) break;
+      const json* child = nullptr;
+      if (value->is_object() && value->contains(token)) {
+        child = PropertySchema(*branch, token);
+        if (child == nullptr) break;
+        value = &(*value)[token];
+        path = Key(path, token);
+      } else if (value->is_array()) {
+        size_t i = 0;
+        const auto r = std::from_chars(token.data(), token.data() + token.size(), i);
+        if (r.ec != std::errc() || i >= value->size() || !branch->contains("items")) break;
+        child = &(*branch)["items"];
+        value = &(*value)[i];
+        path = Index(path, i);
+      } else {
+        break;
+      }
+      node = child;
+    }
+    std::string msg = ExplainNode(*node, *value, path);
+    if (msg.empty()) msg = Where(path) + ": " + fallback;
+    return msg;
+  }
+
+ private:
+  const json* Resolve(const json& node) const {
+    const json* n = &node;
+    for (int guard = 0; guard < 16 && n->is_object() && n->contains("$ref"); ++guard) {
+      const std::string ref = (*n)["$ref"].get<std::string>();
+      const std::string prefix = "#/definitions/";
+      if (ref.rfind(prefix, 0) != 0) break;
+      n = &root_["definitions"][ref.substr(prefix.size())];
+    }
+    return n;
+  }
+
+  static bool TypeMatches(const json& schema, const json& v) {
+    if (!schema.contains("type")) return true;
+    const std::string t = schema["type"].get<std::string>();
+    if (t == "number") return v.is_number();
+    if (t == "integer") return v.is_number_integer();
+    if (t == "string") return v.is_string();
+    if (t == "object") return v.is_object();
+    if (t == "array") return v.is_array();
+    if (t == "boolean") return v.is_boolean();
+    if (t == "null") return v.is_null();
+    return true;
+  }
+
+  // The schema that applies to v: the node itself, or the branch of its oneOf of v's type (nullptr when
+  // no branch has v's type).
+  const json* Branch(const json& node, const json& v) const {
+    const json* n = Resolve(node);
+    if (n->contains("oneOf")) {
+      for (const json& b : (*n)["oneOf"]) {
+        const json* rb = Resolve(b);
+        if (TypeMatches(*rb, v)) return rb;
+      }
+      return nullptr;
+    }
+    return n;
+  }
+
+  const json* PropertySchema(const json& object_schema, const std::string& key) const {
+    if (object_schema.contains("properties") && object_schema["properties"].contains(key)) {
+      return &object_schema["properties"][key];
+    }
+    if (object_schema.contains("additionalProperties") && object_schema["additionalProperties"].is_object()) {
+      return &object_schema["additionalProperties"];
+    }
+    return nullptr;
+  }
+
+  static std::string Range(const json& s) {
+    std::string lo = "(-inf", hi = "inf)";
+    if (s.contains("minimum")) lo = "[" + s["minimum"].dump();
+    if (s.contains("exclusiveMinimum")) lo = "(" + s["exclusiveMinimum"].dump();
+    if (s.contains("maximum")) hi = s["maximum"].dump() + "]";
+    if (s.contains("exclusiveMaximum")) hi = s["exclusiveMaximum"].dump() + ")";
+    return lo + ", " + hi;
+  }
+  static bool HasRange(const json& s) {
+    return s.contains("minimum") || s.contains("exclusiveMinimum") || s.contains("maximum") ||
+           s.contains("exclusiveMaximum");
+  }
+  static bool InRange(const json& s, double v) {
+    if (s.contains("minimum") && !(v >= s["minimum"].get<double>())) return false;
+    if (s.contains("exclusiveMinimum") && !(v > s["exclusiveMinimum"].get<double>())) return false;
+    if (s.contains("maximum") && !(v <= s["maximum"].get<double>())) return false;
+    if (s.contains("exclusiveMaximum") && !(v < s["exclusiveMaximum"].get<double>())) return false;
+    return true;
+  }
+
+  // What a value of this schema must be, as a phrase ("a number in [0, 1)").
+  std::string Expected(const json& node) const {
+    const json* n = Resolve(node);
+    if (n->contains("x-expected")) return (*n)["x-expected"].get<std::string>();
+    if (n->contains("const")) return (*n)["const"].dump();
+    const std::string t = n->contains("type") ? (*n)["type"].get<std::string>() : "";
+    if (t == "number") return HasRange(*n) ? "a number in " + Range(*n) : "a number";
+    if (t == "string") return n->contains("minLength") ? "a non-empty string" : "a string";
+    if (t == "array") {
+      std::string s = "an array";
+      if (n->contains("minItems")) s += " of at least " + (*n)["minItems"].dump() + " item(s)";
+      if (n->contains("items")) {
+        const json* item = Resolve((*n)["items"]);
+        if (item->value("type", "") == "object") s += " of objects";
+      }
+      return s;
+    }
+    if (t == "object") return "an object";
+    return "a valid value";
+  }
+
+  std::string ExplainNode(const json& node, const json& v, const std::string& path) const {
+    const json* s = Branch(node, v);
+    if (s == nullptr) return Where(path) + ": expected " + Expected(node) + ", got " + TypeName(v);
+    if (s->contains("const") && v != (*s)["const"]) {
+      return Where(path) + ": " + Show(v) + " is not the expected " + (*s)["const"].dump();
+    }
+    if (s->contains("enum")) {
+      const json& options = (*s)["enum"];
+      if (std::find(options.begin(), options.end(), v) == options.end()) {
+        return Where(path) + ": " + Show(v) + " is not one of the expected " + Expected(*s);
+      }
+    }
+    if (!TypeMatches(*s, v)) return Where(path) + ": expected " + Expected(*s) + ", got " + TypeName(v);
+    if (v.is_number() && !InRange(*s, v.get<double>())) {
+      return Where(path) + ": " + v.dump() + " is outside " + Range(*s);
+    }
+    if (v.is_string() && s->contains("minLength") && v.get<std::string>().empty()) {
+      return Where(path) + ": expected a non-empty string";
+    }
+    if (v.is_array() && s->contains("minItems") && v.size() < (*s)["minItems"].get<size_t>()) {
+      return Where(path) + ": expected " + Expected(*s) + ", got " + std::to_string(v.size()) + " item(s)";
+    }
+    if (v.is_object()) {
+      const json empty = json::object();
+      const json& props = s->contains("properties") ? (*s)["properties"] : empty;
+      const bool closed = s->contains("additionalProperties") && (*s)["additionalProperties"] == false;
+      if (closed) {
+        for (const auto& [k, child] : v.items()) {
+          if (props.contains(k)) continue;
+          std::string known;
+          for (const auto& [pk, ps] : props.items()) known += (known.empty() ? "" : ", ") + pk;
+          return Key(path, k) + ": unknown field; expected one of: " + known;
+        }
+      }
+      if (s->contains("required")) {
+        for (const json& r : (*s)["required"]) {
+          const std::string k = r.get<std::string>();
+          if (v.contains(k)) continue;
+          std::string what = props.contains(k) ? Expected(props[k]) : "a value";
+          return Key(path, k) + ": missing; expected " + what;
+        }
+      }
+    }
+    return "";
+  }
+
+  const json& root_;
+};
+
+Status ValidateAgainstSchema(const json& doc) {
+  const CompiledSchema& compiled = PaintSchema();
+  valijson::Validator validator(valijson::Validator::kStrongTypes);
+  valijson::ValidationResults results;
+  valijson::adapters::NlohmannJsonAdapter adapter(doc);
+  if (validator.validate(compiled.schema, adapter, &results)) return Status::Ok();
+
+  std::vector<valijson::ValidationResults::Error> errors;
+  valijson::ValidationResults::Error e;
+  while (results.popError(e)) errors.push_back(e);
+  if (errors.empty()) return Status::Error("(document): does not match the nacre.paint/1 schema");
+  auto tokens = [](const valijson::ValidationResults::Error& err) {
+    std::vector<std::string> t;
+    for (const std::string& c : err.context) {
+      if (c == "<root>") continue;
+      t.push_back(c.size() >= 2 && c.front() == '[' && c.back() == ']' ? c.substr(1, c.size() - 2) : c);
+    }
+    return t;
+  };
+  // Report the first finding in document order, made as specific as possible: among the findings at
+  // or below its location (e.g. inside a oneOf's branches), the deepest.
+  const std::vector<std::string> first = tokens(errors.front());
+  size_t best = 0;
+  size_t best_depth = first.size();
+  for (size_t i = 1; i < errors.size(); ++i) {
+    const std::vector<std::string> t = tokens(errors[i]);
+    if (t.size() > best_depth && std::equal(first.begin(), first.end(), t.begin())) {
+      best = i;
+      best_depth = t.size();
+    }
+  }
+  const SchemaExplainer explainer(compiled.doc);
+  return Status::Error(explainer.Explain(doc, tokens(errors[best]), errors[best].description));
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Semantic checks and conversion to the C++ structs. The schema has already fixed every type and range
+// it can express; what follows checks the rest and resolves spectra.
+
+Status Err(const std::string& path, const std::string& what) { return Status::Error(Where(path) + ": " + what); }
+
+std::string LibraryNames() {
+  std::string s;
+  for (const LibrarySpectrum& e : LibrarySpectra()) s += (s.empty() ? "" : ", ") + e.name;
+  return s;
+}
+
+StatusOr<PiecewiseLinearSpectrum> ReadSpectrum(const json& v, const std::string& path, double max_value) {
+  PiecewiseLinearSpectrum spectrum;
+  if (v.is_number()) {
+    spectrum = PiecewiseLinearSpectrum::Constant(v.get<double>());
+  } else if (v.is_string()) {
+    const LibrarySpectrum* e = FindLibrarySpectrum(v.get<std::string>());
+    if (e == nullptr) {
+      return Err(path, Show(v) + " is not a library spectrum; expected one of: " + LibraryNames());
+    }
+    spectrum = e->spectrum;
+  } else if (v.is_object() && v.contains("nm") && v.contains("values")) {
+    const auto nm = v["nm"].get<std::vector<double>>();
+    const auto values = v["values"].get<std::vector<double>>();
+    if (nm.size() != values.size()) {
+      return Err(Key(path, "values"), std::to_string(values.size()) + " values for " +
+                                          std::to_string(nm.size()) + " wavelengths; expected as many");
+    }
+    for (size_t i = 1; i < nm.size(); ++i) {
+      if (!(nm[i] > nm[i - 1])) {
+        return Err(Index(Key(path, "nm"), i), Num(nm[i]) + " is not greater than the previous " +
+                                                 Num(nm[i - 1]) + "; expected increasing wavelengths");
+      }
+    }
+    auto created = PiecewiseLinearSpectrum::Create(nm, values);
+    if (!created.ok()) return created.status().WithContext(Where(path));
+    spectrum = std::move(created).value();
+  } else {
+    return Err(path, "expected a spectrum");
+  }
+  const double lo = spectrum.MinValue(), hi = spectrum.MaxValue();
+  if (lo < 0 || hi > max_value) {
+    const std::string range = std::isinf(max_value) ? "[0, inf)" : "[0, " + Num(max_value) + "]";
+    return Err(path, "values from " + Num(lo) + " to " + Num(hi) + " are outside " + range);
+  }
+  return spectrum;
+}
+
+constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+
+// A library material, or the error naming the path and the known names.
+StatusOr<const Material*> ReadMaterial(const json& v, const std::string& path, bool conductor_only) {
+  const std::string name = v.get<std::string>();
+  const Material* m = FindMaterial(name);
+  std::string known;
+  for (const std::string& n : MaterialNames()) {
+    const Material* mm = FindMaterial(n);
+    if (conductor_only && (mm == nullptr || mm->kind() != MaterialKind::kConductor)) continue;
+    known += (known.empty() ? "" : ", ") + n;
+  }
+  if (m == nullptr) return Err(path, Show(v) + " is not a known material; expected one of: " + known);
+  if (conductor_only && m->kind() != MaterialKind::kConductor) {
+    return Err(path, Show(v) + " is not a conductor; expected one of: " + known);
+  }
+  return m;
+}
+
+StatusOr<Binder> ReadBinder(const json& v, const std::string& path) {
+  Binder b;
+  const bool has_n = v.contains("n"), has_cauchy = v.contains("cauchy");
+  if (has_n == has_cauchy) {
+    return Err(path, has_n ? "give either \"n\" or \"cauchy\", not both"
+                           : "missing the index; expected \"n\" (a number) or \"cauchy\" ({\"a\", \"b_um2\", \"c_um4\"})");
+  }
+  if (has_n) {
+    b.cauchy_a = v["n"].get<double>();
+  } else {
+    const json& c = v["cauchy"];
+    b.cauchy_a = c["a"].get<double>();
+    b.cauchy_b_um2 = c.value("b_um2", 0.0);
+    b.cauchy_c_um4 = c.value("c_um4", 0.0);
+    // The index must stay physical over every wavelength the tools compute on (the CIE tables' range).
+    for (double nm = 360; nm <= 830; nm += 10) {
+      const double n = b.n(nm);
+      if (!(n >= 1 && n <= 4)) {
+        return Err(Key(path, "cauchy"), "n(" + Num(nm) + " nm) = " + Short(n) + " is outside [1, 4]");
+      }
+    }
+  }
+  if (v.contains("density_kg_m3")) b.density_kg_m3 = v["density_kg_m3"].get<double>();
+  return b;
+}
+
+StatusOr<Pigment> ReadPigment(const json& v, const std::string& path) {
+  Pigment p;
+  p.name = v["name"].get<std::string>();
+  p.pvc = v["pvc"].get<double>();
+  p.g = v.value("g", 0.0);
+  const bool has_km = v.contains("km");
+  const bool has_rt = v.contains("absorption_per_um") || v.contains("scattering_per_um");
+  if (has_km && has_rt) {
+    return Err(Key(path, "km"), "give either km or absorption_per_um/scattering_per_um, not both");
+  }
+  if (!has_km && !has_rt) {
+    return Err(path, "missing the optics; expected absorption_per_um and/or scattering_per_um, or km");
+  }
+  if (has_km) {
+    // Kubelka-Munk to transport coefficients (docs/composition.md): K = 2 sigma_a,
+    // S = (3/4) sigma_s (1 - g) - (1/4) sigma_a, i.e. sigma_a = K/2, sigma_s = (4/3)(S + K/8)/(1 - g).
+    const std::string km_path = Key(path, "km");
+    auto K = ReadSpectrum(v["km"]["K_per_um"], Key(km_path, "K_per_um"), kUnbounded);
+    if (!K.ok()) return K.status();
+    auto S = ReadSpectrum(v["km"]["S_per_um"], Key(km_path, "S_per_um"), kUnbounded);
+    if (!S.ok()) return S.status();
+    std::vector<double> nm = K->nm();
+    nm.insert(nm.end(), S->nm().begin(), S->nm().end());
+    std::sort(nm.begin(), nm.end());
+    nm.erase(std::unique(nm.begin(), nm.end()), nm.end());
+    std::vector<double> sa(nm.size()), ss(nm.size());
+    for (size_t i = 0; i < nm.size(); ++i) {
+      const double k = (*K)(nm[i]), s = (*S)(nm[i]);
+      sa[i] = k / 2;
+      ss[i] = (4.0 / 3.0) * (s + k / 8) / (1 - p.g);
+    }
+    p.absorption_per_um = PiecewiseLinearSpectrum::Create(nm, sa).value();
+    p.scattering_per_um = PiecewiseLinearSpectrum::Create(nm, ss).value();
+  } else {
+    p.absorption_per_um = PiecewiseLinearSpectrum::Constant(0);
+    p.scattering_per_um = PiecewiseLinearSpectrum::Constant(0);
+    if (v.contains("absorption_per_um")) {
+      auto a = ReadSpectrum(v["absorption_per_um"], Key(path, "absorption_per_um"), kUnbounded);
+      if (!a.ok()) return a.status();
+      p.absorption_per_um = std::move(a).value();
+    }
+    if (v.contains("scattering_per_um")) {
+      auto s = ReadSpectrum(v["scattering_per_um"], Key(path, "scattering_per_um"), kUnbounded);
+      if (!s.ok()) return s.status();
+      p.scattering_per_um = std::move(s).value();
+    }
+  }
+  p.density_is_default = !v.contains("density_kg_m3");
+  p.density_kg_m3 = v.value("density_kg_m3", kDefaultPigmentDensityKgM3);
+  return p;
+}
+
+StatusOr<Flake> ReadFlake(const json& v, const std::string& path, const Layer& layer) {
+  Flake f;
+  f.name = v["name"].get<std::string>();
+  f.kind = v["kind"].get<std::string>() == "mirror" ? FlakeKind::kMirror : FlakeKind::kInterference;
+  f.pvc = v["pvc"].get<double>();
+  f.thickness_um = v["thickness_um"].get<double>();
+  f.diameter_um = v["diameter_um"].get<double>();
+  f.diameter_sigma_um = v.value("diameter_sigma_um", 0.0);
+  f.orientation_sigma_deg = v["orientation_sigma_deg"].get<double>();
+  if (!(f.thickness_um < f.diameter_um)) {
+    return Err(Key(path, "thickness_um"), Num(f.thickness_um) + " is not less than diameter_um " +
+                                              Num(f.diameter_um) + "; expected a platelet");
+  }
+  if (!(f.thickness_um < layer.thickness_um)) {
+    return Err(Key(path, "thickness_um"), Num(f.thickness_um) + " is not less than the layer's thickness_um " +
+                                              Num(layer.thickness_um));
+  }
+  const char* kind = ToString(f.kind);
+  if (f.kind == FlakeKind::kMirror) {
+    if (v.contains("stack")) {
+      return Err(Key(path, "stack"), "only interference flakes have a stack; this flake is a mirror");
+    }
+    const bool has_material = v.contains("material"), has_r = v.contains("reflectance");
+    if (has_material == has_r) {
+      return Err(path, has_material ? "give either material or reflectance, not both"
+                                    : "missing the optics; expected material (a conductor) or reflectance");
+    }
+    if (has_material) {
+      auto m = ReadMaterial(v["material"], Key(path, "material"), /*conductor_only=*/true);
+      if (!m.ok()) return m.status();
+      f.material = (*m)->name();
+      f.density_kg_m3 = (*m)->density_kg_m3();
+    } else {
+      auto r = ReadSpectrum(v["reflectance"], Key(path, "reflectance"), 1.0);
+      if (!r.ok()) return r.status();
+      f.reflectance = std::move(r).value();
+      f.density_kg_m3 = kDefaultMirrorFlakeDensityKgM3;
+      f.density_is_default = !v.contains("density_kg_m3");
+    }
+  } else {
+    for (const char* k : {"material", "reflectance"}) {
+      if (v.contains(k)) {
+        return Err(Key(path, k), std::string("not used by an ") + kind +
+                                     " flake; give its films in \"stack\"");
+      }
+    }
+    if (!v.contains("stack")) return Err(Key(path, "stack"), "missing; expected the films of the flake");
+    const json& stack = v["stack"];
+    double mass_per_area = 0;  // kg/m³ · nm
+    for (size_t i = 0; i < stack.size(); ++i) {
+      const std::string fp = Index(Key(path, "stack"), i);
+      auto m = ReadMaterial(stack[i]["material"], Key(fp, "material"), /*conductor_only=*/false);
+      if (!m.ok()) return m.status();
+      Film film{(*m)->name(), stack[i]["thickness_nm"].get<double>()};
+      mass_per_area += (*m)->density_kg_m3() * film.thickness_nm;
+      f.stack.push_back(std::move(film));
+    }
+    const double stack_nm = f.StackThicknessNm();
+    const double flake_nm = f.thickness_um * 1000;
+    if (stack_nm > flake_nm * (1 + 1e-6)) {
+      return Err(Key(path, "thickness_um"), Num(f.thickness_um) + " is less than its stack's total " +
+                                                Short(stack_nm / 1000) + " um; expected at least the films' sum");
+    }
+    mass_per_area += layer.binder.density_kg_m3 * (flake_nm - stack_nm);
+    f.density_kg_m3 = mass_per_area / flake_nm;
+  }
+  if (v.contains("density_kg_m3")) {
+    f.density_kg_m3 = v["density_kg_m3"].get<double>();
+    f.density_is_default = false;
+  }
+  return f;
+}
+
+StatusOr<Layer> ReadLayer(const json& v, const std::string& path) {
+  Layer layer;
+  layer.name = v["name"].get<std::string>();
+  layer.thickness_um = v["thickness_um"].get<double>();
+  auto binder = ReadBinder(v["binder"], Key(path, "binder"));
+  if (!binder.ok()) return binder.status();
+  layer.binder = *binder;
+  if (v.contains("pigments")) {
+    for (size_t i = 0; i < v["pigments"].size(); ++i) {
+      auto p = ReadPigment(v["pigments"][i], Index(Key(path, "pigments"), i));
+      if (!p.ok()) return p.status();
+      layer.pigments.push_back(std::move(p).value());
+    }
+  }
+  if (v.contains("flakes")) {
+    for (size_t i = 0; i < v["flakes"].size(); ++i) {
+      auto f = ReadFlake(v["flakes"][i], Index(Key(path, "flakes"), i), layer);
+      if (!f.ok()) return f.status();
+      layer.flakes.push_back(std::move(f).value());
+    }
+  }
+  if (v.contains("depth_profile")) {
+    layer.depth_profile.pvc_scale_top = v["depth_profile"].value("pvc_scale_top", 1.0);
+    layer.depth_profile.pvc_scale_bottom = v["depth_profile"].value("pvc_scale_bottom", 1.0);
+  }
+  const double total = layer.TotalPvc();
+  const double top = total * layer.depth_profile.pvc_scale_top;
+  const double bottom = total * layer.depth_profile.pvc_scale_bottom;
+  if (!(top < 1) || !(bottom < 1)) {
+    const bool at_top = !(top < 1);
+    std::string what = "total pvc of pigments and flakes " + Short(at_top ? top : bottom);
+    if (!layer.depth_profile.IsUniform() || layer.depth_profile.pvc_scale_top != 1) {
+      what += " at the layer's " + std::string(at_top ? "top" : "bottom") + " (" + Short(total) +
+              " scaled by the depth profile's " + Num(at_top ? layer.depth_profile.pvc_scale_top
+                                                            : layer.depth_profile.pvc_scale_bottom) + ")";
+    }
+    return Err(path, what + " is outside [0, 1)");
+  }
+  return layer;
+}
+
+StatusOr<Substrate> ReadSubstrate(const json& v, const std::string& path) {
+  Substrate s;
+  const std::string kind = v["kind"].get<std::string>();
+  const char* needs = nullptr;
+  if (kind == "lambertian") {
+    s.kind = SubstrateKind::kLambertian;
+    needs = "albedo";
+  } else if (kind == "black") {
+    s.kind = SubstrateKind::kBlack;
+  } else if (kind == "conductor") {
+    s.kind = SubstrateKind::kConductor;
+    needs = "material";
+  } else {
+    s.kind = SubstrateKind::kTransparent;
+    needs = "n";
+  }
+  for (const char* k : {"albedo", "material", "n"}) {
+    const bool needed = needs != nullptr && std::string(k) == needs;
+    if (needed && !v.contains(k)) {
+      return Err(Key(path, k), "missing; a \"" + kind + "\" substrate needs " +
+                                   (s.kind == SubstrateKind::kLambertian ? "an albedo spectrum in [0, 1]"
+                                    : s.kind == SubstrateKind::kConductor ? "a conductor material"
+                                                                          : "the index n >= 1 of the medium below"));
+    }
+    if (!needed && v.contains(k)) return Err(Key(path, k), "not used by a \"" + kind + "\" substrate");
+  }
+  if (s.kind == SubstrateKind::kLambertian) {
+    auto a = ReadSpectrum(v["albedo"], Key(path, "albedo"), 1.0);
+    if (!a.ok()) return a.status();
+    s.albedo = std::move(a).value();
+  } else if (s.kind == SubstrateKind::kConductor) {
+    auto m = ReadMaterial(v["material"], Key(path, "material"), /*conductor_only=*/true);
+    if (!m.ok()) return m.status();
+    s.material = (*m)->name();
+  } else if (s.kind == SubstrateKind::kTransparent) {
+    s.n = v["n"].get<double>();
+  }
+  return s;
+}
+
+StatusOr<Paint> ReadPaint(const json& doc) {
+  Paint paint;
+  paint.name = doc["name"].get<std::string>();
+  const json& layers = doc["layers"];
+  for (size_t i = 0; i < layers.size(); ++i) {
+    auto layer = ReadLayer(layers[i], Index("layers", i));
+    if (!layer.ok()) return layer.status();
+    paint.layers.push_back(std::move(layer).value());
+  }
+  auto substrate = ReadSubstrate(doc["substrate"], "substrate");
+  if (!substrate.ok()) return substrate.status();
+  paint.substrate = std::move(substrate).value();
+  return paint;
+}
+
+}  // namespace
+
+StatusOr<Paint> ParsePaint(std::string_view json_text) {
+  auto doc = ParseJson(json_text);
+  if (!doc.ok()) return doc.status();
+  try {
+    NACRE_RETURN_IF_ERROR(ValidateAgainstSchema(*doc));
+    return ReadPaint(*doc);
+  } catch (const std::exception& e) {
+    // The schema has fixed every type the reader relies on, so this is a bug, reported as such.
+    return Status::Error(std::string("internal error while reading the paint: ") + e.what());
+  }
+}
+
+StatusOr<Paint> LoadPaint(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::Error(path + ": cannot open the file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) return Status::Error(path + ": cannot read the file");
+  auto paint = ParsePaint(text.str());
+  if (!paint.ok()) return paint.status().WithContext(path);
+  return paint;
+}
+
+}  // namespace nacre
