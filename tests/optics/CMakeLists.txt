@@ -2,3 +2,10 @@
 nacre_add_test(optics_fresnel_test SOURCES fresnel_test.cpp LIBS nacre_optics LABELS optics)
 nacre_add_test(optics_thin_film_test SOURCES thin_film_test.cpp LIBS nacre_optics LABELS optics)
 nacre_add_test(optics_materials_test SOURCES materials_test.cpp LIBS nacre_optics LABELS optics)
+
+# The command, run as a user runs it.
+if(TARGET nacre)
+  nacre_add_test(optics_thin_film_cli_test SOURCES thin_film_cli_test.cpp LIBS nacre_optics LABELS optics cli)
+  target_compile_definitions(optics_thin_film_cli_test PRIVATE NACRE_TOOL="$<TARGET_FILE:nacre>")
+  add_dependencies(optics_thin_film_cli_test nacre)
+endif()
