@@ -1,6 +1,6 @@
 # model/paint: the paint composition (nacre.paint/1 documents) and the optics of one flake. See README.md.
 nacre_add_library(nacre_paint
-  SOURCES paint.cpp spectrum_library.cpp
+  SOURCES paint.cpp spectrum_library.cpp flake_optics.cpp
   PUBLIC_LIBS nacre_core nacre_spectra nacre_optics
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
 target_include_directories(nacre_paint SYSTEM PRIVATE /usr/include/valijson/..)
