@@ -142,6 +142,7 @@ size_t Firmware::Execute(const FrameView& f) {
   T req;                                                               \
   if (const ErrorCode pe = proto::DecodePayload(f.payload, &req, &bad); \
       pe != ErrorCode::kOk) {                                          \
+    ++rx_errors_;                                                      \
     return Error(f, pe, bad);                                          \
   }
   switch (type) {
@@ -418,7 +419,7 @@ proto::StatusResponse Firmware::Status() const {
   }
   s.watchdog_timeout_ms = watchdog_timeout_ms_;
   s.rx_frames = rx_frames_;
-  s.rx_errors = rx_errors_ + decoders_[0].stats().errors + decoders_[1].stats().errors;
+  s.rx_errors = rx_errors_;
   s.duplicates = duplicates_;
   return s;
 }
@@ -454,12 +455,12 @@ void Firmware::Step(uint64_t now_us) {
   StepMeasurement();
 }
 
-void Firmware::RaiseFault(uint32_t bits, ErrorCode code, uint8_t axis) {
+void Firmware::RaiseFault(uint32_t bits, ErrorCode code, uint8_t axis, bool always_report) {
   const uint32_t raised = bits & ~faults_;
-  if (raised == 0) return;
-  faults_ |= raised;
+  if (raised == 0 && !always_report) return;
+  faults_ |= bits;
   proto::FaultEvent ev;
-  ev.raised = raised;
+  ev.raised = always_report ? bits : raised;
   ev.active = faults_;
   ev.code = code;
   ev.axis = axis;
@@ -525,7 +526,7 @@ void Firmware::StepWatchdog() {
   shutter_open_ = false;
   hal_.SetShutter(false);
   if (measuring_) FinishMeasurement(ErrorCode::kWatchdog);
-  RaiseFault(proto::fault::kWatchdog, ErrorCode::kWatchdog, proto::kNoAxis);
+  RaiseFault(proto::fault::kWatchdog, ErrorCode::kWatchdog, proto::kNoAxis, /*always_report=*/true);
   if (phase_ == Phase::kLegs) {
     trajectory_.Stop(now_us_);
     phase_ = Phase::kStopping;

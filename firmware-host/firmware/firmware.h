@@ -85,7 +85,9 @@ class Firmware {
   void FinishMeasurement(proto::ErrorCode result);
   void StepLamp();
   void MonitorFaults();
-  void RaiseFault(uint32_t bits, proto::ErrorCode code, uint8_t axis);
+  // Latches `bits` and reports the newly latched ones in a Fault event (`always_report`: also when already
+  // latched, as for each firing of the watchdog).
+  void RaiseFault(uint32_t bits, proto::ErrorCode code, uint8_t axis, bool always_report = false);
   void StepWatchdog();
   proto::LampState lamp_state() const;
 
