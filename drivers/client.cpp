@@ -1,0 +1,242 @@
+#include "drivers/client.h"
+
+#include <algorithm>
+#include <chrono>
+#include <thread>
+
+namespace nacre::drivers {
+namespace {
+
+int64_t NowUs() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+std::string DescribeError(proto::MessageType request, const proto::ErrorResponse& e) {
+  std::string s = std::string(proto::ToString(request)) + " refused by the rig: " +
+                  std::string(proto::ToString(e.code));
+  switch (e.code) {
+    case proto::ErrorCode::kOutOfLimits:
+      if (e.detail < static_cast<uint32_t>(proto::kAxisCount)) {
+        s += " (axis " + std::to_string(e.detail) + ": " +
+             std::string(proto::ToString(static_cast<proto::Axis>(e.detail))) + ")";
+      }
+      break;
+    case proto::ErrorCode::kForbiddenZone:
+      s += " (the path enters the source/detector collision zone at " + std::to_string(e.detail / 10000.0) +
+           " % of its length)";
+      break;
+    case proto::ErrorCode::kFaultActive:
+      s += " (active faults 0x" + [&] {
+        char buf[16];
+        std::snprintf(buf, sizeof(buf), "%04x", e.detail);
+        return std::string(buf);
+      }() + ")";
+      break;
+    case proto::ErrorCode::kPayloadValue:
+      s += " (field " + std::to_string(e.detail) + ")";
+      break;
+    default:
+      if (e.detail != 0) s += " (detail " + std::to_string(e.detail) + ")";
+  }
+  return s;
+}
+
+ProtocolClient::ProtocolClient(Transport& transport, ClientOptions options)
+    : transport_(transport), options_(options) {}
+
+Status ProtocolClient::Connect() {
+  if (!transport_.is_connected()) NACRE_RETURN_IF_ERROR(transport_.Open());
+  decoder_.Reset();
+  const uint8_t flush = proto::kDelimiter;
+  ++stats_.bytes_out;
+  return transport_.Write(std::span<const uint8_t>(&flush, 1), options_.response_timeout_ms);
+}
+
+Status ProtocolClient::Reconnect() {
+  Status last = Status::Error("not attempted");
+  for (int i = 0; i < options_.reconnect_attempts; ++i) {
+    transport_.Close();
+    last = Connect();
+    if (last.ok()) {
+      ++stats_.reconnects;
+      return last;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(options_.reconnect_delay_ms));
+  }
+  return Status::Error(transport_.name() + ": link lost and " + std::to_string(options_.reconnect_attempts) +
+                       " reconnect attempts failed (" + last.message() + ")");
+}
+
+StatusOr<bool> ProtocolClient::Pump(int timeout_ms, std::optional<uint16_t> want_seq, uint8_t want_type,
+                                    std::vector<uint8_t>* body, bool stop_on_event) {
+  std::array<uint8_t, 2048> buf;
+  int64_t remaining_us = static_cast<int64_t>(std::max(0, timeout_ms)) * 1000;
+  bool answered = false;
+  while (true) {
+    const int64_t t0 = NowUs();
+    StatusOr<size_t> n = transport_.Read(buf, static_cast<int>((remaining_us + 999) / 1000));
+    if (!n.ok()) return n.status();
+    // A Read that returned nothing waited its whole timeout (in the transport's time, which for the
+    // in-process simulator is simulated time); otherwise charge the wall-clock time it took.
+    if (*n == 0) return answered;
+    remaining_us -= std::max<int64_t>(NowUs() - t0, 0);
+    stats_.bytes_in += *n;
+    proto::FrameDecoder::Result result;
+    size_t events_before = events_.size();
+    for (size_t i = 0; i < *n; ++i) {
+      if (!decoder_.Push(buf[i], &result)) continue;
+      if (result.error != proto::ErrorCode::kOk) {
+        ++stats_.bad_frames;
+        continue;
+      }
+      const proto::FrameHeader& h = result.frame.header;
+      if (h.flags & proto::kFlagEvent) {
+        if (!proto::IsKnownMessageType(h.type)) {
+          ++stats_.unexpected;
+          continue;
+        }
+        if (last_event_seq_ && static_cast<uint16_t>(*last_event_seq_ + 1) != h.seq) {
+          stats_.lost_events += static_cast<uint16_t>(h.seq - *last_event_seq_ - 1);
+        }
+        last_event_seq_ = h.seq;
+        ++stats_.events;
+        events_.push_back(Event{static_cast<proto::MessageType>(h.type), h.seq,
+                                std::vector<uint8_t>(result.frame.payload.begin(), result.frame.payload.end())});
+        continue;
+      }
+      if (h.flags & proto::kFlagResponse) {
+        const bool is_error = h.type == static_cast<uint8_t>(proto::MessageType::kError);
+        if (want_seq && h.seq == *want_seq && !answered && (h.type == want_type || is_error)) {
+          body->assign(result.frame.payload.begin(), result.frame.payload.end());
+          error_response_ = is_error;
+          answered = true;
+        } else {
+          ++stats_.stale_responses;  // e.g. the late answer to an attempt we already retried
+        }
+        continue;
+      }
+      ++stats_.unexpected;
+    }
+    if (answered) return true;
+    if (stop_on_event && events_.size() > events_before) return false;
+    if (remaining_us <= 0) return false;
+  }
+}
+
+Status ProtocolClient::Transact(proto::MessageType type, std::span<const uint8_t> payload,
+                                std::vector<uint8_t>* body) {
+  std::array<uint8_t, proto::kMaxEncodedFrame> frame;
+  const uint16_t seq = next_seq_++;
+  const size_t n = proto::EncodeFrame(proto::FrameHeader{static_cast<uint8_t>(type), 0, seq}, payload, frame);
+  if (n == 0) return Status::Error(std::string(proto::ToString(type)) + ": request too large to frame");
+  ++stats_.requests;
+  int reconnects = 0;
+  for (int attempt = 0; attempt < options_.attempts; ++attempt) {
+    if (attempt > 0) ++stats_.retries;
+    if (!transport_.is_connected()) {
+      if (++reconnects > options_.reconnect_attempts) break;
+      NACRE_RETURN_IF_ERROR(Reconnect());
+    }
+    // The same bytes every attempt: same seq and CRC, so the device recognises a retry.
+    Status w = transport_.Write(std::span<const uint8_t>(frame.data(), n), options_.response_timeout_ms);
+    if (!w.ok()) {
+      if (!transport_.is_connected()) continue;  // reconnect and resend
+      return w;
+    }
+    stats_.bytes_out += n;
+    StatusOr<bool> got = Pump(options_.response_timeout_ms, seq, static_cast<uint8_t>(type), body, false);
+    if (!got.ok()) {
+      if (!transport_.is_connected()) continue;
+      return got.status();
+    }
+    if (*got) {
+      if (error_response_) {
+        proto::ErrorResponse e;
+        if (proto::DecodePayload(std::span<const uint8_t>(*body), &e) != proto::ErrorCode::kOk) {
+          return Status::Error(std::string(proto::ToString(type)) + ": malformed Error response");
+        }
+        last_error_ = {e.code, e.detail};
+        return Status::Error(DescribeError(type, e));
+      }
+      last_error_ = {};
+      return Status::Ok();
+    }
+    ++stats_.timeouts;
+  }
+  return Status::Error(std::string(proto::ToString(type)) + " (seq " + std::to_string(seq) + "): no valid response from " +
+                       transport_.name() + " after " + std::to_string(options_.attempts) + " attempts of " +
+                       std::to_string(options_.response_timeout_ms) + " ms");
+}
+
+StatusOr<std::optional<Event>> ProtocolClient::WaitEvent(int timeout_ms) {
+  if (events_.empty()) {
+    if (!transport_.is_connected()) NACRE_RETURN_IF_ERROR(Reconnect());
+    std::vector<uint8_t> unused;
+    StatusOr<bool> r = Pump(timeout_ms, std::nullopt, 0, &unused, true);
+    if (!r.ok()) {
+      if (transport_.is_connected()) return r.status();
+      NACRE_RETURN_IF_ERROR(Reconnect());
+    }
+  }
+  if (events_.empty()) return std::optional<Event>();
+  Event e = std::move(events_.front());
+  events_.pop_front();
+  return std::optional<Event>(std::move(e));
+}
+
+Status ProtocolClient::Poll() {
+  std::vector<uint8_t> unused;
+  StatusOr<bool> r = Pump(0, std::nullopt, 0, &unused, false);
+  return r.ok() ? Status::Ok() : r.status();
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// SpectrumAssembler
+
+Status SpectrumAssembler::Add(const proto::SpectrumChunkEvent& chunk, bool* used) {
+  *used = false;
+  if (chunk.measurement_id != id_) return Status::Ok();
+  if (chunk.total_pixels == 0) return Status::Error("spectrum chunk with total_pixels = 0");
+  if (total_ == 0) {
+    total_ = chunk.total_pixels;
+    counts_.assign(total_, 0);
+    have_.assign(total_, false);
+  } else if (chunk.total_pixels != total_) {
+    return Status::Error("spectrum chunk says " + std::to_string(chunk.total_pixels) + " pixels, earlier ones " +
+                         std::to_string(total_));
+  }
+  if (static_cast<size_t>(chunk.first_pixel) + chunk.count > total_) {
+    return Status::Error("spectrum chunk pixels " + std::to_string(chunk.first_pixel) + "+" +
+                         std::to_string(chunk.count) + " run past the " + std::to_string(total_) + " pixels");
+  }
+  for (size_t i = 0; i < chunk.count; ++i) {
+    const size_t p = chunk.first_pixel + i;
+    if (have_[p]) {
+      if (counts_[p] != chunk.counts[i]) {
+        return Status::Error("spectrum chunk contradicts an earlier one at pixel " + std::to_string(p));
+      }
+      continue;
+    }
+    have_[p] = true;
+    counts_[p] = chunk.counts[i];
+    ++received_;
+  }
+  *used = true;
+  return Status::Ok();
+}
+
+std::string SpectrumAssembler::MissingDescription() const {
+  if (total_ == 0) return "no chunk received";
+  size_t a = 0;
+  while (a < total_ && have_[a]) ++a;
+  if (a == total_) return "complete";
+  size_t b = a;
+  while (b + 1 < total_ && !have_[b + 1]) ++b;
+  return "pixels " + std::to_string(a) + "-" + std::to_string(b) + " missing (" +
+         std::to_string(total_ - received_) + " of " + std::to_string(total_) + " in all)";
+}
+
+}  // namespace nacre::drivers

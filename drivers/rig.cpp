@@ -1,0 +1,405 @@
+#include "drivers/rig.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "firmware-host/protocol/units.h"
+
+namespace nacre::drivers {
+namespace {
+
+std::string Trimmed(const char* data, size_t n) {
+  std::string s(data, n);
+  const size_t end = s.find('\0');
+  return end == std::string::npos ? s : s.substr(0, end);
+}
+
+std::string Hex(uint32_t v) {
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "0x%04x", v);
+  return buf;
+}
+
+// How long a dark spectrum stays valid (device uptime): the dark current follows the temperature.
+constexpr double kDarkValidityS = 120;
+
+}  // namespace
+
+std::string DescribeFaults(uint32_t faults) {
+  if (faults == 0) return "none";
+  std::string s;
+  auto add = [&](const std::string& name) { s += (s.empty() ? "" : ", ") + name; };
+  for (int a = 0; a < proto::kAxisCount; ++a) {
+    if (faults & proto::fault::StallAxis(a)) add("stall(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
+    if (faults & proto::fault::LimitAxis(a)) add("limit_switch(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
+  }
+  if (faults & proto::fault::kLampFailure) add("lamp_failure");
+  if (faults & proto::fault::kOverTemperature) add("over_temperature");
+  if (faults & proto::fault::kWatchdog) add("watchdog");
+  if (faults & proto::fault::kHomingFailed) add("homing_failed");
+  if (faults & proto::fault::kSpectrometer) add("spectrometer");
+  if (faults & proto::fault::kParkBlocked) add("park_blocked");
+  if (faults & proto::fault::kFollowingError) add("following_error");
+  if (faults & ~proto::fault::kAll) add("unknown bits " + Hex(faults & ~proto::fault::kAll));
+  return s;
+}
+
+Rig::Rig(Transport& transport, RigOptions options) : client_(transport, options.client), options_(options) {}
+
+Status Rig::Connect() {
+  NACRE_RETURN_IF_ERROR(client_.Connect());
+  proto::IdentifyResponse id;
+  NACRE_RETURN_IF_ERROR(client_.Call(proto::IdentifyRequest{}, &id));
+  if (id.protocol_version != proto::kProtocolVersion) {
+    return Status::Error("rig speaks protocol version " + std::to_string(id.protocol_version) + ", this host " +
+                         std::to_string(proto::kProtocolVersion));
+  }
+  info_.serial = Trimmed(id.serial.data(), id.serial.size());
+  info_.model = Trimmed(id.model.data(), id.model.size());
+  info_.fw_major = id.fw_major;
+  info_.fw_minor = id.fw_minor;
+  info_.fw_patch = id.fw_patch;
+  info_.hw_revision = id.hw_revision;
+  info_.protocol_version = id.protocol_version;
+  info_.capabilities = id.capabilities;
+  NACRE_RETURN_IF_ERROR(client_.Call(proto::GetConfigRequest{}, &info_.config));
+  info_.wavelengths_nm.assign(id.pixel_count, 0);
+  for (uint16_t first = 0; first < id.pixel_count;) {
+    proto::GetWavelengthsRequest req;
+    req.first_pixel = first;
+    req.count = static_cast<uint16_t>(std::min<size_t>(proto::kMaxWavelengthsPerFrame, id.pixel_count - first));
+    proto::WavelengthsResponse resp;
+    NACRE_RETURN_IF_ERROR(client_.Call(req, &resp));
+    if (resp.first_pixel != req.first_pixel || resp.count != req.count) {
+      return Status::Error("GetWavelengths: asked pixels " + std::to_string(req.first_pixel) + "+" +
+                           std::to_string(req.count) + ", got " + std::to_string(resp.first_pixel) + "+" +
+                           std::to_string(resp.count));
+    }
+    for (size_t i = 0; i < resp.count; ++i) info_.wavelengths_nm[first + i] = proto::NmFromPm(resp.wavelength_pm[i]);
+    first = static_cast<uint16_t>(first + resp.count);
+  }
+  if (options_.watchdog_ms > 0) {
+    proto::AckResponse ack;
+    NACRE_RETURN_IF_ERROR(client_.Call(proto::SetWatchdogRequest{options_.watchdog_ms}, &ack));
+  }
+  return Status::Ok();
+}
+
+void Rig::Dispatch(const Event& e) {
+  if (e.type == proto::MessageType::kFault) {
+    proto::FaultEvent f;
+    if (proto::DecodePayload(std::span<const uint8_t>(e.payload), &f) == proto::ErrorCode::kOk) {
+      fault_events_.push_back(f);
+    }
+  }
+}
+
+std::vector<proto::FaultEvent> Rig::TakeFaultEvents() {
+  std::vector<proto::FaultEvent> out;
+  out.swap(fault_events_);
+  return out;
+}
+
+StatusOr<proto::StatusResponse> Rig::GetStatus() {
+  proto::StatusResponse s;
+  NACRE_RETURN_IF_ERROR(client_.Call(proto::GetStatusRequest{}, &s));
+  return s;
+}
+
+StatusOr<uint32_t> Rig::ClearFaults(uint32_t mask) {
+  proto::ClearFaultsResponse r;
+  NACRE_RETURN_IF_ERROR(client_.Call(proto::ClearFaultsRequest{mask}, &r));
+  return r.remaining;
+}
+
+Status Rig::WaitMotion(uint32_t motion_id, double budget_s, const proto::Pose* target, const char* what) {
+  double waited_s = 0;
+  int polls = 0;
+  while (waited_s <= budget_s) {
+    StatusOr<std::optional<Event>> e = client_.WaitEvent(options_.poll_ms);
+    if (!e.ok()) return e.status();
+    if (!e->has_value()) {
+      waited_s += options_.poll_ms * 1e-3;
+      // Heartbeat and fallback: if the MotionDone event was lost, the status shows the axes at rest.
+      if (++polls % 5 == 0) {
+        StatusOr<proto::StatusResponse> s = GetStatus();
+        if (!s.ok()) return s.status();
+        if (s->faults & proto::fault::kMotionBlocking) {
+          return Status::Error(std::string(what) + " failed: fault " + DescribeFaults(s->faults));
+        }
+        if (s->motion_state == proto::MotionState::kIdle && s->moving_mask == 0 && client_.stats().lost_events > 0 &&
+            (target == nullptr ? s->homed_mask == proto::kAllAxesMask : s->position == *target)) {
+          return Status::Ok();  // done; its event was lost on the link
+        }
+      }
+      continue;
+    }
+    const Event& ev = **e;
+    Dispatch(ev);
+    if (ev.type != proto::MessageType::kMotionDone) continue;
+    proto::MotionDoneEvent done;
+    if (proto::DecodePayload(std::span<const uint8_t>(ev.payload), &done) != proto::ErrorCode::kOk) continue;
+    if (done.motion_id != motion_id) continue;
+    if (done.result != proto::ErrorCode::kOk) {
+      std::string msg = std::string(what) + " ended with " + std::string(proto::ToString(done.result));
+      StatusOr<proto::StatusResponse> s = GetStatus();
+      if (s.ok() && s->faults) msg += " (faults: " + DescribeFaults(s->faults) + ")";
+      return Status::Error(msg);
+    }
+    return Status::Ok();
+  }
+  return Status::Error(std::string(what) + ": no MotionDone within " + std::to_string(budget_s) + " s");
+}
+
+Status Rig::Home() {
+  proto::MotionAccepted acc;
+  NACRE_RETURN_IF_ERROR(client_.Call(proto::HomeRequest{proto::kAllAxesMask}, &acc));
+  return WaitMotion(acc.motion_id, options_.home_timeout_s, nullptr, "Home");
+}
+
+Status Rig::MoveTo(const Geometry& g) {
+  proto::MoveToRequest req;
+  req.target = proto::Pose::FromDeg(g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg);
+  proto::MotionAccepted acc;
+  NACRE_RETURN_IF_ERROR(client_.Call(req, &acc));
+  NACRE_RETURN_IF_ERROR(WaitMotion(acc.motion_id, proto::SecondsFromUs(acc.expected_duration_us) + options_.motion_margin_s,
+                                   &req.target, "MoveTo"));
+  commanded_ = g;
+  return Status::Ok();
+}
+
+Status Rig::SetShutter(bool open) {
+  proto::AckResponse ack;
+  return client_.Call(proto::SetShutterRequest{open}, &ack);
+}
+
+Status Rig::SetLamp(bool on, bool wait_until_ready) {
+  proto::AckResponse ack;
+  NACRE_RETURN_IF_ERROR(client_.Call(proto::SetLampRequest{on}, &ack));
+  if (!on || !wait_until_ready) return Status::Ok();
+  double waited_s = 0;
+  while (waited_s <= options_.lamp_timeout_s) {
+    StatusOr<proto::StatusResponse> s = GetStatus();
+    if (!s.ok()) return s.status();
+    if (s->lamp_state == proto::LampState::kReady) return Status::Ok();
+    if (s->lamp_state == proto::LampState::kFailed || (s->faults & proto::fault::kLampFailure)) {
+      return Status::Error("lamp failed (faults: " + DescribeFaults(s->faults) + ")");
+    }
+    if (s->lamp_state == proto::LampState::kOff) {
+      return Status::Error("lamp is off after SetLamp(on) (faults: " + DescribeFaults(s->faults) + ")");
+    }
+    StatusOr<std::optional<Event>> e = client_.WaitEvent(options_.poll_ms * 10);
+    if (!e.ok()) return e.status();
+    if (e->has_value()) {
+      Dispatch(**e);
+    } else {
+      waited_s += options_.poll_ms * 10e-3;
+    }
+  }
+  return Status::Error("lamp not ready after " + std::to_string(options_.lamp_timeout_s) + " s");
+}
+
+StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool dark) {
+  proto::MeasureRequest req;
+  req.integration_us = proto::UsFromSeconds(integration_ms * 1e-3);
+  req.averages = static_cast<uint16_t>(averages);
+  req.dark = dark;
+  proto::MeasureAccepted acc;
+  NACRE_RETURN_IF_ERROR(client_.Call(req, &acc));
+  SpectrumAssembler assembler(acc.measurement_id);
+  const double budget_s = proto::SecondsFromUs(acc.expected_duration_us) * 1.5 + 2.0;
+  double waited_s = 0;
+  int polls = 0;
+  while (waited_s <= budget_s) {
+    StatusOr<std::optional<Event>> e = client_.WaitEvent(options_.poll_ms);
+    if (!e.ok()) return e.status();
+    if (!e->has_value()) {
+      waited_s += options_.poll_ms * 1e-3;
+      if (++polls % 5 == 0) {
+        StatusOr<proto::StatusResponse> s = GetStatus();  // heartbeat
+        if (!s.ok()) return s.status();
+        if (s->measurement_state == proto::MeasurementState::kIdle && client_.stats().lost_events > 0 &&
+            waited_s > proto::SecondsFromUs(acc.expected_duration_us)) {
+          return Status::Error("measurement " + std::to_string(acc.measurement_id) +
+                               ": the device finished but its result was lost on the link (" +
+                               assembler.MissingDescription() + ")");
+        }
+      }
+      continue;
+    }
+    const Event& ev = **e;
+    Dispatch(ev);
+    if (ev.type == proto::MessageType::kSpectrumChunk) {
+      proto::SpectrumChunkEvent chunk;
+      if (proto::DecodePayload(std::span<const uint8_t>(ev.payload), &chunk) != proto::ErrorCode::kOk) continue;
+      bool used = false;
+      NACRE_RETURN_IF_ERROR(assembler.Add(chunk, &used));
+      continue;
+    }
+    if (ev.type != proto::MessageType::kMeasurementDone) continue;
+    proto::MeasurementDoneEvent done;
+    if (proto::DecodePayload(std::span<const uint8_t>(ev.payload), &done) != proto::ErrorCode::kOk) continue;
+    if (done.measurement_id != acc.measurement_id) continue;
+    if (done.result != proto::ErrorCode::kOk) {
+      std::string msg = "measurement ended with " + std::string(proto::ToString(done.result));
+      StatusOr<proto::StatusResponse> s = GetStatus();
+      if (s.ok() && s->faults) msg += " (faults: " + DescribeFaults(s->faults) + ")";
+      return Status::Error(msg);
+    }
+    if (!assembler.Complete()) {
+      return Status::Error("measurement " + std::to_string(acc.measurement_id) + " incomplete: " +
+                           assembler.MissingDescription());
+    }
+    if (assembler.counts().size() != info_.wavelengths_nm.size()) {
+      return Status::Error("spectrum has " + std::to_string(assembler.counts().size()) + " pixels, the rig reported " +
+                           std::to_string(info_.wavelengths_nm.size()));
+    }
+    Spectrum sp;
+    sp.wavelengths_nm = info_.wavelengths_nm;
+    sp.counts.resize(assembler.counts().size());
+    const double n_avg = std::max<int>(1, done.averages);
+    for (size_t p = 0; p < sp.counts.size(); ++p) sp.counts[p] = assembler.counts()[p] / n_avg;
+    sp.integration_ms = done.integration_us * 1e-3;
+    sp.averages = done.averages;
+    sp.dark = done.dark;
+    sp.saturated_pixels = done.saturated_pixels;
+    sp.spectrometer_temp_c = proto::CelsiusFromMilliCelsius(done.spectrometer_temp_mc);
+    sp.start_s = proto::SecondsFromUs(done.start_us);
+    sp.end_s = proto::SecondsFromUs(done.end_us);
+    sp.geometry = commanded_;
+    return sp;
+  }
+  return Status::Error("measurement " + std::to_string(acc.measurement_id) + ": no result within " +
+                       std::to_string(budget_s) + " s (" + assembler.MissingDescription() + ")");
+}
+
+StatusOr<Spectrum> Rig::Measure(double integration_ms, int averages, bool dark) {
+  Status last;
+  for (int attempt = 0; attempt < options_.measure_attempts; ++attempt) {
+    StatusOr<Spectrum> s = MeasureOnce(integration_ms, averages, dark);
+    if (s.ok()) return s;
+    last = s.status();
+    // Only a result lost on the link is worth repeating; a device error or fault is final.
+    if (last.message().find("incomplete") == std::string::npos && last.message().find("lost") == std::string::npos &&
+        last.message().find("no result") == std::string::npos) {
+      return last;
+    }
+  }
+  return Status::Error(last.message() + " (after " + std::to_string(options_.measure_attempts) + " attempts)");
+}
+
+StatusOr<Spectrum> Rig::DarkFor(double integration_ms, int averages) {
+  const auto key = std::make_pair(proto::UsFromSeconds(integration_ms * 1e-3), averages);
+  auto it = dark_cache_.find(key);
+  if (it != dark_cache_.end()) {
+    StatusOr<proto::StatusResponse> s = GetStatus();
+    if (!s.ok()) return s.status();
+    if (proto::SecondsFromUs(s->uptime_us) - it->second.end_s < kDarkValidityS) return it->second;
+  }
+  StatusOr<Spectrum> d = Measure(integration_ms, averages, true);
+  if (!d.ok()) return d.status();
+  dark_cache_[key] = *d;
+  return d;
+}
+
+double Rig::CountsVariance(double mean_counts, int averages) const {
+  const NoiseCalibration& c = options_.noise;
+  const double e = std::max(0.0, (mean_counts - c.bias_counts) * c.gain_e_per_count);
+  const double per_scan = (e + c.read_noise_e * c.read_noise_e) / (c.gain_e_per_count * c.gain_e_per_count) + 1.0 / 12;
+  return per_scan / std::max(1, averages);
+}
+
+StatusOr<WhiteReference> Rig::TakeWhiteReference(const Geometry& g, const MeasureSettings& settings,
+                                                 const std::vector<double>& tile_reflectance) {
+  NACRE_RETURN_IF_ERROR(MoveTo(g));
+  double t = settings.integration_ms;
+  for (int step = 0;; ++step) {
+    StatusOr<Spectrum> w = Measure(t, settings.averages);
+    if (!w.ok()) return w.status();
+    if (w->saturated_pixels > 0 && settings.autorange && step < options_.autorange_steps &&
+        t / 2 >= info_.config.min_integration_us * 1e-3) {
+      t /= 2;
+      continue;
+    }
+    if (w->saturated_pixels > 0) {
+      return Status::Error("white reference saturates " + std::to_string(w->saturated_pixels) + " pixels at " +
+                           std::to_string(t) + " ms");
+    }
+    StatusOr<Spectrum> d = DarkFor(t, settings.averages);
+    if (!d.ok()) return d.status();
+    WhiteReference ref;
+    ref.white = *w;
+    ref.dark = *d;
+    if (tile_reflectance.size() != 1 && tile_reflectance.size() != w->counts.size()) {
+      return Status::Error("tile reflectance has " + std::to_string(tile_reflectance.size()) +
+                           " values; expected 1 or one per pixel (" + std::to_string(w->counts.size()) + ")");
+    }
+    for (size_t p = 0; p < w->counts.size(); ++p) {
+      ref.tile_f.push_back((tile_reflectance.size() == 1 ? tile_reflectance[0] : tile_reflectance[p]) / kPi);
+    }
+    return ref;
+  }
+}
+
+StatusOr<BrdfMeasurement> Rig::Correct(const Spectrum& s, const Spectrum& d, const WhiteReference& w) const {
+  const size_t n = s.counts.size();
+  if (d.counts.size() != n || w.white.counts.size() != n || w.dark.counts.size() != n || w.tile_f.size() != n) {
+    return Status::Error("sample, dark and white spectra have different pixel counts");
+  }
+  if (std::abs(d.integration_ms - s.integration_ms) > 1e-6) {
+    return Status::Error("dark taken at " + std::to_string(d.integration_ms) + " ms, sample at " +
+                         std::to_string(s.integration_ms) + " ms");
+  }
+  const double cos_o = std::cos(Radians(s.geometry.out.theta_deg));
+  const double cos_w = std::cos(Radians(w.white.geometry.out.theta_deg));
+  if (!(cos_o > 1e-3)) return Status::Error("detector at the horizon: cos(theta_o) = " + std::to_string(cos_o));
+  const double scale = cos_w / cos_o * (w.white.integration_ms / s.integration_ms);
+  BrdfMeasurement m;
+  m.geometry = s.geometry;
+  m.wavelengths_nm = s.wavelengths_nm;
+  m.integration_ms = s.integration_ms;
+  m.averages = s.averages;
+  m.f.resize(n);
+  m.u.resize(n);
+  for (size_t p = 0; p < n; ++p) {
+    const double num = s.counts[p] - d.counts[p];
+    const double den = w.white.counts[p] - w.dark.counts[p];
+    const double var_num = CountsVariance(s.counts[p], s.averages) + CountsVariance(d.counts[p], d.averages);
+    const double var_den = CountsVariance(w.white.counts[p], w.white.averages) + CountsVariance(w.dark.counts[p], w.dark.averages);
+    if (!(den > 0)) {
+      m.f[p] = 0;
+      m.u[p] = std::numeric_limits<double>::infinity();
+      continue;
+    }
+    const double k = w.tile_f[p] * scale;
+    m.f[p] = num / den * k;
+    // First-order propagation: u^2 = k^2 (var_num / den^2 + num^2 var_den / den^4).
+    m.u[p] = k * std::sqrt(var_num / (den * den) + num * num * var_den / (den * den * den * den));
+  }
+  return m;
+}
+
+StatusOr<BrdfMeasurement> Rig::MeasureBrdf(const Geometry& g, const WhiteReference& white,
+                                           const MeasureSettings& settings) {
+  NACRE_RETURN_IF_ERROR(MoveTo(g));
+  double t = settings.integration_ms;
+  for (int step = 0;; ++step) {
+    StatusOr<Spectrum> s = Measure(t, settings.averages);
+    if (!s.ok()) return s.status();
+    if (s->saturated_pixels > 0 && settings.autorange && step < options_.autorange_steps &&
+        t / 2 >= info_.config.min_integration_us * 1e-3) {
+      t /= 2;
+      continue;
+    }
+    if (s->saturated_pixels > 0) {
+      return Status::Error("sample saturates " + std::to_string(s->saturated_pixels) + " pixels at " +
+                           std::to_string(t) + " ms, the shortest integration allowed");
+    }
+    StatusOr<Spectrum> d = DarkFor(t, settings.averages);
+    if (!d.ok()) return d.status();
+    return Correct(*s, *d, white);
+  }
+}
+
+}  // namespace nacre::drivers

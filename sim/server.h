@@ -1,0 +1,30 @@
+// The simulated rig's server loop, the body of `nacre sim`: listens on a Unix socket or loopback TCP port,
+// serves one host connection at a time, and steps a SimRig in simulated time = wall time x speed-up.
+// Bytes from the host go to the rig whatever they are (the firmware's decoder copes); a disconnect fault
+// closes the connection, after which the next host may connect. Returns when *stop becomes true (set from
+// a SIGTERM/SIGINT handler), closing the listener (which unlinks a Unix socket's path).
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+#include "drivers/socket_transport.h"
+#include "model/core/status.h"
+#include "sim/rig.h"
+
+namespace nacre::sim {
+
+struct ServerOptions {
+  double speedup = 1;                   // simulated seconds per wall-clock second
+  double max_step_s = 0.25;             // at most this much simulated time per loop pass (bounds jitter)
+  std::function<void(const std::string&)> log;  // one line per event (connections, faults); may be empty
+  // Polled once per loop pass with the rig; lets the caller act on out-of-band requests (sample swap).
+  std::function<void(SimRig&)> on_tick;
+};
+
+// Listens on an already bound listener and runs until *stop.
+Status RunServer(SimRig& rig, drivers::SocketListener& listener, const ServerOptions& options,
+                 const std::atomic<bool>& stop);
+
+}  // namespace nacre::sim
