@@ -3,9 +3,6 @@
 #include <cmath>
 
 #include "model/core/geometry.h"
-#include "model/optics/fresnel.h"
-#include "model/optics/materials.h"
-#include "model/optics/thin_film.h"
 
 namespace nacre::full {
 
@@ -40,59 +37,11 @@ StatusOr<FlakeTables> FlakeTables::Create(const Flake& flake, const Binder& bind
     t.d_norm_ = 1 / (2 * kPi * acc);
   }
 
-  const size_t nw = wavelengths_nm.size();
-  t.R_.assign(nw * kMuNodes, 0);
-  t.T_.assign(nw * kMuNodes, 0);
-  if (flake.kind == FlakeKind::kMirror) {
-    if (flake.reflectance) {
-      for (size_t l = 0; l < nw; ++l) {
-        const double r = std::clamp((*flake.reflectance)(wavelengths_nm[l]), 0.0, 1.0);
-        for (int i = 0; i < kMuNodes; ++i) t.R_[l * kMuNodes + i] = r;
-      }
-    } else {
-      const Material* m = FindMaterial(flake.material);
-      if (m == nullptr) return Status::Error("material: unknown material '" + flake.material + "'");
-      for (size_t l = 0; l < nw; ++l) {
-        const double nb = binder.n(wavelengths_nm[l]);
-        const ComplexIndex eta = m->Index(wavelengths_nm[l]) / nb;
-        for (int i = 0; i < kMuNodes; ++i) {
-          const double mu = static_cast<double>(i) / (kMuNodes - 1);
-          if (m->kind() == MaterialKind::kConductor || eta.imag() > 0) {
-            t.R_[l * kMuNodes + i] = FresnelConductor(mu, eta);
-          } else {
-            // A thick lossless dielectric platelet, incoherent: R = 2r / (1 + r), T = (1 - r) / (1 + r).
-            const double r = FresnelDielectric(mu, eta.real());
-            t.R_[l * kMuNodes + i] = 2 * r / (1 + r);
-            t.T_[l * kMuNodes + i] = (1 - r) / (1 + r);
-          }
-        }
-      }
-    }
-  } else {
-    std::vector<ThinFilmStack::Layer> layers;
-    for (const Film& f : flake.stack) {
-      const Material* m = FindMaterial(f.material);
-      if (m == nullptr) return Status::Error("stack: unknown material '" + f.material + "'");
-      layers.push_back({Medium::OfMaterial(m), f.thickness_nm});
-    }
-    std::vector<FilmLayer> resolved;
-    for (size_t l = 0; l < nw; ++l) {
-      const double lambda = wavelengths_nm[l];
-      const double nb = binder.n(lambda);
-      const ThinFilmStack stack(Medium::Constant(nb), layers, Medium::Constant(nb));
-      NACRE_RETURN_IF_ERROR(stack.Check(lambda, StackSide::kFront).WithContext("stack"));
-      stack.LayersAt(lambda, &resolved);
-      for (int i = 0; i < kMuNodes; ++i) {
-        const double mu = static_cast<double>(i) / (kMuNodes - 1);
-        // A flake is met from either face equally often: average the two sides' reflectances (T is the
-        // same from both sides).
-        const ThinFilmResult front = ThinFilmRT(nb, resolved, nb, lambda, mu, StackSide::kFront);
-        const ThinFilmResult back = ThinFilmRT(nb, resolved, nb, lambda, mu, StackSide::kBack);
-        t.R_[l * kMuNodes + i] = 0.5 * (front.R_unpolarized() + back.R_unpolarized());
-        t.T_[l * kMuNodes + i] = 0.5 * (front.T_unpolarized() + back.T_unpolarized());
-      }
-    }
-  }
+  auto optics = FlakeOptics::Create(flake, binder);
+  if (!optics.ok()) return optics.status();
+  auto grid = WavelengthGrid::FromValues(wavelengths_nm);
+  if (!grid.ok()) return grid.status();
+  t.table_ = FlakeOpticsTable::Build(*optics, *grid);
   return t;
 }
 

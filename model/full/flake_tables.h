@@ -6,19 +6,21 @@
 #pragma once
 
 #include <algorithm>
+#include <optional>
 #include <vector>
 
 #include "model/core/status.h"
+#include "model/paint/flake_optics.h"
 #include "model/paint/paint.h"
 
 namespace nacre::full {
 
-inline constexpr int kMuNodes = 257;       // R, T nodes, uniform in cos over [0, 1]
 inline constexpr int kSigmaMuNodes = 65;   // implicit extinction nodes, uniform in |mu| over [0, 1]
 
 class FlakeTables {
  public:
-  // Tabulates R and T of `flake` in `binder` at every wavelength.
+  // Tabulates R and T of `flake` in `binder` at every wavelength (the paint library's FlakeOptics and
+  // FlakeOpticsTable, the same as the fast model's).
   static StatusOr<FlakeTables> Create(const Flake& flake, const Binder& binder,
                                       const std::vector<double>& wavelengths_nm);
 
@@ -28,8 +30,9 @@ class FlakeTables {
   bool delta_orientation() const { return sigma_rad_ <= 0; }
 
   // R and T at wavelength index l and cosine cos_i (in [0, 1]).
-  double R(int l, double cos_i) const { return Interp(R_, l, cos_i); }
-  double T(int l, double cos_i) const { return Interp(T_, l, cos_i); }
+  FlakeRT RT(int l, double cos_i) const { return table_->At(static_cast<size_t>(l), cos_i); }
+  double R(int l, double cos_i) const { return RT(l, cos_i).R; }
+  double T(int l, double cos_i) const { return RT(l, cos_i).T; }
   // D(h) per steradian for a normal of polar angle theta_h (radians, in [0, pi/2]).
   double D(double theta_h) const;
   // The polar angle of a normal drawn from D, from a uniform u in [0, 1).
@@ -39,17 +42,10 @@ class FlakeTables {
   void BuildImplicitExtinction(int n_wavelengths);
 
  private:
-  double Interp(const std::vector<double>& table, int l, double cos_i) const {
-    const double x = std::clamp(cos_i, 0.0, 1.0) * (kMuNodes - 1);
-    const int i = std::min(static_cast<int>(x), kMuNodes - 2);
-    const double f = x - i;
-    const double* row = &table[static_cast<size_t>(l) * kMuNodes];
-    return row[i] + f * (row[i + 1] - row[i]);
-  }
   double c_per_um_ = 0, radius_um_ = 0, sigma_rad_ = 0;
   double d_norm_ = 0;                  // 1 / \int exp(-theta^2 / 2 sigma^2) dw over the hemisphere
   std::vector<double> theta_nodes_, cdf_;
-  std::vector<double> R_, T_;          // [l * kMuNodes + i]
+  std::optional<FlakeOpticsTable> table_;
   std::vector<double> sigma_per_c_;    // [l * kSigmaMuNodes + i]
 };
 

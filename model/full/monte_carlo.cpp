@@ -620,8 +620,9 @@ class Walker {
         if (rng.Uniform() >= ci) continue;
         double rb = 0, tbar = 0;
         for (size_t k = 0; k < nwg_; ++k) {
-          r_[k] = ft.R(g_.l[k], ci);
-          t_[k] = ft.T(g_.l[k], ci);
+          const FlakeRT rt = ft.RT(g_.l[k], ci);
+          r_[k] = rt.R;
+          t_[k] = rt.T;
           rb += r_[k];
           tbar += t_[k];
         }
@@ -655,8 +656,9 @@ class Walker {
         const double ci = std::abs(dir.dot(d.normal));
         double rb = 0, tbar = 0;
         for (size_t k = 0; k < nwg_; ++k) {
-          r_[k] = ft.R(g_.l[k], ci);
-          t_[k] = ft.T(g_.l[k], ci);
+          const FlakeRT rt = ft.RT(g_.l[k], ci);
+          r_[k] = rt.R;
+          t_[k] = rt.T;
           rb += r_[k];
           tbar += t_[k];
         }
