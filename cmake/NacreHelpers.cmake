@@ -1,6 +1,9 @@
 # Helpers shared by every folder: warnings, sanitizers, and one-line declarations of tests,
 # fuzz targets and benchmarks.
 
+# The repository root, also when Nacre is built as a subproject.
+get_filename_component(NACRE_ROOT_DIR "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)
+
 # nacre_set_warnings(target): the project's warning set, errors when NACRE_WERROR.
 function(nacre_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
@@ -22,7 +25,7 @@ function(nacre_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})
   add_library(nacre::${name} ALIAS ${name})
-  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+  target_include_directories(${name} PUBLIC ${NACRE_ROOT_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_LIBS} PRIVATE ${ARG_PRIVATE_LIBS})
   nacre_set_warnings(${name})
 endfunction()
@@ -86,8 +89,8 @@ function(nacre_embed_text target var_name file)
   set(out ${CMAKE_CURRENT_BINARY_DIR}/embedded_${var_name}.cpp)
   add_custom_command(
     OUTPUT ${out}
-    COMMAND ${CMAKE_COMMAND} -DIN=${file} -DOUT=${out} -DVAR=${var_name} -P ${CMAKE_SOURCE_DIR}/cmake/EmbedText.cmake
-    DEPENDS ${file} ${CMAKE_SOURCE_DIR}/cmake/EmbedText.cmake
+    COMMAND ${CMAKE_COMMAND} -DIN=${file} -DOUT=${out} -DVAR=${var_name} -P ${NACRE_ROOT_DIR}/cmake/EmbedText.cmake
+    DEPENDS ${file} ${NACRE_ROOT_DIR}/cmake/EmbedText.cmake
     COMMENT "Embedding ${file}")
   target_sources(${target} PRIVATE ${out})
 endfunction()

@@ -1,0 +1,189 @@
+// The real libusb and libserialport code paths of the rig's transports, against devices faked by umockdev
+// (fake_usb_rig.h, fake_serial_rig.h). The binary re-executes itself with umockdev's preload library;
+// without umockdev it reports itself skipped (exit 77), never passed.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <numeric>
+#include <thread>
+
+#include "drivers/serial/serial_transport.h"
+#include "drivers/usb/usb_transport.h"
+#include "tests/devices/fake_serial_rig.h"
+#include "tests/devices/fake_usb_rig.h"
+#include "tests/devices/umockdev_env.h"
+
+namespace nacre::drivers {
+namespace {
+
+using nacre::testing::EchoEndpoint;
+using nacre::testing::FakeSerialRig;
+using nacre::testing::FakeUsbRig;
+
+std::vector<uint8_t> Pattern(size_t n) {
+  std::vector<uint8_t> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = static_cast<uint8_t>((i * 37 + 11) & 0xff);
+  return v;
+}
+
+// Reads until `n` bytes arrived or `deadline_ms` passed.
+std::vector<uint8_t> ReadAll(Transport& t, size_t n, int deadline_ms) {
+  std::vector<uint8_t> got;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(deadline_ms);
+  std::vector<uint8_t> buf(512);
+  while (got.size() < n && std::chrono::steady_clock::now() < end) {
+    auto r = t.Read(buf, 50);
+    if (!r.ok()) break;
+    got.insert(got.end(), buf.begin(), buf.begin() + static_cast<long>(*r));
+  }
+  return got;
+}
+
+TEST(UsbTransportTest, ParsesDeviceIds) {
+  auto id = ParseUsbDeviceId("1209:0001:SIM-7");
+  ASSERT_TRUE(id.ok()) << id.status().message();
+  EXPECT_EQ(id->vid, 0x1209);
+  EXPECT_EQ(id->pid, 0x0001);
+  EXPECT_EQ(id->serial, "SIM-7");
+  EXPECT_FALSE(ParseUsbDeviceId("1209").ok());
+  EXPECT_NE(ParseUsbDeviceId("12g9:0001").status().message().find("VID '12g9'"), std::string::npos);
+  EXPECT_FALSE(ParseUsbDeviceId("1209:00001").ok());
+  EXPECT_FALSE(ParseUsbDeviceId("1209:0001:").ok());
+}
+
+TEST(UsbTransportTest, ListsAndOpensByVidPidAndSerial) {
+  auto echo = std::make_shared<EchoEndpoint>();
+  FakeUsbRig rig(echo, "SIM-00042");
+  auto list = ListUsbDevices(kRigUsbVid, kRigUsbPid);
+  ASSERT_TRUE(list.ok()) << list.status().message();
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].serial, "SIM-00042");
+  EXPECT_EQ((*list)[0].product, "Nacre gonioreflectometer");
+
+  UsbTransport by_pid({kRigUsbVid, kRigUsbPid, ""});
+  const Status opened = by_pid.Open();
+  ASSERT_TRUE(opened.ok()) << opened.message();
+  by_pid.Close();
+
+  UsbTransport by_serial({kRigUsbVid, kRigUsbPid, "SIM-00042"});
+  const Status s = by_serial.Open();
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_TRUE(by_serial.is_connected());
+
+  UsbTransport wrong({kRigUsbVid, kRigUsbPid, "SIM-99999"});
+  const Status w = wrong.Open();
+  ASSERT_FALSE(w.ok());
+  EXPECT_NE(w.message().find("none with serial 'SIM-99999'"), std::string::npos) << w.message();
+
+  UsbTransport absent({0x1209, 0x0002, ""});
+  EXPECT_NE(absent.Open().message().find("no device with this VID:PID"), std::string::npos);
+}
+
+TEST(UsbTransportTest, BulkRoundTripOfManyPackets) {
+  auto echo = std::make_shared<EchoEndpoint>();
+  FakeUsbRig rig(echo, "SIM-00001");
+  UsbTransport t({kRigUsbVid, kRigUsbPid, "SIM-00001"});
+  ASSERT_TRUE(t.Open().ok());
+  const auto data = Pattern(2048);
+  ASSERT_TRUE(t.Write(data, 1000).ok());
+  const auto got = ReadAll(t, data.size(), 3000);
+  ASSERT_EQ(got.size(), data.size()) << "device sent " << rig.in_bytes();
+  EXPECT_EQ(got, data);
+  EXPECT_EQ(rig.out_bytes(), data.size());
+}
+
+TEST(UsbTransportTest, ReadTimesOutWithNoBytes) {
+  auto echo = std::make_shared<EchoEndpoint>();
+  FakeUsbRig rig(echo, "SIM-00001");
+  UsbTransport t({kRigUsbVid, kRigUsbPid, ""});
+  ASSERT_TRUE(t.Open().ok());
+  std::vector<uint8_t> buf(64);
+  auto r = t.Read(buf, 30);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(*r, 0u);
+  EXPECT_TRUE(t.is_connected());
+  EXPECT_GE(rig.discarded_urbs(), 1u) << "libusb cancels the timed-out IN transfer";
+}
+
+TEST(UsbTransportTest, UnplugGivesANamedErrorAndReconnects) {
+  auto echo = std::make_shared<EchoEndpoint>();
+  FakeUsbRig rig(echo, "SIM-00001");
+  UsbTransport t({kRigUsbVid, kRigUsbPid, "SIM-00001"});
+  ASSERT_TRUE(t.Open().ok());
+  rig.Unplug();
+  const auto data = Pattern(10);
+  Status w = t.Write(data, 200);
+  std::vector<uint8_t> buf(64);
+  auto r = t.Read(buf, 50);
+  ASSERT_TRUE(!w.ok() || !r.ok()) << "a transfer on an unplugged device must fail";
+  const std::string msg = !w.ok() ? w.message() : r.status().message();
+  EXPECT_NE(msg.find("LIBUSB_ERROR"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("usb 1209:0001 SIM-00001"), std::string::npos) << msg;
+  EXPECT_FALSE(t.is_connected());
+  EXPECT_FALSE(t.Open().ok());
+
+  rig.Plug();
+  ASSERT_TRUE(t.WaitForDevice(2000));
+  ASSERT_TRUE(t.Open().ok());
+  ASSERT_TRUE(t.Write(data, 500).ok());
+  EXPECT_EQ(ReadAll(t, data.size(), 2000), data);
+}
+
+TEST(SerialTransportTest, ParsesSettings) {
+  auto o = ParseSerialOptions("921600,8N1,rtscts");
+  ASSERT_TRUE(o.ok()) << o.status().message();
+  EXPECT_EQ(o->baud, 921600);
+  EXPECT_EQ(o->flow, FlowControl::kRtsCts);
+  EXPECT_EQ(ParseSerialOptions("115200,7E2")->parity, 'E');
+  EXPECT_NE(ParseSerialOptions("fast").status().message().find("field 1 'fast'"), std::string::npos);
+  EXPECT_FALSE(ParseSerialOptions("9600,9N1").ok());
+  EXPECT_FALSE(ParseSerialOptions("9600,8N1,carrier-pigeon").ok());
+}
+
+TEST(SerialTransportTest, ListsTheUsbPortWithVidPidAndSerial) {
+  auto echo = std::make_shared<EchoEndpoint>();
+  FakeSerialRig rig(echo, "SIM-00007");
+  auto ports = ListSerialPorts();
+  ASSERT_TRUE(ports.ok()) << ports.status().message();
+  bool found = false;
+  for (const auto& p : *ports) {
+    if (p.name != "/dev/ttyACM0") continue;
+    found = true;
+    EXPECT_TRUE(p.usb);
+    EXPECT_EQ(p.vid, 0x1209);
+    EXPECT_EQ(p.pid, 0x0001);
+    EXPECT_EQ(p.serial, "SIM-00007");
+  }
+  EXPECT_TRUE(found);
+}
+
+TEST(SerialTransportTest, OpensByNameAndBySerialAndRoundTrips) {
+  auto echo = std::make_shared<EchoEndpoint>();
+  FakeSerialRig rig(echo, "SIM-00007");
+  for (const std::string port : {"/dev/ttyACM0", "serial:SIM-00007"}) {
+    SerialTransport t(port, {250000, 8, 'N', 1, FlowControl::kNone});
+    const Status s = t.Open();
+    ASSERT_TRUE(s.ok()) << port << ": " << s.message();
+    EXPECT_EQ(t.resolved_name(), "/dev/ttyACM0");
+    const auto data = Pattern(3000);
+    ASSERT_TRUE(t.Write(data, 2000).ok());
+    EXPECT_EQ(ReadAll(t, data.size(), 3000), data) << port;
+    std::vector<uint8_t> buf(16);
+    auto r = t.Read(buf, 20);
+    ASSERT_TRUE(r.ok());
+    EXPECT_EQ(*r, 0u);
+  }
+  SerialTransport missing("serial:NOPE");
+  EXPECT_NE(missing.Open().message().find("no USB serial port with serial number 'NOPE'"), std::string::npos);
+  SerialTransport bad_name("/dev/ttyNACRE9");
+  EXPECT_FALSE(bad_name.Open().ok());
+}
+
+}  // namespace
+}  // namespace nacre::drivers
+
+int main(int argc, char** argv) {
+  nacre::testing::ReexecUnderUmockdev(argc, argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
