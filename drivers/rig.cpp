@@ -182,7 +182,10 @@ Status Rig::SetLamp(bool on, bool wait_until_ready) {
   while (waited_s <= options_.lamp_timeout_s) {
     StatusOr<proto::StatusResponse> s = GetStatus();
     if (!s.ok()) return s.status();
-    if (s->lamp_state == proto::LampState::kReady) return Status::Ok();
+    if (s->lamp_state == proto::LampState::kReady &&
+        s->lamp_on_ms >= info_.config.lamp_warmup_ms + static_cast<uint32_t>(options_.lamp_settle_s * 1e3)) {
+      return Status::Ok();
+    }
     if (s->lamp_state == proto::LampState::kFailed || (s->faults & proto::fault::kLampFailure)) {
       return Status::Error("lamp failed (faults: " + DescribeFaults(s->faults) + ")");
     }

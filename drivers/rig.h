@@ -40,6 +40,9 @@ struct RigOptions {
   double motion_margin_s = 5;        // on top of the device's expected duration
   double home_timeout_s = 600;
   double lamp_timeout_s = 900;
+  // After the firmware reports the lamp ready (its warm-up time), wait this much longer so that the output
+  // has settled for references (the simulated lamp is 0.25 % short at "ready"; docs/rig.md).
+  double lamp_settle_s = 60;
   int measure_attempts = 3;          // a measurement that lost chunks is repeated
   int autorange_steps = 8;           // halvings of the integration time on saturation
   uint32_t watchdog_ms = 0;          // 0: leave the device's default

@@ -86,7 +86,7 @@ class SimMotor {
 struct LampParams {
   double cct_k = 3000;
   double cct_cold_k = 2700;
-  double warmup_tau_s = 60;
+  double warmup_tau_s = 10;  // 0.25 % short of full output at the firmware's 60 s "ready"
   double drift_per_hour = -0.002;  // -0.2 %/h, as a QTH lamp ages
   double fail_at_s = kNever;       // fault injection: simulated time of a filament failure
 };

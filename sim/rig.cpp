@@ -80,12 +80,26 @@ std::vector<MotorParams> DefaultSimAxes(const fw::RigConfig& config) {
 // ---------------------------------------------------------------------------------------------------------
 // SimHal
 
+namespace {
+// The device parameters with the hardware faults of the fault spec applied.
+LampParams LampWithFaults(const RigOptions& o) {
+  LampParams p = o.lamp;
+  p.fail_at_s = std::min(p.fail_at_s, o.faults.lamp_fail_at_s);
+  return p;
+}
+ThermalParams ThermalWithFaults(const RigOptions& o, proto::TemperatureSensor s) {
+  ThermalParams p = SensorThermal(o.thermal, s);
+  p.overtemp_at_s = std::min(p.overtemp_at_s, o.faults.overtemp_at_s);
+  return p;
+}
+}  // namespace
+
 SimHal::SimHal(const RigOptions& options, const fw::RigConfig& config)
-    : lamp_(options.lamp),
-      thermal_{SimThermal(SensorThermal(options.thermal, proto::TemperatureSensor::kLampHousing)),
-               SimThermal(SensorThermal(options.thermal, proto::TemperatureSensor::kSpectrometer)),
-               SimThermal(SensorThermal(options.thermal, proto::TemperatureSensor::kController)),
-               SimThermal(SensorThermal(options.thermal, proto::TemperatureSensor::kMotorDrivers))},
+    : lamp_(LampWithFaults(options)),
+      thermal_{SimThermal(ThermalWithFaults(options, proto::TemperatureSensor::kLampHousing)),
+               SimThermal(ThermalWithFaults(options, proto::TemperatureSensor::kSpectrometer)),
+               SimThermal(ThermalWithFaults(options, proto::TemperatureSensor::kController)),
+               SimThermal(ThermalWithFaults(options, proto::TemperatureSensor::kMotorDrivers))},
       spectrometer_(options.spectrometer),
       aperture_(options.aperture),
       serial_(options.serial),

@@ -1,0 +1,148 @@
+// `nacre rig`: manual control of a rig over a transport (for now the simulated rig's socket):
+// identify, home, move, lamp, measure, status, clear-faults. See docs/commands/rig.md.
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include "apps/nacre/cli.h"
+#include "drivers/rig.h"
+#include "drivers/socket_transport.h"
+#include "firmware-host/protocol/units.h"
+#include "model/core/csv.h"
+
+namespace nacre::cli {
+namespace {
+
+struct RigArgs {
+  std::string socket;
+  std::string tcp;
+  int timeout_ms = 200;
+  std::vector<double> pose;  // move
+  double integration_ms = 100;
+  int averages = 1;
+  bool dark = false;
+  bool lamp_first = false;
+  std::string lamp_state;
+};
+
+// Rig errors (refused commands, faults, timeouts) are failures of the operation, exit status 1.
+void RigFail(const Status& s) {
+  if (!s.ok()) throw InternalError(s.message());
+}
+
+std::unique_ptr<drivers::Transport> OpenOrFail(const RigArgs& a) {
+  if (a.socket.empty() == a.tcp.empty()) throw BadInput("rig: give exactly one of --sim-socket PATH or --tcp 127.0.0.1:PORT");
+  const drivers::SocketAddress address =
+      ValueOrFail(drivers::ParseSocketAddress(a.socket.empty() ? "tcp:" + a.tcp : "unix:" + a.socket));
+  auto t = std::make_unique<drivers::SocketTransport>(address);
+  const Status s = t->Open();
+  if (!s.ok()) throw BadInput("cannot reach the rig: " + s.message());
+  return t;
+}
+
+std::unique_ptr<drivers::Rig> ConnectOrFail(drivers::Transport& t, const RigArgs& a) {
+  drivers::RigOptions options;
+  options.client.response_timeout_ms = a.timeout_ms;
+  options.watchdog_ms = 600000;  // manual use: the host may be idle for minutes between commands
+  auto rig = std::make_unique<drivers::Rig>(t, options);
+  RigFail(rig->Connect());
+  return rig;
+}
+
+void PrintStatus(const proto::StatusResponse& s) {
+  std::cout << "uptime_s: " << proto::SecondsFromUs(s.uptime_us) << "\n";
+  std::cout << "position_deg:";
+  for (int32_t v : s.position.mdeg) std::cout << " " << proto::DegFromMdeg(v);
+  std::cout << "\nhomed_mask: " << static_cast<int>(s.homed_mask) << "\nmotion: " << proto::ToString(s.motion_state)
+            << "\nmeasurement: " << proto::ToString(s.measurement_state) << "\nlamp: " << proto::ToString(s.lamp_state)
+            << "\nshutter_open: " << (s.shutter_open ? 1 : 0) << "\nfaults: " << drivers::DescribeFaults(s.faults)
+            << "\ntemperatures_c:";
+  for (int32_t t : s.temperature_mc) std::cout << " " << proto::CelsiusFromMilliCelsius(t);
+  std::cout << "\nrx_frames: " << s.rx_frames << "\nrx_errors: " << s.rx_errors << "\nduplicates: " << s.duplicates
+            << std::endl;
+}
+
+void Setup(CLI::App& app) {
+  auto a = std::make_shared<RigArgs>();
+  CLI::App* rig = app.add_subcommand("rig", "Control a rig by hand: identify, home, move, lamp, measure, status");
+  rig->add_option("--sim-socket", a->socket, "Unix-domain socket of a running `nacre sim`");
+  rig->add_option("--tcp", a->tcp, "127.0.0.1:PORT of a running `nacre sim --tcp`");
+  rig->add_option("--timeout-ms", a->timeout_ms, "Response timeout per attempt (default 200)");
+  rig->require_subcommand(1);
+
+  rig->add_subcommand("identify", "Print the rig's identity, configuration and wavelength range")->callback([a] {
+    auto t = OpenOrFail(*a);
+    auto r = ConnectOrFail(*t, *a);
+    const drivers::RigInfo& i = r->info();
+    std::cout << "model: " << i.model << "\nserial: " << i.serial << "\nfirmware: " << i.fw_major << "." << i.fw_minor
+              << "." << i.fw_patch << "\nhardware_revision: " << i.hw_revision << "\nprotocol: " << i.protocol_version
+              << "\npixels: " << i.wavelengths_nm.size();
+    if (!i.wavelengths_nm.empty()) {
+      std::cout << "\nwavelengths_nm: " << i.wavelengths_nm.front() << " .. " << i.wavelengths_nm.back();
+    }
+    std::cout << "\nintegration_ms: " << i.config.min_integration_us * 1e-3 << " .. "
+              << i.config.max_integration_us * 1e-3 << "\nmax_averages: " << i.config.max_averages << std::endl;
+  });
+  rig->add_subcommand("home", "Home all axes (waits until done)")->callback([a] {
+    auto t = OpenOrFail(*a);
+    auto r = ConnectOrFail(*t, *a);
+    RigFail(r->Home());
+    std::cout << "homed" << std::endl;
+  });
+  CLI::App* move = rig->add_subcommand("move", "Move to THETA_I PHI_I THETA_O PHI_O (degrees; waits until there)");
+  move->add_option("angles", a->pose, "theta_i phi_i theta_o phi_o in degrees")->expected(4)->required();
+  move->callback([a] {
+    auto t = OpenOrFail(*a);
+    auto r = ConnectOrFail(*t, *a);
+    RigFail(r->MoveTo(Geometry{{a->pose[0], a->pose[1]}, {a->pose[2], a->pose[3]}}));
+    std::cout << "at " << a->pose[0] << " " << a->pose[1] << " " << a->pose[2] << " " << a->pose[3] << std::endl;
+  });
+  CLI::App* lamp = rig->add_subcommand("lamp", "Switch the lamp on (waits for its warm-up) or off");
+  lamp->add_option("state", a->lamp_state, "on or off")->required()->check(CLI::IsMember({"on", "off"}));
+  lamp->callback([a] {
+    auto t = OpenOrFail(*a);
+    auto r = ConnectOrFail(*t, *a);
+    RigFail(r->SetLamp(a->lamp_state == "on"));
+    std::cout << "lamp " << a->lamp_state << std::endl;
+  });
+  CLI::App* measure = rig->add_subcommand("measure", "Take a spectrum at the current position; CSV nm,counts on stdout");
+  measure->add_option("--integration-ms", a->integration_ms, "Integration time per scan (default 100)");
+  measure->add_option("--averages", a->averages, "Scans averaged (default 1)");
+  measure->add_flag("--dark", a->dark, "Keep the shutter closed (dark spectrum)");
+  measure->add_flag("--lamp", a->lamp_first, "Switch the lamp on and wait for its warm-up first");
+  measure->callback([a] {
+    if (!(a->integration_ms > 0)) throw BadInput("--integration-ms: must be > 0");
+    if (a->averages < 1 || a->averages > 65535) throw BadInput("--averages: must be in [1, 65535]");
+    auto t = OpenOrFail(*a);
+    auto r = ConnectOrFail(*t, *a);
+    if (a->lamp_first) RigFail(r->SetLamp(true));
+    StatusOr<drivers::Spectrum> s = r->Measure(a->integration_ms, a->averages, a->dark);
+    RigFail(s.ok() ? Status::Ok() : s.status());
+    std::cout << "# nacre rig measure: integration_ms=" << s->integration_ms << " averages=" << s->averages
+              << " dark=" << (s->dark ? 1 : 0) << " saturated_pixels=" << s->saturated_pixels
+              << " spectrometer_temp_c=" << s->spectrometer_temp_c << "\n";
+    WriteCsvHeader(std::cout, {"nm", "counts"});
+    for (size_t p = 0; p < s->counts.size(); ++p) WriteCsvRow(std::cout, {s->wavelengths_nm[p], s->counts[p]});
+    std::cout.flush();
+  });
+  rig->add_subcommand("status", "Print the rig's status (position, lamp, faults, temperatures, link counters)")
+      ->callback([a] {
+        auto t = OpenOrFail(*a);
+        auto r = ConnectOrFail(*t, *a);
+        StatusOr<proto::StatusResponse> s = r->GetStatus();
+        RigFail(s.ok() ? Status::Ok() : s.status());
+        PrintStatus(*s);
+      });
+  rig->add_subcommand("clear-faults", "Clear latched faults whose cause has gone")->callback([a] {
+    auto t = OpenOrFail(*a);
+    auto r = ConnectOrFail(*t, *a);
+    StatusOr<uint32_t> left = r->ClearFaults();
+    RigFail(left.ok() ? Status::Ok() : left.status());
+    std::cout << "faults still active: " << drivers::DescribeFaults(*left) << std::endl;
+  });
+}
+
+}  // namespace
+}  // namespace nacre::cli
+
+NACRE_REGISTER_COMMAND(nacre::cli::Setup);
