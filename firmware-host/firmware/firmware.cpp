@@ -693,7 +693,6 @@ void Firmware::StepHoming() {
           // The switch edge is the axis's reference: logical = raw + offset.
           const int32_t edge_raw = hal_.ReadAxisEncoder(a);
           offset_mdeg_[i] = ax.home_switch_mdeg - edge_raw;
-          homed_mask_ |= static_cast<uint8_t>(1u << i);
           command(edge_raw);
           begin_step(HomeStep::kPostMove, edge_raw - dir * h.post_home_offset_mdeg);
         }
@@ -723,6 +722,8 @@ void Firmware::StepHoming() {
         begin_step(HomeStep::kSeekSlow, 0);
         return;
       }
+      // Homed once back inside the soft range (a homing stopped before this leaves the axis unhomed).
+      homed_mask_ |= static_cast<uint8_t>(1u << i);
       if (++home_axis_index_ < kAxisCount) {
         StartHomingAxis();
         return;

@@ -108,22 +108,26 @@ TEST(Homing, FindsTheSwitchesAndEndsAtThePark) {
   for (size_t k = 0; k < 4; ++k) EXPECT_NEAR(rig.hal().true_pose().mdeg[k], rig.config().park.mdeg[k], 1);
 }
 
-TEST(Homing, BrokenSwitchFailsWithAFault) {
-  RigConfig cfg = DefaultRigConfig();
-  cfg.homing.seek_speed_mdeg_s = 90000;  // keep the test short
-  // The test HAL puts the detector zenith switch at -1°; tell the firmware to seek the other way, where it
-  // never finds one.
-  RigConfig hal_view = cfg;
-  cfg.axes[2].home_direction = +1;
-  cfg.axes[2].home_switch_mdeg = 89000;
-  (void)hal_view;
-  TestRig rig(cfg);
-  // The HAL's switches follow the firmware's config, so instead jam the switch input: freeze the axis so the
-  // seek never reaches it; the following error stops the homing first.
-  rig.hal().frozen_[2] = true;
-  EXPECT_NE(rig.HomeAndWait(), ErrorCode::kOk);
-  EXPECT_NE(rig.fw().faults(), 0u);
+TEST(Homing, BrokenSwitchEndsAtTheEndStopWithAFault) {
+  TestRig rig;
+  rig.hal().switch_broken_[2] = true;  // detector zenith: seeks past -1° into the end stop at -4°
+  EXPECT_EQ(rig.HomeAndWait(), ErrorCode::kLimitSwitch);
+  EXPECT_TRUE(rig.fw().faults() & proto::fault::LimitAxis(2));
+  EXPECT_EQ(rig.fw().Status().homed_mask, 0);
   EXPECT_FALSE(rig.Events(MessageType::kFault).empty());
+}
+
+TEST(Homing, SeekWithoutSwitchGivesUpAfterMaximumTravel) {
+  TestRig rig;
+  rig.hal().switch_broken_[1] = true;
+  rig.hal().limits_disconnected_ = true;
+  EXPECT_EQ(rig.HomeAndWait(), ErrorCode::kHomingFailed);
+  EXPECT_TRUE(rig.fw().faults() & proto::fault::kHomingFailed);
+  // Detector zenith was homed first; the source zenith second; the source azimuth failed.
+  EXPECT_EQ(rig.fw().Status().homed_mask, 0x05);
+  const auto ev = DecodeOrFail<proto::FaultEvent>(rig.Events(MessageType::kFault).back());
+  EXPECT_EQ(ev.code, ErrorCode::kHomingFailed);
+  EXPECT_EQ(ev.axis, 1);
 }
 
 TEST_F(HomedRig, MoveReachesTargetWithinSpeedAndAccelerationLimits) {

@@ -45,10 +45,12 @@ class TestHal : public Hal {
     return pos_.mdeg[i] - raw_zero_.mdeg[i];
   }
   bool HomeSwitch(Axis a) override {
+    if (switch_broken_[static_cast<size_t>(a)]) return false;
     const auto& ax = config_.axes[static_cast<size_t>(a)];
     return (static_cast<int64_t>(pos_[a]) - ax.home_switch_mdeg) * ax.home_direction >= 0;
   }
   bool LimitSwitch(Axis a) override {
+    if (limits_disconnected_) return false;
     const auto& ax = config_.axes[static_cast<size_t>(a)];
     const int32_t lo = std::min(ax.min_mdeg, ax.home_switch_mdeg) - kHardLimitMarginMdeg;
     const int32_t hi = std::max(ax.max_mdeg, ax.home_switch_mdeg) + kHardLimitMarginMdeg;
@@ -103,6 +105,8 @@ class TestHal : public Hal {
   uint64_t now_us = 0;
   std::array<bool, kAxisCount> stall_{};
   std::array<bool, kAxisCount> frozen_{};  // axis ignores setpoints (following error)
+  std::array<bool, kAxisCount> switch_broken_{};  // home switch never closes
+  bool limits_disconnected_ = false;
   bool lamp_broken_ = false;
   bool spectrometer_hung_ = false;
   bool dark_expected = false;
