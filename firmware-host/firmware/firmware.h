@@ -123,7 +123,6 @@ class Firmware {
   uint8_t homed_mask_ = 0;
   Phase phase_ = Phase::kIdle;
   proto::MotionKind kind_ = proto::MotionKind::kMove;
-  bool parking_ = false;
   uint32_t motion_id_ = 0;
   uint32_t next_motion_id_ = 1;
   proto::Pose target_{};

@@ -267,9 +267,24 @@ class Sequence {
   std::optional<HostFrame> last_response_;
 };
 
+// The sanitizer build runs the first 300 sequences (same seeds) to keep CI within its budget; the Release
+// build runs all 1000.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define NACRE_SANITIZED 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define NACRE_SANITIZED 1
+#endif
+#ifdef NACRE_SANITIZED
+constexpr int kSequences = 300;
+#else
+constexpr int kSequences = 1000;
+#endif
+
 TEST(Randomised, SafetyInvariantsHoldOverThousandsOfCommandSequences) {
   Stats stats;
-  constexpr int kSequences = 1000;
   for (int s = 0; s < kSequences; ++s) {
     Sequence seq(20261213u + static_cast<uint32_t>(s), &stats);
     seq.Run(10);
@@ -277,14 +292,17 @@ TEST(Randomised, SafetyInvariantsHoldOverThousandsOfCommandSequences) {
   }
   // The sequences must actually exercise the interesting cases.
   EXPECT_EQ(stats.sequences, kSequences);
-  EXPECT_GT(stats.actions, 9000);
-  EXPECT_GT(stats.moves_accepted, 300);
-  EXPECT_GT(stats.moves_refused_zone, 30);
-  EXPECT_GT(stats.moves_refused_limits, 30);
-  EXPECT_GT(stats.watchdog_firings, 100);
-  EXPECT_GT(stats.parks, 50);
-  EXPECT_GT(stats.measurements, 20);
-  EXPECT_GT(stats.duplicates, 100);
+  // (Thresholds well below the counts of the full run: sequences 1000, moves accepted 955, refused for the
+  // zone 322 and limits 106, watchdog 623, parked 487, measurements 224, duplicates 576.)
+  const int n = kSequences;
+  EXPECT_EQ(stats.actions, 10 * n);
+  EXPECT_GT(stats.moves_accepted, n / 2);
+  EXPECT_GT(stats.moves_refused_zone, n / 6);
+  EXPECT_GT(stats.moves_refused_limits, n / 20);
+  EXPECT_GT(stats.watchdog_firings, n / 3);
+  EXPECT_GT(stats.parks, n / 4);
+  EXPECT_GT(stats.measurements, n / 10);
+  EXPECT_GT(stats.duplicates, n / 3);
   std::printf("sequences %d, actions %d, commands %d, steps %llu, moves accepted %d, refused zone %d / limits %d, "
               "watchdog %d (parked %d, park blocked %d), measurements %d, duplicates %d, faults injected %d\n",
               stats.sequences, stats.actions, stats.commands, static_cast<unsigned long long>(stats.steps), stats.moves_accepted,
