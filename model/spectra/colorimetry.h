@@ -36,7 +36,7 @@ struct Xyz {
 };
 
 // The wavelength range of the summation (limited by the illuminant tables, which end at 780 nm; the
-// CIE tables' 781–830 nm contributes less than 2e-5 of Y for D65 and A: see docs/colour.md).
+// CIE tables' 781–830 nm would add at most 1.2e-5 of X and 5e-6 of Y, for A: see docs/colour.md).
 inline constexpr double kColorimetryStartNm = 360;
 inline constexpr double kColorimetryStopNm = 780;
 
