@@ -1,0 +1,141 @@
+// FitReportJson and FitReportText (declared in fitter.h): the --report file and the stdout summary.
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "model/fit/fitter.h"
+
+namespace nacre {
+namespace {
+
+using json = nlohmann::ordered_json;
+
+// JSON has no NaN: unavailable numbers are written as null.
+json Number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string Fmt(const char* format, double v) {
+  if (std::isnan(v)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+}  // namespace
+
+std::string FitReportJson(const FitReport& r) {
+  json doc;
+  doc["schema"] = "nacre.fit-report/1";
+  doc["space"] = ToString(r.space);
+  doc["loss"] = {{"kind", ToString(r.loss)}, {"scale", r.loss_scale}};
+  json params = json::array();
+  for (const FittedParameter& p : r.parameters) {
+    params.push_back({{"path", p.path},
+                      {"start", p.start},
+                      {"value", p.value},
+                      {"uncertainty", Number(p.uncertainty)},
+                      {"scaled_uncertainty", Number(p.scaled_uncertainty)},
+                      {"lower", Number(p.lower)},
+                      {"upper", Number(p.upper)},
+                      {"at_bound", p.at_bound},
+                      {"identifiable", p.identifiable},
+                      {"note", p.note}});
+  }
+  doc["parameters"] = params;
+  json corr = json::array();
+  for (const auto& row : r.correlation) {
+    json jr = json::array();
+    for (double v : row) jr.push_back(Number(v));
+    corr.push_back(jr);
+  }
+  doc["covariance"] = {{"ok", r.covariance_ok}, {"message", r.covariance_message}, {"correlation", corr}};
+  json sv = json::array();
+  for (double v : r.singular_values) sv.push_back(v);
+  doc["jacobian"] = {{"singular_values_scaled", sv}, {"rank", r.jacobian_rank}};
+  doc["totals"] = {{"samples", r.geometries.size()},
+                   {"mean_delta_e00", Number(r.mean_delta_e00)},
+                   {"max_delta_e00", Number(r.max_delta_e00)},
+                   {"chi2", r.chi2},
+                   {"dof", r.dof},
+                   {"reduced_chi2", Number(r.reduced_chi2)},
+                   {"rms_normalized_residual", r.rms_normalized},
+                   {"fit_chi2", r.fit_chi2},
+                   {"fit_dof", r.fit_dof},
+                   {"cost", r.cost}};
+  json wl = json::array();
+  for (double v : r.wavelengths_nm) wl.push_back(v);
+  doc["wavelengths_nm"] = wl;
+  json geos = json::array();
+  for (const GeometryResidual& g : r.geometries) {
+    json z = json::array();
+    for (double v : g.normalized) z.push_back(v);
+    geos.push_back({{"theta_i", g.geometry.in.theta_deg},
+                    {"phi_i", g.geometry.in.phi_deg},
+                    {"theta_o", g.geometry.out.theta_deg},
+                    {"phi_o", g.geometry.out.phi_deg},
+                    {"lab_measured", {Number(g.measured.L), Number(g.measured.a), Number(g.measured.b)}},
+                    {"lab_model", {Number(g.model.L), Number(g.model.a), Number(g.model.b)}},
+                    {"delta_e00", Number(g.delta_e00)},
+                    {"chi2", g.chi2},
+                    {"rms_normalized_residual", g.rms_normalized},
+                    {"max_abs_normalized_residual", g.max_abs_normalized},
+                    {"robust_weight", g.robust_weight},
+                    {"normalized_residuals", z}});
+  }
+  doc["geometries"] = geos;
+  json starts = json::array();
+  for (const StartResult& s : r.starts) {
+    starts.push_back({{"from_screen", s.from_screen},
+                      {"start", s.start},
+                      {"solution", s.solution},
+                      {"initial_cost", Number(s.initial_cost)},
+                      {"final_cost", Number(s.final_cost)},
+                      {"iterations", s.iterations}});
+  }
+  doc["solver"] = {{"screen_points", r.screen_points},
+                   {"starts", starts},
+                   {"best_start", r.best_start},
+                   {"iterations", r.iterations},
+                   {"model_evaluations", r.model_evaluations},
+                   {"seconds", r.seconds},
+                   {"converged", r.converged},
+                   {"termination", r.termination}};
+  return doc.dump(2) + "\n";
+}
+
+std::string FitReportText(const FitReport& r) {
+  std::ostringstream os;
+  os << "fit (" << ToString(r.space) << ", loss " << ToString(r.loss) << " scale " << r.loss_scale << "): "
+     << r.geometries.size() << " samples, " << r.parameters.size() << " free parameters\n";
+  size_t width = 4;
+  for (const FittedParameter& p : r.parameters) width = std::max(width, p.path.size());
+  for (const FittedParameter& p : r.parameters) {
+    os << "  " << p.path << std::string(width - p.path.size(), ' ') << "  " << Fmt("%.6g", p.value) << " ± "
+       << Fmt("%.2g", p.uncertainty) << "  (start " << Fmt("%.6g", p.start) << ")";
+    if (!p.note.empty()) os << "  [" << (p.identifiable ? "" : "NOT IDENTIFIABLE: ") << p.note << "]";
+    os << "\n";
+  }
+  const size_t np = r.parameters.size();
+  for (size_t i = 0; i < np; ++i) {
+    for (size_t j = i + 1; j < np; ++j) {
+      if (std::abs(r.correlation[i][j]) > 0.95) {
+        os << "  strongly correlated: " << r.parameters[i].path << " / " << r.parameters[j].path << " r = "
+           << Fmt("%.3f", r.correlation[i][j]) << "\n";
+      }
+    }
+  }
+  os << "  covariance: " << r.covariance_message << "\n";
+  os << "  mean ΔE00 " << Fmt("%.3f", r.mean_delta_e00) << ", max ΔE00 " << Fmt("%.3f", r.max_delta_e00)
+     << "; chi2 " << Fmt("%.4g", r.chi2) << " / dof " << r.dof << " = " << Fmt("%.3f", r.reduced_chi2)
+     << "; RMS (f - f_meas)/u " << Fmt("%.3f", r.rms_normalized) << "\n";
+  int down = 0;
+  for (const GeometryResidual& g : r.geometries) down += g.robust_weight < 0.999 ? 1 : 0;
+  if (down > 0) os << "  " << down << " geometries downweighted by the robust loss\n";
+  os << "  " << r.starts.size() << " local solve(s) after screening " << r.screen_points << " points; "
+     << r.iterations << " iterations, " << r.model_evaluations << " model evaluations, "
+     << Fmt("%.3f", r.seconds) << " s; " << (r.converged ? "converged" : "NOT converged") << ": " << r.termination
+     << "\n";
+  return os.str();
+}
+
+}  // namespace nacre

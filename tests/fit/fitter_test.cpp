@@ -1,0 +1,372 @@
+// The fit's machinery on an analytic stand-in model (stand_in_model.h): recovery, derivatives, bounds,
+// robust loss, multi-start, identifiability, covariance, warm start. fast_model_fit_test.cpp repeats
+// the recovery with the fast model.
+#include "model/fit/fitter.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "model/spectra/color_difference.h"
+#include "model/spectra/colorimetry.h"
+#include "tests/fit/stand_in_model.h"
+
+namespace nacre {
+namespace {
+
+using json = nlohmann::ordered_json;
+
+const WavelengthGrid& Grid() {
+  static const WavelengthGrid g = WavelengthGrid::Uniform(400, 700, 20);
+  return g;
+}
+ModelFactory StandInFactory() {
+  return [](const Paint& p) { return testing::MakeStandIn(p, Grid()); };
+}
+ApertureOptions SmallAperture() {
+  ApertureOptions a;
+  a.rings = 1;
+  return a;
+}
+
+// The test paint with some values changed: the "truth" the synthetic data come from.
+std::string WithValues(const std::vector<std::pair<std::string, double>>& values) {
+  json doc = json::parse(testing::kTestPaintJson);
+  for (const auto& [path, v] : values) doc[json::json_pointer(ToJsonPointer(*ParseParameterPath(path)))] = v;
+  return doc.dump();
+}
+
+SampleSet Synthesize(const std::string& truth_json, const std::vector<Geometry>& geometries, double rel_u,
+                     std::uint64_t seed) {
+  auto paint = ParsePaint(truth_json);
+  NACRE_CHECK(paint.ok()) << paint.status().message();
+  SyntheticOptions o;
+  o.relative_u = rel_u;
+  o.seed = seed;
+  o.aperture = SmallAperture();
+  return SynthesizeSamples(std::make_shared<testing::StandInModel>(*paint, Grid()), geometries, o);
+}
+
+std::unique_ptr<Fitter> MakeFitter(const std::vector<std::string>& paths, FitOptions options,
+                                   const std::string& bounds = "") {
+  auto params = ResolveFreeParameters(testing::kTestPaintJson, paths, bounds);
+  NACRE_CHECK(params.ok()) << params.status().message();
+  options.aperture = SmallAperture();
+  auto fitter = Fitter::Create(testing::kTestPaintJson, *params, StandInFactory(), options);
+  NACRE_CHECK(fitter.ok()) << fitter.status().message();
+  return std::move(fitter).value();
+}
+
+const std::vector<std::string> kFour = {"layers[1].flakes[0].pvc", "layers[1].flakes[0].orientation_sigma_deg",
+                                        "layers[1].flakes[1].stack[0].thickness_nm", "layers[1].pigments[0].pvc"};
+const std::vector<double> kFourTruth = {0.045, 10.5, 140, 0.03};
+
+std::string FourTruth() {
+  std::vector<std::pair<std::string, double>> v;
+  for (size_t i = 0; i < kFour.size(); ++i) v.push_back({kFour[i], kFourTruth[i]});
+  return WithValues(v);
+}
+
+// Mean ΔE00 (D65, 10°) between the model at the fitted values and at the truth, over the samples'
+// geometries: how well the fitted composition reproduces the true colour, free of the data's noise.
+double MeanDeltaE00VsTruth(Fitter& fitter, const std::vector<double>& fitted, const std::vector<double>& truth) {
+  const auto a = fitter.Predict(fitted), b = fitter.Predict(truth);
+  NACRE_CHECK(a.ok() && b.ok());
+  const auto c = Colorimetry::Create(Grid());
+  const size_t nw = Grid().size(), ns = a->size() / nw;
+  double sum = 0;
+  for (size_t s = 0; s < ns; ++s) {
+    std::vector<double> ra(a->begin() + static_cast<long>(s * nw), a->begin() + static_cast<long>((s + 1) * nw));
+    std::vector<double> rb(b->begin() + static_cast<long>(s * nw), b->begin() + static_cast<long>((s + 1) * nw));
+    for (double& v : ra) v *= kPi;
+    for (double& v : rb) v *= kPi;
+    sum += DeltaE2000(XyzToLab(c->ToXyz(ra), c->white()), XyzToLab(c->ToXyz(rb), c->white()));
+  }
+  return sum / static_cast<double>(ns);
+}
+
+void ExpectRecovered(const FitReport& r, const std::vector<double>& truth) {
+  ASSERT_EQ(r.parameters.size(), truth.size());
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const FittedParameter& p = r.parameters[i];
+    EXPECT_TRUE(p.identifiable) << p.path << ": " << p.note;
+    ASSERT_TRUE(std::isfinite(p.uncertainty)) << p.path;
+    EXPECT_GT(p.uncertainty, 0) << p.path;
+    EXPECT_LE(std::abs(p.value - truth[i]), 3 * p.uncertainty)
+        << p.path << ": " << p.value << " ± " << p.uncertainty << " vs truth " << truth[i];
+  }
+}
+
+TEST(Fitter, RecoversAKnownCompositionSpectral) {
+  // 0.5 % noise: the measured colours themselves scatter by ~0.15 ΔE00 around the truth.
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(24), 0.005, 11);
+  FitOptions o;
+  o.starts = 4;
+  auto fitter = MakeFitter(kFour, o);
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_TRUE(r->converged) << r->termination;
+  EXPECT_LE(r->mean_delta_e00, 0.3);
+  EXPECT_LE(MeanDeltaE00VsTruth(*fitter, r->values(), kFourTruth), 0.1);
+  ExpectRecovered(*r, kFourTruth);
+  // Noise of the stated u: chi^2 / dof near 1 (dof = 24 * 16 - 4 = 380, sd of chi^2/dof ~ 0.07).
+  EXPECT_NEAR(r->reduced_chi2, 1.0, 0.3);
+  EXPECT_TRUE(r->covariance_ok);
+  EXPECT_EQ(r->jacobian_rank, 4);
+  // FITTED.json keeps every other field and parses.
+  const std::string fitted = fitter->FittedPaintJson();
+  auto paint = ParsePaint(fitted);
+  ASSERT_TRUE(paint.ok()) << paint.status().message();
+  EXPECT_EQ(paint->layers[1].flakes[1].name, "pearl");
+  EXPECT_EQ(paint->layers[1].flakes[1].stack[1].thickness_nm, 250);
+  EXPECT_DOUBLE_EQ(paint->layers[1].flakes[1].stack[0].thickness_nm, r->parameters[2].value);
+  json fitted_doc = json::parse(fitted), start_doc = json::parse(testing::kTestPaintJson);
+  EXPECT_EQ(fitted_doc.begin().key(), "schema");  // key order kept
+  EXPECT_EQ(fitted_doc["layers"][0], start_doc["layers"][0]);
+}
+
+TEST(Fitter, RecoversAKnownCompositionInLab) {
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(24), 0.005, 12);
+  FitOptions o;
+  o.space = FitSpace::kLab;
+  o.starts = 4;
+  auto fitter = MakeFitter(kFour, o);
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_LE(r->mean_delta_e00, 0.3);
+  EXPECT_LE(MeanDeltaE00VsTruth(*fitter, r->values(), kFourTruth), 0.1);
+  ExpectRecovered(*r, kFourTruth);
+  EXPECT_EQ(r->fit_dof, 24 * 3 - 4);
+}
+
+TEST(Fitter, JacobianMatchesFiniteDifferencesWithAnotherStep) {
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(8), 0.01, 13);
+  for (FitSpace space : {FitSpace::kSpectral, FitSpace::kLab}) {
+    for (Differences d : {Differences::kCentral, Differences::kForward}) {
+      FitOptions o;
+      o.space = space;
+      o.differences = d;
+      auto fitter = MakeFitter(kFour, o);
+      ASSERT_TRUE(fitter->SetSamples(data).ok());
+      const std::vector<double> x = {0.035, 9.0, 130, 0.045};
+      auto J = fitter->Jacobian(x);
+      ASSERT_TRUE(J.ok()) << J.status().message();
+      const size_t np = x.size(), nr = J->size() / np;
+      // Reference: central differences with a 30x larger relative step (Richardson-free; truncation
+      // O(h^2) at h = 3e-3 relative is ~1e-5 of the column for this smooth model).
+      for (size_t j = 0; j < np; ++j) {
+        const double h = 3e-3 * std::abs(x[j]);
+        std::vector<double> xp = x, xm = x;
+        xp[j] += h;
+        xm[j] -= h;
+        auto rp = fitter->Residuals(xp), rm = fitter->Residuals(xm);
+        ASSERT_TRUE(rp.ok() && rm.ok());
+        double norm = 0, err = 0;
+        for (size_t i = 0; i < nr; ++i) {
+          const double ref = ((*rp)[i] - (*rm)[i]) / (2 * h);
+          norm += ref * ref;
+          err += std::pow((*J)[i * np + j] - ref, 2);
+        }
+        const double tol = d == Differences::kCentral ? 1e-4 : 2e-3;
+        EXPECT_LT(std::sqrt(err / norm), tol) << ToString(space) << " " << ToString(d) << " column " << j;
+      }
+    }
+  }
+}
+
+TEST(Fitter, StaysInsideTheBounds) {
+  // The truth's flake pvc (0.045) is above the user's upper bound 0.035: the fit must stop at the bound.
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(16), 0.01, 14);
+  FitOptions o;
+  o.starts = 3;
+  auto fitter = MakeFitter(kFour, o, "layers[1].flakes[0].pvc=0.02:0.035,layers[1].flakes[1].stack[0].thickness_nm=100:200");
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->parameters[0].value, 0.035);
+  EXPECT_TRUE(r->parameters[0].at_bound);
+  EXPECT_NE(r->parameters[0].note.find("upper bound"), std::string::npos);
+  for (const StartResult& s : r->starts) {
+    for (size_t j = 0; j < s.solution.size(); ++j) {
+      EXPECT_GE(s.solution[j], r->parameters[j].lower);
+      EXPECT_LE(s.solution[j], r->parameters[j].upper);
+      EXPECT_GE(s.start[j], r->parameters[j].lower);
+      EXPECT_LE(s.start[j], r->parameters[j].upper);
+    }
+  }
+}
+
+TEST(Fitter, RobustLossDownweightsAnOutlierGeometry) {
+  SampleSet data = Synthesize(FourTruth(), HemisphereScan(24), 0.01, 15);
+  // A glint or a dust speck: one geometry reads 40% high at every wavelength.
+  const size_t bad = 5;
+  for (double& f : data.samples[bad].f) f *= 1.4;
+  double err[2];
+  int k = 0;
+  for (RobustLoss loss : {RobustLoss::kNone, RobustLoss::kHuber}) {
+    FitOptions o;
+    o.loss = loss;
+    o.starts = 1;
+    auto fitter = MakeFitter(kFour, o);
+    ASSERT_TRUE(fitter->SetSamples(data).ok());
+    auto r = fitter->Fit();
+    ASSERT_TRUE(r.ok()) << r.status().message();
+    double e = 0;
+    for (size_t i = 0; i < kFourTruth.size(); ++i) e += std::pow((r->parameters[i].value - kFourTruth[i]) / kFourTruth[i], 2);
+    err[k++] = std::sqrt(e);
+    if (loss == RobustLoss::kHuber) {
+      EXPECT_LT(r->geometries[bad].robust_weight, 0.2);
+      for (size_t s = 0; s < r->geometries.size(); ++s) {
+        if (s != bad) {
+          EXPECT_EQ(r->geometries[s].robust_weight, 1.0) << s;
+        }
+      }
+      ExpectRecovered(*r, kFourTruth);
+    }
+  }
+  EXPECT_LT(err[1], 0.5 * err[0]) << "relative parameter error: none " << err[0] << ", huber " << err[1];
+}
+
+TEST(Fitter, MultiStartFindsTheInterferenceOrderASingleStartMisses) {
+  // Only the pearl's TiO2 film is free. The truth is 240 nm; the start composition has 120 nm. The
+  // stand-in's colour is periodic in d with period lambda / (2 n) ~ 80-150 nm over 400-700 nm, so a local
+  // solve from 120 nm stops in a wrong minimum.
+  const std::string path = "layers[1].flakes[1].stack[0].thickness_nm";
+  const SampleSet data = Synthesize(WithValues({{path, 240}}), AstmGeometries(), 0.01, 16);
+  FitOptions single;
+  single.starts = 1;
+  auto f1 = MakeFitter({path}, single);
+  ASSERT_TRUE(f1->SetSamples(data).ok());
+  auto r1 = f1->Fit();
+  ASSERT_TRUE(r1.ok());
+  EXPECT_GT(std::abs(r1->parameters[0].value - 240), 20) << r1->parameters[0].value;
+  FitOptions multi;
+  multi.starts = 6;
+  auto f6 = MakeFitter({path}, multi);
+  ASSERT_TRUE(f6->SetSamples(data).ok());
+  auto r6 = f6->Fit();
+  ASSERT_TRUE(r6.ok());
+  EXPECT_LE(std::abs(r6->parameters[0].value - 240), 3 * r6->parameters[0].uncertainty) << r6->parameters[0].value;
+  EXPECT_LT(r6->cost, 0.25 * r1->cost) << FitReportText(*r1) << FitReportText(*r6);
+  EXPECT_LE(r6->mean_delta_e00, 0.3);
+  EXPECT_GT(r1->mean_delta_e00, 1.0);
+  // Deterministic: the same fit again gives the same numbers.
+  auto f6b = MakeFitter({path}, multi);
+  ASSERT_TRUE(f6b->SetSamples(data).ok());
+  EXPECT_EQ(f6b->Fit()->parameters[0].value, r6->parameters[0].value);
+}
+
+TEST(Fitter, FlagsAParameterTheDataCannotSee) {
+  // The stand-in ignores flake diameters: that parameter lies in the Jacobian's null space.
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(16), 0.005, 17);
+  std::vector<std::string> paths = kFour;
+  paths.push_back("layers[1].flakes[0].diameter_um");
+  FitOptions o;
+  o.starts = 1;
+  auto fitter = MakeFitter(paths, o);
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->jacobian_rank, 4);
+  EXPECT_FALSE(r->parameters[4].identifiable);
+  EXPECT_NE(r->parameters[4].note.find("null space"), std::string::npos) << r->parameters[4].note;
+  for (size_t i = 0; i < 4; ++i) EXPECT_TRUE(r->parameters[i].identifiable) << r->parameters[i].path;
+  EXPECT_LE(r->mean_delta_e00, 0.3);
+}
+
+TEST(Fitter, CovarianceIsTheInverseOfJtJ) {
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(16), 0.01, 18);
+  FitOptions o;
+  o.loss = RobustLoss::kNone;
+  o.starts = 1;
+  auto fitter = MakeFitter(kFour, o);
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok());
+  auto J = fitter->Jacobian(r->values());
+  ASSERT_TRUE(J.ok());
+  const long np = 4, nr = static_cast<long>(J->size()) / np;
+  const Eigen::MatrixXd Jm = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(J->data(), nr, np);
+  const Eigen::MatrixXd C = (Jm.transpose() * Jm).inverse();
+  for (long i = 0; i < np; ++i) {
+    EXPECT_NEAR(r->parameters[static_cast<size_t>(i)].uncertainty, std::sqrt(C(i, i)), 1e-6 * std::sqrt(C(i, i)));
+    for (long j = 0; j < np; ++j) {
+      EXPECT_NEAR(r->correlation[static_cast<size_t>(i)][static_cast<size_t>(j)], C(i, j) / std::sqrt(C(i, i) * C(j, j)), 1e-6);
+    }
+  }
+}
+
+TEST(Fitter, WarmStartFollowsAScan) {
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(24), 0.01, 19);
+  FitOptions o;
+  o.starts = 4;
+  auto fitter = MakeFitter(kFour, o);
+  SampleSet first = data;
+  first.samples.resize(12);
+  ASSERT_TRUE(fitter->SetSamples(first).ok());
+  auto r0 = fitter->Fit();
+  ASSERT_TRUE(r0.ok());
+  long refit_evaluations = 0;
+  StatusOr<FitReport> r = r0;
+  for (size_t s = 12; s < data.samples.size(); ++s) {
+    ASSERT_TRUE(fitter->AddSample(data.samples[s]).ok());
+    r = fitter->Refit();
+    ASSERT_TRUE(r.ok()) << r.status().message();
+    refit_evaluations = std::max(refit_evaluations, r->model_evaluations);
+  }
+  EXPECT_EQ(fitter->num_samples(), 24u);
+  EXPECT_EQ(r->geometries.size(), 24u);
+  ExpectRecovered(*r, kFourTruth);
+  // Each warm refit costs far less than the global fit.
+  EXPECT_LT(refit_evaluations, r0->model_evaluations / 2);
+  // A sample with the wrong number of values is refused and changes nothing.
+  BrdfSample bad = data.samples[0];
+  bad.f.pop_back();
+  EXPECT_FALSE(fitter->AddSample(bad).ok());
+  EXPECT_EQ(fitter->num_samples(), 24u);
+}
+
+TEST(Fitter, ReportJsonCarriesTheResults) {
+  const SampleSet data = Synthesize(FourTruth(), AstmGeometries(), 0.01, 20);
+  FitOptions o;
+  o.starts = 2;
+  auto fitter = MakeFitter(kFour, o);
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok());
+  const json doc = json::parse(FitReportJson(*r));
+  EXPECT_EQ(doc["schema"], "nacre.fit-report/1");
+  EXPECT_EQ(doc["parameters"].size(), 4u);
+  EXPECT_EQ(doc["parameters"][2]["path"], kFour[2]);
+  EXPECT_EQ(doc["geometries"].size(), 6u);
+  EXPECT_EQ(doc["geometries"][0]["normalized_residuals"].size(), Grid().size());
+  EXPECT_EQ(doc["solver"]["model_evaluations"], r->model_evaluations);
+  EXPECT_EQ(doc["covariance"]["correlation"].size(), 4u);
+  const std::string text = FitReportText(*r);
+  EXPECT_NE(text.find(kFour[0]), std::string::npos);
+  EXPECT_NE(text.find("mean ΔE00"), std::string::npos);
+}
+
+TEST(Fitter, RejectsBadSetups) {
+  auto params = ResolveFreeParameters(testing::kTestPaintJson, kFour);
+  ASSERT_TRUE(params.ok());
+  EXPECT_FALSE(Fitter::Create("{", *params, StandInFactory()).ok());
+  EXPECT_FALSE(Fitter::Create(testing::kTestPaintJson, {}, StandInFactory()).ok());
+  FitOptions o;
+  o.starts = 0;
+  EXPECT_FALSE(Fitter::Create(testing::kTestPaintJson, *params, StandInFactory(), o).ok());
+  // A start that does not validate (flake thicker than its layer) is refused with the parser's message.
+  auto broken = Fitter::Create(WithValues({{"layers[1].thickness_um", 0.2}}), *params, StandInFactory());
+  ASSERT_FALSE(broken.ok());
+  EXPECT_NE(broken.status().message().find("thickness_um"), std::string::npos) << broken.status().message();
+  auto fitter = Fitter::Create(testing::kTestPaintJson, *params, StandInFactory());
+  ASSERT_TRUE(fitter.ok());
+  EXPECT_FALSE((*fitter)->Fit().ok());  // no samples
+}
+
+}  // namespace
+}  // namespace nacre

@@ -1,0 +1,105 @@
+#include "model/fit/samples.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "model/paint/paint.h"
+#include "tests/fit/stand_in_model.h"
+
+namespace nacre {
+namespace {
+
+std::shared_ptr<const SpectralBrdf> TestModel() {
+  auto paint = ParsePaint(testing::kTestPaintJson);
+  NACRE_CHECK(paint.ok()) << paint.status().message();
+  return std::make_shared<testing::StandInModel>(*paint, WavelengthGrid::Uniform(400, 700, 20));
+}
+
+TEST(Samples, CsvRoundTripsExactly) {
+  SyntheticOptions o;
+  o.seed = 7;
+  const SampleSet set = SynthesizeSamples(TestModel(), AstmGeometries(), o);
+  ASSERT_EQ(set.samples.size(), 6u);
+  const std::string text = SamplesCsvText(set);
+  EXPECT_EQ(text.substr(0, 38), "theta_i,phi_i,theta_o,phi_o,f_400,f_42");
+  auto back = ParseSamplesCsv(text, "mem.csv");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->wavelengths_nm, set.wavelengths_nm);
+  for (size_t s = 0; s < set.samples.size(); ++s) {
+    EXPECT_EQ(back->samples[s].f, set.samples[s].f);
+    EXPECT_EQ(back->samples[s].u, set.samples[s].u);
+    EXPECT_EQ(back->samples[s].geometry.out.theta_deg, set.samples[s].geometry.out.theta_deg);
+  }
+}
+
+TEST(Samples, SyntheticNoiseIsDeterministicAndOfTheStatedSize) {
+  SyntheticOptions o;
+  o.relative_u = 0.02;
+  o.seed = 3;
+  const auto geos = HemisphereScan(200);
+  ASSERT_EQ(geos.size(), 200u);
+  const SampleSet a = SynthesizeSamples(TestModel(), geos, o), b = SynthesizeSamples(TestModel(), geos, o);
+  o.add_noise = false;
+  const SampleSet clean = SynthesizeSamples(TestModel(), geos, o);
+  double sum2 = 0;
+  size_t n = 0;
+  for (size_t s = 0; s < a.samples.size(); ++s) {
+    EXPECT_EQ(a.samples[s].f, b.samples[s].f);
+    for (size_t l = 0; l < a.wavelengths_nm.size(); ++l) {
+      const double z = (a.samples[s].f[l] - clean.samples[s].f[l]) / a.samples[s].u[l];
+      sum2 += z * z;
+      ++n;
+    }
+  }
+  // 200 x 16 standard normal draws: the RMS is 1 within a few percent (sd of RMS ~ 1/sqrt(2n) = 1.3%).
+  EXPECT_NEAR(std::sqrt(sum2 / static_cast<double>(n)), 1.0, 0.05);
+}
+
+TEST(Samples, SidecarGivesTheAperture) {
+  const std::string dir = ::testing::TempDir();
+  const std::string csv = dir + "/fit_samples_test.csv";
+  SyntheticOptions o;
+  o.aperture.source_half_angle_deg = 0.7;
+  o.aperture.detector_half_angle_deg = 1.3;
+  SampleSet set = SynthesizeSamples(TestModel(), AstmGeometries(), o);
+  set.metadata.serial = "SN-1";
+  ASSERT_TRUE(WriteSamples(csv, set).ok());
+  EXPECT_EQ(SidecarPath(csv), dir + "/fit_samples_test.json");
+  auto back = ReadSamples(csv);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->metadata.source_half_angle_deg.value_or(-1), 0.7);
+  EXPECT_EQ(back->metadata.detector_half_angle_deg.value_or(-1), 1.3);
+  EXPECT_EQ(back->metadata.serial, "SN-1");
+  std::remove(csv.c_str());
+  std::remove(SidecarPath(csv).c_str());
+}
+
+TEST(Samples, BadFilesNameTheProblem) {
+  struct Case {
+    std::string text, expect;
+  };
+  const std::vector<Case> cases = {
+      {"theta_i,phi_i,theta_o,phi_o\n45,0,45,180\n", "no f_<nm> columns"},
+      {"theta_i,phi_i,theta_o,phi_o,f_500\n45,0,45,180,0.1\n", "no matching \"u_500\""},
+      {"theta_i,phi_i,theta_o,phi_o,f_500,u_500,u_600\n45,0,45,180,0.1,0.01,0.1\n", "\"u_600\" has no matching"},
+      {"theta_i,phi_i,theta_o,phi_o,f_500,u_500\n45,0,45,180,0.1,0\n", "u_500: 0 is not > 0"},
+      {"theta_i,phi_i,theta_o,phi_o,f_500,u_500\n45,0,95,180,0.1,0.01\n", "theta_o: 95 is outside"},
+      {"theta_i,phi_i,theta_o,phi_o,f_600,u_600,f_500,u_500\n45,0,45,180,0.1,0.01,0.1,0.01\n", "must increase"},
+      {"theta_i,phi_i,theta_o,f_500,u_500\n45,0,45,0.1,0.01\n", "phi_o"},
+      {"theta_i,phi_i,theta_o,phi_o,f_500,u_500\n", "no data rows"},
+  };
+  for (const Case& c : cases) {
+    auto s = ParseSamplesCsv(c.text, "x.csv");
+    ASSERT_FALSE(s.ok()) << c.text;
+    EXPECT_NE(s.status().message().find(c.expect), std::string::npos) << s.status().message();
+  }
+  EXPECT_FALSE(ParseSampleSidecar("{\"aperture\": {\"source_half_angle_deg\": 20}}", "s.json").ok());
+  EXPECT_FALSE(ParseSampleSidecar("{\"aperture\": 3}", "s.json").ok());
+  EXPECT_FALSE(ParseSampleSidecar("[1", "s.json").ok());
+}
+
+}  // namespace
+}  // namespace nacre
