@@ -190,7 +190,17 @@ size_t Firmware::Execute(const FrameView& f) {
     case MessageType::kAbort: {
       NACRE_DECODE_OR_ANSWER(proto::AbortRequest, req)
       pending_park_ = false;
-      if (motion_active()) HaltMotion(ErrorCode::kAborted);
+      if (motion_active()) {
+        HaltMotion(ErrorCode::kAborted);
+      } else {
+        // Hold where the axes are, even if that is not where they were told to be (an arm pushed by hand):
+        // this is how a following error is acknowledged before ClearFaults.
+        for (int k = 0; k < kAxisCount; ++k) {
+          const Axis a = static_cast<Axis>(k);
+          setpoint_raw_[Idx(a)] = hal_.ReadAxisEncoder(a);
+          hal_.SetAxisSetpoint(a, setpoint_raw_[Idx(a)]);
+        }
+      }
       if (measuring_) FinishMeasurement(ErrorCode::kAborted);
       shutter_open_ = false;
       hal_.SetShutter(false);
@@ -306,7 +316,7 @@ size_t Firmware::OnMoveTo(const FrameView& f, const proto::MoveToRequest& req) {
   Pose from;
   for (size_t k = 0; k < kAxisCount; ++k) from.mdeg[k] = setpoint_raw_[k] + offset_mdeg_[k];
   double bad_fraction = 0;
-  if (!PathClear(from, req.target, config_.min_separation_mdeg, &bad_fraction)) {
+  if (!PathClear(from, req.target, RequiredSeparationMdeg(from), &bad_fraction)) {
     return Error(f, ErrorCode::kForbiddenZone, static_cast<uint32_t>(bad_fraction * 1e6));
   }
   pending_park_ = false;
@@ -558,11 +568,22 @@ void Firmware::CommandSetpoints(const Pose& logical) {
   }
 }
 
+int32_t Firmware::RequiredSeparationMdeg(const Pose& from) const {
+  // PathClear adds 2 mdeg of rounding margin, so a start closer than min + 2 mdeg would fail at s = 0 and
+  // the arms could never leave. Such a start may move along paths that stay within 3 mdeg of its own
+  // separation, but never more than 1° (the following-error tolerance, how far a halt can leave the path)
+  // inside the zone.
+  const double start_mdeg = SeparationRad(from) * (180000.0 / 3.14159265358979323846);
+  const int32_t own = static_cast<int32_t>(start_mdeg) - 3;
+  const int32_t floor_mdeg = config_.min_separation_mdeg - config_.following_error_mdeg;
+  return std::max(floor_mdeg, std::min(config_.min_separation_mdeg, own));
+}
+
 bool Firmware::LegsClear(const Pose& from, const Pose* legs, int count) const {
   Pose at = from;
   for (int i = 0; i < count; ++i) {
     if (FirstAxisOutsideLimits(config_.axes, legs[i]) >= 0) return false;
-    if (!PathClear(at, legs[i], config_.min_separation_mdeg, nullptr)) return false;
+    if (!PathClear(at, legs[i], RequiredSeparationMdeg(at), nullptr)) return false;
     at = legs[i];
   }
   return true;

@@ -78,6 +78,10 @@ class Firmware {
   // Plans legs_ from `from` to `goal` through safe via-points; false when no candidate is clear.
   bool PlanSafeLegs(const proto::Pose& from, const proto::Pose& goal);
   bool LegsClear(const proto::Pose& from, const proto::Pose* legs, int count) const;
+  // The separation a path from `from` must keep: the configured minimum, or, when `from` itself lies inside
+  // the zone (an axis halted off its path by a fault), its own separation: such a pose may move only along
+  // paths that never go deeper.
+  int32_t RequiredSeparationMdeg(const proto::Pose& from) const;
   bool motion_active() const { return phase_ != Phase::kIdle; }
 
   // ---- Measurement, lamp, faults, watchdog ----

@@ -198,6 +198,25 @@ TEST_F(HomedRig, RefusesPathsThatCrossTheZoneEvenWithSafeEndPoints) {
   EXPECT_EQ(MoveAndWait(rig, Pose::FromDeg(30, 0, 80, -90)), ErrorCode::kOk);
 }
 
+TEST_F(HomedRig, APoseInsideTheZoneMayOnlyMoveOut) {
+  ASSERT_EQ(MoveAndWait(rig, Pose::FromDeg(45, 0, 45, 10)), ErrorCode::kOk);  // 7.1° apart
+  // The detector arm is pushed to φo = 6° (4.2° from the source): a following error; Abort accepts the
+  // pose as it is, ClearFaults then clears.
+  Pose pushed = rig.hal().true_pose();
+  pushed[Axis::kDetectorAzimuth] = 6000;
+  rig.hal().set_true_pose(pushed);
+  rig.Advance(1000);
+  EXPECT_TRUE(rig.fw().faults() & proto::fault::kFollowingError);
+  ASSERT_EQ(ErrorOf(rig.Request(proto::AbortRequest{})), ErrorCode::kOk);
+  EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining, 0u);
+  EXPECT_LT(SeparationRad(rig.fw().Status().position), 5.0 * M_PI / 180);
+  // Deeper in: refused. Out: allowed.
+  proto::MoveToRequest mv;
+  mv.target = Pose::FromDeg(45, 0, 45, 4);
+  EXPECT_EQ(ErrorOf(rig.Request(mv)), ErrorCode::kForbiddenZone);
+  EXPECT_EQ(MoveAndWait(rig, Pose::FromDeg(45, 0, 45, 40)), ErrorCode::kOk);
+}
+
 TEST(PathClear, BoundIsNeverFooledByCoarseSampling) {
   // A path whose closest approach (0.9° inside the 5° limit) lies between any pair of coarse samples:
   // brute-force dense sampling agrees with the bisection check.
