@@ -9,3 +9,12 @@ if(TARGET nacre)
   target_compile_definitions(optics_thin_film_cli_test PRIVATE NACRE_TOOL="$<TARGET_FILE:nacre>")
   add_dependencies(optics_thin_film_cli_test nacre)
 endif()
+
+# The seed corpus is copied into the build tree, since libFuzzer adds the inputs it finds to that folder.
+if(NACRE_FUZZ)
+  file(COPY ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_corpus DESTINATION ${CMAKE_CURRENT_BINARY_DIR})
+endif()
+nacre_add_fuzzer(optics_stack_parse_fuzzer SOURCES stack_parse_fuzzer.cpp LIBS nacre_optics SECONDS 5
+                 CORPUS ${CMAKE_CURRENT_BINARY_DIR}/fuzz_corpus)
+
+nacre_add_bench(optics_bench SOURCES optics_bench.cpp LIBS nacre_optics)
