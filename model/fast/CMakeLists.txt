@@ -1,1 +1,5 @@
-# model/fast: see README.md in this folder.
+# model/fast: the fast paint model (adding-doubling with exact single scattering). See README.md.
+nacre_add_library(nacre_fast
+  SOURCES quadrature.cpp adding.cpp fast_model.cpp slab.cpp
+  PUBLIC_LIBS nacre_core nacre_spectra nacre_optics nacre_paint Eigen3::Eigen Threads::Threads)
+set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_fast)

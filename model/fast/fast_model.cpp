@@ -1,0 +1,1064 @@
+#include "model/fast/fast_model.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <thread>
+
+#include "model/core/check.h"
+#include "model/fast/adding.h"
+#include "model/fast/quadrature.h"
+#include "model/optics/fresnel.h"
+#include "model/optics/materials.h"
+#include "model/optics/thin_film.h"
+#include "model/paint/flake_optics.h"
+
+namespace nacre::fast {
+namespace {
+
+constexpr double kTwoPi = 2 * kPi;
+constexpr int kCosBins = 129;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
+
+// ---------------------------------------------------------------------------------------------------
+// Flake orientation: D(h) = exp(-theta_h^2 / 2 sigma^2) / Z over the upper hemisphere, int D dw = 1.
+struct Orientation {
+  double sigma = 0;
+  double inv_two_sigma2 = 0;
+  double inv_norm = 0;
+  double theta_max = 0;  // D is negligible beyond (8 sigma), or pi/2
+  double D(double cos_h) const {
+    const double th = std::acos(std::min(1.0, cos_h));
+    if (th > theta_max) return 0;
+    return std::exp(-th * th * inv_two_sigma2) * inv_norm;
+  }
+};
+
+// Gauss nodes in theta_h used for every integral over flake normals.
+constexpr int kThetaNodes = 32;
+constexpr int kPhiNodes = 48;  // midpoint rule on [0, pi] (the integrands are even in phi_h)
+
+Orientation MakeOrientation(double sigma_rad) {
+  Orientation o;
+  o.sigma = sigma_rad;
+  o.inv_two_sigma2 = 1 / (2 * sigma_rad * sigma_rad);
+  o.theta_max = std::min(kPi / 2, 8 * sigma_rad);
+  std::vector<double> x, w;
+  GaussLegendre(kThetaNodes, 0, o.theta_max, &x, &w);
+  double z = 0;
+  for (int q = 0; q < kThetaNodes; ++q) z += w[q] * std::exp(-x[q] * x[q] * o.inv_two_sigma2) * std::sin(x[q]);
+  o.inv_norm = 1 / (kTwoPi * z);
+  return o;
+}
+
+// Hat-function weights H[b] such that int D(h) |p.h| g(|p.h|) dw_h = sum_b H[b] g(b / (kCosBins - 1)) for
+// g linear between bins, for a direction p of polar cosine mu.
+void ProjectedCosineWeights(const Orientation& o, double mu, double* h_out) {
+  std::fill(h_out, h_out + kCosBins, 0.0);
+  std::vector<double> x, w;
+  GaussLegendre(kThetaNodes, 0, o.theta_max, &x, &w);
+  const double sin_p = std::sqrt(std::max(0.0, 1 - mu * mu));
+  const double dphi = kPi / kPhiNodes;
+  for (int q = 0; q < kThetaNodes; ++q) {
+    const double st = std::sin(x[q]), ct = std::cos(x[q]);
+    const double wq = w[q] * std::exp(-x[q] * x[q] * o.inv_two_sigma2) * o.inv_norm * st * 2 * dphi;
+    for (int k = 0; k < kPhiNodes; ++k) {
+      const double ph = (k + 0.5) * dphi;
+      const double c = std::abs(sin_p * st * std::cos(ph) + mu * ct);
+      const double xb = std::min(1.0, c) * (kCosBins - 1);
+      const int b = std::min(static_cast<int>(xb), kCosBins - 2);
+      const double f = xb - b;
+      h_out[b] += wq * c * (1 - f);
+      h_out[b + 1] += wq * c * f;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Optics of one flake at one wavelength, tabulated on cos of the incidence angle on the flake.
+struct FlakeTable {
+  std::array<double, kCosBins> R{}, T{};
+  double RAt(double c) const {
+    const double xb = std::clamp(c, 0.0, 1.0) * (kCosBins - 1);
+    const int b = std::min(static_cast<int>(xb), kCosBins - 2);
+    const double f = xb - b;
+    return R[b] * (1 - f) + R[b + 1] * f;
+  }
+};
+
+Status CheckFlake(const Flake& flake, const std::string& where) {
+  if (!(flake.thickness_um > 0)) return Status::Error(where + ".thickness_um: must be > 0");
+  if (!(flake.pvc >= 0 && flake.pvc < 1)) return Status::Error(where + ".pvc: must be in [0, 1)");
+  if (!(flake.orientation_sigma_deg > 0 && flake.orientation_sigma_deg <= 90))
+    return Status::Error(where + ".orientation_sigma_deg: must be in (0, 90]");
+  if (flake.kind == FlakeKind::kMirror) {
+    if (flake.reflectance) {
+      if (flake.reflectance->MinValue() < 0 || flake.reflectance->MaxValue() > 1)
+        return Status::Error(where + ".reflectance: values must lie in [0, 1]");
+      return Status::Ok();
+    }
+    if (FindMaterial(flake.material) == nullptr)
+      return Status::Error(where + ".material: unknown material \"" + flake.material + "\"");
+    return Status::Ok();
+  }
+  if (flake.stack.empty()) return Status::Error(where + ".stack: an interference flake needs films");
+  for (size_t i = 0; i < flake.stack.size(); ++i) {
+    if (FindMaterial(flake.stack[i].material) == nullptr)
+      return Status::Error(where + ".stack[" + std::to_string(i) + "].material: unknown material \"" +
+                           flake.stack[i].material + "\"");
+    if (!(flake.stack[i].thickness_nm >= 0))
+      return Status::Error(where + ".stack[" + std::to_string(i) + "].thickness_nm: must be >= 0");
+  }
+  return Status::Ok();
+}
+
+FlakeTable MakeFlakeTable(const FlakeOptics& optics, double lambda_nm) {
+  FlakeTable t;
+  for (int b = 0; b < kCosBins; ++b) {
+    const FlakeRT rt = optics.Evaluate(lambda_nm, static_cast<double>(b) / (kCosBins - 1));
+    t.R[b] = std::clamp(rt.R, 0.0, 1.0);
+    t.T[b] = std::clamp(rt.T, 0.0, 1.0 - t.R[b]);
+  }
+  return t;
+}
+
+// ---------------------------------------------------------------------------------------------------
+// A layer's scatterers at one wavelength (concentrations at profile scale 1).
+struct LayerOptics {
+  double n = 1.5;
+  double sigma_a = 0;                        // pigments' absorption, per um
+  std::vector<std::pair<double, double>> hg;  // pigments: (sigma_s per um, g)
+  struct FlakeData {
+    double c = 0;  // area per volume, per um
+    Orientation d_true, d_grid;
+    FlakeTable table;
+  };
+  std::vector<FlakeData> flakes;
+  bool scatters() const { return !hg.empty() || !flakes.empty(); }
+};
+
+inline double Hg(double g, double cos_t) {
+  const double d = 1 + g * g - 2 * g * cos_t;
+  return (1 - g * g) / (4 * kPi * d * std::sqrt(d));
+}
+
+// Volume scattering kernel sigma_s(p_in -> p_out) per um per sr, propagation directions; grid = true
+// uses the widened lobes.
+double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, bool grid) {
+  double k = 0;
+  if (!lo.hg.empty()) {
+    const double c = std::clamp(p_in.dot(p_out), -1.0, 1.0);
+    for (const auto& [s, g] : lo.hg) k += s * Hg(g, c);
+  }
+  if (!lo.flakes.empty()) {
+    Vector3 h = p_out - p_in;
+    const double nrm = h.norm();
+    if (nrm > 1e-12) {
+      h /= nrm;
+      const double cos_h = std::abs(h.z());
+      const double cos_inc = std::abs(p_in.dot(h));
+      for (const auto& f : lo.flakes) {
+        const double d = (grid ? f.d_grid : f.d_true).D(cos_h);
+        if (d > 0) k += 0.25 * f.c * d * f.table.RAt(cos_inc);
+      }
+    }
+  }
+  return k;
+}
+
+// True extinction and scattering coefficients (profile scale 1) for a direction of polar cosine mu.
+void Coefficients(const LayerOptics& lo, double mu, double* sigma_t, double* sigma_s) {
+  double st = lo.sigma_a, ss = 0;
+  for (const auto& [s, g] : lo.hg) {
+    st += s;
+    ss += s;
+  }
+  std::array<double, kCosBins> h;
+  for (const auto& f : lo.flakes) {
+    ProjectedCosineWeights(f.d_true, mu, h.data());
+    double ext = 0, sca = 0;
+    for (int b = 0; b < kCosBins; ++b) {
+      ext += h[b] * (1 - f.table.T[b]);
+      sca += h[b] * f.table.R[b];
+    }
+    st += f.c * ext;
+    ss += f.c * sca;
+  }
+  *sigma_t = st;
+  *sigma_s = std::min(ss, st);
+}
+
+// -expm1(-x d) / x, with its limits (d for x -> 0, 1/x for d = inf).
+inline double PathIntegral(double x, double d) {
+  if (std::isinf(d)) return x > 0 ? 1 / x : std::numeric_limits<double>::infinity();
+  const double xd = x * d;
+  if (std::abs(xd) < 1e-9) return d * (1 - 0.5 * xd);
+  return -std::expm1(-xd) / x;
+}
+// int_0^d exp(-a z) exp(-b (d - z)) dz.
+inline double CrossIntegral(double a, double b, double d) {
+  if (std::isinf(d)) return 0;
+  return a >= b ? std::exp(-b * d) * PathIntegral(a - b, d) : std::exp(-a * d) * PathIntegral(b - a, d);
+}
+
+struct Sublayer {
+  double thickness_um;
+  double scale;
+};
+
+struct LayerSpec {
+  std::vector<Sublayer> sublayers;  // top to bottom
+};
+
+// ---------------------------------------------------------------------------------------------------
+// Specular environment of one direction (Snell invariant s <= 1) through the whole stack: for each
+// sublayer, the amplitude of the unscattered field going down at its top (a_down) and going up at its
+// bottom (a_up) for unit basic radiance incident from air. By reciprocity the same numbers give the
+// fraction of light emitted inside that reaches air.
+struct SpecularEnv {
+  std::vector<double> a_down, a_up, k;  // per sublayer (flattened over layers), k = sigma_t / mu
+};
+
+struct StackIndex {
+  std::vector<int> layer_of;  // per flattened sublayer
+  std::vector<int> first;     // first flattened sublayer of each layer
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------------
+struct FastModel::Impl {
+  const Paint* paint = nullptr;
+  const FastModelOptions* opt = nullptr;
+  std::vector<LayerSpec> layers;
+  std::vector<std::vector<FlakeOptics>> flake_optics;  // per layer, flakes with pvc > 0
+  StackIndex index;
+  double grid_sigma_min_rad = 0;
+
+  // Everything a solve keeps per wavelength.
+  struct PerLambda {
+    std::vector<LayerOptics> optics;
+    std::vector<MatrixXd> ms;        // smooth remainder per Fourier order, (n_out x n_in)
+    std::vector<double> mu_user;     // per user node (in copies, then out copies), per layer: [u * L + l]
+    std::vector<double> sigt_user;   // true sigma_t at scale 1, same layout
+    std::vector<SpecularEnv> env;    // per user node, true extinction
+    MatrixXd grid_r0;                // totals: m = 0 reflection, transfer form (grid + user)
+    MatrixXd grid_t0;
+    VectorXd w;
+    int num_escape = 0, num_grid = 0;
+    std::vector<double> s;
+    double n_sub = 1;
+    int orders = 0;
+  };
+  struct Solve {
+    std::vector<double> in_s, out_s;
+    bool totals = false;
+    std::vector<PerLambda> per_lambda;
+  };
+
+  mutable std::mutex cache_mutex;
+  mutable std::vector<std::shared_ptr<const Solve>> cache;
+  mutable int last_orders = 0;
+
+  std::shared_ptr<const Solve> GetSolve(const std::vector<double>& in_s, const std::vector<double>& out_s,
+                                        bool totals) const;
+  void SolveLambda(Solve* solve, size_t l) const;
+  void EvalQueries(std::span<const Query> queries, std::span<double> single, std::span<double> rest) const;
+};
+
+namespace {
+
+// Finds a cached solve whose node sets contain every s (within 1e-14).
+bool Contains(const std::vector<double>& set, double s) {
+  for (double v : set)
+    if (std::abs(v - s) <= 1e-14) return true;
+  return false;
+}
+int IndexOf(const std::vector<double>& set, double s) {
+  for (size_t i = 0; i < set.size(); ++i)
+    if (std::abs(set[i] - s) <= 1e-14) return static_cast<int>(i);
+  return -1;
+}
+
+double SnellS(const Vector3& w) { return std::min(1.0, std::sqrt(w.x() * w.x() + w.y() * w.y())); }
+
+}  // namespace
+
+std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const std::vector<double>& in_s,
+                                                                       const std::vector<double>& out_s,
+                                                                       bool totals) const {
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex);
+    for (const auto& c : cache) {
+      if (c->totals != totals) continue;
+      bool ok = true;
+      for (double s : in_s) ok = ok && Contains(c->in_s, s);
+      for (double s : out_s) ok = ok && Contains(c->out_s, s);
+      if (ok) return c;
+    }
+  }
+  auto solve = std::make_shared<Solve>();
+  solve->in_s = in_s;
+  solve->out_s = out_s;
+  solve->totals = totals;
+  const size_t nw = opt->wavelengths.size();
+  solve->per_lambda.resize(nw);
+  int threads = opt->threads;
+  if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  threads = std::min<int>(threads, static_cast<int>(nw));
+  if (threads <= 1) {
+    for (size_t l = 0; l < nw; ++l) SolveLambda(solve.get(), l);
+  } else {
+    std::atomic<size_t> next{0};
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) {
+      pool.emplace_back([&] {
+        for (size_t l = next++; l < nw; l = next++) SolveLambda(solve.get(), l);
+      });
+    }
+    for (auto& th : pool) th.join();
+  }
+  std::lock_guard<std::mutex> lock(cache_mutex);
+  int orders = 0;
+  for (const auto& p : solve->per_lambda) orders = std::max(orders, p.orders);
+  last_orders = orders;
+  if (cache.size() >= 32) cache.erase(cache.begin());
+  cache.push_back(solve);
+  return solve;
+}
+
+void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
+  const FastModelOptions& o = *opt;
+  const double lambda = o.wavelengths[l];
+  PerLambda& out = solve->per_lambda[l];
+  const int num_layers = static_cast<int>(paint->layers.size());
+  const Substrate& sub = paint->substrate;
+
+  // Media and the direction grid.
+  std::vector<double> n_layer(num_layers);
+  double n_max = 1;
+  for (int L = 0; L < num_layers; ++L) {
+    n_layer[L] = paint->layers[L].binder.n(lambda);
+    n_max = std::max(n_max, n_layer[L]);
+  }
+  // Directions above the largest index of a layer that scatters cannot be reached from air or from any
+  // scattering event; leaving them out also avoids undriven directions trapped between two total internal
+  // reflections in clear layers (a singular adding step).
+  double n_cap = 1;
+  for (int L = 0; L < num_layers; ++L) {
+    const Layer& layer = paint->layers[L];
+    bool scat = !layer.flakes.empty();
+    for (const Pigment& p : layer.pigments) scat = scat || (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0);
+    if (L == num_layers - 1 && sub.kind == SubstrateKind::kLambertian) scat = true;
+    if (scat) n_cap = std::max(n_cap, n_layer[L]);
+  }
+  std::vector<double> indices;
+  for (double n : n_layer)
+    if (n <= n_cap) indices.push_back(n);
+  indices.push_back(n_cap);
+  const bool transparent = sub.kind == SubstrateKind::kTransparent;
+  if (transparent && sub.n < n_cap) indices.push_back(sub.n);
+  (void)n_max;
+  DirectionGrid grid = MakeDirectionGrid(indices, o.escape_nodes, o.trapped_nodes);
+  const int n_in = static_cast<int>(solve->in_s.size());
+  const int n_out = static_cast<int>(solve->out_s.size());
+  for (double s : solve->in_s) grid.AddUserNode(s);
+  for (double s : solve->out_s) grid.AddUserNode(s);
+  const int N = grid.size();
+  const int ng = grid.num_grid;
+  const int nu = n_in + n_out;
+  Eigen::Map<const VectorXd> W(grid.w.data(), N);
+  out.w = W;
+  out.s = grid.s;
+  out.num_escape = grid.num_escape;
+  out.num_grid = ng;
+  out.n_sub = sub.n;
+
+  // Layer optics at this wavelength.
+  out.optics.resize(num_layers);
+  for (int L = 0; L < num_layers; ++L) {
+    const Layer& layer = paint->layers[L];
+    LayerOptics& lo = out.optics[L];
+    lo.n = n_layer[L];
+    for (const Pigment& p : layer.pigments) {
+      lo.sigma_a += p.pvc * std::max(0.0, p.absorption_per_um(lambda));
+      const double ss = p.pvc * std::max(0.0, p.scattering_per_um(lambda));
+      if (ss > 0) lo.hg.emplace_back(ss, std::clamp(p.g, -0.999, 0.999));
+    }
+    size_t fi = 0;
+    for (const Flake& f : layer.flakes) {
+      if (!(f.pvc > 0)) continue;
+      LayerOptics::FlakeData fo;
+      fo.c = f.AreaConcentrationPerUm();
+      const double sigma = Radians(f.orientation_sigma_deg);
+      fo.d_true = MakeOrientation(sigma);
+      fo.d_grid = o.exact_single_scattering ? MakeOrientation(std::max(sigma, grid_sigma_min_rad)) : fo.d_true;
+      fo.table = MakeFlakeTable(flake_optics[L][fi++], lambda);
+      lo.flakes.push_back(std::move(fo));
+    }
+  }
+
+  // Flattened sublayers.
+  const int num_sub = static_cast<int>(index.layer_of.size());
+
+  // Per layer: node cosines, true and grid coefficients, kernel samples.
+  const int nphi = o.azimuth_samples;
+  const int J = nphi / 2 + 1;
+  std::vector<double> cmj;  // trapezoid weights times cos(m dphi_j), filled per order
+  struct LayerGrid {
+    VectorXd mu, sigt, sigs, sigt_grid, alpha;
+    std::vector<double> samples_r, samples_t;  // [(o * N + i) * J + j]
+    double sigt_max = 0;
+  };
+  std::vector<LayerGrid> lg(num_layers);
+  for (int L = 0; L < num_layers; ++L) {
+    const LayerOptics& lo = out.optics[L];
+    LayerGrid& g = lg[L];
+    g.mu.resize(N);
+    g.sigt = VectorXd::Zero(N);
+    g.sigs = VectorXd::Zero(N);
+    for (int k = 0; k < N; ++k) {
+      g.mu[k] = grid.Mu(k, lo.n);
+      if (g.mu[k] > 0) Coefficients(lo, g.mu[k], &g.sigt[k], &g.sigs[k]);
+    }
+    g.sigt_grid = g.sigt;
+    g.alpha = VectorXd::Ones(N);
+    if (!lo.scatters()) continue;
+    g.samples_r.assign(static_cast<size_t>(N) * N * J, 0.0);
+    g.samples_t.assign(static_cast<size_t>(N) * N * J, 0.0);
+    for (int i = 0; i < N; ++i) {
+      if (g.mu[i] <= 0) continue;
+      const double si = grid.s[i] / lo.n;
+      const Vector3 p_in(si, 0, -g.mu[i]);
+      for (int k = 0; k < N; ++k) {
+        if (g.mu[k] <= 0) continue;
+        if (k < i && i < ng && k < ng) continue;  // symmetric: filled below
+        const double sk = grid.s[k] / lo.n;
+        double* sr = &g.samples_r[(static_cast<size_t>(k) * N + i) * J];
+        double* st = &g.samples_t[(static_cast<size_t>(k) * N + i) * J];
+        for (int j = 0; j < J; ++j) {
+          const double ph = kTwoPi * j / nphi;
+          const Vector3 up(sk * std::cos(ph), sk * std::sin(ph), g.mu[k]);
+          const Vector3 dn(up.x(), up.y(), -g.mu[k]);
+          sr[j] = Kernel(lo, p_in, up, true);
+          st[j] = Kernel(lo, p_in, dn, true);
+        }
+        if (i < ng && k < ng && k != i) {
+          std::copy(sr, sr + J, &g.samples_r[(static_cast<size_t>(i) * N + k) * J]);
+          std::copy(st, st + J, &g.samples_t[(static_cast<size_t>(i) * N + k) * J]);
+        }
+      }
+    }
+  }
+  auto fourier = [&](const std::vector<double>& samples, int m, int N_) {
+    MatrixXd K = MatrixXd::Zero(N_, N_);
+    cmj.resize(J);
+    for (int j = 0; j < J; ++j) {
+      const double wj = (j == 0 || j == J - 1) ? 1.0 : 2.0;
+      cmj[j] = wj * std::cos(m * kTwoPi * j / nphi) / nphi;
+    }
+    for (int k = 0; k < N_; ++k)
+      for (int i = 0; i < N_; ++i) {
+        const double* s = &samples[(static_cast<size_t>(k) * N_ + i) * J];
+        double acc = 0;
+        for (int j = 0; j < J; ++j) acc += cmj[j] * s[j];
+        K(k, i) = acc;
+      }
+    return K;
+  };
+
+  // Order 0 kernels, symmetric renormalisation so that the grid scatters exactly the true amount from
+  // every node, and the grid extinction that makes the discrete problem conserve energy exactly.
+  std::vector<std::array<MatrixXd, 2>> k0(num_layers);
+  for (int L = 0; L < num_layers; ++L) {
+    const LayerOptics& lo = out.optics[L];
+    LayerGrid& g = lg[L];
+    if (!lo.scatters()) continue;
+    k0[L][0] = fourier(g.samples_r, 0, N);
+    k0[L][1] = fourier(g.samples_t, 0, N);
+    const MatrixXd ksum = k0[L][0] + k0[L][1];
+    VectorXd wt = VectorXd::Zero(N);  // solid-angle weight of each grid node
+    for (int j = 0; j < ng; ++j)
+      if (g.mu[j] > 0) wt[j] = kTwoPi * W[j] / (lo.n * lo.n * g.mu[j]);
+    VectorXd& a = g.alpha;
+    for (int it = 0; it < 60; ++it) {
+      double worst = 0;
+      for (int i = 0; i < ng; ++i) {
+        if (g.mu[i] <= 0 || g.sigs[i] <= 0) continue;
+        double r = 0;
+        for (int j = 0; j < ng; ++j) r += ksum(j, i) * a[j] * wt[j];
+        r *= a[i];
+        if (r <= 0) continue;
+        const double ratio = g.sigs[i] / r;
+        worst = std::max(worst, std::abs(ratio - 1));
+        a[i] *= std::sqrt(ratio);
+      }
+      if (worst < 1e-13) break;
+    }
+    for (int i = 0; i < N; ++i) {
+      if (g.mu[i] <= 0) continue;
+      double r = 0;
+      for (int j = 0; j < ng; ++j) r += ksum(j, i) * a[j] * wt[j];
+      if (i >= ng) {  // user node: exact one-step scaling (it does not feed back on the grid)
+        a[i] = (r > 0 && g.sigs[i] > 0) ? g.sigs[i] / r : 0;
+        r *= a[i];
+      } else {
+        r *= a[i];
+      }
+      g.sigt_grid[i] = std::max(0.0, g.sigt[i] - g.sigs[i] + r);
+      g.sigt_max = std::max(g.sigt_max, g.sigt_grid[i]);
+    }
+    (void)wt;
+  }
+
+  // User-node data for the exact single scattering and the grid's own single scattering.
+  out.mu_user.assign(static_cast<size_t>(nu) * num_layers, 0);
+  out.sigt_user.assign(static_cast<size_t>(nu) * num_layers, 0);
+  for (int u = 0; u < nu; ++u)
+    for (int L = 0; L < num_layers; ++L) {
+      out.mu_user[u * num_layers + L] = lg[L].mu[ng + u];
+      out.sigt_user[u * num_layers + L] = lg[L].sigt[ng + u];
+    }
+
+  // Specular reflectance of the substrate for a direction of cosine mu in the last layer (index n).
+  auto substrate_specular = [&](double mu, double n) -> double {
+    switch (sub.kind) {
+      case SubstrateKind::kConductor:
+        return FresnelConductor(mu, FindMaterial(sub.material)->Index(lambda) / n);
+      case SubstrateKind::kTransparent:
+        return FresnelDielectric(mu, sub.n / n);
+      default:
+        return 0;
+    }
+  };
+  struct Start {
+    double d0 = 0;
+    int nd = 0;
+    VectorXd kk, e;
+  };
+  std::vector<Start> starts(num_sub);
+  auto make_env = [&](int node, bool grid_ext) {
+    SpecularEnv env;
+    env.a_down.resize(num_sub);
+    env.a_up.resize(num_sub);
+    env.k.resize(num_sub);
+    std::vector<double> t(num_sub), t_top(num_sub), r_up(num_sub), r_down(num_sub);
+    for (int q = 0; q < num_sub; ++q) {
+      const int L = index.layer_of[q];
+      const int sq = q - index.first[L];
+      const Sublayer& sl = layers[L].sublayers[sq];
+      const double mu_q = lg[L].mu[node];
+      const double sig = (grid_ext ? lg[L].sigt_grid[node] : lg[L].sigt[node]) * sl.scale;
+      env.k[q] = sig / mu_q;
+      if (grid_ext && starts[q].e.size() > 0 && starts[q].e[node] > 0)
+        env.k[q] = -std::log(starts[q].e[node]) / starts[q].d0;
+      t[q] = std::isinf(sl.thickness_um) ? 0.0 : std::exp(-env.k[q] * sl.thickness_um);
+    }
+    // Down: transmission from air to the top of each sublayer, reflectance looking up.
+    double tt = 0, ru = 0;
+    for (int q = 0; q < num_sub; ++q) {
+      const int L = index.layer_of[q];
+      if (q == index.first[L]) {
+        const double n_above = L == 0 ? 1.0 : n_layer[L - 1];
+        const double mu_above = L == 0 ? std::sqrt(std::max(0.0, 1 - grid.s[node] * grid.s[node]))
+                                       : lg[L - 1].mu[node];
+        const double r = FresnelDielectric(mu_above, n_layer[L] / n_above);
+        if (L == 0) {
+          tt = 1 - r;
+          ru = r;
+        } else {
+          const double den = 1 - r * ru;
+          tt = tt * (1 - r) / den;
+          ru = r + (1 - r) * (1 - r) * ru / den;
+        }
+      }
+      t_top[q] = tt;
+      r_up[q] = ru;
+      tt *= t[q];
+      ru *= t[q] * t[q];
+    }
+    // Up: reflectance looking down at the bottom of each sublayer.
+    double rd = substrate_specular(lg[num_layers - 1].mu[node], n_layer[num_layers - 1]);
+    for (int q = num_sub - 1; q >= 0; --q) {
+      r_down[q] = rd;
+      rd *= t[q] * t[q];
+      const int L = index.layer_of[q];
+      if (q == index.first[L] && L > 0) {
+        const double r = FresnelDielectric(lg[L - 1].mu[node], n_layer[L] / n_layer[L - 1]);
+        rd = r + (1 - r) * (1 - r) * rd / (1 - r * rd);
+      }
+    }
+    for (int q = 0; q < num_sub; ++q) {
+      const double b = 1 / (1 - r_up[q] * r_down[q] * t[q] * t[q]);
+      env.a_down[q] = t_top[q] * b;
+      env.a_up[q] = t_top[q] * b * r_down[q] * t[q];
+    }
+    return env;
+  };
+  // Start of the doubling of each scattering sublayer: thickness d0 = d / 2^nd, and the unscattered
+  // transmission E of the thin start (the same for every Fourier order: it is the delta part).
+  auto thin_start = [&](int L, const Sublayer& sl, Start* s0) {
+    const LayerGrid& g = lg[L];
+    const LayerOptics& lo = out.optics[L];
+    s0->kk.resize(N);
+    for (int k = 0; k < N; ++k) s0->kk[k] = g.mu[k] > 0 ? sl.scale * g.sigt_grid[k] / g.mu[k] : 0;
+    if (!lo.scatters() || sl.scale <= 0) return;
+    // The initial sublayer must be optically thin along every direction, grazing ones included.
+    const double sig_max = s0->kk.maxCoeff();
+    const double d = sl.thickness_um;
+    s0->d0 = d;
+    if (std::isinf(d)) {
+      s0->d0 = o.sublayer_optical_depth / std::max(sig_max, 1e-300);
+    } else if (sig_max * d > o.sublayer_optical_depth) {
+      s0->nd = static_cast<int>(std::ceil(std::log2(sig_max * d / o.sublayer_optical_depth)));
+      s0->d0 = std::ldexp(d, -s0->nd);
+    }
+    const double d0 = s0->d0;
+    // The single-scattering start misses light scattered twice inside the thin sublayer (O(d0^2)); the
+    // scattering share of what it attenuated on the way out goes back into the unscattered beam, so that
+    // the discrete problem conserves energy (a conservative medium stays conservative through any number
+    // of doublings). The grid's own single scattering then uses the matching effective extinction.
+    const double inv_n2 = 1 / (lo.n * lo.n);
+    const MatrixXd& kr = k0[L][0];
+    const MatrixXd& kt = k0[L][1];
+    s0->e.setZero(N);
+    for (int i = 0; i < N; ++i) {
+      if (g.mu[i] <= 0) continue;
+      const double e = std::exp(-s0->kk[i] * d0);
+      double scattered = 0;
+      for (int k = 0; k < ng; ++k) {
+        if (g.mu[k] <= 0) continue;
+        const double pre = kTwoPi * sl.scale * inv_n2 / (g.mu[i] * g.mu[k]) * W[k];
+        scattered += pre * g.alpha[i] * g.alpha[k] *
+                     (kr(k, i) * PathIntegral(s0->kk[i] + s0->kk[k], d0) +
+                      kt(k, i) * CrossIntegral(s0->kk[i], s0->kk[k], d0));
+      }
+      const double sig_a = g.sigt[i] - g.sigs[i];
+      const double albedo = g.sigt_grid[i] > 0 ? std::clamp((g.sigt_grid[i] - sig_a) / g.sigt_grid[i], 0.0, 1.0) : 0;
+      const double missing = std::max(0.0, albedo * (1 - e) - scattered);
+      s0->e[i] = std::min(1.0, e + albedo * missing);
+    }
+  };
+  for (int q = 0; q < num_sub; ++q) {
+    const int L = index.layer_of[q];
+    thin_start(L, layers[L].sublayers[q - index.first[L]], &starts[q]);
+  }
+
+  out.env.clear();
+  std::vector<SpecularEnv> env_grid;
+  for (int u = 0; u < nu; ++u) {
+    out.env.push_back(make_env(ng + u, false));
+    env_grid.push_back(make_env(ng + u, true));
+  }
+
+  // Diagonal interface operators at every node between media n_a (above) and n_b (below).
+  auto interface_ops = [&](double n_a, double n_b, VectorXd* ra, VectorXd* rb, VectorXd* t) {
+    ra->setZero(N);
+    rb->setZero(N);
+    t->setZero(N);
+    for (int k = 0; k < N; ++k) {
+      const bool ea = grid.ExistsIn(k, n_a), eb = grid.ExistsIn(k, n_b);
+      if (ea && eb) {
+        const double r = FresnelDielectric(grid.Mu(k, n_a), n_b / n_a);
+        (*ra)[k] = (*rb)[k] = r;
+        (*t)[k] = 1 - r;
+      } else if (ea) {
+        (*ra)[k] = 1;
+      } else if (eb) {
+        (*rb)[k] = 1;
+      }
+    }
+  };
+
+  // One Fourier order of the whole stack.
+  const bool want_t = solve->totals && transparent;
+  auto solve_order = [&](int m, StackBelow* st) {
+    const int Lb = num_layers - 1;
+    const double nb = n_layer[Lb];
+    st->r_top = MatrixXd::Zero(N, N);
+    if (want_t) st->t_down = MatrixXd::Zero(N, N);
+    switch (sub.kind) {
+      case SubstrateKind::kBlack:
+        break;
+      case SubstrateKind::kConductor:
+        for (int k = 0; k < N; ++k)
+          if (lg[Lb].mu[k] > 0) st->r_top(k, k) = substrate_specular(lg[Lb].mu[k], nb);
+        break;
+      case SubstrateKind::kLambertian:
+        if (m == 0) {
+          const double a = std::clamp(sub.albedo(lambda), 0.0, 1.0);
+          for (int i = 0; i < N; ++i)
+            for (int k = 0; k < N; ++k)
+              if (lg[Lb].mu[i] > 0 && lg[Lb].mu[k] > 0) st->r_top(k, i) = 2 * a * W[i] / (nb * nb);
+        }
+        break;
+      case SubstrateKind::kTransparent: {
+        VectorXd ra, rb, t;
+        interface_ops(nb, sub.n, &ra, &rb, &t);
+        st->r_top.diagonal() = ra;
+        if (want_t) st->t_down.diagonal() = t;
+        break;
+      }
+    }
+    for (int L = num_layers - 1; L >= 0; --L) {
+      const LayerOptics& lo = out.optics[L];
+      const LayerGrid& g = lg[L];
+      MatrixXd kr, kt;
+      if (lo.scatters()) {
+        kr = (m == 0 ? k0[L][0] : fourier(g.samples_r, m, N));
+        kt = (m == 0 ? k0[L][1] : fourier(g.samples_t, m, N));
+        kr = g.alpha.asDiagonal() * kr * g.alpha.asDiagonal();
+        kt = g.alpha.asDiagonal() * kt * g.alpha.asDiagonal();
+      }
+      const auto& subs = layers[L].sublayers;
+      for (int q = static_cast<int>(subs.size()) - 1; q >= 0; --q) {
+        const double d = subs[q].thickness_um, sc = subs[q].scale;
+        VectorXd kk(N);
+        for (int k = 0; k < N; ++k) kk[k] = g.mu[k] > 0 ? sc * g.sigt_grid[k] / g.mu[k] : 0;
+        const bool scat = lo.scatters() && sc > 0;
+        if (!scat) {
+          if (std::isinf(d)) {
+            st->r_top.setZero();
+            if (want_t) st->t_down.setZero();
+            continue;
+          }
+          VectorXd e(N);
+          for (int k = 0; k < N; ++k) e[k] = g.mu[k] > 0 ? std::exp(-kk[k] * d) : 0;
+          st->r_top = e.asDiagonal() * st->r_top * e.asDiagonal();
+          if (want_t) st->t_down = st->t_down * e.asDiagonal();
+          continue;
+        }
+        // Thin sublayer of thickness d0 = d / 2^nd with single scattering, then doubling.
+        const Start& s0 = starts[index.first[L] + q];
+        const double d0 = s0.d0;
+        const int nd = s0.nd;
+        const bool semi_infinite = std::isinf(d);
+        MatrixXd R(N, N), T(N, N);
+        const double inv_n2 = 1 / (lo.n * lo.n);
+        for (int i = 0; i < N; ++i) {
+          for (int k = 0; k < N; ++k) {
+            if (g.mu[i] <= 0 || g.mu[k] <= 0) {
+              R(k, i) = T(k, i) = 0;
+              continue;
+            }
+            const double pre = kTwoPi * sc * inv_n2 / (g.mu[i] * g.mu[k]) * W[i];
+            R(k, i) = pre * kr(k, i) * PathIntegral(kk[i] + kk[k], d0);
+            T(k, i) = pre * kt(k, i) * CrossIntegral(kk[i], kk[k], d0);
+          }
+          if (g.mu[i] > 0) T(i, i) += s0.e[i];
+        }
+        if (semi_infinite) {
+          for (int it = 0; it < 200; ++it) {
+            DoubleSymmetric(&R, &T);
+            if (T.cwiseAbs().maxCoeff() < 1e-13) break;
+          }
+          st->r_top = R;
+          if (want_t) st->t_down.setZero();
+          continue;
+        }
+        for (int it = 0; it < nd; ++it) DoubleSymmetric(&R, &T);
+        AddSymmetricOnTop(R, T, st);
+      }
+      // Interface above this layer.
+      VectorXd ra, rb, t;
+      interface_ops(L == 0 ? 1.0 : n_layer[L - 1], n_layer[L], &ra, &rb, &t);
+      AddInterfaceOnTop(ra, rb, t, st);
+    }
+  };
+
+  if (solve->totals) {
+    StackBelow st;
+    solve_order(0, &st);
+    out.grid_r0 = st.r_top;
+    out.grid_t0 = want_t ? st.t_down : MatrixXd();
+    out.orders = 1;
+    return;
+  }
+
+  // Grid single scattering at the user pairs for order m (same kernel, extinction and truncation as the
+  // grid), in BRDF units: ss(o, i).
+  auto grid_single = [&](int m) {
+    MatrixXd ss = MatrixXd::Zero(n_out, n_in);
+    if (!o.exact_single_scattering) return ss;
+    for (int L = 0; L < num_layers; ++L) {
+      const LayerOptics& lo = out.optics[L];
+      if (!lo.scatters()) continue;
+      const LayerGrid& g = lg[L];
+      const MatrixXd kr = (m == 0 ? k0[L][0] : fourier(g.samples_r, m, N));
+      const MatrixXd kt = (m == 0 ? k0[L][1] : fourier(g.samples_t, m, N));
+      for (int a = 0; a < n_in; ++a)
+        for (int b = 0; b < n_out; ++b) {
+          const int i = ng + a, k = ng + n_in + b;
+          const double scale = g.alpha[i] * g.alpha[k] / (lo.n * lo.n * g.mu[i] * g.mu[k]);
+          const SpecularEnv& ei = env_grid[a];
+          const SpecularEnv& eo = env_grid[n_in + b];
+          double acc = 0;
+          for (int q = index.first[L]; q < index.first[L] + static_cast<int>(layers[L].sublayers.size()); ++q) {
+            const Sublayer& sl = layers[L].sublayers[q - index.first[L]];
+            if (sl.scale <= 0) continue;
+            const double P = PathIntegral(ei.k[q] + eo.k[q], sl.thickness_um);
+            const double Q = CrossIntegral(ei.k[q], eo.k[q], sl.thickness_um);
+            acc += sl.scale * (kr(k, i) * (ei.a_down[q] * eo.a_down[q] + ei.a_up[q] * eo.a_up[q]) * P +
+                               kt(k, i) * (ei.a_down[q] * eo.a_up[q] + ei.a_up[q] * eo.a_down[q]) * Q);
+          }
+          ss(b, a) += acc * scale;
+        }
+    }
+    return ss;
+  };
+
+  out.ms.clear();
+  double scale = 0;
+  int quiet = 0;
+  for (int m = 0; m < o.max_fourier_orders; ++m) {
+    StackBelow st;
+    solve_order(m, &st);
+    MatrixXd f(n_out, n_in);
+    for (int a = 0; a < n_in; ++a)
+      for (int b = 0; b < n_out; ++b) f(b, a) = st.r_top(ng + n_in + b, ng + a) / (kTwoPi * W[ng + a]);
+    if (m == 0) scale = f.cwiseAbs().maxCoeff();
+    f -= grid_single(m);
+    const double change = (m == 0 ? 1 : 2) * f.cwiseAbs().maxCoeff();
+    out.ms.push_back(std::move(f));
+    if (m > 0) {
+      quiet = (change <= o.fourier_tolerance * scale) ? quiet + 1 : 0;
+      if (quiet >= 2) break;
+    }
+  }
+  out.orders = static_cast<int>(out.ms.size());
+}
+
+void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<double> single,
+                                  std::span<double> rest) const {
+  const size_t nw = opt->wavelengths.size();
+  std::vector<double> in_s, out_s;
+  for (const Query& q : queries) {
+    const double si = SnellS(q.wi), so = SnellS(q.wo);
+    if (!Contains(in_s, si)) in_s.push_back(si);
+    if (!Contains(out_s, so)) out_s.push_back(so);
+  }
+  std::sort(in_s.begin(), in_s.end());
+  std::sort(out_s.begin(), out_s.end());
+  const auto solve = GetSolve(in_s, out_s, false);
+  const int num_layers = static_cast<int>(paint->layers.size());
+  const int n_in = static_cast<int>(solve->in_s.size());
+  for (size_t qi = 0; qi < queries.size(); ++qi) {
+    const Query& q = queries[qi];
+    const int a = IndexOf(solve->in_s, SnellS(q.wi));
+    const int b = IndexOf(solve->out_s, SnellS(q.wo));
+    NACRE_CHECK(a >= 0 && b >= 0);
+    // Azimuth difference of the propagation directions: (phi_o) - (phi_i + pi).
+    const double phi_i = std::atan2(q.wi.y(), q.wi.x()), phi_o = std::atan2(q.wo.y(), q.wo.x());
+    const double dphi = phi_o - phi_i - kPi;
+    for (size_t l = 0; l < nw; ++l) {
+      const PerLambda& pl = solve->per_lambda[l];
+      double r = 0;
+      for (size_t m = 0; m < pl.ms.size(); ++m)
+        r += (m == 0 ? 1.0 : 2.0) * pl.ms[m](b, a) * std::cos(static_cast<double>(m) * dphi);
+      double ss = 0;
+      if (opt->exact_single_scattering) {
+        const int ui = a, uo = n_in + b;
+        for (int L = 0; L < num_layers; ++L) {
+          const LayerOptics& lo = pl.optics[L];
+          if (!lo.scatters()) continue;
+          const double mui = pl.mu_user[ui * num_layers + L], muo = pl.mu_user[uo * num_layers + L];
+          const Vector3 pi_dn(-q.wi.x() / lo.n, -q.wi.y() / lo.n, -mui);
+          const Vector3 pi_up(pi_dn.x(), pi_dn.y(), mui);
+          const Vector3 po_up(q.wo.x() / lo.n, q.wo.y() / lo.n, muo);
+          const Vector3 po_dn(po_up.x(), po_up.y(), -muo);
+          const double k_du = Kernel(lo, pi_dn, po_up, false), k_ud = Kernel(lo, pi_up, po_dn, false);
+          const double k_dd = Kernel(lo, pi_dn, po_dn, false), k_uu = Kernel(lo, pi_up, po_up, false);
+          const SpecularEnv& ei = pl.env[ui];
+          const SpecularEnv& eo = pl.env[uo];
+          double acc = 0;
+          for (int qq = index.first[L]; qq < index.first[L] + static_cast<int>(layers[L].sublayers.size()); ++qq) {
+            const Sublayer& sl = layers[L].sublayers[qq - index.first[L]];
+            if (sl.scale <= 0) continue;
+            const double P = PathIntegral(ei.k[qq] + eo.k[qq], sl.thickness_um);
+            const double Q = CrossIntegral(ei.k[qq], eo.k[qq], sl.thickness_um);
+            acc += sl.scale * ((k_du * ei.a_down[qq] * eo.a_down[qq] + k_ud * ei.a_up[qq] * eo.a_up[qq]) * P +
+                               (k_dd * ei.a_down[qq] * eo.a_up[qq] + k_uu * ei.a_up[qq] * eo.a_down[qq]) * Q);
+          }
+          ss += acc / (lo.n * lo.n * mui * muo);
+        }
+      }
+      single[qi * nw + l] = ss;
+      // Multiple scattering is positive; a truncated Fourier series may dip just below zero far from
+      // every lobe.
+      rest[qi * nw + l] = std::max(0.0, r);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------
+Status FastModelOptions::Validate() const {
+  if (escape_nodes < 1 || escape_nodes > 256) return Status::Error("escape_nodes: must be in [1, 256]");
+  if (trapped_nodes < 1 || trapped_nodes > 256) return Status::Error("trapped_nodes: must be in [1, 256]");
+  if (!(fourier_tolerance > 0 && fourier_tolerance < 1)) return Status::Error("fourier_tolerance: must be in (0, 1)");
+  if (max_fourier_orders < 1 || max_fourier_orders > 2048) return Status::Error("max_fourier_orders: must be in [1, 2048]");
+  if (!(sublayer_optical_depth > 0 && sublayer_optical_depth <= 1))
+    return Status::Error("sublayer_optical_depth: must be in (0, 1]");
+  if (azimuth_samples < 8 || azimuth_samples % 2 != 0 || azimuth_samples > 1 << 16)
+    return Status::Error("azimuth_samples: must be even and in [8, 65536]");
+  if (azimuth_samples < 2 * max_fourier_orders)
+    return Status::Error("azimuth_samples: must be at least 2 * max_fourier_orders");
+  if (profile_sublayers < 1 || profile_sublayers > 256) return Status::Error("profile_sublayers: must be in [1, 256]");
+  if (threads < 0) return Status::Error("threads: must be >= 0");
+  if (!(grid_min_sigma_deg <= 90)) return Status::Error("grid_min_sigma_deg: must be <= 90");
+  return Status::Ok();
+}
+
+FastModel::FastModel(Paint paint, FastModelOptions options)
+    : paint_(std::move(paint)), options_(std::move(options)), impl_(std::make_unique<Impl>()) {}
+FastModel::~FastModel() = default;
+
+StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const FastModelOptions& options) {
+  NACRE_RETURN_IF_ERROR(options.Validate().WithContext("fast model options"));
+  if (paint.layers.empty()) return Status::Error("layers: the fast model needs at least one layer");
+  for (size_t L = 0; L < paint.layers.size(); ++L) {
+    const Layer& layer = paint.layers[L];
+    const std::string where = "layers[" + std::to_string(L) + "]";
+    if (!(layer.thickness_um > 0)) return Status::Error(where + ".thickness_um: must be > 0");
+    for (double lambda : options.wavelengths.nm()) {
+      const double n = layer.binder.n(lambda);
+      if (!(n >= 1 && n <= 4))
+        return Status::Error(where + ".binder: index " + std::to_string(n) + " at " + std::to_string(lambda) +
+                             " nm is outside [1, 4]");
+    }
+    for (size_t p = 0; p < layer.pigments.size(); ++p) {
+      const Pigment& pig = layer.pigments[p];
+      const std::string pw = where + ".pigments[" + std::to_string(p) + "]";
+      if (!(pig.pvc >= 0 && pig.pvc <= 1)) return Status::Error(pw + ".pvc: must be in [0, 1]");
+      if (!(pig.g > -1 && pig.g < 1)) return Status::Error(pw + ".g: must be in (-1, 1)");
+      if (pig.absorption_per_um.MinValue() < 0) return Status::Error(pw + ".absorption: must be >= 0");
+      if (pig.scattering_per_um.MinValue() < 0) return Status::Error(pw + ".scattering: must be >= 0");
+    }
+    for (size_t f = 0; f < layer.flakes.size(); ++f) {
+      const std::string fw = where + ".flakes[" + std::to_string(f) + "]";
+      NACRE_RETURN_IF_ERROR(CheckFlake(layer.flakes[f], fw));
+      auto fo = FlakeOptics::Create(layer.flakes[f], layer.binder);
+      if (!fo.ok()) return fo.status().WithContext(fw);
+    }
+    if (layer.depth_profile.pvc_scale_top < 0 || layer.depth_profile.pvc_scale_bottom < 0)
+      return Status::Error(where + ".depth_profile: scales must be >= 0");
+  }
+  const Substrate& sub = paint.substrate;
+  if (sub.kind == SubstrateKind::kConductor && FindMaterial(sub.material) == nullptr)
+    return Status::Error("substrate.material: unknown material \"" + sub.material + "\"");
+  if (sub.kind == SubstrateKind::kTransparent && !(sub.n >= 1 && sub.n <= 4))
+    return Status::Error("substrate.n: must be in [1, 4]");
+  if (sub.kind == SubstrateKind::kLambertian && (sub.albedo.MinValue() < 0 || sub.albedo.MaxValue() > 1))
+    return Status::Error("substrate.albedo: values must lie in [0, 1]");
+
+  std::unique_ptr<FastModel> model(new FastModel(paint, options));
+  Impl& im = *model->impl_;
+  im.paint = &model->paint_;
+  im.opt = &model->options_;
+  im.grid_sigma_min_rad =
+      Radians(options.grid_min_sigma_deg > 0 ? options.grid_min_sigma_deg : 60.0 / options.escape_nodes);
+  for (const Layer& layer : model->paint_.layers) {
+    im.flake_optics.emplace_back();
+    for (const Flake& f : layer.flakes)
+      if (f.pvc > 0) im.flake_optics.back().push_back(*FlakeOptics::Create(f, layer.binder));
+    LayerSpec spec;
+    const int p = layer.depth_profile.IsUniform() ? 1 : options.profile_sublayers;
+    for (int q = 0; q < p; ++q)
+      spec.sublayers.push_back({layer.thickness_um / p, layer.depth_profile.ScaleAt((q + 0.5) / p)});
+    im.index.first.push_back(static_cast<int>(im.index.layer_of.size()));
+    for (int q = 0; q < p; ++q) im.index.layer_of.push_back(static_cast<int>(im.layers.size()));
+    im.layers.push_back(std::move(spec));
+  }
+  return model;
+}
+
+void FastModel::Eval(const Vector3& wi, const Vector3& wo, std::span<double> f_out) const {
+  const Query q{wi, wo};
+  EvalBatch(std::span<const Query>(&q, 1), f_out, {});
+}
+
+void FastModel::EvalBatch(std::span<const Query> queries, std::span<double> f_out,
+                          std::span<double> u_out) const {
+  const size_t nw = wavelengths_nm().size();
+  NACRE_CHECK_EQ(f_out.size(), queries.size() * nw);
+  std::vector<double> single(f_out.size()), rest(f_out.size());
+  impl_->EvalQueries(queries, single, rest);
+  for (size_t i = 0; i < f_out.size(); ++i) f_out[i] = single[i] + rest[i];
+  if (!u_out.empty()) std::fill(u_out.begin(), u_out.end(), 0.0);
+}
+
+void FastModel::EvalParts(std::span<const Query> queries, std::span<double> single_out,
+                          std::span<double> remainder_out) const {
+  impl_->EvalQueries(queries, single_out, remainder_out);
+}
+
+void FastModel::SurfaceReflectance(double cos_theta, std::span<double> r_out) const {
+  const auto& nm = wavelengths_nm();
+  for (size_t l = 0; l < nm.size(); ++l)
+    r_out[l] = FresnelDielectric(std::clamp(cos_theta, 0.0, 1.0), paint_.layers[0].binder.n(nm[l]));
+}
+
+FastTotals FastModel::Totals(double theta_i_rad) const {
+  const double s_i = std::min(1.0, std::sin(std::abs(theta_i_rad)));
+  const auto solve = impl_->GetSolve({s_i}, {}, true);
+  FastTotals t;
+  const size_t nw = wavelengths_nm().size();
+  t.r_sci.resize(nw);
+  t.r_sce.resize(nw);
+  t.t.assign(nw, 0);
+  t.rd_sci.resize(nw);
+  t.td.assign(nw, 0);
+  for (size_t l = 0; l < nw; ++l) {
+    const auto& pl = solve->per_lambda[l];
+    const int ng = pl.num_grid, ne = pl.num_escape, i = ng;
+    double r = 0;
+    for (int k = 0; k < ne; ++k) r += pl.grid_r0(k, i) * pl.w[k];
+    r /= pl.w[i];
+    t.r_sce[l] = r;
+    t.r_sci[l] = r + pl.grid_r0(i, i);
+    double rd = 0;
+    for (int j = 0; j < ne; ++j)
+      for (int k = 0; k < ne; ++k) rd += pl.w[k] * pl.grid_r0(k, j);
+    t.rd_sci[l] = 2 * rd;
+    if (pl.grid_t0.size() > 0) {
+      double tt = 0, td = 0;
+      for (int k = 0; k < ng; ++k)
+        if (pl.s[k] < pl.n_sub) tt += pl.grid_t0(k, i) * pl.w[k];
+      t.t[l] = tt / pl.w[i] + pl.grid_t0(i, i);
+      for (int j = 0; j < ne; ++j)
+        for (int k = 0; k < ng; ++k)
+          if (pl.s[k] < pl.n_sub) td += pl.w[k] * pl.grid_t0(k, j);
+      t.td[l] = 2 * td;
+    }
+  }
+  return t;
+}
+
+FastTable FastModel::BuildTable(int n_theta, int n_phi) const {
+  FastTable table;
+  for (int a = 0; a < n_theta; ++a) table.theta_deg.push_back(89.9 * a / n_theta);
+  for (int c = 0; c < n_phi; ++c) table.phi_deg.push_back(360.0 * c / n_phi);
+  std::vector<Query> queries;
+  for (int a = 0; a < n_theta; ++a)
+    for (int b = 0; b < n_theta; ++b)
+      for (int c = 0; c < n_phi; ++c)
+        queries.push_back({DirectionFromDeg({table.theta_deg[a], 0}),
+                           DirectionFromDeg({table.theta_deg[b], table.phi_deg[c]})});
+  table.f.resize(queries.size() * wavelengths_nm().size());
+  EvalBatch(queries, table.f, {});
+  return table;
+}
+
+int FastModel::last_fourier_orders() const {
+  std::lock_guard<std::mutex> lock(impl_->cache_mutex);
+  return impl_->last_orders;
+}
+
+StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const FastModelOptions& options) {
+  auto m = FastModel::Create(paint, options);
+  if (!m.ok()) return m.status();
+  return std::unique_ptr<SpectralBrdf>(std::move(m).value());
+}
+
+}  // namespace nacre::fast

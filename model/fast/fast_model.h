@@ -1,0 +1,119 @@
+// The fast paint model: the spectral BRDF of a layered paint (pigments with Henyey–Greenstein scattering,
+// mirror and interference flakes, smooth interfaces, lambertian / black / conductor / transparent
+// substrate) by adding-doubling in a Fourier series of the azimuth, with the light scattered once
+// evaluated exactly at the requested directions. Equations, discretisation and validation: docs/model.md.
+//
+//   f(wi, wo) = f_single,exact(wi, wo) + [ f_grid(wi, wo) - f_single,grid(wi, wo) ]
+//
+// The grid solves the whole stack with flake lobes widened to what its quadrature resolves, and with the
+// requested directions added as zero-weight nodes (so that the first and last legs of every path are
+// exact); its own single-scattering term (same kernel, same attenuation, same Fourier truncation) is
+// subtracted order by order and replaced by the exact single scattering of the real, narrow lobes,
+// including every path through specular reflections at interfaces, total internal reflection and a
+// mirror substrate before or after the scattering event. The smooth remainder converges in a few Fourier
+// orders.
+//
+// Cost follows the request: a solve covers the distinct incidence and viewing polar angles of a batch
+// (the 6 ASTM E2194 geometries need 1 + 5 user nodes), and its Fourier coefficients are cached per model
+// so that any azimuth at those polar angles, or a repeated batch, costs only the exact single-scattering
+// sum. Wavelengths are solved in parallel (deterministic: each wavelength is computed alone).
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "model/core/brdf.h"
+#include "model/core/status.h"
+#include "model/paint/paint.h"
+#include "model/spectra/spectrum.h"
+
+namespace nacre::fast {
+
+struct FastModelOptions {
+  // Gauss nodes of the Snell invariant on the escape cone of air [0, 1], and on each segment above it
+  // (between critical angles of the layers): see quadrature.h.
+  int escape_nodes = 8;
+  int trapped_nodes = 4;
+  // The Fourier series of the smooth (multiply scattered) remainder stops when two consecutive orders
+  // change no requested value by more than this fraction of the largest one.
+  double fourier_tolerance = 1e-4;
+  int max_fourier_orders = 48;
+  // Doubling starts from sublayers of at most this optical thickness (single-scattering initialisation).
+  double sublayer_optical_depth = 1.0 / 512;
+  // Samples of the azimuth difference for the kernel's Fourier coefficients (trapezoidal rule).
+  int azimuth_samples = 128;
+  // The grid's flake lobes are widened to at least this orientation spread (degrees); <= 0: automatic,
+  // 60° / escape_nodes.
+  double grid_min_sigma_deg = 0;
+  // Uniform sublayers a layer with a depth profile is cut into (concentrations at their mid-depth).
+  int profile_sublayers = 8;
+  // Exact single scattering at the requested directions (the sharp/smooth split). false: the grid alone,
+  // with the real lobes, which is only accurate with a very fine grid (used to test the split).
+  bool exact_single_scattering = true;
+  WavelengthGrid wavelengths = WavelengthGrid::Default();
+  // Worker threads over wavelengths; 0 = all hardware threads.
+  int threads = 1;
+
+  Status Validate() const;
+};
+
+// Integrated quantities at one incidence, one value per wavelength. From the grid solution (which
+// conserves energy exactly in its discrete form).
+struct FastTotals {
+  std::vector<double> r_sci;   // directional-hemispherical reflectance, specular (delta) parts included
+  std::vector<double> r_sce;   // the same without the specular parts (the top mirror and any below it)
+  std::vector<double> t;       // total transmittance into a transparent substrate, else 0
+  std::vector<double> rd_sci;  // bihemispherical reflectance under diffuse illumination, specular included
+  std::vector<double> td;      // bihemispherical transmittance under diffuse illumination
+};
+
+// A BRDF table for rendering: f at theta_in[a], theta_out[b], phi_out[c] (phi_in = 0, degrees), layout
+// f[((a * n_theta + b) * n_phi + c) * nw + l].
+struct FastTable {
+  std::vector<double> theta_deg;
+  std::vector<double> phi_deg;
+  std::vector<double> f;
+};
+
+class FastModel : public SpectralBrdf {
+ public:
+  static StatusOr<std::unique_ptr<FastModel>> Create(const Paint& paint, const FastModelOptions& options);
+  ~FastModel() override;
+
+  const std::vector<double>& wavelengths_nm() const override { return options_.wavelengths.nm(); }
+  void Eval(const Vector3& wi, const Vector3& wo, std::span<double> f_out) const override;
+  void EvalBatch(std::span<const Query> queries, std::span<double> f_out,
+                 std::span<double> u_out) const override;
+  void SurfaceReflectance(double cos_theta, std::span<double> r_out) const override;
+  std::string Name() const override { return "fast"; }
+
+  // The two parts of Eval for the same queries (layout as EvalBatch): the exact single scattering and
+  // the grid's smooth remainder; f = single + remainder.
+  void EvalParts(std::span<const Query> queries, std::span<double> single_out,
+                 std::span<double> remainder_out) const;
+  // Integrated reflectance and transmittance at incidence theta_i (radians, in air).
+  FastTotals Totals(double theta_i_rad) const;
+  // The full table on n_theta polar angles (uniform in theta over [0, 89.9°)) and n_phi azimuths over
+  // [0, 360°).
+  FastTable BuildTable(int n_theta, int n_phi) const;
+
+  const FastModelOptions& options() const { return options_; }
+  const Paint& paint() const { return paint_; }
+  // Fourier orders used by the last solve, max over wavelengths (for benchmarks).
+  int last_fourier_orders() const;
+
+  struct Impl;
+
+ private:
+  FastModel(Paint paint, FastModelOptions options);
+  Paint paint_;
+  FastModelOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const FastModelOptions& options);
+
+}  // namespace nacre::fast

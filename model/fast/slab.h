@@ -1,0 +1,29 @@
+// One Henyey–Greenstein slab between air (optionally behind a non-absorbing glass slide on each face),
+// solved by the fast model's adding-doubling: the problem of van de Hulst's tables and of Prahl's
+// adding-doubling program, used to validate the solver and exposed as `nacre slab`.
+#pragma once
+
+#include "model/core/status.h"
+
+namespace nacre::fast {
+
+struct SlabSpec {
+  double albedo = 1;
+  double optical_depth = 1;  // +inf for a semi-infinite slab
+  double g = 0;
+  double n = 1;              // index of the slab
+  double n_slide = 0;        // 0: no slides; else the index of a glass slide on each face
+  double mu0 = 1;            // cosine of incidence in air
+  int quadrature = 16;       // nodes per hemisphere (split between the escape cone and trapped directions)
+};
+
+struct SlabResult {
+  double ur1 = 0;  // total reflection for collimated incidence at mu0, specular part included
+  double ut1 = 0;  // total transmission for collimated incidence
+  double uru = 0;  // total reflection for diffuse incidence
+  double utu = 0;  // total transmission for diffuse incidence
+};
+
+StatusOr<SlabResult> SolveSlab(const SlabSpec& spec);
+
+}  // namespace nacre::fast

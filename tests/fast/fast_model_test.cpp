@@ -1,0 +1,327 @@
+// The fast paint model: invariants (reciprocity, energy, positivity), convergence, closed-form limits and
+// the sharp/smooth split against a fine grid without it.
+#include "model/fast/fast_model.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "model/core/geometry.h"
+
+namespace nacre::fast {
+namespace {
+
+Pigment MakePigment(double pvc, double absorption, double scattering, double g) {
+  Pigment p;
+  p.pvc = pvc;
+  p.g = g;
+  p.absorption_per_um = PiecewiseLinearSpectrum::Constant(absorption);
+  p.scattering_per_um = PiecewiseLinearSpectrum::Constant(scattering);
+  return p;
+}
+
+Flake MirrorFlake(double pvc, double sigma_deg, double reflectance, double thickness_um = 0.5) {
+  Flake f;
+  f.kind = FlakeKind::kMirror;
+  f.pvc = pvc;
+  f.thickness_um = thickness_um;
+  f.diameter_um = 15;
+  f.orientation_sigma_deg = sigma_deg;
+  f.reflectance = PiecewiseLinearSpectrum::Constant(reflectance);
+  return f;
+}
+
+Flake PearlFlake(double pvc, double sigma_deg) {
+  Flake f;
+  f.kind = FlakeKind::kInterference;
+  f.pvc = pvc;
+  f.thickness_um = 0.5;
+  f.diameter_um = 15;
+  f.orientation_sigma_deg = sigma_deg;
+  f.stack = {{"TiO2_rutile", 60}, {"mica", 350}, {"TiO2_rutile", 60}};
+  return f;
+}
+
+Layer MakeLayer(double thickness_um, double n) {
+  Layer l;
+  l.thickness_um = thickness_um;
+  l.binder.cauchy_a = n;
+  return l;
+}
+
+// Two-layer pearl: clear coat over a pearl basecoat with a little absorbing pigment, on a grey substrate.
+Paint TwoLayerPearl(double sigma_deg = 8) {
+  Paint p;
+  p.layers.push_back(MakeLayer(40, 1.5));
+  Layer base = MakeLayer(15, 1.5);
+  base.flakes.push_back(PearlFlake(0.08, sigma_deg));
+  base.pigments.push_back(MakePigment(0.02, 2.0, 1.0, 0.3));
+  p.layers.push_back(base);
+  p.substrate.kind = SubstrateKind::kLambertian;
+  p.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.3);
+  return p;
+}
+
+FastModelOptions Options(int nw = 1) {
+  FastModelOptions o;
+  o.wavelengths = nw == 1 ? WavelengthGrid::Uniform(550, 550, 1) : WavelengthGrid::Uniform(400, 700, 300.0 / (nw - 1));
+  return o;
+}
+
+std::unique_ptr<FastModel> Make(const Paint& p, const FastModelOptions& o) {
+  auto m = FastModel::Create(p, o);
+  EXPECT_TRUE(m.ok()) << m.status().message();
+  return std::move(m).value();
+}
+
+double EvalOne(const FastModel& m, const Vector3& wi, const Vector3& wo) { return m.EvalSpectrum(wi, wo)[0]; }
+
+Vector3 Dir(double theta_deg, double phi_deg) { return DirectionFromDeg({theta_deg, phi_deg}); }
+
+// A random composition over realistic ranges (for reciprocity and positivity).
+Paint RandomPaint(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  Paint p;
+  const int layers = 1 + static_cast<int>(u(rng) * 2.99);
+  for (int L = 0; L < layers; ++L) {
+    Layer l = MakeLayer(1 + 40 * u(rng), 1.3 + 0.4 * u(rng));
+    if (u(rng) < 0.7) l.pigments.push_back(MakePigment(0.1 * u(rng), 3 * u(rng), 5 * u(rng), -0.5 + 1.4 * u(rng)));
+    if (u(rng) < 0.6) l.flakes.push_back(MirrorFlake(0.1 * u(rng), 3 + 25 * u(rng), 0.5 + 0.5 * u(rng)));
+    if (u(rng) < 0.3) {
+      l.depth_profile.pvc_scale_top = 2 * u(rng);
+      l.depth_profile.pvc_scale_bottom = 2 * u(rng);
+    }
+    p.layers.push_back(l);
+  }
+  const double k = u(rng);
+  if (k < 0.3) {
+    p.substrate.kind = SubstrateKind::kLambertian;
+    p.substrate.albedo = PiecewiseLinearSpectrum::Constant(u(rng));
+  } else if (k < 0.5) {
+    p.substrate.kind = SubstrateKind::kBlack;
+  } else if (k < 0.75) {
+    p.substrate.kind = SubstrateKind::kConductor;
+    p.substrate.material = "Al";
+  } else {
+    p.substrate.kind = SubstrateKind::kTransparent;
+    p.substrate.n = 1 + u(rng);
+  }
+  return p;
+}
+
+TEST(FastModelTest, ReciprocityOverRandomCompositions) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  FastModelOptions o = Options();
+  o.escape_nodes = 6;
+  o.trapped_nodes = 3;
+  double worst = 0;
+  for (int c = 0; c < 25; ++c) {
+    const Paint p = RandomPaint(rng);
+    auto m = Make(p, o);
+    for (int d = 0; d < 4; ++d) {
+      const Vector3 wi = Dir(85 * u(rng), 360 * u(rng)), wo = Dir(85 * u(rng), 360 * u(rng));
+      const double a = EvalOne(*m, wi, wo), b = EvalOne(*m, wo, wi);
+      EXPECT_GE(a, 0);
+      const double rel = std::abs(a - b) / std::max(1e-6, std::max(a, b));
+      worst = std::max(worst, rel);
+      EXPECT_LT(rel, 1e-6) << "composition " << c << " f = " << a << " vs " << b;
+    }
+  }
+  std::cout << "worst relative reciprocity error " << worst << "\n";
+}
+
+// White furnace: nothing absorbs anywhere, so everything that enters comes back out.
+TEST(FastModelTest, WhiteFurnaceConservesEnergy) {
+  Paint p;
+  Layer top = MakeLayer(30, 1.5);
+  top.pigments.push_back(MakePigment(0.2, 0.0, 2.0, 0.6));
+  top.flakes.push_back(MirrorFlake(0.1, 10, 1.0));
+  p.layers.push_back(top);
+  Layer under = MakeLayer(10, 1.6);
+  under.pigments.push_back(MakePigment(0.3, 0.0, 5.0, -0.3));
+  p.layers.push_back(under);
+  p.substrate.kind = SubstrateKind::kLambertian;
+  p.substrate.albedo = PiecewiseLinearSpectrum::Constant(1.0);
+  auto m = Make(p, Options());
+  for (double th : {0.0, 30.0, 60.0, 80.0, 89.9}) {
+    const FastTotals t = m->Totals(Radians(th));
+    EXPECT_NEAR(t.r_sci[0], 1.0, 1e-4) << th;
+    EXPECT_NEAR(t.rd_sci[0], 1.0, 1e-4) << th;
+    EXPECT_LE(t.r_sci[0], 1 + 1e-6);
+  }
+  // A transparent substrate: reflected + transmitted = 1.
+  p.substrate.kind = SubstrateKind::kTransparent;
+  p.substrate.n = 1.3;
+  auto m2 = Make(p, Options());
+  for (double th : {0.0, 45.0, 85.0}) {
+    const FastTotals t = m2->Totals(Radians(th));
+    EXPECT_NEAR(t.r_sci[0] + t.t[0], 1.0, 1e-4) << th;
+    EXPECT_NEAR(t.rd_sci[0] + t.td[0], 1.0, 1e-4) << th;
+  }
+}
+
+// The BRDF integrated over the hemisphere (by a fine midpoint rule) agrees with the grid's
+// directional-hemispherical reflectance: Eval and Totals describe the same light.
+TEST(FastModelTest, IntegratedBrdfMatchesTotals) {
+  Paint p;
+  Layer l = MakeLayer(20, 1.5);
+  l.pigments.push_back(MakePigment(0.2, 0.5, 3.0, 0.4));
+  p.layers.push_back(l);
+  p.substrate.kind = SubstrateKind::kBlack;
+  auto m = Make(p, Options());
+  const Vector3 wi = Dir(30, 0);
+  std::vector<SpectralBrdf::Query> q;
+  const int nt = 24, np = 24;
+  for (int a = 0; a < nt; ++a)
+    for (int b = 0; b < np; ++b) q.push_back({wi, Dir(Degrees(std::acos(1 - (a + 0.5) / nt)), 360.0 * (b + 0.5) / np)});
+  std::vector<double> f(q.size());
+  m->EvalBatch(q, f, {});
+  double rho = 0;
+  for (size_t k = 0; k < q.size(); ++k) rho += f[k] * q[k].wo.z();
+  rho *= 2 * kPi / (nt * np);  // cos(theta) d(omega) = mu d(mu) d(phi), midpoint rule in mu and phi
+  const FastTotals t = m->Totals(Radians(30));
+  EXPECT_NEAR(rho, t.r_sce[0], 0.01 * t.r_sce[0]);
+}
+
+// Single scattering by an optically thin layer of mirror flakes over a black substrate, against the
+// closed form f = T_F(i) T_F(o) c rho D(h) d / (4 n^2 mu_i' mu_o') with D normalised independently.
+TEST(FastModelTest, ThinFlakeLayerMatchesClosedForm) {
+  const double n = 1.5, pvc = 0.05, t_um = 0.5, d_um = 0.02, rho = 0.8, sigma_deg = 12;
+  Paint p;
+  Layer l = MakeLayer(d_um, n);
+  l.flakes.push_back(MirrorFlake(pvc, sigma_deg, rho, t_um));
+  p.layers.push_back(l);
+  p.substrate.kind = SubstrateKind::kBlack;
+  auto m = Make(p, Options());
+  // Normalisation of D by Simpson's rule on [0, pi/2].
+  const double s = Radians(sigma_deg);
+  double z = 0;
+  const int K = 20000;
+  for (int k = 0; k <= K; ++k) {
+    const double th = 0.5 * kPi * k / K;
+    const double w = (k == 0 || k == K) ? 1 : (k % 2 ? 4 : 2);
+    z += w * std::exp(-th * th / (2 * s * s)) * std::sin(th);
+  }
+  z *= 2 * kPi * (0.5 * kPi / K) / 3;
+  auto fresnel_t = [&](double mu) {
+    const double ct = std::sqrt(1 - (1 - mu * mu) / (n * n));
+    const double rs = (mu - n * ct) / (mu + n * ct), rp = (n * mu - ct) / (n * mu + ct);
+    return 1 - 0.5 * (rs * rs + rp * rp);
+  };
+  const double c = pvc / t_um;
+  for (auto [ti, to, po] : {std::tuple{45.0, 30.0, 180.0}, {20.0, 25.0, 170.0}, {60.0, 50.0, 185.0}, {10.0, 0.0, 0.0}}) {
+    const Vector3 wi = Dir(ti, 0), wo = Dir(to, po);
+    const Vector3 pin(-wi.x() / n, -wi.y() / n, -std::sqrt(1 - (wi.x() * wi.x() + wi.y() * wi.y()) / (n * n)));
+    const Vector3 pout(wo.x() / n, wo.y() / n, std::sqrt(1 - (wo.x() * wo.x() + wo.y() * wo.y()) / (n * n)));
+    const Vector3 h = (pout - pin).normalized();
+    const double th = std::acos(h.z());
+    const double D = std::exp(-th * th / (2 * s * s)) / z;
+    const double expect = fresnel_t(wi.z()) * fresnel_t(wo.z()) * c * rho * D * d_um /
+                          (4 * n * n * -pin.z() * pout.z());
+    const double got = EvalOne(*m, wi, wo);
+    EXPECT_NEAR(got, expect, 0.01 * expect) << ti << " " << to << " " << po;
+  }
+}
+
+// A thick absorbing layer hides its substrate.
+TEST(FastModelTest, ThickLayerHidesSubstrate) {
+  Paint p;
+  Layer l = MakeLayer(2000, 1.5);
+  l.pigments.push_back(MakePigment(0.2, 0.5, 4.0, 0.5));
+  l.flakes.push_back(MirrorFlake(0.05, 15, 0.9));
+  p.layers.push_back(l);
+  p.substrate.kind = SubstrateKind::kBlack;
+  auto black = Make(p, Options());
+  p.substrate.kind = SubstrateKind::kLambertian;
+  p.substrate.albedo = PiecewiseLinearSpectrum::Constant(1.0);
+  auto white = Make(p, Options());
+  for (auto [ti, to, po] : {std::tuple{45.0, 30.0, 180.0}, {10.0, 70.0, 90.0}}) {
+    const double a = EvalOne(*black, Dir(ti, 0), Dir(to, po)), b = EvalOne(*white, Dir(ti, 0), Dir(to, po));
+    EXPECT_GT(a, 0);
+    EXPECT_NEAR(a, b, 1e-9 * a);
+  }
+}
+
+// Refining the quadrature, the Fourier tolerance and the initial sublayer converges.
+TEST(FastModelTest, ConvergesUnderRefinement) {
+  const Paint p = TwoLayerPearl(10);
+  auto eval = [&](int nodes, double tol, double tau0) {
+    FastModelOptions o = Options();
+    o.escape_nodes = nodes;
+    o.trapped_nodes = nodes / 2;
+    o.fourier_tolerance = tol;
+    o.sublayer_optical_depth = tau0;
+    o.grid_min_sigma_deg = 7.5;  // the same widened lobe for every grid, so only discretisation changes
+    auto m = Make(p, o);
+    std::vector<double> v;
+    for (const auto& g : AstmE2194Geometries()) v.push_back(EvalOne(*m, DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)));
+    return v;
+  };
+  const auto ref = eval(24, 1e-6, 1.0 / 4096);
+  auto err = [&](const std::vector<double>& v) {
+    double e = 0;
+    for (size_t i = 0; i < v.size(); ++i) e = std::max(e, std::abs(v[i] - ref[i]) / ref[i]);
+    return e;
+  };
+  const double e8 = err(eval(8, 1e-4, 1.0 / 512)), e16 = err(eval(16, 1e-5, 1.0 / 2048));
+  std::cout << "max relative error vs 24 nodes: 8 nodes " << e8 << ", 16 nodes " << e16 << "\n";
+  EXPECT_LT(e16, e8 + 1e-12);
+  EXPECT_LT(e8, 0.01);
+  EXPECT_LT(e16, 0.002);
+}
+
+// The sharp/smooth split adds up to the whole: the split model with its default coarse grid against
+// the same paint solved on a fine grid with the real lobes and no split.
+TEST(FastModelTest, SplitMatchesFineGridWithoutSplit) {
+  const Paint p = TwoLayerPearl(12);
+  FastModelOptions fine = Options();
+  fine.exact_single_scattering = false;
+  fine.escape_nodes = 24;
+  fine.trapped_nodes = 8;
+  fine.max_fourier_orders = 160;
+  fine.azimuth_samples = 512;
+  fine.fourier_tolerance = 1e-6;
+  auto ref = Make(p, fine);
+  auto fast = Make(p, Options());
+  for (const auto& g : AstmE2194Geometries()) {
+    const Vector3 wi = DirectionFromDeg(g.geometry.in), wo = DirectionFromDeg(g.geometry.out);
+    const double a = EvalOne(*fast, wi, wo), b = EvalOne(*ref, wi, wo);
+    EXPECT_NEAR(a, b, 0.02 * b) << "aspecular " << g.aspecular_deg;
+  }
+}
+
+TEST(FastModelTest, BatchEqualsSingleAndIsThreadIndependent) {
+  const Paint p = TwoLayerPearl();
+  FastModelOptions o = Options(7);
+  auto m1 = Make(p, o);
+  o.threads = 3;
+  auto m3 = Make(p, o);
+  std::vector<SpectralBrdf::Query> q;
+  for (const auto& g : AstmE2194Geometries()) q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
+  std::vector<double> f1(q.size() * 7), f3(q.size() * 7);
+  m1->EvalBatch(q, f1, {});
+  m3->EvalBatch(q, f3, {});
+  for (size_t i = 0; i < f1.size(); ++i) EXPECT_EQ(f1[i], f3[i]);
+  // A repeated single query reuses the batch's solve and gives the same numbers.
+  const auto single = m1->EvalSpectrum(q[2].wi, q[2].wo);
+  for (int l = 0; l < 7; ++l) EXPECT_EQ(single[l], f1[2 * 7 + l]);
+}
+
+TEST(FastModelTest, RejectsBadCompositions) {
+  Paint p;
+  EXPECT_FALSE(FastModel::Create(p, Options()).ok());
+  p.layers.push_back(MakeLayer(10, 1.5));
+  p.layers[0].flakes.push_back(MirrorFlake(0.1, 0, 0.9));
+  auto m = FastModel::Create(p, Options());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("orientation_sigma_deg"), std::string::npos);
+  FastModelOptions o = Options();
+  o.escape_nodes = 0;
+  p.layers[0].flakes.clear();
+  EXPECT_FALSE(FastModel::Create(p, o).ok());
+}
+
+}  // namespace
+}  // namespace nacre::fast
