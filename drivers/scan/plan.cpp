@@ -9,9 +9,11 @@
 namespace nacre::scan {
 namespace {
 
-double Wrap360(double deg) {
+// Azimuth as the rig's rings take it: (-180°, 180°] (docs/firmware.md: the rings do not wrap).
+double Wrap180(double deg) {
   double d = std::fmod(deg, 360.0);
-  if (d < 0) d += 360.0;
+  if (d <= -180) d += 360.0;
+  if (d > 180) d -= 360.0;
   return d;
 }
 
@@ -19,21 +21,6 @@ double Separation(const std::array<double, 4>& j) {
   const Vector3 s = DirectionFromAngles(Radians(j[0]), Radians(j[1]));
   const Vector3 d = DirectionFromAngles(Radians(j[2]), Radians(j[3]));
   return Degrees(std::acos(std::clamp(s.dot(d), -1.0, 1.0)));
-}
-
-// Position along a rest-to-rest trapezoidal profile of total distance `dist` at time t.
-double TrapezoidPosition(double dist, const AxisKinematics& k, double t) {
-  const double a = k.max_accel_deg_s2, v = k.max_speed_deg_s;
-  const double total = AxisMoveTime(dist, k);
-  if (t >= total) return dist;
-  const double t_acc = std::min(v / a, total / 2);
-  const double v_peak = a * t_acc;
-  if (t < t_acc) return 0.5 * a * t * t;
-  const double cruise_end = total - t_acc;
-  const double d_acc = 0.5 * a * t_acc * t_acc;
-  if (t < cruise_end) return d_acc + v_peak * (t - t_acc);
-  const double td = total - t;
-  return dist - 0.5 * a * td * td;
 }
 
 const AxisKinematics& Axis(const RigKinematics& k, int i) {
@@ -45,33 +32,23 @@ const AxisKinematics& Axis(const RigKinematics& k, int i) {
   }
 }
 
-// Signed shortest azimuth difference in (-180, 180].
-double AzimuthDelta(double from, double to) {
-  double d = std::fmod(to - from, 360.0);
-  if (d > 180) d -= 360;
-  if (d <= -180) d += 360;
-  return d;
-}
-
-// A move of the axes selected by `mask` (others stay); returns its time, or infinity when the
-// simultaneous paths pass through the forbidden zone (checked at 48 instants).
+// A coordinated move of the axes selected by `mask` (others stay) along the straight joint-space segment,
+// as the firmware drives it: every axis starts and arrives together, so the move takes as long as its
+// slowest axis. Returns infinity when the segment passes through the forbidden zone (checked at 64 points;
+// the firmware checks exactly and refuses such a move).
 double LegTime(const std::array<double, 4>& from, const std::array<double, 4>& to, unsigned mask,
                const RigKinematics& k, std::array<double, 4>* end) {
   std::array<double, 4> delta{};
   double t_max = 0;
   for (int i = 0; i < 4; ++i) {
     if (!(mask & (1u << i))) continue;
-    delta[i] = (i % 2 == 1) ? AzimuthDelta(from[i], to[i]) : to[i] - from[i];
+    delta[i] = to[i] - from[i];
     t_max = std::max(t_max, AxisMoveTime(std::abs(delta[i]), Axis(k, i)));
   }
-  constexpr int kChecks = 48;
+  constexpr int kChecks = 64;
   for (int s = 0; s <= kChecks; ++s) {
-    const double t = t_max * s / kChecks;
     std::array<double, 4> p = from;
-    for (int i = 0; i < 4; ++i) {
-      if (delta[i] == 0) continue;
-      p[i] = from[i] + std::copysign(TrapezoidPosition(std::abs(delta[i]), Axis(k, i), t), delta[i]);
-    }
+    for (int i = 0; i < 4; ++i) p[i] = from[i] + delta[i] * s / kChecks;
     if (Separation(p) < k.min_separation_deg) return INFINITY;
   }
   *end = from;
@@ -206,7 +183,7 @@ StatusOr<ScanPlan> LoadPlanFile(const std::string& path) {
 }
 
 std::array<double, 4> JointsOf(const Geometry& g) {
-  return {g.in.theta_deg, Wrap360(g.in.phi_deg), g.out.theta_deg, Wrap360(g.out.phi_deg)};
+  return {g.in.theta_deg, Wrap180(g.in.phi_deg), g.out.theta_deg, Wrap180(g.out.phi_deg)};
 }
 
 double AxisMoveTime(double distance_deg, const AxisKinematics& k) {
@@ -237,12 +214,12 @@ double MoveTime(const Geometry& from, const Geometry& to, const RigKinematics& k
     best = std::min(best, t1 + t2 + 2 * k.settle_s);
   }
   if (std::isfinite(best)) return best;
-  // Three legs via the detector raised to the zenith's opposite side of the source: a conservative
-  // estimate of the firmware's detour (every axis moved in turn, one at a time).
+  // Otherwise the scanner detours further (docs/scan.md); priced conservatively as every axis moved in
+  // turn, the detector zenith twice as far as it has to go plus twice the separation.
   double sequential = 0;
   for (int i = 0; i < 4; ++i) {
-    const double d = (i % 2 == 1) ? AzimuthDelta(a[i], b[i]) : b[i] - a[i];
-    sequential += AxisMoveTime(std::abs(d) + (i == 2 ? 2 * k.min_separation_deg : 0), Axis(k, i));
+    const double d = std::abs(b[i] - a[i]) * (i == 2 ? 2 : 1) + (i == 2 ? 2 * k.min_separation_deg : 0);
+    sequential += AxisMoveTime(d, Axis(k, i));
   }
   return sequential + 4 * k.settle_s;
 }

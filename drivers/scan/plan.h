@@ -56,13 +56,14 @@ struct RigKinematics {
 };
 
 // Joint coordinates of a geometry: {source zenith, source azimuth, detector zenith, detector azimuth},
-// azimuths in [0, 360).
+// azimuths in (-180°, 180°] as the rig's rings take them (they do not wrap).
 std::array<double, 4> JointsOf(const Geometry& g);
 // Time for one axis to travel `distance_deg` from rest to rest (triangular or trapezoidal profile).
 double AxisMoveTime(double distance_deg, const AxisKinematics& k);
-// Time of a move between two geometries; if the axes' simultaneous paths pass through the forbidden zone,
-// the move is made as two legs via a waypoint with the detector raised out of the way (as the firmware
-// does), which costs more.
+// Time of a move between two geometries, the axes moving together along a straight joint-space segment
+// as the firmware drives them. A segment through the forbidden zone is refused by the firmware, so such
+// a move is priced as the scanner makes it: two legs (source first or detector first), or failing those
+// a conservative longer detour.
 double MoveTime(const Geometry& from, const Geometry& to, const RigKinematics& k);
 // True when the geometry itself lies in the forbidden zone.
 bool InForbiddenZone(const Geometry& g, const RigKinematics& k);
