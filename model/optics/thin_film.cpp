@@ -87,12 +87,13 @@ ThinFilmResult ThinFilmRT(C n_front, std::span<const FilmLayer> layers, C n_back
       const C d2 = delta * delta;
       sin_over_q = kd * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0)) * std::exp(-b);
     } else {
-      sin_over_q = sin_d / q;
+      sin_over_q = sin_d * std::conj(q) / std::norm(q);  // no __divdc3 call in the hot loop
     }
     const C q_sin = q * sin_d;
     // s: eta = q;  p: eta = N^2 / q.
     const Mat2 ls{cos_d, -kI * sin_over_q, -kI * q_sin, cos_d};
-    const Mat2 lp{cos_d, -kI * q_sin / n2, -kI * n2 * sin_over_q, cos_d};
+    const C inv_n2 = std::conj(n2) / std::norm(n2);
+    const Mat2 lp{cos_d, -kI * q_sin * inv_n2, -kI * n2 * sin_over_q, cos_d};
     ms = Multiply(ms, ls);
     mp = Multiply(mp, lp);
     log_scale += b;
@@ -107,18 +108,20 @@ ThinFilmResult ThinFilmRT(C n_front, std::span<const FilmLayer> layers, C n_back
     const C B = ms.a + ms.b * q_out;
     const C Cc = ms.c + ms.d * q_out;
     const C denom = q0 * B + Cc;
-    out.R.s = std::norm((q0 * B - Cc) / denom);
-    out.T.s = 4 * q0 * q_out.real() / std::norm(denom) * scale2;
+    const double norm_denom = std::norm(denom);
+    out.R.s = std::norm(q0 * B - Cc) / norm_denom;
+    out.T.s = 4 * q0 * q_out.real() / norm_denom * scale2;
   }
   {
     // p, in impedances Z = 1 / eta = q / N^2 (finite at grazing angles): [B, C] = M [Z_out, 1].
-    const C z_out = q_out / n_out2;
+    const C z_out = q_out * std::conj(n_out2) / std::norm(n_out2);
     const double z0 = cos_theta_i / n0;
     const C B = mp.a * z_out + mp.b;
     const C Cc = mp.c * z_out + mp.d;
     const C denom = B + z0 * Cc;
-    out.R.p = std::norm((B - z0 * Cc) / denom);
-    out.T.p = 4 * z0 * z_out.real() / std::norm(denom) * scale2;
+    const double norm_denom = std::norm(denom);
+    out.R.p = std::norm(B - z0 * Cc) / norm_denom;
+    out.T.p = 4 * z0 * z_out.real() / norm_denom * scale2;
   }
   out.A = {1 - out.R.s - out.T.s, 1 - out.R.p - out.T.p};
   return out;

@@ -1,7 +1,8 @@
 // Benchmark program (not run by CTest): time of the hot optics functions, as the fast model uses them.
-// Prints a table of medians over repeats. Run: build/bin/optics_bench
+// Prints a table of medians over repeats of the process CPU time (CLOCK_PROCESS_CPUTIME_ID), so that a
+// shared, loaded machine's preemption does not enter the figures. Run: build/bin/optics_bench
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -12,16 +13,20 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+double CpuNs() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
+}
 
 template <typename F>
 double MedianNsPerCall(F&& f, long calls_per_repeat, int repeats = 15) {
   std::vector<double> t;
   for (int r = 0; r < repeats; ++r) {
-    const auto t0 = Clock::now();
+    const double t0 = CpuNs();
     f();
-    const auto t1 = Clock::now();
-    t.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / static_cast<double>(calls_per_repeat));
+    const double t1 = CpuNs();
+    t.push_back((t1 - t0) / static_cast<double>(calls_per_repeat));
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
