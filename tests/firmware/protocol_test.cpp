@@ -156,6 +156,18 @@ TEST(GoldenFrames, MoveTo) {
   EXPECT_EQ(out, expected);
 }
 
+TEST(GoldenFrames, ErrorResponse) {
+  // The device refusing a MoveTo (type 0x11) of seq 9 with forbidden_zone (0x0304), detail 123456 ppm:
+  // payload 04 03 | 11 | 00 | 40 e2 01 00; raw 7f 01 09 00 08 00 <payload> + crc 7f 75 e9 6b
+  // (zlib.crc32 of 7f010900080004031100 40e20100 = 0x6BE9757F).
+  // COBS: [7f 01 09] [08] [04 03 11] [40 e2 01] [7f 75 e9 6b].
+  const auto expected = Bytes({0x04, 0x7f, 0x01, 0x09, 0x02, 0x08, 0x04, 0x04, 0x03, 0x11, 0x04, 0x40, 0xe2, 0x01,
+                               0x05, 0x7f, 0x75, 0xe9, 0x6b, 0x00});
+  std::vector<uint8_t> out(kMaxEncodedFrame);
+  out.resize(EncodeResponse(MessageType::kMoveTo, 9, ErrorResponse{ErrorCode::kForbiddenZone, 0x11, 123456}, out));
+  EXPECT_EQ(out, expected);
+}
+
 // ---- Round trips ------------------------------------------------------------------------------------
 
 template <typename M>
