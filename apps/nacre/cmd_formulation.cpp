@@ -1,0 +1,48 @@
+// `nacre formulation`: the paint as a sheet to make it from (volume fractions, volumes and masses per
+// litre, wet film thickness). Reference: docs/commands/formulation.md; definitions: docs/composition.md.
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "apps/nacre/cli.h"
+#include "model/paint/formulation.h"
+#include "model/paint/paint.h"
+
+namespace nacre::cli {
+namespace {
+
+struct FormulationArgs {
+  std::string paint;
+  double solids_fraction = kDefaultSolidsFraction;
+  bool json = false;
+};
+
+void Run(const FormulationArgs& args) {
+  const Paint paint = ValueOrFail(LoadPaint(args.paint));
+  const Formulation f = ValueOrFail(ComputeFormulation(paint, args.solids_fraction));
+  std::cout << (args.json ? FormulationJson(f) : FormulationText(f));
+  std::cout.flush();
+  if (!std::cout) throw InternalError("writing to stdout failed");
+}
+
+void Setup(CLI::App& app) {
+  auto args = std::make_shared<FormulationArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "formulation", "Print a paint as a formulation sheet: per layer, each component's volume fraction, "
+                     "volume and mass per litre, and the wet film thickness for the volume solids");
+  sub->add_option("paint", args->paint, "Paint document (nacre.paint/1 JSON)")->required();
+  sub->add_option("--solids-fraction", args->solids_fraction,
+                  "Volume solids of the wet paint, in (0, 1]: wet thickness = dry thickness / F")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0).description("in (0, 1]"));
+  sub->add_flag("--json", args->json, "Print the sheet as JSON instead of tables");
+  sub->callback([args] {
+    if (!(args->solids_fraction > 0)) throw BadInput("--solids-fraction: 0 is outside (0, 1]");
+    Run(*args);
+  });
+}
+
+}  // namespace
+}  // namespace nacre::cli
+
+NACRE_REGISTER_COMMAND(nacre::cli::Setup);

@@ -1,0 +1,20 @@
+# Runs one `nacre` command line and checks its exit status and output (a CTest test per case).
+#   cmake -DCMD="<nacre>;arg;..." -DEXPECT_RC=2 [-DEXPECT_STDOUT=regex] [-DEXPECT_STDERR=regex]
+#         [-DEXPECT_STDERR_LINES=1] -P run_cli.cmake
+execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc STREQUAL "${EXPECT_RC}")
+  message(FATAL_ERROR "exit status ${rc}, expected ${EXPECT_RC}\nstdout:\n${out}\nstderr:\n${err}")
+endif()
+if(DEFINED EXPECT_STDOUT AND NOT out MATCHES "${EXPECT_STDOUT}")
+  message(FATAL_ERROR "stdout does not match '${EXPECT_STDOUT}':\n${out}")
+endif()
+if(DEFINED EXPECT_STDERR AND NOT err MATCHES "${EXPECT_STDERR}")
+  message(FATAL_ERROR "stderr does not match '${EXPECT_STDERR}':\n${err}")
+endif()
+if(DEFINED EXPECT_STDERR_LINES)
+  string(REGEX MATCHALL "\n" newlines "${err}")
+  list(LENGTH newlines n)
+  if(NOT n EQUAL EXPECT_STDERR_LINES)
+    message(FATAL_ERROR "stderr has ${n} lines, expected ${EXPECT_STDERR_LINES}:\n${err}")
+  endif()
+endif()
