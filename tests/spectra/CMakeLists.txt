@@ -6,3 +6,4 @@ nacre_add_test(spectra_color_difference_test SOURCES color_difference_test.cpp L
 nacre_add_test(spectra_color_cli_test SOURCES color_cli_test.cpp LIBS nacre_spectra LABELS spectra cli)
 target_compile_definitions(spectra_color_cli_test PRIVATE NACRE_BIN="$<TARGET_FILE:nacre>")
 add_dependencies(spectra_color_cli_test nacre)
+nacre_add_bench(spectra_bench SOURCES spectra_bench.cpp LIBS nacre_spectra)
