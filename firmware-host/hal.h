@@ -68,6 +68,12 @@ class Hal {
   // Queues bytes for transmission on `link`. The board's TX buffers take at least kMaxEncodedFrame bytes per
   // call; the firmware sends one frame per call.
   virtual void Transmit(Link link, std::span<const uint8_t> bytes) = 0;
+
+  // Sample changer (optional hardware): a holder that puts the sample or the white tile in the beam.
+  // Boards without one keep these defaults, and the firmware answers SelectSlot with kUnsupported.
+  virtual bool HasSampleChanger() { return false; }
+  // Moves the slot into the beam; false when the changer failed to reach it.
+  virtual bool SelectSlot(proto::SampleSlot slot) { return false; }
 };
 
 // The largest spectrometer the firmware supports (fixed buffers are sized by it).

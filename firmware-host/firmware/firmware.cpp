@@ -235,6 +235,27 @@ size_t Firmware::Execute(const FrameView& f) {
       NACRE_DECODE_OR_ANSWER(proto::MeasureRequest, req)
       return OnMeasure(f, req);
     }
+    case MessageType::kSelectSlot: {
+      NACRE_DECODE_OR_ANSWER(proto::SelectSlotRequest, req)
+      if (!hal_.HasSampleChanger()) return Error(f, ErrorCode::kUnsupported, 0);
+      if (measuring_ || motion_active()) return Error(f, ErrorCode::kBusy, 0);
+      if (!hal_.SelectSlot(req.slot)) return Error(f, ErrorCode::kUnsupported, 1);
+      return Respond(f, proto::AckResponse{});
+    }
+    case MessageType::kReadSpectrum: {
+      NACRE_DECODE_OR_ANSWER(proto::ReadSpectrumRequest, req)
+      if (measuring_) return Error(f, ErrorCode::kBusy, 0);
+      // Only the last measurement, and only once it has finished normally, is held.
+      if (!last_measurement_ok_ || req.measurement_id != measurement_id_) return Error(f, ErrorCode::kPayloadValue, 0);
+      if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_) return Error(f, ErrorCode::kPayloadValue, 4);
+      proto::SpectrumChunkEvent chunk;
+      chunk.measurement_id = measurement_id_;
+      chunk.total_pixels = pixel_count_;
+      chunk.first_pixel = req.first_pixel;
+      chunk.count = req.count;
+      std::copy_n(sum_.begin() + req.first_pixel, req.count, chunk.counts.begin());
+      return Respond(f, chunk);
+    }
     case MessageType::kClearFaults: {
       NACRE_DECODE_OR_ANSWER(proto::ClearFaultsRequest, req)
       return OnClearFaults(f, req);
@@ -263,7 +284,8 @@ size_t Firmware::OnIdentify(const FrameView& f) {
   m.model = config_.model;
   m.capabilities = proto::kCapUsb | proto::kCapUart | proto::kCapShutter | proto::kCapLampControl |
                    proto::kCapDarkMeasure | proto::kCapTemperatures | proto::kCapWatchdogConfig |
-                   proto::kCapCollisionGuard;
+                   proto::kCapCollisionGuard | proto::kCapReadSpectrum |
+                   (hal_.HasSampleChanger() ? proto::kCapSampleChanger : 0u);
   m.pixel_count = pixel_count_;
   return Respond(f, m);
 }
@@ -350,6 +372,7 @@ size_t Firmware::OnMeasure(const FrameView& f, const proto::MeasureRequest& req)
   exposures_done_ = 0;
   exposing_ = false;
   peak_counts_ = 0;
+  last_measurement_ok_ = false;  // sum_ is about to hold a new measurement
   std::fill_n(sum_.begin(), pixel_count_, 0u);
   std::fill_n(saturated_.begin(), pixel_count_, false);
   measure_start_us_ = now_us_;
@@ -833,6 +856,7 @@ void Firmware::StepMeasurement() {
 
 void Firmware::FinishMeasurement(ErrorCode result) {
   measuring_ = false;
+  last_measurement_ok_ = result == ErrorCode::kOk;
   exposing_ = false;
   if (result != ErrorCode::kOk) {
     shutter_open_ = false;

@@ -165,6 +165,7 @@ class Firmware {
   uint64_t exposure_deadline_us_ = 0;
   uint64_t settle_until_us_ = 0;
   uint32_t peak_counts_ = 0;
+  bool last_measurement_ok_ = false;  // sum_ holds measurement_id_'s finished spectrum (ReadSpectrum)
   std::array<uint32_t, kMaxPixels> sum_{};
   std::array<uint32_t, kMaxPixels> read_{};
   std::array<bool, kMaxPixels> saturated_{};

@@ -69,6 +69,8 @@ std::string_view ToString(MessageType type) {
     case MessageType::kSetShutter: return "set_shutter";
     case MessageType::kSetLamp: return "set_lamp";
     case MessageType::kMeasure: return "measure";
+    case MessageType::kSelectSlot: return "select_slot";
+    case MessageType::kReadSpectrum: return "read_spectrum";
     case MessageType::kClearFaults: return "clear_faults";
     case MessageType::kSetWatchdog: return "set_watchdog";
     case MessageType::kMotionDone: return "motion_done";
@@ -88,7 +90,7 @@ constexpr MessageType kAllTypes[] = {
     MessageType::kSetShutter,  MessageType::kSetLamp,       MessageType::kMeasure,
     MessageType::kClearFaults, MessageType::kSetWatchdog,   MessageType::kMotionDone,
     MessageType::kFault,       MessageType::kSpectrumChunk, MessageType::kMeasurementDone,
-    MessageType::kError};
+    MessageType::kError,       MessageType::kSelectSlot,    MessageType::kReadSpectrum};
 }  // namespace
 
 std::optional<MessageType> MessageTypeFromString(std::string_view name) {
@@ -127,6 +129,8 @@ std::optional<size_t> RequestPayloadSize(MessageType type) {
     case MessageType::kSetShutter:
     case MessageType::kSetLamp: return 1;
     case MessageType::kMeasure: return 8;
+    case MessageType::kSelectSlot: return 1;
+    case MessageType::kReadSpectrum: return 8;
     case MessageType::kClearFaults:
     case MessageType::kSetWatchdog: return 4;
     default: return std::nullopt;
@@ -345,6 +349,45 @@ ErrorCode DecodePayload(std::span<const uint8_t> in, SetWatchdogRequest* m, uint
   WireReader r(in);
   m->timeout_ms = r.U32();
   return Finish(r, in, 4, bad_offset);
+}
+
+std::string_view ToString(SampleSlot s) {
+  switch (s) {
+    case SampleSlot::kSample: return "sample";
+    case SampleSlot::kWhiteTile: return "white_tile";
+  }
+  return "unknown";
+}
+
+size_t EncodePayload(const SelectSlotRequest& m, std::span<uint8_t> out) {
+  WireWriter w(out);
+  w.U8(static_cast<uint8_t>(m.slot));
+  return w.size();
+}
+ErrorCode DecodePayload(std::span<const uint8_t> in, SelectSlotRequest* m, uint32_t* bad_offset) {
+  WireReader r(in);
+  const uint8_t slot = r.U8();
+  if (const ErrorCode e = Finish(r, in, 1, bad_offset); e != ErrorCode::kOk) return e;
+  if (slot > 1) return ValueError(0, bad_offset);
+  m->slot = static_cast<SampleSlot>(slot);
+  return ErrorCode::kOk;
+}
+
+size_t EncodePayload(const ReadSpectrumRequest& m, std::span<uint8_t> out) {
+  WireWriter w(out);
+  w.U32(m.measurement_id);
+  w.U16(m.first_pixel);
+  w.U16(m.count);
+  return w.size();
+}
+ErrorCode DecodePayload(std::span<const uint8_t> in, ReadSpectrumRequest* m, uint32_t* bad_offset) {
+  WireReader r(in);
+  m->measurement_id = r.U32();
+  m->first_pixel = r.U16();
+  m->count = r.U16();
+  if (const ErrorCode e = Finish(r, in, 8, bad_offset); e != ErrorCode::kOk) return e;
+  if (m->count == 0 || m->count > kMaxPixelsPerChunk) return ValueError(6, bad_offset);
+  return ErrorCode::kOk;
 }
 
 // ---- Responses ----

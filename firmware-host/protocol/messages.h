@@ -19,6 +19,8 @@
 //   0x20  SetShutter {open}          -> Ack
 //   0x21  SetLamp {on}               -> Ack
 //   0x22  Measure {t, averages, dark}-> MeasureAccepted, later events SpectrumChunk..., MeasurementDone
+//   0x23  SelectSlot {slot}          -> Ack (sample changer: the sample or the white tile in the beam)
+//   0x24  ReadSpectrum {id,first,n}  -> SpectrumChunk payload (re-read part of the last spectrum)
 //   0x30  ClearFaults {mask}         -> ClearFaultsResponse
 //   0x31  SetWatchdog {timeout_ms}   -> Ack
 //   0x40  event MotionDone   0x41 event Fault   0x42 event SpectrumChunk   0x43 event MeasurementDone
@@ -52,6 +54,8 @@ enum class MessageType : uint8_t {
   kSetShutter = 0x20,
   kSetLamp = 0x21,
   kMeasure = 0x22,
+  kSelectSlot = 0x23,
+  kReadSpectrum = 0x24,
   kClearFaults = 0x30,
   kSetWatchdog = 0x31,
   kMotionDone = 0x40,
@@ -142,6 +146,25 @@ struct MeasureRequest {  // payload: u32 integration_us, u16 averages, u8 flags 
   bool dark = false;  // true: shutter kept closed for the whole measurement
   bool operator==(const MeasureRequest&) const = default;
 };
+// Which holder slot is in the beam (rigs with a sample changer, capability kCapSampleChanger).
+enum class SampleSlot : uint8_t { kSample = 0, kWhiteTile = 1 };
+std::string_view ToString(SampleSlot s);
+struct SelectSlotRequest {  // payload: u8 slot (0 sample, 1 white tile). Refused while moving or measuring.
+  static constexpr MessageType kType = MessageType::kSelectSlot;
+  SampleSlot slot = SampleSlot::kSample;
+  bool operator==(const SelectSlotRequest&) const = default;
+};
+// Re-reads pixels [first_pixel, first_pixel + count) of the last finished measurement, which the
+// firmware keeps until the next Measure. The answer has the SpectrumChunk payload layout. As a request
+// it is retried like any other, so the host recovers chunks lost on a noisy link piece by piece
+// (a small count keeps each answer short, hence likely to arrive whole).
+struct ReadSpectrumRequest {  // payload: u32 measurement_id, u16 first_pixel, u16 count (1..kMaxPixelsPerChunk)
+  static constexpr MessageType kType = MessageType::kReadSpectrum;
+  uint32_t measurement_id = 0;
+  uint16_t first_pixel = 0;
+  uint16_t count = 0;
+  bool operator==(const ReadSpectrumRequest&) const = default;
+};
 struct ClearFaultsRequest {  // payload: u32 mask of fault bits to clear
   static constexpr MessageType kType = MessageType::kClearFaults;
   uint32_t mask = fault::kAll;
@@ -162,6 +185,8 @@ inline constexpr uint32_t kCapDarkMeasure = 1u << 4;
 inline constexpr uint32_t kCapTemperatures = 1u << 5;
 inline constexpr uint32_t kCapWatchdogConfig = 1u << 6;
 inline constexpr uint32_t kCapCollisionGuard = 1u << 7;
+inline constexpr uint32_t kCapSampleChanger = 1u << 8;  // SelectSlot is supported
+inline constexpr uint32_t kCapReadSpectrum = 1u << 9;   // ReadSpectrum is supported
 inline constexpr size_t kSerialSize = 16;
 inline constexpr size_t kModelSize = 16;
 
@@ -369,6 +394,8 @@ NACRE_PROTO_CODEC(ErrorResponse)
 NACRE_PROTO_CODEC(MotionDoneEvent)
 NACRE_PROTO_CODEC(FaultEvent)
 NACRE_PROTO_CODEC(SpectrumChunkEvent)
+NACRE_PROTO_CODEC(SelectSlotRequest)
+NACRE_PROTO_CODEC(ReadSpectrumRequest)
 NACRE_PROTO_CODEC(MeasurementDoneEvent)
 #undef NACRE_PROTO_CODEC
 

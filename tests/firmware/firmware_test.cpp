@@ -338,6 +338,35 @@ TEST_F(HomedRig, LightMeasurementSumsAveragesAndRestoresTheShutter) {
   EXPECT_FALSE(rig.hal().shutter_open());  // closed before, closed after
 }
 
+// ReadSpectrum re-reads any range of the last finished measurement, identical to what was streamed, and
+// refuses other measurements and ranges past the end.
+TEST_F(HomedRig, ReadSpectrumReturnsTheStreamedCountsOfTheLastMeasurement) {
+  LampReady(rig);
+  const Spectrum s = MeasureAndWait(rig, proto::MeasureRequest{10000, 2, false});
+  ASSERT_EQ(s.done.result, ErrorCode::kOk);
+  for (uint16_t first : {uint16_t{0}, uint16_t{250}, uint16_t{369}}) {
+    auto r = rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, first, 32});
+    ASSERT_EQ(ErrorOf(r), ErrorCode::kOk);
+    const auto c = DecodeOrFail<proto::SpectrumChunkEvent>(*r);
+    EXPECT_EQ(c.measurement_id, s.done.measurement_id);
+    EXPECT_EQ(c.total_pixels, 401);
+    ASSERT_EQ(c.first_pixel, first);
+    ASSERT_EQ(c.count, 32);
+    for (size_t p = 0; p < 32; ++p) EXPECT_EQ(c.counts[p], s.counts[first + p]) << first + p;
+  }
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id + 1, 0, 8})), ErrorCode::kPayloadValue);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 390, 32})), ErrorCode::kPayloadValue);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 0})), ErrorCode::kPayloadValue);
+  // A new measurement replaces the held one.
+  const Spectrum s2 = MeasureAndWait(rig, proto::MeasureRequest{10000, 1, true});
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 8})), ErrorCode::kPayloadValue);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s2.done.measurement_id, 0, 8})), ErrorCode::kOk);
+}
+
+TEST_F(HomedRig, SelectSlotIsUnsupportedWithoutASampleChanger) {
+  EXPECT_EQ(ErrorOf(rig.Request(proto::SelectSlotRequest{proto::SampleSlot::kWhiteTile})), ErrorCode::kUnsupported);
+}
+
 TEST_F(HomedRig, DarkMeasurementKeepsTheShutterClosed) {
   LampReady(rig);
   ASSERT_EQ(ErrorOf(rig.Request(proto::SetShutterRequest{true})), ErrorCode::kOk);

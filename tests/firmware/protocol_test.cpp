@@ -229,6 +229,8 @@ TEST(RoundTrip, EveryRequest) {
   ExpectRequestRoundTrip(MeasureRequest{100, 1, false});
   ExpectRequestRoundTrip(ClearFaultsRequest{fault::kWatchdog | fault::StallAxis(2)});
   ExpectRequestRoundTrip(SetWatchdogRequest{2500});
+  ExpectRequestRoundTrip(SelectSlotRequest{SampleSlot::kWhiteTile});
+  ExpectRequestRoundTrip(ReadSpectrumRequest{7, 250, 32});
 }
 
 TEST(RoundTrip, EveryResponse) {
