@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <random>
 #include <thread>
 
 namespace nacre::drivers {
@@ -12,7 +14,32 @@ int64_t NowUs() {
       .count();
 }
 
+std::string Hex(uint32_t v) {
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "0x%04x", v);
+  return buf;
+}
+
 }  // namespace
+
+std::string DescribeFaults(uint32_t faults) {
+  if (faults == 0) return "none";
+  std::string s;
+  auto add = [&](const std::string& name) { s += (s.empty() ? "" : ", ") + name; };
+  for (int a = 0; a < proto::kAxisCount; ++a) {
+    if (faults & proto::fault::StallAxis(a)) add("stall(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
+    if (faults & proto::fault::LimitAxis(a)) add("limit_switch(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
+  }
+  if (faults & proto::fault::kLampFailure) add("lamp_failure");
+  if (faults & proto::fault::kOverTemperature) add("over_temperature");
+  if (faults & proto::fault::kWatchdog) add("watchdog");
+  if (faults & proto::fault::kHomingFailed) add("homing_failed");
+  if (faults & proto::fault::kSpectrometer) add("spectrometer");
+  if (faults & proto::fault::kParkBlocked) add("park_blocked");
+  if (faults & proto::fault::kFollowingError) add("following_error");
+  if (faults & ~proto::fault::kAll) add("unknown bits " + Hex(faults & ~proto::fault::kAll));
+  return s;
+}
 
 std::string DescribeError(proto::MessageType request, const proto::ErrorResponse& e) {
   std::string s = std::string(proto::ToString(request)) + " refused by the rig: " +
@@ -29,11 +56,7 @@ std::string DescribeError(proto::MessageType request, const proto::ErrorResponse
            " % of its length)";
       break;
     case proto::ErrorCode::kFaultActive:
-      s += " (active faults 0x" + [&] {
-        char buf[16];
-        std::snprintf(buf, sizeof(buf), "%04x", e.detail);
-        return std::string(buf);
-      }() + ")";
+      s += " (active faults: " + DescribeFaults(e.detail) + ")";
       break;
     case proto::ErrorCode::kPayloadValue:
       s += " (field " + std::to_string(e.detail) + ")";
@@ -45,7 +68,10 @@ std::string DescribeError(proto::MessageType request, const proto::ErrorResponse
 }
 
 ProtocolClient::ProtocolClient(Transport& transport, ClientOptions options)
-    : transport_(transport), options_(options) {}
+    : transport_(transport), options_(options) {
+  next_seq_ = options_.initial_seq;
+  while (next_seq_ == 0) next_seq_ = static_cast<uint16_t>(std::random_device{}());
+}
 
 Status ProtocolClient::Connect() {
   if (!transport_.is_connected()) NACRE_RETURN_IF_ERROR(transport_.Open());

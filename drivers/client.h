@@ -27,6 +27,10 @@ struct ClientOptions {
   int attempts = 6;               // first try + retries
   int reconnect_attempts = 3;     // per request, when the transport reports the link gone
   int reconnect_delay_ms = 50;
+  // First sequence number; 0 picks a random one. A new session must not reuse the numbers of the last one:
+  // the device answers a request whose seq and CRC match a cached response from the cache without
+  // executing it (docs/protocol.md), so a second `nacre rig move` with the same target would not move.
+  uint16_t initial_seq = 0;
 };
 
 // One asynchronous event as received (payload decoded on demand with proto::DecodePayload).
@@ -41,6 +45,9 @@ struct DeviceError {
   proto::ErrorCode code = proto::ErrorCode::kOk;
   uint32_t detail = 0;
 };
+
+// "stall(detector_zenith), lamp_failure" for a fault mask; "none" for 0.
+std::string DescribeFaults(uint32_t faults);
 
 // Human-readable message for an ErrorResponse: "MoveTo refused: out_of_limits (axis 2: detector_zenith)".
 std::string DescribeError(proto::MessageType request, const proto::ErrorResponse& e);

@@ -15,35 +15,10 @@ std::string Trimmed(const char* data, size_t n) {
   return end == std::string::npos ? s : s.substr(0, end);
 }
 
-std::string Hex(uint32_t v) {
-  char buf[16];
-  std::snprintf(buf, sizeof(buf), "0x%04x", v);
-  return buf;
-}
-
 // How long a dark spectrum stays valid (device uptime): the dark current follows the temperature.
 constexpr double kDarkValidityS = 120;
 
 }  // namespace
-
-std::string DescribeFaults(uint32_t faults) {
-  if (faults == 0) return "none";
-  std::string s;
-  auto add = [&](const std::string& name) { s += (s.empty() ? "" : ", ") + name; };
-  for (int a = 0; a < proto::kAxisCount; ++a) {
-    if (faults & proto::fault::StallAxis(a)) add("stall(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
-    if (faults & proto::fault::LimitAxis(a)) add("limit_switch(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
-  }
-  if (faults & proto::fault::kLampFailure) add("lamp_failure");
-  if (faults & proto::fault::kOverTemperature) add("over_temperature");
-  if (faults & proto::fault::kWatchdog) add("watchdog");
-  if (faults & proto::fault::kHomingFailed) add("homing_failed");
-  if (faults & proto::fault::kSpectrometer) add("spectrometer");
-  if (faults & proto::fault::kParkBlocked) add("park_blocked");
-  if (faults & proto::fault::kFollowingError) add("following_error");
-  if (faults & ~proto::fault::kAll) add("unknown bits " + Hex(faults & ~proto::fault::kAll));
-  return s;
-}
 
 Rig::Rig(Transport& transport, RigOptions options) : client_(transport, options.client), options_(options) {}
 

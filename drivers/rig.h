@@ -90,9 +90,6 @@ struct MeasureSettings {
   bool autorange = true;  // halve the integration time while pixels saturate
 };
 
-// "stall(detector_zenith), lamp_failure" for a fault mask; "none" for 0.
-std::string DescribeFaults(uint32_t faults);
-
 class Rig {
  public:
   Rig(Transport& transport, RigOptions options = {});

@@ -1,5 +1,6 @@
 // `nacre rig`: manual control of a rig over a transport (for now the simulated rig's socket):
 // identify, home, move, lamp, measure, status, clear-faults. See docs/commands/rig.md.
+#include <cstdlib>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -25,9 +26,13 @@ struct RigArgs {
   std::string lamp_state;
 };
 
-// Rig errors (refused commands, faults, timeouts) are failures of the operation, exit status 1.
+// Rig errors (refused commands, faults, timeouts) are failures of the operation: one line naming the error,
+// exit status 1 (not reported as an internal error, which they are not).
 void RigFail(const Status& s) {
-  if (!s.ok()) throw InternalError(s.message());
+  if (s.ok()) return;
+  std::cout.flush();
+  std::cerr << "nacre rig: " << s.message() << std::endl;
+  std::exit(kExitInternal);
 }
 
 std::unique_ptr<drivers::Transport> OpenOrFail(const RigArgs& a) {

@@ -8,3 +8,7 @@ if(TARGET nacre_firmware)
   nacre_add_bench(bench_rig SOURCES bench_rig.cpp LIBS nacre_sim nacre_drivers)
 endif()
 nacre_add_test(drivers_transport_test SOURCES transport_test.cpp LIBS nacre_drivers)
+if(TARGET nacre_firmware AND TARGET nacre_fast)
+  nacre_add_test(drivers_e2e_paint_test SOURCES e2e_paint_test.cpp LIBS nacre_sim nacre_drivers nacre_fast nacre_paint
+                 TIMEOUT 120)
+endif()

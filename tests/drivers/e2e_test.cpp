@@ -10,15 +10,19 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fcntl.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <thread>
 
 #include "drivers/rig.h"
 #include "drivers/socket_transport.h"
 #include "model/core/aperture.h"
+#include "model/spectra/spectrum.h"
 #include "sim/rig.h"
 #include "sim/server.h"
 #include "sim/sim_link.h"
@@ -88,6 +92,14 @@ void ExpectWithinNoise(const Comparison& c) {
   EXPECT_LT(c.max_abs_z, 5.5);
 }
 
+// Over a socket the simulator runs on the wall clock at a high speed-up, so the host's 5 s (simulated)
+// watchdog would be a few milliseconds of real time: give the host room, as `nacre rig` does.
+drivers::RigOptions SocketHostOptions() {
+  drivers::RigOptions o;
+  o.watchdog_ms = 600000;
+  return o;
+}
+
 sim::RigOptions SampleOptions(std::shared_ptr<const SpectralBrdf> sample, uint64_t seed) {
   sim::RigOptions o;
   o.sample = std::move(sample);
@@ -134,7 +146,7 @@ TEST(EndToEndTest, SocketToASimulatorThread) {
   std::atomic<bool> stop{false};
   std::atomic<int> mount{-1};
   sim::ServerOptions server;
-  server.speedup = 2000;  // homing and lamp warm-up take ~2 simulated minutes
+  server.speedup = 1000;  // homing and lamp warm-up take ~3 simulated minutes
   server.on_tick = [&](sim::SimRig& r) {
     const int m = mount.exchange(-1);
     if (m >= 0) r.hal().MountSlot(static_cast<sim::HolderSlot>(m));
@@ -143,7 +155,7 @@ TEST(EndToEndTest, SocketToASimulatorThread) {
   {
     drivers::SocketTransport transport(*drivers::ParseSocketAddress(path));
     ASSERT_TRUE(transport.Open().ok());
-    Rig rig(transport);
+    Rig rig(transport, SocketHostOptions());
     testing::BringUp(rig);
     const Comparison c = MeasureAndCompare(rig, *sample, o, [&](sim::HolderSlot s) {
       mount.store(static_cast<int>(s));
@@ -191,7 +203,7 @@ std::string ReadFile(const std::string& path) {
 TEST(EndToEndTest, NacreSimProcessServesAHostAndStopsOnSigterm) {
   const std::string dir = ::testing::TempDir();
   const std::string path = dir + "nacre_sim_cli_" + std::to_string(::getpid()) + ".sock";
-  const pid_t pid = Spawn({NACRE_BINARY, "sim", "--white", "--socket", path, "--speedup", "2000", "--seed", "3"},
+  const pid_t pid = Spawn({NACRE_BINARY, "sim", "--white", "--socket", path, "--speedup", "1000", "--seed", "3"},
                           dir + "sim.out", dir + "sim.err");
   ASSERT_GT(pid, 0);
   drivers::SocketTransport transport(*drivers::ParseSocketAddress(path));
@@ -202,7 +214,7 @@ TEST(EndToEndTest, NacreSimProcessServesAHostAndStopsOnSigterm) {
   }
   ASSERT_TRUE(connected) << ReadFile(dir + "sim.err");
   {
-    Rig rig(transport);
+    Rig rig(transport, SocketHostOptions());
     testing::BringUp(rig);
     EXPECT_EQ(rig.info().serial, "SIM-00001");
     // A second tile as the sample: white-corrected, it measures as 0.98 / pi.
