@@ -51,8 +51,9 @@ double Median(std::vector<double> v) {
 }
 
 int Run(int samples) {
-  std::printf("| link | link rate (B/s) | bytes per spectrum (to host) | link limit (spectra/s) | measured (spectra/s, simulated) | host overhead per spectrum (us, median) |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|\n");
+  std::printf("| link | shutter | link rate (B/s) | bytes per spectrum (to host) | link limit (spectra/s) | measured (spectra/s, simulated) | host overhead per spectrum (us, median) |\n");
+  std::printf("|---|---|---:|---:|---:|---:|---:|\n");
+  for (const bool hold_open : {false, true})
   for (const char* link_name : {"unlimited", "usb-fs", "uart-1m", "uart-921600"}) {
     sim::RigOptions o;
     o.link_bytes_per_s = *sim::LinkRateFromName(link_name);
@@ -65,6 +66,8 @@ int Run(int samples) {
       return 1;
     }
     const double min_ms = host.info().config.min_integration_us * 1e-3;
+    // Held open, the firmware skips its shutter travel time before each measurement.
+    if (hold_open && !host.SetShutter(true).ok()) return 1;
     (void)host.Measure(min_ms, 1);  // warm
     std::vector<double> overhead_us;
     const uint64_t bytes0 = rig.link_stats().to_host_bytes;
@@ -83,7 +86,7 @@ int Run(int samples) {
     const double sim_s = rig.now_s() - t0;
     const double bytes = static_cast<double>(rig.link_stats().to_host_bytes - bytes0) / samples;
     const double rate = o.link_bytes_per_s;
-    std::printf("| %s | %.0f | %.0f | %s | %.1f | %.1f |\n", link_name, rate, bytes,
+    std::printf("| %s | %s | %.0f | %.0f | %s | %.1f | %.1f |\n", link_name, hold_open ? "held open" : "per measurement", rate, bytes,
                 rate > 0 ? std::to_string(static_cast<int>(rate / bytes)).c_str() : "-", samples / sim_s,
                 Median(overhead_us));
   }
