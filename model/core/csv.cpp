@@ -1,6 +1,7 @@
 #include "model/core/csv.h"
 
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -77,6 +78,7 @@ StatusOr<CsvTable> ParseCsv(const std::string& text, const std::string& source,
       row[c] = v;
     }
     table.rows.push_back(std::move(row));
+    table.line_numbers.push_back(line_no);
   }
   if (!have_header) return Status::Error(source + ": empty; expected a header line and rows");
   return table;
@@ -92,8 +94,8 @@ StatusOr<CsvTable> ReadCsvFile(const std::string& path, const std::vector<std::s
 
 std::string FormatDouble(double v) {
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 void WriteCsvRow(std::ostream& os, const std::vector<double>& values) {

@@ -13,6 +13,7 @@ namespace nacre {
 struct CsvTable {
   std::vector<std::string> header;
   std::vector<std::vector<double>> rows;  // every row has header.size() numbers
+  std::vector<int> line_numbers;          // the source line of each row, for messages
   // Index of a column, or -1.
   int Column(const std::string& name) const;
 };
@@ -24,7 +25,8 @@ StatusOr<CsvTable> ParseCsv(const std::string& text, const std::string& source,
                             const std::vector<std::string>& required = {});
 StatusOr<CsvTable> ReadCsvFile(const std::string& path, const std::vector<std::string>& required = {});
 
-// Full double precision ("%.17g"), as the CLI's CSV outputs promise.
+// The shortest text that reads back as exactly the same double (std::to_chars), so outputs keep full
+// double precision without printing 0.1 as 0.10000000000000001.
 std::string FormatDouble(double v);
 void WriteCsvRow(std::ostream& os, const std::vector<double>& values);
 void WriteCsvHeader(std::ostream& os, const std::vector<std::string>& names);

@@ -37,6 +37,19 @@ TEST(CsvTest, ErrorsNameLineAndColumn) {
   EXPECT_FALSE(ParseCsv("nm,value\n380,\n", "s.csv").ok());
 }
 
+TEST(CsvTest, RowsKnowTheirLines) {
+  auto t = ParseCsv("# c\na,b\n1,2\n\n3,4\n", "x");
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(t->line_numbers, (std::vector<int>{3, 5}));
+}
+
+TEST(CsvTest, ShortestRoundTripFormatting) {
+  EXPECT_EQ(FormatDouble(-79.7751), "-79.7751");
+  EXPECT_EQ(FormatDouble(0.1), "0.1");
+  EXPECT_EQ(std::stod(FormatDouble(0.1 + 0.2)), 0.1 + 0.2);
+  EXPECT_EQ(FormatDouble(1e-300), "1e-300");
+}
+
 TEST(CsvTest, FullPrecisionRoundTrip) {
   const double v = 0.1 + 0.2;
   std::ostringstream os;
