@@ -252,10 +252,21 @@ struct FastModel::Impl {
     double n_sub = 1;
     int orders = 0;
   };
+  // The wavelength-independent part of a layer's kernel samples and projected-cosine weights, shared by
+  // all wavelengths when no binder is dispersive (the nodes are then the same at every wavelength).
+  struct LayerGeom {
+    int P = 0, F = 0;
+    std::vector<double> hg;                 // [idx * P + p], idx = ((t * N + k) * N + i) * J + j
+    std::vector<std::vector<double>> d, c;  // per flake: D_grid(h) and |p_in . h| at idx
+    std::vector<std::vector<double>> h;     // per flake: [k * kCosBins + b]
+  };
   struct Solve {
     std::vector<double> in_s, out_s;
     bool totals = false;
     std::vector<PerLambda> per_lambda;
+    bool shared_geometry = false;
+    std::mutex geom_mutex;
+    std::vector<std::shared_ptr<const LayerGeom>> geom;
   };
 
   mutable std::mutex cache_mutex;
@@ -303,6 +314,10 @@ std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const st
   solve->in_s = in_s;
   solve->out_s = out_s;
   solve->totals = totals;
+  solve->shared_geometry = true;
+  for (const Layer& layer : paint->layers)
+    solve->shared_geometry = solve->shared_geometry && layer.binder.cauchy_b_um2 == 0 && layer.binder.cauchy_c_um4 == 0;
+  solve->geom.resize(paint->layers.size());
   const size_t nw = opt->wavelengths.size();
   solve->per_lambda.resize(nw);
   int threads = opt->threads;
@@ -384,8 +399,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     lo.n = n_layer[L];
     for (const Pigment& p : layer.pigments) {
       lo.sigma_a += p.pvc * std::max(0.0, p.absorption_per_um(lambda));
+      // Membership must not depend on the wavelength (the kernel geometry is shared between them).
       const double ss = p.pvc * std::max(0.0, p.scattering_per_um(lambda));
-      if (ss > 0) lo.hg.emplace_back(ss, std::clamp(p.g, -0.999, 0.999));
+      if (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0) lo.hg.emplace_back(ss, std::clamp(p.g, -0.999, 0.999));
     }
     size_t fi = 0;
     for (const Flake& f : layer.flakes) {
@@ -412,6 +428,40 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     std::vector<double> samples_r, samples_t;  // [(o * N + i) * J + j]
     double sigt_max = 0;
   };
+  // A direction lives in the run of consecutive layers where it exists (s < n). A run that neither
+  // reaches air (s < 1) nor contains a scatterer nor ends on a scattering or transmitting substrate holds
+  // no light (it is undriven, trapped between total internal reflections); its nodes are dropped there,
+  // which keeps every adding step regular.
+  std::vector<std::vector<char>> alive(num_layers, std::vector<char>(N, 0));
+  {
+    std::vector<char> layer_scatters(num_layers);
+    for (int L = 0; L < num_layers; ++L) {
+      const Layer& layer = paint->layers[L];
+      bool scat = false;
+      for (const Flake& f : layer.flakes) scat = scat || f.pvc > 0;
+      for (const Pigment& p : layer.pigments) scat = scat || (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0);
+      layer_scatters[L] = scat;
+    }
+    for (int k = 0; k < N; ++k) {
+      int L = 0;
+      while (L < num_layers) {
+        if (!grid.ExistsIn(k, n_layer[L])) {
+          ++L;
+          continue;
+        }
+        int end = L;
+        while (end < num_layers && grid.ExistsIn(k, n_layer[end])) ++end;
+        bool live = (L == 0 && grid.s[k] < 1);
+        for (int q = L; q < end; ++q) live = live || layer_scatters[q];
+        if (end == num_layers)
+          live = live || sub.kind == SubstrateKind::kLambertian ||
+                 (transparent && grid.s[k] < sub.n);
+        for (int q = L; q < end; ++q) alive[q][k] = live;
+        L = end;
+      }
+    }
+  }
+
   std::vector<LayerGrid> lg(num_layers);
   for (int L = 0; L < num_layers; ++L) {
     const LayerOptics& lo = out.optics[L];
@@ -419,37 +469,112 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     g.mu.resize(N);
     g.sigt = VectorXd::Zero(N);
     g.sigs = VectorXd::Zero(N);
-    for (int k = 0; k < N; ++k) {
-      g.mu[k] = grid.Mu(k, lo.n);
-      if (g.mu[k] > 0) Coefficients(lo, g.mu[k], &g.sigt[k], &g.sigs[k]);
-    }
+    for (int k = 0; k < N; ++k) g.mu[k] = alive[L][k] ? grid.Mu(k, lo.n) : 0;
     g.sigt_grid = g.sigt;
     g.alpha = VectorXd::Ones(N);
-    if (!lo.scatters()) continue;
-    g.samples_r.assign(static_cast<size_t>(N) * N * J, 0.0);
-    g.samples_t.assign(static_cast<size_t>(N) * N * J, 0.0);
-    for (int i = 0; i < N; ++i) {
-      if (g.mu[i] <= 0) continue;
-      const double si = grid.s[i] / lo.n;
-      const Vector3 p_in(si, 0, -g.mu[i]);
-      for (int k = 0; k < N; ++k) {
-        if (g.mu[k] <= 0) continue;
-        if (k < i && i < ng && k < ng) continue;  // symmetric: filled below
-        const double sk = grid.s[k] / lo.n;
-        double* sr = &g.samples_r[(static_cast<size_t>(k) * N + i) * J];
-        double* st = &g.samples_t[(static_cast<size_t>(k) * N + i) * J];
-        for (int j = 0; j < J; ++j) {
-          const double ph = kTwoPi * j / nphi;
-          const Vector3 up(sk * std::cos(ph), sk * std::sin(ph), g.mu[k]);
-          const Vector3 dn(up.x(), up.y(), -g.mu[k]);
-          sr[j] = Kernel(lo, p_in, up, true);
-          st[j] = Kernel(lo, p_in, dn, true);
-        }
-        if (i < ng && k < ng && k != i) {
-          std::copy(sr, sr + J, &g.samples_r[(static_cast<size_t>(i) * N + k) * J]);
-          std::copy(st, st + J, &g.samples_t[(static_cast<size_t>(i) * N + k) * J]);
+    // Geometry: built once per solve (shared) or per wavelength (dispersive binder).
+    std::shared_ptr<const LayerGeom> geo;
+    auto build = [&] {
+      auto gm = std::make_shared<LayerGeom>();
+      gm->P = static_cast<int>(lo.hg.size());
+      gm->F = static_cast<int>(lo.flakes.size());
+      const size_t total = static_cast<size_t>(2) * N * N * J;
+      gm->hg.assign(total * gm->P, 0.0);
+      gm->d.assign(gm->F, std::vector<double>(total, 0.0));
+      gm->c.assign(gm->F, std::vector<double>(total, 0.0));
+      gm->h.assign(gm->F, std::vector<double>(static_cast<size_t>(N) * kCosBins, 0.0));
+      for (int f = 0; f < gm->F; ++f)
+        for (int k = 0; k < N; ++k)
+          if (g.mu[k] > 0) ProjectedCosineWeights(lo.flakes[f].d_true, g.mu[k], &gm->h[f][static_cast<size_t>(k) * kCosBins]);
+      for (int i = 0; i < N; ++i) {
+        if (g.mu[i] <= 0) continue;
+        const Vector3 p_in(grid.s[i] / lo.n, 0, -g.mu[i]);
+        for (int k = 0; k < N; ++k) {
+          if (g.mu[k] <= 0) continue;
+          const double sk = grid.s[k] / lo.n;
+          for (int t = 0; t < 2; ++t)
+            for (int j = 0; j < J; ++j) {
+              const double ph = kTwoPi * j / nphi;
+              const Vector3 p_out(sk * std::cos(ph), sk * std::sin(ph), t == 0 ? g.mu[k] : -g.mu[k]);
+              const size_t idx = ((static_cast<size_t>(t) * N + k) * N + i) * J + j;
+              if (gm->P > 0) {
+                const double ct = std::clamp(p_in.dot(p_out), -1.0, 1.0);
+                for (int q = 0; q < gm->P; ++q) gm->hg[idx * gm->P + q] = Hg(lo.hg[q].second, ct);
+              }
+              if (gm->F > 0) {
+                Vector3 hv = p_out - p_in;
+                const double nrm = hv.norm();
+                if (nrm <= 1e-12) continue;
+                hv /= nrm;
+                for (int f = 0; f < gm->F; ++f) {
+                  gm->d[f][idx] = lo.flakes[f].d_grid.D(std::abs(hv.z()));
+                  gm->c[f][idx] = std::abs(p_in.dot(hv));
+                }
+              }
+            }
         }
       }
+      return gm;
+    };
+    if (!lo.scatters() && lo.flakes.empty()) {
+      for (int k = 0; k < N; ++k)
+        if (g.mu[k] > 0) Coefficients(lo, g.mu[k], &g.sigt[k], &g.sigs[k]);
+      g.sigt_grid = g.sigt;
+      continue;
+    }
+    if (solve->shared_geometry) {
+      std::lock_guard<std::mutex> lock(solve->geom_mutex);
+      if (!solve->geom[L]) solve->geom[L] = build();
+      geo = solve->geom[L];
+    } else {
+      geo = build();
+    }
+    // Coefficients at this wavelength.
+    double sig_pig = lo.sigma_a, sca_pig = 0;
+    for (const auto& hg : lo.hg) {
+      sig_pig += hg.first;
+      sca_pig += hg.first;
+    }
+    for (int k = 0; k < N; ++k) {
+      if (g.mu[k] <= 0) continue;
+      double st = sig_pig, ss = sca_pig;
+      for (int f = 0; f < geo->F; ++f) {
+        const double* hk = &geo->h[f][static_cast<size_t>(k) * kCosBins];
+        double ext = 0, sca = 0;
+        for (int b = 0; b < kCosBins; ++b) {
+          ext += hk[b] * (1 - lo.flakes[f].table.T[b]);
+          sca += hk[b] * lo.flakes[f].table.R[b];
+        }
+        st += lo.flakes[f].c * ext;
+        ss += lo.flakes[f].c * sca;
+      }
+      g.sigt[k] = st;
+      g.sigs[k] = std::min(ss, st);
+    }
+    g.sigt_grid = g.sigt;
+    g.samples_r.assign(static_cast<size_t>(N) * N * J, 0.0);
+    g.samples_t.assign(static_cast<size_t>(N) * N * J, 0.0);
+    for (int t = 0; t < 2; ++t) {
+      std::vector<double>& dst = t == 0 ? g.samples_r : g.samples_t;
+      for (int k = 0; k < N; ++k)
+        for (int i = 0; i < N; ++i) {
+          if (g.mu[i] <= 0 || g.mu[k] <= 0) continue;
+          // Grid-grid pairs are symmetric: take the upper triangle's values for both.
+          const bool mirror = k < ng && i < ng && k < i;
+          const int kk = mirror ? i : k, ii = mirror ? k : i;
+          const size_t base = ((static_cast<size_t>(t) * N + kk) * N + ii) * J;
+          double* out_s = &dst[(static_cast<size_t>(k) * N + i) * J];
+          for (int j = 0; j < J; ++j) {
+            const size_t idx = base + j;
+            double v = 0;
+            for (int q = 0; q < geo->P; ++q) v += lo.hg[q].first * geo->hg[idx * geo->P + q];
+            for (int f = 0; f < geo->F; ++f) {
+              const double dv = geo->d[f][idx];
+              if (dv > 0) v += 0.25 * lo.flakes[f].c * dv * lo.flakes[f].table.RAt(geo->c[f][idx]);
+            }
+            out_s[j] = v;
+          }
+        }
     }
   }
   auto fourier = [&](const std::vector<double>& samples, int m, int N_) {
@@ -654,12 +779,16 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   }
 
   // Diagonal interface operators at every node between media n_a (above) and n_b (below).
-  auto interface_ops = [&](double n_a, double n_b, VectorXd* ra, VectorXd* rb, VectorXd* t) {
+  // Layer index -1 is air, num_layers the transparent substrate.
+  auto interface_ops = [&](int La, int Lb, VectorXd* ra, VectorXd* rb, VectorXd* t) {
+    const double n_a = La < 0 ? 1.0 : n_layer[La];
+    const double n_b = Lb >= num_layers ? sub.n : n_layer[Lb];
     ra->setZero(N);
     rb->setZero(N);
     t->setZero(N);
     for (int k = 0; k < N; ++k) {
-      const bool ea = grid.ExistsIn(k, n_a), eb = grid.ExistsIn(k, n_b);
+      const bool ea = La < 0 ? grid.s[k] < 1 : lg[La].mu[k] > 0;
+      const bool eb = Lb >= num_layers ? grid.s[k] < sub.n : lg[Lb].mu[k] > 0;
       if (ea && eb) {
         const double r = FresnelDielectric(grid.Mu(k, n_a), n_b / n_a);
         (*ra)[k] = (*rb)[k] = r;
@@ -696,7 +825,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         break;
       case SubstrateKind::kTransparent: {
         VectorXd ra, rb, t;
-        interface_ops(nb, sub.n, &ra, &rb, &t);
+        interface_ops(Lb, num_layers, &ra, &rb, &t);
         st->r_top.diagonal() = ra;
         if (want_t) st->t_down.diagonal() = t;
         break;
@@ -763,7 +892,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       }
       // Interface above this layer.
       VectorXd ra, rb, t;
-      interface_ops(L == 0 ? 1.0 : n_layer[L - 1], n_layer[L], &ra, &rb, &t);
+      interface_ops(L - 1, L, &ra, &rb, &t);
       AddInterfaceOnTop(ra, rb, t, st);
     }
   };

@@ -1,2 +1,202 @@
+// Benchmarks of the fast model (a program printing tables; not run by CTest). See docs/benchmarks/fast.md.
+//   bench_fast [--quick] [--csv PATH]
+// 1. The 6 ASTM E2194 geometries, 41 wavelengths, for every data/paints/*.json: cold (new model, first
+//    call) and warm (repeat), 1 thread and all threads; medians of repeated runs.
+// 2. A full table (BuildTable).
+// 3. Time vs error against a converged run as the quadrature, the Fourier tolerance and the initial
+//    sublayer change (written to --csv for docs/img/fast_time_error.png).
+// 4. Scaling with the number of layers.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
-int main() { return 0; }
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "model/core/geometry.h"
+#include "model/fast/fast_model.h"
+#include "model/paint/paint.h"
+
+namespace {
+
+using nacre::fast::FastModel;
+using nacre::fast::FastModelOptions;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+std::vector<nacre::SpectralBrdf::Query> Astm() {
+  std::vector<nacre::SpectralBrdf::Query> q;
+  for (const auto& g : nacre::AstmE2194Geometries())
+    q.push_back({nacre::DirectionFromDeg(g.geometry.in), nacre::DirectionFromDeg(g.geometry.out)});
+  return q;
+}
+
+struct Timing {
+  double cold_ms, warm_ms;
+  int orders;
+};
+
+Timing TimeAstm(const nacre::Paint& paint, const FastModelOptions& o, int reps) {
+  const auto q = Astm();
+  std::vector<double> cold, warm;
+  int orders = 0;
+  for (int r = 0; r < reps; ++r) {
+    auto m = FastModel::Create(paint, o);
+    if (!m.ok()) {
+      std::fprintf(stderr, "%s\n", m.status().message().c_str());
+      std::exit(1);
+    }
+    std::vector<double> f(q.size() * o.wavelengths.size());
+    const auto t0 = Clock::now();
+    (*m)->EvalBatch(q, f, {});
+    const auto t1 = Clock::now();
+    (*m)->EvalBatch(q, f, {});
+    const auto t2 = Clock::now();
+    cold.push_back(Ms(t0, t1));
+    warm.push_back(Ms(t1, t2));
+    orders = (*m)->last_fourier_orders();
+  }
+  return {Median(cold), Median(warm), orders};
+}
+
+std::vector<double> EvalAstm(const nacre::Paint& paint, const FastModelOptions& o, double* ms) {
+  auto m = FastModel::Create(paint, o);
+  const auto q = Astm();
+  std::vector<double> f(q.size() * o.wavelengths.size());
+  const auto t0 = Clock::now();
+  (*m)->EvalBatch(q, f, {});
+  *ms = Ms(t0, Clock::now());
+  return f;
+}
+
+double MaxRelError(const std::vector<double>& a, const std::vector<double>& ref) {
+  double e = 0, fmax = 0;
+  for (double v : ref) fmax = std::max(fmax, std::abs(v));
+  for (size_t i = 0; i < a.size(); ++i) e = std::max(e, std::abs(a[i] - ref[i]) / std::max(std::abs(ref[i]), 1e-3 * fmax));
+  return e;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool quick = false;
+  std::string csv_path;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--quick") quick = true;
+    if (a == "--csv" && i + 1 < argc) csv_path = argv[++i];
+  }
+  const int reps = quick ? 3 : 7;
+  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const std::string dir = std::string(NACRE_DATA_DIR) + "/paints";
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+
+  std::printf("## 1. ASTM E2194 6 geometries, 41 wavelengths, default options (median of %d)\n\n", reps);
+  std::printf("| paint | layers | cold 1 thread (ms) | warm 1 thread (ms) | cold %d threads (ms) | warm %d threads (ms) | Fourier orders |\n",
+              hw, hw);
+  std::printf("|---|---|---|---|---|---|---|\n");
+  for (const auto& path : files) {
+    auto paint = nacre::LoadPaint(path.string());
+    if (!paint.ok()) {
+      std::printf("| %s | load failed: %s |\n", path.filename().c_str(), paint.status().message().c_str());
+      continue;
+    }
+    FastModelOptions o;
+    o.threads = 1;
+    const Timing t1 = TimeAstm(*paint, o, reps);
+    o.threads = hw;
+    const Timing tn = TimeAstm(*paint, o, reps);
+    std::printf("| %s | %zu | %.2f | %.4f | %.2f | %.4f | %d |\n", path.filename().c_str(), paint->layers.size(),
+                t1.cold_ms, t1.warm_ms, tn.cold_ms, tn.warm_ms, t1.orders);
+  }
+
+  // The two-layer pearl of the goals: Ershov's pearl over blue if present, else the first paint.
+  std::string pearl = dir + "/ershov_pearl_over_blue.json";
+  if (!std::filesystem::exists(pearl)) pearl = files.front().string();
+  const nacre::Paint paint = *nacre::LoadPaint(pearl);
+
+  std::printf("\n## 2. Full table (BuildTable), %s, 41 wavelengths, 1 thread\n\n", std::filesystem::path(pearl).filename().c_str());
+  std::printf("| n_theta | n_phi | entries | time (ms) |\n|---|---|---|---|\n");
+  for (auto [nt, np] : std::vector<std::pair<int, int>>{{8, 16}, {16, 32}}) {
+    FastModelOptions o;
+    o.threads = 1;
+    auto m = FastModel::Create(paint, o);
+    const auto t0 = Clock::now();
+    const auto table = (*m)->BuildTable(nt, np);
+    std::printf("| %d | %d | %zu | %.1f |\n", nt, np, table.f.size(), Ms(t0, Clock::now()));
+  }
+
+  std::printf("\n## 3. Time vs error, %s, 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n",
+              std::filesystem::path(pearl).filename().c_str());
+  FastModelOptions ref_o;
+  ref_o.threads = hw;
+  ref_o.escape_nodes = quick ? 24 : 32;
+  ref_o.trapped_nodes = ref_o.escape_nodes / 2;
+  ref_o.fourier_tolerance = 1e-7;
+  ref_o.max_fourier_orders = 256;
+  ref_o.azimuth_samples = 1024;
+  ref_o.sublayer_optical_depth = 1.0 / 8192;
+  double ref_ms = 0;
+  const std::vector<double> ref = EvalAstm(paint, ref_o, &ref_ms);
+  std::printf("reference: %d escape nodes, %d trapped, tolerance 1e-7, sublayer tau 1/8192 (%.0f ms on %d threads)\n\n",
+              ref_o.escape_nodes, ref_o.trapped_nodes, ref_ms, hw);
+  std::printf("| varied | escape nodes | trapped | Fourier tol | sublayer tau | time (ms) | max rel. error |\n|---|---|---|---|---|---|---|\n");
+  std::FILE* csv = csv_path.empty() ? nullptr : std::fopen(csv_path.c_str(), "w");
+  if (csv) std::fprintf(csv, "series,escape,trapped,tol,tau0,time_ms,error\n");
+  auto row = [&](const char* what, FastModelOptions o) {
+    o.threads = 1;
+    std::vector<double> times;
+    std::vector<double> f;
+    for (int r = 0; r < (quick ? 1 : 3); ++r) {
+      double ms = 0;
+      f = EvalAstm(paint, o, &ms);
+      times.push_back(ms);
+    }
+    const double ms = Median(times), err = MaxRelError(f, ref);
+    std::printf("| %s | %d | %d | %.0e | 1/%.0f | %.2f | %.2e |\n", what, o.escape_nodes, o.trapped_nodes, o.fourier_tolerance,
+                1 / o.sublayer_optical_depth, ms, err);
+    if (csv) std::fprintf(csv, "%s,%d,%d,%g,%g,%g,%g\n", what, o.escape_nodes, o.trapped_nodes, o.fourier_tolerance, o.sublayer_optical_depth, ms, err);
+  };
+  for (int n : {3, 4, 6, 8, 12, 16}) {
+    FastModelOptions o;
+    o.escape_nodes = n;
+    o.trapped_nodes = std::max(2, n / 2);
+    row("quadrature", o);
+  }
+  for (double tol : {1e-2, 1e-3, 1e-4, 1e-5}) {
+    FastModelOptions o;
+    o.fourier_tolerance = tol;
+    row("fourier", o);
+  }
+  for (double tau : {1.0 / 32, 1.0 / 128, 1.0 / 512, 1.0 / 2048}) {
+    FastModelOptions o;
+    o.sublayer_optical_depth = tau;
+    row("sublayer", o);
+  }
+  if (csv) std::fclose(csv);
+
+  std::printf("\n## 4. Scaling with the number of layers (copies of the pearl's flake layer), 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n");
+  std::printf("| layers | time (ms) |\n|---|---|\n");
+  for (int nl : {1, 2, 4, 8}) {
+    nacre::Paint p = paint;
+    const nacre::Layer base = p.layers.size() > 1 ? p.layers[1] : p.layers[0];
+    p.layers.resize(1);
+    while (static_cast<int>(p.layers.size()) < nl) p.layers.push_back(base);
+    FastModelOptions o;
+    o.threads = 1;
+    const Timing t = TimeAstm(p, o, quick ? 1 : 3);
+    std::printf("| %d | %.2f |\n", nl, t.cold_ms);
+  }
+  return 0;
+}

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <sstream>
 
 #include "model/core/geometry.h"
 #include "model/fast/fast_model.h"
@@ -74,6 +75,20 @@ Paint RandomExtremePaint(std::mt19937& rng) {
   return paint;
 }
 
+std::string Describe(const Paint& p) {
+  std::ostringstream os;
+  for (const Layer& l : p.layers) {
+    os << "[d " << l.thickness_um << " n " << l.binder.cauchy_a << " b " << l.binder.cauchy_b_um2;
+    for (const Pigment& q : l.pigments)
+      os << " pig(pvc " << q.pvc << " g " << q.g << " a " << q.absorption_per_um(550) << " s " << q.scattering_per_um(550) << ")";
+    for (const Flake& f : l.flakes)
+      os << " flake(" << ToString(f.kind) << " pvc " << f.pvc << " t " << f.thickness_um << " sigma " << f.orientation_sigma_deg << ")";
+    os << " profile " << l.depth_profile.pvc_scale_top << ".." << l.depth_profile.pvc_scale_bottom << "] ";
+  }
+  os << "substrate " << ToString(p.substrate.kind) << " n " << p.substrate.n;
+  return os.str();
+}
+
 TEST(FastStressTest, ThousandExtremeCompositions) {
   std::mt19937 rng(20261213);
   std::uniform_real_distribution<double> u(0, 1);
@@ -100,7 +115,7 @@ TEST(FastStressTest, ThousandExtremeCompositions) {
       worst_energy = std::max(worst_energy, t.r_sci[l] + t.t[l]);
       if (bad && failures++ < 10)
         ADD_FAILURE() << "composition " << c << " lambda " << l << ": f " << f[l] << " R " << t.r_sci[l] << " T "
-                      << t.t[l] << " Rd " << t.rd_sci[l] << " Td " << t.td[l] << " theta_i " << ti;
+                      << t.t[l] << " Rd " << t.rd_sci[l] << " Td " << t.td[l] << " theta_i " << ti << "\n" << Describe(p);
     }
   }
   EXPECT_EQ(failures, 0);
