@@ -3,3 +3,8 @@
 nacre_add_test(fit_parameters_test SOURCES parameters_test.cpp LIBS nacre_fit)
 nacre_add_test(fit_samples_test SOURCES samples_test.cpp LIBS nacre_fit)
 nacre_add_test(fit_fitter_test SOURCES fitter_test.cpp LIBS nacre_fit)
+if(TARGET nacre_fast)
+  # The fit with the real fast model (small grid, few nodes: seconds).
+  nacre_add_test(fit_fast_model_test SOURCES fast_model_fit_test.cpp LIBS nacre_fit nacre_fast)
+  nacre_add_bench(fit_bench SOURCES fit_bench.cpp LIBS nacre_fit nacre_fast nlohmann_json::nlohmann_json)
+endif()

@@ -1,0 +1,123 @@
+// The fit with the fast model: synthetic data from the fast model through the aperture (1 % noise),
+// start values 15 % low, on several of data/paints. Small grid and quadrature so that each fit takes
+// seconds; the fit's machinery itself is tested on the stand-in model (fitter_test.cpp).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "model/fast/fast_model.h"
+#include "model/fit/fitter.h"
+#include "model/spectra/color_difference.h"
+#include "model/spectra/colorimetry.h"
+
+namespace nacre {
+namespace {
+
+using json = nlohmann::ordered_json;
+
+std::string ReadPaint(const std::string& name) {
+  std::ifstream in(std::string(NACRE_DATA_DIR) + "/paints/" + name);
+  std::ostringstream s;
+  s << in.rdbuf();
+  NACRE_CHECK(!s.str().empty()) << name;
+  return s.str();
+}
+
+fast::FastModelOptions SmallOptions() {
+  fast::FastModelOptions o;
+  o.wavelengths = WavelengthGrid::Uniform(380, 780, 40);
+  o.escape_nodes = 4;
+  o.trapped_nodes = 2;
+  o.threads = 1;
+  return o;
+}
+
+ModelFactory FastFactory() {
+  const fast::FastModelOptions o = SmallOptions();
+  return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
+}
+
+struct Case {
+  std::string paint;
+  std::vector<std::string> paths;
+};
+
+class FastModelFit : public ::testing::TestWithParam<Case> {};
+
+TEST_P(FastModelFit, RecoversTheComposition) {
+  const Case& c = GetParam();
+  const std::string truth = ReadPaint(c.paint);
+  // Start: every free value 15 % low.
+  json doc = json::parse(truth);
+  std::vector<double> truth_values;
+  for (const std::string& p : c.paths) {
+    json::json_pointer ptr(ToJsonPointer(*ParseParameterPath(p)));
+    truth_values.push_back(doc[ptr].get<double>());
+    doc[ptr] = doc[ptr].get<double>() * 0.85;
+  }
+  const std::string start = doc.dump();
+  ApertureOptions aperture;
+  aperture.rings = 0;  // axis only: keeps the test fast; the aperture's blur is covered in the bench
+  auto paint = ParsePaint(truth);
+  ASSERT_TRUE(paint.ok()) << paint.status().message();
+  auto model = FastFactory()(*paint);
+  ASSERT_TRUE(model.ok()) << model.status().message();
+  SyntheticOptions so;
+  so.relative_u = 0.01;
+  so.seed = 21;
+  so.aperture = aperture;
+  const SampleSet data = SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()),
+                                           AstmGeometries(), so);
+  auto params = ResolveFreeParameters(start, c.paths);
+  ASSERT_TRUE(params.ok()) << params.status().message();
+  FitOptions o;
+  o.aperture = aperture;
+  o.starts = 1;
+  auto fitter = Fitter::Create(start, *params, FastFactory(), o);
+  ASSERT_TRUE(fitter.ok()) << fitter.status().message();
+  ASSERT_TRUE((*fitter)->SetSamples(data).ok());
+  auto r = (*fitter)->Fit();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  // Colour of the fitted composition against the true one at the measured geometries (the measured
+  // colours themselves carry the 1 % noise: ~0.5 ΔE00 on this 11-wavelength grid).
+  auto fitted = (*fitter)->Predict(r->values()), ideal = (*fitter)->Predict(truth_values);
+  ASSERT_TRUE(fitted.ok() && ideal.ok());
+  const auto colorimetry = Colorimetry::Create(SmallOptions().wavelengths);
+  ASSERT_TRUE(colorimetry.ok());
+  const size_t nw = data.wavelengths_nm.size();
+  double mean_de = 0;
+  for (size_t s = 0; s < data.samples.size(); ++s) {
+    std::vector<double> a(nw), b(nw);
+    for (size_t l = 0; l < nw; ++l) {
+      a[l] = kPi * (*fitted)[s * nw + l];
+      b[l] = kPi * (*ideal)[s * nw + l];
+    }
+    mean_de += DeltaE2000(XyzToLab(colorimetry->ToXyz(a), colorimetry->white()),
+                          XyzToLab(colorimetry->ToXyz(b), colorimetry->white())) / static_cast<double>(data.samples.size());
+  }
+  EXPECT_LE(mean_de, 0.3) << FitReportText(*r);
+  EXPECT_LE(r->reduced_chi2, 2.0) << FitReportText(*r);
+  for (size_t i = 0; i < c.paths.size(); ++i) {
+    const FittedParameter& p = r->parameters[i];
+    EXPECT_TRUE(p.identifiable) << p.path << ": " << p.note;
+    EXPECT_LE(std::abs(p.value - truth_values[i]), 3 * p.uncertainty)
+        << p.path << " " << p.value << " ± " << p.uncertainty << " vs " << truth_values[i] << "\n" << FitReportText(*r);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Paints, FastModelFit,
+    ::testing::Values(Case{"silver_metallic.json", {"layers[1].flakes[0].pvc", "layers[1].flakes[0].orientation_sigma_deg"}},
+                      Case{"solid_blue.json", {"layers[1].pigments[0].pvc"}},
+                      Case{"red_pearl_over_black.json",
+                           {"layers[1].flakes[0].pvc", "layers[1].flakes[0].stack[0].thickness_nm"}}),
+    [](const ::testing::TestParamInfo<Case>& param_info) {
+      std::string n = param_info.param.paint.substr(0, param_info.param.paint.find('.'));
+      return n;
+    });
+
+}  // namespace
+}  // namespace nacre

@@ -1,0 +1,232 @@
+// Benchmark of the fit with the fast model (a bench program printing tables; not run by CTest).
+//   fit_bench [eval|derivatives|fit] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N] [--starts N]
+// eval:        seconds per model evaluation (build + predict all samples through the aperture), by
+//              aperture rings, on the 6 ASTM geometries and a 200-geometry scan.
+// derivatives: error of forward and central differences at several relative steps against a Richardson
+//              extrapolation of central differences (the reference), on the fast model.
+// fit:         fit time and model evaluations, 4 and 8 free parameters, ASTM and 200-sample scans, from
+//              synthetic data of the same paint with perturbed values.
+// Medians of repeated runs where a run is short; single runs (stated) where a fit takes seconds.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "model/fast/fast_model.h"
+#include "model/fit/fitter.h"
+#include "model/fit/parameters.h"
+#include "model/fit/samples.h"
+#include "model/paint/paint.h"
+
+namespace nacre {
+namespace {
+
+using json = nlohmann::ordered_json;
+
+struct Args {
+  std::string what = "all";
+  std::string paint = std::string(NACRE_DATA_DIR) + "/paints/ershov_pearl_over_blue.json";
+  double grid_step = 20;
+  int rings = 1;
+  int quadrature = 6;
+  int starts = 4;
+  int scan = 200;
+};
+
+std::string ReadText(const std::string& path) {
+  FILE* f = std::fopen(path.c_str(), "rb");
+  NACRE_CHECK(f != nullptr) << path;
+  std::string s;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
+  std::fclose(f);
+  return s;
+}
+
+ModelFactory Factory(const Args& a) {
+  fast::FastModelOptions o;
+  o.wavelengths = WavelengthGrid::Uniform(380, 780, a.grid_step);
+  o.escape_nodes = a.quadrature;
+  o.trapped_nodes = std::max(2, a.quadrature / 2);
+  o.threads = 1;
+  return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
+}
+
+const std::vector<std::string> kPaths8 = {
+    "layers[2].flakes[0].pvc", "layers[2].flakes[0].orientation_sigma_deg",
+    "layers[2].flakes[0].stack[1].thickness_nm", "layers[2].pigments[0].pvc",
+    "layers[1].flakes[0].pvc", "layers[2].thickness_um",
+    "layers[1].flakes[0].orientation_sigma_deg", "layers[0].binder.n"};
+
+std::string Perturbed(const std::string& text, const std::vector<std::string>& paths, double factor) {
+  json doc = json::parse(text);
+  for (const std::string& p : paths) {
+    json::json_pointer ptr(ToJsonPointer(*ParseParameterPath(p)));
+    double v = doc[ptr].get<double>();
+    // Indices stay physical: scale n - 1.
+    v = p.find("binder.n") != std::string::npos ? 1 + (v - 1) * factor : v * factor;
+    doc[ptr] = v;
+  }
+  return doc.dump();
+}
+
+SampleSet Synthesize(const Args& a, const std::string& truth, const std::vector<Geometry>& geos) {
+  auto paint = ParsePaint(truth);
+  NACRE_CHECK(paint.ok()) << paint.status().message();
+  auto model = Factory(a)(*paint);
+  NACRE_CHECK(model.ok()) << model.status().message();
+  SyntheticOptions so;
+  so.relative_u = 0.01;
+  so.seed = 5;
+  so.aperture.rings = a.rings;  // the same quadrature as the fit: isolates the fit from aperture error
+  return SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()), geos, so);
+}
+
+std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start, const std::vector<std::string>& paths,
+                                   FitOptions o) {
+  auto params = ResolveFreeParameters(start, paths);
+  NACRE_CHECK(params.ok()) << params.status().message();
+  o.aperture.rings = a.rings;
+  auto f = Fitter::Create(start, *params, Factory(a), o);
+  NACRE_CHECK(f.ok()) << f.status().message();
+  return std::move(f).value();
+}
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void BenchEval(const Args& a, const std::string& paint) {
+  std::printf("\nModel evaluation (build + all samples through the aperture), %g nm grid, quadrature %d, 1 thread\n",
+              a.grid_step, a.quadrature);
+  std::printf("| geometries | aperture rings | nodes per cone | s per evaluation (median of 3) |\n|---|---|---|---|\n");
+  for (int n : {6, a.scan}) {
+    const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
+    for (int rings : {0, 1, 2}) {
+      if (n > 6 && rings > 1) continue;
+      Args b = a;
+      b.rings = rings;
+      const SampleSet data = Synthesize(b, paint, geos);
+      FitOptions o;
+      auto fitter = MakeFitter(b, paint, {kPaths8[0]}, o);
+      NACRE_CHECK(fitter->SetSamples(data).ok());
+      std::vector<double> t;
+      for (int k = 0; k < 3; ++k) {
+        const auto t0 = std::chrono::steady_clock::now();
+        NACRE_CHECK(fitter->Predict({0.0019 * (1 + 0.01 * (k + 1))}).ok());
+        t.push_back(Seconds(t0));
+      }
+      std::sort(t.begin(), t.end());
+      std::printf("| %d | %d | %d | %.3f |\n", n, rings, 1 + 3 * rings * (rings + 1), t[1]);
+    }
+  }
+}
+
+void BenchDerivatives(const Args& a, const std::string& paint) {
+  std::printf("\nFinite-difference Jacobian vs Richardson reference (6 ASTM geometries, %zu parameters)\n", kPaths8.size());
+  std::printf("| scheme | relative step | evaluations per Jacobian | max column error (relative) |\n|---|---|---|---|\n");
+  const SampleSet data = Synthesize(a, paint, AstmGeometries());
+  FitOptions o;
+  auto ref_fitter = MakeFitter(a, paint, kPaths8, o);
+  NACRE_CHECK(ref_fitter->SetSamples(data).ok());
+  const std::vector<double> x = ref_fitter->values();
+  const size_t np = x.size();
+  // Reference: Richardson extrapolation of central differences at h and h/2 (h = 1e-3 relative).
+  std::vector<std::vector<double>> ref(np);
+  for (size_t j = 0; j < np; ++j) {
+    const auto central = [&](double h) {
+      std::vector<double> xp = x, xm = x;
+      xp[j] += h;
+      xm[j] -= h;
+      const auto rp = ref_fitter->Residuals(xp), rm = ref_fitter->Residuals(xm);
+      NACRE_CHECK(rp.ok() && rm.ok());
+      std::vector<double> d(rp->size());
+      for (size_t i = 0; i < d.size(); ++i) d[i] = ((*rp)[i] - (*rm)[i]) / (2 * h);
+      return d;
+    };
+    const double h = 1e-3 * std::abs(x[j]);
+    const auto d1 = central(h), d2 = central(h / 2);
+    ref[j].resize(d1.size());
+    for (size_t i = 0; i < d1.size(); ++i) ref[j][i] = (4 * d2[i] - d1[i]) / 3;
+  }
+  for (Differences d : {Differences::kForward, Differences::kCentral}) {
+    for (double step : {1e-7, 1e-6, 1e-5, 1e-4, 1e-3}) {
+      FitOptions fo;
+      fo.differences = d;
+      fo.relative_step = step;
+      auto fitter = MakeFitter(a, paint, kPaths8, fo);
+      NACRE_CHECK(fitter->SetSamples(data).ok());
+      const long e0 = fitter->model_evaluations();
+      const auto J = fitter->Jacobian(x);
+      NACRE_CHECK(J.ok());
+      const long evals = fitter->model_evaluations() - e0;
+      double worst = 0;
+      for (size_t j = 0; j < np; ++j) {
+        double err = 0, norm = 0;
+        for (size_t i = 0; i < ref[j].size(); ++i) {
+          err += std::pow((*J)[i * np + j] - ref[j][i], 2);
+          norm += ref[j][i] * ref[j][i];
+        }
+        worst = std::max(worst, std::sqrt(err / std::max(norm, 1e-300)));
+      }
+      std::printf("| %s | %.0e | %ld | %.2e |\n", ToString(d), step, evals, worst);
+    }
+  }
+}
+
+void BenchFit(const Args& a, const std::string& paint) {
+  std::printf("\nFits from a start with every free value x 0.85 (n: 1 + 0.85 (n - 1)); synthetic data, 1%% noise;"
+              " starts = %d; one run each\n", a.starts);
+  std::printf("| samples | free | starts | iterations | model evaluations | seconds | mean ΔE00 | converged |\n"
+              "|---|---|---|---|---|---|---|---|\n");
+  for (int n : {6, a.scan}) {
+    const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
+    const SampleSet data = Synthesize(a, paint, geos);
+    for (size_t np : {size_t{4}, size_t{8}}) {
+      const std::vector<std::string> paths(kPaths8.begin(), kPaths8.begin() + static_cast<long>(np));
+      const std::string start = Perturbed(paint, paths, 0.85);
+      FitOptions o;
+      o.starts = a.starts;
+      auto fitter = MakeFitter(a, start, paths, o);
+      NACRE_CHECK(fitter->SetSamples(data).ok());
+      auto r = fitter->Fit();
+      NACRE_CHECK(r.ok()) << r.status().message();
+      std::printf("| %d | %zu | %zu | %d | %ld | %.1f | %.3f | %s |\n", n, np, r->starts.size(), r->iterations,
+                  r->model_evaluations, r->seconds, r->mean_delta_e00, r->converged ? "yes" : "no");
+      std::fflush(stdout);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace nacre
+
+int main(int argc, char** argv) {
+  nacre::Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string s = argv[i];
+    const auto next = [&] {
+      NACRE_CHECK(i + 1 < argc) << s << " needs a value";
+      return std::string(argv[++i]);
+    };
+    if (s == "--paint") a.paint = next();
+    else if (s == "--grid") a.grid_step = std::stod(next());
+    else if (s == "--rings") a.rings = std::stoi(next());
+    else if (s == "--quadrature") a.quadrature = std::stoi(next());
+    else if (s == "--starts") a.starts = std::stoi(next());
+    else if (s == "--scan") a.scan = std::stoi(next());
+    else a.what = s;
+  }
+  const std::string paint = nacre::ReadText(a.paint);
+  std::printf("fit_bench %s: paint %s\n", a.what.c_str(), a.paint.c_str());
+  if (a.what == "eval" || a.what == "all") nacre::BenchEval(a, paint);
+  if (a.what == "derivatives" || a.what == "all") nacre::BenchDerivatives(a, paint);
+  if (a.what == "fit" || a.what == "all") nacre::BenchFit(a, paint);
+  return 0;
+}
