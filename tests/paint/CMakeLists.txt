@@ -57,3 +57,5 @@ file(GLOB paint_seeds ${CMAKE_SOURCE_DIR}/data/paints/*.json ${CMAKE_CURRENT_SOU
 file(COPY ${paint_seeds} DESTINATION ${paint_corpus})
 nacre_add_fuzzer(paint_fuzzer SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/paint_fuzzer.cpp LIBS nacre_paint
                  SECONDS 5 CORPUS ${paint_corpus})
+
+nacre_add_bench(bench_paint SOURCES bench_paint.cpp LIBS nacre_paint)
