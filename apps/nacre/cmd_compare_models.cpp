@@ -1,0 +1,265 @@
+// `nacre compare-models`: the fast model, the full Monte Carlo model (explicit flakes) and the
+// implicit-flake Monte Carlo side by side at given geometries: luminance factor Y of R = pi f, CIELAB,
+// relative differences and CIEDE2000 colour differences, as a table or CSV. The fast model is averaged
+// over the same detector cone as the Monte Carlo estimates, so that differences are the models', not the
+// estimator's. Reference: docs/commands/compare-models.md; the models' accuracy: docs/model-accuracy.md.
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "apps/nacre/cli.h"
+#include "model/core/aperture.h"
+#include "model/core/brdf.h"
+#include "model/core/csv.h"
+#include "model/core/geometry.h"
+#include "model/fast/fast_model.h"
+#include "model/full/monte_carlo.h"
+#include "model/paint/paint.h"
+#include "model/spectra/color_difference.h"
+#include "model/spectra/color_space.h"
+#include "model/spectra/colorimetry.h"
+
+namespace nacre::cli {
+namespace {
+
+struct CompareArgs {
+  std::string paint;
+  std::string geometry;
+  bool astm = false;
+  std::string grid = "10";
+  std::string illuminant = "D65";
+  std::string observer = "10";
+  double cone_deg = 2;
+  double target_rel_error = 0.01;
+  double time_budget_s = 0;
+  uint64_t seed = 1;
+  uint64_t max_paths = 1ull << 24;
+  int threads = 0;
+  bool csv = false;
+  bool no_full = false;
+  bool no_implicit = false;
+};
+
+std::vector<Geometry> ReadGeometries(const CompareArgs& a) {
+  std::vector<Geometry> out;
+  if (a.astm) {
+    for (const auto& g : AstmE2194Geometries()) out.push_back(g.geometry);
+    return out;
+  }
+  const CsvTable t = ValueOrFail(ReadCsvFile(a.geometry, {"theta_i", "phi_i", "theta_o", "phi_o"}));
+  const int ti = t.Column("theta_i"), pi = t.Column("phi_i"), to = t.Column("theta_o"), po = t.Column("phi_o");
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const auto& row = t.rows[r];
+    Geometry g{{row[ti], row[pi]}, {row[to], row[po]}};
+    for (auto [v, name] : {std::pair{g.in.theta_deg, "theta_i"}, {g.out.theta_deg, "theta_o"}}) {
+      if (!(v >= 0 && v < 90)) {
+        throw BadInput(a.geometry + ": data row " + std::to_string(r + 1) + ", column " + name + " = " +
+                       FormatDouble(v) + "; expected a polar angle in [0, 90) degrees");
+      }
+    }
+    out.push_back(g);
+  }
+  if (out.empty()) throw BadInput(a.geometry + ": no geometries; expected rows of theta_i,phi_i,theta_o,phi_o");
+  return out;
+}
+
+struct ModelValues {
+  std::string name;
+  std::vector<double> f, u;  // [q * nw + l]
+  double seconds = 0;
+};
+
+void Run(const CompareArgs& a) {
+  if (a.astm == !a.geometry.empty()) throw BadInput("give exactly one of --geometry and --astm-e2194");
+  if (!(a.cone_deg > 0 && a.cone_deg <= 20)) {
+    throw BadInput("--cone-deg " + FormatDouble(a.cone_deg) + ": expected a half-angle in (0, 20] degrees");
+  }
+  if (!(a.target_rel_error >= 0)) throw BadInput("--target-rel-error: expected a value >= 0");
+  if (!(a.time_budget_s >= 0)) throw BadInput("--time-budget-s: expected a value >= 0");
+  if (a.target_rel_error == 0 && a.time_budget_s == 0 && a.max_paths == 0) {
+    throw BadInput("--target-rel-error 0 needs --time-budget-s or --max-paths to stop");
+  }
+  auto illuminant = IlluminantFromString(a.illuminant);
+  if (!illuminant.ok()) throw BadInput("--illuminant: " + illuminant.status().message());
+  auto observer = ObserverFromString(a.observer);
+  if (!observer.ok()) throw BadInput("--observer: " + observer.status().message());
+  auto grid = WavelengthGrid::FromStepName(a.grid);
+  if (!grid.ok()) throw BadInput("--grid: " + grid.status().message());
+  const std::vector<Geometry> geoms = ReadGeometries(a);
+  const Paint paint = ValueOrFail(LoadPaint(a.paint));
+  std::vector<SpectralBrdf::Query> queries;
+  for (const Geometry& g : geoms) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  const size_t nw = grid->size(), nq = queries.size();
+
+  std::vector<ModelValues> models;
+  {
+    fast::FastModelOptions fo;
+    fo.wavelengths = *grid;
+    fo.threads = a.threads;
+    auto fm = fast::MakeFastModel(paint, fo);
+    if (!fm.ok()) throw BadInput(a.paint + ": " + fm.status().message());
+    ApertureOptions ao;
+    ao.source_half_angle_deg = 0;
+    ao.detector_half_angle_deg = a.cone_deg;
+    ao.rings = 4;
+    const ApertureAveragedBrdf cone(std::shared_ptr<const SpectralBrdf>(std::move(fm).value()), ao);
+    ModelValues v{"fast", std::vector<double>(nq * nw), std::vector<double>(nq * nw, 0.0), 0};
+    const auto t0 = std::chrono::steady_clock::now();
+    cone.EvalBatch(queries, v.f, {});
+    v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    models.push_back(std::move(v));
+  }
+  for (FlakeTreatment mode : {FlakeTreatment::kExplicit, FlakeTreatment::kImplicit}) {
+    if (mode == FlakeTreatment::kExplicit && a.no_full) continue;
+    if (mode == FlakeTreatment::kImplicit && a.no_implicit) continue;
+    MonteCarloOptions mo;
+    mo.flakes = mode;
+    mo.wavelengths_nm = grid->nm();
+    mo.cone_half_angle_deg = a.cone_deg;
+    mo.target_rel_error = a.target_rel_error;
+    mo.time_budget_s = a.time_budget_s;
+    mo.seed = a.seed;
+    mo.max_paths = std::max(a.max_paths, mo.min_paths);
+    mo.threads = a.threads;
+    mo.progress = isatty(STDERR_FILENO) != 0;
+    auto mc = MonteCarloBrdf::Create(paint, mo);
+    if (!mc.ok()) throw BadInput(a.paint + ": " + mc.status().message());
+    const MonteCarloResult r = (*mc)->Run(queries);
+    ModelValues v{(*mc)->Name(), r.f, r.u, 0};
+    for (const auto& s : r.stats) v.seconds += s.seconds;
+    models.push_back(std::move(v));
+  }
+
+  const Colorimetry col = ValueOrFail(Colorimetry::Create(*grid, *illuminant, *observer));
+  struct Colour {
+    double Y = 0, uY = 0;
+    Lab lab;
+  };
+  auto colour = [&](const ModelValues& m, size_t q) {
+    std::vector<double> r(nw);
+    double s = 0;
+    for (size_t l = 0; l < nw; ++l) {
+      r[l] = kPi * m.f[q * nw + l];
+      s += std::pow(col.weights(1)[l] * kPi * m.u[q * nw + l], 2);
+    }
+    const Xyz xyz = col.ToXyz(r);
+    return Colour{xyz.Y, std::sqrt(s), XyzToLab(xyz, col.white())};
+  };
+  // Largest relative spectral difference of model b from model a, over wavelengths where a is not tiny.
+  auto max_rel = [&](const ModelValues& ref, const ModelValues& b, size_t q) {
+    double peak = 0, mx = 0;
+    for (size_t l = 0; l < nw; ++l) peak = std::max(peak, std::abs(ref.f[q * nw + l]));
+    for (size_t l = 0; l < nw; ++l) {
+      const double fr = ref.f[q * nw + l];
+      if (std::abs(fr) < 1e-3 * peak) continue;
+      mx = std::max(mx, std::abs(b.f[q * nw + l] - fr) / std::abs(fr));
+    }
+    return mx;
+  };
+
+  std::ostringstream out;
+  if (a.csv) {
+    std::vector<std::string> header{"theta_i", "phi_i", "theta_o", "phi_o"};
+    for (const auto& m : models) {
+      for (const char* c : {"Y_", "uY_", "L_", "a_", "b_"}) header.push_back(c + m.name);
+    }
+    for (size_t k = 1; k < models.size(); ++k) {
+      header.push_back("dY_fast_vs_" + models[k].name);
+      header.push_back("maxrel_fast_vs_" + models[k].name);
+      header.push_back("dE00_fast_vs_" + models[k].name);
+    }
+    WriteCsvHeader(out, header);
+    for (size_t q = 0; q < nq; ++q) {
+      std::vector<double> row{geoms[q].in.theta_deg, geoms[q].in.phi_deg, geoms[q].out.theta_deg,
+                              geoms[q].out.phi_deg};
+      std::vector<Colour> cs;
+      for (const auto& m : models) {
+        cs.push_back(colour(m, q));
+        row.insert(row.end(), {cs.back().Y, cs.back().uY, cs.back().lab.L, cs.back().lab.a, cs.back().lab.b});
+      }
+      for (size_t k = 1; k < models.size(); ++k) {
+        row.push_back((cs[0].Y - cs[k].Y) / cs[k].Y);
+        row.push_back(max_rel(models[k], models[0], q));
+        row.push_back(DeltaE2000(cs[k].lab, cs[0].lab));
+      }
+      WriteCsvRow(out, row);
+    }
+  } else {
+    char buf[512];
+    out << "# " << paint.name << " (" << a.paint << "); cone half-angle " << FormatDouble(a.cone_deg)
+        << " deg; Y of R = pi f, " << a.illuminant << " / " << a.observer << " deg\n";
+    for (const auto& m : models) {
+      std::snprintf(buf, sizeof(buf), "# %-12s %8.2f s\n", m.name.c_str(), m.seconds);
+      out << buf;
+    }
+    std::snprintf(buf, sizeof(buf), "%-22s %8s", "geometry (ti,pi,to,po)", "Y_fast");
+    out << buf;
+    for (size_t k = 1; k < models.size(); ++k) {
+      std::snprintf(buf, sizeof(buf), " %17s %8s %8s %7s", ("Y_" + models[k].name + " +- u").c_str(), "dY%",
+                    "maxrel%", "dE00");
+      out << buf;
+    }
+    out << "\n";
+    for (size_t q = 0; q < nq; ++q) {
+      const Geometry& g = geoms[q];
+      std::snprintf(buf, sizeof(buf), "%5.1f,%5.1f,%5.1f,%5.1f %8.3f", g.in.theta_deg, g.in.phi_deg,
+                    g.out.theta_deg, g.out.phi_deg, colour(models[0], q).Y);
+      out << buf;
+      const Colour c0 = colour(models[0], q);
+      for (size_t k = 1; k < models.size(); ++k) {
+        const Colour ck = colour(models[k], q);
+        std::snprintf(buf, sizeof(buf), " %8.3f +- %6.3f %+8.2f %8.2f %7.2f", ck.Y, ck.uY,
+                      100 * (c0.Y - ck.Y) / ck.Y, 100 * max_rel(models[k], models[0], q),
+                      DeltaE2000(ck.lab, c0.lab));
+        out << buf;
+      }
+      out << "\n";
+    }
+    out << "# dY%: (fast - model) / model of Y; maxrel%: largest |f_fast - f| / f over wavelengths; "
+           "dE00: CIEDE2000 between fast and the model\n";
+  }
+  std::cout << out.str();
+  std::cout.flush();
+  if (!std::cout) throw InternalError("writing to stdout failed");
+}
+
+void Setup(CLI::App& app) {
+  auto args = std::make_shared<CompareArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "compare-models",
+      "The fast model, the full Monte Carlo model (explicit flakes) and the implicit-flake Monte Carlo side by "
+      "side: Y, CIELAB, relative differences and CIEDE2000 per geometry");
+  sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
+  sub->add_option("--geometry", args->geometry, "CSV with header theta_i,phi_i,theta_o,phi_o in degrees");
+  sub->add_flag("--astm-e2194", args->astm, "the six ASTM E2194 multi-angle geometries (45° incidence)");
+  sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
+  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->default_val("D65");
+  sub->add_option("--observer", args->observer, "2 or 10 degrees")->default_val("10");
+  sub->add_option("--cone-deg", args->cone_deg, "detector cone half-angle in degrees, (0, 20]")->default_val(2);
+  sub->add_option("--target-rel-error", args->target_rel_error,
+                  "Monte Carlo: stop at this relative standard error of every geometry's spectral mean")
+      ->default_val(0.01);
+  sub->add_option("--time-budget-s", args->time_budget_s,
+                  "Monte Carlo: stop after this many seconds per incidence direction (0: none)")
+      ->default_val(0);
+  sub->add_option("--max-paths", args->max_paths, "Monte Carlo: at most this many paths per incidence")
+      ->default_val(1ull << 24);
+  sub->add_option("--seed", args->seed, "Monte Carlo seed")->default_val(1);
+  sub->add_option("--threads", args->threads, "worker threads (0: all cores)")->default_val(0);
+  sub->add_flag("--csv", args->csv, "CSV instead of the table");
+  sub->add_flag("--no-full", args->no_full, "skip the full (explicit-flake) model");
+  sub->add_flag("--no-implicit", args->no_implicit, "skip the implicit-flake Monte Carlo");
+  sub->callback([args] { Run(*args); });
+}
+
+}  // namespace
+}  // namespace nacre::cli
+
+NACRE_REGISTER_COMMAND(nacre::cli::Setup);
