@@ -145,7 +145,7 @@ void RunSynth(const SynthArgs& a) {
   so.relative_u = a.relative_u;
   so.absolute_u_floor = a.absolute_u;
   so.seed = a.seed;
-  so.aperture.rings = std::max(a.model.aperture_rings, 2);
+  so.aperture.rings = a.model.aperture_rings;
   so.aperture.source_half_angle_deg = a.model.source_half_angle_deg >= 0 ? a.model.source_half_angle_deg : 0.5;
   so.aperture.detector_half_angle_deg = a.model.detector_half_angle_deg >= 0 ? a.model.detector_half_angle_deg : 1.0;
   so.instrument = "nacre fit-synth (" + paint.name + ")";
