@@ -31,7 +31,7 @@ paint_cli_test(validate_range 2 ARGS validate ${bad}/pvc_too_high.json
                STDERR "^nacre: [^\n]*pvc_too_high.json: layers\\[1\\].flakes\\[0\\].pvc: 1.7 is outside \\[0, 1\\)\n$"
                STDERR_LINES 1)
 paint_cli_test(validate_syntax 2 ARGS validate ${bad}/syntax.json
-               STDERR "syntax.json: line 4, column 3: JSON syntax error" STDERR_LINES 1)
+               STDERR "syntax.json: line 4, column 10: JSON syntax error" STDERR_LINES 1)
 paint_cli_test(validate_missing_file 2 ARGS validate ${bad}/no_such_file.json
                STDERR "no_such_file.json: cannot open the file" STDERR_LINES 1)
 paint_cli_test(validate_one_line_per_bad_file 2 ARGS validate ${bad}/syntax.json ${paints}/solid_blue.json ${bad}/pvc_too_high.json
