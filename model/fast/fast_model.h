@@ -35,8 +35,8 @@ namespace nacre::fast {
 struct FastModelOptions {
   // Gauss nodes of the Snell invariant on the escape cone of air [0, 1], and on each segment above it
   // (between critical angles of the layers): see quadrature.h.
-  int escape_nodes = 8;
-  int trapped_nodes = 4;
+  int escape_nodes = 12;
+  int trapped_nodes = 6;
   // The Fourier series of the smooth (multiply scattered) remainder stops when two consecutive orders
   // change no requested value by more than this fraction of the largest one.
   double fourier_tolerance = 1e-4;
@@ -46,7 +46,7 @@ struct FastModelOptions {
   // Samples of the azimuth difference for the kernel's Fourier coefficients (trapezoidal rule).
   int azimuth_samples = 128;
   // The grid's flake lobes are widened to at least this orientation spread (degrees); <= 0: automatic,
-  // 60° / escape_nodes.
+  // 60° / escape_nodes (5° with the default 12 nodes).
   double grid_min_sigma_deg = 0;
   // Uniform sublayers a layer with a depth profile is cut into (concentrations at their mid-depth).
   int profile_sublayers = 8;

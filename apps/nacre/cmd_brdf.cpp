@@ -1,0 +1,182 @@
+// `nacre brdf`: the spectral BRDF of a paint at given geometries, by a paint model chosen by name, as
+// spectra, XYZ or CIELAB of the reflectance factor R = pi f. Reference: docs/commands/brdf.md.
+//
+// Adding a model: give it a name in kModelNames and a branch in MakeModel(); every model is evaluated
+// through SpectralBrdf::EvalBatch, which also returns standard errors (zero for deterministic models;
+// printed as u_ columns with --with-errors).
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "apps/nacre/cli.h"
+#include "model/core/brdf.h"
+#include "model/core/csv.h"
+#include "model/core/geometry.h"
+#include "model/fast/fast_model.h"
+#include "model/paint/paint.h"
+#include "model/spectra/color_space.h"
+#include "model/spectra/colorimetry.h"
+
+namespace nacre::cli {
+namespace {
+
+struct BrdfArgs {
+  std::string paint;
+  std::string geometry;
+  bool astm = false;
+  std::string model = "fast";
+  std::string output = "spectral";
+  std::string illuminant = "D65";
+  std::string observer = "10";
+  std::string grid = "10";
+  int threads = 0;
+  bool with_errors = false;
+  // Fast model.
+  int quadrature = 12;
+  double fourier_tolerance = 1e-4;
+};
+
+const char* const kModelNames = "fast";
+
+std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, const WavelengthGrid& grid) {
+  if (a.model == "fast") {
+    fast::FastModelOptions opt;
+    opt.wavelengths = grid;
+    opt.threads = a.threads;
+    opt.escape_nodes = a.quadrature;
+    opt.trapped_nodes = std::max(2, a.quadrature / 2);
+    opt.fourier_tolerance = a.fourier_tolerance;
+    auto m = fast::MakeFastModel(paint, opt);
+    if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
+    return std::move(m).value();
+  }
+  throw BadInput("--model: '" + a.model + "'; expected one of: " + kModelNames);
+}
+
+std::vector<Geometry> ReadGeometries(const BrdfArgs& a) {
+  std::vector<Geometry> out;
+  if (a.astm) {
+    for (const auto& g : AstmE2194Geometries()) out.push_back(g.geometry);
+    return out;
+  }
+  const CsvTable t = ValueOrFail(ReadCsvFile(a.geometry, {"theta_i", "phi_i", "theta_o", "phi_o"}));
+  const int ti = t.Column("theta_i"), pi = t.Column("phi_i"), to = t.Column("theta_o"), po = t.Column("phi_o");
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const auto& row = t.rows[r];
+    Geometry g{{row[ti], row[pi]}, {row[to], row[po]}};
+    for (auto [v, name] : {std::pair{g.in.theta_deg, "theta_i"}, {g.out.theta_deg, "theta_o"}})
+      if (!(v >= 0 && v < 90))
+        throw BadInput(a.geometry + ": data row " + std::to_string(r + 1) + ", column " + name + " = " +
+                       FormatDouble(v) + "; expected a polar angle in [0, 90) degrees");
+    out.push_back(g);
+  }
+  if (out.empty()) throw BadInput(a.geometry + ": no geometries; expected rows of theta_i,phi_i,theta_o,phi_o");
+  return out;
+}
+
+void Run(const BrdfArgs& a) {
+  if (a.astm == !a.geometry.empty()) throw BadInput("give exactly one of --geometry and --astm-e2194");
+  if (a.output != "spectral" && a.output != "xyz" && a.output != "lab")
+    throw BadInput("--output: '" + a.output + "'; expected spectral, xyz or lab");
+  auto illuminant = IlluminantFromString(a.illuminant);
+  if (!illuminant.ok()) throw BadInput("--illuminant: " + illuminant.status().message());
+  auto observer = ObserverFromString(a.observer);
+  if (!observer.ok()) throw BadInput("--observer: " + observer.status().message());
+  auto grid = WavelengthGrid::FromStepName(a.grid);
+  if (!grid.ok()) throw BadInput("--grid: " + grid.status().message());
+  const std::vector<Geometry> geoms = ReadGeometries(a);
+  const Paint paint = ValueOrFail(LoadPaint(a.paint));
+  const std::unique_ptr<SpectralBrdf> model = MakeModel(a, paint, *grid);
+
+  std::vector<SpectralBrdf::Query> queries;
+  for (const Geometry& g : geoms) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  const size_t nw = model->wavelengths_nm().size();
+  std::vector<double> f(queries.size() * nw), u(a.with_errors ? f.size() : 0);
+  model->EvalBatch(queries, f, u);
+
+  std::vector<std::string> header{"theta_i", "phi_i", "theta_o", "phi_o"};
+  std::vector<std::string> value_names;
+  if (a.output == "spectral") {
+    for (double nm : model->wavelengths_nm()) value_names.push_back("f_" + FormatDouble(nm));
+  } else if (a.output == "xyz") {
+    value_names = {"X", "Y", "Z"};
+  } else {
+    value_names = {"L", "a", "b"};
+  }
+  for (const auto& n : value_names) header.push_back(n);
+  if (a.with_errors)
+    for (const auto& n : value_names) header.push_back("u_" + n);
+  std::ostringstream out;
+  WriteCsvHeader(out, header);
+  std::optional<Colorimetry> colorimetry;
+  if (a.output != "spectral") colorimetry = ValueOrFail(Colorimetry::Create(*grid, *illuminant, *observer));
+  for (size_t q = 0; q < geoms.size(); ++q) {
+    std::vector<double> row{geoms[q].in.theta_deg, geoms[q].in.phi_deg, geoms[q].out.theta_deg, geoms[q].out.phi_deg};
+    const std::span<const double> fq(f.data() + q * nw, nw);
+    std::vector<double> uq(a.with_errors ? u.begin() + static_cast<long>(q * nw) : u.end(),
+                           a.with_errors ? u.begin() + static_cast<long>((q + 1) * nw) : u.end());
+    if (a.output == "spectral") {
+      row.insert(row.end(), fq.begin(), fq.end());
+      if (a.with_errors) row.insert(row.end(), uq.begin(), uq.end());
+    } else {
+      std::vector<double> r(nw);
+      for (size_t l = 0; l < nw; ++l) r[l] = kPi * fq[l];
+      const Xyz xyz = colorimetry->ToXyz(r);
+      std::array<double, 3> v{xyz.X, xyz.Y, xyz.Z};
+      if (a.output == "lab") {
+        const Lab lab = XyzToLab(xyz, colorimetry->white());
+        v = {lab.L, lab.a, lab.b};
+      }
+      row.insert(row.end(), v.begin(), v.end());
+      if (a.with_errors) {
+        // Standard errors of XYZ from independent per-wavelength errors of R = pi f.
+        std::array<double, 3> ue{};
+        for (int c = 0; c < 3; ++c) {
+          double s = 0;
+          for (size_t l = 0; l < nw; ++l) s += std::pow(colorimetry->weights(c)[l] * kPi * uq[l], 2);
+          ue[c] = std::sqrt(s);
+        }
+        if (a.output == "lab") throw BadInput("--with-errors: supported with --output spectral or xyz");
+        row.insert(row.end(), ue.begin(), ue.end());
+      }
+    }
+    WriteCsvRow(out, row);
+  }
+  std::cout << out.str();
+  std::cout.flush();
+  if (!std::cout) throw InternalError("writing to stdout failed");
+}
+
+void Setup(CLI::App& app) {
+  auto args = std::make_shared<BrdfArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "brdf",
+      "Spectral BRDF (sr^-1, top-surface mirror reflection excluded) of a paint at given geometries, or XYZ / "
+      "CIELAB of the reflectance factor pi f; prints theta_i,phi_i,theta_o,phi_o then the values");
+  sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
+  sub->add_option("--geometry", args->geometry,
+                  "CSV with header theta_i,phi_i,theta_o,phi_o in degrees (wi toward the light, wo toward "
+                  "the detector)");
+  sub->add_flag("--astm-e2194", args->astm, "the six ASTM E2194 multi-angle geometries (45° incidence)");
+  sub->add_option("--model", args->model, std::string("paint model: ") + kModelNames)->default_val("fast");
+  sub->add_option("--output", args->output, "spectral (f_<nm> columns), xyz or lab (of R = pi f)")
+      ->default_val("spectral");
+  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A (xyz, lab)")->default_val("D65");
+  sub->add_option("--observer", args->observer, "2 or 10 degrees (xyz, lab)")->default_val("10");
+  sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
+  sub->add_option("--threads", args->threads, "worker threads (0: all cores)")->default_val(0);
+  sub->add_flag("--with-errors", args->with_errors, "also print standard errors (u_ columns; 0 for fast)");
+  sub->add_option("--quadrature", args->quadrature, "fast model: quadrature nodes on the escape cone")
+      ->default_val(12);
+  sub->add_option("--fourier-tolerance", args->fourier_tolerance, "fast model: Fourier series tolerance")
+      ->default_val(1e-4);
+  sub->callback([args] { Run(*args); });
+}
+
+}  // namespace
+}  // namespace nacre::cli
+
+NACRE_REGISTER_COMMAND(nacre::cli::Setup);
