@@ -254,6 +254,21 @@ Status SpectrumAssembler::Add(const proto::SpectrumChunkEvent& chunk, bool* used
   return Status::Ok();
 }
 
+std::vector<std::pair<uint16_t, uint16_t>> SpectrumAssembler::MissingRanges(size_t max_count) const {
+  std::vector<std::pair<uint16_t, uint16_t>> out;
+  size_t p = 0;
+  while (p < total_) {
+    if (have_[p]) {
+      ++p;
+      continue;
+    }
+    const size_t first = p;
+    while (p < total_ && !have_[p] && p - first < max_count) ++p;
+    out.emplace_back(static_cast<uint16_t>(first), static_cast<uint16_t>(p - first));
+  }
+  return out;
+}
+
 std::string SpectrumAssembler::MissingDescription() const {
   if (total_ == 0) return "no chunk received";
   size_t a = 0;

@@ -131,6 +131,9 @@ class SpectrumAssembler {
   bool Complete() const { return total_ > 0 && received_ == total_; }
   // The first missing pixel range, for messages ("pixels 253-505 missing").
   std::string MissingDescription() const;
+  // Missing pixel ranges as (first, count), each count at most max_count. Empty before any chunk arrived.
+  std::vector<std::pair<uint16_t, uint16_t>> MissingRanges(size_t max_count) const;
+  uint16_t total_pixels() const { return total_; }
   const std::vector<uint32_t>& counts() const { return counts_; }
 
  private:

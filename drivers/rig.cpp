@@ -144,6 +144,44 @@ Status Rig::MoveTo(const Geometry& g) {
   return Status::Ok();
 }
 
+Status Rig::Abort() {
+  proto::AckResponse ack;
+  return client_.Call(proto::AbortRequest{}, &ack);
+}
+
+Status Rig::SelectSlot(proto::SampleSlot slot) {
+  proto::AckResponse ack;
+  return client_.Call(proto::SelectSlotRequest{slot}, &ack);
+}
+
+Status Rig::RecoverMissing(uint32_t measurement_id, SpectrumAssembler* assembler) {
+  if ((info_.capabilities & proto::kCapReadSpectrum) == 0) {
+    return Status::Error("measurement " + std::to_string(measurement_id) + " incomplete: " +
+                         assembler->MissingDescription() + " and the rig cannot re-read spectra");
+  }
+  // Short answers are more likely to cross a noisy link whole. With no chunk received at all the
+  // assembler does not know the pixel count yet: take it from the rig's configuration.
+  constexpr size_t kPiece = 64;
+  std::vector<std::pair<uint16_t, uint16_t>> ranges = assembler->MissingRanges(kPiece);
+  if (assembler->total_pixels() == 0) {
+    for (size_t first = 0; first < info_.wavelengths_nm.size(); first += kPiece)
+      ranges.emplace_back(static_cast<uint16_t>(first),
+                          static_cast<uint16_t>(std::min(kPiece, info_.wavelengths_nm.size() - first)));
+  }
+  for (const auto& [first, count] : ranges) {
+    proto::ReadSpectrumRequest req;
+    req.measurement_id = measurement_id;
+    req.first_pixel = first;
+    req.count = count;
+    proto::SpectrumChunkEvent chunk;
+    NACRE_RETURN_IF_ERROR(client_.Call(req, &chunk));
+    bool used = false;
+    NACRE_RETURN_IF_ERROR(assembler->Add(chunk, &used));
+    if (!used) return Status::Error("ReadSpectrum answered for measurement " + std::to_string(chunk.measurement_id));
+  }
+  return assembler->Complete() ? Status::Ok() : Status::Error(assembler->MissingDescription());
+}
+
 Status Rig::SetShutter(bool open) {
   proto::AckResponse ack;
   return client_.Call(proto::SetShutterRequest{open}, &ack);
@@ -186,6 +224,7 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
   proto::MeasureAccepted acc;
   NACRE_RETURN_IF_ERROR(client_.Call(req, &acc));
   SpectrumAssembler assembler(acc.measurement_id);
+  auto Finish = [&](const proto::MeasurementDoneEvent& done) { return FinishSpectrum(assembler, done); };
   const double budget_s = proto::SecondsFromUs(acc.expected_duration_us) * 1.5 + 2.0;
   double waited_s = 0;
   int polls = 0;
@@ -197,11 +236,25 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
       if (++polls % 5 == 0) {
         StatusOr<proto::StatusResponse> s = GetStatus();  // heartbeat
         if (!s.ok()) return s.status();
-        if (s->measurement_state == proto::MeasurementState::kIdle && client_.stats().lost_events > 0 &&
-            waited_s > proto::SecondsFromUs(acc.expected_duration_us)) {
-          return Status::Error("measurement " + std::to_string(acc.measurement_id) +
-                               ": the device finished but its result was lost on the link (" +
-                               assembler.MissingDescription() + ")");
+        if (s->measurement_state == proto::MeasurementState::kIdle &&
+            waited_s > proto::SecondsFromUs(acc.expected_duration_us) + 1.0) {
+          // The device has finished but MeasurementDone was lost on the link. Where the rig can re-read
+          // its last spectrum, do so (it refuses if the measurement did not end normally); the summary
+          // fields are then what was requested, and saturation is judged from the counts.
+          const Status fetched = RecoverMissing(acc.measurement_id, &assembler);
+          if (!fetched.ok()) {
+            return Status::Error("measurement " + std::to_string(acc.measurement_id) +
+                                 ": the device finished but its result was lost on the link (" + fetched.message() + ")");
+          }
+          proto::MeasurementDoneEvent done;
+          done.measurement_id = acc.measurement_id;
+          done.dark = dark;
+          done.integration_us = req.integration_us;
+          done.averages = req.averages;
+          const double sat = static_cast<double>(info_.config.saturation_counts) * req.averages;
+          for (uint32_t c : assembler.counts()) done.saturated_pixels += c >= 0.95 * sat ? 1 : 0;
+          done.spectrometer_temp_mc = s->temperature_mc[static_cast<size_t>(proto::TemperatureSensor::kSpectrometer)];
+          return Finish(done);
         }
       }
       continue;
@@ -226,30 +279,39 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
       return Status::Error(msg);
     }
     if (!assembler.Complete()) {
-      return Status::Error("measurement " + std::to_string(acc.measurement_id) + " incomplete: " +
-                           assembler.MissingDescription());
+      const std::string missing = assembler.MissingDescription();
+      const Status fetched = RecoverMissing(acc.measurement_id, &assembler);
+      if (!fetched.ok()) {
+        return Status::Error("measurement " + std::to_string(acc.measurement_id) + " incomplete: " + missing +
+                             "; re-reading: " + fetched.message());
+      }
     }
-    if (assembler.counts().size() != info_.wavelengths_nm.size()) {
-      return Status::Error("spectrum has " + std::to_string(assembler.counts().size()) + " pixels, the rig reported " +
-                           std::to_string(info_.wavelengths_nm.size()));
-    }
-    Spectrum sp;
-    sp.wavelengths_nm = info_.wavelengths_nm;
-    sp.counts.resize(assembler.counts().size());
-    const double n_avg = std::max<int>(1, done.averages);
-    for (size_t p = 0; p < sp.counts.size(); ++p) sp.counts[p] = assembler.counts()[p] / n_avg;
-    sp.integration_ms = done.integration_us * 1e-3;
-    sp.averages = done.averages;
-    sp.dark = done.dark;
-    sp.saturated_pixels = done.saturated_pixels;
-    sp.spectrometer_temp_c = proto::CelsiusFromMilliCelsius(done.spectrometer_temp_mc);
-    sp.start_s = proto::SecondsFromUs(done.start_us);
-    sp.end_s = proto::SecondsFromUs(done.end_us);
-    sp.geometry = commanded_;
-    return sp;
+    return Finish(done);
   }
   return Status::Error("measurement " + std::to_string(acc.measurement_id) + ": no result within " +
                        std::to_string(budget_s) + " s (" + assembler.MissingDescription() + ")");
+}
+
+// The spectrum from a complete assembler and its MeasurementDone (see MeasureOnce).
+StatusOr<Spectrum> Rig::FinishSpectrum(const SpectrumAssembler& assembler, const proto::MeasurementDoneEvent& done) const {
+  if (assembler.counts().size() != info_.wavelengths_nm.size()) {
+    return Status::Error("spectrum has " + std::to_string(assembler.counts().size()) + " pixels, the rig reported " +
+                         std::to_string(info_.wavelengths_nm.size()));
+  }
+  Spectrum sp;
+  sp.wavelengths_nm = info_.wavelengths_nm;
+  sp.counts.resize(assembler.counts().size());
+  const double n_avg = std::max<int>(1, done.averages);
+  for (size_t p = 0; p < sp.counts.size(); ++p) sp.counts[p] = assembler.counts()[p] / n_avg;
+  sp.integration_ms = done.integration_us * 1e-3;
+  sp.averages = done.averages;
+  sp.dark = done.dark;
+  sp.saturated_pixels = done.saturated_pixels;
+  sp.spectrometer_temp_c = proto::CelsiusFromMilliCelsius(done.spectrometer_temp_mc);
+  sp.start_s = proto::SecondsFromUs(done.start_us);
+  sp.end_s = proto::SecondsFromUs(done.end_us);
+  sp.geometry = commanded_;
+  return sp;
 }
 
 StatusOr<Spectrum> Rig::Measure(double integration_ms, int averages, bool dark) {

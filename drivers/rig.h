@@ -102,6 +102,11 @@ class Rig {
   Status MoveTo(const Geometry& g);
   Status SetLamp(bool on, bool wait_until_ready = true);
   Status SetShutter(bool open);
+  // Halts at once (shutter closed, measurement cancelled); when idle, re-syncs the setpoints to the
+  // encoders, which is how a following error or a stall is acknowledged before ClearFaults.
+  Status Abort();
+  // Puts the sample or the white tile in the beam (rigs with a sample changer: kCapSampleChanger).
+  Status SelectSlot(proto::SampleSlot slot);
   StatusOr<proto::StatusResponse> GetStatus();
   // Clears the latched faults whose cause has gone; returns those still active.
   StatusOr<uint32_t> ClearFaults(uint32_t mask = proto::fault::kAll);
@@ -125,7 +130,10 @@ class Rig {
   // Waits for MotionDone of `motion_id`, polling status as heartbeat and as a fallback for a lost event.
   Status WaitMotion(uint32_t motion_id, double budget_s, const proto::Pose* target, const char* what);
   StatusOr<Spectrum> MeasureOnce(double integration_ms, int averages, bool dark);
+  StatusOr<Spectrum> FinishSpectrum(const SpectrumAssembler& assembler, const proto::MeasurementDoneEvent& done) const;
   StatusOr<Spectrum> DarkFor(double integration_ms, int averages);
+  // Re-reads the pixels the assembler is missing with ReadSpectrum (retried requests, short answers).
+  Status RecoverMissing(uint32_t measurement_id, SpectrumAssembler* assembler);
   void Dispatch(const Event& e);
   // The mean-counts variance of one spectrum value by the noise model.
   double CountsVariance(double mean_counts, int averages) const;

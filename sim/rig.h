@@ -87,6 +87,12 @@ class SimHal final : public fw::Hal {
   int32_t ReadTemperatureMc(fw::TemperatureSensor sensor) override;
   std::array<char, proto::kSerialSize> SerialNumber() override;
   void Transmit(fw::Link link, std::span<const uint8_t> bytes) override;
+  // The holder is a sample changer: the sample and the white tile side by side.
+  bool HasSampleChanger() override { return true; }
+  bool SelectSlot(proto::SampleSlot slot) override {
+    MountSlot(slot == proto::SampleSlot::kWhiteTile ? HolderSlot::kWhiteTile : HolderSlot::kSample);
+    return true;
+  }
 
   // The frames the firmware transmitted on the USB link since the last call (one entry per frame).
   std::vector<std::vector<uint8_t>> TakeTransmitted();

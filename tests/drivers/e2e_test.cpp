@@ -144,22 +144,19 @@ TEST(EndToEndTest, SocketToASimulatorThread) {
   const std::string path = ::testing::TempDir() + "nacre_e2e_" + std::to_string(::getpid()) + ".sock";
   ASSERT_TRUE(listener.Listen(*drivers::ParseSocketAddress(path)).ok());
   std::atomic<bool> stop{false};
-  std::atomic<int> mount{-1};
   sim::ServerOptions server;
   server.speedup = 1000;  // homing and lamp warm-up take ~3 simulated minutes
-  server.on_tick = [&](sim::SimRig& r) {
-    const int m = mount.exchange(-1);
-    if (m >= 0) r.hal().MountSlot(static_cast<sim::HolderSlot>(m));
-  };
   std::thread thread([&] { EXPECT_TRUE(sim::RunServer(sim_rig, listener, server, stop).ok()); });
   {
     drivers::SocketTransport transport(*drivers::ParseSocketAddress(path));
     ASSERT_TRUE(transport.Open().ok());
     Rig rig(transport, SocketHostOptions());
     testing::BringUp(rig);
+    // Over the wire the host swaps samples itself, with the protocol's SelectSlot (sample changer).
     const Comparison c = MeasureAndCompare(rig, *sample, o, [&](sim::HolderSlot s) {
-      mount.store(static_cast<int>(s));
-      while (mount.load() >= 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      const Status sel = rig.SelectSlot(s == sim::HolderSlot::kWhiteTile ? proto::SampleSlot::kWhiteTile
+                                                                         : proto::SampleSlot::kSample);
+      ASSERT_TRUE(sel.ok()) << sel.message();
     });
     ExpectWithinNoise(c);
   }
