@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <thread>
 
 #include "model/full/flake_field.h"
@@ -41,6 +42,7 @@ using full::Rng;
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kDiameterNodes = 1024;  // table of the truncated-normal diameter law
 
 // An orthonormal basis around a unit vector (Duff et al., "Building an orthonormal basis, revisited", 2017).
 void Basis(const Vector3& n, Vector3* b1, Vector3* b2) {
@@ -188,11 +190,45 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MonteCarloBrdf::Create(const Paint& pa
       if (!tables.ok()) return tables.status().WithContext(where + ".flakes[" + std::to_string(j) + "]");
       FlakeTables t = std::move(tables).value();
       if (options.flakes == FlakeTreatment::kImplicit) t.BuildImplicitExtinction(static_cast<int>(nw));
-      max_diameter = std::max(max_diameter, f.diameter_um);
       full::FlakePlacement pl;
       pl.type = static_cast<int>(ld.flakes.size());
-      pl.radius_um = 0.5 * f.diameter_um;
-      pl.number_density_per_um3 = f.pvc / (kPi * pl.radius_um * pl.radius_um * f.thickness_um);
+      // Diameters: normal with the document's sigma, truncated to [max(0.1 D, D - 3 sigma), D + 3 sigma];
+      // the number density keeps pvc = n pi t E[D^2] / 4.
+      double mean_d2 = f.diameter_um * f.diameter_um;
+      double d_max = f.diameter_um;
+      if (f.diameter_sigma_um > 0) {
+        const double mu_d = f.diameter_um, s_d = f.diameter_sigma_um;
+        const double lo = std::max(0.1 * mu_d, mu_d - 3 * s_d), hi = mu_d + 3 * s_d;
+        // Inverse CDF of the truncated normal on a table.
+        constexpr int n = kDiameterNodes;
+        auto cdf = std::make_shared<std::vector<double>>(n + 1);
+        double acc = 0, acc2 = 0, prev = 0;
+        for (int i = 0; i <= n; ++i) {
+          const double x = lo + (hi - lo) * i / n;
+          const double pdf = std::exp(-0.5 * (x - mu_d) * (x - mu_d) / (s_d * s_d));
+          if (i > 0) {
+            const double xm = x - 0.5 * (hi - lo) / n;
+            const double pm = 0.5 * (pdf + prev) * (hi - lo) / n;
+            acc += pm;
+            acc2 += pm * xm * xm;
+          }
+          prev = pdf;
+          (*cdf)[static_cast<size_t>(i)] = acc;
+        }
+        for (double& v : *cdf) v /= acc;
+        mean_d2 = acc2 / acc;
+        d_max = hi;
+        pl.sample_radius = [cdf, lo, hi](double u) {
+          const auto it = std::upper_bound(cdf->begin(), cdf->end(), u);
+          size_t i = static_cast<size_t>(std::clamp<long>(it - cdf->begin(), 1, kDiameterNodes));
+          const double c0 = (*cdf)[i - 1], c1 = (*cdf)[i];
+          const double fr = c1 > c0 ? (u - c0) / (c1 - c0) : 0;
+          return 0.5 * (lo + (hi - lo) * (static_cast<double>(i - 1) + fr) / kDiameterNodes);
+        };
+      }
+      max_diameter = std::max(max_diameter, d_max);
+      pl.radius_um = 0.5 * d_max;
+      pl.number_density_per_um3 = f.pvc / (0.25 * kPi * mean_d2 * f.thickness_um);
       ld.flakes.push_back(std::move(t));
       ld.placements.push_back(pl);
     }
