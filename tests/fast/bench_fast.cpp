@@ -8,6 +8,7 @@
 // 4. Scaling with the number of layers.
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -27,6 +28,12 @@ using nacre::fast::FastModelOptions;
 using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+// CPU time of the process in ms: on a shared, loaded machine it measures our work, not the queue.
+double CpuMs() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -55,13 +62,17 @@ Timing TimeAstm(const nacre::Paint& paint, const FastModelOptions& o, int reps) 
       std::exit(1);
     }
     std::vector<double> f(q.size() * o.wavelengths.size());
+    const bool cpu = o.threads == 1;
     const auto t0 = Clock::now();
+    const double c0 = CpuMs();
     (*m)->EvalBatch(q, f, {});
     const auto t1 = Clock::now();
+    const double c1 = CpuMs();
     (*m)->EvalBatch(q, f, {});
     const auto t2 = Clock::now();
-    cold.push_back(Ms(t0, t1));
-    warm.push_back(Ms(t1, t2));
+    const double c2 = CpuMs();
+    cold.push_back(cpu ? c1 - c0 : Ms(t0, t1));
+    warm.push_back(cpu ? c2 - c1 : Ms(t1, t2));
     orders = (*m)->last_fourier_orders();
   }
   return {Median(cold), Median(warm), orders};
@@ -72,8 +83,9 @@ std::vector<double> EvalAstm(const nacre::Paint& paint, const FastModelOptions& 
   const auto q = Astm();
   std::vector<double> f(q.size() * o.wavelengths.size());
   const auto t0 = Clock::now();
+  const double c0 = CpuMs();
   (*m)->EvalBatch(q, f, {});
-  *ms = Ms(t0, Clock::now());
+  *ms = o.threads == 1 ? CpuMs() - c0 : Ms(t0, Clock::now());
   return f;
 }
 
@@ -103,7 +115,7 @@ int main(int argc, char** argv) {
   std::sort(files.begin(), files.end());
 
   std::printf("## 1. ASTM E2194 6 geometries, 41 wavelengths, default options (median of %d)\n\n", reps);
-  std::printf("| paint | layers | cold 1 thread (ms) | warm 1 thread (ms) | cold %d threads (ms) | warm %d threads (ms) | Fourier orders |\n",
+  std::printf("| paint | layers | cold 1 thread (CPU ms) | warm 1 thread (CPU ms) | cold %d threads (wall ms) | warm %d threads (wall ms) | Fourier orders |\n",
               hw, hw);
   std::printf("|---|---|---|---|---|---|---|\n");
   for (const auto& path : files) {
@@ -127,14 +139,14 @@ int main(int argc, char** argv) {
   const nacre::Paint paint = *nacre::LoadPaint(pearl);
 
   std::printf("\n## 2. Full table (BuildTable), %s, 41 wavelengths, 1 thread\n\n", std::filesystem::path(pearl).filename().c_str());
-  std::printf("| n_theta | n_phi | entries | time (ms) |\n|---|---|---|---|\n");
+  std::printf("| n_theta | n_phi | entries | CPU time (ms) |\n|---|---|---|---|\n");
   for (auto [nt, np] : std::vector<std::pair<int, int>>{{8, 16}, {16, 32}}) {
     FastModelOptions o;
     o.threads = 1;
     auto m = FastModel::Create(paint, o);
-    const auto t0 = Clock::now();
+    const double c0 = CpuMs();
     const auto table = (*m)->BuildTable(nt, np);
-    std::printf("| %d | %d | %zu | %.1f |\n", nt, np, table.f.size(), Ms(t0, Clock::now()));
+    std::printf("| %d | %d | %zu | %.1f |\n", nt, np, table.f.size(), CpuMs() - c0);
   }
 
   std::printf("\n## 3. Time vs error, %s, 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n",
@@ -151,7 +163,7 @@ int main(int argc, char** argv) {
   const std::vector<double> ref = EvalAstm(paint, ref_o, &ref_ms);
   std::printf("reference: %d escape nodes, %d trapped, tolerance 1e-7, sublayer tau 1/8192 (%.0f ms on %d threads)\n\n",
               ref_o.escape_nodes, ref_o.trapped_nodes, ref_ms, hw);
-  std::printf("| varied | escape nodes | trapped | Fourier tol | sublayer tau | time (ms) | max rel. error |\n|---|---|---|---|---|---|---|\n");
+  std::printf("| varied | escape nodes | trapped | Fourier tol | sublayer tau | CPU time (ms) | max rel. error |\n|---|---|---|---|---|---|---|\n");
   std::FILE* csv = csv_path.empty() ? nullptr : std::fopen(csv_path.c_str(), "w");
   if (csv) std::fprintf(csv, "series,escape,trapped,tol,tau0,time_ms,error\n");
   auto row = [&](const char* what, FastModelOptions o) {
@@ -168,7 +180,7 @@ int main(int argc, char** argv) {
                 1 / o.sublayer_optical_depth, ms, err);
     if (csv) std::fprintf(csv, "%s,%d,%d,%g,%g,%g,%g\n", what, o.escape_nodes, o.trapped_nodes, o.fourier_tolerance, o.sublayer_optical_depth, ms, err);
   };
-  for (int n : {3, 4, 6, 8, 12, 16}) {
+  for (int n : {4, 6, 8, 10, 12, 16}) {
     FastModelOptions o;
     o.escape_nodes = n;
     o.trapped_nodes = std::max(2, n / 2);
@@ -187,7 +199,7 @@ int main(int argc, char** argv) {
   if (csv) std::fclose(csv);
 
   std::printf("\n## 4. Scaling with the number of layers (copies of the pearl's flake layer), 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n");
-  std::printf("| layers | time (ms) |\n|---|---|\n");
+  std::printf("| layers | CPU time (ms) |\n|---|---|\n");
   for (int nl : {1, 2, 4, 8}) {
     nacre::Paint p = paint;
     const nacre::Layer base = p.layers.size() > 1 ? p.layers[1] : p.layers[0];
