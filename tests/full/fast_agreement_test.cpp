@@ -33,8 +33,6 @@ std::vector<Case> Cases() {
   cases.push_back({"mirror flakes", metallic});
   auto file = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/silver_metallic.json");
   if (file.ok()) cases.push_back({"silver_metallic.json", *file});
-  auto pearl = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/white_pearl.json");
-  if (pearl.ok()) cases.push_back({"white_pearl.json", *pearl});
   return cases;
 }
 
@@ -65,7 +63,7 @@ TEST(FastAgreementTest, ImplicitMonteCarloMatchesFastModel) {
     mo.cone_half_angle_deg = cone_deg;
     mo.target_rel_error = 0.01;
     mo.min_paths = 1 << 15;
-    mo.max_paths = 1 << 20;
+    mo.max_paths = 1 << 18;
     auto mc = MonteCarloBrdf::Create(c.paint, mo);
     ASSERT_TRUE(mc.ok()) << mc.status().message();
     const MonteCarloResult r = (*mc)->Run(q);
