@@ -47,7 +47,8 @@ FlakeField FlakeField::Generate(const std::vector<FlakePlacement>& types, double
       const double theta = t.sample_theta(rng.Uniform());
       const double phi = 2 * kPi * rng.Uniform();
       d.normal = DirectionFromAngles(theta, phi);
-      const double h = t.radius_um * std::sin(theta);
+      const double radius = t.sample_radius ? t.sample_radius(rng.Uniform()) : t.radius_um;
+      const double h = radius * std::sin(theta);
       // Depth s = -z / d of the centre, kept h away from both faces.
       double s;
       if (2 * h < depth_um) {
@@ -58,8 +59,8 @@ FlakeField FlakeField::Generate(const std::vector<FlakePlacement>& types, double
       }
       d.center = Vector3(cell_um * rng.Uniform(), cell_um * rng.Uniform(), -s * depth_um);
       field.discs_.push_back(d);
-      field.radius_.push_back(t.radius_um);
-      radius_max = std::max(radius_max, t.radius_um);
+      field.radius_.push_back(radius);
+      radius_max = std::max(radius_max, radius);
     }
   }
   field.BuildGrid(radius_max);

@@ -29,7 +29,9 @@ struct Disc {
 struct FlakePlacement {
   int type = 0;
   double number_density_per_um3 = 0;  // at depth-profile scale 1
-  double radius_um = 0;
+  double radius_um = 0;               // the largest radius
+  // Samples a radius (um) from a uniform u in [0, 1); empty: every disc has radius_um.
+  std::function<double(double)> sample_radius;
   // Samples the polar angle of a normal (radians) from a uniform u in [0, 1).
   std::function<double(double)> sample_theta;
 };
