@@ -133,13 +133,34 @@ Status Rig::Home() {
   return WaitMotion(acc.motion_id, options_.home_timeout_s, nullptr, "Home");
 }
 
-Status Rig::MoveTo(const Geometry& g) {
+Status Rig::MoveDirect(const proto::Pose& target) {
   proto::MoveToRequest req;
-  req.target = proto::Pose::FromDeg(g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg);
+  req.target = target;
   proto::MotionAccepted acc;
   NACRE_RETURN_IF_ERROR(client_.Call(req, &acc));
-  NACRE_RETURN_IF_ERROR(WaitMotion(acc.motion_id, proto::SecondsFromUs(acc.expected_duration_us) + options_.motion_margin_s,
-                                   &req.target, "MoveTo"));
+  return WaitMotion(acc.motion_id, proto::SecondsFromUs(acc.expected_duration_us) + options_.motion_margin_s,
+                    &req.target, "MoveTo");
+}
+
+Status Rig::MoveTo(const Geometry& g) {
+  const proto::Pose target = proto::Pose::FromDeg(g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg);
+  Status direct = MoveDirect(target);
+  if (!direct.ok() && client_.last_device_error().code == proto::ErrorCode::kForbiddenZone) {
+    // The straight joint-space path crosses the source/detector collision zone: go round it with the
+    // detector at the pole (theta_o = 0), where it clears any source more than the zone away from the pole.
+    StatusOr<proto::StatusResponse> s = GetStatus();
+    if (!s.ok()) return s.status();
+    proto::Pose up = s->position;
+    up[proto::Axis::kDetectorZenith] = 0;
+    proto::Pose over = target;
+    over[proto::Axis::kDetectorZenith] = 0;
+    Status leg = MoveDirect(up);
+    if (leg.ok()) leg = MoveDirect(over);
+    if (leg.ok()) leg = MoveDirect(target);
+    if (!leg.ok()) return Status::Error(direct.message() + "; the detour over the pole failed too: " + leg.message());
+    direct = leg;
+  }
+  NACRE_RETURN_IF_ERROR(direct);
   commanded_ = g;
   return Status::Ok();
 }

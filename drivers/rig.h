@@ -130,6 +130,8 @@ class Rig {
   // Waits for MotionDone of `motion_id`, polling status as heartbeat and as a fallback for a lost event.
   Status WaitMotion(uint32_t motion_id, double budget_s, const proto::Pose* target, const char* what);
   StatusOr<Spectrum> MeasureOnce(double integration_ms, int averages, bool dark);
+  // One straight move (the firmware checks the path) and its wait.
+  Status MoveDirect(const proto::Pose& target);
   StatusOr<Spectrum> FinishSpectrum(const SpectrumAssembler& assembler, const proto::MeasurementDoneEvent& done) const;
   StatusOr<Spectrum> DarkFor(double integration_ms, int averages);
   // Re-reads the pixels the assembler is missing with ReadSpectrum (retried requests, short answers).

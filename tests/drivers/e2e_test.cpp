@@ -41,7 +41,7 @@ using drivers::WhiteReference;
 const Geometry kWhiteGeometry{{45, 0}, {0, 0}};
 const std::vector<Geometry> kGeometries = {
     {{45, 0}, {0, 0}},     {{45, 0}, {30, 180}}, {{45, 0}, {45, 180}}, {{45, 0}, {60, 180}},
-    {{45, 0}, {20, 180}},  {{45, 0}, {30, 0}},   {{20, 30}, {25, 210}}, {{60, 0}, {50, 180}}};
+    {{45, 0}, {20, 180}},  {{45, 0}, {30, 0}},   {{20, 30}, {25, -150}}, {{60, 0}, {50, 180}}};
 
 struct Comparison {
   double max_abs_z = 0;   // largest |measured - model| / u
