@@ -157,7 +157,16 @@ Status Rig::MoveTo(const Geometry& g) {
     Status leg = MoveDirect(up);
     if (leg.ok()) leg = MoveDirect(over);
     if (leg.ok()) leg = MoveDirect(target);
-    if (!leg.ok()) return Status::Error(direct.message() + "; the detour over the pole failed too: " + leg.message());
+    if (!leg.ok() && client_.last_device_error().code == proto::ErrorCode::kForbiddenZone) {
+      // A detector that must pass the source in its plane: reach the target zenith on the opposite azimuth,
+      // then swing round at that zenith.
+      proto::Pose opposite = target;
+      const int32_t phi = target[proto::Axis::kDetectorAzimuth];
+      opposite[proto::Axis::kDetectorAzimuth] = phi > 0 ? phi - 180000 : phi + 180000;
+      leg = MoveDirect(opposite);
+      if (leg.ok()) leg = MoveDirect(target);
+    }
+    if (!leg.ok()) return Status::Error(direct.message() + "; the detours failed too: " + leg.message());
     direct = leg;
   }
   NACRE_RETURN_IF_ERROR(direct);
