@@ -189,7 +189,7 @@ uint32_t SimHal::PixelWavelengthPm(uint16_t pixel) {
   NACRE_CHECK_LT(pixel, spectrometer_.pixel_nm().size());
   return proto::PmFromNm(spectrometer_.pixel_nm()[pixel]);
 }
-uint32_t SimHal::SaturationCounts() { return static_cast<uint32_t>(spectrometer_.max_count()); }
+uint32_t SimHal::SaturationCounts() { return spectrometer_.saturation_counts(); }
 
 void SimHal::StartIntegration(uint32_t integration_us) {
   integrating_ = true;

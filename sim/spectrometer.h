@@ -12,6 +12,8 @@
 // The random generator is passed in, so results are reproducible from a seed.
 #pragma once
 
+#include <algorithm>
+
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -51,6 +53,13 @@ class SimSpectrometer {
   const std::vector<double>& pixel_nm() const { return pixel_nm_; }
   const SpectrometerParams& params() const { return params_; }
   int max_count() const { return (1 << params_.adc_bits) - 1; }
+  // The count from which a pixel no longer responds to light: the full well (or the ADC's top, if lower),
+  // less four standard deviations of read noise, so that a pixel clipped at the full well is always at or
+  // above it. This, not the ADC's top, is the saturation level the controller reports and flags.
+  uint32_t saturation_counts() const {
+    const double full_well = params_.bias_counts + (params_.full_well_e - 4 * params_.read_noise_e) / params_.gain_e_per_count;
+    return static_cast<uint32_t>(std::min<double>(max_count(), full_well));
+  }
 
   // Relative responsivity eta(lambda) of grating + CCD (peak ~1 near 650 nm, ~0.35 at 380 nm).
   static double Responsivity(double lambda_nm);
