@@ -1,7 +1,7 @@
 # The `nacre` command-line tool. Each subcommand lives in its own cmd_<name>.cpp and registers itself
 # (see cli.h), so adding a command touches no shared file.
 file(GLOB NACRE_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
-add_executable(nacre main.cpp cli.cpp ${NACRE_CMD_SOURCES})
+add_executable(nacre main.cpp cli.cpp transport_options.cpp ${NACRE_CMD_SOURCES})
 target_link_libraries(nacre PRIVATE nacre_apps_deps CLI11::CLI11)
 target_compile_definitions(nacre PRIVATE NACRE_VERSION="${PROJECT_VERSION}")
 nacre_set_warnings(nacre)

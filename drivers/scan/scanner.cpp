@@ -121,44 +121,9 @@ StatusOr<drivers::BrdfMeasurement> Scanner::Exposure(const Geometry& g, double i
   return rig_.Correct(*s, *d, white_);
 }
 
-Status Scanner::MoveSafely(const Geometry& target) {
-  auto refused_for_zone = [&](const Status& s) {
-    return !s.ok() && rig_.client().last_device_error().code == proto::ErrorCode::kForbiddenZone &&
-           s.message().find("forbidden_zone") != std::string::npos;
-  };
-  const Status direct = rig_.MoveTo(target);
-  if (!refused_for_zone(direct)) return direct;
-  StatusOr<proto::StatusResponse> st = rig_.GetStatus();
-  if (!st.ok()) return st.status();
-  const proto::Pose& p = st->position;
-  const Geometry current{{p.mdeg[0] * 1e-3, p.mdeg[1] * 1e-3}, {p.mdeg[2] * 1e-3, p.mdeg[3] * 1e-3}};
-  const double raised = std::min(85.0, std::max(current.out.theta_deg, target.out.theta_deg) + 20);
-  auto turn = [](double phi, double by) { return phi + by > 180 ? phi + by - 360 : phi + by <= -180 ? phi + by + 360 : phi + by; };
-  const Geometry waypoints[] = {
-      {target.in, current.out},                                           // source first
-      {current.in, target.out},                                           // detector first
-      {current.in, {current.out.theta_deg, turn(current.out.phi_deg, 90)}},   // detector turned aside
-      {current.in, {current.out.theta_deg, turn(current.out.phi_deg, -90)}},
-      {current.in, {target.out.theta_deg, turn(target.out.phi_deg, 90)}},     // detector beside its target
-      {current.in, {target.out.theta_deg, turn(target.out.phi_deg, -90)}},
-      {current.in, {raised, current.out.phi_deg}},                        // detector raised out of the way
-      {current.in, {0, current.out.phi_deg}},                             // detector to the pole
-  };
-  for (const Geometry& w : waypoints) {
-    const Status leg1 = rig_.MoveTo(w);
-    if (refused_for_zone(leg1)) continue;
-    if (!leg1.ok()) return leg1;
-    const Status leg2 = rig_.MoveTo(target);
-    if (!refused_for_zone(leg2)) return leg2;
-  }
-  return Status::Error("no path clear of the source/detector collision zone to (" +
-                       std::to_string(target.in.theta_deg) + ", " + std::to_string(target.in.phi_deg) + ", " +
-                       std::to_string(target.out.theta_deg) + ", " + std::to_string(target.out.phi_deg) + ")");
-}
-
 StatusOr<SampleRecord> Scanner::MeasureGeometry(size_t index, const Geometry& g, bool* used_hdr) {
   *used_hdr = false;
-  NACRE_RETURN_IF_ERROR(MoveSafely(g));
+  NACRE_RETURN_IF_ERROR(rig_.MoveTo(g));  // detours around the collision zone (rig.h)
   const auto& config = rig_.info().config;
   const double saturation = config.saturation_counts;
   const double t_min = config.min_integration_us * 1e-3;
@@ -247,19 +212,33 @@ StatusOr<SampleRecord> Scanner::MeasureGeometry(size_t index, const Geometry& g,
   return rec;
 }
 
-Status Scanner::Recover(const Status& failure) {
+Status Scanner::Recover(const Status& failure, bool* fatal) {
+  *fatal = false;
   Log("recovering from: " + failure.message());
   StatusOr<proto::StatusResponse> st = rig_.GetStatus();
   if (!st.ok()) return st.status().WithContext("after '" + failure.message() + "', reading the status");
   if (st->faults == 0) return Status::Ok();
   const uint32_t faults = st->faults;
-  StatusOr<uint32_t> remaining = rig_.ClearFaults();
-  if (!remaining.ok()) return remaining.status();
+  constexpr uint32_t kFatal = proto::fault::kLampFailure | proto::fault::kOverTemperature | proto::fault::kSpectrometer;
+  // Hold where the arms are (re-syncing the setpoints to the encoders after a stall), then clear. A
+  // driver's stall flag drops on the controller's next tick, so the clear is retried for a short while.
+  NACRE_RETURN_IF_ERROR(rig_.Abort());
+  uint32_t remaining = faults;
+  for (int i = 0; i < 20; ++i) {
+    StatusOr<uint32_t> r = rig_.ClearFaults();
+    if (!r.ok()) return r.status();
+    remaining = *r;
+    if ((remaining & ~kFatal) == 0) break;
+    StatusOr<proto::StatusResponse> wait = rig_.GetStatus();  // lets the device run its control loop
+    if (!wait.ok()) return wait.status();
+  }
   summary_.faults_cleared++;
-  if (*remaining & (proto::fault::kLampFailure | proto::fault::kOverTemperature | proto::fault::kSpectrometer)) {
-    return Status::Error("cannot continue: " + drivers::DescribeFaults(*remaining) +
+  if (remaining & kFatal) {
+    *fatal = true;
+    return Status::Error("cannot continue: " + drivers::DescribeFaults(remaining) +
                          " is still active; fix it and resume the scan with --resume");
   }
+  if (remaining != 0) return Status::Error("faults still active after clearing: " + drivers::DescribeFaults(remaining));
   if (faults & (0xFFu | proto::fault::kHomingFailed | proto::fault::kFollowingError)) {
     Log("re-homing after " + drivers::DescribeFaults(faults));
     summary_.rehomes++;
@@ -322,7 +301,12 @@ StatusOr<ScanSummary> Scanner::Run() {
         break;
       }
       last = rec.status();
-      const Status recovered = Recover(last);
+      bool fatal = false;
+      const Status recovered = Recover(last, &fatal);
+      if (!recovered.ok() && !fatal) {
+        last = Status::Error(last.message() + "; recovery: " + recovered.message());
+        continue;  // counts as a failed attempt
+      }
       if (!recovered.ok()) {
         // The rig cannot go on (lamp dead, over-temperature): record and stop; the scan can be resumed.
         NACRE_RETURN_IF_ERROR(store_.AddFailure({index, last.message() + "; " + recovered.message(), NowUnix()}));

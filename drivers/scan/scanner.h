@@ -1,7 +1,8 @@
 // Scanner: a whole measurement run on the rig, the body of `nacre scan`.
 //
 //   1. home, lamp on and settled, white reference (the tile in the beam) with its dark;
-//   2. for each planned geometry, in travel-time order: move, measure with an automatic integration time
+//   2. for each planned geometry, in travel-time order: move (the rig API detours around the collision
+//      zone), measure with an automatic integration time
 //      (never saturated), several exposures combined pixel by pixel (HDR) where the signal spans more than
 //      one exposure can hold (specular peaks), subtract the dark, divide by the white, and write the
 //      calibrated BRDF with its standard uncertainty to the sample store before the next move;
@@ -81,10 +82,9 @@ class Scanner {
   Status Prepare();
   StatusOr<SampleRecord> MeasureGeometry(size_t index, const Geometry& g, bool* used_hdr);
   StatusOr<drivers::BrdfMeasurement> Exposure(const Geometry& g, double integration_ms, drivers::Spectrum* raw);
-  Status Recover(const Status& failure);
-  // MoveTo, and when the firmware refuses the straight path as entering the forbidden zone, the same
-  // target through a waypoint (source first, detector first, detector raised).
-  Status MoveSafely(const Geometry& target);
+  // Clears faults and re-homes after a failed attempt. *fatal: the rig cannot go on (lamp, temperature,
+  // spectrometer), so the scan must stop.
+  Status Recover(const Status& failure, bool* fatal);
   void Log(const std::string& line) const;
 
   drivers::Rig& rig_;

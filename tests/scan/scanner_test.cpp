@@ -52,13 +52,24 @@ class ScannerTest : public ::testing::Test {
     return o;
   }
 
-  // Largest |f - model| / u over all stored samples and bands, against the aperture-averaged sample.
-  double MaxZ(const SampleStore& store, const sim::RigOptions& o) const {
+  // Largest |f - model| / sqrt(u^2 + (rel f)^2) over all stored samples and bands, against the
+  // aperture-averaged sample. rel = 0: the noise alone.
+  double MaxZ(const SampleStore& store, const sim::RigOptions& o, double rel = 0) const {
     ApertureAveragedBrdf model(sample_, o.aperture);
     double worst = 0;
     for (const SampleRecord& r : store.Samples()) {
       const auto f = model.EvalSpectrum(DirectionFromDeg(r.geometry.in), DirectionFromDeg(r.geometry.out));
-      for (size_t l = 0; l < r.f.size(); ++l) worst = std::max(worst, std::abs(r.f[l] - f[l]) / r.u[l]);
+      double z = 0;
+      size_t at = 0;
+      for (size_t l = 0; l < r.f.size(); ++l) {
+        const double zl = std::abs(r.f[l] - f[l]) / std::hypot(r.u[l], rel * f[l]);
+        if (zl > z) z = zl, at = l;
+      }
+      if (z > 5)
+        ADD_FAILURE() << "geometry " << r.plan_index << " (" << r.geometry.out.theta_deg << ", " << r.geometry.out.phi_deg
+                      << ") band " << at << ": f " << r.f[at] << " model " << f[at] << " u " << r.u[at] << " info "
+                      << r.info_json;
+      worst = std::max(worst, z);
     }
     return worst;
   }
@@ -103,9 +114,9 @@ TEST_F(ScannerTest, CleanScanMatchesTheApertureAveragedSample) {
   EXPECT_GE(summary->hdr_samples, 0);
 }
 
-// Disabled until the protocol can re-read lost spectrum chunks: at 1e-3 corrupted bytes a 1 kB chunk
-// frame is lost two times in three, so a spectrum rarely arrives whole by re-measuring alone.
-TEST_F(ScannerTest, DISABLED_ResilienceRunCompletesWithoutAcceptingCorruptData) {
+// At 1e-3 corrupted bytes a 1 kB chunk frame is lost two times in three: spectra arrive whole only
+// because the host re-reads the missing pixels with ReadSpectrum (docs/protocol.md).
+TEST_F(ScannerTest, ResilienceRunCompletesWithoutAcceptingCorruptData) {
   sim::FaultSpec faults;
   faults.corrupt = 1e-3;
   faults.drop = 0.01;
@@ -129,16 +140,30 @@ TEST_F(ScannerTest, DISABLED_ResilienceRunCompletesWithoutAcceptingCorruptData) 
     seen[f.plan_index] += 100;
     EXPECT_FALSE(f.reason.empty());
   }
-  for (size_t i = 0; i < plan.geometries.size(); ++i)
+  for (size_t i = 0; i < plan.geometries.size(); ++i) {
     EXPECT_TRUE(seen[i] == 1 || seen[i] == 100) << "geometry " << i << " seen " << seen[i] << "\n" << summary->Report();
+    // The detector arm stalls for good at 50°: what lies beyond cannot be reached and must be reported as
+    // failed (with the stall as its reason); everything else must have been measured.
+    if (plan.geometries[i].out.theta_deg < 49.9) {
+      EXPECT_EQ(seen[i], 1) << "geometry " << i << "\n" << summary->Report();
+    }
+  }
+  for (const auto& f : summary->failed) {
+    EXPECT_GT(plan.geometries[f.plan_index].out.theta_deg, 50.0) << f.reason;
+    EXPECT_NE(f.reason.find("stall"), std::string::npos) << f.reason;
+  }
   EXPECT_EQ(summary->measured + summary->failed.size(), plan.geometries.size()) << summary->Report();
-  EXPECT_GE(summary->measured, plan.geometries.size() - 2) << summary->Report();
   // Recovery happened and is reported.
-  EXPECT_GT(summary->link.bad_frames + summary->link.retries, 0u) << summary->Report();
+  EXPECT_GT(summary->link.bad_frames, 100u) << summary->Report();
+  EXPECT_GT(summary->link.retries, 100u) << summary->Report();
   EXPECT_GE(summary->link.reconnects, 1u) << summary->Report();
   EXPECT_GE(summary->faults_cleared, 1) << summary->Report();
-  // No corrupted frame was accepted: every stored value agrees with the sample within its noise.
-  EXPECT_LT(MaxZ(**store, rig.options()), 5.0) << summary->Report();
+  EXPECT_GE(summary->rehomes, 1) << summary->Report();
+  // No corrupted frame was accepted: every stored value agrees with the sample within its noise and 1%
+  // for positioning: after a stall and re-homing the arms repeat to a few hundredths of a degree, which
+  // on the flank of the 8° lobe is up to 1% (the reported u is the spectrometer noise only). A corrupted
+  // spectrum would be off by far more.
+  EXPECT_LT(MaxZ(**store, rig.options(), 0.01), 5.0) << summary->Report();
 }
 
 // The host process is killed (SIGKILL, mid-scan, right after its 4th sample was stored); a new host resumes

@@ -1,0 +1,284 @@
+// `nacre scan`: a measurement run on the rig (docs/commands/scan.md). Homes, takes the dark and white
+// references, measures every planned geometry with automatic integration time and HDR, and writes the
+// calibrated BRDF samples as they arrive: durably to an SQLite store beside the CSV (so a killed scan
+// resumes with --resume, losing and repeating nothing), to SAMPLES.csv, and a JSON sidecar with the
+// instrument's metadata. With --compare NOMINAL.json each sample is compared on arrival with the fast
+// model of that composition (as the instrument sees it, through its aperture): a live table of measured
+// vs model CIELAB and ΔE00.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "apps/nacre/cli.h"
+#include "apps/nacre/transport_options.h"
+#include "drivers/rig.h"
+#include "drivers/scan/scanner.h"
+#include "firmware-host/protocol/units.h"
+#include "model/core/aperture.h"
+#include "model/core/csv.h"
+#include "model/fast/fast_model.h"
+#include "model/paint/paint.h"
+#include "model/spectra/color_difference.h"
+#include "model/spectra/color_space.h"
+#include "model/spectra/colorimetry.h"
+
+namespace nacre::cli {
+namespace {
+
+struct ScanArgs {
+  TransportArgs transport;
+  std::string geometry_csv;
+  bool astm = false;
+  std::string plan_file;
+  std::string out;
+  std::string store;
+  bool resume = false;
+  bool no_order = false;
+  double integration_ms = 50;
+  int averages = 4;
+  double tile_reflectance = 0.98;
+  std::string compare_paint;
+  std::string compare_out;
+  std::string reference = "auto";
+  double source_half_angle_deg = 0.5;
+  double detector_half_angle_deg = 1.0;
+  std::string illuminant = "D65";
+  std::string observer = "10";
+  bool quiet = false;
+};
+
+std::string IsoTime() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+scan::ScanPlan PlanFrom(const ScanArgs& a) {
+  const int given = !a.geometry_csv.empty() + a.astm + !a.plan_file.empty();
+  if (given != 1) throw BadInput("scan: give exactly one of --geometry G.csv, --astm-e2194 or --plan PLAN.json");
+  if (a.astm) return scan::AstmE2194Plan();
+  if (!a.plan_file.empty()) return ValueOrFail(scan::LoadPlanFile(a.plan_file));
+  const CsvTable t = ValueOrFail(ReadCsvFile(a.geometry_csv, {"theta_i", "phi_i", "theta_o", "phi_o"}));
+  scan::ScanPlan p{"geometry-file", {}};
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const auto& row = t.rows[r];
+    const Geometry g{{row[t.Column("theta_i")], row[t.Column("phi_i")]}, {row[t.Column("theta_o")], row[t.Column("phi_o")]}};
+    if (g.in.theta_deg < 0 || g.in.theta_deg >= 90 || g.out.theta_deg < 0 || g.out.theta_deg >= 90)
+      throw BadInput(a.geometry_csv + ": row " + std::to_string(r + 1) + ": zenith angles must lie in [0, 90) degrees");
+    p.geometries.push_back(g);
+  }
+  if (p.geometries.empty()) throw BadInput(a.geometry_csv + ": no geometries");
+  return p;
+}
+
+// How the white tile gets into the beam: the rig's sample changer when it has one, else the operator.
+std::function<Status(bool)> ReferenceMount(drivers::Rig& rig, const std::string& mode) {
+  const bool changer = (rig.info().capabilities & proto::kCapSampleChanger) != 0;
+  if (mode == "changer" || (mode == "auto" && changer)) {
+    if (!changer) throw BadInput("scan: --reference changer, but the rig reports no sample changer");
+    return [&rig](bool white) {
+      return rig.SelectSlot(white ? proto::SampleSlot::kWhiteTile : proto::SampleSlot::kSample);
+    };
+  }
+  if (mode != "prompt" && mode != "auto") throw BadInput("scan: --reference '" + mode + "': expected auto, changer or prompt");
+  if (!::isatty(STDIN_FILENO))
+    throw BadInput("scan: the rig has no sample changer and standard input is not a terminal to ask the operator; "
+                   "run it interactively or use --reference changer on a rig that has one");
+  return [](bool white) {
+    std::cerr << (white ? "Put the white reference tile on the sample holder, then press Enter: "
+                        : "Put the sample back on the holder, then press Enter: ")
+              << std::flush;
+    std::string line;
+    if (!std::getline(std::cin, line)) return Status::Error("no answer from the operator");
+    return Status::Ok();
+  };
+}
+
+void Run(const ScanArgs& a) {
+  const scan::ScanPlan plan = PlanFrom(a);
+  if (a.out.empty()) throw BadInput("scan: --out SAMPLES.csv is required");
+  if (a.integration_ms <= 0) throw BadInput("scan: --integration-ms must be > 0");
+  if (a.averages < 1 || a.averages > 1000) throw BadInput("scan: --averages must be in [1, 1000]");
+  if (!(a.tile_reflectance > 0 && a.tile_reflectance <= 1)) throw BadInput("scan: --tile-reflectance must be in (0, 1]");
+  const std::filesystem::path out(a.out);
+  const std::string store_path = a.store.empty() ? (out.parent_path() / (out.stem().string() + ".db")).string() : a.store;
+  const std::string sidecar = (out.parent_path() / (out.stem().string() + ".json")).string();
+  const std::string compare_out =
+      a.compare_out.empty() ? (out.parent_path() / (out.stem().string() + "-compare.csv")).string() : a.compare_out;
+
+  // The nominal model, built before touching the rig so that a bad composition fails fast.
+  const Illuminant illuminant = ValueOrFail(IlluminantFromString(a.illuminant));
+  const Observer observer = ValueOrFail(ObserverFromString(a.observer));
+  scan::ScanOptions options;
+  const WavelengthGrid grid = WavelengthGrid::Uniform(options.first_nm, options.last_nm, options.band_nm);
+  const Colorimetry colour = ValueOrFail(Colorimetry::Create(grid, illuminant, observer));
+  std::shared_ptr<const SpectralBrdf> model;
+  if (!a.compare_paint.empty()) {
+    const Paint paint = ValueOrFail(LoadPaint(a.compare_paint));
+    fast::FastModelOptions fo;
+    fo.wavelengths = grid;
+    std::shared_ptr<const SpectralBrdf> inner = ValueOrFail(fast::MakeFastModel(paint, fo));
+    ApertureOptions ap;
+    ap.source_half_angle_deg = a.source_half_angle_deg;
+    ap.detector_half_angle_deg = a.detector_half_angle_deg;
+    model = std::make_shared<ApertureAveragedBrdf>(inner, ap);
+  }
+
+  auto transport = OpenTransportOrFail(a.transport, "scan");
+  drivers::RigOptions ro;
+  drivers::Rig rig(*transport, ro);
+  const Status connected = rig.Connect();
+  if (!connected.ok()) throw InternalError("scan: " + connected.message());
+
+  std::unique_ptr<scan::SampleStore> store =
+      a.resume ? ValueOrFail(scan::SampleStore::OpenForResume(store_path, plan, grid.nm()))
+               : ValueOrFail(scan::SampleStore::Create(store_path, plan, grid.nm()));
+
+  const drivers::RigInfo& info = rig.info();
+  auto temperatures = [&rig]() {
+    nlohmann::json t = nlohmann::json::object();
+    StatusOr<proto::StatusResponse> st = rig.GetStatus();
+    if (!st.ok()) return t;
+    for (int i = 0; i < proto::kTemperatureCount; ++i)
+      t[std::string(proto::ToString(static_cast<proto::TemperatureSensor>(i)))] =
+          proto::CelsiusFromMilliCelsius(st->temperature_mc[static_cast<size_t>(i)]);
+    return t;
+  };
+  nlohmann::json meta = {
+      {"schema", "nacre.samples/1"},
+      {"instrument",
+       {{"model", info.model},
+        {"serial", info.serial},
+        {"firmware", std::to_string(info.fw_major) + "." + std::to_string(info.fw_minor) + "." + std::to_string(info.fw_patch)},
+        {"hardware_revision", info.hw_revision},
+        {"protocol_version", info.protocol_version},
+        {"capabilities", info.capabilities},
+        {"transport", transport->name()}}},
+      {"aperture", {{"source_half_angle_deg", a.source_half_angle_deg}, {"detector_half_angle_deg", a.detector_half_angle_deg}}},
+      {"white_tile_reflectance", a.tile_reflectance},
+      {"plan", {{"name", plan.name}, {"geometries", plan.geometries.size()}}},
+      {"store", store_path},
+      {"started", IsoTime()},
+      {"resumed", a.resume},
+      {"temperatures_c_start", temperatures()},
+      {"units", {{"f", "sr^-1"}, {"u", "standard uncertainty, sr^-1"}, {"angles", "degrees"}}}};
+
+  options.settings.integration_ms = a.integration_ms;
+  options.settings.averages = a.averages;
+  options.tile_reflectance = {a.tile_reflectance};
+  options.order_for_travel = !a.no_order;
+  options.mount_reference = ReferenceMount(rig, a.reference);
+  if (!a.quiet) options.log = [](const std::string& line) { std::cerr << "scan: " << line << std::endl; };
+
+  std::ofstream compare;
+  if (model) {
+    compare.open(compare_out, a.resume ? std::ios::app : std::ios::trunc);
+    if (!compare) throw BadInput(compare_out + ": cannot open for writing");
+    if (!a.resume) compare << "theta_i,phi_i,theta_o,phi_o,L,a,b,L_model,a_model,b_model,dE00\n";
+    std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L* meas   a*     b*   |  L* model  a*     b*   |  dE00\n";
+  } else {
+    std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L*       a*     b*\n";
+  }
+  auto lab_of = [&](const std::vector<double>& f) {
+    std::vector<double> r(f.size());
+    for (size_t i = 0; i < f.size(); ++i) r[i] = kPi * f[i];  // reflectance factor R = pi f
+    return XyzToLab(colour.ToXyz(r), colour.white());
+  };
+  options.on_sample = [&](const scan::SampleRecord& rec, size_t done, size_t total) {
+    const Status exported = store->ExportCsv(a.out);
+    if (!exported.ok()) std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path << ")\n";
+    const Lab m = lab_of(rec.f);
+    const Geometry& g = rec.geometry;
+    std::cout << std::fixed << std::setprecision(1) << std::setw(4) << done << " " << std::setw(8) << g.in.theta_deg
+              << std::setw(7) << g.in.phi_deg << std::setw(8) << g.out.theta_deg << std::setw(7) << g.out.phi_deg
+              << " | " << std::setprecision(2) << std::setw(7) << m.L << std::setw(7) << m.a << std::setw(7) << m.b;
+    if (model) {
+      const std::vector<double> fm = model->EvalSpectrum(DirectionFromDeg(g.in), DirectionFromDeg(g.out));
+      const Lab l = lab_of(fm);
+      const double de = DeltaE2000(m, l);
+      std::cout << "   | " << std::setw(7) << l.L << std::setw(7) << l.a << std::setw(7) << l.b << "   | "
+                << std::setw(6) << de;
+      compare << FormatDouble(g.in.theta_deg) << "," << FormatDouble(g.in.phi_deg) << "," << FormatDouble(g.out.theta_deg)
+              << "," << FormatDouble(g.out.phi_deg) << "," << FormatDouble(m.L) << "," << FormatDouble(m.a) << ","
+              << FormatDouble(m.b) << "," << FormatDouble(l.L) << "," << FormatDouble(l.a) << "," << FormatDouble(l.b)
+              << "," << FormatDouble(de) << "\n";
+      compare.flush();
+    }
+    std::cout << "   (" << done << "/" << total << ")" << std::endl;
+  };
+
+  scan::Scanner scanner(rig, *store, options);
+  StatusOr<scan::ScanSummary> summary = scanner.Run();
+  const Status exported = store->ExportCsv(a.out);
+  meta["finished"] = IsoTime();
+  meta["temperatures_c_end"] = temperatures();
+  if (summary.ok()) {
+    nlohmann::json failed = nlohmann::json::array();
+    for (const auto& f : summary->failed) failed.push_back({{"index", f.plan_index}, {"reason", f.reason}});
+    meta["summary"] = {{"planned", summary->planned},
+                       {"measured", summary->measured},
+                       {"already_recorded", summary->already_done},
+                       {"failed", failed},
+                       {"retried_geometries", summary->retried_geometries},
+                       {"faults_cleared", summary->faults_cleared},
+                       {"rehomes", summary->rehomes},
+                       {"reconnects", summary->link.reconnects},
+                       {"request_retries", summary->link.retries},
+                       {"corrupted_frames_rejected", summary->link.bad_frames},
+                       {"hdr_geometries", summary->hdr_samples},
+                       {"travel_ratio_vs_plan_order", summary->travel_ratio}};
+  } else {
+    meta["aborted"] = summary.status().message();
+  }
+  std::ofstream side(sidecar, std::ios::trunc);
+  side << meta.dump(2) << "\n";
+  side.close();
+  if (!summary.ok())
+    throw InternalError("scan stopped: " + summary.status().message() + "; the samples so far are in " + store_path +
+                        "; continue with --resume");
+  if (!exported.ok()) throw InternalError(exported.message());
+  std::cerr << summary->Report() << std::endl;
+  std::cerr << "samples: " << a.out << ", store: " << store_path << ", metadata: " << sidecar
+            << (model ? ", comparison: " + compare_out : "") << std::endl;
+}
+
+void Setup(CLI::App& app) {
+  auto args = std::make_shared<ScanArgs>();
+  CLI::App* sub = app.add_subcommand("scan", "Measure a sample's BRDF at planned geometries, durably and resumably");
+  AddTransportOptions(sub, &args->transport);
+  sub->add_option("--geometry", args->geometry_csv, "CSV of geometries: theta_i,phi_i,theta_o,phi_o (degrees)");
+  sub->add_flag("--astm-e2194", args->astm, "The ASTM E2194 multi-angle geometries");
+  sub->add_option("--plan", args->plan_file, "A plan file (nacre.plan/1: astm-e2194, in-plane, hemisphere, list)");
+  sub->add_option("--out", args->out, "SAMPLES.csv: theta_i,phi_i,theta_o,phi_o,f_380..f_780,u_380..u_780 (sr^-1)");
+  sub->add_option("--store", args->store, "The durable sample store (default: SAMPLES.db beside --out)");
+  sub->add_flag("--resume", args->resume, "Continue an interrupted scan from its store");
+  sub->add_flag("--no-order", args->no_order, "Measure in the plan's order instead of the shortest-travel order");
+  sub->add_option("--integration-ms", args->integration_ms, "First exposure's integration time")->capture_default_str();
+  sub->add_option("--averages", args->averages, "Spectra averaged per exposure")->capture_default_str();
+  sub->add_option("--tile-reflectance", args->tile_reflectance, "The white tile's reflectance factor")->capture_default_str();
+  sub->add_option("--reference", args->reference, "How the white tile is put in the beam: auto, changer or prompt")
+      ->capture_default_str();
+  sub->add_option("--compare", args->compare_paint, "Compare each sample live with the fast model of this paint");
+  sub->add_option("--compare-out", args->compare_out, "Comparison CSV (default: SAMPLES-compare.csv)");
+  sub->add_option("--source-half-angle-deg", args->source_half_angle_deg, "Source divergence, for the comparison")
+      ->capture_default_str();
+  sub->add_option("--detector-half-angle-deg", args->detector_half_angle_deg, "Detector aperture, for the comparison")
+      ->capture_default_str();
+  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
+  sub->add_option("--observer", args->observer, "2 or 10 (degrees)")->capture_default_str();
+  sub->add_flag("--quiet", args->quiet, "No progress messages on stderr");
+  sub->callback([args] { Run(*args); });
+}
+
+}  // namespace
+}  // namespace nacre::cli
+
+NACRE_REGISTER_COMMAND(nacre::cli::Setup);
