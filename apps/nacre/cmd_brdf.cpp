@@ -4,6 +4,8 @@
 // Adding a model: give it a name in kModelNames and a branch in MakeModel(); every model is evaluated
 // through SpectralBrdf::EvalBatch, which also returns standard errors (zero for deterministic models;
 // printed as u_ columns with --with-errors).
+#include <unistd.h>
+
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -16,6 +18,7 @@
 #include "model/core/csv.h"
 #include "model/core/geometry.h"
 #include "model/fast/fast_model.h"
+#include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
@@ -37,9 +40,14 @@ struct BrdfArgs {
   // Fast model.
   int quadrature = 12;
   double fourier_tolerance = 1e-4;
+  // Monte Carlo models (full, mc-implicit).
+  double target_rel_error = 0.01;
+  double time_budget_s = 0;
+  uint64_t seed = 1;
+  double cone_deg = 2.0;
 };
 
-const char* const kModelNames = "fast";
+const char* const kModelNames = "fast, full (Monte Carlo, explicit flakes), mc-implicit (Monte Carlo, fast-model physics)";
 
 std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, const WavelengthGrid& grid) {
   if (a.model == "fast") {
@@ -50,6 +58,20 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
     opt.trapped_nodes = std::max(2, a.quadrature / 2);
     opt.fourier_tolerance = a.fourier_tolerance;
     auto m = fast::MakeFastModel(paint, opt);
+    if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
+    return std::move(m).value();
+  }
+  if (a.model == "full" || a.model == "mc-implicit") {
+    MonteCarloOptions opt;
+    opt.flakes = a.model == "full" ? FlakeTreatment::kExplicit : FlakeTreatment::kImplicit;
+    opt.wavelengths_nm = grid.nm();
+    opt.threads = a.threads;
+    opt.seed = a.seed;
+    opt.target_rel_error = a.target_rel_error;
+    opt.time_budget_s = a.time_budget_s;
+    opt.cone_half_angle_deg = a.cone_deg;
+    opt.progress = ::isatty(STDERR_FILENO) != 0;
+    auto m = MonteCarloBrdf::Create(paint, opt);
     if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
     return std::move(m).value();
   }
@@ -139,7 +161,33 @@ void Run(const BrdfArgs& a) {
           for (size_t l = 0; l < nw; ++l) s += std::pow(colorimetry->weights(c)[l] * kPi * uq[l], 2);
           ue[c] = std::sqrt(s);
         }
-        if (a.output == "lab") throw BadInput("--with-errors: supported with --output spectral or xyz");
+        if (a.output == "lab") {
+          // Propagate the XYZ covariance (the same per-wavelength errors feed X, Y and Z) through the
+          // Jacobian of XYZ -> Lab, taken by central differences.
+          double cov[3][3] = {};
+          for (size_t l = 0; l < nw; ++l) {
+            const double var = std::pow(kPi * uq[l], 2);
+            for (int i = 0; i < 3; ++i)
+              for (int j = 0; j < 3; ++j) cov[i][j] += colorimetry->weights(i)[l] * colorimetry->weights(j)[l] * var;
+          }
+          double jac[3][3];
+          for (int j = 0; j < 3; ++j) {
+            const double h = 1e-6 * std::max(1.0, std::abs(j == 0 ? xyz.X : j == 1 ? xyz.Y : xyz.Z));
+            Xyz lo = xyz, hi = xyz;
+            (j == 0 ? lo.X : j == 1 ? lo.Y : lo.Z) -= h;
+            (j == 0 ? hi.X : j == 1 ? hi.Y : hi.Z) += h;
+            const Lab a1 = XyzToLab(lo, colorimetry->white()), a2 = XyzToLab(hi, colorimetry->white());
+            jac[0][j] = (a2.L - a1.L) / (2 * h);
+            jac[1][j] = (a2.a - a1.a) / (2 * h);
+            jac[2][j] = (a2.b - a1.b) / (2 * h);
+          }
+          for (int i = 0; i < 3; ++i) {
+            double var = 0;
+            for (int j = 0; j < 3; ++j)
+              for (int k = 0; k < 3; ++k) var += jac[i][j] * cov[j][k] * jac[i][k];
+            ue[static_cast<size_t>(i)] = std::sqrt(std::max(0.0, var));
+          }
+        }
         row.insert(row.end(), ue.begin(), ue.end());
       }
     }
@@ -173,6 +221,16 @@ void Setup(CLI::App& app) {
       ->default_val(12);
   sub->add_option("--fourier-tolerance", args->fourier_tolerance, "fast model: Fourier series tolerance")
       ->default_val(1e-4);
+  sub->add_option("--target-rel-error", args->target_rel_error,
+                  "full, mc-implicit: stop when every value's relative standard error is below this")
+      ->default_val(0.01);
+  sub->add_option("--time-budget-s", args->time_budget_s,
+                  "full, mc-implicit: stop after this many seconds per incidence (0: none; not deterministic)")
+      ->default_val(0);
+  sub->add_option("--seed", args->seed, "full, mc-implicit: random seed (same seed, same result on any thread count)")
+      ->default_val(1);
+  sub->add_option("--cone-deg", args->cone_deg, "full, mc-implicit: half-angle of the detector cone (degrees)")
+      ->default_val(2.0);
   sub->callback([args] { Run(*args); });
 }
 
