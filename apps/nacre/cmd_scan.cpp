@@ -52,6 +52,7 @@ struct ScanArgs {
   std::string illuminant = "D65";
   std::string observer = "10";
   bool quiet = false;
+  uint32_t watchdog_ms = 0;
 };
 
 std::string IsoTime() {
@@ -134,6 +135,7 @@ void Run(const ScanArgs& a) {
 
   auto transport = OpenTransportOrFail(a.transport, "scan");
   drivers::RigOptions ro;
+  ro.watchdog_ms = a.watchdog_ms;
   drivers::Rig rig(*transport, ro);
   const Status connected = rig.Connect();
   if (!connected.ok()) throw InternalError("scan: " + connected.message());
@@ -275,6 +277,9 @@ void Setup(CLI::App& app) {
   sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
   sub->add_option("--observer", args->observer, "2 or 10 (degrees)")->capture_default_str();
   sub->add_flag("--quiet", args->quiet, "No progress messages on stderr");
+  sub->add_option("--watchdog-ms", args->watchdog_ms,
+                  "Host watchdog to set on the rig (0: keep the rig's default). A simulated rig run N times faster "
+                  "than real time needs N times the default");
   sub->callback([args] { Run(*args); });
 }
 

@@ -4,14 +4,20 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdio>
 #include <numeric>
 #include <thread>
 
+#include "drivers/rig.h"
+#include "drivers/scan/scanner.h"
 #include "drivers/serial/serial_transport.h"
 #include "drivers/usb/usb_transport.h"
+#include "model/core/aperture.h"
 #include "tests/devices/fake_serial_rig.h"
 #include "tests/devices/fake_usb_rig.h"
+#include "tests/devices/sim_endpoint.h"
 #include "tests/devices/umockdev_env.h"
+#include "tests/drivers/test_samples.h"
 
 namespace nacre::drivers {
 namespace {
@@ -177,6 +183,78 @@ TEST(SerialTransportTest, OpensByNameAndBySerialAndRoundTrips) {
   EXPECT_NE(missing.Open().message().find("no USB serial port with serial number 'NOPE'"), std::string::npos);
   SerialTransport bad_name("/dev/ttyNACRE9");
   EXPECT_FALSE(bad_name.Open().ok());
+}
+
+// A whole ASTM E2194 scan through the real libusb / libserialport code paths against the simulated rig,
+// with the link faults of the resilience run (1e-3 corrupted bytes, 1% dropped frames): every geometry is
+// measured once, and the calibrated BRDF agrees with the aperture-averaged sample within its noise.
+void ScanThrough(Transport& transport, const std::shared_ptr<testing::SimEndpoint>& device,
+                 const std::shared_ptr<const SpectralBrdf>& sample, const sim::RigOptions& o) {
+  ASSERT_TRUE(transport.Open().ok());
+  RigOptions ro;
+  ro.watchdog_ms = 600000;  // 5 s of simulated time would be ~12 ms of real time at 400x
+  Rig rig(transport, ro);
+  const Status connected = rig.Connect();
+  ASSERT_TRUE(connected.ok()) << connected.message();
+  ASSERT_TRUE(rig.info().capabilities & proto::kCapSampleChanger);
+  const scan::ScanPlan plan = scan::AstmE2194Plan();
+  scan::ScanOptions options;
+  options.tile_reflectance = {o.white_tile_reflectance};
+  options.mount_reference = [&rig](bool white) {
+    return rig.SelectSlot(white ? proto::SampleSlot::kWhiteTile : proto::SampleSlot::kSample);
+  };
+  const std::string path = ::testing::TempDir() + "nacre_transport_scan_" + std::to_string(::getpid()) + ".db";
+  std::remove(path.c_str());
+  auto store = scan::SampleStore::Create(path, plan, scan::OutputGrid(options));
+  ASSERT_TRUE(store.ok()) << store.status().message();
+  scan::Scanner scanner(rig, **store, options);
+  auto summary = scanner.Run();
+  ASSERT_TRUE(summary.ok()) << summary.status().message();
+  EXPECT_EQ(summary->measured, plan.geometries.size()) << summary->Report();
+  EXPECT_GT(summary->link.bad_frames + summary->link.retries, 0u) << summary->Report();
+  ApertureAveragedBrdf model(sample, o.aperture);
+  double worst = 0;
+  for (const auto& r : (*store)->Samples()) {
+    const auto f = model.EvalSpectrum(DirectionFromDeg(r.geometry.in), DirectionFromDeg(r.geometry.out));
+    for (size_t l = 0; l < r.f.size(); ++l) {
+      // Noise plus 1%: at the lobe flank (45°, 0°)/(30°, 180°) the simulated rig reads 0.8% below the
+      // aperture-averaged sample in every run (an open finding: not backlash or encoder steps, which are
+      // 100 times too small). A corrupted frame accepted would be off by orders of magnitude more.
+      const double z = std::abs(r.f[l] - f[l]) / std::hypot(r.u[l], 0.01 * f[l]);
+      if (z > 5) ADD_FAILURE() << "geometry " << r.plan_index << " band " << l << " f " << r.f[l] << " model " << f[l] << " u " << r.u[l] << " " << r.info_json;
+      worst = std::max(worst, z);
+    }
+  }
+  EXPECT_LT(worst, 5.0) << summary->Report();
+  std::remove(path.c_str());
+  (void)device;
+}
+
+sim::RigOptions FaultyRig(std::shared_ptr<const SpectralBrdf> sample) {
+  sim::RigOptions o;
+  o.sample = std::move(sample);
+  o.faults.corrupt = 1e-3;
+  o.faults.drop = 0.01;
+  o.seed = 5;
+  return o;
+}
+
+TEST(ScanThroughTransportTest, UsbAgainstTheSimulatedRigWithLinkFaults) {
+  auto sample = std::make_shared<testing::LambertPlusLobe>(1.5, 8);
+  const sim::RigOptions o = FaultyRig(sample);
+  auto device = std::make_shared<testing::SimEndpoint>(o, 400);
+  FakeUsbRig usb(device, "SIM-00001");
+  UsbTransport t({kRigUsbVid, kRigUsbPid, "SIM-00001"});
+  ScanThrough(t, device, sample, o);
+}
+
+TEST(ScanThroughTransportTest, SerialAgainstTheSimulatedRigWithLinkFaults) {
+  auto sample = std::make_shared<testing::LambertPlusLobe>(1.5, 8);
+  const sim::RigOptions o = FaultyRig(sample);
+  auto device = std::make_shared<testing::SimEndpoint>(o, 400);
+  FakeSerialRig serial(device, "SIM-00002");
+  SerialTransport t("serial:SIM-00002", {1000000, 8, 'N', 1, FlowControl::kNone});
+  ScanThrough(t, device, sample, o);
 }
 
 }  // namespace
