@@ -17,7 +17,9 @@ function(paint_cli_test name rc)
   if(DEFINED ARG_STDERR_LINES)
     list(APPEND defs "-DEXPECT_STDERR_LINES=${ARG_STDERR_LINES}")
   endif()
-  string(REPLACE ";" "\\;" cmd "$<TARGET_FILE:nacre>;${ARG_ARGS}")
+  # The command travels as one -D value: its arguments are joined with '|' (run_cli.cmake splits them),
+  # since an escaped ';' would not split again inside the script.
+  string(REPLACE ";" "|" cmd "$<TARGET_FILE:nacre>;${ARG_ARGS}")
   add_test(NAME paint_cli_${name}
            COMMAND ${CMAKE_COMMAND} "-DCMD=${cmd}" ${defs} -P ${CMAKE_CURRENT_SOURCE_DIR}/run_cli.cmake)
   set_tests_properties(paint_cli_${name} PROPERTIES LABELS cli TIMEOUT 60)
@@ -28,7 +30,8 @@ set(bad ${CMAKE_CURRENT_SOURCE_DIR}/bad)
 paint_cli_test(validate_ok 0 ARGS validate ${paints}/white_pearl.json ${paints}/solid_blue.json
                STDOUT "white_pearl.json: ok \\(\"white pearl\", 3 layers, 1 pigment, 1 flake, lambertian substrate\\)")
 paint_cli_test(validate_range 2 ARGS validate ${bad}/pvc_too_high.json
-               STDERR "^nacre: [^\n]*pvc_too_high.json: layers\\[1\\].flakes\\[0\\].pvc: 1.7 is outside \\[0, 1\\)\n$"
+               # '.' for the interval's '[': an unbalanced '[' would stop CMake splitting the arguments after it.
+               STDERR "^nacre: [^\n]*pvc_too_high.json: layers\\[1\\].flakes\\[0\\].pvc: 1.7 is outside .0, 1\\)\n$"
                STDERR_LINES 1)
 paint_cli_test(validate_syntax 2 ARGS validate ${bad}/syntax.json
                STDERR "syntax.json: line 4, column 10: JSON syntax error" STDERR_LINES 1)

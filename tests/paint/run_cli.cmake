@@ -1,6 +1,7 @@
 # Runs one `nacre` command line and checks its exit status and output (a CTest test per case).
-#   cmake -DCMD="<nacre>;arg;..." -DEXPECT_RC=2 [-DEXPECT_STDOUT=regex] [-DEXPECT_STDERR=regex]
+#   cmake -DCMD="<nacre>|arg|..." -DEXPECT_RC=2 [-DEXPECT_STDOUT=regex] [-DEXPECT_STDERR=regex]
 #         [-DEXPECT_STDERR_LINES=1] -P run_cli.cmake
+string(REPLACE "|" ";" CMD "${CMD}")
 execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc STREQUAL "${EXPECT_RC}")
   message(FATAL_ERROR "exit status ${rc}, expected ${EXPECT_RC}\nstdout:\n${out}\nstderr:\n${err}")
