@@ -380,36 +380,43 @@ double Rig::CountsVariance(double mean_counts, int averages) const {
   return per_scan / std::max(1, averages);
 }
 
-StatusOr<WhiteReference> Rig::TakeWhiteReference(const Geometry& g, const MeasureSettings& settings,
-                                                 const std::vector<double>& tile_reflectance) {
-  NACRE_RETURN_IF_ERROR(MoveTo(g));
+StatusOr<std::pair<Spectrum, Spectrum>> Rig::MeasureWithDark(const MeasureSettings& settings, const std::string& what) {
   double t = settings.integration_ms;
   for (int step = 0;; ++step) {
-    StatusOr<Spectrum> w = Measure(t, settings.averages);
-    if (!w.ok()) return w.status();
-    if (w->saturated_pixels > 0 && settings.autorange && step < options_.autorange_steps &&
+    StatusOr<Spectrum> s = Measure(t, settings.averages);
+    if (!s.ok()) return s.status();
+    if (s->saturated_pixels > 0 && settings.autorange && step < options_.autorange_steps &&
         t / 2 >= info_.config.min_integration_us * 1e-3) {
       t /= 2;
       continue;
     }
-    if (w->saturated_pixels > 0) {
-      return Status::Error("white reference saturates " + std::to_string(w->saturated_pixels) + " pixels at " +
-                           std::to_string(t) + " ms");
+    if (s->saturated_pixels > 0) {
+      return Status::Error(what + " saturates " + std::to_string(s->saturated_pixels) + " pixels at " +
+                           std::to_string(t) + " ms, the shortest integration allowed");
     }
     StatusOr<Spectrum> d = DarkFor(t, settings.averages);
     if (!d.ok()) return d.status();
-    WhiteReference ref;
-    ref.white = *w;
-    ref.dark = *d;
-    if (tile_reflectance.size() != 1 && tile_reflectance.size() != w->counts.size()) {
-      return Status::Error("tile reflectance has " + std::to_string(tile_reflectance.size()) +
-                           " values; expected 1 or one per pixel (" + std::to_string(w->counts.size()) + ")");
-    }
-    for (size_t p = 0; p < w->counts.size(); ++p) {
-      ref.tile_f.push_back((tile_reflectance.size() == 1 ? tile_reflectance[0] : tile_reflectance[p]) / kPi);
-    }
-    return ref;
+    return std::make_pair(std::move(s).value(), std::move(d).value());
   }
+}
+
+StatusOr<WhiteReference> Rig::TakeWhiteReference(const Geometry& g, const MeasureSettings& settings,
+                                                 const std::vector<double>& tile_reflectance) {
+  NACRE_RETURN_IF_ERROR(MoveTo(g));
+  StatusOr<std::pair<Spectrum, Spectrum>> wd = MeasureWithDark(settings, "white reference");
+  if (!wd.ok()) return wd.status();
+  WhiteReference ref;
+  ref.white = wd->first;
+  ref.dark = wd->second;
+  const size_t n = ref.white.counts.size();
+  if (tile_reflectance.size() != 1 && tile_reflectance.size() != n) {
+    return Status::Error("tile reflectance has " + std::to_string(tile_reflectance.size()) +
+                         " values; expected 1 or one per pixel (" + std::to_string(n) + ")");
+  }
+  for (size_t p = 0; p < n; ++p) {
+    ref.tile_f.push_back((tile_reflectance.size() == 1 ? tile_reflectance[0] : tile_reflectance[p]) / kPi);
+  }
+  return ref;
 }
 
 StatusOr<BrdfMeasurement> Rig::Correct(const Spectrum& s, const Spectrum& d, const WhiteReference& w) const {
@@ -453,23 +460,9 @@ StatusOr<BrdfMeasurement> Rig::Correct(const Spectrum& s, const Spectrum& d, con
 StatusOr<BrdfMeasurement> Rig::MeasureBrdf(const Geometry& g, const WhiteReference& white,
                                            const MeasureSettings& settings) {
   NACRE_RETURN_IF_ERROR(MoveTo(g));
-  double t = settings.integration_ms;
-  for (int step = 0;; ++step) {
-    StatusOr<Spectrum> s = Measure(t, settings.averages);
-    if (!s.ok()) return s.status();
-    if (s->saturated_pixels > 0 && settings.autorange && step < options_.autorange_steps &&
-        t / 2 >= info_.config.min_integration_us * 1e-3) {
-      t /= 2;
-      continue;
-    }
-    if (s->saturated_pixels > 0) {
-      return Status::Error("sample saturates " + std::to_string(s->saturated_pixels) + " pixels at " +
-                           std::to_string(t) + " ms, the shortest integration allowed");
-    }
-    StatusOr<Spectrum> d = DarkFor(t, settings.averages);
-    if (!d.ok()) return d.status();
-    return Correct(*s, *d, white);
-  }
+  StatusOr<std::pair<Spectrum, Spectrum>> sd = MeasureWithDark(settings, "sample");
+  if (!sd.ok()) return sd.status();
+  return Correct(sd->first, sd->second, white);
 }
 
 }  // namespace nacre::drivers

@@ -17,6 +17,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "drivers/client.h"
@@ -134,6 +135,9 @@ class Rig {
   Status MoveDirect(const proto::Pose& target);
   StatusOr<Spectrum> FinishSpectrum(const SpectrumAssembler& assembler, const proto::MeasurementDoneEvent& done) const;
   StatusOr<Spectrum> DarkFor(double integration_ms, int averages);
+  // A spectrum at the current position, the integration time halved while pixels saturate (when
+  // settings.autorange), and the dark at the final integration time. `what` names it in errors.
+  StatusOr<std::pair<Spectrum, Spectrum>> MeasureWithDark(const MeasureSettings& settings, const std::string& what);
   // Re-reads the pixels the assembler is missing with ReadSpectrum (retried requests, short answers).
   Status RecoverMissing(uint32_t measurement_id, SpectrumAssembler* assembler);
   void Dispatch(const Event& e);
