@@ -1,4 +1,4 @@
-// `nacre rig`: manual control of a rig over a transport (for now the simulated rig's socket):
+// `nacre rig`: manual control of a rig over any transport (socket, serial port, USB; transport_options.h):
 // identify, home, move, lamp, measure, status, clear-faults. See docs/commands/rig.md.
 #include <cstdlib>
 #include <iomanip>
@@ -7,7 +7,7 @@
 
 #include "apps/nacre/cli.h"
 #include "drivers/rig.h"
-#include "drivers/socket_transport.h"
+#include "apps/nacre/transport_options.h"
 #include "firmware-host/protocol/units.h"
 #include "model/core/csv.h"
 
@@ -15,8 +15,7 @@ namespace nacre::cli {
 namespace {
 
 struct RigArgs {
-  std::string socket;
-  std::string tcp;
+  TransportArgs transport;
   int timeout_ms = 200;
   std::vector<double> pose;  // move
   double integration_ms = 100;
@@ -35,15 +34,7 @@ void RigFail(const Status& s) {
   std::exit(kExitInternal);
 }
 
-std::unique_ptr<drivers::Transport> OpenOrFail(const RigArgs& a) {
-  if (a.socket.empty() == a.tcp.empty()) throw BadInput("rig: give exactly one of --sim-socket PATH or --tcp 127.0.0.1:PORT");
-  const drivers::SocketAddress address =
-      ValueOrFail(drivers::ParseSocketAddress(a.socket.empty() ? "tcp:" + a.tcp : "unix:" + a.socket));
-  auto t = std::make_unique<drivers::SocketTransport>(address);
-  const Status s = t->Open();
-  if (!s.ok()) throw BadInput("cannot reach the rig: " + s.message());
-  return t;
-}
+std::unique_ptr<drivers::Transport> OpenOrFail(const RigArgs& a) { return OpenTransportOrFail(a.transport, "rig"); }
 
 std::unique_ptr<drivers::Rig> ConnectOrFail(drivers::Transport& t, const RigArgs& a) {
   drivers::RigOptions options;
@@ -70,8 +61,7 @@ void PrintStatus(const proto::StatusResponse& s) {
 void Setup(CLI::App& app) {
   auto a = std::make_shared<RigArgs>();
   CLI::App* rig = app.add_subcommand("rig", "Control a rig by hand: identify, home, move, lamp, measure, status");
-  rig->add_option("--sim-socket", a->socket, "Unix-domain socket of a running `nacre sim`");
-  rig->add_option("--tcp", a->tcp, "127.0.0.1:PORT of a running `nacre sim --tcp`");
+  AddTransportOptions(rig, &a->transport);
   rig->add_option("--timeout-ms", a->timeout_ms, "Response timeout per attempt (default 200)");
   rig->require_subcommand(1);
 
