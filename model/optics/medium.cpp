@@ -79,6 +79,12 @@ StatusOr<ComplexIndex> ParseComplexIndex(std::string_view text) {
   }
   if (n < 0) return Status::Error(quoted + ": n = " + Shortest(n) + " < 0; expected n >= 0");
   if (n == 0 && k == 0) return Status::Error(quoted + ": the index 0 is not a medium");
+  // No material has optical constants near this at visible wavelengths (metals reach k ~ 10); far larger
+  // values overflow the transfer-matrix arithmetic (n^4 and more appear), so they are refused here.
+  constexpr double kMaxIndex = 1000;
+  if (n > kMaxIndex || k > kMaxIndex) {
+    return Status::Error(quoted + ": n and k must be at most " + Shortest(kMaxIndex) + " (no physical medium is near it)");
+  }
   return ComplexIndex(n, k);
 }
 
