@@ -577,21 +577,19 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         }
     }
   }
+  // Fourier coefficient m of a kernel: the trapezoidal rule over the J azimuth samples of every (k, i)
+  // pair, as one matrix-vector product (samples are stored row-major [(k * N + i) * J + j]).
   auto fourier = [&](const std::vector<double>& samples, int m, int N_) {
-    MatrixXd K = MatrixXd::Zero(N_, N_);
     cmj.resize(J);
     for (int j = 0; j < J; ++j) {
       const double wj = (j == 0 || j == J - 1) ? 1.0 : 2.0;
       cmj[j] = wj * std::cos(m * kTwoPi * j / nphi) / nphi;
     }
-    for (int k = 0; k < N_; ++k)
-      for (int i = 0; i < N_; ++i) {
-        const double* s = &samples[(static_cast<size_t>(k) * N_ + i) * J];
-        double acc = 0;
-        for (int j = 0; j < J; ++j) acc += cmj[j] * s[j];
-        K(k, i) = acc;
-      }
-    return K;
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const Eigen::Map<const RowMajor> S(samples.data(), static_cast<long>(N_) * N_, J);
+    const Eigen::Map<const VectorXd> c(cmj.data(), J);
+    const VectorXd flat = S * c;
+    return MatrixXd(Eigen::Map<const RowMajor>(flat.data(), N_, N_));
   };
 
   // Order 0 kernels, symmetric renormalisation so that the grid scatters exactly the true amount from
@@ -662,6 +660,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     double d0 = 0;
     int nd = 0;
     VectorXd kk, e;
+    // The thin start's R and T without their kernel: R(k, i) = pr(k, i) K_r,m(k, i), and likewise T
+    // (plus diag e). They do not depend on the Fourier order, so the path integrals are done once.
+    MatrixXd pr, pt;
   };
   std::vector<Start> starts(num_sub);
   auto make_env = [&](int node, bool grid_ext) {
@@ -765,6 +766,17 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       const double missing = std::max(0.0, albedo * (1 - e) - scattered);
       s0->e[i] = std::min(1.0, e + albedo * missing);
     }
+    s0->pr.setZero(N, N);
+    s0->pt.setZero(N, N);
+    for (int i = 0; i < N; ++i) {
+      if (g.mu[i] <= 0) continue;
+      for (int k = 0; k < N; ++k) {
+        if (g.mu[k] <= 0) continue;
+        const double pre = kTwoPi * sl.scale * inv_n2 / (g.mu[i] * g.mu[k]) * W[i] * g.alpha[i] * g.alpha[k];
+        s0->pr(k, i) = pre * PathIntegral(s0->kk[i] + s0->kk[k], d0);
+        s0->pt(k, i) = pre * CrossIntegral(s0->kk[i], s0->kk[k], d0);
+      }
+    }
   };
   for (int q = 0; q < num_sub; ++q) {
     const int L = index.layer_of[q];
@@ -803,7 +815,22 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
 
   // One Fourier order of the whole stack.
   const bool want_t = solve->totals && transparent;
-  auto solve_order = [&](int m, StackBelow* st) {
+  // Kernel Fourier coefficients of order m per scattering layer (reflection, transmission), unscaled.
+  using Kernels = std::vector<std::array<MatrixXd, 2>>;
+  auto kernels_of_order = [&](int m) {
+    Kernels km(num_layers);
+    for (int L = 0; L < num_layers; ++L) {
+      if (!out.optics[L].scatters()) continue;
+      if (m == 0) {
+        km[L] = k0[L];
+      } else {
+        km[L][0] = fourier(lg[L].samples_r, m, N);
+        km[L][1] = fourier(lg[L].samples_t, m, N);
+      }
+    }
+    return km;
+  };
+  auto solve_order = [&](int m, const Kernels& km, StackBelow* st) {
     const int Lb = num_layers - 1;
     const double nb = n_layer[Lb];
     st->r_top = MatrixXd::Zero(N, N);
@@ -834,13 +861,6 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     for (int L = num_layers - 1; L >= 0; --L) {
       const LayerOptics& lo = out.optics[L];
       const LayerGrid& g = lg[L];
-      MatrixXd kr, kt;
-      if (lo.scatters()) {
-        kr = (m == 0 ? k0[L][0] : fourier(g.samples_r, m, N));
-        kt = (m == 0 ? k0[L][1] : fourier(g.samples_t, m, N));
-        kr = g.alpha.asDiagonal() * kr * g.alpha.asDiagonal();
-        kt = g.alpha.asDiagonal() * kt * g.alpha.asDiagonal();
-      }
       const auto& subs = layers[L].sublayers;
       for (int q = static_cast<int>(subs.size()) - 1; q >= 0; --q) {
         const double d = subs[q].thickness_um, sc = subs[q].scale;
@@ -861,23 +881,11 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         }
         // Thin sublayer of thickness d0 = d / 2^nd with single scattering, then doubling.
         const Start& s0 = starts[index.first[L] + q];
-        const double d0 = s0.d0;
         const int nd = s0.nd;
         const bool semi_infinite = std::isinf(d);
-        MatrixXd R(N, N), T(N, N);
-        const double inv_n2 = 1 / (lo.n * lo.n);
-        for (int i = 0; i < N; ++i) {
-          for (int k = 0; k < N; ++k) {
-            if (g.mu[i] <= 0 || g.mu[k] <= 0) {
-              R(k, i) = T(k, i) = 0;
-              continue;
-            }
-            const double pre = kTwoPi * sc * inv_n2 / (g.mu[i] * g.mu[k]) * W[i];
-            R(k, i) = pre * kr(k, i) * PathIntegral(kk[i] + kk[k], d0);
-            T(k, i) = pre * kt(k, i) * CrossIntegral(kk[i], kk[k], d0);
-          }
-          if (g.mu[i] > 0) T(i, i) += s0.e[i];
-        }
+        MatrixXd R = s0.pr.cwiseProduct(km[L][0]);
+        MatrixXd T = s0.pt.cwiseProduct(km[L][1]);
+        T.diagonal() += s0.e;
         if (semi_infinite) {
           for (int it = 0; it < 200; ++it) {
             DoubleSymmetric(&R, &T);
@@ -899,7 +907,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
 
   if (solve->totals) {
     StackBelow st;
-    solve_order(0, &st);
+    solve_order(0, kernels_of_order(0), &st);
     out.grid_r0 = st.r_top;
     out.grid_t0 = want_t ? st.t_down : MatrixXd();
     out.orders = 1;
@@ -908,15 +916,15 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
 
   // Grid single scattering at the user pairs for order m (same kernel, extinction and truncation as the
   // grid), in BRDF units: ss(o, i).
-  auto grid_single = [&](int m) {
+  auto grid_single = [&](const Kernels& km) {
     MatrixXd ss = MatrixXd::Zero(n_out, n_in);
     if (!o.exact_single_scattering) return ss;
     for (int L = 0; L < num_layers; ++L) {
       const LayerOptics& lo = out.optics[L];
       if (!lo.scatters()) continue;
       const LayerGrid& g = lg[L];
-      const MatrixXd kr = (m == 0 ? k0[L][0] : fourier(g.samples_r, m, N));
-      const MatrixXd kt = (m == 0 ? k0[L][1] : fourier(g.samples_t, m, N));
+      const MatrixXd& kr = km[L][0];
+      const MatrixXd& kt = km[L][1];
       for (int a = 0; a < n_in; ++a)
         for (int b = 0; b < n_out; ++b) {
           const int i = ng + a, k = ng + n_in + b;
@@ -943,12 +951,13 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   int quiet = 0;
   for (int m = 0; m < o.max_fourier_orders; ++m) {
     StackBelow st;
-    solve_order(m, &st);
+    const Kernels km = kernels_of_order(m);
+    solve_order(m, km, &st);
     MatrixXd f(n_out, n_in);
     for (int a = 0; a < n_in; ++a)
       for (int b = 0; b < n_out; ++b) f(b, a) = st.r_top(ng + n_in + b, ng + a) / (kTwoPi * W[ng + a]);
     if (m == 0) scale = f.cwiseAbs().maxCoeff();
-    f -= grid_single(m);
+    f -= grid_single(km);
     const double change = (m == 0 ? 1 : 2) * f.cwiseAbs().maxCoeff();
     out.ms.push_back(std::move(f));
     if (m > 0) {
