@@ -83,17 +83,25 @@ Status ProtocolClient::Connect() {
 
 Status ProtocolClient::Reconnect() {
   Status last = Status::Error("not attempted");
-  for (int i = 0; i < options_.reconnect_attempts; ++i) {
+  const auto start = std::chrono::steady_clock::now();
+  int delay_ms = std::max(1, options_.reconnect_delay_ms);
+  int tries = 0;
+  int64_t elapsed_ms = 0;
+  while (true) {
     transport_.Close();
     last = Connect();
+    ++tries;
     if (last.ok()) {
       ++stats_.reconnects;
       return last;
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(options_.reconnect_delay_ms));
+    elapsed_ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start).count();
+    if (tries >= options_.reconnect_attempts && elapsed_ms >= options_.reconnect_window_ms) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    delay_ms = std::min(2 * delay_ms, std::max(500, options_.reconnect_delay_ms));
   }
-  return Status::Error(transport_.name() + ": link lost and " + std::to_string(options_.reconnect_attempts) +
-                       " reconnect attempts failed (" + last.message() + ")");
+  return Status::Error(transport_.name() + ": link lost and " + std::to_string(tries) + " reconnect attempts over " +
+                       std::to_string(elapsed_ms) + " ms failed (" + last.message() + ")");
 }
 
 StatusOr<bool> ProtocolClient::Pump(int timeout_ms, std::optional<uint16_t> want_seq, uint8_t want_type,

@@ -26,7 +26,11 @@ struct ClientOptions {
   int response_timeout_ms = 200;  // per attempt
   int attempts = 6;               // first try + retries
   int reconnect_attempts = 3;     // per request, when the transport reports the link gone
-  int reconnect_delay_ms = 50;
+  int reconnect_delay_ms = 50;    // before the second try; doubles up to 500 ms
+  // A lost link is tried again for at least this long (and at least reconnect_attempts times) before the
+  // request fails: a USB device or a USB serial adapter plugged back in takes about a second to enumerate
+  // again, and a scan should ride over that instead of failing geometries.
+  int reconnect_window_ms = 3000;
   // First sequence number; 0 picks a random one. A new session must not reuse the numbers of the last one:
   // the device answers a request whose seq and CRC match a cached response from the cache without
   // executing it (docs/protocol.md), so a second `nacre rig move` with the same target would not move.

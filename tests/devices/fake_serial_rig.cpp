@@ -1,6 +1,8 @@
 #include "tests/devices/fake_serial_rig.h"
 
 #include <poll.h>
+#include <sys/stat.h>
+#include <pty.h>
 #include <sys/ioctl.h>
 #include <termios.h>
 #include <umockdev.h>
@@ -9,6 +11,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <vector>
 
 namespace nacre::testing {
@@ -16,7 +19,10 @@ namespace nacre::testing {
 struct FakeSerialRig::Impl {
   UMockdevTestbed* testbed = nullptr;
   UMockdevIoctlBase* handler = nullptr;
-  int master_fd = -1;
+  int master_fd = -1;  // ours (the pty behind the device node)
+  std::string node_link;
+  bool ioctl_attached = false;
+  std::mutex io_mu;  // held by the pump while it uses master_fd, and by Unplug / Plug
   int modem_bits = TIOCM_DTR | TIOCM_RTS | TIOCM_CTS | TIOCM_DSR;
 
   static gboolean OnIoctl(UMockdevIoctlBase*, UMockdevIoctlClient* client, gpointer self_ptr) {
@@ -55,16 +61,20 @@ struct FakeSerialRig::Impl {
 };
 
 FakeSerialRig::FakeSerialRig(std::shared_ptr<DeviceEndpoint> endpoint, std::string serial)
-    : impl_(new Impl), endpoint_(std::move(endpoint)) {
+    : impl_(new Impl), endpoint_(std::move(endpoint)), serial_(std::move(serial)) {
   impl_->testbed = umockdev_testbed_new();
   impl_->handler = umockdev_ioctl_base_new();
   g_signal_connect(impl_->handler, "handle-ioctl", G_CALLBACK(&Impl::OnIoctl), impl_.get());
+  Add();
+  pump_ = std::thread([this] { Pump(); });
+}
+
+void FakeSerialRig::Add() {
   // A USB device, its CDC-ACM interface, and the tty class device under it (as the kernel lays them out);
   // libserialport reads busnum, devnum, idVendor, idProduct, manufacturer, product and serial from the
   // USB device, found through the tty's "device" link.
   const std::string record =
       "P: /devices/pci0000:00/usb1/1-3/1-3:1.0/tty/ttyACM0\n"
-      "N: ttyACM0\n"
       "E: SUBSYSTEM=tty\n"
       "E: DEVNAME=/dev/ttyACM0\n"
       "L: device=../../../1-3:1.0\n"
@@ -85,17 +95,32 @@ FakeSerialRig::FakeSerialRig(std::shared_ptr<DeviceEndpoint> endpoint, std::stri
       "A: idProduct=0001\\n\n"
       "A: manufacturer=Nacre\\n\n"
       "A: product=Nacre gonioreflectometer\\n\n"
-      "A: serial=" + serial + "\\n\n";
+      "A: serial=" + serial_ + "\\n\n";
   GError* error = nullptr;
   if (!umockdev_testbed_add_from_string(impl_->testbed, record.c_str(), &error)) {
     std::fprintf(stderr, "FakeSerialRig: %s\n", error ? error->message : "add_from_string failed");
     std::abort();
   }
-  umockdev_testbed_attach_ioctl(impl_->testbed, devnode_.c_str(), impl_->handler, nullptr);
-  impl_->master_fd = umockdev_testbed_get_dev_fd(impl_->testbed, devnode_.c_str());
-  if (impl_->master_fd < 0) {
-    std::fprintf(stderr, "FakeSerialRig: no pty behind %s\n", devnode_.c_str());
+  // The device node: our own pty (umockdev would make one for a "N:" line, but keeps its master open
+  // for the testbed's lifetime, so the port could never go away). The node is a link to the pty's slave
+  // side; closing the master hangs the slave up, which is what the host sees when the device leaves.
+  int slave_fd = -1;
+  char slave_name[256] = {};
+  if (::openpty(&impl_->master_fd, &slave_fd, slave_name, nullptr, nullptr) != 0) {
+    std::fprintf(stderr, "FakeSerialRig: openpty: %s\n", std::strerror(errno));
     std::abort();
+  }
+  ::close(slave_fd);
+  impl_->node_link = std::string(umockdev_testbed_get_root_dir(impl_->testbed)) + devnode_;
+  ::mkdir((std::string(umockdev_testbed_get_root_dir(impl_->testbed)) + "/dev").c_str(), 0755);
+  ::unlink(impl_->node_link.c_str());
+  if (::symlink(slave_name, impl_->node_link.c_str()) != 0) {
+    std::fprintf(stderr, "FakeSerialRig: linking %s: %s\n", impl_->node_link.c_str(), std::strerror(errno));
+    std::abort();
+  }
+  if (!impl_->ioctl_attached) {
+    umockdev_testbed_attach_ioctl(impl_->testbed, devnode_.c_str(), impl_->handler, nullptr);
+    impl_->ioctl_attached = true;
   }
   // Raw mode on the master side, so the line discipline passes bytes through unchanged.
   termios t;
@@ -103,19 +128,51 @@ FakeSerialRig::FakeSerialRig(std::shared_ptr<DeviceEndpoint> endpoint, std::stri
     cfmakeraw(&t);
     tcsetattr(impl_->master_fd, TCSANOW, &t);
   }
-  pump_ = std::thread([this] { Pump(); });
+  plugged_ = true;
+}
+
+void FakeSerialRig::Unplug() {
+  std::lock_guard<std::mutex> lock(impl_->io_mu);
+  if (!plugged_) return;
+  plugged_ = false;
+  umockdev_testbed_uevent(impl_->testbed, "/sys/devices/pci0000:00/usb1/1-3", "remove");
+  // Child first: removing a parent leaves the children's /sys/class links behind.
+  for (const char* path : {"/sys/devices/pci0000:00/usb1/1-3/1-3:1.0/tty/ttyACM0", "/sys/devices/pci0000:00/usb1/1-3/1-3:1.0",
+                           "/sys/devices/pci0000:00/usb1/1-3"})
+    umockdev_testbed_remove_device(impl_->testbed, path);
+  // A real system keeps /sys/class/tty when its last USB port leaves (the console and built-in UARTs).
+  const std::string root = umockdev_testbed_get_root_dir(impl_->testbed);
+  ::mkdir((root + "/sys/class").c_str(), 0755);
+  ::mkdir((root + "/sys/class/tty").c_str(), 0755);
+  ::unlink(impl_->node_link.c_str());
+  ::close(impl_->master_fd);  // the host's descriptor is hung up: its reads and writes fail with EIO
+  impl_->master_fd = -1;
+}
+
+void FakeSerialRig::Plug() {
+  std::lock_guard<std::mutex> lock(impl_->io_mu);
+  if (plugged_) return;
+  Add();
+  umockdev_testbed_uevent(impl_->testbed, "/sys/devices/pci0000:00/usb1/1-3", "add");
 }
 
 FakeSerialRig::~FakeSerialRig() {
   stop_ = true;
   if (pump_.joinable()) pump_.join();
-  g_clear_object(&impl_->testbed);  // closes the master fd
+  if (impl_->master_fd >= 0) ::close(impl_->master_fd);
+  g_clear_object(&impl_->testbed);
   g_clear_object(&impl_->handler);
 }
 
 void FakeSerialRig::Pump() {
   std::vector<uint8_t> buf(4096);
   while (!stop_) {
+    std::unique_lock<std::mutex> lock(impl_->io_mu);
+    if (!plugged_) {
+      lock.unlock();
+      ::usleep(1000);
+      continue;
+    }
     pollfd p{impl_->master_fd, POLLIN, 0};
     const int r = ::poll(&p, 1, 2);
     if (r > 0 && (p.revents & POLLIN)) {
@@ -132,8 +189,8 @@ void FakeSerialRig::Pump() {
     while (off < out.size() && !stop_) {
       const ssize_t w = ::write(impl_->master_fd, out.data() + off, out.size() - off);
       if (w > 0) off += static_cast<size_t>(w);
-      else if (errno == EAGAIN || errno == EIO) ::usleep(500);
-      else break;
+      else if (errno == EAGAIN) ::usleep(500);
+      else break;  // EIO: the port is not open on the host side; what a device sends then is lost
     }
   }
 }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <atomic>
+#include <mutex>
 #include <memory>
 #include <string>
 #include <thread>
@@ -22,17 +23,26 @@ class FakeSerialRig {
   FakeSerialRig& operator=(const FakeSerialRig&) = delete;
 
   const std::string& devnode() const { return devnode_; }
+  // The USB cable pulled: the port's device node and sysfs entries go, and the pty behind the host's open
+  // descriptor is hung up, so that reads and writes on it fail (as on a real ttyACM whose device left).
+  void Unplug();
+  // Plugged in again: the same port name and USB attributes, on a new pty.
+  void Plug();
+  bool plugged() const { return plugged_; }
   size_t bytes_from_host() const { return from_host_; }
 
   struct Impl;
 
  private:
   void Pump();
+  void Add();
   std::unique_ptr<Impl> impl_;
   std::shared_ptr<DeviceEndpoint> endpoint_;
   std::string devnode_ = "/dev/ttyACM0";
   std::atomic<bool> stop_{false};
   std::atomic<size_t> from_host_{0};
+  std::atomic<bool> plugged_{false};
+  std::string serial_;
   std::thread pump_;
 };
 

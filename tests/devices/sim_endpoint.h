@@ -1,6 +1,9 @@
 // SimEndpoint: the simulated rig (firmware and all, with its fault-injecting link) behind a fake USB
 // device or serial port. A thread advances the rig's simulated time at `speedup` times the wall clock, as
-// `nacre sim` does, so that the host's real transports and timeouts run against it unchanged.
+// `nacre sim` does, so that the host's real transports and timeouts run against it unchanged. The speed-up
+// may be changed while it runs (the benchmark brings the rig up fast, then measures in real time). A
+// disconnect is the fake device's plug pulled (FakeUsbRig::Unplug, FakeSerialRig::Unplug), not the
+// simulator's disconnect_at_s fault, which only the socket server and the in-process link act on.
 #pragma once
 
 #include <atomic>
@@ -24,7 +27,7 @@ class SimEndpoint : public DeviceEndpoint {
         const double dt = std::chrono::duration<double>(now - last).count();
         last = now;
         std::lock_guard<std::mutex> lock(mu_);
-        rig_.Advance(std::min(0.25, dt * speedup_));
+        rig_.Advance(std::min(0.25, dt * speedup_.load()));
       }
     });
   }
@@ -40,6 +43,12 @@ class SimEndpoint : public DeviceEndpoint {
     std::lock_guard<std::mutex> lock(mu_);
     return rig_.TakeOutput();
   }
+  void set_speedup(double speedup) { speedup_ = speedup; }
+  // A new connection after a replug: what was in flight on the old one is lost.
+  void ResetLink() {
+    std::lock_guard<std::mutex> lock(mu_);
+    rig_.ResetLink();
+  }
   // For the test's reference mount (the rig's sample changer is also reachable by SelectSlot).
   template <typename F>
   auto WithRig(F&& f) {
@@ -50,7 +59,7 @@ class SimEndpoint : public DeviceEndpoint {
  private:
   std::mutex mu_;
   sim::SimRig rig_;
-  double speedup_;
+  std::atomic<double> speedup_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
