@@ -13,6 +13,8 @@ if(UMOCKDEV_FOUND)
   # ASan must not insist on being first: umockdev's preload library is.
   set_tests_properties(transports_test PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77
                        ENVIRONMENT "ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=0")
+  # Spectra per second through each real transport against the link limit (docs/benchmarks/rig.md).
+  nacre_add_bench(bench_transports SOURCES bench_transports.cpp LIBS nacre_fake_devices nacre_usb nacre_serial nacre_sim)
 else()
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/skip.cpp
        "#include <cstdio>\nint main() { std::puts(\"umockdev not found: SKIPPED\"); return 77; }\n")
