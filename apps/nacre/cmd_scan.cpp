@@ -4,19 +4,29 @@
 // resumes with --resume, losing and repeating nothing), to SAMPLES.csv, and a JSON sidecar with the
 // instrument's metadata. With --compare NOMINAL.json each sample is compared on arrival with the fast
 // model of that composition (as the instrument sees it, through its aperture): a live table of measured
-// vs model CIELAB and ΔE00.
+// vs model CIELAB and ΔE00. With --fit-start START.json --fit-free PATHS the composition is refitted after
+// each sample, warm-started from the previous solution, on a worker thread: the sample is stored durably
+// first, the measurement goes on while the refit runs, one line per sample shows the parameters
+// converging (and SAMPLES-fit.csv logs them), and the fitted composition is written after each refit.
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <ctime>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <mutex>
+#include <sstream>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "apps/nacre/cli.h"
+#include "apps/nacre/fit_options.h"
 #include "apps/nacre/transport_options.h"
 #include "drivers/rig.h"
 #include "drivers/scan/scanner.h"
@@ -24,6 +34,8 @@
 #include "model/core/aperture.h"
 #include "model/core/csv.h"
 #include "model/fast/fast_model.h"
+#include "model/fit/fitter.h"
+#include "model/fit/samples.h"
 #include "model/paint/paint.h"
 #include "model/spectra/color_difference.h"
 #include "model/spectra/color_space.h"
@@ -53,6 +65,17 @@ struct ScanArgs {
   std::string observer = "10";
   bool quiet = false;
   uint32_t watchdog_ms = 0;
+  // On-line refit.
+  std::string fit_start;
+  std::string fit_out, fit_log, fit_report;
+  FitSolverArgs fit;
+  FitModelArgs fit_model;
+  double fit_grid_nm = 0;  // 0: the scan's wavelengths
+  ScanArgs() {
+    fit.max_iterations = 10;
+    fit_model.quadrature = 6;
+    fit_model.aperture_rings = 0;
+  }
 };
 
 std::string IsoTime() {
@@ -103,6 +126,197 @@ std::function<Status(bool)> ReferenceMount(drivers::Rig& rig, const std::string&
   };
 }
 
+std::string FormatValue(double v) {
+  if (!std::isfinite(v)) return "?";
+  std::ostringstream s;
+  s << std::setprecision(5) << v;
+  return s.str();
+}
+
+// The on-line refit. The scan's callback (on the scan's thread) only queues each sample, which the store
+// has already made durable; a worker thread owns the Fitter and, for each queued sample in order, adds it
+// and refits warm-started from the previous solution, prints one line and logs it. A failing refit is
+// reported and the next sample refits from the last good solution. Finish() waits for the queue to
+// drain; Stop() (a scan that stopped) abandons what is queued after the refit in progress.
+class OnlineFit {
+ public:
+  struct Paths {
+    std::string out, log, report;
+  };
+  OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, std::mutex* print_mutex)
+      : fitter_(std::move(fitter)), paths_(std::move(paths)), print_(print_mutex) {
+    log_.open(paths_.log, std::ios::trunc);
+    if (!log_) throw BadInput(paths_.log + ": cannot open for writing");
+    log_ << "n";
+    for (const FreeParameter& p : fitter_->parameters())
+      log_ << "," << p.path << ",u(" << p.path << "),u_scaled(" << p.path << ")";
+    log_ << ",mean_dE00,max_dE00,reduced_chi2,iterations,model_evaluations,seconds,status\n";
+    std::ostringstream head;
+    head << "on-line fit of " << fitter_->parameters().size()
+         << " parameter(s), refitted after each sample (value ± standard uncertainty x max(1, Birge ratio)):";
+    for (size_t j = 0; j < fitter_->parameters().size(); ++j)
+      head << (j ? ", " : " ") << "p" << j + 1 << " = " << fitter_->parameters()[j].path;
+    Print(head.str());
+    worker_ = std::thread([this] { Loop(); });
+  }
+  ~OnlineFit() { Stop(); }
+  OnlineFit(const OnlineFit&) = delete;
+  OnlineFit& operator=(const OnlineFit&) = delete;
+
+  // Queues samples (more than one: the samples a resumed scan already had) for one refit.
+  void Push(std::vector<BrdfSample> samples, size_t done, size_t total) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      queue_.push_back({std::move(samples), done, total});
+    }
+    wake_.notify_one();
+  }
+  // Waits until every queued refit has run, then stops the worker. Returns the number of refits that failed.
+  int Finish() {
+    size_t queued = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      queued = queue_.size() + (busy_ ? 1 : 0);
+      finishing_ = true;
+    }
+    if (queued > 0) Print("on-line fit: " + std::to_string(queued) + " refit(s) still to run after the scan");
+    wake_.notify_one();
+    if (worker_.joinable()) worker_.join();
+    return failures_;
+  }
+  void Stop() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    if (worker_.joinable()) worker_.join();
+  }
+  int refits() const { return refits_; }
+
+ private:
+  struct Item {
+    std::vector<BrdfSample> samples;
+    size_t done = 0, total = 0;
+  };
+
+  void Print(const std::string& line) {
+    std::lock_guard<std::mutex> lock(*print_);
+    std::cout << line << std::endl;
+  }
+
+  void Loop() {
+    for (;;) {
+      Item item;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [this] { return stop_ || finishing_ || !queue_.empty(); });
+        if (stop_ || queue_.empty()) return;
+        item = std::move(queue_.front());
+        queue_.pop_front();
+        busy_ = true;
+      }
+      try {
+        RefitOne(item);
+      } catch (const std::exception& e) {
+        failures_++;
+        Print("fit " + std::to_string(item.done) + ": refit failed: " + e.what());
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      busy_ = false;
+    }
+  }
+
+  void RefitOne(const Item& item) {
+    const std::string n = std::to_string(item.done) + "/" + std::to_string(item.total);
+    for (const BrdfSample& b : item.samples) {
+      const Status added = fitter_->AddSample(b);
+      if (!added.ok()) {
+        failures_++;
+        Print("fit " + n + ": sample not used by the fit: " + added.message());
+        Log(item.done, nullptr, "sample not used: " + added.message());
+        return;
+      }
+    }
+    StatusOr<FitReport> r = fitter_->Refit();
+    if (!r.ok()) {
+      failures_++;
+      Print("fit " + n + ": refit failed (" + r.status().message() + "); the next sample refits from the last solution");
+      Log(item.done, nullptr, "failed: " + r.status().message());
+      return;
+    }
+    refits_++;
+    std::ostringstream line;
+    line << "fit " << std::setw(9) << n << " |";
+    for (size_t j = 0; j < r->parameters.size(); ++j) {
+      const FittedParameter& p = r->parameters[j];
+      line << " p" << j + 1 << " " << FormatValue(p.value) << " ± " << FormatValue(p.scaled_uncertainty)
+           << (p.at_bound ? " (at bound)" : "") << " |";
+    }
+    line << " mean dE00 " << std::fixed << std::setprecision(3) << r->mean_delta_e00 << " | " << r->iterations
+         << " it, " << r->model_evaluations << " ev, " << std::setprecision(1) << r->seconds << " s";
+    Print(line.str());
+    Log(item.done, &*r, r->converged ? "converged" : "not converged: " + r->termination);
+    WriteAtomically(paths_.out, fitter_->FittedPaintJson());
+    if (!paths_.report.empty()) WriteAtomically(paths_.report, FitReportJson(*r));
+  }
+
+  void Log(size_t done, const FitReport* r, std::string status) {
+    for (char& c : status)
+      if (c == ',' || c == '\n' || c == '"') c = ';';
+    log_ << done;
+    const size_t np = fitter_->parameters().size();
+    for (size_t j = 0; j < np; ++j) {
+      if (r) {
+        log_ << "," << FormatDouble(r->parameters[j].value) << ","
+             << (std::isfinite(r->parameters[j].uncertainty) ? FormatDouble(r->parameters[j].uncertainty) : "nan") << ","
+             << (std::isfinite(r->parameters[j].scaled_uncertainty) ? FormatDouble(r->parameters[j].scaled_uncertainty)
+                                                                     : "nan");
+      } else {
+        log_ << ",,,";
+      }
+    }
+    if (r) {
+      log_ << "," << FormatDouble(r->mean_delta_e00) << "," << FormatDouble(r->max_delta_e00) << ","
+           << (std::isfinite(r->reduced_chi2) ? FormatDouble(r->reduced_chi2) : "nan") << "," << r->iterations << ","
+           << r->model_evaluations << "," << FormatDouble(r->seconds);
+    } else {
+      log_ << ",,,,,,";
+    }
+    log_ << "," << status << std::endl;
+  }
+
+  void WriteAtomically(const std::string& path, const std::string& text) {
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      out << text;
+      out.close();
+      if (!out) {
+        Print("fit: cannot write " + tmp);
+        return;
+      }
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) Print("fit: cannot rename " + tmp + " to " + path + ": " + ec.message());
+  }
+
+  std::unique_ptr<Fitter> fitter_;
+  Paths paths_;
+  std::mutex* print_;
+  std::ofstream log_;
+  std::thread worker_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<Item> queue_;
+  bool stop_ = false, finishing_ = false, busy_ = false;
+  int failures_ = 0;  // touched by the worker only until it is joined
+  int refits_ = 0;
+};
+
+BrdfSample ToBrdfSample(const scan::SampleRecord& rec) { return BrdfSample{rec.geometry, rec.f, rec.u}; }
+
 void Run(const ScanArgs& a) {
   const scan::ScanPlan plan = PlanFrom(a);
   if (a.out.empty()) throw BadInput("scan: --out SAMPLES.csv is required");
@@ -131,6 +345,38 @@ void Run(const ScanArgs& a) {
     ap.source_half_angle_deg = a.source_half_angle_deg;
     ap.detector_half_angle_deg = a.detector_half_angle_deg;
     model = std::make_shared<ApertureAveragedBrdf>(inner, ap);
+  }
+
+  // The on-line fit's start, parameters and fitter, also before the rig.
+  std::unique_ptr<Fitter> fitter;
+  OnlineFit::Paths fit_paths;
+  if (a.fit_start.empty() != a.fit.free.empty())
+    throw BadInput("scan: the on-line fit needs both --fit-start START.json and --fit-free PATHS");
+  if (!a.fit_start.empty()) {
+    if (!(a.fit_grid_nm == 0 || (a.fit_grid_nm >= 1 && a.fit_grid_nm <= 100)))
+      throw BadInput("scan: --fit-grid " + FormatDouble(a.fit_grid_nm) + ": expected 0 (the scan's) or a step in [1, 100] nm");
+    const FitStart start = LoadFitStart(a.fit_start, a.fit);
+    FitOptions fo = MakeFitOptions(a.fit);
+    fo.illuminant = illuminant;
+    fo.observer = observer;
+    fo.aperture.rings = a.fit_model.aperture_rings;
+    fo.aperture.source_half_angle_deg = a.source_half_angle_deg;
+    fo.aperture.detector_half_angle_deg = a.detector_half_angle_deg;
+    const WavelengthGrid model_grid =
+        a.fit_grid_nm > 0 ? WavelengthGrid::Uniform(options.first_nm, options.last_nm, a.fit_grid_nm) : grid;
+    auto f = Fitter::Create(start.paint_json, start.parameters, FastFactory(a.fit_model, model_grid), fo);
+    if (!f.ok()) throw BadInput(a.fit_start + ": " + f.status().message());
+    fitter = std::move(f).value();
+    SampleSet empty;
+    empty.wavelengths_nm = grid.nm();
+    empty.metadata.source_half_angle_deg = a.source_half_angle_deg;
+    empty.metadata.detector_half_angle_deg = a.detector_half_angle_deg;
+    const Status set = fitter->SetSamples(std::move(empty));
+    if (!set.ok()) throw InternalError("scan: on-line fit: " + set.message());
+    const std::string stem = (out.parent_path() / out.stem()).string();
+    fit_paths.out = a.fit_out.empty() ? stem + "-fitted.json" : a.fit_out;
+    fit_paths.log = a.fit_log.empty() ? stem + "-fit.csv" : a.fit_log;
+    fit_paths.report = a.fit_report;
   }
 
   auto transport = OpenTransportOrFail(a.transport, "scan");
@@ -180,6 +426,18 @@ void Run(const ScanArgs& a) {
   options.mount_reference = ReferenceMount(rig, a.reference);
   if (!a.quiet) options.log = [](const std::string& line) { std::cerr << "scan: " << line << std::endl; };
 
+  std::mutex print_mutex;  // the scan's table and the on-line fit's lines share stdout
+  std::unique_ptr<OnlineFit> online;
+  if (fitter) {
+    online = std::make_unique<OnlineFit>(std::move(fitter), fit_paths, &print_mutex);
+    std::vector<BrdfSample> earlier;
+    for (const scan::SampleRecord& r : store->Samples()) earlier.push_back(ToBrdfSample(r));
+    if (!earlier.empty()) {
+      const size_t n = earlier.size();
+      online->Push(std::move(earlier), n, plan.geometries.size());
+    }
+  }
+
   std::ofstream compare;
   if (model) {
     compare.open(compare_out, a.resume ? std::ios::app : std::ios::trunc);
@@ -195,6 +453,9 @@ void Run(const ScanArgs& a) {
     return XyzToLab(colour.ToXyz(r), colour.white());
   };
   options.on_sample = [&](const scan::SampleRecord& rec, size_t done, size_t total) {
+    // The store has made the sample durable before this call; the refit only gets a copy, queued.
+    if (online) online->Push({ToBrdfSample(rec)}, done, total);
+    std::lock_guard<std::mutex> lock(print_mutex);
     const Status exported = store->ExportCsv(a.out);
     if (!exported.ok()) std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path << ")\n";
     const Lab m = lab_of(rec.f);
@@ -220,6 +481,16 @@ void Run(const ScanArgs& a) {
   scan::Scanner scanner(rig, *store, options);
   StatusOr<scan::ScanSummary> summary = scanner.Run();
   const Status exported = store->ExportCsv(a.out);
+  int fit_failures = 0, refits = 0;
+  if (online) {
+    if (summary.ok()) {
+      fit_failures = online->Finish();
+    } else {
+      online->Stop();
+    }
+    refits = online->refits();
+    online.reset();
+  }
   meta["finished"] = IsoTime();
   meta["temperatures_c_end"] = temperatures();
   if (summary.ok()) {
@@ -249,7 +520,13 @@ void Run(const ScanArgs& a) {
   if (!exported.ok()) throw InternalError(exported.message());
   std::cerr << summary->Report() << std::endl;
   std::cerr << "samples: " << a.out << ", store: " << store_path << ", metadata: " << sidecar
-            << (model ? ", comparison: " + compare_out : "") << std::endl;
+            << (model ? ", comparison: " + compare_out : "")
+            << (!a.fit_start.empty() ? ", fitted composition: " + fit_paths.out + ", fit log: " + fit_paths.log : "")
+            << std::endl;
+  if (!a.fit_start.empty()) {
+    std::cerr << "on-line fit: " << refits << " refits, " << fit_failures << " failed" << std::endl;
+    if (refits == 0) throw InternalError("scan: the on-line fit never succeeded (see " + fit_paths.log + ")");
+  }
 }
 
 void Setup(CLI::App& app) {
@@ -280,6 +557,17 @@ void Setup(CLI::App& app) {
   sub->add_option("--watchdog-ms", args->watchdog_ms,
                   "Host watchdog to set on the rig (0: keep the rig's default). A simulated rig run N times faster "
                   "than real time needs N times the default");
+  sub->add_option("--fit-start", args->fit_start,
+                  "On-line fit: the start composition; with --fit-free, refit after each sample (docs/fit.md)");
+  AddFitSolverOptions(sub, &args->fit, "fit-", /*required_free=*/false);
+  AddFitModelOptions(sub, &args->fit_model, "fit-");
+  sub->add_option("--fit-grid", args->fit_grid_nm,
+                  "On-line fit: wavelength step of the model in nm (0: the scan's; the prediction is resampled)")
+      ->capture_default_str();
+  sub->add_option("--fit-out", args->fit_out, "On-line fit: the fitted composition (default: SAMPLES-fitted.json), "
+                                              "rewritten after each refit");
+  sub->add_option("--fit-log", args->fit_log, "On-line fit: one CSV row per refit (default: SAMPLES-fit.csv)");
+  sub->add_option("--fit-report", args->fit_report, "On-line fit: the last refit's report (JSON, as nacre fit --report)");
   sub->callback([args] { Run(*args); });
 }
 

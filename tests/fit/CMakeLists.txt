@@ -12,3 +12,8 @@ if(TARGET nacre)
   add_test(NAME fit_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(fit_cli_test PROPERTIES TIMEOUT 300)
 endif()
+if(TARGET nacre)
+  # The on-line refit during `nacre scan` against `nacre sim` (a separate process, Unix socket).
+  add_test(NAME fit_scan_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scan_fit_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
+  set_tests_properties(fit_scan_cli_test PROPERTIES TIMEOUT 300)
+endif()

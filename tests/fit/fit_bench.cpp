@@ -1,11 +1,15 @@
 // Benchmark of the fit with the fast model (a bench program printing tables; not run by CTest).
-//   fit_bench [eval|derivatives|fit] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N] [--starts N]
+//   fit_bench [eval|derivatives|fit|fit-differences] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N]
+//             [--starts N] [--scan N] [--max-iterations N] [--cases SAMPLES:FREE,...] [--differences central|forward]
 // eval:        seconds per model evaluation (build + predict all samples through the aperture), by
 //              aperture rings, on the 6 ASTM geometries and a 200-geometry scan.
 // derivatives: error of forward and central differences at several relative steps against a Richardson
 //              extrapolation of central differences (the reference), on the fast model.
 // fit:         fit time and model evaluations, 4 and 8 free parameters, ASTM and 200-sample scans, from
-//              synthetic data of the same paint with perturbed values.
+//              synthetic data of the same paint with perturbed values (--cases picks some, e.g. 6:4,200:8;
+//              --max-iterations caps each local solve, for a reduced measurement of the slow cases).
+// fit-differences: the same fit with forward and with central differences (relative steps 1e-6..1e-4):
+//              model evaluations, time, final cost and ΔE00 — what "fastest at equal accuracy" means for a fit.
 // Medians of repeated runs where a run is short; single runs (stated) where a fit takes seconds.
 #include <algorithm>
 #include <chrono>
@@ -36,6 +40,9 @@ struct Args {
   int quadrature = 6;
   int starts = 4;
   int scan = 200;
+  int max_iterations = 50;
+  std::string cases = "6:4,6:8,200:4,200:8";
+  Differences differences = Differences::kCentral;
 };
 
 std::string ReadText(const std::string& path) {
@@ -180,25 +187,79 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
   }
 }
 
+std::vector<std::pair<int, size_t>> Cases(const Args& a) {
+  std::vector<std::pair<int, size_t>> out;
+  for (const std::string& c : SplitList(a.cases)) {
+    const size_t colon = c.find(':');
+    NACRE_CHECK(colon != std::string::npos) << "--cases: '" << c << "'; expected SAMPLES:FREE";
+    const int n = std::stoi(c.substr(0, colon));
+    const size_t np = std::stoul(c.substr(colon + 1));
+    NACRE_CHECK(n >= 4 && np >= 1 && np <= kPaths8.size()) << "--cases: '" << c << "'";
+    out.push_back({n, np});
+  }
+  return out;
+}
+
+void PrintFitRow(int n, size_t np, const FitReport& r, const char* extra) {
+  const double per_it = r.iterations > 0 ? double(r.model_evaluations) / r.iterations : 0;
+  std::printf("| %d | %zu | %zu | %d | %ld | %.1f | %.1f | %.3f | %.4g | %.3f | %s%s |\n", n, np, r.starts.size(),
+              r.iterations, r.model_evaluations, per_it, r.seconds, r.model_evaluations ? r.seconds / r.model_evaluations : 0.0,
+              r.cost, r.mean_delta_e00, r.converged ? "yes" : "no", extra);
+  std::fflush(stdout);
+}
+
 void BenchFit(const Args& a, const std::string& paint) {
   std::printf("\nFits from a start with every free value x 0.85 (n: 1 + 0.85 (n - 1)); synthetic data, 1%% noise;"
-              " starts = %d; one run each\n", a.starts);
-  std::printf("| samples | free | starts | iterations | model evaluations | seconds | mean ΔE00 | converged |\n"
-              "|---|---|---|---|---|---|---|---|\n");
-  for (int n : {6, a.scan}) {
+              " starts = %d; max %d iterations per solve; %s differences; one run each\n", a.starts,
+              a.max_iterations, ToString(a.differences));
+  std::printf("| samples | free | starts | iterations | model evaluations | evaluations per iteration | seconds |"
+              " s per evaluation | final cost | mean ΔE00 | converged |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [n, np] : Cases(a)) {
     const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
     const SampleSet data = Synthesize(a, paint, geos);
-    for (size_t np : {size_t{4}, size_t{8}}) {
-      const std::vector<std::string> paths(kPaths8.begin(), kPaths8.begin() + static_cast<long>(np));
-      const std::string start = Perturbed(paint, paths, 0.85);
+    const std::vector<std::string> paths(kPaths8.begin(), kPaths8.begin() + static_cast<long>(np));
+    const std::string start = Perturbed(paint, paths, 0.85);
+    FitOptions o;
+    o.starts = a.starts;
+    o.max_iterations = a.max_iterations;
+    o.differences = a.differences;
+    auto fitter = MakeFitter(a, start, paths, o);
+    NACRE_CHECK(fitter->SetSamples(data).ok());
+    auto r = fitter->Fit();
+    NACRE_CHECK(r.ok()) << r.status().message();
+    PrintFitRow(n, np, *r, r->iterations >= a.max_iterations * static_cast<int>(r->starts.size()) ? " (iteration cap)" : "");
+  }
+}
+
+// Forward vs central differences in a whole fit: the cheaper Jacobian (p instead of 2p evaluations) only
+// wins if it does not cost iterations or accuracy.
+void BenchFitDifferences(const Args& a, const std::string& paint) {
+  std::printf("\nForward vs central differences in a fit (start: free values x 0.85; 1 start; max %d iterations)\n",
+              a.max_iterations);
+  std::printf("| samples | free | scheme | relative step | iterations | model evaluations | evaluations per iteration |"
+              " seconds | s per evaluation | final cost | mean ΔE00 | converged |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [n, np] : Cases(a)) {
+    const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
+    const SampleSet data = Synthesize(a, paint, geos);
+    const std::vector<std::string> paths(kPaths8.begin(), kPaths8.begin() + static_cast<long>(np));
+    const std::string start = Perturbed(paint, paths, 0.85);
+    for (const auto& [d, step] : {std::pair{Differences::kCentral, 1e-4}, std::pair{Differences::kForward, 1e-4},
+                                  std::pair{Differences::kForward, 1e-6}}) {
       FitOptions o;
-      o.starts = a.starts;
+      o.starts = 1;
+      o.max_iterations = a.max_iterations;
+      o.differences = d;
+      o.relative_step = step;
       auto fitter = MakeFitter(a, start, paths, o);
       NACRE_CHECK(fitter->SetSamples(data).ok());
       auto r = fitter->Fit();
       NACRE_CHECK(r.ok()) << r.status().message();
-      std::printf("| %d | %zu | %zu | %d | %ld | %.1f | %.3f | %s |\n", n, np, r->starts.size(), r->iterations,
-                  r->model_evaluations, r->seconds, r->mean_delta_e00, r->converged ? "yes" : "no");
+      std::printf("| %d | %zu | %s | %.0e | %d | %ld | %.1f | %.1f | %.3f | %.6g | %.4f | %s |\n", n, np, ToString(d), step,
+                  r->iterations, r->model_evaluations,
+                  r->iterations > 0 ? double(r->model_evaluations) / r->iterations : 0.0, r->seconds,
+                  r->model_evaluations ? r->seconds / r->model_evaluations : 0.0, r->cost, r->mean_delta_e00,
+                  r->converged ? "yes" : "no");
       std::fflush(stdout);
     }
   }
@@ -221,6 +282,13 @@ int main(int argc, char** argv) {
     else if (s == "--quadrature") a.quadrature = std::stoi(next());
     else if (s == "--starts") a.starts = std::stoi(next());
     else if (s == "--scan") a.scan = std::stoi(next());
+    else if (s == "--max-iterations") a.max_iterations = std::stoi(next());
+    else if (s == "--cases") a.cases = next();
+    else if (s == "--differences") {
+      auto d = nacre::DifferencesFromString(next());
+      NACRE_CHECK(d.ok()) << d.status().message();
+      a.differences = *d;
+    }
     else a.what = s;
   }
   const std::string paint = nacre::ReadText(a.paint);
@@ -228,5 +296,6 @@ int main(int argc, char** argv) {
   if (a.what == "eval" || a.what == "all") nacre::BenchEval(a, paint);
   if (a.what == "derivatives" || a.what == "all") nacre::BenchDerivatives(a, paint);
   if (a.what == "fit" || a.what == "all") nacre::BenchFit(a, paint);
+  if (a.what == "fit-differences") nacre::BenchFitDifferences(a, paint);
   return 0;
 }

@@ -1,0 +1,149 @@
+// The fit's command-line options, shared by `nacre fit` (options as they are: --free, --quadrature, ...)
+// and `nacre scan`'s on-line refit (the same options with a prefix: --fit-free, --fit-quadrature, ...):
+// the fast model's accuracy options, the solver's options, and their translation into a ModelFactory,
+// FitOptions and resolved free parameters. Header-only (inline) so that the commands that use it need no
+// change to apps/nacre/CMakeLists.txt.
+#pragma once
+
+#include <algorithm>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "apps/nacre/cli.h"
+#include "model/fast/fast_model.h"
+#include "model/fit/fitter.h"
+#include "model/fit/parameters.h"
+#include "model/paint/paint.h"
+
+namespace nacre::cli {
+
+// The fast model as the fit evaluates it.
+struct FitModelArgs {
+  int quadrature = 8;
+  double fourier_tolerance = 1e-4;
+  int threads = 0;
+  int aperture_rings = 1;
+};
+
+// `prefix` is "" for `nacre fit` and "fit-" for `nacre scan` (--fit-quadrature ...).
+inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string& prefix = "") {
+  const std::string what = prefix.empty() ? "Fast model: " : "On-line fit, fast model: ";
+  sub->add_option("--" + prefix + "quadrature", m->quadrature,
+                  what + "Gauss nodes on the escape cone (default " + std::to_string(m->quadrature) + ")")
+      ->check(CLI::Range(2, 64));
+  sub->add_option("--" + prefix + "fourier-tolerance", m->fourier_tolerance,
+                  what + "Fourier series tolerance (default 1e-4)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--" + prefix + "threads", m->threads, what + "worker threads over wavelengths (0 = all; default 0)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--" + prefix + "aperture-rings", m->aperture_rings,
+                  (prefix.empty() ? std::string() : std::string("On-line fit: ")) +
+                      "Rings of the aperture quadrature per cone (0 = axis only = 1 node, 1 = 7 nodes; default " +
+                      std::to_string(m->aperture_rings) + ")")
+      ->check(CLI::Range(0, 4));
+}
+
+inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid) {
+  fast::FastModelOptions opt;
+  opt.wavelengths = grid;
+  opt.threads = m.threads;
+  opt.escape_nodes = m.quadrature;
+  opt.trapped_nodes = std::max(2, m.quadrature / 2);
+  opt.fourier_tolerance = m.fourier_tolerance;
+  return [opt](const Paint& paint) { return fast::MakeFastModel(paint, opt); };
+}
+
+// The solver's options and the free parameters.
+struct FitSolverArgs {
+  std::string free, bounds;
+  std::string space = "spectral", loss = "huber", differences = "central";
+  double loss_scale = 2.0;
+  int starts = 8;
+  int max_iterations = 50;
+  double relative_step = 1e-4;
+};
+
+// With `prefix` "fit-" (on-line refit) there is no --starts: each refit is one warm-started local solve.
+// `required_free`: whether --free is required (it is for `nacre fit`; for `nacre scan` it turns the refit
+// on). The help shows the defaults `a` holds.
+inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::string& prefix, bool required_free) {
+  const std::string on = prefix.empty() ? "" : "On-line fit: ";
+  auto* free = sub->add_option("--" + prefix + "free", a->free,
+                               on + "Comma-separated JSON paths of the free parameters, e.g. layers[1].flakes[0].pvc,"
+                                    "layers[1].flakes[0].stack[0].thickness_nm");
+  if (required_free) free->required();
+  sub->add_option("--" + prefix + "bounds", a->bounds,
+                  on + "Bounds overriding the defaults: PATH=LO:HI,... (either side may be empty)");
+  sub->add_option("--" + prefix + "space", a->space,
+                  on + "Residuals: spectral ((f - f_meas)/u) or lab (whitened ΔL, Δa, Δb of R = pi f)")
+      ->check(CLI::IsMember({"spectral", "lab"}));
+  sub->add_option("--" + prefix + "loss", a->loss, on + "Robust loss per geometry: huber, cauchy or none (default huber)")
+      ->check(CLI::IsMember({"huber", "cauchy", "none"}));
+  sub->add_option("--" + prefix + "loss-scale", a->loss_scale,
+                  on + "RMS normalised residual of a geometry above which the loss downweights it (default 2)")
+      ->check(CLI::PositiveNumber);
+  if (prefix.empty()) {
+    sub->add_option("--starts", a->starts,
+                    "Local solves from the best screened starts (1 = start composition only; default 8)")
+        ->check(CLI::Range(1, 1000));
+  }
+  sub->add_option("--" + prefix + "max-iterations", a->max_iterations,
+                  on + (prefix.empty() ? "Iterations per local solve (default 50)"
+                                       : "Iterations per refit (default " + std::to_string(a->max_iterations) + ")"))
+      ->check(CLI::Range(1, 10000));
+  sub->add_option("--" + prefix + "differences", a->differences,
+                  on + "Finite differences: central or forward (default central)")
+      ->check(CLI::IsMember({"central", "forward"}));
+  sub->add_option("--" + prefix + "relative-step", a->relative_step,
+                  on + "Finite-difference step relative to a parameter's size (default 1e-4)")
+      ->check(CLI::Range(1e-10, 0.05));
+}
+
+inline FitOptions MakeFitOptions(const FitSolverArgs& a) {
+  FitOptions o;
+  o.space = ValueOrFail(FitSpaceFromString(a.space));
+  o.loss = ValueOrFail(RobustLossFromString(a.loss));
+  o.differences = ValueOrFail(DifferencesFromString(a.differences));
+  o.loss_scale = a.loss_scale;
+  o.starts = a.starts;
+  o.max_iterations = a.max_iterations;
+  o.relative_step = a.relative_step;
+  return o;
+}
+
+inline std::string ReadFileOrFail(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw BadInput(path + ": cannot open the file");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline void WriteFileOrFail(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  out.close();
+  if (!out) throw BadInput(path + ": cannot write the file");
+}
+
+// Reads and validates the start composition; resolves --free/--bounds against it (bad input names the
+// file or the path).
+struct FitStart {
+  std::string paint_json;
+  std::vector<FreeParameter> parameters;
+};
+inline FitStart LoadFitStart(const std::string& paint_path, const FitSolverArgs& a) {
+  FitStart s;
+  s.paint_json = ReadFileOrFail(paint_path);
+  auto p = ParsePaint(s.paint_json);
+  if (!p.ok()) throw BadInput(paint_path + ": " + p.status().message());
+  auto params = ResolveFreeParameters(s.paint_json, SplitList(a.free), a.bounds);
+  if (!params.ok()) throw BadInput(params.status().message());
+  s.parameters = std::move(params).value();
+  return s;
+}
+
+}  // namespace nacre::cli
