@@ -1,6 +1,7 @@
 #include "drivers/serial/serial_transport.h"
 
 #include <libserialport.h>
+#include <poll.h>
 
 #include <algorithm>
 #include <cstring>
@@ -43,6 +44,16 @@ SerialPortInfo InfoOf(sp_port* p) {
     info.product = OrEmpty(sp_get_port_usb_product(p));
   }
   return info;
+}
+
+// A tty whose device has gone (a USB CDC-ACM or USB-serial adapter unplugged) is hung up: reads return end
+// of file, which libserialport's blocking read takes for "no byte yet" until its timeout, and writes fail.
+// poll() reports the hang-up.
+bool HungUp(sp_port* port) {
+  int fd = -1;
+  if (sp_get_port_handle(port, &fd) != SP_OK || fd < 0) return false;
+  pollfd p{fd, POLLIN, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLHUP | POLLERR | POLLNVAL)) != 0;
 }
 
 }  // namespace
@@ -214,8 +225,14 @@ StatusOr<size_t> SerialTransport::Read(std::span<uint8_t> buffer, int timeout_ms
   // Waits for the first byte (up to the timeout), then takes what is already there.
   // libserialport returns byte counts in its enum type; hold them as int (an sp_return variable with a
   // count in it is not a valid enumerator).
+  auto hung_up = [&m]() -> Status {
+    m.connected = false;
+    return Status::Error("serial " + m.resolved + ": reading: the port hung up (its device was unplugged or reset)");
+  };
+  if (HungUp(m.port)) return hung_up();
   const int n = sp_blocking_read_next(m.port, buffer.data(), buffer.size(), static_cast<unsigned>(std::max(1, timeout_ms)));
   if (n < 0) return m.Fail("reading", static_cast<sp_return>(n));
+  if (n == 0 && HungUp(m.port)) return hung_up();
   return static_cast<size_t>(n);
 }
 

@@ -203,13 +203,13 @@ TEST(SerialTransportTest, UnplugGivesAnErrorAndReconnects) {
   ASSERT_TRUE(t.Write(data, 1000).ok());
   EXPECT_EQ(ReadAll(t, data.size(), 2000), data);
   rig.Unplug();
-  Status w = t.Write(data, 200);
+  // A hung-up tty reads as end of file: the transport must report the link gone, not a quiet line.
   std::vector<uint8_t> buf(64);
   auto r = t.Read(buf, 50);
-  ASSERT_TRUE(!w.ok() || !r.ok()) << "I/O on a port whose device left must fail";
-  const std::string msg = !w.ok() ? w.message() : r.status().message();
-  EXPECT_NE(msg.find("serial /dev/ttyACM0"), std::string::npos) << msg;
-  EXPECT_FALSE(t.is_connected()) << msg;
+  ASSERT_FALSE(r.ok()) << "a read on a port whose device left must fail";
+  EXPECT_NE(r.status().message().find("serial /dev/ttyACM0: reading: the port hung up"), std::string::npos)
+      << r.status().message();
+  EXPECT_FALSE(t.is_connected());
   const Status gone = t.Open();
   EXPECT_FALSE(gone.ok());
   EXPECT_NE(gone.message().find("no USB serial port with serial number 'SIM-00007'"), std::string::npos) << gone.message();
