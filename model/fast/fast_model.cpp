@@ -895,7 +895,15 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
           if (want_t) st->t_down.setZero();
           continue;
         }
-        for (int it = 0; it < nd; ++it) DoubleSymmetric(&R, &T);
+        // Once the doubled sublayer transmits nothing (every entry below 1e-16 of the unscattered
+        // beam), further doublings leave R unchanged to rounding and T below that: stop there.
+        for (int it = 0; it < nd; ++it) {
+          DoubleSymmetric(&R, &T);
+          if (T.cwiseAbs().maxCoeff() < 1e-16) {
+            T.setZero();
+            break;
+          }
+        }
         AddSymmetricOnTop(R, T, st);
       }
       // Interface above this layer.
