@@ -8,6 +8,8 @@
 // each sample, warm-started from the previous solution, on a worker thread: the sample is stored durably
 // first, the measurement goes on while the refit runs, one line per sample shows the parameters
 // converging (and SAMPLES-fit.csv logs them), and the fitted composition is written after each refit.
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -71,8 +73,10 @@ struct ScanArgs {
   FitSolverArgs fit;
   FitModelArgs fit_model;
   double fit_grid_nm = 0;  // 0: the scan's wavelengths
+  int fit_min_samples = 0;  // 0: as many as free parameters
   ScanArgs() {
     fit.max_iterations = 10;
+    fit_model.threads = 1;
     fit_model.quadrature = 6;
     fit_model.aperture_rings = 0;
   }
@@ -143,8 +147,8 @@ class OnlineFit {
   struct Paths {
     std::string out, log, report;
   };
-  OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, std::mutex* print_mutex)
-      : fitter_(std::move(fitter)), paths_(std::move(paths)), print_(print_mutex) {
+  OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, size_t min_samples, std::mutex* print_mutex)
+      : fitter_(std::move(fitter)), paths_(std::move(paths)), min_samples_(min_samples), print_(print_mutex) {
     log_.open(paths_.log, std::ios::trunc);
     if (!log_) throw BadInput(paths_.log + ": cannot open for writing");
     log_ << "n";
@@ -156,8 +160,14 @@ class OnlineFit {
          << " parameter(s), refitted after each sample (value ± standard uncertainty x max(1, Birge ratio)):";
     for (size_t j = 0; j < fitter_->parameters().size(); ++j)
       head << (j ? ", " : " ") << "p" << j + 1 << " = " << fitter_->parameters()[j].path;
+    if (min_samples_ > 1) head << "; the first refit after " << min_samples_ << " samples";
     Print(head.str());
-    worker_ = std::thread([this] { Loop(); });
+    worker_ = std::thread([this] {
+      // Below the scan's priority (Linux: nice is per thread, and the fast model's own threads inherit
+      // it), so that the fit takes only the CPU the rig's I/O leaves.
+      setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
+      Loop();
+    });
   }
   ~OnlineFit() { Stop(); }
   OnlineFit(const OnlineFit&) = delete;
@@ -238,6 +248,11 @@ class OnlineFit {
         return;
       }
     }
+    if (fitter_->num_samples() < min_samples_) {
+      Print("fit " + n + " | waiting for " + std::to_string(min_samples_) + " samples before the first refit");
+      Log(item.done, nullptr, "waiting");
+      return;
+    }
     StatusOr<FitReport> r = fitter_->Refit();
     if (!r.ok()) {
       failures_++;
@@ -304,6 +319,7 @@ class OnlineFit {
 
   std::unique_ptr<Fitter> fitter_;
   Paths paths_;
+  size_t min_samples_ = 1;
   std::mutex* print_;
   std::ofstream log_;
   std::thread worker_;
@@ -429,7 +445,9 @@ void Run(const ScanArgs& a) {
   std::mutex print_mutex;  // the scan's table and the on-line fit's lines share stdout
   std::unique_ptr<OnlineFit> online;
   if (fitter) {
-    online = std::make_unique<OnlineFit>(std::move(fitter), fit_paths, &print_mutex);
+    const size_t min_samples =
+        a.fit_min_samples > 0 ? static_cast<size_t>(a.fit_min_samples) : fitter->parameters().size();
+    online = std::make_unique<OnlineFit>(std::move(fitter), fit_paths, min_samples, &print_mutex);
     std::vector<BrdfSample> earlier;
     for (const scan::SampleRecord& r : store->Samples()) earlier.push_back(ToBrdfSample(r));
     if (!earlier.empty()) {
@@ -563,6 +581,10 @@ void Setup(CLI::App& app) {
   AddFitModelOptions(sub, &args->fit_model, "fit-");
   sub->add_option("--fit-grid", args->fit_grid_nm,
                   "On-line fit: wavelength step of the model in nm (0: the scan's; the prediction is resampled)")
+      ->capture_default_str();
+  sub->add_option("--fit-min-samples", args->fit_min_samples,
+                  "On-line fit: samples before the first refit (0: as many as free parameters)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--fit-out", args->fit_out, "On-line fit: the fitted composition (default: SAMPLES-fitted.json), "
                                               "rewritten after each refit");

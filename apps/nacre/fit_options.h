@@ -37,7 +37,7 @@ inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string
   sub->add_option("--" + prefix + "fourier-tolerance", m->fourier_tolerance,
                   what + "Fourier series tolerance (default 1e-4)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--" + prefix + "threads", m->threads, what + "worker threads over wavelengths (0 = all; default 0)")
+  sub->add_option("--" + prefix + "threads", m->threads, what + "worker threads over wavelengths (0 = all; default " + std::to_string(m->threads) + ")")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--" + prefix + "aperture-rings", m->aperture_rings,
                   (prefix.empty() ? std::string() : std::string("On-line fit: ")) +

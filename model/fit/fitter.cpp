@@ -333,12 +333,20 @@ StartResult Fitter::Impl::Solve(const std::vector<double>& y0, bool from_screen)
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
   so.num_threads = 1;
+  // With bounds, Ceres improves each trust-region step by a projected Armijo line search. Its default
+  // cubic interpolation asks for the gradient at every trial step, i.e. a whole finite-difference
+  // Jacobian (2p model evaluations) per trial; quadratic interpolation needs only the cost (one
+  // evaluation). Measured in docs/benchmarks/fit.md ("Line search").
+  so.line_search_interpolation_type = options.cubic_line_search ? ceres::CUBIC : ceres::QUADRATIC;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   result.solution = ToX(y.data());
   result.initial_cost = summary.initial_cost;
   result.final_cost = summary.IsSolutionUsable() ? summary.final_cost : kInf;
   result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+  result.residual_evaluations = summary.num_residual_evaluations;
+  result.jacobian_evaluations = summary.num_jacobian_evaluations;
+  result.line_search_steps = summary.num_line_search_steps;
   terminations.push_back({summary.message, summary.termination_type == ceres::CONVERGENCE});
   return result;
 }

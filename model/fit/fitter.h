@@ -64,6 +64,9 @@ struct FitOptions {
   int max_iterations = 50;      // per local solve
   double function_tolerance = 1e-9;
   double parameter_tolerance = 1e-9;
+  // Interpolation of Ceres's projected line search on bounded problems: false = quadratic (cost values
+  // only), true = Ceres's default cubic (a gradient, i.e. a finite-difference Jacobian, per trial step).
+  bool cubic_line_search = false;
   Illuminant illuminant = Illuminant::kD65;
   Observer observer = Observer::k10Deg;
   // Singular values of the scaled Jacobian below rank_tolerance * the largest span its null space.
@@ -103,6 +106,11 @@ struct StartResult {
   double final_cost = 0;
   int iterations = 0;
   bool from_screen = false;  // false: the start composition (or the previous solution for Refit)
+  // What Ceres asked for: cost-only evaluations and evaluations with the Jacobian (each of those costs
+  // up to 2p (central) or p (forward) model evaluations beyond its base point), and line-search steps.
+  int residual_evaluations = 0;
+  int jacobian_evaluations = 0;
+  int line_search_steps = 0;
 };
 
 struct FitReport {

@@ -90,7 +90,10 @@ std::string FitReportJson(const FitReport& r) {
                       {"solution", s.solution},
                       {"initial_cost", Number(s.initial_cost)},
                       {"final_cost", Number(s.final_cost)},
-                      {"iterations", s.iterations}});
+                      {"iterations", s.iterations},
+                      {"ceres_residual_evaluations", s.residual_evaluations},
+                      {"ceres_jacobian_evaluations", s.jacobian_evaluations},
+                      {"line_search_steps", s.line_search_steps}});
   }
   doc["solver"] = {{"screen_points", r.screen_points},
                    {"starts", starts},

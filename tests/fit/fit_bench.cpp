@@ -1,6 +1,7 @@
 // Benchmark of the fit with the fast model (a bench program printing tables; not run by CTest).
 //   fit_bench [eval|derivatives|fit|fit-differences] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N]
 //             [--starts N] [--scan N] [--max-iterations N] [--cases SAMPLES:FREE,...] [--differences central|forward]
+//             [--cubic-line-search]
 // eval:        seconds per model evaluation (build + predict all samples through the aperture), by
 //              aperture rings, on the 6 ASTM geometries and a 200-geometry scan.
 // derivatives: error of forward and central differences at several relative steps against a Richardson
@@ -43,6 +44,7 @@ struct Args {
   int max_iterations = 50;
   std::string cases = "6:4,6:8,200:4,200:8";
   Differences differences = Differences::kCentral;
+  bool cubic_line_search = false;
 };
 
 std::string ReadText(const std::string& path) {
@@ -202,18 +204,26 @@ std::vector<std::pair<int, size_t>> Cases(const Args& a) {
 
 void PrintFitRow(int n, size_t np, const FitReport& r, const char* extra) {
   const double per_it = r.iterations > 0 ? double(r.model_evaluations) / r.iterations : 0;
-  std::printf("| %d | %zu | %zu | %d | %ld | %.1f | %.1f | %.3f | %.4g | %.3f | %s%s |\n", n, np, r.starts.size(),
-              r.iterations, r.model_evaluations, per_it, r.seconds, r.model_evaluations ? r.seconds / r.model_evaluations : 0.0,
-              r.cost, r.mean_delta_e00, r.converged ? "yes" : "no", extra);
+  int res = 0, jac = 0, ls = 0;
+  for (const StartResult& s : r.starts) {
+    res += s.residual_evaluations;
+    jac += s.jacobian_evaluations;
+    ls += s.line_search_steps;
+  }
+  std::printf("| %d | %zu | %zu | %d | %d / %d / %d | %ld | %.1f | %.1f | %.3f | %.4g | %.3f | %s%s |\n", n, np,
+              r.starts.size(), r.iterations, res, jac, ls, r.model_evaluations, per_it, r.seconds,
+              r.model_evaluations ? r.seconds / r.model_evaluations : 0.0, r.cost, r.mean_delta_e00,
+              r.converged ? "yes" : "no", extra);
   std::fflush(stdout);
 }
 
 void BenchFit(const Args& a, const std::string& paint) {
   std::printf("\nFits from a start with every free value x 0.85 (n: 1 + 0.85 (n - 1)); synthetic data, 1%% noise;"
-              " starts = %d; max %d iterations per solve; %s differences; one run each\n", a.starts,
-              a.max_iterations, ToString(a.differences));
-  std::printf("| samples | free | starts | iterations | model evaluations | evaluations per iteration | seconds |"
-              " s per evaluation | final cost | mean ΔE00 | converged |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+              " starts = %d; max %d iterations per solve; %s differences; %s line search; one run each\n", a.starts,
+              a.max_iterations, ToString(a.differences), a.cubic_line_search ? "cubic" : "quadratic");
+  std::printf("| samples | free | starts | iterations | Ceres cost / Jacobian evaluations / line-search steps |"
+              " model evaluations | evaluations per iteration | seconds | s per evaluation | final cost | mean ΔE00 |"
+              " converged |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [n, np] : Cases(a)) {
     const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
     const SampleSet data = Synthesize(a, paint, geos);
@@ -223,6 +233,7 @@ void BenchFit(const Args& a, const std::string& paint) {
     o.starts = a.starts;
     o.max_iterations = a.max_iterations;
     o.differences = a.differences;
+    o.cubic_line_search = a.cubic_line_search;
     auto fitter = MakeFitter(a, start, paths, o);
     NACRE_CHECK(fitter->SetSamples(data).ok());
     auto r = fitter->Fit();
@@ -284,6 +295,7 @@ int main(int argc, char** argv) {
     else if (s == "--scan") a.scan = std::stoi(next());
     else if (s == "--max-iterations") a.max_iterations = std::stoi(next());
     else if (s == "--cases") a.cases = next();
+    else if (s == "--cubic-line-search") a.cubic_line_search = true;
     else if (s == "--differences") {
       auto d = nacre::DifferencesFromString(next());
       NACRE_CHECK(d.ok()) << d.status().message();
