@@ -10,6 +10,8 @@
 
 #include "model/core/check.h"
 #include "model/fast/adding.h"
+#include "model/fast/eigen_slab.h"
+#include "model/fast/path_integrals.h"
 #include "model/fast/quadrature.h"
 #include "model/optics/fresnel.h"
 #include "model/optics/materials.h"
@@ -20,7 +22,10 @@ namespace nacre::fast {
 namespace {
 
 constexpr double kTwoPi = 2 * kPi;
-constexpr int kCosBins = 129;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
+constexpr int kCosBins = 129;
+// Sublayers whose doubling would take at least this many steps are solved exactly in depth instead
+// (SolveSlabExactly costs about as much as four doublings).
+constexpr int kMinDoublingsForExact = 5;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
 
 // ---------------------------------------------------------------------------------------------------
 // Flake orientation: D(h) = exp(-theta_h^2 / 2 sigma^2) / Z over the upper hemisphere, int D dw = 1.
@@ -188,19 +193,6 @@ void Coefficients(const LayerOptics& lo, double mu, double* sigma_t, double* sig
   }
   *sigma_t = st;
   *sigma_s = std::min(ss, st);
-}
-
-// -expm1(-x d) / x, with its limits (d for x -> 0, 1/x for d = inf).
-inline double PathIntegral(double x, double d) {
-  if (std::isinf(d)) return x > 0 ? 1 / x : std::numeric_limits<double>::infinity();
-  const double xd = x * d;
-  if (std::abs(xd) < 1e-9) return d * (1 - 0.5 * xd);
-  return -std::expm1(-xd) / x;
-}
-// int_0^d exp(-a z) exp(-b (d - z)) dz.
-inline double CrossIntegral(double a, double b, double d) {
-  if (std::isinf(d)) return 0;
-  return a >= b ? std::exp(-b * d) * PathIntegral(a - b, d) : std::exp(-a * d) * PathIntegral(b - a, d);
 }
 
 struct Sublayer {
@@ -663,9 +655,18 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     // The thin start's R and T without their kernel: R(k, i) = pr(k, i) K_r,m(k, i), and likewise T
     // (plus diag e). They do not depend on the Fourier order, so the path integrals are done once.
     MatrixXd pr, pt;
+    // The same without the path integrals: the generator per unit thickness (SolveSlabExactly).
+    MatrixXd pre;
   };
   std::vector<Start> starts(num_sub);
-  auto make_env = [&](int node, bool grid_ext) {
+  // For sublayers meant to be solved exactly: the start of the doubling they fall back to, 64 times
+  // thinner. The fallback serves the orders the exact solution cannot (a conservative medium's m = 0); its
+  // start error would not cancel against the exact orders' (it does, largely, between doubled orders) and a
+  // remainder that is a small difference of large Fourier terms would carry it.
+  std::vector<Start> starts_fine(num_sub);
+  // grid_ext: the grid's extinction; exact (per flattened sublayer, may be empty): the sublayer was solved
+  // exactly in depth, so its unscattered beam carries no start correction.
+  auto make_env = [&](int node, bool grid_ext, const std::vector<char>& exact) {
     SpecularEnv env;
     env.a_down.resize(num_sub);
     env.a_up.resize(num_sub);
@@ -678,8 +679,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       const double mu_q = lg[L].mu[node];
       const double sig = (grid_ext ? lg[L].sigt_grid[node] : lg[L].sigt[node]) * sl.scale;
       env.k[q] = sig / mu_q;
-      if (grid_ext && starts[q].e.size() > 0 && starts[q].e[node] > 0)
-        env.k[q] = -std::log(starts[q].e[node]) / starts[q].d0;
+      const bool exact_q = !exact.empty() && exact[q] == 1;
+      const Start& st_q = (!exact.empty() && exact[q] == 2) ? starts_fine[q] : starts[q];
+      if (grid_ext && !exact_q && st_q.e.size() > 0 && st_q.e[node] > 0) env.k[q] = -std::log(st_q.e[node]) / st_q.d0;
       t[q] = std::isinf(sl.thickness_um) ? 0.0 : std::exp(-env.k[q] * sl.thickness_um);
     }
     // Down: transmission from air to the top of each sublayer, reflectance looking up.
@@ -725,7 +727,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   };
   // Start of the doubling of each scattering sublayer: thickness d0 = d / 2^nd, and the unscattered
   // transmission E of the thin start (the same for every Fourier order: it is the delta part).
-  auto thin_start = [&](int L, const Sublayer& sl, Start* s0) {
+  auto thin_start = [&](int L, const Sublayer& sl, double tau0, Start* s0) {
     const LayerGrid& g = lg[L];
     const LayerOptics& lo = out.optics[L];
     s0->kk.resize(N);
@@ -736,9 +738,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     const double d = sl.thickness_um;
     s0->d0 = d;
     if (std::isinf(d)) {
-      s0->d0 = o.sublayer_optical_depth / std::max(sig_max, 1e-300);
-    } else if (sig_max * d > o.sublayer_optical_depth) {
-      s0->nd = static_cast<int>(std::ceil(std::log2(sig_max * d / o.sublayer_optical_depth)));
+      s0->d0 = tau0 / std::max(sig_max, 1e-300);
+    } else if (sig_max * d > tau0) {
+      s0->nd = static_cast<int>(std::ceil(std::log2(sig_max * d / tau0)));
       s0->d0 = std::ldexp(d, -s0->nd);
     }
     const double d0 = s0->d0;
@@ -768,11 +770,13 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     }
     s0->pr.setZero(N, N);
     s0->pt.setZero(N, N);
+    s0->pre.setZero(N, N);
     for (int i = 0; i < N; ++i) {
       if (g.mu[i] <= 0) continue;
       for (int k = 0; k < N; ++k) {
         if (g.mu[k] <= 0) continue;
         const double pre = kTwoPi * sl.scale * inv_n2 / (g.mu[i] * g.mu[k]) * W[i] * g.alpha[i] * g.alpha[k];
+        s0->pre(k, i) = pre;
         s0->pr(k, i) = pre * PathIntegral(s0->kk[i] + s0->kk[k], d0);
         s0->pt(k, i) = pre * CrossIntegral(s0->kk[i], s0->kk[k], d0);
       }
@@ -780,15 +784,14 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   };
   for (int q = 0; q < num_sub; ++q) {
     const int L = index.layer_of[q];
-    thin_start(L, layers[L].sublayers[q - index.first[L]], &starts[q]);
+    const Sublayer& sl = layers[L].sublayers[q - index.first[L]];
+    thin_start(L, sl, o.sublayer_optical_depth, &starts[q]);
+    if (o.exact_thick_sublayers && (std::isinf(sl.thickness_um) || starts[q].nd >= kMinDoublingsForExact))
+      thin_start(L, sl, o.sublayer_optical_depth / 64, &starts_fine[q]);
   }
 
   out.env.clear();
-  std::vector<SpecularEnv> env_grid;
-  for (int u = 0; u < nu; ++u) {
-    out.env.push_back(make_env(ng + u, false));
-    env_grid.push_back(make_env(ng + u, true));
-  }
+  for (int u = 0; u < nu; ++u) out.env.push_back(make_env(ng + u, false, {}));
 
   // Diagonal interface operators at every node between media n_a (above) and n_b (below).
   // Layer index -1 is air, num_layers the transparent substrate.
@@ -830,7 +833,10 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     }
     return km;
   };
+  // Sublayers that the last solve_order solved exactly in depth rather than by doubling.
+  std::vector<char> exact_depth(num_sub, 0);
   auto solve_order = [&](int m, const Kernels& km, StackBelow* st) {
+    std::fill(exact_depth.begin(), exact_depth.end(), 0);
     const int Lb = num_layers - 1;
     const double nb = n_layer[Lb];
     st->r_top = MatrixXd::Zero(N, N);
@@ -879,10 +885,54 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
           if (want_t) st->t_down = st->t_down * e.asDiagonal();
           continue;
         }
-        // Thin sublayer of thickness d0 = d / 2^nd with single scattering, then doubling.
-        const Start& s0 = starts[index.first[L] + q];
+        const int qf = index.first[L] + q;
+        const bool eligible = o.exact_thick_sublayers && starts_fine[qf].e.size() > 0;
+        const Start& s0 = eligible ? starts_fine[qf] : starts[qf];
         const int nd = s0.nd;
         const bool semi_infinite = std::isinf(d);
+        // A thick sublayer: exactly in depth from its generator's modes, when usable.
+        if (eligible) {
+          std::vector<int> live;
+          for (int k = 0; k < N; ++k)
+            if (g.mu[k] > 0) live.push_back(k);
+          const int na = static_cast<int>(live.size());
+          GeneratorSlab gen;
+          gen.f.resize(na, na);
+          gen.b.resize(na, na);
+          gen.k.resize(na);
+          gen.w.resize(na);
+          gen.role.resize(na);
+          for (int c = 0; c < na; ++c) {
+            const int i = live[c];
+            for (int r = 0; r < na; ++r) {
+              const int k = live[r];
+              gen.f(r, c) = s0.pre(k, i) * km[L][1](k, i);
+              gen.b(r, c) = s0.pre(k, i) * km[L][0](k, i);
+            }
+            gen.k[c] = kk[i];
+            gen.w[c] = W[i];
+            gen.role[c] = i < ng ? NodeRole::kGrid : i < ng + n_in ? NodeRole::kIncidence : NodeRole::kViewing;
+          }
+          MatrixXd Rl, Tl;
+          if (SolveSlabExactly(gen, d, &Rl, &Tl)) {
+            MatrixXd R = MatrixXd::Zero(N, N), T = MatrixXd::Zero(N, N);
+            for (int c = 0; c < na; ++c)
+              for (int r = 0; r < na; ++r) {
+                R(live[r], live[c]) = Rl(r, c);
+                T(live[r], live[c]) = Tl(r, c);
+              }
+            exact_depth[qf] = 1;
+            if (semi_infinite) {
+              st->r_top = R;
+              if (want_t) st->t_down.setZero();
+            } else {
+              AddSymmetricOnTop(R, T, st);
+            }
+            continue;
+          }
+        }
+        // Thin sublayer of thickness d0 = d / 2^nd with single scattering, then doubling.
+        if (eligible) exact_depth[qf] = 2;
         MatrixXd R = s0.pr.cwiseProduct(km[L][0]);
         MatrixXd T = s0.pt.cwiseProduct(km[L][1]);
         T.diagonal() += s0.e;
@@ -909,7 +959,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       // Interface above this layer.
       VectorXd ra, rb, t;
       interface_ops(L - 1, L, &ra, &rb, &t);
-      AddInterfaceOnTop(ra, rb, t, st);
+      // Two layers of the same index meet without an interface (R = 0, T = 1 at every node).
+      if (ra.cwiseAbs().maxCoeff() > 0 || rb.cwiseAbs().maxCoeff() > 0 || (t.array() != 1.0).any())
+        AddInterfaceOnTop(ra, rb, t, st);
     }
   };
 
@@ -927,6 +979,8 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   auto grid_single = [&](const Kernels& km) {
     MatrixXd ss = MatrixXd::Zero(n_out, n_in);
     if (!o.exact_single_scattering) return ss;
+    std::vector<SpecularEnv> env_grid;
+    for (int u = 0; u < nu; ++u) env_grid.push_back(make_env(ng + u, true, exact_depth));
     for (int L = 0; L < num_layers; ++L) {
       const LayerOptics& lo = out.optics[L];
       if (!lo.scatters()) continue;

@@ -53,6 +53,10 @@ struct FastModelOptions {
   // Exact single scattering at the requested directions (the sharp/smooth split). false: the grid alone,
   // with the real lobes, which is only accurate with a very fine grid (used to test the split).
   bool exact_single_scattering = true;
+  // Thick sublayers (those doubling would need several steps for) solved exactly in depth from the modes
+  // of their generator (eigen_slab.h), falling back to doubling where that is not usable. false: always
+  // double (used to test the two against each other).
+  bool exact_thick_sublayers = true;
   WavelengthGrid wavelengths = WavelengthGrid::Default();
   // Worker threads over wavelengths; 0 = all hardware threads.
   int threads = 1;

@@ -74,13 +74,15 @@ TEST(SlabTest, ForwardScatteringMatchedSlab) {
   EXPECT_NEAR(r.ut1, 0.59232, 2e-3);
 }
 
-// A conservative slab conserves energy at every incidence and index.
+// A conservative slab conserves energy at every incidence and index. The discrete problem conserves it
+// exactly; what is left is rounding over the doublings (a conservative order cannot be solved from its
+// modes, and its fallback doubling starts 64 times thinner: about 24 doublings here, 5e-9).
 TEST(SlabTest, ConservativeSlabConservesEnergy) {
   for (double n : {1.0, 1.33, 1.5, 2.0})
     for (double mu0 : {1.0, 0.5, 0.1}) {
       const SlabResult r = Solve(1, 2, 0.7, n, 0, 16, mu0);
       EXPECT_NEAR(r.ur1 + r.ut1, 1, 1e-5) << n << " " << mu0;
-      EXPECT_NEAR(r.uru + r.utu, 1, 1e-9) << n << " " << mu0;
+      EXPECT_NEAR(r.uru + r.utu, 1, 2e-8) << n << " " << mu0;
     }
 }
 

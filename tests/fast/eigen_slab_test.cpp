@@ -1,0 +1,169 @@
+// SolveSlabExactly (the exact-in-depth sublayer) against doubling from a very thin start, on random
+// reciprocal generators with zero-weight user nodes; and the fast model with exact thick sublayers against
+// the same model doubling everything from a thin start.
+#include "model/fast/eigen_slab.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <random>
+
+#include "model/core/geometry.h"
+#include "model/fast/adding.h"
+#include "model/fast/fast_model.h"
+#include "model/fast/quadrature.h"
+#include "model/paint/paint.h"
+
+namespace nacre::fast {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+// A reciprocal generator: F = S_f W, B = S_b W with S symmetric, extinction `absorb` times what scatters
+// out (absorb = 1: conservative). Nodes [ng, ng + 2) are incidence user nodes, [ng + 2, ng + 4) viewing.
+GeneratorSlab RandomGenerator(std::mt19937* rng, int ng, double absorb, bool flat_k) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const int n = ng + 4;
+  GeneratorSlab g;
+  g.w.resize(n);
+  g.k.resize(n);
+  g.role.assign(n, NodeRole::kGrid);
+  for (int i = 0; i < n; ++i) {
+    g.w[i] = i < ng ? 0.05 + 0.2 * u(*rng) : kUserWeight;
+    if (i >= ng) g.role[i] = i < ng + 2 ? NodeRole::kIncidence : NodeRole::kViewing;
+  }
+  MatrixXd sf(n, n), sb(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j <= i; ++j) {
+      sf(i, j) = sf(j, i) = u(*rng);
+      sb(i, j) = sb(j, i) = u(*rng);
+    }
+  if (flat_k) sf *= 0.01, sb *= 0.01;  // weak coupling: every mode near the common extinction
+  g.f = sf * g.w.asDiagonal();
+  g.b = sb * g.w.asDiagonal();
+  double kmax = 0;
+  for (int i = 0; i < n; ++i) {
+    double out = 0;
+    for (int k = 0; k < ng; ++k) out += (sf(k, i) + sb(k, i)) * g.w[k];
+    g.k[i] = out * absorb * (1 + u(*rng));
+    kmax = std::max(kmax, g.k[i]);
+  }
+  // Opaque aligned flakes: the same extinction per unit depth along every direction (resonant beams).
+  if (flat_k) g.k.setConstant(kmax);
+  return g;
+}
+
+// Doubling from a second-order start of thickness d / 2^26 (start error ~1e-16).
+void Doubled(const GeneratorSlab& g, double d, MatrixXd* r, MatrixXd* t) {
+  const long n = g.k.size();
+  const MatrixXd a = MatrixXd(g.k.asDiagonal()) - g.f, b = g.b;
+  const int nd = 26;
+  const double d0 = std::ldexp(d, -nd);
+  *r = b * d0 - 0.5 * d0 * d0 * (a * b + b * a);
+  *t = MatrixXd::Identity(n, n) - a * d0 + 0.5 * d0 * d0 * (a * a + b * b);
+  for (int i = 0; i < nd; ++i) DoubleSymmetric(r, t);
+}
+
+// Largest difference over the entries that are read (grid block, viewing rows, incidence columns, and
+// viewing x incidence), relative to the largest reference entry of the same block.
+double BlockError(const MatrixXd& x, const MatrixXd& ref, int r0, int nr, int c0, int nc) {
+  double e = 0, m = 0;
+  for (int i = r0; i < r0 + nr; ++i)
+    for (int j = c0; j < c0 + nc; ++j) {
+      e = std::max(e, std::abs(x(i, j) - ref(i, j)));
+      m = std::max(m, std::abs(ref(i, j)));
+    }
+  return e / m;
+}
+
+TEST(EigenSlabTest, MatchesDoublingOnRandomLayers) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int ng = 6 + trial % 10;
+    const double d = std::array<double, 4>{0.05, 0.7, 3.0, 20.0}[trial % 4];
+    const GeneratorSlab g = RandomGenerator(&rng, ng, 1.05 + 0.5 * (trial % 3), false);
+    MatrixXd r, t, rd, td;
+    ASSERT_TRUE(SolveSlabExactly(g, d, &r, &t)) << trial;
+    Doubled(g, d, &rd, &td);
+    const int in = ng, view = ng + 2;
+    for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
+      EXPECT_LT(BlockError(*x, *ref, 0, ng, 0, ng), 1e-8) << what << " grid, trial " << trial;
+      EXPECT_LT(BlockError(*x, *ref, view, 2, 0, ng), 1e-8) << what << " viewing rows, trial " << trial;
+      EXPECT_LT(BlockError(*x, *ref, 0, ng, in, 2), 1e-8) << what << " incidence columns, trial " << trial;
+      EXPECT_LT(BlockError(*x, *ref, view, 2, in, 2), 1e-8) << what << " viewing x incidence, trial " << trial;
+    }
+    EXPECT_NEAR(t(in, in), std::exp(-g.k[in] * d), 1e-14);
+  }
+}
+
+TEST(EigenSlabTest, ResonantBeamsAreSolvedOffResonance) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 5; ++trial) {
+    const GeneratorSlab g = RandomGenerator(&rng, 10, 1.3, true);
+    MatrixXd r, t, rd, td;
+    ASSERT_TRUE(SolveSlabExactly(g, 2.0, &r, &t)) << trial;
+    Doubled(g, 2.0, &rd, &td);
+    // The mean of kappa (1 +- delta), delta >= 1e-3, is exact to O(delta^2).
+    EXPECT_LT(BlockError(r, rd, 12, 2, 10, 2), 1e-5) << trial;
+    EXPECT_LT(BlockError(t, td, 12, 2, 10, 2), 1e-5) << trial;
+    EXPECT_LT(BlockError(r, rd, 0, 10, 0, 10), 1e-8) << trial;
+  }
+}
+
+TEST(EigenSlabTest, SemiInfiniteIsTheThickLimit) {
+  std::mt19937 rng(3);
+  const GeneratorSlab g = RandomGenerator(&rng, 8, 1.2, false);
+  MatrixXd r_inf, t_inf, r_thick, t_thick;
+  ASSERT_TRUE(SolveSlabExactly(g, std::numeric_limits<double>::infinity(), &r_inf, &t_inf));
+  ASSERT_TRUE(SolveSlabExactly(g, 1e4, &r_thick, &t_thick));
+  EXPECT_LT(BlockError(r_inf, r_thick, 0, 12, 0, 12), 1e-12);
+  EXPECT_EQ(t_inf.cwiseAbs().maxCoeff(), 0);
+}
+
+TEST(EigenSlabTest, RefusesAConservativeLayer) {
+  // Extinction equal to what scatters out: the diffusion mode has lambda = 0, so the caller must double.
+  std::mt19937 rng(5);
+  GeneratorSlab g = RandomGenerator(&rng, 8, 1.0, false);
+  for (int i = 0; i < 8; ++i) {
+    double out = 0;
+    for (int k = 0; k < 8; ++k) out += (g.f(k, i) + g.b(k, i)) * g.w[k] / g.w[i];
+    g.k[i] = out;
+  }
+  MatrixXd r, t;
+  EXPECT_FALSE(SolveSlabExactly(g, 1.0, &r, &t));
+}
+
+// The whole model: exact thick sublayers against doubling everything from a start 16 times thinner than
+// the default, on every example paint, at the six ASTM geometries plus two off-plane ones.
+TEST(EigenSlabTest, FastModelMatchesThinStartDoubling) {
+  std::vector<SpectralBrdf::Query> q;
+  for (const auto& g : AstmE2194Geometries())
+    q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
+  q.push_back({DirectionFromDeg({30, 0}), DirectionFromDeg({40, 120})});
+  q.push_back({DirectionFromDeg({45, 0}), DirectionFromDeg({45, 90})});  // incidence = viewing polar angle
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(NACRE_DATA_DIR) + "/paints")) {
+    auto paint = LoadPaint(entry.path().string());
+    ASSERT_TRUE(paint.ok()) << entry.path();
+    FastModelOptions o;
+    o.wavelengths = WavelengthGrid::Uniform(450, 650, 100);
+    FastModelOptions ref = o;
+    ref.exact_thick_sublayers = false;
+    ref.sublayer_optical_depth = o.sublayer_optical_depth / 16;
+    auto exact = FastModel::Create(*paint, o);
+    auto doubled = FastModel::Create(*paint, ref);
+    ASSERT_TRUE(exact.ok() && doubled.ok());
+    std::vector<double> fe(q.size() * 3), fd(q.size() * 3);
+    (*exact)->EvalBatch(q, fe, {});
+    (*doubled)->EvalBatch(q, fd, {});
+    double fmax = 0;
+    for (double v : fd) fmax = std::max(fmax, v);
+    for (size_t i = 0; i < fe.size(); ++i)
+      EXPECT_NEAR(fe[i], fd[i], 3e-4 * std::max(fd[i], 1e-2 * fmax)) << entry.path().filename() << " value " << i;
+  }
+}
+
+}  // namespace
+}  // namespace nacre::fast
