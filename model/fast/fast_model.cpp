@@ -959,9 +959,10 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       // Interface above this layer.
       VectorXd ra, rb, t;
       interface_ops(L - 1, L, &ra, &rb, &t);
-      // Two layers of the same index meet without an interface (R = 0, T = 1 at every node).
-      if (ra.cwiseAbs().maxCoeff() > 0 || rb.cwiseAbs().maxCoeff() > 0 || (t.array() != 1.0).any())
-        AddInterfaceOnTop(ra, rb, t, st);
+      // Two layers of the same index, holding the same directions, meet without an interface.
+      bool same_medium = L > 0 && n_layer[L - 1] == n_layer[L];
+      for (int k = 0; same_medium && k < N; ++k) same_medium = (lg[L - 1].mu[k] > 0) == (lg[L].mu[k] > 0);
+      if (!same_medium) AddInterfaceOnTop(ra, rb, t, st);
     }
   };
 
