@@ -59,7 +59,7 @@ inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& gri
 // The solver's options and the free parameters.
 struct FitSolverArgs {
   std::string free, bounds;
-  std::string space = "spectral", loss = "huber", differences = "central";
+  std::string space = "spectral", loss = "huber", differences = "forward";
   double loss_scale = 2.0;
   int starts = 8;
   int max_iterations = 50;
@@ -95,7 +95,7 @@ inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::stri
                                        : "Iterations per refit (default " + std::to_string(a->max_iterations) + ")"))
       ->check(CLI::Range(1, 10000));
   sub->add_option("--" + prefix + "differences", a->differences,
-                  on + "Finite differences: central or forward (default central)")
+                  on + "Finite differences: forward or central (default forward)")
       ->check(CLI::IsMember({"central", "forward"}));
   sub->add_option("--" + prefix + "relative-step", a->relative_step,
                   on + "Finite-difference step relative to a parameter's size (default 1e-4)")

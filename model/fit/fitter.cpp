@@ -254,7 +254,16 @@ struct Fitter::Impl {
         return true;
       };
       bool ok_a = eval(a, &ra), ok_b = eval(b, &rb);
-      // An infeasible neighbour (a composition that does not validate): fall back to one side.
+      // An infeasible neighbour (a composition that does not validate): fall back to the other side —
+      // for a forward difference, a backward one (else the column would be zero and the parameter look
+      // unconstrained).
+      if (ok_a && !ok_b && options.differences == Differences::kForward && a == y[j] && y[j] - h >= ylower[j]) {
+        b = y[j];
+        std::copy(r, r + n, rb.begin());
+        ok_b = true;
+        ok_a = eval(a = y[j] - h, &ra);
+        if (!ok_a) return false;
+      }
       if (!ok_a && ok_b) ok_a = eval(a = y[j], &ra);
       if (ok_a && !ok_b) ok_b = eval(b = y[j], &rb);
       if (!ok_a || !ok_b || !(b > a)) {
@@ -338,6 +347,7 @@ StartResult Fitter::Impl::Solve(const std::vector<double>& y0, bool from_screen)
   // Jacobian (2p model evaluations) per trial; quadratic interpolation needs only the cost (one
   // evaluation). Measured in docs/benchmarks/fit.md ("Line search").
   so.line_search_interpolation_type = options.cubic_line_search ? ceres::CUBIC : ceres::QUADRATIC;
+  so.max_num_line_search_step_size_iterations = std::max(1, options.line_search_steps);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   result.solution = ToX(y.data());

@@ -8,7 +8,7 @@
 // The least-squares problem is solved with Ceres (hidden in fitter.cpp): one residual block per sample
 // geometry, residuals (f_model - f_meas) / u per wavelength (FitSpace::kSpectral) or the whitened CIELAB
 // difference of R = pi f (FitSpace::kLab), a robust loss per geometry, Ceres bounds, Levenberg–Marquardt,
-// derivatives by finite differences that stay inside the bounds. Fit() first screens a deterministic
+// derivatives by finite differences (forward by default) that stay inside the bounds. Fit() first screens a deterministic
 // Halton set of points in the bounds box and refines the best `starts` of them (the start composition is
 // always one): interference colour is periodic in film thickness, so one local solve can stop in the wrong
 // order. Refit() is the warm start for on-line fitting during a scan: AddSample(), then Refit() from the
@@ -59,7 +59,9 @@ struct FitOptions {
   int starts = 8;          // local solves in Fit(); 1 = only from the start composition
   int screen_points = 0;   // points screened before the starts are chosen; 0 = max(16 p, 8 starts)
   ApertureOptions aperture;
-  Differences differences = Differences::kCentral;
+  // Forward: p model evaluations per Jacobian; on the fast model it also converged to a lower cost in
+  // fewer iterations than central (docs/benchmarks/fit.md, "Derivatives").
+  Differences differences = Differences::kForward;
   double relative_step = 1e-4;  // finite-difference step relative to a parameter's typical size
   int max_iterations = 50;      // per local solve
   double function_tolerance = 1e-9;
@@ -67,6 +69,9 @@ struct FitOptions {
   // Interpolation of Ceres's projected line search on bounded problems: false = quadratic (cost values
   // only), true = Ceres's default cubic (a gradient, i.e. a finite-difference Jacobian, per trial step).
   bool cubic_line_search = false;
+  // Most step-size trials of that line search per iteration (Ceres's default is 20; each trial costs a
+  // model evaluation). docs/benchmarks/fit.md ("Line search") measures the choice.
+  int line_search_steps = 20;
   Illuminant illuminant = Illuminant::kD65;
   Observer observer = Observer::k10Deg;
   // Singular values of the scaled Jacobian below rank_tolerance * the largest span its null space.

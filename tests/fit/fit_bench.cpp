@@ -1,7 +1,7 @@
 // Benchmark of the fit with the fast model (a bench program printing tables; not run by CTest).
 //   fit_bench [eval|derivatives|fit|fit-differences] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N]
 //             [--starts N] [--scan N] [--max-iterations N] [--cases SAMPLES:FREE,...] [--differences central|forward]
-//             [--cubic-line-search]
+//             [--cubic-line-search] [--line-search-steps N]
 // eval:        seconds per model evaluation (build + predict all samples through the aperture), by
 //              aperture rings, on the 6 ASTM geometries and a 200-geometry scan.
 // derivatives: error of forward and central differences at several relative steps against a Richardson
@@ -43,8 +43,9 @@ struct Args {
   int scan = 200;
   int max_iterations = 50;
   std::string cases = "6:4,6:8,200:4,200:8";
-  Differences differences = Differences::kCentral;
+  Differences differences = Differences::kForward;
   bool cubic_line_search = false;
+  int line_search_steps = -1;  // -1: FitOptions' default
 };
 
 std::string ReadText(const std::string& path) {
@@ -139,30 +140,46 @@ void BenchEval(const Args& a, const std::string& paint) {
 
 void BenchDerivatives(const Args& a, const std::string& paint) {
   std::printf("\nFinite-difference Jacobian vs Richardson reference (6 ASTM geometries, %zu parameters)\n", kPaths8.size());
-  std::printf("| scheme | relative step | evaluations per Jacobian | max column error (relative) |\n|---|---|---|---|\n");
+  std::printf("| scheme | relative step | evaluations per Jacobian | max column error (relative) | median column error |\n"
+              "|---|---|---|---|---|\n");
   const SampleSet data = Synthesize(a, paint, AstmGeometries());
   FitOptions o;
   auto ref_fitter = MakeFitter(a, paint, kPaths8, o);
   NACRE_CHECK(ref_fitter->SetSamples(data).ok());
   const std::vector<double> x = ref_fitter->values();
   const size_t np = x.size();
-  // Reference: Richardson extrapolation of central differences at h and h/2 (h = 1e-3 relative).
+  // Reference: Richardson extrapolation of central differences at h and h/2 (h = 1e-3 relative); where a
+  // neighbour is not a valid composition (a film as thick as its flake allows), of one-sided differences
+  // on the valid side (first order: 2 d(h/2) - d(h)).
+  const auto r0 = ref_fitter->Residuals(x);
+  NACRE_CHECK(r0.ok()) << r0.status().message();
   std::vector<std::vector<double>> ref(np);
   for (size_t j = 0; j < np; ++j) {
-    const auto central = [&](double h) {
-      std::vector<double> xp = x, xm = x;
-      xp[j] += h;
-      xm[j] -= h;
-      const auto rp = ref_fitter->Residuals(xp), rm = ref_fitter->Residuals(xm);
-      NACRE_CHECK(rp.ok() && rm.ok());
-      std::vector<double> d(rp->size());
-      for (size_t i = 0; i < d.size(); ++i) d[i] = ((*rp)[i] - (*rm)[i]) / (2 * h);
-      return d;
+    const auto at = [&](double dx) {
+      std::vector<double> xs = x;
+      xs[j] += dx;
+      return ref_fitter->Residuals(xs);
     };
     const double h = 1e-3 * std::abs(x[j]);
-    const auto d1 = central(h), d2 = central(h / 2);
+    const bool plus_ok = at(h).ok(), minus_ok = at(-h).ok();
+    NACRE_CHECK(plus_ok || minus_ok) << kPaths8[j] << ": no valid neighbour";
+    const auto diff = [&](double hh) {
+      std::vector<double> d(r0->size());
+      if (plus_ok && minus_ok) {
+        const auto rp = at(hh), rm = at(-hh);
+        for (size_t i = 0; i < d.size(); ++i) d[i] = ((*rp)[i] - (*rm)[i]) / (2 * hh);
+      } else {
+        const double s = plus_ok ? 1 : -1;
+        const auto r1 = at(s * hh);
+        for (size_t i = 0; i < d.size(); ++i) d[i] = ((*r1)[i] - (*r0)[i]) / (s * hh);
+      }
+      return d;
+    };
+    const auto d1 = diff(h), d2 = diff(h / 2);
+    const double w = plus_ok && minus_ok ? 4.0 / 3 : 2.0, v = plus_ok && minus_ok ? 1.0 / 3 : 1.0;
     ref[j].resize(d1.size());
-    for (size_t i = 0; i < d1.size(); ++i) ref[j][i] = (4 * d2[i] - d1[i]) / 3;
+    for (size_t i = 0; i < d1.size(); ++i) ref[j][i] = w * d2[i] - v * d1[i];
+    if (!(plus_ok && minus_ok)) std::printf("(reference for %s: one-sided, a neighbour is not valid)\n", kPaths8[j].c_str());
   }
   for (Differences d : {Differences::kForward, Differences::kCentral}) {
     for (double step : {1e-7, 1e-6, 1e-5, 1e-4, 1e-3}) {
@@ -176,6 +193,7 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
       NACRE_CHECK(J.ok());
       const long evals = fitter->model_evaluations() - e0;
       double worst = 0;
+      std::vector<double> errors;
       for (size_t j = 0; j < np; ++j) {
         double err = 0, norm = 0;
         for (size_t i = 0; i < ref[j].size(); ++i) {
@@ -183,8 +201,10 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
           norm += ref[j][i] * ref[j][i];
         }
         worst = std::max(worst, std::sqrt(err / std::max(norm, 1e-300)));
+        errors.push_back(std::sqrt(err / std::max(norm, 1e-300)));
       }
-      std::printf("| %s | %.0e | %ld | %.2e |\n", ToString(d), step, evals, worst);
+      std::sort(errors.begin(), errors.end());
+      std::printf("| %s | %.0e | %ld | %.2e | %.2e |\n", ToString(d), step, evals, worst, errors[errors.size() / 2]);
     }
   }
 }
@@ -219,8 +239,9 @@ void PrintFitRow(int n, size_t np, const FitReport& r, const char* extra) {
 
 void BenchFit(const Args& a, const std::string& paint) {
   std::printf("\nFits from a start with every free value x 0.85 (n: 1 + 0.85 (n - 1)); synthetic data, 1%% noise;"
-              " starts = %d; max %d iterations per solve; %s differences; %s line search; one run each\n", a.starts,
-              a.max_iterations, ToString(a.differences), a.cubic_line_search ? "cubic" : "quadratic");
+              " starts = %d; max %d iterations per solve; %s differences; %s line search, %s trials; one run each\n",
+              a.starts, a.max_iterations, ToString(a.differences), a.cubic_line_search ? "cubic" : "quadratic",
+              a.line_search_steps >= 0 ? std::to_string(a.line_search_steps).c_str() : "default");
   std::printf("| samples | free | starts | iterations | Ceres cost / Jacobian evaluations / line-search steps |"
               " model evaluations | evaluations per iteration | seconds | s per evaluation | final cost | mean ΔE00 |"
               " converged |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -234,6 +255,7 @@ void BenchFit(const Args& a, const std::string& paint) {
     o.max_iterations = a.max_iterations;
     o.differences = a.differences;
     o.cubic_line_search = a.cubic_line_search;
+    if (a.line_search_steps >= 0) o.line_search_steps = a.line_search_steps;
     auto fitter = MakeFitter(a, start, paths, o);
     NACRE_CHECK(fitter->SetSamples(data).ok());
     auto r = fitter->Fit();
@@ -296,6 +318,7 @@ int main(int argc, char** argv) {
     else if (s == "--max-iterations") a.max_iterations = std::stoi(next());
     else if (s == "--cases") a.cases = next();
     else if (s == "--cubic-line-search") a.cubic_line_search = true;
+    else if (s == "--line-search-steps") a.line_search_steps = std::stoi(next());
     else if (s == "--differences") {
       auto d = nacre::DifferencesFromString(next());
       NACRE_CHECK(d.ok()) << d.status().message();
