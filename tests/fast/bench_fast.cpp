@@ -196,6 +196,13 @@ int main(int argc, char** argv) {
     o.sublayer_optical_depth = tau;
     row("sublayer", o);
   }
+  // The same problem with every sublayer doubled (no exact-in-depth thick sublayers), for comparison.
+  for (double tau : {1.0 / 512, 1.0 / 8192}) {
+    FastModelOptions o;
+    o.exact_thick_sublayers = false;
+    o.sublayer_optical_depth = tau;
+    row("doubling only", o);
+  }
   if (csv) std::fclose(csv);
 
   std::printf("\n## 4. Scaling with the number of layers (copies of the pearl's flake layer), 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n");
