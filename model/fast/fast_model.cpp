@@ -1108,6 +1108,8 @@ Status FastModelOptions::Validate() const {
   if (profile_sublayers < 1 || profile_sublayers > 256) return Status::Error("profile_sublayers: must be in [1, 256]");
   if (threads < 0) return Status::Error("threads: must be >= 0");
   if (!(grid_min_sigma_deg <= 90)) return Status::Error("grid_min_sigma_deg: must be <= 90");
+  if (max_auto_escape_nodes < 1 || max_auto_escape_nodes > 256)
+    return Status::Error("max_auto_escape_nodes: must be in [1, 256]");
   return Status::Ok();
 }
 
@@ -1153,12 +1155,26 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
   if (sub.kind == SubstrateKind::kLambertian && (sub.albedo.MinValue() < 0 || sub.albedo.MaxValue() > 1))
     return Status::Error("substrate.albedo: values must lie in [0, 1]");
 
-  std::unique_ptr<FastModel> model(new FastModel(paint, options));
+  FastModelOptions effective = options;
+  if (options.refine_for_narrow_lobes && options.grid_min_sigma_deg <= 0) {
+    double sigma_min = 90;
+    for (const Layer& layer : paint.layers)
+      for (const Flake& f : layer.flakes)
+        if (f.pvc > 0) sigma_min = std::min(sigma_min, f.orientation_sigma_deg);
+    const int needed = static_cast<int>(std::ceil(60.0 / sigma_min - 1e-9));
+    const int nodes = std::min(needed, std::max(options.max_auto_escape_nodes, options.escape_nodes));
+    if (nodes > options.escape_nodes) {
+      effective.trapped_nodes =
+          std::max(options.trapped_nodes, (nodes * options.trapped_nodes + options.escape_nodes - 1) / options.escape_nodes);
+      effective.escape_nodes = nodes;
+    }
+  }
+  std::unique_ptr<FastModel> model(new FastModel(paint, effective));
   Impl& im = *model->impl_;
   im.paint = &model->paint_;
   im.opt = &model->options_;
   im.grid_sigma_min_rad =
-      Radians(options.grid_min_sigma_deg > 0 ? options.grid_min_sigma_deg : 60.0 / options.escape_nodes);
+      Radians(effective.grid_min_sigma_deg > 0 ? effective.grid_min_sigma_deg : 60.0 / effective.escape_nodes);
   for (const Layer& layer : model->paint_.layers) {
     im.flake_optics.emplace_back();
     for (const Flake& f : layer.flakes)

@@ -48,6 +48,14 @@ struct FastModelOptions {
   // The grid's flake lobes are widened to at least this orientation spread (degrees); <= 0: automatic,
   // 60° / escape_nodes (5° with the default 12 nodes).
   double grid_min_sigma_deg = 0;
+  // With the automatic widening (grid_min_sigma_deg <= 0): when a flake's spread is below 60° /
+  // escape_nodes, raise escape_nodes (and trapped_nodes in proportion) until the grid holds the real lobe,
+  // up to max_auto_escape_nodes. Widened lobes are exact in single scattering, but they trap too much light
+  // by total internal reflection in the multiply scattered remainder: at sigma = 3° on 12 nodes (lobes
+  // widened to 5°) a metallic coat read 2-4x too bright away from the specular direction. Options() of
+  // the model reports the nodes used.
+  bool refine_for_narrow_lobes = true;
+  int max_auto_escape_nodes = 40;
   // Uniform sublayers a layer with a depth profile is cut into (concentrations at their mid-depth).
   int profile_sublayers = 8;
   // Exact single scattering at the requested directions (the sharp/smooth split). false: the grid alone,

@@ -274,6 +274,37 @@ TEST(FastModelTest, ConvergesUnderRefinement) {
 
 // The sharp/smooth split adds up to the whole: the split model with its default coarse grid against
 // the same paint solved on a fine grid with the real lobes and no split.
+// Narrow lobes (sigma = 3°) refine the grid until it holds the real lobe. With the lobes widened to 5° on
+// the default 12 nodes the multiply scattered remainder traps too much light by total internal reflection:
+// a metallic coat over a grey primer read 2-4x too bright away from the specular direction (against the
+// implicit-flake Monte Carlo, docs/model-accuracy.md). The refined default must agree with an explicitly
+// fine grid (32 nodes, no widening), and the widened one must not (so that this test can fail).
+TEST(FastModelTest, NarrowLobesRefineTheGrid) {
+  Paint p;
+  Layer coat = MakeLayer(20, 1.5);
+  coat.flakes.push_back(MirrorFlake(0.05, 3, 0.9, 0.3));
+  p.layers.push_back(coat);
+  p.substrate.kind = SubstrateKind::kLambertian;
+  p.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.3);
+  auto refined = Make(p, Options());
+  EXPECT_EQ(refined->options().escape_nodes, 20);
+  FastModelOptions fine = Options();
+  fine.escape_nodes = 32;
+  fine.trapped_nodes = 16;
+  auto reference = Make(p, fine);
+  FastModelOptions widened = Options();
+  widened.refine_for_narrow_lobes = false;
+  auto coarse = Make(p, widened);
+  double worst_widened = 0;
+  for (const auto& g : AstmE2194Geometries()) {
+    const Vector3 wi = DirectionFromDeg(g.geometry.in), wo = DirectionFromDeg(g.geometry.out);
+    const double ref = EvalOne(*reference, wi, wo);
+    EXPECT_NEAR(EvalOne(*refined, wi, wo), ref, 0.01 * ref) << "aspecular " << g.aspecular_deg;
+    worst_widened = std::max(worst_widened, std::abs(EvalOne(*coarse, wi, wo) - ref) / ref);
+  }
+  EXPECT_GT(worst_widened, 0.5);
+}
+
 TEST(FastModelTest, SplitMatchesFineGridWithoutSplit) {
   const Paint p = TwoLayerPearl(12);
   FastModelOptions fine = Options();

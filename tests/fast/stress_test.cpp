@@ -98,6 +98,8 @@ TEST(FastStressTest, ThousandExtremeCompositions) {
   o.max_fourier_orders = 6;
   o.azimuth_samples = 32;
   o.profile_sublayers = 3;
+  // The sweep is about the numerics on a given grid; narrow lobes would otherwise refine it to 40 nodes.
+  o.refine_for_narrow_lobes = false;
   o.wavelengths = WavelengthGrid::Uniform(450, 650, 200);
   int failures = 0;
   double worst_energy = 0;
