@@ -63,7 +63,7 @@ struct FitSolverArgs {
   double loss_scale = 2.0;
   int starts = 8;
   int max_iterations = 50;
-  double relative_step = 1e-4;
+  double relative_step = 1e-6;
 };
 
 // With `prefix` "fit-" (on-line refit) there is no --starts: each refit is one warm-started local solve.
@@ -98,7 +98,7 @@ inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::stri
                   on + "Finite differences: forward or central (default forward)")
       ->check(CLI::IsMember({"central", "forward"}));
   sub->add_option("--" + prefix + "relative-step", a->relative_step,
-                  on + "Finite-difference step relative to a parameter's size (default 1e-4)")
+                  on + "Finite-difference step relative to a parameter's size (default 1e-6)")
       ->check(CLI::Range(1e-10, 0.05));
 }
 

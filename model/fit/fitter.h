@@ -59,10 +59,11 @@ struct FitOptions {
   int starts = 8;          // local solves in Fit(); 1 = only from the start composition
   int screen_points = 0;   // points screened before the starts are chosen; 0 = max(16 p, 8 starts)
   ApertureOptions aperture;
-  // Forward: p model evaluations per Jacobian; on the fast model it also converged to a lower cost in
-  // fewer iterations than central (docs/benchmarks/fit.md, "Derivatives").
+  // Forward differences with a 1e-6 step: p model evaluations per Jacobian (central: 2p), and on the
+  // fast model the same final cost and ΔE00 as central 1e-4 with 28 % fewer evaluations
+  // (docs/benchmarks/fit.md, "Derivatives").
   Differences differences = Differences::kForward;
-  double relative_step = 1e-4;  // finite-difference step relative to a parameter's typical size
+  double relative_step = 1e-6;  // finite-difference step relative to a parameter's typical size
   int max_iterations = 50;      // per local solve
   double function_tolerance = 1e-9;
   double parameter_tolerance = 1e-9;
