@@ -391,6 +391,20 @@ struct Tally {
   }
 };
 
+// Adds one batch's sums and sums of squares to the run's, and the batch mean (sum / paths) and its square
+// to the sums over batches (the batch-means error estimate).
+void AccumulateBatch(const std::vector<double>& sum, const std::vector<double>& sumsq, uint64_t paths,
+                     std::vector<double>* total_sum, std::vector<double>* total_sumsq,
+                     std::vector<double>* batch_mean_sum, std::vector<double>* batch_mean_sumsq) {
+  for (size_t i = 0; i < sum.size(); ++i) {
+    (*total_sum)[i] += sum[i];
+    (*total_sumsq)[i] += sumsq[i];
+    const double mb = sum[i] / static_cast<double>(paths);
+    (*batch_mean_sum)[i] += mb;
+    (*batch_mean_sumsq)[i] += mb * mb;
+  }
+}
+
 class Walker {
  public:
   using Impl = MonteCarloBrdf::Impl;
@@ -903,20 +917,9 @@ MonteCarloResult MonteCarloBrdf::Run(std::span<const Query> queries) const {
           for (auto& th : pool) th.join();
         }
         for (const Tally& b : round) {
-          for (size_t i = 0; i < total.sum.size(); ++i) {
-            total.sum[i] += b.sum[i];
-            total.sumsq[i] += b.sumsq[i];
-            const double mb = b.sum[i] / static_cast<double>(b.paths);
-            bm_sum[i] += mb;
-            bm_sumsq[i] += mb * mb;
-          }
-          for (size_t q = 0; q < nq; ++q) {
-            total.mean_sum[q] += b.mean_sum[q];
-            total.mean_sumsq[q] += b.mean_sumsq[q];
-            const double mb = b.mean_sum[q] / static_cast<double>(b.paths);
-            bmean_sum[q] += mb;
-            bmean_sumsq[q] += mb * mb;
-          }
+          AccumulateBatch(b.sum, b.sumsq, b.paths, &total.sum, &total.sumsq, &bm_sum, &bm_sumsq);
+          AccumulateBatch(b.mean_sum, b.mean_sumsq, b.paths, &total.mean_sum, &total.mean_sumsq, &bmean_sum,
+                          &bmean_sumsq);
           for (size_t k = 0; k < nwg; ++k) {
             total.refl[k] += b.refl[k];
             total.refl_sq[k] += b.refl_sq[k];
