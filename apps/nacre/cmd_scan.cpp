@@ -508,6 +508,8 @@ void Run(const ScanArgs& a) {
     }
     refits = online->refits();
     online.reset();
+    meta["online_fit"] = {{"start", a.fit_start},      {"free", SplitList(a.fit.free)}, {"refits", refits},
+                          {"failed", fit_failures},    {"fitted", fit_paths.out},       {"log", fit_paths.log}};
   }
   meta["finished"] = IsoTime();
   meta["temperatures_c_end"] = temperatures();

@@ -76,6 +76,8 @@ assert v == values[-1], (v, values[-1])
 assert abs(v - 0.06) < 0.2 * abs(0.045 - 0.06), values
 fitted["layers"][1]["pigments"][0]["pvc"] = 0.045
 assert fitted == start, "the fitted composition changed other fields"
+side = json.load(open(d + "/s.json"))["online_fit"]
+assert side["refits"] == 6 and side["failed"] == 0 and side["free"] == [p], side
 r = json.load(open(d + "/report.json"))
 assert len(r["geometries"]) == 6
 print("on-line fit of pvc:", " ".join("%.5f" % x for x in values))
