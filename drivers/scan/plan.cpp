@@ -71,6 +71,11 @@ ScanPlan AstmE2194Plan() {
   return p;
 }
 
+// Generated plans keep this margin over the rig's collision zone: a geometry exactly at the zone's edge
+// (in-plane 50° against 45° incidence is 5.000°) can end a move inside it once the joints are quantised
+// to encoder steps, and is then refused by the firmware.
+constexpr double kPlanMarginDeg = 0.5;
+
 ScanPlan InPlaneSweep(double theta_i_deg, double theta_o_min_deg, double theta_o_max_deg, double step_deg,
                       double min_separation_deg) {
   NACRE_CHECK_GT(step_deg, 0);
@@ -81,7 +86,7 @@ ScanPlan InPlaneSweep(double theta_i_deg, double theta_o_min_deg, double theta_o
     const double t = theta_o_min_deg + s * step_deg;
     const Geometry g{{theta_i_deg, 0}, {std::abs(t), t < 0 ? 0.0 : 180.0}};
     const Vector3 wo = DirectionFromDeg(g.out);
-    if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg) continue;
+    if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg + kPlanMarginDeg) continue;
     p.geometries.push_back(g);
   }
   return p;
@@ -95,12 +100,12 @@ ScanPlan HemisphericalGrid(const std::vector<double>& theta_i_deg, double theta_
   for (double ti : theta_i_deg) {
     const Vector3 wi = DirectionFromDeg({ti, 0});
     p.geometries.push_back({{ti, 0}, {0, 0}});
-    if (Degrees(std::acos(std::clamp(wi.z(), -1.0, 1.0))) < min_separation_deg) p.geometries.pop_back();
+    if (Degrees(std::acos(std::clamp(wi.z(), -1.0, 1.0))) < min_separation_deg + kPlanMarginDeg) p.geometries.pop_back();
     for (double to = theta_o_step_deg; to <= theta_o_max_deg + 1e-9; to += theta_o_step_deg) {
       for (double po = 0; po < 360 - 1e-9; po += phi_o_step_deg) {
         const Geometry g{{ti, 0}, {to, po}};
         const Vector3 wo = DirectionFromDeg(g.out);
-        if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg) continue;
+        if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg + kPlanMarginDeg) continue;
         p.geometries.push_back(g);
       }
     }

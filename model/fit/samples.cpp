@@ -106,14 +106,28 @@ StatusOr<SampleMetadata> ParseSampleSidecar(const std::string& json_text, const 
   if (!doc.is_object()) return Status::Error(source + ": expected a JSON object");
   SampleMetadata m;
   m.sidecar_json = json_text;
+  // `nacre scan` writes the instrument as an object (model, serial, firmware, ...) and the start time as
+  // "started"; fit-synth writes flat strings. Both are read.
+  if (doc.contains("instrument") && doc["instrument"].is_object()) {
+    const json& inst = doc["instrument"];
+    for (auto [key, out] : {std::pair{"model", &m.instrument}, {"serial", &m.serial}}) {
+      if (!inst.contains(key)) continue;
+      if (!inst[key].is_string()) return Status::Error(source + ": instrument." + key + ": expected a string");
+      *out = inst[key].get<std::string>();
+    }
+  }
+  if (!doc.contains("time") && doc.contains("started")) {
+    if (!doc["started"].is_string()) return Status::Error(source + ": started: expected a string");
+    m.time = doc["started"].get<std::string>();
+  }
   for (auto [key, out] : {std::pair{"instrument", &m.instrument}, {"serial", &m.serial}, {"time", &m.time}}) {
-    if (!doc.contains(key)) continue;
+    if (!doc.contains(key) || (std::string(key) == "instrument" && doc[key].is_object())) continue;
     if (doc[key].is_string()) {
       *out = doc[key].get<std::string>();
     } else if (doc[key].is_number()) {
       *out = doc[key].dump();
     } else {
-      return Status::Error(source + ": " + key + ": expected a string");
+      return Status::Error(source + ": " + key + ": expected a string (or, for instrument, an object)");
     }
   }
   if (doc.contains("aperture")) {

@@ -77,6 +77,22 @@ TEST(Samples, SidecarGivesTheAperture) {
   std::remove(SidecarPath(csv).c_str());
 }
 
+// The sidecar `nacre scan` writes (apps/nacre/cmd_scan.cpp): the instrument is an object, the time "started".
+TEST(Samples, ReadsTheScanSidecar) {
+  const std::string text = R"({"aperture": {"detector_half_angle_deg": 1.0, "source_half_angle_deg": 0.5},
+    "instrument": {"firmware": "1.0.0", "model": "NACRE-GR4", "serial": "SIM-00001", "protocol_version": 1},
+    "started": "2026-12-13T23:54:02Z", "finished": "2026-12-13T23:54:32Z"})";
+  auto m = ParseSampleSidecar(text, "astm.json");
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->instrument, "NACRE-GR4");
+  EXPECT_EQ(m->serial, "SIM-00001");
+  EXPECT_EQ(m->time, "2026-12-13T23:54:02Z");
+  EXPECT_EQ(m->detector_half_angle_deg.value_or(-1), 1.0);
+  auto bad = ParseSampleSidecar(R"({"instrument": {"serial": 7}})", "x.json");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("instrument.serial"), std::string::npos) << bad.status().message();
+}
+
 TEST(Samples, BadFilesNameTheProblem) {
   struct Case {
     std::string text, expect;

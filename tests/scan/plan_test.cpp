@@ -17,10 +17,12 @@ TEST(PlanTest, InPlaneSweepSkipsTheForbiddenZone) {
   const ScanPlan p = InPlaneSweep(45, -80, 80, 5, 10);
   for (const Geometry& g : p.geometries) {
     const double sep = Degrees(std::acos(DirectionFromDeg(g.in).dot(DirectionFromDeg(g.out))));
-    EXPECT_GE(sep, 10 - 1e-9);
+    EXPECT_GE(sep, 10.5 - 1e-9);  // the zone plus the plans' 0.5° margin
   }
-  // -80..80 every 5 is 33 positions; -40, -45 and -50 lie within 10° of the source at 45°.
-  EXPECT_EQ(p.geometries.size(), 30u);
+  // -80..80 every 5 is 33 positions; -40, -45 and -50 lie within 10° of the source at 45°, and -35 and
+  // -55 on the zone's edge (exactly 10°), which the margin leaves out: the demo's sweep had its edge
+  // geometry refused by the firmware once the joints were quantised.
+  EXPECT_EQ(p.geometries.size(), 28u);
 }
 
 TEST(PlanTest, AxisMoveTimeProfiles) {
