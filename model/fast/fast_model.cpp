@@ -1155,20 +1155,7 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
   if (sub.kind == SubstrateKind::kLambertian && (sub.albedo.MinValue() < 0 || sub.albedo.MaxValue() > 1))
     return Status::Error("substrate.albedo: values must lie in [0, 1]");
 
-  FastModelOptions effective = options;
-  if (options.refine_for_narrow_lobes && options.grid_min_sigma_deg <= 0) {
-    double sigma_min = 90;
-    for (const Layer& layer : paint.layers)
-      for (const Flake& f : layer.flakes)
-        if (f.pvc > 0) sigma_min = std::min(sigma_min, f.orientation_sigma_deg);
-    const int needed = static_cast<int>(std::ceil(60.0 / sigma_min - 1e-9));
-    const int nodes = std::min(needed, std::max(options.max_auto_escape_nodes, options.escape_nodes));
-    if (nodes > options.escape_nodes) {
-      effective.trapped_nodes =
-          std::max(options.trapped_nodes, (nodes * options.trapped_nodes + options.escape_nodes - 1) / options.escape_nodes);
-      effective.escape_nodes = nodes;
-    }
-  }
+  const FastModelOptions effective = WithGridFor(paint, options);
   std::unique_ptr<FastModel> model(new FastModel(paint, effective));
   Impl& im = *model->impl_;
   im.paint = &model->paint_;
@@ -1270,6 +1257,29 @@ FastTable FastModel::BuildTable(int n_theta, int n_phi) const {
 int FastModel::last_fourier_orders() const {
   std::lock_guard<std::mutex> lock(impl_->cache_mutex);
   return impl_->last_orders;
+}
+
+FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options) {
+  FastModelOptions effective = options;
+  if (!options.refine_for_narrow_lobes || options.grid_min_sigma_deg > 0) return effective;
+  double sigma_min = 90;
+  for (const Layer& layer : paint.layers)
+    for (const Flake& f : layer.flakes)
+      if (f.pvc > 0 && f.orientation_sigma_deg > 0) sigma_min = std::min(sigma_min, f.orientation_sigma_deg);
+  const int needed = static_cast<int>(std::ceil(60.0 / sigma_min - 1e-9));
+  const int nodes = std::min(needed, std::max(options.max_auto_escape_nodes, options.escape_nodes));
+  if (nodes > options.escape_nodes) {
+    effective.trapped_nodes = std::max(
+        options.trapped_nodes, (nodes * options.trapped_nodes + options.escape_nodes - 1) / options.escape_nodes);
+    effective.escape_nodes = nodes;
+  }
+  return effective;
+}
+
+FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options) {
+  FastModelOptions fixed = WithGridFor(paint, options);
+  fixed.refine_for_narrow_lobes = false;
+  return fixed;
 }
 
 StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const FastModelOptions& options) {

@@ -128,4 +128,12 @@ class FastModel : public SpectralBrdf {
 
 StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const FastModelOptions& options);
 
+// The options a model of `paint` is built with: `options` with the grid refined for its narrowest flake
+// lobe (refine_for_narrow_lobes). FixedGridFor returns the same grid with the refinement switched off, for
+// callers that evaluate many compositions and need one grid for all of them: the node count is an integer
+// function of sigma, so a refined grid would make the model jump where sigma crosses 60° / k (a fit would
+// see a discontinuity in its derivatives). The fit uses the grid of its start composition.
+FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options);
+FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options);
+
 }  // namespace nacre::fast

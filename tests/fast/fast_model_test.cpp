@@ -303,6 +303,14 @@ TEST(FastModelTest, NarrowLobesRefineTheGrid) {
     worst_widened = std::max(worst_widened, std::abs(EvalOne(*coarse, wi, wo) - ref) / ref);
   }
   EXPECT_GT(worst_widened, 0.5);
+  // A fit keeps the start composition's grid for every composition it tries.
+  const FastModelOptions fixed = FixedGridFor(p, Options());
+  EXPECT_EQ(fixed.escape_nodes, 20);
+  EXPECT_FALSE(fixed.refine_for_narrow_lobes);
+  Paint wider = p;
+  wider.layers[0].flakes[0].orientation_sigma_deg = 2.9;  // would refine to 21 nodes
+  EXPECT_EQ(Make(wider, fixed)->options().escape_nodes, 20);
+  EXPECT_EQ(Make(wider, Options())->options().escape_nodes, 21);
 }
 
 TEST(FastModelTest, SplitMatchesFineGridWithoutSplit) {
