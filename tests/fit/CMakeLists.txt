@@ -12,8 +12,10 @@ if(TARGET nacre)
   add_test(NAME fit_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(fit_cli_test PROPERTIES TIMEOUT 300)
 endif()
-if(TARGET nacre)
-  # The on-line refit during `nacre scan` against `nacre sim` (a separate process, Unix socket).
+if(TARGET nacre AND NOT NACRE_SANITIZE)
+  # The on-line refit during `nacre scan` against `nacre sim` (a separate process, Unix socket). Not in
+  # the sanitizer build: there the instrumented simulator cannot answer the rig protocol's 200 ms request
+  # deadline while it renders a geometry, so every geometry fails before the fit is reached.
   add_test(NAME fit_scan_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scan_fit_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(fit_scan_cli_test PROPERTIES TIMEOUT 300)
 endif()
