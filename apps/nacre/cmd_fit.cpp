@@ -58,7 +58,7 @@ void RunFit(const FitArgs& a) {
   }
   const FitStart start = LoadFitStart(a.paint, a.solver);
   const WavelengthGrid grid = ValueOrFail(WavelengthGrid::FromValues(samples.wavelengths_nm));
-  auto fitter = Fitter::Create(start.paint_json, start.parameters, FastFactory(a.model.fast, grid), o);
+  auto fitter = Fitter::Create(start.paint_json, start.parameters, FastFactory(a.model.fast, grid, start.paint), o);
   if (!fitter.ok()) throw BadInput(a.paint + ": " + fitter.status().message());
   auto set = (*fitter)->SetSamples(std::move(samples));
   if (!set.ok()) throw BadInput(a.samples + ": " + set.message());
@@ -151,7 +151,7 @@ void RunSynth(const SynthArgs& a) {
   so.aperture.source_half_angle_deg = a.model.source_half_angle_deg >= 0 ? a.model.source_half_angle_deg : 0.5;
   so.aperture.detector_half_angle_deg = a.model.detector_half_angle_deg >= 0 ? a.model.detector_half_angle_deg : 1.0;
   so.instrument = "nacre fit-synth (" + paint.name + ")";
-  auto model = FastFactory(a.model.fast, grid)(paint);
+  auto model = FastFactory(a.model.fast, grid, paint)(paint);
   if (!model.ok()) throw BadInput(a.paint + ": " + model.status().message());
   const SampleSet set = SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()), geos, so);
   const Status st = WriteSamples(a.out, set);

@@ -46,13 +46,16 @@ inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string
       ->check(CLI::Range(0, 4));
 }
 
-inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid) {
+// The fast model for a fit: every composition the fit tries gets the grid of `grid_paint` (the start), so
+// that the model stays smooth in the parameters (fast::FixedGridFor).
+inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid, const Paint& grid_paint) {
   fast::FastModelOptions opt;
   opt.wavelengths = grid;
   opt.threads = m.threads;
   opt.escape_nodes = m.quadrature;
   opt.trapped_nodes = std::max(2, m.quadrature / 2);
   opt.fourier_tolerance = m.fourier_tolerance;
+  opt = fast::FixedGridFor(grid_paint, opt);
   return [opt](const Paint& paint) { return fast::MakeFastModel(paint, opt); };
 }
 
@@ -133,6 +136,7 @@ inline void WriteFileOrFail(const std::string& path, const std::string& text) {
 // file or the path).
 struct FitStart {
   std::string paint_json;
+  Paint paint;
   std::vector<FreeParameter> parameters;
 };
 inline FitStart LoadFitStart(const std::string& paint_path, const FitSolverArgs& a) {
@@ -140,6 +144,7 @@ inline FitStart LoadFitStart(const std::string& paint_path, const FitSolverArgs&
   s.paint_json = ReadFileOrFail(paint_path);
   auto p = ParsePaint(s.paint_json);
   if (!p.ok()) throw BadInput(paint_path + ": " + p.status().message());
+  s.paint = *p;
   auto params = ResolveFreeParameters(s.paint_json, SplitList(a.free), a.bounds);
   if (!params.ok()) throw BadInput(params.status().message());
   s.parameters = std::move(params).value();

@@ -128,6 +128,16 @@ std::string FitReportText(const FitReport& r) {
     }
   }
   os << "  covariance: " << r.covariance_message << "\n";
+  os << "  per geometry (theta_i phi_i theta_o phi_o): measured L* a* b* | fitted L* a* b* | ΔE00 | RMS (f - f_meas)/u"
+        " | loss weight\n";
+  for (const GeometryResidual& g : r.geometries) {
+    os << "   " << Fmt("%5.1f", g.geometry.in.theta_deg) << " " << Fmt("%5.1f", g.geometry.in.phi_deg) << " "
+       << Fmt("%5.1f", g.geometry.out.theta_deg) << " " << Fmt("%5.1f", g.geometry.out.phi_deg) << " | "
+       << Fmt("%7.2f", g.measured.L) << " " << Fmt("%6.2f", g.measured.a) << " " << Fmt("%6.2f", g.measured.b) << " | "
+       << Fmt("%7.2f", g.model.L) << " " << Fmt("%6.2f", g.model.a) << " " << Fmt("%6.2f", g.model.b) << " | "
+       << Fmt("%5.2f", g.delta_e00) << " | " << Fmt("%7.2f", g.rms_normalized) << " | " << Fmt("%.2f", g.robust_weight)
+       << "\n";
+  }
   os << "  mean ΔE00 " << Fmt("%.3f", r.mean_delta_e00) << ", max ΔE00 " << Fmt("%.3f", r.max_delta_e00)
      << "; chi2 " << Fmt("%.4g", r.chi2) << " / dof " << r.dof << " = " << Fmt("%.3f", r.reduced_chi2)
      << "; RMS (f - f_meas)/u " << Fmt("%.3f", r.rms_normalized) << "\n";

@@ -35,8 +35,9 @@ fast::FastModelOptions SmallOptions() {
   return o;
 }
 
-ModelFactory FastFactory() {
-  const fast::FastModelOptions o = SmallOptions();
+// One grid for the truth and every composition the fit tries (fast::FixedGridFor).
+ModelFactory FastFactory(const Paint& grid_paint) {
+  const fast::FastModelOptions o = fast::FixedGridFor(grid_paint, SmallOptions());
   return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
 }
 
@@ -63,7 +64,7 @@ TEST_P(FastModelFit, RecoversTheComposition) {
   aperture.rings = 0;  // axis only: keeps the test fast; the aperture's blur is covered in the bench
   auto paint = ParsePaint(truth);
   ASSERT_TRUE(paint.ok()) << paint.status().message();
-  auto model = FastFactory()(*paint);
+  auto model = FastFactory(*paint)(*paint);
   ASSERT_TRUE(model.ok()) << model.status().message();
   SyntheticOptions so;
   so.relative_u = 0.01;
@@ -76,7 +77,7 @@ TEST_P(FastModelFit, RecoversTheComposition) {
   FitOptions o;
   o.aperture = aperture;
   o.starts = 1;
-  auto fitter = Fitter::Create(start, *params, FastFactory(), o);
+  auto fitter = Fitter::Create(start, *params, FastFactory(*paint), o);
   ASSERT_TRUE(fitter.ok()) << fitter.status().message();
   ASSERT_TRUE((*fitter)->SetSamples(data).ok());
   auto r = (*fitter)->Fit();

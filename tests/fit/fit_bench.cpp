@@ -59,12 +59,13 @@ std::string ReadText(const std::string& path) {
   return s;
 }
 
-ModelFactory Factory(const Args& a) {
+ModelFactory Factory(const Args& a, const Paint& grid_paint) {
   fast::FastModelOptions o;
   o.wavelengths = WavelengthGrid::Uniform(380, 780, a.grid_step);
   o.escape_nodes = a.quadrature;
   o.trapped_nodes = std::max(2, a.quadrature / 2);
   o.threads = 1;
+  o = fast::FixedGridFor(grid_paint, o);  // one grid for every composition (fast::FixedGridFor)
   return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
 }
 
@@ -89,7 +90,7 @@ std::string Perturbed(const std::string& text, const std::vector<std::string>& p
 SampleSet Synthesize(const Args& a, const std::string& truth, const std::vector<Geometry>& geos) {
   auto paint = ParsePaint(truth);
   NACRE_CHECK(paint.ok()) << paint.status().message();
-  auto model = Factory(a)(*paint);
+  auto model = Factory(a, *paint)(*paint);
   NACRE_CHECK(model.ok()) << model.status().message();
   SyntheticOptions so;
   so.relative_u = 0.01;
@@ -103,7 +104,9 @@ std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start, cons
   auto params = ResolveFreeParameters(start, paths);
   NACRE_CHECK(params.ok()) << params.status().message();
   o.aperture.rings = a.rings;
-  auto f = Fitter::Create(start, *params, Factory(a), o);
+  auto start_paint = ParsePaint(start);
+  NACRE_CHECK(start_paint.ok()) << start_paint.status().message();
+  auto f = Fitter::Create(start, *params, Factory(a, *start_paint), o);
   NACRE_CHECK(f.ok()) << f.status().message();
   return std::move(f).value();
 }
