@@ -12,6 +12,7 @@
 
 #include <CLI/CLI.hpp>
 #include <stdexcept>
+#include <iostream>
 #include <string>
 
 #include "model/core/status.h"
@@ -41,6 +42,14 @@ template <typename T>
 T ValueOrFail(StatusOr<T> s) {
   FailIfError(s.ok() ? Status::Ok() : s.status());
   return std::move(s).value();
+}
+
+// Writes a command's whole output to stdout at once (all or nothing: no partial output after a bad row is
+// found) and fails as an internal error if stdout cannot take it (a closed pipe, a full disk).
+inline void WriteStdoutOrFail(const std::string& text) {
+  std::cout << text;
+  std::cout.flush();
+  if (!std::cout) throw InternalError("writing to stdout failed");
 }
 
 }  // namespace nacre::cli

@@ -193,9 +193,7 @@ void Run(const BrdfArgs& a) {
     }
     WriteCsvRow(out, row);
   }
-  std::cout << out.str();
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(out.str());
 }
 
 void Setup(CLI::App& app) {

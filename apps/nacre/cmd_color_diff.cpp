@@ -79,9 +79,7 @@ void Run(const ColorDiffArgs& args) {
     for (double v : row) out << ShortestDouble(v) << ',';
     out << FormatDouble(dE) << '\n';
   }
-  std::cout << out.str();  // all or nothing: no partial output after a bad row
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(out.str());  // all or nothing: no partial output after a bad row
 }
 
 void Setup(CLI::App& app) {

@@ -225,9 +225,7 @@ void Run(const CompareArgs& a) {
     out << "# dY%: (fast - model) / model of Y; maxrel%: largest |f_fast - f| / f over wavelengths; "
            "dE00: CIEDE2000 between fast and the model\n";
   }
-  std::cout << out.str();
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(out.str());
 }
 
 void Setup(CLI::App& app) {

@@ -63,15 +63,13 @@ void Run(const FlakeColorsArgs& args) {
       }
     }
   }
-  std::cout << out.str();
-  std::cout.flush();
+  WriteStdoutOrFail(out.str());
   for (const FlakeColor& c : *colors) {
     for (const std::string& m : c.extrapolated_materials) {
       std::cerr << "nacre: warning: flake \"" << c.flake_name << "\": " << m
                 << " is extrapolated beyond its data's wavelength range on part of the grid\n";
     }
   }
-  if (!std::cout) throw InternalError("writing to stdout failed");
 }
 
 void Setup(CLI::App& app) {

@@ -20,9 +20,7 @@ struct FormulationArgs {
 void Run(const FormulationArgs& args) {
   const Paint paint = ValueOrFail(LoadPaint(args.paint));
   const Formulation f = ValueOrFail(ComputeFormulation(paint, args.solids_fraction));
-  std::cout << (args.json ? FormulationJson(f) : FormulationText(f));
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(args.json ? FormulationJson(f) : FormulationText(f));
 }
 
 void Setup(CLI::App& app) {

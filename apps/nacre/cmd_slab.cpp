@@ -47,9 +47,7 @@ void Run(const SlabArgs& a) {
   std::ostringstream out;
   WriteCsvHeader(out, {"UR1", "UT1", "URU", "UTU"});
   WriteCsvRow(out, {r->ur1, r->ut1, r->uru, r->utu});
-  std::cout << out.str();
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(out.str());
 }
 
 void Setup(CLI::App& app) {

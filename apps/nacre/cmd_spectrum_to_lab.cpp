@@ -103,9 +103,7 @@ void Run(const SpectrumToLabArgs& args) {
   std::ostringstream out;
   WriteCsvHeader(out, {"X", "Y", "Z", "L", "a", "b"});
   WriteCsvRow(out, {xyz.X, xyz.Y, xyz.Z, lab.L, lab.a, lab.b});
-  std::cout << out.str();
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(out.str());
 }
 
 void Setup(CLI::App& app) {

@@ -132,9 +132,7 @@ void Run(const ThinFilmArgs& args) {
     if (args.absorptance) row.insert(row.end(), {r.A.s, r.A.p, r.A_unpolarized()});
     WriteCsvRow(out, row);
   }
-  std::cout << out.str();
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(out.str());
 }
 
 void Setup(CLI::App& app) {

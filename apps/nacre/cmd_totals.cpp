@@ -59,9 +59,7 @@ void Run(const TotalsArgs& a) {
     WriteCsvHeader(out, {"L_sci", "a_sci", "b_sci", "L_sce", "a_sce", "b_sce"});
     WriteCsvRow(out, {sci.L, sci.a, sci.b, sce.L, sce.a, sce.b});
   }
-  std::cout << out.str();
-  std::cout.flush();
-  if (!std::cout) throw InternalError("writing to stdout failed");
+  WriteStdoutOrFail(out.str());
 }
 
 void Setup(CLI::App& app) {
