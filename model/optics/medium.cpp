@@ -85,6 +85,13 @@ StatusOr<ComplexIndex> ParseComplexIndex(std::string_view text) {
   if (n > kMaxIndex || k > kMaxIndex) {
     return Status::Error(quoted + ": n and k must be at most " + Shortest(kMaxIndex) + " (no physical medium is near it)");
   }
+  // Nor near 0: the transfer matrices divide by N (and by its powers), and a modulus of 1e-126 overflowed
+  // them (found by optics_stack_parse_fuzzer). Real media have |N| of order 1 (silver: 0.05 + 3.4i).
+  constexpr double kMinIndex = 1e-3;
+  if (std::hypot(n, k) < kMinIndex) {
+    return Status::Error(quoted + ": |n + ik| must be at least " + Shortest(kMinIndex) +
+                         " (no physical medium is near 0)");
+  }
   return ComplexIndex(n, k);
 }
 

@@ -169,6 +169,8 @@ TEST(MediumTest, RejectsBadText) {
       {"1.5+2ii", "n+ki"},
       {"-1.5", "n = -1.5 < 0"},
       {"0", "not a medium"},
+      {"8.88888888e-126", "must be at least 0.001"},
+      {"1e-4+1e-4i", "must be at least 0.001"},
       {"nan", "unknown material"},
       {"1e999", "expected a number"},
       {"Unobtainium", "unknown material 'Unobtainium'"},
