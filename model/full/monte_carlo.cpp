@@ -101,7 +101,6 @@ struct MonteCarloBrdf::Impl {
     std::vector<int> l;                   // wavelength indices
     std::vector<double> n;                // per layer
     std::vector<double> mu_pig;           // majorant of pigment extinction, per layer
-    std::vector<std::vector<double>> sigma_s_mean;  // [layer][pigment], mean over the group, scale 1
     std::vector<double> mu_flake_total;   // implicit: sum of c * scale_max, per layer
   };
 
@@ -289,13 +288,6 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MonteCarloBrdf::Create(const Paint& pa
       double maj = 0;
       for (int l : g.l) maj = std::max(maj, ld.sigma_t_pig[static_cast<size_t>(l)]);
       g.mu_pig.push_back(maj * ld.scale_max);
-      std::vector<double> means;
-      for (const auto& p : ld.pigments) {
-        double s = 0;
-        for (int l : g.l) s += p.sigma_s[static_cast<size_t>(l)];
-        means.push_back(s / static_cast<double>(g.l.size()));
-      }
-      g.sigma_s_mean.push_back(means);
       double muf = 0;
       if (options.flakes == FlakeTreatment::kImplicit) {
         for (const auto& f : ld.flakes) muf += f.c_per_um() * ld.scale_max;
@@ -542,6 +534,35 @@ class Walker {
     }
   }
 
+  // Chooses one of n outcomes of an event whose per-wavelength coefficients are coef_[c * nwg_ + k]
+  // (their sum over c at most `norm`, the rest being absorption), with probability proportional to
+  // V(c) = sum_k w_k coef_k(c), and applies w_k <- w_k coef_k(c) / (norm pi(c)); -1 when every V is 0.
+  // Weighting the choice by the current weights (the "history-aware" spectral tracking of Kutz et al.,
+  // ACM TOG 36(4), 2017) keeps every weight within nwg times their mean; choosing by the plain mean of the
+  // coefficients over wavelengths lets the ratios multiply without bound along a long walk, and the
+  // heavy-tailed weights then make dense coloured media read low at their spectral minima.
+  int SelectOutcome(size_t n, double norm, Rng& rng) {
+    v_.assign(n, 0.0);
+    double total = 0;
+    for (size_t c = 0; c < n; ++c) {
+      double v = 0;
+      for (size_t k = 0; k < nwg_; ++k) v += w_[k] * coef_[c * nwg_ + k];
+      v_[c] = v;
+      total += v;
+    }
+    if (!(total > 0)) return -1;
+    double u = rng.Uniform() * total;
+    size_t c = 0;
+    for (; c + 1 < n; ++c) {
+      if (v_[c] > 0 && u < v_[c]) break;
+      u -= v_[c];
+    }
+    while (v_[c] <= 0) --c;  // rounding pushed u past the last positive outcome
+    const double f = total / (norm * v_[c]);
+    for (size_t k = 0; k < nwg_; ++k) w_[k] *= coef_[c * nwg_ + k] * f;
+    return static_cast<int>(c);
+  }
+
   // Russian roulette on the largest weight; false when the path dies.
   bool Roulette(Rng& rng) {
     double mx = 0;
@@ -600,34 +621,23 @@ class Walker {
         const double scale = Scale(ld, pos.z());
         double r = rng.Uniform() * mu;
         if (r < mu_pig) {
-          // Pigments: scatter by pigment i with probability P_i, else a null event; absorption is carried
-          // by the weights (spectral tracking).
-          const auto& means = g_.sigma_s_mean[li];
-          double u = rng.Uniform();
-          int chosen = -1;
-          double p_sum = 0, p_chosen = 0;
-          for (size_t i = 0; i < means.size(); ++i) {
-            const double pi = scale * means[i] / mu_pig;
-            if (chosen < 0 && u < pi) {
-              chosen = static_cast<int>(i);
-              p_chosen = pi;
-            }
-            u -= pi;
-            p_sum += pi;
-          }
-          if (chosen < 0) {
-            const double p_null = 1 - p_sum;
-            if (p_null <= 0) continue;
-            for (size_t k = 0; k < nwg_; ++k) {
-              const double st = scale * ld.sigma_t_pig[static_cast<size_t>(g_.l[k])];
-              w_[k] *= std::max(0.0, mu_pig - st) / (mu_pig * p_null);
-            }
-            continue;
-          }
-          const auto& pig = ld.pigments[static_cast<size_t>(chosen)];
+          // Pigments: scatter by pigment i or a null event (absorption is carried by the weights), chosen
+          // in proportion to the weight-averaged coefficients (SelectOutcome).
+          const auto& pigs = ld.pigments;
+          const size_t np = pigs.size();
+          coef_.resize((np + 1) * nwg_);
           for (size_t k = 0; k < nwg_; ++k) {
-            w_[k] *= scale * pig.sigma_s[static_cast<size_t>(g_.l[k])] / (mu_pig * p_chosen);
+            const size_t lk = static_cast<size_t>(g_.l[k]);
+            for (size_t i = 0; i < np; ++i) coef_[i * nwg_ + k] = scale * pigs[i].sigma_s[lk];
+            coef_[np * nwg_ + k] = std::max(0.0, mu_pig - scale * ld.sigma_t_pig[lk]);
           }
+          const int chosen = SelectOutcome(np + 1, mu_pig, rng);
+          if (chosen < 0) {
+            alive = false;
+            break;
+          }
+          if (chosen == static_cast<int>(np)) continue;  // null event
+          const auto& pig = pigs[static_cast<size_t>(chosen)];
           if (nee) {
             const double g = pig.g;
             const Vector3 d0 = dir;
@@ -668,13 +678,13 @@ class Walker {
         const Vector3 h = DirectionFromAngles(ft.SampleTheta(rng.Uniform()), 2 * kPi * rng.Uniform());
         const double ci = std::abs(dir.dot(h));
         if (rng.Uniform() >= ci) continue;
-        double rb = 0, tbar = 0;
+        double rb = 0, tbar = 0;  // weight-averaged R and T (SelectOutcome)
         for (size_t k = 0; k < nwg_; ++k) {
           const FlakeRT rt = ft.RT(g_.l[k], ci);
           r_[k] = rt.R;
           t_[k] = rt.T;
-          rb += r_[k];
-          tbar += t_[k];
+          rb += w_[k] * r_[k];
+          tbar += w_[k] * t_[k];
         }
         if (rb + tbar <= 0) {
           alive = false;
@@ -704,13 +714,13 @@ class Walker {
         const auto& d = field.discs()[static_cast<size_t>(hit.disc)];
         const FlakeTables& ft = ld.flakes[static_cast<size_t>(d.type)];
         const double ci = std::abs(dir.dot(d.normal));
-        double rb = 0, tbar = 0;
+        double rb = 0, tbar = 0;  // weight-averaged R and T (SelectOutcome)
         for (size_t k = 0; k < nwg_; ++k) {
           const FlakeRT rt = ft.RT(g_.l[k], ci);
           r_[k] = rt.R;
           t_[k] = rt.T;
-          rb += r_[k];
-          tbar += t_[k];
+          rb += w_[k] * r_[k];
+          tbar += w_[k] * t_[k];
         }
         if (rb + tbar <= 0) break;
         if (rng.Uniform() * (rb + tbar) < rb) {
@@ -826,7 +836,7 @@ class Walker {
   const std::vector<Cone>& cones_;
   Vector3 wi_;
   size_t nwg_, nq_;
-  std::vector<double> w_, x_, tau_, kern_, tflake_, r_, t_;
+  std::vector<double> w_, x_, tau_, kern_, tflake_, r_, t_, coef_, v_;
   std::vector<char> touched_;
   std::vector<FlakeField> fields_;
 };

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
@@ -36,46 +37,78 @@ std::vector<Case> Cases() {
   return cases;
 }
 
-TEST(FastAgreementTest, ImplicitMonteCarloMatchesFastModel) {
-  const std::vector<double> wl = {450, 550, 650};
+// Runs both models on `paint` at `wl` and expects every value to agree within 3 u + 0.5 %.
+void ExpectAgreement(const std::string& name, const Paint& paint, const std::vector<double>& wl,
+                     const std::vector<SpectralBrdf::Query>& q, uint64_t max_paths, double sigmas = 3,
+                     double max_chi2_per_value = 0) {
   const double cone_deg = 2;
+  fast::FastModelOptions fo;
+  fo.wavelengths = *WavelengthGrid::FromValues(wl);
+  auto fast_model = fast::MakeFastModel(paint, fo);
+  ASSERT_TRUE(fast_model.ok()) << name << ": " << fast_model.status().message();
+  ApertureOptions ao;
+  ao.source_half_angle_deg = 0;
+  ao.detector_half_angle_deg = cone_deg;
+  ao.rings = 4;
+  const ApertureAveragedBrdf fast_cone(std::shared_ptr<const SpectralBrdf>(std::move(fast_model).value()), ao);
+  std::vector<double> f_fast(q.size() * wl.size());
+  fast_cone.EvalBatch(q, f_fast, {});
+
+  MonteCarloOptions mo;
+  mo.flakes = FlakeTreatment::kImplicit;
+  mo.wavelengths_nm = wl;
+  mo.cone_half_angle_deg = cone_deg;
+  mo.target_rel_error = 0.01;
+  mo.min_paths = 1 << 15;
+  mo.max_paths = max_paths;
+  auto mc = MonteCarloBrdf::Create(paint, mo);
+  ASSERT_TRUE(mc.ok()) << mc.status().message();
+  const MonteCarloResult r = (*mc)->Run(q);
+  double chi2 = 0;
+  for (size_t i = 0; i < q.size(); ++i) {
+    for (size_t l = 0; l < wl.size(); ++l) {
+      const size_t k = i * wl.size() + l;
+      const double tol = sigmas * r.u[k] + 0.005 * std::abs(f_fast[k]);
+      EXPECT_NEAR(r.f[k], f_fast[k], tol) << name << " query " << i << " lambda " << wl[l] << ": mc "
+                                          << r.f[k] << " +- " << r.u[k];
+      const double z = (r.f[k] - f_fast[k]) / std::hypot(r.u[k], 0.005 * f_fast[k] / 3);
+      chi2 += z * z;
+    }
+  }
+  const double n = static_cast<double>(q.size() * wl.size());
+  std::printf("%s: chi2 / n = %.2f over %zu values\n", name.c_str(), chi2 / n, q.size() * wl.size());
+  if (max_chi2_per_value > 0) {
+    EXPECT_LT(chi2 / n, max_chi2_per_value) << name;
+  }
+}
+
+TEST(FastAgreementTest, ImplicitMonteCarloMatchesFastModel) {
   std::vector<SpectralBrdf::Query> q;
   for (const auto& g : AstmE2194Geometries()) {
     q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
   }
   q.push_back({DirectionFromDeg({20, 0}), DirectionFromDeg({50, 90})});
-  for (const Case& c : Cases()) {
-    fast::FastModelOptions fo;
-    fo.wavelengths = *WavelengthGrid::FromValues(wl);
-    auto fast_model = fast::MakeFastModel(c.paint, fo);
-    ASSERT_TRUE(fast_model.ok()) << c.name << ": " << fast_model.status().message();
-    ApertureOptions ao;
-    ao.source_half_angle_deg = 0;
-    ao.detector_half_angle_deg = cone_deg;
-    ao.rings = 4;
-    const ApertureAveragedBrdf fast_cone(std::shared_ptr<const SpectralBrdf>(std::move(fast_model).value()), ao);
-    std::vector<double> f_fast(q.size() * wl.size());
-    fast_cone.EvalBatch(q, f_fast, {});
+  for (const Case& c : Cases()) ExpectAgreement(c.name, c.paint, {450, 550, 650}, q, 1 << 18);
+}
 
-    MonteCarloOptions mo;
-    mo.flakes = FlakeTreatment::kImplicit;
-    mo.wavelengths_nm = wl;
-    mo.cone_half_angle_deg = cone_deg;
-    mo.target_rel_error = 0.01;
-    mo.min_paths = 1 << 15;
-    mo.max_paths = 1 << 18;
-    auto mc = MonteCarloBrdf::Create(c.paint, mo);
-    ASSERT_TRUE(mc.ok()) << mc.status().message();
-    const MonteCarloResult r = (*mc)->Run(q);
-    for (size_t i = 0; i < q.size(); ++i) {
-      for (size_t l = 0; l < wl.size(); ++l) {
-        const size_t k = i * wl.size() + l;
-        const double tol = 3 * r.u[k] + 0.005 * std::abs(f_fast[k]);
-        EXPECT_NEAR(r.f[k], f_fast[k], tol) << c.name << " query " << i << " lambda " << wl[l]
-                                            << ": mc " << r.f[k] << " +- " << r.u[k];
-      }
-    }
-  }
+// A dense, strongly coloured flake medium traced over many wavelengths at once: pearl flakes at pvc 20 %
+// (flake optical depth ~9), no interfaces, black substrate, far from the specular lobe where every path
+// has many flake events. Choosing each event's outcome by the plain mean of R and T over wavelengths
+// (instead of weighting by the path's current weights) gave heavy-tailed weights here, and the Monte
+// Carlo read 15-35 % low at the spectral minima (e.g. 480 and 740 nm at aspecular 110°, 3-4 u).
+// 63 values are checked, so each gets 4 u + 0.5 % (at 3 u one value in 63 falls outside by chance in about
+// one seed of six), and the mean of the squared normalised differences must stay below 2: the old
+// choice gave 4.9 and 6.9 at seeds 1 and 2, the weighted choice 1.5 and 0.7.
+TEST(FastAgreementTest, DensePearlOverManyWavelengths) {
+  Paint paint = testing::PigmentSlab(1.0, 20, 0, 0, 0, SubstrateKind::kBlack);
+  testing::AddPearlFlake(&paint, 0.2, 15, 10);
+  std::vector<double> wl;
+  for (double l = 380; l <= 780; l += 20) wl.push_back(l);
+  const std::vector<SpectralBrdf::Query> q = {
+      {DirectionFromDeg({45, 0}), DirectionFromDeg({65, 0})},    // aspecular 110°
+      {DirectionFromDeg({45, 0}), DirectionFromDeg({30, 0})},    // aspecular 75°
+      {DirectionFromDeg({45, 0}), DirectionFromDeg({0, 0})}};    // aspecular 45°
+  ExpectAgreement("dense pearl", paint, wl, q, 1 << 20, 4, 2);
 }
 
 }  // namespace

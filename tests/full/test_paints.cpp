@@ -38,4 +38,16 @@ void AddMirrorFlake(Paint* paint, double pvc, double diameter_um, double thickne
   paint->layers[0].flakes.push_back(f);
 }
 
+void AddPearlFlake(Paint* paint, double pvc, double diameter_um, double sigma_deg) {
+  Flake f;
+  f.name = "pearl";
+  f.kind = FlakeKind::kInterference;
+  f.pvc = pvc;
+  f.diameter_um = diameter_um;
+  f.thickness_um = 0.42;
+  f.orientation_sigma_deg = sigma_deg;
+  f.stack = {{"TiO2_rutile", 60}, {"mica", 300}, {"TiO2_rutile", 60}};
+  paint->layers[0].flakes.push_back(f);
+}
+
 }  // namespace nacre::testing

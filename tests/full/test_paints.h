@@ -13,5 +13,7 @@ Paint PigmentSlab(double n, double d_um, double sigma_s, double sigma_a, double 
 // Adds a mirror flake of constant reflectance to layer 0.
 void AddMirrorFlake(Paint* paint, double pvc, double diameter_um, double thickness_um, double sigma_deg,
                     double reflectance);
+// Adds a TiO2 / mica / TiO2 (60 / 300 / 60 nm) interference flake, 0.42 um thick, to layer 0.
+void AddPearlFlake(Paint* paint, double pvc, double diameter_um, double sigma_deg);
 
 }  // namespace nacre::testing
