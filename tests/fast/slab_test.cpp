@@ -45,7 +45,8 @@ TEST(SlabTest, AnisotropicMatchedSlab) {
 // n = 1.5 (as given in the task brief, from Prahl's adding-doubling validation, computed there with 8
 // quadrature points and delta-M). Those are themselves 8-point approximations: this solver converges
 // (32 and 64 points agree to 1e-6) to UR1 0.10639, UT1 0.71900, URU 0.18116, UTU 0.59526, within the
-// tolerances below of the published values; the mismatch is largest for the diffuse-incidence values.
+// tolerances below of the published values; the mismatch is largest for the diffuse-incidence values,
+// which SpecularOnlyDiffuseReflectanceMatchesFresnelIntegral checks against a closed form instead.
 TEST(SlabTest, MismatchedSlabWithSlides) {
   const SlabResult r = Solve(0.9, 1, 0.8, 1.4, 1.5, 32);
   EXPECT_NEAR(r.ur1, 0.10548, 1.5e-3);
@@ -62,6 +63,48 @@ TEST(SlabTest, MismatchedSlabWithSlides) {
 TEST(SlabTest, SpecularOnlySemiInfiniteWithSlide) {
   const SlabResult r = Solve(0, std::numeric_limits<double>::infinity(), 0.9, 1.4, 1.5, 16);
   EXPECT_NEAR(r.ur1, 0.04110, 1e-5);
+}
+
+// Unpolarised Fresnel reflectance of a planar interface n1 -> n2 at incidence cosine mu (written out here,
+// independently of model/optics, as the reference).
+double FresnelRef(double mu, double n1, double n2) {
+  const double s2 = (n1 / n2) * (n1 / n2) * (1 - mu * mu);
+  if (s2 >= 1) return 1;
+  const double mt = std::sqrt(1 - s2);
+  const double rs = (n1 * mu - n2 * mt) / (n1 * mu + n2 * mt);
+  const double rp = (n2 * mu - n1 * mt) / (n2 * mu + n1 * mt);
+  return 0.5 * (rs * rs + rp * rp);
+}
+// Air | slide n_s | semi-infinite non-scattering medium n: the slide's two faces with incoherent multiple
+// reflections inside it; nothing that enters the medium returns.
+double SlideReflectance(double mu, double n_s, double n) {
+  const double r1 = FresnelRef(mu, 1, n_s);
+  const double mu_s = std::sqrt(1 - (1 - mu * mu) / (n_s * n_s));
+  const double r2 = FresnelRef(mu_s, n_s, n);
+  return r1 + (1 - r1) * (1 - r1) * r2 / (1 - r1 * r2);
+}
+
+// A mismatched index with diffuse incidence, against a closed form: with albedo 0 a semi-infinite medium
+// behind a slide reflects only at the interfaces, so UR1 = R(mu0) and URU = 2 int_0^1 R(mu) mu dmu
+// (midpoint rule, 2e5 points). This checks the diffuse-incidence values that differ from Prahl's 8-point
+// table in MismatchedSlabWithSlides: a coarse quadrature misses the grazing directions where R -> 1
+// (iadpython's 4-point run gives URU = 0.06735 for the slide case, tests/test_ur1_uru.py test_05; the
+// integral is 0.09293).
+TEST(SlabTest, SpecularOnlyDiffuseReflectanceMatchesFresnelIntegral) {
+  for (double n_s : {0.0, 1.5}) {
+    const double n = 1.4;
+    auto R = [&](double mu) { return n_s > 0 ? SlideReflectance(mu, n_s, n) : FresnelRef(mu, 1, n); };
+    const int m = 200000;
+    double uru = 0;
+    for (int i = 0; i < m; ++i) {
+      const double mu = (i + 0.5) / m;
+      uru += 2 * mu * R(mu) / m;
+    }
+    const SlabResult r = Solve(0, std::numeric_limits<double>::infinity(), 0.9, n, n_s, 32);
+    EXPECT_NEAR(r.uru, uru, 1e-6) << "slide " << n_s;
+    const SlabResult r5 = Solve(0, std::numeric_limits<double>::infinity(), 0.9, n, n_s, 16, 0.5);
+    EXPECT_NEAR(r5.ur1, R(0.5), 1e-9) << "slide " << n_s;
+  }
 }
 
 // Matched slab a = 0.5, b = 1, g = 0.9 (same file, test_01, 4-point delta-M run): the diffuse values agree

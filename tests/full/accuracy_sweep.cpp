@@ -3,7 +3,8 @@
 // E2194 geometries; the implicit-flake Monte Carlo is run alongside as the check that the fast model
 // solves its own equations. Writes one CSV row per case and geometry (stdout or --out FILE), which
 // docs/img/full_accuracy.gp plots. Usage:
-//   full_accuracy_sweep [--out FILE] [--target 0.02] [--quick]
+//   full_accuracy_sweep [--out FILE] [--target 0.02] [--budget-s S] [--quick]
+// (--budget-s: seconds per Monte Carlo run, default 20, or 3 with --quick)
 // The paint of every case: one flake layer (binder n = 1.5) over a grey Lambertian primer (albedo 0.3).
 #include <chrono>
 #include <cmath>
@@ -61,15 +62,18 @@ int Main(int argc, char** argv) {
   std::string out_path;
   double target = 0.02;
   bool quick = false;
+  double budget_s = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--out") && i + 1 < argc) {
       out_path = argv[++i];
     } else if (!std::strcmp(argv[i], "--target") && i + 1 < argc) {
       target = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--budget-s") && i + 1 < argc) {
+      budget_s = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--quick")) {
       quick = true;
     } else {
-      std::cerr << "usage: full_accuracy_sweep [--out FILE] [--target REL] [--quick]\n";
+      std::cerr << "usage: full_accuracy_sweep [--out FILE] [--target REL] [--budget-s S] [--quick]\n";
       return 2;
     }
   }
@@ -119,7 +123,7 @@ int Main(int argc, char** argv) {
     mo.cone_half_angle_deg = cone_deg;
     mo.target_rel_error = target;
     mo.max_paths = 1 << 22;
-    mo.time_budget_s = quick ? 3 : 20;
+    mo.time_budget_s = budget_s > 0 ? budget_s : (quick ? 3 : 20);
     auto full = MakeFullModel(paint, mo);
     auto impl = MakeImplicitMonteCarlo(paint, mo);
     if (!full.ok() || !impl.ok()) {
