@@ -3,8 +3,9 @@
 // E2194 geometries; the implicit-flake Monte Carlo is run alongside as the check that the fast model
 // solves its own equations. Writes one CSV row per case and geometry (stdout or --out FILE), which
 // docs/img/full_accuracy.gp plots. Usage:
-//   full_accuracy_sweep [--out FILE] [--target 0.02] [--budget-s S] [--quick]
-// (--budget-s: seconds per Monte Carlo run, default 20, or 3 with --quick)
+//   full_accuracy_sweep [--out FILE] [--target 0.02] [--budget-s S] [--max-paths N] [--type T] [--pvc-max P] [--quick]
+// (--budget-s: seconds per Monte Carlo run, default 20, or 3 with --quick; --max-paths per run, default 2^22;
+// --type, --pvc-max: only the cases of that flake type / at most that pvc)
 // The paint of every case: one flake layer (binder n = 1.5) over a grey Lambertian primer (albedo 0.3).
 #include <chrono>
 #include <cmath>
@@ -63,6 +64,9 @@ int Main(int argc, char** argv) {
   double target = 0.02;
   bool quick = false;
   double budget_s = 0;
+  double max_paths = 1 << 22;
+  std::string only_type;
+  double pvc_max = 1;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--out") && i + 1 < argc) {
       out_path = argv[++i];
@@ -70,10 +74,16 @@ int Main(int argc, char** argv) {
       target = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--budget-s") && i + 1 < argc) {
       budget_s = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--max-paths") && i + 1 < argc) {
+      max_paths = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--type") && i + 1 < argc) {
+      only_type = argv[++i];
+    } else if (!std::strcmp(argv[i], "--pvc-max") && i + 1 < argc) {
+      pvc_max = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--quick")) {
       quick = true;
     } else {
-      std::cerr << "usage: full_accuracy_sweep [--out FILE] [--target REL] [--budget-s S] [--quick]\n";
+      std::cerr << "usage: full_accuracy_sweep [--out FILE] [--target REL] [--budget-s S] [--max-paths N] [--type metallic|pearl] [--pvc-max P] [--quick]\n";
       return 2;
     }
   }
@@ -87,6 +97,7 @@ int Main(int argc, char** argv) {
     for (double s : {3.0, 25.0}) cases.push_back({type, 0.05, 15, s, 20, "spread"});
     for (double t : {8.0, 60.0}) cases.push_back({type, 0.05, 15, 10, t, "thickness"});
   }
+  std::erase_if(cases, [&](const Case& c) { return (!only_type.empty() && c.type != only_type) || c.pvc > pvc_max; });
   const std::vector<double> wl = {450, 550, 650};
   const double cone_deg = 2;
   std::vector<SpectralBrdf::Query> q;
@@ -122,7 +133,7 @@ int Main(int argc, char** argv) {
     mo.wavelengths_nm = wl;
     mo.cone_half_angle_deg = cone_deg;
     mo.target_rel_error = target;
-    mo.max_paths = 1 << 22;
+    mo.max_paths = static_cast<uint64_t>(max_paths);
     mo.time_budget_s = budget_s > 0 ? budget_s : (quick ? 3 : 20);
     auto full = MakeFullModel(paint, mo);
     auto impl = MakeImplicitMonteCarlo(paint, mo);
