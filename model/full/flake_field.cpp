@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <string>
 
 #include "model/core/check.h"
 
@@ -25,6 +27,37 @@ double SampleLinear(double a, double b, double s_lo, double s_hi, double u) {
   return std::clamp(s, s_lo, s_hi);
 }
 
+// Draws a disc's type, normal and radius (in this order of random numbers); returns the radius and sets
+// *h = r sin(theta_n), the disc's vertical half-extent.
+double DrawShape(const FlakePlacement& t, Rng& rng, Disc* d, double* h) {
+  d->type = t.type;
+  const double theta = t.sample_theta(rng.Uniform());
+  const double phi = 2 * kPi * rng.Uniform();
+  d->normal = DirectionFromAngles(theta, phi);
+  const double radius = t.sample_radius ? t.sample_radius(rng.Uniform()) : t.radius_um;
+  *h = radius * std::sin(theta);
+  return radius;
+}
+
+// Draws a centre: depth s = -z / d kept h away from both faces (density linear with the depth profile),
+// then x, y uniform in the cell.
+Vector3 DrawCentre(double h, double cell_um, double depth_um, double scale_top, double scale_bottom, Rng& rng) {
+  double s;
+  if (2 * h < depth_um) {
+    const double s_lo = h / depth_um, s_hi = 1 - h / depth_um;
+    s = SampleLinear(scale_top, scale_bottom - scale_top, s_lo, s_hi, rng.Uniform());
+  } else {
+    s = 0.5;
+  }
+  return Vector3(cell_um * rng.Uniform(), cell_um * rng.Uniform(), -s * depth_um);
+}
+
+std::string Short(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3g", v);
+  return buf;
+}
+
 }  // namespace
 
 FlakeField FlakeField::Generate(const std::vector<FlakePlacement>& types, double cell_um, double depth_um,
@@ -43,25 +76,203 @@ FlakeField FlakeField::Generate(const std::vector<FlakePlacement>& types, double
     const long n = static_cast<long>(whole) + (rng.Uniform() < m - whole ? 1 : 0);
     for (long i = 0; i < n; ++i) {
       Disc d;
-      d.type = t.type;
-      const double theta = t.sample_theta(rng.Uniform());
-      const double phi = 2 * kPi * rng.Uniform();
-      d.normal = DirectionFromAngles(theta, phi);
-      const double radius = t.sample_radius ? t.sample_radius(rng.Uniform()) : t.radius_um;
-      const double h = radius * std::sin(theta);
-      // Depth s = -z / d of the centre, kept h away from both faces.
-      double s;
-      if (2 * h < depth_um) {
-        const double s_lo = h / depth_um, s_hi = 1 - h / depth_um;
-        s = SampleLinear(scale_top, scale_bottom - scale_top, s_lo, s_hi, rng.Uniform());
-      } else {
-        s = 0.5;
-      }
-      d.center = Vector3(cell_um * rng.Uniform(), cell_um * rng.Uniform(), -s * depth_um);
+      double h;
+      const double radius = DrawShape(t, rng, &d, &h);
+      d.center = DrawCentre(h, cell_um, depth_um, scale_top, scale_bottom, rng);
       field.discs_.push_back(d);
       field.radius_.push_back(radius);
       radius_max = std::max(radius_max, radius);
     }
+  }
+  field.BuildGrid(radius_max);
+  return field;
+}
+
+namespace {
+
+// Disc 1 against disc 2 displaced by [-gap, gap] along n2 (one way round; DiscsIntersect is symmetric).
+bool DiscMeetsSlab(const Vector3& c1, const Vector3& n1, double r1, const Vector3& c2, const Vector3& n2,
+                   double r2, double gap) {
+  const Vector3 d = c2 - c1;
+  // Lines of plane 1 parallel to both planes: {c1 + e mh + s u}, e the signed distance from c1, mh the
+  // unit projection of n2 onto plane 1 (|m| = sine of the angle between the planes), u = n1 x mh. Such a
+  // line lies in plane 2 displaced by delta = e |m| - h2 along n2.
+  const double h2 = n2.dot(d);
+  const Vector3 m = n2 - n1.dot(n2) * n1;
+  double sm = m.norm();
+  Vector3 mh;
+  if (sm > 1e-9) {
+    mh = m / sm;
+  } else {  // parallel: any in-plane direction will do, and delta = -h2 on every line
+    sm = 0;
+    mh = std::abs(n1.x()) < 0.9 ? Vector3(1, 0, 0) : Vector3(0, 1, 0);
+    mh = (mh - mh.dot(n1) * n1).normalized();
+  }
+  double lo = -r1, hi = r1;  // the line must cut disc 1 ...
+  if (sm > 0) {               // ... and |delta| <= gap
+    lo = std::max(lo, (h2 - gap) / sm);
+    hi = std::min(hi, (h2 + gap) / sm);
+  } else if (std::abs(h2) > gap) {
+    return false;
+  }
+  if (lo > hi) return false;
+  const Vector3 u = n1.cross(mh);
+  const double a2 = d.dot(u);  // centre of disc 2's chord along the line (disc 1's chord is centred at 0)
+  // Offset of the displaced disc 2's centre from the line, v(e) = v0 + e w; the line cuts disc 2 where
+  // |v| <= r2.
+  const Vector3 v0 = d - a2 * u - h2 * n2;
+  const Vector3 w = sm * n2 - mh;
+  const double qa = w.squaredNorm(), qb = v0.dot(w), qc = v0.squaredNorm() - r2 * r2;
+  if (qa > 1e-12) {
+    const double disc = qb * qb - qa * qc;
+    if (disc < 0) return false;
+    const double root = std::sqrt(disc);
+    lo = std::max(lo, (-qb - root) / qa);
+    hi = std::min(hi, (-qb + root) / qa);
+    if (lo > hi) return false;
+  } else if (qc > 0) {
+    return false;
+  }
+  // The chords overlap where g >= 0; g is concave in e (a sum of square roots of concave quadratics
+  // minus a constant), so a ternary search finds its maximum.
+  auto g = [&](double e) {
+    return std::sqrt(std::max(0.0, r1 * r1 - e * e)) + std::sqrt(std::max(0.0, -(v0 + e * w).squaredNorm() + r2 * r2)) -
+           std::abs(a2);
+  };
+  if (g(lo) >= 0 || g(hi) >= 0) return true;
+  const double tol = 1e-9 * (r1 + r2);
+  for (int it = 0; it < 100 && hi - lo > tol; ++it) {
+    const double e1 = lo + (hi - lo) / 3, e2 = hi - (hi - lo) / 3;
+    const double g1 = g(e1), g2 = g(e2);
+    if (g1 >= 0 || g2 >= 0) return true;
+    if (g1 < g2) {
+      lo = e1;
+    } else {
+      hi = e2;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+bool DiscsIntersect(const Vector3& c1, const Vector3& n1, double r1, const Vector3& c2, const Vector3& n2,
+                    double r2, double gap) {
+  if ((c2 - c1).squaredNorm() > (r1 + r2 + gap) * (r1 + r2 + gap)) return false;
+  return DiscMeetsSlab(c1, n1, r1, c2, n2, r2, gap) || (gap > 0 && DiscMeetsSlab(c2, n2, r2, c1, n1, r1, gap));
+}
+
+namespace {
+
+// Placed discs of a hard-core realisation in lateral x vertical cells at least one interaction range
+// wide, so that a candidate is tested against the discs of its cell and the neighbouring ones only.
+class CellList {
+ public:
+  CellList(double cell_um, double depth_um, double range) : cell_(cell_um), depth_(depth_um) {
+    nx_ = static_cast<int>(std::clamp(std::floor(cell_um / range), 1.0, 512.0));
+    nz_ = static_cast<int>(std::clamp(std::floor(depth_um / range), 1.0, 512.0));
+    cells_.resize(static_cast<size_t>(nx_) * nx_ * nz_);
+  }
+  void Add(int disc, const Vector3& c) { cells_[Index(c)].push_back(disc); }
+  // Calls f(disc) for every disc in the cells around c (each cell once); stops when f returns true, and
+  // returns whether it did.
+  template <typename F>
+  bool Any(const Vector3& c, F&& f) const {
+    const int ix = CellX(c.x()), iy = CellX(c.y()), iz = CellZ(c.z());
+    const int rx = nx_ >= 3 ? 1 : 0;  // fewer than 3 lateral cells: all of them, once (below)
+    for (int z = std::max(0, iz - 1); z <= std::min(nz_ - 1, iz + 1); ++z)
+      for (int dy = nx_ >= 3 ? -1 : 0; dy <= (nx_ >= 3 ? 1 : nx_ - 1); ++dy)
+        for (int dx = -rx; dx <= (nx_ >= 3 ? 1 : nx_ - 1); ++dx) {
+          const int cx = nx_ >= 3 ? (ix + dx + nx_) % nx_ : dx;
+          const int cy = nx_ >= 3 ? (iy + dy + nx_) % nx_ : dy;
+          for (int j : cells_[(static_cast<size_t>(z) * nx_ + cy) * nx_ + cx]) {
+            if (f(j)) return true;
+          }
+        }
+    return false;
+  }
+
+ private:
+  int CellX(double x) const { return std::clamp(static_cast<int>(std::floor(x / cell_ * nx_)), 0, nx_ - 1); }
+  int CellZ(double z) const {
+    return std::clamp(static_cast<int>(std::floor((z + depth_) / depth_ * nz_)), 0, nz_ - 1);
+  }
+  size_t Index(const Vector3& c) const {
+    return (static_cast<size_t>(CellZ(c.z())) * nx_ + CellX(c.y())) * nx_ + CellX(c.x());
+  }
+  double cell_, depth_;
+  int nx_ = 1, nz_ = 1;
+  std::vector<std::vector<int>> cells_;
+};
+
+}  // namespace
+
+StatusOr<FlakeField> FlakeField::Generate(const std::vector<FlakePlacement>& types, double cell_um,
+                                          double depth_um, double scale_top, double scale_bottom,
+                                          const PlacementRule& rule, Rng& rng) {
+  if (!rule.non_overlapping) return Generate(types, cell_um, depth_um, scale_top, scale_bottom, rng);
+  NACRE_CHECK_GT(cell_um, 0);
+  NACRE_CHECK_GT(depth_um, 0);
+  NACRE_CHECK_GE(rule.max_attempts, 1);
+  FlakeField field;
+  field.cell_ = cell_um;
+  field.depth_ = depth_um;
+  const double mean_scale = 0.5 * (scale_top + scale_bottom);
+  // The counts as in the independent placement, then the discs of all types in a random order (so that
+  // no type is placed into a layer already crowded by the others).
+  std::vector<size_t> order;
+  double radius_max = 0, gap_max = 0, requested = 0;
+  for (size_t k = 0; k < types.size(); ++k) {
+    const FlakePlacement& t = types[k];
+    const double m = t.number_density_per_um3 * cell_um * cell_um * depth_um * mean_scale;
+    if (!(m > 0)) continue;
+    const double whole = std::floor(m);
+    const long n = static_cast<long>(whole) + (rng.Uniform() < m - whole ? 1 : 0);
+    order.insert(order.end(), static_cast<size_t>(n), k);
+    radius_max = std::max(radius_max, t.radius_um);
+    gap_max = std::max(gap_max, rule.include_thickness ? t.thickness_um : 0.0);
+    requested += t.pvc * mean_scale;
+  }
+  for (size_t i = order.size(); i > 1; --i) {
+    const size_t j = std::min(i - 1, static_cast<size_t>(rng.Uniform() * static_cast<double>(i)));
+    std::swap(order[i - 1], order[j]);
+  }
+  const double range = 2 * radius_max + gap_max;
+  CellList cells(cell_um, depth_um, std::max(range, 1e-9));
+  std::vector<double> half_thickness;  // per placed disc
+  double placed_volume = 0;
+  for (size_t i = 0; i < order.size(); ++i) {
+    const FlakePlacement& t = types[order[i]];
+    Disc d;
+    double h;
+    const double radius = DrawShape(t, rng, &d, &h);
+    const double half_t = rule.include_thickness ? 0.5 * t.thickness_um : 0.0;
+    bool placed = false;
+    for (int attempt = 0; attempt < rule.max_attempts && !placed; ++attempt) {
+      d.center = DrawCentre(h, cell_um, depth_um, scale_top, scale_bottom, rng);
+      const bool hit = cells.Any(d.center, [&](int j) {
+        const Disc& o = field.discs_[static_cast<size_t>(j)];
+        Vector3 delta = o.center - d.center;  // the nearest periodic image (L >= 2.5 D)
+        delta.x() -= cell_um * std::round(delta.x() / cell_um);
+        delta.y() -= cell_um * std::round(delta.y() / cell_um);
+        return DiscsIntersect(Vector3::Zero(), d.normal, radius, delta, o.normal,
+                              field.radius_[static_cast<size_t>(j)], half_t + half_thickness[static_cast<size_t>(j)]);
+      });
+      placed = !hit;
+    }
+    if (!placed) {
+      const double reached = placed_volume / (cell_um * cell_um * depth_um);
+      return Status::Error("non-overlapping placement found no room for disc " + std::to_string(i + 1) +
+                           " of " + std::to_string(order.size()) + " after " +
+                           std::to_string(rule.max_attempts) + " positions: it reached pvc " +
+                           Short(reached) + " of the " + Short(requested) +
+                           " requested (lower the pvc, or use the independent placement)");
+    }
+    cells.Add(static_cast<int>(field.discs_.size()), d.center);
+    field.discs_.push_back(d);
+    field.radius_.push_back(radius);
+    half_thickness.push_back(half_t);
+    placed_volume += kPi * radius * radius * t.thickness_um;
   }
   field.BuildGrid(radius_max);
   return field;

@@ -3,8 +3,9 @@
 // periodic cell of side L and depth d, with a uniform 3-D grid so that a ray meets only the discs of the
 // grid cells it crosses.
 //
-// Frame: layer-local, x, y in [0, L) (periodic), z in [-d, 0] (0 = top of the layer). Discs may
-// interpenetrate (positions are independent, a Poisson-like process); see docs/model-full.md. A disc's
+// Frame: layer-local, x, y in [0, L) (periodic), z in [-d, 0] (0 = top of the layer). By default discs may
+// interpenetrate (positions are independent, a Poisson-like process); PlacementRule::non_overlapping
+// places them by random sequential addition instead (a hard core); see docs/model-full.md. A disc's
 // centre depth is kept at least r sin(theta_n) from both faces of the layer so that it lies wholly inside
 // (when the layer is thinner than the tilted disc, the centre sits at mid-depth and the parts outside are
 // cut off: they can never be reached by a ray inside the layer).
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "model/core/geometry.h"
+#include "model/core/status.h"
 #include "model/full/rng.h"
 
 namespace nacre::full {
@@ -34,7 +36,33 @@ struct FlakePlacement {
   std::function<double(double)> sample_radius;
   // Samples the polar angle of a normal (radians) from a uniform u in [0, 1).
   std::function<double(double)> sample_theta;
+  // The flake's thickness (the hard core's slab, PlacementRule::include_thickness) and its volume
+  // fraction (only for the message of a failed hard-core placement).
+  double thickness_um = 0;
+  double pvc = 0;
 };
+
+// How the discs of a realisation are placed.
+struct PlacementRule {
+  // false: independent uniform positions (discs may interpenetrate). true: random sequential addition,
+  // each disc keeps its drawn normal and radius and its position is redrawn until it intersects no disc
+  // already placed (periodic images included).
+  bool non_overlapping = false;
+  // Hard core with the flakes' thickness: two discs also collide when one comes within (t1 + t2) / 2 of
+  // the other's plane inside its rim (DiscsIntersect's gap). false: zero-thickness discs.
+  bool include_thickness = true;
+  int max_attempts = 1000;  // positions tried per disc before the placement gives up
+};
+
+// Whether disc 1 (centre c1, unit normal n1, radius r1, zero thickness) meets disc 2 displaced by any
+// delta in [-gap, gap] along n2, or disc 2 meets disc 1 displaced so along n1 (gap 0: the two
+// zero-thickness discs intersect, i.e. their planes cut each other along a line that passes through
+// both). For thin cylinders of thicknesses t1, t2, gap = (t1 + t2) / 2: exact for parallel discs, a
+// slight under-estimate of the overlap of tilted ones. Parallel discs (|n1 x n2| < 1e-9) meet only when
+// their planes are within gap (for gap 0: coincide) and their rims overlap. Symmetric; exact up to a
+// search tolerance of 1e-9 (r1 + r2) on the cutting line's position when gap > 0.
+bool DiscsIntersect(const Vector3& c1, const Vector3& n1, double r1, const Vector3& c2, const Vector3& n2,
+                    double r2, double gap);
 
 class FlakeField {
  public:
@@ -42,8 +70,15 @@ class FlakeField {
   // scale_bottom are the depth profile's concentration scales.
   static FlakeField Generate(const std::vector<FlakePlacement>& types, double cell_um, double depth_um,
                              double scale_top, double scale_bottom, Rng& rng);
+  // The same with a placement rule; rule.non_overlapping = false gives exactly the field above (same
+  // random numbers). A hard-core placement that finds no room for a disc after rule.max_attempts
+  // positions returns an error with the volume fraction reached.
+  static StatusOr<FlakeField> Generate(const std::vector<FlakePlacement>& types, double cell_um,
+                                       double depth_um, double scale_top, double scale_bottom,
+                                       const PlacementRule& rule, Rng& rng);
 
   const std::vector<Disc>& discs() const { return discs_; }
+  double radius(size_t disc) const { return radius_[disc]; }
   double cell_um() const { return cell_; }
   double depth_um() const { return depth_; }
 

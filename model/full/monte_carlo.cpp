@@ -34,6 +34,20 @@ StatusOr<FlakeTreatment> FlakeTreatmentFromString(const std::string& s) {
   return Status::Error("'" + s + "' is not a flake treatment (expected explicit or implicit)");
 }
 
+const char* ToString(FlakePlacementMode m) {
+  switch (m) {
+    case FlakePlacementMode::kIndependent: return "independent";
+    case FlakePlacementMode::kNonOverlapping: return "non-overlapping";
+  }
+  return "?";
+}
+
+StatusOr<FlakePlacementMode> FlakePlacementModeFromString(const std::string& s) {
+  if (s == "independent") return FlakePlacementMode::kIndependent;
+  if (s == "non-overlapping") return FlakePlacementMode::kNonOverlapping;
+  return Status::Error("'" + s + "' is not a flake placement (expected independent or non-overlapping)");
+}
+
 using full::FlakeField;
 using full::FlakeTables;
 using full::HashWords;
@@ -112,6 +126,7 @@ struct MonteCarloBrdf::Impl {
   std::vector<ComplexIndex> conductor_n;    // conductor
   std::vector<Group> groups;
   double cell_um = 100;
+  full::PlacementRule placement;
 };
 
 MonteCarloBrdf::~MonteCarloBrdf() = default;
@@ -228,6 +243,8 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MonteCarloBrdf::Create(const Paint& pa
       max_diameter = std::max(max_diameter, d_max);
       pl.radius_um = 0.5 * d_max;
       pl.number_density_per_um3 = f.pvc / (0.25 * kPi * mean_d2 * f.thickness_um);
+      pl.thickness_um = f.thickness_um;
+      pl.pvc = f.pvc;
       ld.flakes.push_back(std::move(t));
       ld.placements.push_back(pl);
     }
@@ -244,6 +261,22 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MonteCarloBrdf::Create(const Paint& pa
                                       : std::max({16 * max_diameter, 8 * total_thickness, 100.0});
   if (impl->cell_um < 2.5 * max_diameter) {
     return Status::Error("cell size: " + std::to_string(impl->cell_um) + " um is below 2.5 flake diameters");
+  }
+  impl->placement.non_overlapping = options.placement == FlakePlacementMode::kNonOverlapping;
+  if (impl->placement.non_overlapping && impl->mode == FlakeTreatment::kExplicit) {
+    // One trial realisation per layer, so that a concentration the hard core cannot reach is refused here
+    // rather than in the middle of a run.
+    for (size_t k = 0; k < impl->layers.size(); ++k) {
+      const auto& ld = impl->layers[k];
+      if (ld.placements.empty()) continue;
+      Rng trial(HashWords(options.seed, k, 0x7121A1));
+      auto field = FlakeField::Generate(ld.placements, impl->cell_um, ld.d_um, ld.profile.pvc_scale_top,
+                                        ld.profile.pvc_scale_bottom, impl->placement, trial);
+      if (!field.ok()) {
+        return field.status().WithContext("layers[" + std::to_string(k) + "] ('" + paint.layers[k].name +
+                                          "'), flake placement");
+      }
+    }
   }
 
   impl->substrate = paint.substrate;
@@ -370,6 +403,8 @@ struct Tally {
   std::vector<double> refl, refl_sq, trans;  // [k]
   double truncated = 0;
   uint64_t paths = 0;
+  double placement_seconds = 0;
+  uint64_t placement_retries = 0;
   void Init(size_t nq, size_t nwg) {
     sum.assign(nq * nwg, 0);
     sumsq.assign(nq * nwg, 0);
@@ -380,6 +415,8 @@ struct Tally {
     trans.assign(nwg, 0);
     truncated = 0;
     paths = 0;
+    placement_seconds = 0;
+    placement_retries = 0;
   }
 };
 
@@ -417,12 +454,37 @@ class Walker {
   void RunBatch(uint64_t stream, uint64_t batch, Tally* tally) {
     tally->Init(nq_, nwg_);
     if (m_.mode == FlakeTreatment::kExplicit) {
-      Rng frng(HashWords(stream, batch, 0xF1A4E));
-      for (size_t k = 0; k < m_.layers.size(); ++k) {
-        const auto& ld = m_.layers[k];
-        fields_[k] = FlakeField::Generate(ld.placements, m_.cell_um, ld.d_um, ld.profile.pvc_scale_top,
-                                          ld.profile.pvc_scale_bottom, frng);
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!m_.placement.non_overlapping) {
+        Rng frng(HashWords(stream, batch, 0xF1A4E));
+        for (size_t k = 0; k < m_.layers.size(); ++k) {
+          const auto& ld = m_.layers[k];
+          fields_[k] = FlakeField::Generate(ld.placements, m_.cell_um, ld.d_um, ld.profile.pvc_scale_top,
+                                            ld.profile.pvc_scale_bottom, frng);
+        }
+      } else {
+        // A hard-core placement that gives up (Create's trial passed, so only near the jamming limit) is
+        // redrawn from another stream; kMaxRetries failures in a row end the program with the message.
+        constexpr uint64_t kMaxRetries = 8;
+        for (size_t k = 0; k < m_.layers.size(); ++k) {
+          const auto& ld = m_.layers[k];
+          for (uint64_t retry = 0;; ++retry) {
+            Rng frng(HashWords(stream, batch, 0xF1A4E + 0x100 * k, retry));
+            auto field = FlakeField::Generate(ld.placements, m_.cell_um, ld.d_um, ld.profile.pvc_scale_top,
+                                              ld.profile.pvc_scale_bottom, m_.placement, frng);
+            if (field.ok()) {
+              fields_[k] = std::move(field).value();
+              break;
+            }
+            NACRE_CHECK(retry + 1 < kMaxRetries)
+                << "layers[" << k << "], flake placement, " << kMaxRetries
+                << " realisations in a row: " << field.status().message();
+            ++tally->placement_retries;
+          }
+        }
       }
+      tally->placement_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     const uint64_t n = o_.paths_per_batch;
     for (uint64_t i = 0; i < n; ++i) {
@@ -938,6 +1000,11 @@ MonteCarloResult MonteCarloBrdf::Run(std::span<const Query> queries) const {
           total.truncated += b.truncated;
           total.paths += b.paths;
           ++n_batches;
+          if (explicit_flakes) {
+            ++stats.realisations;
+            stats.placement_seconds += b.placement_seconds;
+            stats.placement_retries += b.placement_retries;
+          }
         }
         // Relative error of each query's spectral mean.
         const double n = static_cast<double>(total.paths);

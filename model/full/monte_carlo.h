@@ -33,8 +33,17 @@ enum class FlakeTreatment { kExplicit, kImplicit };
 const char* ToString(FlakeTreatment t);  // "explicit", "implicit"
 StatusOr<FlakeTreatment> FlakeTreatmentFromString(const std::string& s);
 
+// How explicit flakes are placed in each realisation (docs/model-full.md): independent uniform positions
+// (discs may interpenetrate), or random sequential addition of discs that intersect no other (a hard core
+// with the flakes' thickness; each disc keeps its drawn normal and diameter, only its position is redrawn,
+// at most 1000 times).
+enum class FlakePlacementMode { kIndependent, kNonOverlapping };
+const char* ToString(FlakePlacementMode m);  // "independent", "non-overlapping"
+StatusOr<FlakePlacementMode> FlakePlacementModeFromString(const std::string& s);
+
 struct MonteCarloOptions {
   FlakeTreatment flakes = FlakeTreatment::kExplicit;
+  FlakePlacementMode placement = FlakePlacementMode::kIndependent;  // explicit flakes only
   std::vector<double> wavelengths_nm;  // empty: the default grid 380-780 nm every 10 nm
   double cone_half_angle_deg = 2.0;    // detector cone, (0, 20]
   uint64_t seed = 1;
@@ -69,6 +78,11 @@ struct MonteCarloStats {
   double max_rel_error = 0;      // largest relative standard error of a query's spectral mean
   bool reached_target = false;
   double truncated_weight = 0;   // fraction of the incident power in walks cut at max_events
+  // Explicit flakes: realisations drawn, the thread time spent placing them (summed over threads), and
+  // those redrawn because a hard-core placement gave up.
+  uint64_t realisations = 0;
+  double placement_seconds = 0;
+  uint64_t placement_retries = 0;
 };
 
 struct MonteCarloResult {

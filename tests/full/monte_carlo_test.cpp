@@ -324,5 +324,52 @@ TEST(MonteCarloTest, RejectsBadInput) {
   EXPECT_FALSE(MonteCarloBrdf::Create(empty, MonteCarloOptions()).ok());
 }
 
+// The hard-core placement reaches every batch's realisation: deterministic whatever the thread count,
+// different from the independent placement, timed, and never redrawn at this moderate concentration.
+TEST(MonteCarloTest, NonOverlappingPlacementIsUsedAndReproducible) {
+  Paint p = PigmentSlab(1.5, 20, 0.02, 0.005, 0.2, SubstrateKind::kLambertian, 0.3);
+  AddMirrorFlake(&p, 0.05, 15, 0.3, 10, 0.9);
+  const auto q = Queries({45, 0}, {{45, 180}, {30, 180}});
+  MonteCarloOptions o = SmallRun(FlakeTreatment::kExplicit);
+  o.min_paths = o.max_paths = 1 << 13;
+  o.paths_per_batch = 256;
+  o.placement = FlakePlacementMode::kNonOverlapping;
+  o.threads = 1;
+  const MonteCarloResult one = (*MonteCarloBrdf::Create(p, o))->Run(q);
+  o.threads = 2;
+  const MonteCarloResult two = (*MonteCarloBrdf::Create(p, o))->Run(q);
+  EXPECT_EQ(one.f, two.f);
+  EXPECT_EQ(one.u, two.u);
+  EXPECT_EQ(one.stats[0].realisations, 32u);
+  EXPECT_GT(one.stats[0].placement_seconds, 0);
+  EXPECT_EQ(one.stats[0].placement_retries, 0u);
+  o.placement = FlakePlacementMode::kIndependent;
+  const MonteCarloResult independent = (*MonteCarloBrdf::Create(p, o))->Run(q);
+  EXPECT_NE(one.f, independent.f);
+  EXPECT_EQ(independent.stats[0].realisations, 32u);
+}
+
+TEST(MonteCarloTest, NonOverlappingRefusesUnreachableConcentration) {
+  Paint p = PigmentSlab(1.5, 20, 0.02, 0.005, 0.2, SubstrateKind::kLambertian, 0.3);
+  AddMirrorFlake(&p, 0.5, 50, 0.3, 60, 0.9);
+  MonteCarloOptions o = SmallRun(FlakeTreatment::kExplicit);
+  EXPECT_TRUE(MonteCarloBrdf::Create(p, o).ok());  // independent positions accept any concentration
+  o.placement = FlakePlacementMode::kNonOverlapping;
+  auto m = MonteCarloBrdf::Create(p, o);
+  ASSERT_FALSE(m.ok());
+  const std::string msg = m.status().message();
+  EXPECT_NE(msg.find("layers[0]"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("flake placement"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("reached pvc"), std::string::npos) << msg;
+  // The implicit treatment has no positions: the placement is irrelevant there.
+  o.flakes = FlakeTreatment::kImplicit;
+  EXPECT_TRUE(MonteCarloBrdf::Create(p, o).ok());
+  EXPECT_EQ(*FlakePlacementModeFromString("non-overlapping"), FlakePlacementMode::kNonOverlapping);
+  EXPECT_EQ(ToString(*FlakePlacementModeFromString("independent")), std::string("independent"));
+  auto bad = FlakePlacementModeFromString("hard-core");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("independent or non-overlapping"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace nacre
