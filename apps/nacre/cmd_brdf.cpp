@@ -45,9 +45,16 @@ struct BrdfArgs {
   double time_budget_s = 0;
   uint64_t seed = 1;
   double cone_deg = 2.0;
+  std::string flake_placement = "independent";
 };
 
 const char* const kModelNames = "fast, full (Monte Carlo, explicit flakes), mc-implicit (Monte Carlo, fast-model physics)";
+
+FlakePlacementMode ParsePlacement(const std::string& s) {
+  auto m = FlakePlacementModeFromString(s);
+  if (!m.ok()) throw BadInput("--flake-placement: " + m.status().message());
+  return *m;
+}
 
 std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, const WavelengthGrid& grid) {
   if (a.model == "fast") {
@@ -70,6 +77,7 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
     opt.target_rel_error = a.target_rel_error;
     opt.time_budget_s = a.time_budget_s;
     opt.cone_half_angle_deg = a.cone_deg;
+    opt.placement = ParsePlacement(a.flake_placement);
     opt.progress = ::isatty(STDERR_FILENO) != 0;
     auto m = MonteCarloBrdf::Create(paint, opt);
     if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
@@ -103,6 +111,7 @@ void Run(const BrdfArgs& a) {
   if (a.astm == !a.geometry.empty()) throw BadInput("give exactly one of --geometry and --astm-e2194");
   if (a.output != "spectral" && a.output != "xyz" && a.output != "lab")
     throw BadInput("--output: '" + a.output + "'; expected spectral, xyz or lab");
+  ParsePlacement(a.flake_placement);  // a bad value is an error whatever the model
   auto illuminant = IlluminantFromString(a.illuminant);
   if (!illuminant.ok()) throw BadInput("--illuminant: " + illuminant.status().message());
   auto observer = ObserverFromString(a.observer);
@@ -229,6 +238,9 @@ void Setup(CLI::App& app) {
       ->default_val(1);
   sub->add_option("--cone-deg", args->cone_deg, "full, mc-implicit: half-angle of the detector cone (degrees)")
       ->default_val(2.0);
+  sub->add_option("--flake-placement", args->flake_placement,
+                  "full: independent (discs may interpenetrate) or non-overlapping (hard core)")
+      ->default_val("independent");
   sub->callback([args] { Run(*args); });
 }
 

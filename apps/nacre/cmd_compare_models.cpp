@@ -45,6 +45,7 @@ struct CompareArgs {
   bool csv = false;
   bool no_full = false;
   bool no_implicit = false;
+  std::string flake_placement = "independent";
 };
 
 std::vector<Geometry> ReadGeometries(const CompareArgs& a) {
@@ -86,6 +87,8 @@ void Run(const CompareArgs& a) {
   if (a.target_rel_error == 0 && a.time_budget_s == 0 && a.max_paths == 0) {
     throw BadInput("--target-rel-error 0 needs --time-budget-s or --max-paths to stop");
   }
+  auto placement = FlakePlacementModeFromString(a.flake_placement);
+  if (!placement.ok()) throw BadInput("--flake-placement: " + placement.status().message());
   auto illuminant = IlluminantFromString(a.illuminant);
   if (!illuminant.ok()) throw BadInput("--illuminant: " + illuminant.status().message());
   auto observer = ObserverFromString(a.observer);
@@ -126,6 +129,7 @@ void Run(const CompareArgs& a) {
     mo.target_rel_error = a.target_rel_error;
     mo.time_budget_s = a.time_budget_s;
     mo.seed = a.seed;
+    mo.placement = *placement;
     mo.max_paths = std::max(a.max_paths, mo.min_paths);
     mo.threads = a.threads;
     mo.progress = isatty(STDERR_FILENO) != 0;
@@ -250,6 +254,9 @@ void Setup(CLI::App& app) {
   sub->add_option("--max-paths", args->max_paths, "Monte Carlo: at most this many paths per incidence")
       ->default_val(1ull << 24);
   sub->add_option("--seed", args->seed, "Monte Carlo seed")->default_val(1);
+  sub->add_option("--flake-placement", args->flake_placement,
+                  "full model: independent (discs may interpenetrate) or non-overlapping (hard core)")
+      ->default_val("independent");
   sub->add_option("--threads", args->threads, "worker threads (0: all cores)")->default_val(0);
   sub->add_flag("--csv", args->csv, "CSV instead of the table");
   sub->add_flag("--no-full", args->no_full, "skip the full (explicit-flake) model");
