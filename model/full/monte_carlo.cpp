@@ -264,17 +264,22 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MonteCarloBrdf::Create(const Paint& pa
   }
   impl->placement.non_overlapping = options.placement == FlakePlacementMode::kNonOverlapping;
   if (impl->placement.non_overlapping && impl->mode == FlakeTreatment::kExplicit) {
-    // One trial realisation per layer, so that a concentration the hard core cannot reach is refused here
-    // rather than in the middle of a run.
+    // Trial realisations per layer, so that a concentration the hard core cannot reach is refused here
+    // rather than in the middle of a run. All kTrials must succeed: a concentration where a realisation
+    // fails with probability p passes with (1 - p)^4, and a run then redraws a failed realisation up to
+    // 64 times, so a run ends on one only with p^64 per batch (below 1e-38 for p < 1/4).
+    constexpr uint64_t kTrials = 4;
     for (size_t k = 0; k < impl->layers.size(); ++k) {
       const auto& ld = impl->layers[k];
       if (ld.placements.empty()) continue;
-      Rng trial(HashWords(options.seed, k, 0x7121A1));
-      auto field = FlakeField::Generate(ld.placements, impl->cell_um, ld.d_um, ld.profile.pvc_scale_top,
-                                        ld.profile.pvc_scale_bottom, impl->placement, trial);
-      if (!field.ok()) {
-        return field.status().WithContext("layers[" + std::to_string(k) + "] ('" + paint.layers[k].name +
-                                          "'), flake placement");
+      for (uint64_t t = 0; t < kTrials; ++t) {
+        Rng trial(HashWords(options.seed, k, 0x7121A1, t));
+        auto field = FlakeField::Generate(ld.placements, impl->cell_um, ld.d_um, ld.profile.pvc_scale_top,
+                                          ld.profile.pvc_scale_bottom, impl->placement, trial);
+        if (!field.ok()) {
+          return field.status().WithContext("layers[" + std::to_string(k) + "] ('" + paint.layers[k].name +
+                                            "'), flake placement");
+        }
       }
     }
   }
@@ -463,9 +468,10 @@ class Walker {
                                             ld.profile.pvc_scale_bottom, frng);
         }
       } else {
-        // A hard-core placement that gives up (Create's trial passed, so only near the jamming limit) is
-        // redrawn from another stream; kMaxRetries failures in a row end the program with the message.
-        constexpr uint64_t kMaxRetries = 8;
+        // A hard-core placement that gives up (Create's trials passed, so only near the jamming limit) is
+        // redrawn from another stream; kMaxRetries failures in a row (see Create: below 1e-38 per batch)
+        // end the program with the message.
+        constexpr uint64_t kMaxRetries = 64;
         for (size_t k = 0; k < m_.layers.size(); ++k) {
           const auto& ld = m_.layers[k];
           for (uint64_t retry = 0;; ++retry) {
