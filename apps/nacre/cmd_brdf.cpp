@@ -61,8 +61,7 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
     fast::FastModelOptions opt;
     opt.wavelengths = grid;
     opt.threads = a.threads;
-    opt.escape_nodes = a.quadrature;
-    opt.trapped_nodes = std::max(2, a.quadrature / 2);
+    opt.SetQuadrature(a.quadrature);
     opt.fourier_tolerance = a.fourier_tolerance;
     auto m = fast::MakeFastModel(paint, opt);
     if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());

@@ -42,8 +42,7 @@ void Run(const TotalsArgs& a) {
   fast::FastModelOptions opt;
   opt.wavelengths = *grid;
   opt.threads = a.threads;
-  opt.escape_nodes = a.quadrature;
-  opt.trapped_nodes = std::max(2, a.quadrature / 2);
+  opt.SetQuadrature(a.quadrature);
   auto model_or = fast::FastModel::Create(paint, opt);
   if (!model_or.ok()) throw BadInput(a.paint + ": " + model_or.status().message());
   const fast::FastTotals t = (*model_or)->Totals(Radians(a.theta_i_deg));

@@ -52,8 +52,7 @@ inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& gri
   fast::FastModelOptions opt;
   opt.wavelengths = grid;
   opt.threads = m.threads;
-  opt.escape_nodes = m.quadrature;
-  opt.trapped_nodes = std::max(2, m.quadrature / 2);
+  opt.SetQuadrature(m.quadrature);
   opt.fourier_tolerance = m.fourier_tolerance;
   opt = fast::FixedGridFor(grid_paint, opt);
   return [opt](const Paint& paint) { return fast::MakeFastModel(paint, opt); };

@@ -69,6 +69,13 @@ struct FastModelOptions {
   // Worker threads over wavelengths; 0 = all hardware threads.
   int threads = 1;
 
+  // escape_nodes = n and trapped_nodes = max(2, n / 2): the proportion of the defaults, which the command
+  // line's single --quadrature option sets.
+  void SetQuadrature(int n) {
+    escape_nodes = n;
+    trapped_nodes = n / 2 > 2 ? n / 2 : 2;
+  }
+
   Status Validate() const;
 };
 

@@ -182,9 +182,8 @@ int main(int argc, char** argv) {
   };
   for (int n : {4, 6, 8, 10, 12, 16}) {
     FastModelOptions o;
-    o.escape_nodes = n;
+    o.SetQuadrature(n);
     o.refine_for_narrow_lobes = false;  // the series measures the grid itself
-    o.trapped_nodes = std::max(2, n / 2);
     row("quadrature", o);
   }
   for (double tol : {1e-2, 1e-3, 1e-4, 1e-5}) {

@@ -62,8 +62,7 @@ std::string ReadText(const std::string& path) {
 ModelFactory Factory(const Args& a, const Paint& grid_paint) {
   fast::FastModelOptions o;
   o.wavelengths = WavelengthGrid::Uniform(380, 780, a.grid_step);
-  o.escape_nodes = a.quadrature;
-  o.trapped_nodes = std::max(2, a.quadrature / 2);
+  o.SetQuadrature(a.quadrature);
   o.threads = 1;
   o = fast::FixedGridFor(grid_paint, o);  // one grid for every composition (fast::FixedGridFor)
   return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
