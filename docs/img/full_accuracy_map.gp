@@ -1,5 +1,5 @@
 # The map of where the fast model is within 2 %, 5 %, 10 % of the full model (docs/model-accuracy.md §4):
-#   python3 docs/img/full_accuracy_map.py docs/img/full_accuracy.csv      # writes docs/img/full_accuracy.csv.map.dat
+#   python3 docs/img/full_accuracy_map.py docs/img/full_accuracy.csv docs/img/full_accuracy_long_*.csv  # writes docs/img/full_accuracy.csv.map.dat
 #   gnuplot -e "dat='docs/img/full_accuracy.csv.map.dat'" docs/img/full_accuracy_map.gp
 # One panel per flake type (columns) and view (rows: the mean and the worst |fast - full| / full over the six
 # ASTM geometries and 450/550/650 nm): pvc (x, log) by diameter (y, log); the colour is the class (shown
