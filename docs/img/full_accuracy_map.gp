@@ -24,7 +24,7 @@ set multiplot layout 2,2
 do for [view in "mean worst"] {
   col = view eq 'mean' ? 4 : 6
   do for [type in "metallic pearl"] {
-    if (type eq 'metallic') { unset colorbox } else { set colorbox }
+    if (type eq 'metallic') { unset colorbox; set rmargin 4 } else { set colorbox; set rmargin 16 }
     set title type.' flakes: '.view.' of 6 geometries x 3 wavelengths'
     plot dat using (strcol(1) eq type ? $2 : 1/0):3:col with points pt 5 ps 6 palette, \
          dat using (strcol(1) eq type ? $2 : 1/0):3:(sprintf('%.0f', column(col + 1))) with labels font ',9'
