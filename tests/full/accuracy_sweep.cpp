@@ -17,10 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "model/core/aperture.h"
-#include "model/fast/fast_model.h"
 #include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
+#include "tests/full/fast_comparison.h"
 
 namespace nacre {
 namespace {
@@ -30,34 +29,6 @@ struct Case {
   double pvc, diameter_um, sigma_deg, thickness_um;
   std::string sweep;
 };
-
-Paint MakePaint(const Case& c) {
-  Paint p;
-  p.name = c.type;
-  Layer l;
-  l.name = "flake layer";
-  l.thickness_um = c.thickness_um;
-  l.binder.cauchy_a = 1.5;
-  Flake f;
-  f.name = c.type;
-  f.pvc = c.pvc;
-  f.diameter_um = c.diameter_um;
-  f.orientation_sigma_deg = c.sigma_deg;
-  if (c.type == "metallic") {
-    f.kind = FlakeKind::kMirror;
-    f.material = "Al";
-    f.thickness_um = 0.3;
-  } else {
-    f.kind = FlakeKind::kInterference;
-    f.stack = {{"TiO2_rutile", 60}, {"mica", 300}, {"TiO2_rutile", 60}};
-    f.thickness_um = 0.42;
-  }
-  l.flakes.push_back(f);
-  p.layers.push_back(l);
-  p.substrate.kind = SubstrateKind::kLambertian;
-  p.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.3);
-  return p;
-}
 
 int Main(int argc, char** argv) {
   std::string out_path;
@@ -113,22 +84,13 @@ int Main(int argc, char** argv) {
         "f_implicit,u_implicit,rel_fast_full,rel_fast_implicit,seconds_full,seconds_implicit\n";
   const auto t_all = std::chrono::steady_clock::now();
   for (const Case& c : cases) {
-    const Paint paint = MakePaint(c);
-    fast::FastModelOptions fo;
-    fo.wavelengths = *WavelengthGrid::FromValues(wl);
-    fo.threads = 0;
-    auto fm = fast::MakeFastModel(paint, fo);
-    if (!fm.ok()) {
-      std::cerr << "fast: " << fm.status().message() << "\n";
+    const Paint paint = testing::SweepPaint(c.type, c.pvc, c.diameter_um, c.sigma_deg, c.thickness_um);
+    auto fast_or = testing::FastOverCone(paint, wl, q, cone_deg, 2, 0);
+    if (!fast_or.ok()) {
+      std::cerr << "fast: " << fast_or.status().message() << "\n";
       return 1;
     }
-    ApertureOptions ao;
-    ao.source_half_angle_deg = 0;
-    ao.detector_half_angle_deg = cone_deg;
-    ao.rings = 2;
-    const ApertureAveragedBrdf fast_cone(std::shared_ptr<const SpectralBrdf>(std::move(fm).value()), ao);
-    std::vector<double> f_fast(q.size() * wl.size());
-    fast_cone.EvalBatch(q, f_fast, {});
+    const std::vector<double>& f_fast = *fast_or;
     MonteCarloOptions mo;
     mo.wavelengths_nm = wl;
     mo.cone_half_angle_deg = cone_deg;

@@ -10,10 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "model/core/aperture.h"
-#include "model/fast/fast_model.h"
 #include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
+#include "tests/full/fast_comparison.h"
 #include "tests/full/test_paints.h"
 
 namespace nacre {
@@ -42,17 +41,9 @@ void ExpectAgreement(const std::string& name, const Paint& paint, const std::vec
                      const std::vector<SpectralBrdf::Query>& q, uint64_t max_paths, double sigmas = 3,
                      double max_chi2_per_value = 0) {
   const double cone_deg = 2;
-  fast::FastModelOptions fo;
-  fo.wavelengths = *WavelengthGrid::FromValues(wl);
-  auto fast_model = fast::MakeFastModel(paint, fo);
-  ASSERT_TRUE(fast_model.ok()) << name << ": " << fast_model.status().message();
-  ApertureOptions ao;
-  ao.source_half_angle_deg = 0;
-  ao.detector_half_angle_deg = cone_deg;
-  ao.rings = 4;
-  const ApertureAveragedBrdf fast_cone(std::shared_ptr<const SpectralBrdf>(std::move(fast_model).value()), ao);
-  std::vector<double> f_fast(q.size() * wl.size());
-  fast_cone.EvalBatch(q, f_fast, {});
+  auto fast_or = testing::FastOverCone(paint, wl, q, cone_deg, 4, 1);
+  ASSERT_TRUE(fast_or.ok()) << name << ": " << fast_or.status().message();
+  const std::vector<double>& f_fast = *fast_or;
 
   MonteCarloOptions mo;
   mo.flakes = FlakeTreatment::kImplicit;

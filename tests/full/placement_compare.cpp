@@ -17,10 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "model/core/aperture.h"
-#include "model/fast/fast_model.h"
 #include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
+#include "tests/full/fast_comparison.h"
 
 namespace nacre {
 namespace {
@@ -28,28 +27,6 @@ namespace {
 struct Case {
   double pvc, diameter_um;
 };
-
-Paint MakePaint(const Case& c) {
-  Paint p;
-  p.name = "metallic";
-  Layer l;
-  l.name = "flake layer";
-  l.thickness_um = 20;
-  l.binder.cauchy_a = 1.5;
-  Flake f;
-  f.name = "Al";
-  f.kind = FlakeKind::kMirror;
-  f.material = "Al";
-  f.thickness_um = 0.3;
-  f.pvc = c.pvc;
-  f.diameter_um = c.diameter_um;
-  f.orientation_sigma_deg = 10;
-  l.flakes.push_back(f);
-  p.layers.push_back(l);
-  p.substrate.kind = SubstrateKind::kLambertian;
-  p.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.3);
-  return p;
-}
 
 std::vector<double> ParseList(const std::string& s) {
   std::vector<double> v;
@@ -105,22 +82,14 @@ int Main(int argc, char** argv) {
   timing << "| pvc | D (um) | placement | discs / realisation | realisations | ms / realisation | "
             "redrawn | run (s) |\n|---|---|---|---|---|---|---|---|\n";
   for (const Case& c : cases) {
-    const Paint paint = MakePaint(c);
-    fast::FastModelOptions fo;
-    fo.wavelengths = *WavelengthGrid::FromValues(wl);
-    fo.threads = threads;
-    auto fm = fast::MakeFastModel(paint, fo);
-    if (!fm.ok()) {
-      std::cerr << "fast: " << fm.status().message() << "\n";
+    // The sweep's metallic paint (Al mirror flakes, sigma 10 deg, a 20 um layer).
+    const Paint paint = testing::SweepPaint("metallic", c.pvc, c.diameter_um, 10, 20);
+    auto fast_or = testing::FastOverCone(paint, wl, q, cone_deg, 2, threads);
+    if (!fast_or.ok()) {
+      std::cerr << "fast: " << fast_or.status().message() << "\n";
       return 1;
     }
-    ApertureOptions ao;
-    ao.source_half_angle_deg = 0;
-    ao.detector_half_angle_deg = cone_deg;
-    ao.rings = 2;
-    const ApertureAveragedBrdf fast_cone(std::shared_ptr<const SpectralBrdf>(std::move(fm).value()), ao);
-    std::vector<double> f_fast(q.size() * nw);
-    fast_cone.EvalBatch(q, f_fast, {});
+    const std::vector<double>& f_fast = *fast_or;
     MonteCarloResult r[2];
     const FlakePlacementMode modes[2] = {FlakePlacementMode::kIndependent, FlakePlacementMode::kNonOverlapping};
     {
