@@ -22,10 +22,13 @@ namespace nacre::fast {
 namespace {
 
 constexpr double kTwoPi = 2 * kPi;
-constexpr int kCosBins = 129;
+constexpr int kCosBins = 129;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
 // Sublayers whose doubling would take at least this many steps are solved exactly in depth instead
 // (SolveSlabExactly costs about as much as four doublings).
-constexpr int kMinDoublingsForExact = 5;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
+constexpr int kMinDoublingsForExact = 5;
+// The grid holds a flake lobe of spread sigma (degrees) with ceil(kLobeNodeDegrees / sigma) escape nodes
+// (refine_for_narrow_lobes; measured in docs/benchmarks/fast.md, "Narrow lobes").
+constexpr double kLobeNodeDegrees = 30;
 
 // ---------------------------------------------------------------------------------------------------
 // Flake orientation: D(h) = exp(-theta_h^2 / 2 sigma^2) / Z over the upper hemisphere, int D dw = 1.
@@ -34,7 +37,10 @@ struct Orientation {
   double inv_two_sigma2 = 0;
   double inv_norm = 0;
   double theta_max = 0;  // D is negligible beyond (8 sigma), or pi/2
+  double cos_theta_max = 0;
+  std::vector<double> x, w;  // Gauss nodes in theta_h on [0, theta_max] (every integral over normals)
   double D(double cos_h) const {
+    if (cos_h < cos_theta_max) return 0;  // beyond theta_max, without the acos
     const double th = std::acos(std::min(1.0, cos_h));
     if (th > theta_max) return 0;
     return std::exp(-th * th * inv_two_sigma2) * inv_norm;
@@ -50,10 +56,10 @@ Orientation MakeOrientation(double sigma_rad) {
   o.sigma = sigma_rad;
   o.inv_two_sigma2 = 1 / (2 * sigma_rad * sigma_rad);
   o.theta_max = std::min(kPi / 2, 8 * sigma_rad);
-  std::vector<double> x, w;
-  GaussLegendre(kThetaNodes, 0, o.theta_max, &x, &w);
+  o.cos_theta_max = std::cos(o.theta_max) * (1 - 1e-12);
+  GaussLegendre(kThetaNodes, 0, o.theta_max, &o.x, &o.w);
   double z = 0;
-  for (int q = 0; q < kThetaNodes; ++q) z += w[q] * std::exp(-x[q] * x[q] * o.inv_two_sigma2) * std::sin(x[q]);
+  for (int q = 0; q < kThetaNodes; ++q) z += o.w[q] * std::exp(-o.x[q] * o.x[q] * o.inv_two_sigma2) * std::sin(o.x[q]);
   o.inv_norm = 1 / (kTwoPi * z);
   return o;
 }
@@ -62,8 +68,8 @@ Orientation MakeOrientation(double sigma_rad) {
 // g linear between bins, for a direction p of polar cosine mu.
 void ProjectedCosineWeights(const Orientation& o, double mu, double* h_out) {
   std::fill(h_out, h_out + kCosBins, 0.0);
-  std::vector<double> x, w;
-  GaussLegendre(kThetaNodes, 0, o.theta_max, &x, &w);
+  const std::vector<double>& x = o.x;
+  const std::vector<double>& w = o.w;
   const double sin_p = std::sqrt(std::max(0.0, 1 - mu * mu));
   const double dphi = kPi / kPhiNodes;
   for (int q = 0; q < kThetaNodes; ++q) {
@@ -137,7 +143,8 @@ struct LayerOptics {
   std::vector<std::pair<double, double>> hg;  // pigments: (sigma_s per um, g)
   struct FlakeData {
     double c = 0;  // area per volume, per um
-    Orientation d_true, d_grid;
+    const Orientation* d_true = nullptr;  // the real spread and the grid's (widened) one, see Impl
+    const Orientation* d_grid = nullptr;
     FlakeTable table;
   };
   std::vector<FlakeData> flakes;
@@ -165,7 +172,7 @@ double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, 
       const double cos_h = std::abs(h.z());
       const double cos_inc = std::abs(p_in.dot(h));
       for (const auto& f : lo.flakes) {
-        const double d = (grid ? f.d_grid : f.d_true).D(cos_h);
+        const double d = (grid ? f.d_grid : f.d_true)->D(cos_h);
         if (d > 0) k += 0.25 * f.c * d * f.table.RAt(cos_inc);
       }
     }
@@ -182,7 +189,7 @@ void Coefficients(const LayerOptics& lo, double mu, double* sigma_t, double* sig
   }
   std::array<double, kCosBins> h;
   for (const auto& f : lo.flakes) {
-    ProjectedCosineWeights(f.d_true, mu, h.data());
+    ProjectedCosineWeights(*f.d_true, mu, h.data());
     double ext = 0, sca = 0;
     for (int b = 0; b < kCosBins; ++b) {
       ext += h[b] * (1 - f.table.T[b]);
@@ -226,6 +233,8 @@ struct FastModel::Impl {
   const FastModelOptions* opt = nullptr;
   std::vector<LayerSpec> layers;
   std::vector<std::vector<FlakeOptics>> flake_optics;  // per layer, flakes with pvc > 0
+  // Per layer, flakes with pvc > 0: the orientation distribution, real [0] and as the grid holds it [1].
+  std::vector<std::vector<std::array<Orientation, 2>>> orientations;
   StackIndex index;
   double grid_sigma_min_rad = 0;
 
@@ -400,9 +409,8 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       if (!(f.pvc > 0)) continue;
       LayerOptics::FlakeData fo;
       fo.c = f.AreaConcentrationPerUm();
-      const double sigma = Radians(f.orientation_sigma_deg);
-      fo.d_true = MakeOrientation(sigma);
-      fo.d_grid = o.exact_single_scattering ? MakeOrientation(std::max(sigma, grid_sigma_min_rad)) : fo.d_true;
+      fo.d_true = &orientations[L][fi][0];
+      fo.d_grid = &orientations[L][fi][1];
       fo.table = MakeFlakeTable(flake_optics[L][fi++], lambda);
       lo.flakes.push_back(std::move(fo));
     }
@@ -477,12 +485,13 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       gm->h.assign(gm->F, std::vector<double>(static_cast<size_t>(N) * kCosBins, 0.0));
       for (int f = 0; f < gm->F; ++f)
         for (int k = 0; k < N; ++k)
-          if (g.mu[k] > 0) ProjectedCosineWeights(lo.flakes[f].d_true, g.mu[k], &gm->h[f][static_cast<size_t>(k) * kCosBins]);
+          if (g.mu[k] > 0) ProjectedCosineWeights(*lo.flakes[f].d_true, g.mu[k], &gm->h[f][static_cast<size_t>(k) * kCosBins]);
       for (int i = 0; i < N; ++i) {
         if (g.mu[i] <= 0) continue;
         const Vector3 p_in(grid.s[i] / lo.n, 0, -g.mu[i]);
         for (int k = 0; k < N; ++k) {
           if (g.mu[k] <= 0) continue;
+          if (k < ng && i < ng && k < i) continue;  // grid pairs are read from their mirror (below)
           const double sk = grid.s[k] / lo.n;
           for (int t = 0; t < 2; ++t)
             for (int j = 0; j < J; ++j) {
@@ -499,7 +508,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
                 if (nrm <= 1e-12) continue;
                 hv /= nrm;
                 for (int f = 0; f < gm->F; ++f) {
-                  gm->d[f][idx] = lo.flakes[f].d_grid.D(std::abs(hv.z()));
+                  gm->d[f][idx] = lo.flakes[f].d_grid->D(std::abs(hv.z()));
                   gm->c[f][idx] = std::abs(p_in.dot(hv));
                 }
               }
@@ -819,17 +828,42 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   // One Fourier order of the whole stack.
   const bool want_t = solve->totals && transparent;
   // Kernel Fourier coefficients of order m per scattering layer (reflection, transmission), unscaled.
+  // Orders m >= 1 come in blocks of kOrderBlock: one matrix product of the samples (N^2 x J) with the
+  // block's cosines (J x kOrderBlock) instead of one matrix-vector product per order, which streams the
+  // samples from memory once per block rather than once per order.
   using Kernels = std::vector<std::array<MatrixXd, 2>>;
+  constexpr int kOrderBlock = 8;
+  struct OrderBlock {
+    int m0 = -1;
+    std::array<MatrixXd, 2> coef;  // (N^2 x kOrderBlock), column b is order m0 + b, rows (k * N + i)
+  };
+  std::vector<OrderBlock> blocks(num_layers);
   auto kernels_of_order = [&](int m) {
     Kernels km(num_layers);
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     for (int L = 0; L < num_layers; ++L) {
       if (!out.optics[L].scatters()) continue;
       if (m == 0) {
         km[L] = k0[L];
-      } else {
-        km[L][0] = fourier(lg[L].samples_r, m, N);
-        km[L][1] = fourier(lg[L].samples_t, m, N);
+        continue;
       }
+      OrderBlock& blk = blocks[L];
+      if (blk.m0 < 0 || m < blk.m0 || m >= blk.m0 + kOrderBlock) {
+        blk.m0 = m;
+        MatrixXd c(J, kOrderBlock);
+        for (int b = 0; b < kOrderBlock; ++b)
+          for (int j = 0; j < J; ++j) {
+            const double wj = (j == 0 || j == J - 1) ? 1.0 : 2.0;
+            c(j, b) = wj * std::cos((m + b) * kTwoPi * j / nphi) / nphi;
+          }
+        for (int t = 0; t < 2; ++t) {
+          const std::vector<double>& samples = t == 0 ? lg[L].samples_r : lg[L].samples_t;
+          const Eigen::Map<const RowMajor> S(samples.data(), static_cast<long>(N) * N, J);
+          blk.coef[t].noalias() = S * c;
+        }
+      }
+      for (int t = 0; t < 2; ++t)
+        km[L][t] = Eigen::Map<const RowMajor>(blk.coef[t].col(m - blk.m0).data(), N, N);
     }
     return km;
   };
@@ -1160,12 +1194,20 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
   Impl& im = *model->impl_;
   im.paint = &model->paint_;
   im.opt = &model->options_;
-  im.grid_sigma_min_rad =
-      Radians(effective.grid_min_sigma_deg > 0 ? effective.grid_min_sigma_deg : 60.0 / effective.escape_nodes);
+  im.grid_sigma_min_rad = effective.grid_min_sigma_deg > 0 ? Radians(effective.grid_min_sigma_deg) : 0.0;
   for (const Layer& layer : model->paint_.layers) {
     im.flake_optics.emplace_back();
-    for (const Flake& f : layer.flakes)
-      if (f.pvc > 0) im.flake_optics.back().push_back(*FlakeOptics::Create(f, layer.binder));
+    im.orientations.emplace_back();
+    for (const Flake& f : layer.flakes) {
+      if (!(f.pvc > 0)) continue;
+      im.flake_optics.back().push_back(*FlakeOptics::Create(f, layer.binder));
+      const double sigma = Radians(f.orientation_sigma_deg);
+      const Orientation real = MakeOrientation(sigma);
+      const Orientation grid = effective.exact_single_scattering && im.grid_sigma_min_rad > sigma
+                                   ? MakeOrientation(im.grid_sigma_min_rad)
+                                   : real;
+      im.orientations.back().push_back({real, grid});
+    }
     LayerSpec spec;
     const int p = layer.depth_profile.IsUniform() ? 1 : options.profile_sublayers;
     for (int q = 0; q < p; ++q)
@@ -1266,7 +1308,7 @@ FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options
   for (const Layer& layer : paint.layers)
     for (const Flake& f : layer.flakes)
       if (f.pvc > 0 && f.orientation_sigma_deg > 0) sigma_min = std::min(sigma_min, f.orientation_sigma_deg);
-  const int needed = static_cast<int>(std::ceil(60.0 / sigma_min - 1e-9));
+  const int needed = static_cast<int>(std::ceil(kLobeNodeDegrees / sigma_min - 1e-9));
   const int nodes = std::min(needed, std::max(options.max_auto_escape_nodes, options.escape_nodes));
   if (nodes > options.escape_nodes) {
     effective.trapped_nodes = std::max(

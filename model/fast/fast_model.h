@@ -45,15 +45,16 @@ struct FastModelOptions {
   double sublayer_optical_depth = 1.0 / 512;
   // Samples of the azimuth difference for the kernel's Fourier coefficients (trapezoidal rule).
   int azimuth_samples = 128;
-  // The grid's flake lobes are widened to at least this orientation spread (degrees); <= 0: automatic,
-  // 60° / escape_nodes (5° with the default 12 nodes).
+  // The grid's flake lobes are widened to at least this orientation spread (degrees); <= 0: the grid holds
+  // the real lobes (renormalised to the true scattering totals), which is the default. Widening was the
+  // default until 2026-12-14 (60° / escape_nodes); measured against converged runs it only ever made the
+  // multiply scattered remainder worse: on the Ershov pearl (sigma 5°) 8 escape nodes give 6.4 % error
+  // widened to 7.5° and 0.21 % with the real lobes (docs/benchmarks/fast.md, "Narrow lobes").
   double grid_min_sigma_deg = 0;
-  // With the automatic widening (grid_min_sigma_deg <= 0): when a flake's spread is below 60° /
-  // escape_nodes, raise escape_nodes (and trapped_nodes in proportion) until the grid holds the real lobe,
-  // up to max_auto_escape_nodes. Widened lobes are exact in single scattering, but they trap too much light
-  // by total internal reflection in the multiply scattered remainder: at sigma = 3° on 12 nodes (lobes
-  // widened to 5°) a metallic coat read 2-4x too bright away from the specular direction. Options() of
-  // the model reports the nodes used.
+  // When a flake's spread is below kLobeNodeDegrees (30°) / escape_nodes, raise escape_nodes (and
+  // trapped_nodes in proportion) to ceil(30° / sigma), up to max_auto_escape_nodes: below that the grid's
+  // nodes are too far apart for the light a narrow lobe scatters twice (at sigma 1.5°: 6.6 % error on 12
+  // nodes, 0.08 % on 20). Off when grid_min_sigma_deg > 0. Options() of the model reports the nodes used.
   bool refine_for_narrow_lobes = true;
   int max_auto_escape_nodes = 40;
   // Uniform sublayers a layer with a depth profile is cut into (concentrations at their mid-depth).
@@ -138,7 +139,7 @@ StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const 
 // The options a model of `paint` is built with: `options` with the grid refined for its narrowest flake
 // lobe (refine_for_narrow_lobes). FixedGridFor returns the same grid with the refinement switched off, for
 // callers that evaluate many compositions and need one grid for all of them: the node count is an integer
-// function of sigma, so a refined grid would make the model jump where sigma crosses 60° / k (a fit would
+// function of sigma, so a refined grid would make the model jump where sigma crosses 30° / k (a fit would
 // see a discontinuity in its derivatives). The fit uses the grid of its start composition.
 FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options);
 FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options);

@@ -1,15 +1,19 @@
 // Benchmarks of the fast model (a program printing tables; not run by CTest). See docs/benchmarks/fast.md.
 //   bench_fast [--quick] [--csv PATH]
+//   bench_fast --paint P.json [--reps N]   (only section 1's cold single-thread time for one paint, for
+//                                           profiling: N cold evaluations, median and minimum printed)
 // 1. The 6 ASTM E2194 geometries, 41 wavelengths, for every data/paints/*.json: cold (new model, first
 //    call) and warm (repeat), 1 thread and all threads; medians of repeated runs.
 // 2. A full table (BuildTable).
 // 3. Time vs error against a converged run as the quadrature, the Fourier tolerance and the initial
 //    sublayer change (written to --csv for docs/img/fast_time_error.png).
+//    3b/3c: the grid's lobes widened vs real on coarse grids, and the nodes narrow lobes need.
 // 4. Scaling with the number of layers.
 #include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -100,11 +104,33 @@ double MaxRelError(const std::vector<double>& a, const std::vector<double>& ref)
 
 int main(int argc, char** argv) {
   bool quick = false;
-  std::string csv_path;
+  std::string csv_path, only_paint;
+  int only_reps = 20;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") quick = true;
     if (a == "--csv" && i + 1 < argc) csv_path = argv[++i];
+    if (a == "--paint" && i + 1 < argc) only_paint = argv[++i];
+    if (a == "--reps" && i + 1 < argc) only_reps = std::max(1, std::atoi(argv[++i]));
+  }
+  if (!only_paint.empty()) {
+    auto paint = nacre::LoadPaint(only_paint);
+    if (!paint.ok()) {
+      std::fprintf(stderr, "%s\n", paint.status().message().c_str());
+      return 1;
+    }
+    FastModelOptions o;
+    o.threads = 1;
+    const auto q = Astm();
+    std::vector<double> times;
+    for (int r = 0; r < only_reps; ++r) {
+      double ms = 0;
+      EvalAstm(*paint, o, &ms);
+      times.push_back(ms);
+    }
+    std::printf("%s: 6 ASTM geometries, 41 wavelengths, 1 thread, cold: median %.2f ms, min %.2f ms CPU (%d runs)\n",
+                only_paint.c_str(), Median(times), *std::min_element(times.begin(), times.end()), only_reps);
+    return 0;
   }
   const int reps = quick ? 3 : 7;
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -203,7 +229,51 @@ int main(int argc, char** argv) {
     o.sublayer_optical_depth = tau;
     row("doubling only", o);
   }
+  // Widened against real lobes on coarse grids (the widening was the default until 2026-12-14).
+  std::printf("\n## 3b. Grid lobes widened to 60° / escape nodes vs the real lobes, same reference\n\n");
+  std::printf("| escape nodes | grid lobes | CPU time (ms) | max rel. error |\n|---|---|---|---|\n");
+  for (int n : {6, 8, 10, 12}) {
+    for (bool widen : {true, false}) {
+      FastModelOptions o;
+      o.SetQuadrature(n);
+      o.refine_for_narrow_lobes = false;
+      o.grid_min_sigma_deg = widen ? 60.0 / n : 0;
+      o.threads = 1;
+      double ms = 0;
+      const std::vector<double> f = EvalAstm(paint, o, &ms);
+      std::printf("| %d | %s | %.2f | %.2e |\n", n, widen ? "widened" : "real", ms, MaxRelError(f, ref));
+    }
+  }
   if (csv) std::fclose(csv);
+
+  // Narrow lobes: how many escape nodes the grid needs to hold a lobe of spread sigma (real lobes), on the
+  // silver metallic with its flakes' sigma set to 3°, 2° and 1.5°, against 40 nodes.
+  const std::string metallic = dir + "/silver_metallic.json";
+  if (std::filesystem::exists(metallic)) {
+    std::printf("\n## 3c. Narrow lobes: silver_metallic.json with sigma set, real lobes, 6 ASTM geometries, 1 thread, cold\n\n");
+    std::printf("reference: 40 escape nodes, 20 trapped, tolerance 1e-7, sublayer tau 1/8192, 1024 azimuth samples\n\n");
+    std::printf("| sigma (deg) | escape nodes | CPU time (ms) | max rel. error |\n|---|---|---|---|\n");
+    for (double sigma : {3.0, 2.0, 1.5}) {
+      nacre::Paint m = *nacre::LoadPaint(metallic);
+      for (auto& layer : m.layers)
+        for (auto& f : layer.flakes) f.orientation_sigma_deg = sigma;
+      FastModelOptions r = ref_o;
+      r.escape_nodes = 40;
+      r.trapped_nodes = 20;
+      r.refine_for_narrow_lobes = false;
+      double r_ms = 0;
+      const std::vector<double> mref = EvalAstm(m, r, &r_ms);
+      for (int n : {8, 10, 12, 16, 20}) {
+        FastModelOptions o;
+        o.SetQuadrature(n);
+        o.refine_for_narrow_lobes = false;
+        o.threads = 1;
+        double ms = 0;
+        const std::vector<double> f = EvalAstm(m, o, &ms);
+        std::printf("| %.1f | %d | %.2f | %.2e |\n", sigma, n, ms, MaxRelError(f, mref));
+      }
+    }
+  }
 
   std::printf("\n## 4. Scaling with the number of layers (copies of the pearl's flake layer), 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n");
   std::printf("| layers | CPU time (ms) |\n|---|---|\n");

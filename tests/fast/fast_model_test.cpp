@@ -253,7 +253,6 @@ TEST(FastModelTest, ConvergesUnderRefinement) {
     o.trapped_nodes = nodes / 2;
     o.fourier_tolerance = tol;
     o.sublayer_optical_depth = tau0;
-    o.grid_min_sigma_deg = 7.5;  // the same widened lobe for every grid, so only discretisation changes
     auto m = Make(p, o);
     std::vector<double> v;
     for (const auto& g : AstmE2194Geometries()) v.push_back(EvalOne(*m, DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)));
@@ -274,43 +273,52 @@ TEST(FastModelTest, ConvergesUnderRefinement) {
 
 // The sharp/smooth split adds up to the whole: the split model with its default coarse grid against
 // the same paint solved on a fine grid with the real lobes and no split.
-// Narrow lobes (sigma = 3°) refine the grid until it holds the real lobe. With the lobes widened to 5° on
-// the default 12 nodes the multiply scattered remainder traps too much light by total internal reflection:
-// a metallic coat over a grey primer read 2-4x too bright away from the specular direction (against the
-// implicit-flake Monte Carlo, docs/model-accuracy.md). The refined default must agree with an explicitly
-// fine grid (32 nodes, no widening), and the widened one must not (so that this test can fail).
-TEST(FastModelTest, NarrowLobesRefineTheGrid) {
+// The grid holds the real flake lobes. Widening them on a coarse grid (the default until 2026-12-14, to
+// 60° / escape_nodes = 5° on 12 nodes) made the multiply scattered remainder trap too much light by total
+// internal reflection: a metallic coat over a grey primer with sigma = 3° read 2-4x too bright away from
+// the specular direction (against the implicit-flake Monte Carlo, docs/model-accuracy.md). The default
+// must agree with an explicitly fine grid (32 nodes), and the widened one must not (so that this test can
+// fail). Lobes narrower than 30° / escape_nodes refine the grid to ceil(30° / sigma) nodes.
+TEST(FastModelTest, NarrowLobesAreHeldByTheGrid) {
   Paint p;
   Layer coat = MakeLayer(20, 1.5);
   coat.flakes.push_back(MirrorFlake(0.05, 3, 0.9, 0.3));
   p.layers.push_back(coat);
   p.substrate.kind = SubstrateKind::kLambertian;
   p.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.3);
-  auto refined = Make(p, Options());
-  EXPECT_EQ(refined->options().escape_nodes, 20);
+  auto def = Make(p, Options());
+  EXPECT_EQ(def->options().escape_nodes, 12);  // 30° / 3° = 10 nodes: no refinement
   FastModelOptions fine = Options();
   fine.escape_nodes = 32;
   fine.trapped_nodes = 16;
   auto reference = Make(p, fine);
   FastModelOptions widened = Options();
-  widened.refine_for_narrow_lobes = false;
+  widened.grid_min_sigma_deg = 5;
   auto coarse = Make(p, widened);
   double worst_widened = 0;
   for (const auto& g : AstmE2194Geometries()) {
     const Vector3 wi = DirectionFromDeg(g.geometry.in), wo = DirectionFromDeg(g.geometry.out);
     const double ref = EvalOne(*reference, wi, wo);
-    EXPECT_NEAR(EvalOne(*refined, wi, wo), ref, 0.01 * ref) << "aspecular " << g.aspecular_deg;
+    EXPECT_NEAR(EvalOne(*def, wi, wo), ref, 0.01 * ref) << "aspecular " << g.aspecular_deg;
     worst_widened = std::max(worst_widened, std::abs(EvalOne(*coarse, wi, wo) - ref) / ref);
   }
   EXPECT_GT(worst_widened, 0.5);
-  // A fit keeps the start composition's grid for every composition it tries.
-  const FastModelOptions fixed = FixedGridFor(p, Options());
+
+  // Narrower lobes refine the grid; a fit keeps the start composition's grid for every composition it
+  // tries.
+  Paint narrow = p;
+  narrow.layers[0].flakes[0].orientation_sigma_deg = 1.5;
+  EXPECT_EQ(Make(narrow, Options())->options().escape_nodes, 20);
+  EXPECT_EQ(Make(narrow, Options())->options().trapped_nodes, 10);
+  const FastModelOptions fixed = FixedGridFor(narrow, Options());
   EXPECT_EQ(fixed.escape_nodes, 20);
   EXPECT_FALSE(fixed.refine_for_narrow_lobes);
-  Paint wider = p;
-  wider.layers[0].flakes[0].orientation_sigma_deg = 2.9;  // would refine to 21 nodes
-  EXPECT_EQ(Make(wider, fixed)->options().escape_nodes, 20);
-  EXPECT_EQ(Make(wider, Options())->options().escape_nodes, 21);
+  Paint narrower = narrow;
+  narrower.layers[0].flakes[0].orientation_sigma_deg = 1.45;  // would refine to ceil(20.7) = 21 nodes
+  EXPECT_EQ(Make(narrower, fixed)->options().escape_nodes, 20);
+  EXPECT_EQ(Make(narrower, Options())->options().escape_nodes, 21);
+  narrower.layers[0].flakes[0].orientation_sigma_deg = 0.5;  // capped at max_auto_escape_nodes
+  EXPECT_EQ(Make(narrower, Options())->options().escape_nodes, 40);
 }
 
 TEST(FastModelTest, SplitMatchesFineGridWithoutSplit) {
