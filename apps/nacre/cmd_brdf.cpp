@@ -38,7 +38,7 @@ struct BrdfArgs {
   int threads = 0;
   bool with_errors = false;
   // Fast model.
-  int quadrature = 12;
+  int quadrature = 8;
   double fourier_tolerance = 1e-4;
   // Monte Carlo models (full, mc-implicit).
   double target_rel_error = 0.01;
@@ -223,8 +223,9 @@ void Setup(CLI::App& app) {
   sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
   sub->add_option("--threads", args->threads, "worker threads (0: all cores)")->default_val(0);
   sub->add_flag("--with-errors", args->with_errors, "also print standard errors (u_ columns; 0 for fast)");
-  sub->add_option("--quadrature", args->quadrature, "fast model: quadrature nodes on the escape cone")
-      ->default_val(12);
+  sub->add_option("--quadrature", args->quadrature,
+                  "fast model: quadrature nodes on the escape cone and on each trapped segment")
+      ->default_val(8);
   sub->add_option("--fourier-tolerance", args->fourier_tolerance, "fast model: Fourier series tolerance")
       ->default_val(1e-4);
   sub->add_option("--target-rel-error", args->target_rel_error,

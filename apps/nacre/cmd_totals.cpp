@@ -76,7 +76,7 @@ void Setup(CLI::App& app) {
   sub->add_option("--observer", args->observer, "2 or 10 (degrees, with --output lab)")->default_val("10");
   sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
   sub->add_option("--threads", args->threads, "worker threads over wavelengths (0: all cores)")->default_val(0);
-  sub->add_option("--quadrature", args->quadrature, "quadrature nodes on the escape cone")->default_val(16);
+  sub->add_option("--quadrature", args->quadrature, "quadrature nodes on the escape cone and on each trapped segment")->default_val(16);
   sub->callback([args] { Run(*args); });
 }
 

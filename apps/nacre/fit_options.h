@@ -32,7 +32,7 @@ struct FitModelArgs {
 inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string& prefix = "") {
   const std::string what = prefix.empty() ? "Fast model: " : "On-line fit, fast model: ";
   sub->add_option("--" + prefix + "quadrature", m->quadrature,
-                  what + "Gauss nodes on the escape cone (default " + std::to_string(m->quadrature) + ")")
+                  what + "Gauss nodes on the escape cone and on each trapped segment (default " + std::to_string(m->quadrature) + ")")
       ->check(CLI::Range(2, 64));
   sub->add_option("--" + prefix + "fourier-tolerance", m->fourier_tolerance,
                   what + "Fourier series tolerance (default 1e-4)")

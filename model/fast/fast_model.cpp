@@ -1310,11 +1310,7 @@ FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options
       if (f.pvc > 0 && f.orientation_sigma_deg > 0) sigma_min = std::min(sigma_min, f.orientation_sigma_deg);
   const int needed = static_cast<int>(std::ceil(kLobeNodeDegrees / sigma_min - 1e-9));
   const int nodes = std::min(needed, std::max(options.max_auto_escape_nodes, options.escape_nodes));
-  if (nodes > options.escape_nodes) {
-    effective.trapped_nodes = std::max(
-        options.trapped_nodes, (nodes * options.trapped_nodes + options.escape_nodes - 1) / options.escape_nodes);
-    effective.escape_nodes = nodes;
-  }
+  if (nodes > options.escape_nodes) effective.escape_nodes = nodes;
   return effective;
 }
 

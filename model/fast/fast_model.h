@@ -35,8 +35,12 @@ namespace nacre::fast {
 struct FastModelOptions {
   // Gauss nodes of the Snell invariant on the escape cone of air [0, 1], and on each segment above it
   // (between critical angles of the layers): see quadrature.h.
-  int escape_nodes = 12;
-  int trapped_nodes = 6;
+  // Defaults measured against converged runs (docs/benchmarks/fast.md §3b): with the real flake lobes the
+  // error is set mostly by the trapped nodes (light held by total internal reflection between flakes and
+  // the top interface), not by the escape cone, whose sharp part the exact single scattering carries. The
+  // red pearl is within 0.22 % at 8 + 8 nodes, 0.49 % at the former default 12 + 6.
+  int escape_nodes = 8;
+  int trapped_nodes = 8;
   // The Fourier series of the smooth (multiply scattered) remainder stops when two consecutive orders
   // change no requested value by more than this fraction of the largest one.
   double fourier_tolerance = 1e-4;
@@ -51,10 +55,11 @@ struct FastModelOptions {
   // multiply scattered remainder worse: on the Ershov pearl (sigma 5°) 8 escape nodes give 6.4 % error
   // widened to 7.5° and 0.21 % with the real lobes (docs/benchmarks/fast.md, "Narrow lobes").
   double grid_min_sigma_deg = 0;
-  // When a flake's spread is below kLobeNodeDegrees (30°) / escape_nodes, raise escape_nodes (and
-  // trapped_nodes in proportion) to ceil(30° / sigma), up to max_auto_escape_nodes: below that the grid's
-  // nodes are too far apart for the light a narrow lobe scatters twice (at sigma 1.5°: 6.6 % error on 12
-  // nodes, 0.08 % on 20). Off when grid_min_sigma_deg > 0. Options() of the model reports the nodes used.
+  // When a flake's spread is below kLobeNodeDegrees (30°) / escape_nodes, raise escape_nodes to
+  // ceil(30° / sigma), up to max_auto_escape_nodes: below that the escape cone's nodes are too far apart for
+  // the light a narrow lobe scatters twice (silver metallic at sigma 1.5°: 6.6 % error on 12 escape nodes,
+  // 0.04 % on 20; the trapped nodes change nothing there). Off when grid_min_sigma_deg > 0. Options() of
+  // the model reports the nodes used.
   bool refine_for_narrow_lobes = true;
   int max_auto_escape_nodes = 40;
   // Uniform sublayers a layer with a depth profile is cut into (concentrations at their mid-depth).
@@ -70,11 +75,11 @@ struct FastModelOptions {
   // Worker threads over wavelengths; 0 = all hardware threads.
   int threads = 1;
 
-  // escape_nodes = n and trapped_nodes = max(2, n / 2): the proportion of the defaults, which the command
-  // line's single --quadrature option sets.
+  // escape_nodes = trapped_nodes = n: the proportion of the defaults, which the command line's single
+  // --quadrature option sets.
   void SetQuadrature(int n) {
     escape_nodes = n;
-    trapped_nodes = n / 2 > 2 ? n / 2 : 2;
+    trapped_nodes = n;
   }
 
   Status Validate() const;

@@ -7,7 +7,8 @@
 // 2. A full table (BuildTable).
 // 3. Time vs error against a converged run as the quadrature, the Fourier tolerance and the initial
 //    sublayer change (written to --csv for docs/img/fast_time_error.png).
-//    3b/3c: the grid's lobes widened vs real on coarse grids, and the nodes narrow lobes need.
+//    3b/3c/3d: the grid's lobes widened vs real on coarse grids, the nodes narrow lobes need, and escape vs
+//    trapped nodes.
 // 4. Scaling with the number of layers.
 #include <algorithm>
 #include <chrono>
@@ -180,14 +181,14 @@ int main(int argc, char** argv) {
   FastModelOptions ref_o;
   ref_o.threads = hw;
   ref_o.escape_nodes = quick ? 24 : 32;
-  ref_o.trapped_nodes = ref_o.escape_nodes / 2;
+  ref_o.trapped_nodes = ref_o.escape_nodes;
   ref_o.fourier_tolerance = 1e-7;
   ref_o.max_fourier_orders = 256;
   ref_o.azimuth_samples = 1024;
   ref_o.sublayer_optical_depth = 1.0 / 8192;
   double ref_ms = 0;
   const std::vector<double> ref = EvalAstm(paint, ref_o, &ref_ms);
-  std::printf("reference: %d escape nodes, %d trapped, tolerance 1e-7, sublayer tau 1/8192 (%.0f ms on %d threads)\n\n",
+  std::printf("reference: %d escape nodes, %d trapped, tolerance 1e-7, sublayer tau 1/8192, 1024 azimuth samples (%.0f ms on %d threads)\n\n",
               ref_o.escape_nodes, ref_o.trapped_nodes, ref_ms, hw);
   std::printf("| varied | escape nodes | trapped | Fourier tol | sublayer tau | CPU time (ms) | max rel. error |\n|---|---|---|---|---|---|---|\n");
   std::FILE* csv = csv_path.empty() ? nullptr : std::fopen(csv_path.c_str(), "w");
@@ -230,18 +231,19 @@ int main(int argc, char** argv) {
     row("doubling only", o);
   }
   // Widened against real lobes on coarse grids (the widening was the default until 2026-12-14).
-  std::printf("\n## 3b. Grid lobes widened to 60° / escape nodes vs the real lobes, same reference\n\n");
-  std::printf("| escape nodes | grid lobes | CPU time (ms) | max rel. error |\n|---|---|---|---|\n");
+  std::printf("\n## 3b. Grid lobes widened to 60° / escape nodes vs the real lobes (n + n/2 nodes), same reference\n\n");
+  std::printf("| escape nodes | trapped | grid lobes | CPU time (ms) | max rel. error |\n|---|---|---|---|---|\n");
   for (int n : {6, 8, 10, 12}) {
     for (bool widen : {true, false}) {
       FastModelOptions o;
-      o.SetQuadrature(n);
+      o.escape_nodes = n;
+      o.trapped_nodes = n / 2;  // the proportion of the former default (12 + 6)
       o.refine_for_narrow_lobes = false;
       o.grid_min_sigma_deg = widen ? 60.0 / n : 0;
       o.threads = 1;
       double ms = 0;
       const std::vector<double> f = EvalAstm(paint, o, &ms);
-      std::printf("| %d | %s | %.2f | %.2e |\n", n, widen ? "widened" : "real", ms, MaxRelError(f, ref));
+      std::printf("| %d | %d | %s | %.2f | %.2e |\n", n, n / 2, widen ? "widened" : "real", ms, MaxRelError(f, ref));
     }
   }
   if (csv) std::fclose(csv);
@@ -250,7 +252,7 @@ int main(int argc, char** argv) {
   // silver metallic with its flakes' sigma set to 3°, 2° and 1.5°, against 40 nodes.
   const std::string metallic = dir + "/silver_metallic.json";
   if (std::filesystem::exists(metallic)) {
-    std::printf("\n## 3c. Narrow lobes: silver_metallic.json with sigma set, real lobes, 6 ASTM geometries, 1 thread, cold\n\n");
+    std::printf("\n## 3c. Narrow lobes: silver_metallic.json with sigma set, real lobes, 8 trapped nodes, 6 ASTM geometries, 1 thread, cold\n\n");
     std::printf("reference: 40 escape nodes, 20 trapped, tolerance 1e-7, sublayer tau 1/8192, 1024 azimuth samples\n\n");
     std::printf("| sigma (deg) | escape nodes | CPU time (ms) | max rel. error |\n|---|---|---|---|\n");
     for (double sigma : {3.0, 2.0, 1.5}) {
@@ -265,13 +267,40 @@ int main(int argc, char** argv) {
       const std::vector<double> mref = EvalAstm(m, r, &r_ms);
       for (int n : {8, 10, 12, 16, 20}) {
         FastModelOptions o;
-        o.SetQuadrature(n);
+        o.escape_nodes = n;
+        o.trapped_nodes = 8;
         o.refine_for_narrow_lobes = false;
         o.threads = 1;
         double ms = 0;
         const std::vector<double> f = EvalAstm(m, o, &ms);
         std::printf("| %.1f | %d | %.2f | %.2e |\n", sigma, n, ms, MaxRelError(f, mref));
       }
+    }
+  }
+
+  // Where the nodes go: escape cone vs trapped segment, on the three pearls (each against its own
+  // reference).
+  std::printf("\n## 3d. Escape vs trapped nodes, 6 ASTM geometries, 41 wavelengths, 1 thread, cold; reference %d + %d nodes as above\n\n",
+              ref_o.escape_nodes, ref_o.trapped_nodes);
+  std::printf("| paint | escape nodes | trapped | CPU time (ms) | max rel. error |\n|---|---|---|---|---|\n");
+  for (const char* name : {"ershov_pearl_over_blue.json", "red_pearl_over_black.json", "white_pearl.json"}) {
+    const std::string file = dir + "/" + name;
+    if (!std::filesystem::exists(file)) continue;
+    const nacre::Paint pp = *nacre::LoadPaint(file);
+    double r_ms = 0;
+    const std::vector<double> pref = EvalAstm(pp, ref_o, &r_ms);
+    for (auto [e, t] : std::vector<std::pair<int, int>>{{4, 4}, {6, 6}, {8, 6}, {8, 8}, {12, 6}, {12, 12}}) {
+      FastModelOptions o;
+      o.escape_nodes = e;
+      o.trapped_nodes = t;
+      o.threads = 1;
+      std::vector<double> times, f;
+      for (int r = 0; r < (quick ? 1 : 3); ++r) {
+        double ms = 0;
+        f = EvalAstm(pp, o, &ms);
+        times.push_back(ms);
+      }
+      std::printf("| %s | %d | %d | %.2f | %.2e |\n", name, e, t, Median(times), MaxRelError(f, pref));
     }
   }
 

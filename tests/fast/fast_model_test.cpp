@@ -278,7 +278,7 @@ TEST(FastModelTest, ConvergesUnderRefinement) {
 // internal reflection: a metallic coat over a grey primer with sigma = 3° read 2-4x too bright away from
 // the specular direction (against the implicit-flake Monte Carlo, docs/model-accuracy.md). The default
 // must agree with an explicitly fine grid (32 nodes), and the widened one must not (so that this test can
-// fail). Lobes narrower than 30° / escape_nodes refine the grid to ceil(30° / sigma) nodes.
+// fail). Lobes narrower than 30° / escape_nodes refine the escape cone to ceil(30° / sigma) nodes.
 TEST(FastModelTest, NarrowLobesAreHeldByTheGrid) {
   Paint p;
   Layer coat = MakeLayer(20, 1.5);
@@ -287,13 +287,15 @@ TEST(FastModelTest, NarrowLobesAreHeldByTheGrid) {
   p.substrate.kind = SubstrateKind::kLambertian;
   p.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.3);
   auto def = Make(p, Options());
-  EXPECT_EQ(def->options().escape_nodes, 12);  // 30° / 3° = 10 nodes: no refinement
+  EXPECT_EQ(def->options().escape_nodes, 10);  // 30° / 3°
+  EXPECT_EQ(def->options().trapped_nodes, 8);  // the default: the refinement is in the escape cone
   FastModelOptions fine = Options();
   fine.escape_nodes = 32;
   fine.trapped_nodes = 16;
   auto reference = Make(p, fine);
   FastModelOptions widened = Options();
-  widened.grid_min_sigma_deg = 5;
+  widened.escape_nodes = 12;
+  widened.grid_min_sigma_deg = 5;  // the former default: 60° / 12 nodes
   auto coarse = Make(p, widened);
   double worst_widened = 0;
   for (const auto& g : AstmE2194Geometries()) {
@@ -309,7 +311,7 @@ TEST(FastModelTest, NarrowLobesAreHeldByTheGrid) {
   Paint narrow = p;
   narrow.layers[0].flakes[0].orientation_sigma_deg = 1.5;
   EXPECT_EQ(Make(narrow, Options())->options().escape_nodes, 20);
-  EXPECT_EQ(Make(narrow, Options())->options().trapped_nodes, 10);
+  EXPECT_EQ(Make(narrow, Options())->options().trapped_nodes, 8);
   const FastModelOptions fixed = FixedGridFor(narrow, Options());
   EXPECT_EQ(fixed.escape_nodes, 20);
   EXPECT_FALSE(fixed.refine_for_narrow_lobes);
