@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -13,6 +14,12 @@ namespace nacre::fast {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
+
+namespace {
+// The slowest mode's lambda d below which the solution is refused. Measured against doubling from a 2^-26
+// start (EigenSlabTest.SlowModesAreSolved): within the reference's own 1e-8 down to lambda d ~ 1e-7.
+constexpr double kMinLambdaD = 1e-6;
+}  // namespace
 
 bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixXd* t_out) {
   const int n = static_cast<int>(g.k.size());
@@ -52,7 +59,7 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
   for (int j = 0; j < ng; ++j) {
     if (!(lambda2[j] > 0)) return false;
     lambda[j] = std::sqrt(lambda2[j]);
-    if (!infinite && lambda[j] * d < 1e-3) return false;
+    if (!infinite && lambda[j] * d < kMinLambdaD) return false;
   }
   // Eigenvectors of P Q: L^-T Y in the scaled basis, back with W^(-1/2).
   const MatrixXd vs = l.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors());
@@ -210,6 +217,29 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
   *r_out = std::move(r);
   *t_out = std::move(t);
   return true;
+}
+
+bool SolveConservativeSlab(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixXd* t_out) {
+  if (std::isinf(d)) return false;  // a semi-infinite medium's R goes as sqrt(eps): not analytic
+  // The operators change on the scale eps tau^2 = 1 (the diffusion length of the absorbing medium reaching
+  // the thickness), tau the optical thickness along the least attenuated node; keep eps tau^2 small.
+  double k_min = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < static_cast<int>(g.k.size()); ++i)
+    if (g.role[i] == NodeRole::kGrid) k_min = std::min(k_min, g.k[i]);
+  const double tau = k_min * d;
+  if (!(tau > 0) || !std::isfinite(tau)) return false;
+  for (double c : {1e-8, 1e-6}) {
+    const double eps = c / std::max(1.0, tau * tau);
+    GeneratorSlab g1 = g, g2 = g;
+    g1.k *= 1 + eps;
+    g2.k *= 1 + 2 * eps;
+    MatrixXd r1, t1, r2, t2;
+    if (!SolveSlabExactly(g1, d, &r1, &t1) || !SolveSlabExactly(g2, d, &r2, &t2)) continue;
+    *r_out = 2 * r1 - r2;
+    *t_out = 2 * t1 - t2;
+    return true;
+  }
+  return false;
 }
 
 }  // namespace nacre::fast

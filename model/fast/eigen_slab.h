@@ -39,9 +39,18 @@ struct GeneratorSlab {
 
 // Fills r and t (same node order) for a sublayer of thickness d. Returns false, leaving r and t alone,
 // when the exact solution cannot be trusted and the caller must double instead: Q not positive definite
-// (a conservative order, whose diffusion mode has lambda = 0), or lambda d < 1e-3 for some mode. An
+// (a conservative order, whose diffusion mode has lambda = 0), or lambda d < 1e-6 for some mode. An
 // incidence beam in resonance with a mode (|lambda^2 - k_i^2| < 1e-6 of the larger) is solved at
 // k_i (1 +- delta) off the resonance and averaged (error O(delta^2), delta >= 1e-3).
 bool SolveSlabExactly(const GeneratorSlab& g, double d, Eigen::MatrixXd* r, Eigen::MatrixXd* t);
+
+// A conservative order (the m = 0 order of a layer that does not absorb: Q is singular, its diffusion mode
+// has lambda = 0, and SolveSlabExactly refuses it) of a finite sublayer: solved exactly at extinction
+// k (1 + eps) and k (1 + 2 eps), which absorb, and extrapolated to eps = 0 (Richardson: the operators of a
+// finite slab are analytic in eps, so 2 X(eps) - X(2 eps) = X(0) + O(eps^2)). They change on the scale
+// eps tau^2 ~ 1 (tau the optical thickness along the least attenuated node), so eps = 1e-8 / max(1, tau^2)
+// (error ~1e-16), and 100 times that if the diffusion mode is still too slow for SolveSlabExactly.
+// Returns false, leaving r and t alone, when neither works (a thin sublayer: then doubling is cheap).
+bool SolveConservativeSlab(const GeneratorSlab& g, double d, Eigen::MatrixXd* r, Eigen::MatrixXd* t);
 
 }  // namespace nacre::fast

@@ -948,7 +948,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
             gen.role[c] = i < ng ? NodeRole::kGrid : i < ng + n_in ? NodeRole::kIncidence : NodeRole::kViewing;
           }
           MatrixXd Rl, Tl;
-          if (SolveSlabExactly(gen, d, &Rl, &Tl)) {
+          if (SolveSlabExactly(gen, d, &Rl, &Tl) || SolveConservativeSlab(gen, d, &Rl, &Tl)) {
             MatrixXd R = MatrixXd::Zero(N, N), T = MatrixXd::Zero(N, N);
             for (int c = 0; c < na; ++c)
               for (int r = 0; r < na; ++r) {

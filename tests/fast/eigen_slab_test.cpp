@@ -19,6 +19,7 @@
 namespace nacre::fast {
 namespace {
 
+
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
@@ -79,6 +80,33 @@ double BlockError(const MatrixXd& x, const MatrixXd& ref, int r0, int nr, int c0
   return e / m;
 }
 
+// Nearly conservative layers (absorption 1e-4 .. 1e-10 of what scatters) have modes with lambda d down
+// to ~1e-5; the exact solution must stay as accurate as doubling there (it was refused below 1e-3 until
+// 2026-12-14, which sent the nearly conservative orders of pearl coats, where a flake's specular
+// reflection keeps every Fourier order nearly conservative, to doubling).
+TEST(EigenSlabTest, SlowModesAreSolved) {
+  std::mt19937 rng(5);
+  for (double delta : {1e-4, 1e-7, 1e-10}) {
+    for (double d : {0.5, 3.0, 20.0}) {
+      GeneratorSlab g = RandomGenerator(&rng, 10, 1.0, false);
+      for (int i = 0; i < 14; ++i) {
+        double out = 0;
+        for (int k = 0; k < 10; ++k) out += (g.f(k, i) + g.b(k, i)) * g.w[k] / g.w[i];
+        g.k[i] = out * (1 + delta);
+      }
+      MatrixXd r, t, rd, td;
+      ASSERT_TRUE(SolveSlabExactly(g, d, &r, &t)) << delta << " " << d;
+      Doubled(g, d, &rd, &td);
+      for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
+        EXPECT_LT(BlockError(*x, *ref, 0, 10, 0, 10), 1e-7) << what << " grid " << delta << " " << d;
+        EXPECT_LT(BlockError(*x, *ref, 12, 2, 0, 10), 1e-7) << what << " viewing rows " << delta << " " << d;
+        EXPECT_LT(BlockError(*x, *ref, 0, 10, 10, 2), 1e-7) << what << " incidence columns " << delta << " " << d;
+        EXPECT_LT(BlockError(*x, *ref, 12, 2, 10, 2), 1e-7) << what << " viewing x incidence " << delta << " " << d;
+      }
+    }
+  }
+}
+
 TEST(EigenSlabTest, MatchesDoublingOnRandomLayers) {
   std::mt19937 rng(7);
   for (int trial = 0; trial < 20; ++trial) {
@@ -134,6 +162,49 @@ TEST(EigenSlabTest, RefusesAConservativeLayer) {
   }
   MatrixXd r, t;
   EXPECT_FALSE(SolveSlabExactly(g, 1.0, &r, &t));
+}
+
+// A conservative layer is solved at extinction k (1 + eps), k (1 + 2 eps) and extrapolated to eps = 0: it
+// must match doubling from a very thin start, conserve energy on the grid (measured: 1e-11..2e-10, where
+// the doubled reference has 2e-9..6e-9 from its start), and refuse a semi-infinite layer.
+TEST(EigenSlabTest, ConservativeLayerByExtrapolation) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 6; ++trial) {
+    const int ng = 6 + 2 * trial;
+    GeneratorSlab g = RandomGenerator(&rng, ng, 1.0, false);
+    for (int i = 0; i < ng + 4; ++i) {
+      double out = 0;
+      for (int k = 0; k < ng; ++k) out += (g.f(k, i) + g.b(k, i)) * g.w[k] / g.w[i];
+      g.k[i] = out;
+    }
+    const double d = std::array<double, 3>{0.5, 3.0, 20.0}[trial % 3];
+    MatrixXd r, t, rd, td;
+    ASSERT_FALSE(SolveSlabExactly(g, d, &r, &t)) << trial;
+    ASSERT_TRUE(SolveConservativeSlab(g, d, &r, &t)) << trial;
+    Doubled(g, d, &rd, &td);
+    const int in = ng, view = ng + 2;
+    for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
+      EXPECT_LT(BlockError(*x, *ref, 0, ng, 0, ng), 1e-7) << what << " grid, trial " << trial;
+      EXPECT_LT(BlockError(*x, *ref, view, 2, 0, ng), 1e-7) << what << " viewing rows, trial " << trial;
+      EXPECT_LT(BlockError(*x, *ref, 0, ng, in, 2), 1e-7) << what << " incidence columns, trial " << trial;
+      EXPECT_LT(BlockError(*x, *ref, view, 2, in, 2), 1e-7) << what << " viewing x incidence, trial " << trial;
+    }
+    // Flux: what leaves node c is sum_k (R + T)(k, c) w_k / w_c of what enters it.
+    double worst = 0, worst_doubled = 0;
+    for (int c = 0; c < ng; ++c) {
+      double e = 0, ed = 0;
+      for (int k = 0; k < ng; ++k) {
+        e += (r(k, c) + t(k, c)) * g.w[k] / g.w[c];
+        ed += (rd(k, c) + td(k, c)) * g.w[k] / g.w[c];
+      }
+      worst = std::max(worst, std::abs(e - 1));
+      worst_doubled = std::max(worst_doubled, std::abs(ed - 1));
+    }
+    EXPECT_LT(worst, 1e-9) << "energy, trial " << trial << " (doubled: " << worst_doubled << ")";
+  }
+  GeneratorSlab g = RandomGenerator(&rng, 8, 1.0, false);
+  MatrixXd r, t;
+  EXPECT_FALSE(SolveConservativeSlab(g, std::numeric_limits<double>::infinity(), &r, &t));
 }
 
 // The whole model: exact thick sublayers against doubling everything from a start 16 times thinner than
