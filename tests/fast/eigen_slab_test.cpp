@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <limits>
 #include <random>
+#include <string>
 
 #include "model/core/geometry.h"
 #include "model/fast/adding.h"
@@ -80,6 +81,19 @@ double BlockError(const MatrixXd& x, const MatrixXd& ref, int r0, int nr, int c0
   return e / m;
 }
 
+// Every block that is read (grid, viewing rows, incidence columns, viewing x incidence) of R and T within
+// `tol` of the reference; nodes [ng, ng + 2) are incidence, [ng + 2, ng + 4) viewing (RandomGenerator).
+void ExpectReadBlocksMatch(const MatrixXd& r, const MatrixXd& t, const MatrixXd& rd, const MatrixXd& td, int ng,
+                           double tol, const std::string& label) {
+  const int in = ng, view = ng + 2;
+  for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
+    EXPECT_LT(BlockError(*x, *ref, 0, ng, 0, ng), tol) << what << " grid, " << label;
+    EXPECT_LT(BlockError(*x, *ref, view, 2, 0, ng), tol) << what << " viewing rows, " << label;
+    EXPECT_LT(BlockError(*x, *ref, 0, ng, in, 2), tol) << what << " incidence columns, " << label;
+    EXPECT_LT(BlockError(*x, *ref, view, 2, in, 2), tol) << what << " viewing x incidence, " << label;
+  }
+}
+
 // Nearly conservative layers (absorption 1e-4 .. 1e-10 of what scatters) have modes with lambda d down
 // to ~1e-5; the exact solution must stay as accurate as doubling there (it was refused below 1e-3 until
 // 2026-12-14, which sent the nearly conservative orders of pearl coats, where a flake's specular
@@ -97,12 +111,7 @@ TEST(EigenSlabTest, SlowModesAreSolved) {
       MatrixXd r, t, rd, td;
       ASSERT_TRUE(SolveSlabExactly(g, d, &r, &t)) << delta << " " << d;
       Doubled(g, d, &rd, &td);
-      for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
-        EXPECT_LT(BlockError(*x, *ref, 0, 10, 0, 10), 1e-7) << what << " grid " << delta << " " << d;
-        EXPECT_LT(BlockError(*x, *ref, 12, 2, 0, 10), 1e-7) << what << " viewing rows " << delta << " " << d;
-        EXPECT_LT(BlockError(*x, *ref, 0, 10, 10, 2), 1e-7) << what << " incidence columns " << delta << " " << d;
-        EXPECT_LT(BlockError(*x, *ref, 12, 2, 10, 2), 1e-7) << what << " viewing x incidence " << delta << " " << d;
-      }
+      ExpectReadBlocksMatch(r, t, rd, td, 10, 1e-7, "delta " + std::to_string(delta) + ", d " + std::to_string(d));
     }
   }
 }
@@ -116,13 +125,8 @@ TEST(EigenSlabTest, MatchesDoublingOnRandomLayers) {
     MatrixXd r, t, rd, td;
     ASSERT_TRUE(SolveSlabExactly(g, d, &r, &t)) << trial;
     Doubled(g, d, &rd, &td);
-    const int in = ng, view = ng + 2;
-    for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
-      EXPECT_LT(BlockError(*x, *ref, 0, ng, 0, ng), 1e-8) << what << " grid, trial " << trial;
-      EXPECT_LT(BlockError(*x, *ref, view, 2, 0, ng), 1e-8) << what << " viewing rows, trial " << trial;
-      EXPECT_LT(BlockError(*x, *ref, 0, ng, in, 2), 1e-8) << what << " incidence columns, trial " << trial;
-      EXPECT_LT(BlockError(*x, *ref, view, 2, in, 2), 1e-8) << what << " viewing x incidence, trial " << trial;
-    }
+    ExpectReadBlocksMatch(r, t, rd, td, ng, 1e-8, "trial " + std::to_string(trial));
+    const int in = ng;
     EXPECT_NEAR(t(in, in), std::exp(-g.k[in] * d), 1e-14);
   }
 }
@@ -182,13 +186,7 @@ TEST(EigenSlabTest, ConservativeLayerByExtrapolation) {
     ASSERT_FALSE(SolveSlabExactly(g, d, &r, &t)) << trial;
     ASSERT_TRUE(SolveConservativeSlab(g, d, &r, &t)) << trial;
     Doubled(g, d, &rd, &td);
-    const int in = ng, view = ng + 2;
-    for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
-      EXPECT_LT(BlockError(*x, *ref, 0, ng, 0, ng), 1e-7) << what << " grid, trial " << trial;
-      EXPECT_LT(BlockError(*x, *ref, view, 2, 0, ng), 1e-7) << what << " viewing rows, trial " << trial;
-      EXPECT_LT(BlockError(*x, *ref, 0, ng, in, 2), 1e-7) << what << " incidence columns, trial " << trial;
-      EXPECT_LT(BlockError(*x, *ref, view, 2, in, 2), 1e-7) << what << " viewing x incidence, trial " << trial;
-    }
+    ExpectReadBlocksMatch(r, t, rd, td, ng, 1e-7, "trial " + std::to_string(trial));
     // Flux: what leaves node c is sum_k (R + T)(k, c) w_k / w_c of what enters it.
     double worst = 0, worst_doubled = 0;
     for (int c = 0; c < ng; ++c) {
