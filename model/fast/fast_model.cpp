@@ -422,10 +422,11 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   // Per layer: node cosines, true and grid coefficients, kernel samples.
   const int nphi = o.azimuth_samples;
   const int J = nphi / 2 + 1;
-  std::vector<double> cmj;  // trapezoid weights times cos(m dphi_j), filled per order
   struct LayerGrid {
     VectorXd mu, sigt, sigs, sigt_grid, alpha;
-    std::vector<double> samples_r, samples_t;  // [(o * N + i) * J + j]
+    // Kernel samples of the node pairs k >= i, [(k (k + 1) / 2 + i) * J + j]: the kernel is symmetric,
+    // K(k, i) = K(i, k) at the same azimuth difference (reciprocity; exact for HG and for flakes).
+    std::vector<double> samples_r, samples_t;
     double sigt_max = 0;
   };
   // A direction lives in the run of consecutive layers where it exists (s < n). A run that neither
@@ -491,7 +492,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         const Vector3 p_in(grid.s[i] / lo.n, 0, -g.mu[i]);
         for (int k = 0; k < N; ++k) {
           if (g.mu[k] <= 0) continue;
-          if (k < ng && i < ng && k < i) continue;  // grid pairs are read from their mirror (below)
+          if (k < i) continue;  // pairs are read from their mirror (below)
           const double sk = grid.s[k] / lo.n;
           for (int t = 0; t < 2; ++t)
             for (int j = 0; j < J; ++j) {
@@ -553,18 +554,16 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       g.sigs[k] = std::min(ss, st);
     }
     g.sigt_grid = g.sigt;
-    g.samples_r.assign(static_cast<size_t>(N) * N * J, 0.0);
-    g.samples_t.assign(static_cast<size_t>(N) * N * J, 0.0);
+    const size_t pairs = static_cast<size_t>(N) * (N + 1) / 2;
+    g.samples_r.assign(pairs * J, 0.0);
+    g.samples_t.assign(pairs * J, 0.0);
     for (int t = 0; t < 2; ++t) {
       std::vector<double>& dst = t == 0 ? g.samples_r : g.samples_t;
       for (int k = 0; k < N; ++k)
-        for (int i = 0; i < N; ++i) {
+        for (int i = 0; i <= k; ++i) {
           if (g.mu[i] <= 0 || g.mu[k] <= 0) continue;
-          // Grid-grid pairs are symmetric: take the upper triangle's values for both.
-          const bool mirror = k < ng && i < ng && k < i;
-          const int kk = mirror ? i : k, ii = mirror ? k : i;
-          const size_t base = ((static_cast<size_t>(t) * N + kk) * N + ii) * J;
-          double* out_s = &dst[(static_cast<size_t>(k) * N + i) * J];
+          const size_t base = ((static_cast<size_t>(t) * N + k) * N + i) * J;
+          double* out_s = &dst[(static_cast<size_t>(k) * (k + 1) / 2 + i) * J];
           for (int j = 0; j < J; ++j) {
             const size_t idx = base + j;
             double v = 0;
@@ -578,19 +577,26 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         }
     }
   }
-  // Fourier coefficient m of a kernel: the trapezoidal rule over the J azimuth samples of every (k, i)
-  // pair, as one matrix-vector product (samples are stored row-major [(k * N + i) * J + j]).
-  auto fourier = [&](const std::vector<double>& samples, int m, int N_) {
-    cmj.resize(J);
-    for (int j = 0; j < J; ++j) {
-      const double wj = (j == 0 || j == J - 1) ? 1.0 : 2.0;
-      cmj[j] = wj * std::cos(m * kTwoPi * j / nphi) / nphi;
-    }
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    const Eigen::Map<const RowMajor> S(samples.data(), static_cast<long>(N_) * N_, J);
-    const Eigen::Map<const VectorXd> c(cmj.data(), J);
-    const VectorXd flat = S * c;
-    return MatrixXd(Eigen::Map<const RowMajor>(flat.data(), N_, N_));
+  // Fourier coefficients of a kernel: the trapezoidal rule over the J azimuth samples of every pair, as one
+  // product of the packed samples (pairs x J, row-major) with the orders' cosines (J x orders); column b
+  // of the result unpacked to the symmetric N x N matrix of that order.
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  auto fourier_block = [&](const std::vector<double>& samples, int m0, int count) {
+    MatrixXd c(J, count);
+    for (int b = 0; b < count; ++b)
+      for (int j = 0; j < J; ++j) {
+        const double wj = (j == 0 || j == J - 1) ? 1.0 : 2.0;
+        c(j, b) = wj * std::cos((m0 + b) * kTwoPi * j / nphi) / nphi;
+      }
+    const Eigen::Map<const RowMajor> S(samples.data(), static_cast<long>(N) * (N + 1) / 2, J);
+    return MatrixXd(S * c);
+  };
+  auto unpack = [&](const MatrixXd& coef, int b) {
+    MatrixXd k(N, N);
+    const double* col = coef.col(b).data();
+    for (int r = 0; r < N; ++r)
+      for (int c = 0; c <= r; ++c) k(r, c) = k(c, r) = col[static_cast<size_t>(r) * (r + 1) / 2 + c];
+    return k;
   };
 
   // Order 0 kernels, symmetric renormalisation so that the grid scatters exactly the true amount from
@@ -600,8 +606,8 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     const LayerOptics& lo = out.optics[L];
     LayerGrid& g = lg[L];
     if (!lo.scatters()) continue;
-    k0[L][0] = fourier(g.samples_r, 0, N);
-    k0[L][1] = fourier(g.samples_t, 0, N);
+    k0[L][0] = unpack(fourier_block(g.samples_r, 0, 1), 0);
+    k0[L][1] = unpack(fourier_block(g.samples_t, 0, 1), 0);
     const MatrixXd ksum = k0[L][0] + k0[L][1];
     VectorXd wt = VectorXd::Zero(N);  // solid-angle weight of each grid node
     for (int j = 0; j < ng; ++j)
@@ -835,12 +841,11 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   constexpr int kOrderBlock = 8;
   struct OrderBlock {
     int m0 = -1;
-    std::array<MatrixXd, 2> coef;  // (N^2 x kOrderBlock), column b is order m0 + b, rows (k * N + i)
+    std::array<MatrixXd, 2> coef;  // (pairs x kOrderBlock), column b is order m0 + b
   };
   std::vector<OrderBlock> blocks(num_layers);
   auto kernels_of_order = [&](int m) {
     Kernels km(num_layers);
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     for (int L = 0; L < num_layers; ++L) {
       if (!out.optics[L].scatters()) continue;
       if (m == 0) {
@@ -850,20 +855,10 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       OrderBlock& blk = blocks[L];
       if (blk.m0 < 0 || m < blk.m0 || m >= blk.m0 + kOrderBlock) {
         blk.m0 = m;
-        MatrixXd c(J, kOrderBlock);
-        for (int b = 0; b < kOrderBlock; ++b)
-          for (int j = 0; j < J; ++j) {
-            const double wj = (j == 0 || j == J - 1) ? 1.0 : 2.0;
-            c(j, b) = wj * std::cos((m + b) * kTwoPi * j / nphi) / nphi;
-          }
-        for (int t = 0; t < 2; ++t) {
-          const std::vector<double>& samples = t == 0 ? lg[L].samples_r : lg[L].samples_t;
-          const Eigen::Map<const RowMajor> S(samples.data(), static_cast<long>(N) * N, J);
-          blk.coef[t].noalias() = S * c;
-        }
+        blk.coef[0] = fourier_block(lg[L].samples_r, m, kOrderBlock);
+        blk.coef[1] = fourier_block(lg[L].samples_t, m, kOrderBlock);
       }
-      for (int t = 0; t < 2; ++t)
-        km[L][t] = Eigen::Map<const RowMajor>(blk.coef[t].col(m - blk.m0).data(), N, N);
+      for (int t = 0; t < 2; ++t) km[L][t] = unpack(blk.coef[t], m - blk.m0);
     }
     return km;
   };

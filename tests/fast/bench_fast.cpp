@@ -1,7 +1,7 @@
 // Benchmarks of the fast model (a program printing tables; not run by CTest). See docs/benchmarks/fast.md.
 //   bench_fast [--quick] [--csv PATH]
-//   bench_fast --paint P.json [--reps N]   (only section 1's cold single-thread time for one paint, for
-//                                           profiling: N cold evaluations, median and minimum printed)
+//   bench_fast --paint P.json [--reps N] [--quadrature Q]   (only section 1's cold single-thread time for
+//       one paint, for profiling: N cold evaluations, median and minimum printed; Q + Q nodes if given)
 // 1. The 6 ASTM E2194 geometries, 41 wavelengths, for every data/paints/*.json: cold (new model, first
 //    call) and warm (repeat), 1 thread and all threads; medians of repeated runs.
 // 2. A full table (BuildTable).
@@ -106,13 +106,14 @@ double MaxRelError(const std::vector<double>& a, const std::vector<double>& ref)
 int main(int argc, char** argv) {
   bool quick = false;
   std::string csv_path, only_paint;
-  int only_reps = 20;
+  int only_reps = 20, only_quadrature = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") quick = true;
     if (a == "--csv" && i + 1 < argc) csv_path = argv[++i];
     if (a == "--paint" && i + 1 < argc) only_paint = argv[++i];
     if (a == "--reps" && i + 1 < argc) only_reps = std::max(1, std::atoi(argv[++i]));
+    if (a == "--quadrature" && i + 1 < argc) only_quadrature = std::atoi(argv[++i]);
   }
   if (!only_paint.empty()) {
     auto paint = nacre::LoadPaint(only_paint);
@@ -122,7 +123,7 @@ int main(int argc, char** argv) {
     }
     FastModelOptions o;
     o.threads = 1;
-    const auto q = Astm();
+    if (only_quadrature > 0) o.SetQuadrature(only_quadrature);
     std::vector<double> times;
     for (int r = 0; r < only_reps; ++r) {
       double ms = 0;
@@ -293,6 +294,7 @@ int main(int argc, char** argv) {
       FastModelOptions o;
       o.escape_nodes = e;
       o.trapped_nodes = t;
+      o.refine_for_narrow_lobes = false;  // the nodes as given
       o.threads = 1;
       std::vector<double> times, f;
       for (int r = 0; r < (quick ? 1 : 3); ++r) {
