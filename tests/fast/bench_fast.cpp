@@ -1,7 +1,8 @@
 // Benchmarks of the fast model (a program printing tables; not run by CTest). See docs/benchmarks/fast.md.
 //   bench_fast [--quick] [--csv PATH]
-//   bench_fast --paint P.json [--reps N] [--quadrature Q]   (only section 1's cold single-thread time for
-//       one paint, for profiling: N cold evaluations, median and minimum printed; Q + Q nodes if given)
+//   bench_fast --paint P.json [--reps N] [--quadrature Q] [--table T]   (only section 1's cold single-thread
+//       time for one paint, for profiling: N cold evaluations, median and minimum printed; Q + Q nodes if
+//       given; with T, a T x T x 2T table instead of the ASTM geometries)
 // 1. The 6 ASTM E2194 geometries, 41 wavelengths, for every data/paints/*.json: cold (new model, first
 //    call) and warm (repeat), 1 thread and all threads; medians of repeated runs.
 // 2. A full table (BuildTable).
@@ -106,7 +107,7 @@ double MaxRelError(const std::vector<double>& a, const std::vector<double>& ref)
 int main(int argc, char** argv) {
   bool quick = false;
   std::string csv_path, only_paint;
-  int only_reps = 20, only_quadrature = 0;
+  int only_reps = 20, only_quadrature = 0, only_table = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") quick = true;
@@ -114,6 +115,7 @@ int main(int argc, char** argv) {
     if (a == "--paint" && i + 1 < argc) only_paint = argv[++i];
     if (a == "--reps" && i + 1 < argc) only_reps = std::max(1, std::atoi(argv[++i]));
     if (a == "--quadrature" && i + 1 < argc) only_quadrature = std::atoi(argv[++i]);
+    if (a == "--table" && i + 1 < argc) only_table = std::atoi(argv[++i]);
   }
   if (!only_paint.empty()) {
     auto paint = nacre::LoadPaint(only_paint);
@@ -127,11 +129,21 @@ int main(int argc, char** argv) {
     std::vector<double> times;
     for (int r = 0; r < only_reps; ++r) {
       double ms = 0;
-      EvalAstm(*paint, o, &ms);
+      if (only_table > 0) {
+        auto m = FastModel::Create(*paint, o);
+        const double c0 = CpuMs();
+        (*m)->BuildTable(only_table, 2 * only_table);
+        ms = CpuMs() - c0;
+      } else {
+        EvalAstm(*paint, o, &ms);
+      }
       times.push_back(ms);
     }
-    std::printf("%s: 6 ASTM geometries, 41 wavelengths, 1 thread, cold: median %.2f ms, min %.2f ms CPU (%d runs)\n",
-                only_paint.c_str(), Median(times), *std::min_element(times.begin(), times.end()), only_reps);
+    std::printf("%s: %s, 41 wavelengths, 1 thread, cold: median %.2f ms, min %.2f ms CPU (%d runs)\n", only_paint.c_str(),
+                only_table > 0 ? ("table " + std::to_string(only_table) + " x " + std::to_string(only_table) + " x " +
+                                  std::to_string(2 * only_table)).c_str()
+                               : "6 ASTM geometries",
+                Median(times), *std::min_element(times.begin(), times.end()), only_reps);
     return 0;
   }
   const int reps = quick ? 3 : 7;

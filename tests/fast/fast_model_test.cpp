@@ -341,6 +341,41 @@ TEST(FastModelTest, SplitMatchesFineGridWithoutSplit) {
   }
 }
 
+// The rendering table holds, at every (theta_in, theta_out, phi_out) of its axes, what Eval gives there
+// alone (a separate model, so nothing is shared with the table's solve), in the documented layout, and is
+// reciprocal on its own axes (theta_in and theta_out are the same list).
+TEST(FastModelTest, TableMatchesEval) {
+  const Paint p = TwoLayerPearl();
+  // The Fourier series stops on the values each solve is asked for, so a table and a single query differ
+  // by up to about the tolerance; a tight one makes that negligible.
+  FastModelOptions o = Options(3);
+  o.fourier_tolerance = 1e-8;
+  o.max_fourier_orders = 64;
+  auto m = Make(p, o);
+  const int nt = 5, np = 8, nw = 3;
+  const FastTable table = m->BuildTable(nt, np);
+  ASSERT_EQ(table.theta_deg.size(), static_cast<size_t>(nt));
+  ASSERT_EQ(table.phi_deg.size(), static_cast<size_t>(np));
+  ASSERT_EQ(table.f.size(), static_cast<size_t>(nt * nt * np * nw));
+  EXPECT_EQ(table.theta_deg.front(), 0);
+  EXPECT_LT(table.theta_deg.back(), 90);
+  auto single = Make(p, o);
+  auto at = [&](int a, int b, int c, int l) { return table.f[((static_cast<size_t>(a) * nt + b) * np + c) * nw + l]; };
+  for (int a = 0; a < nt; ++a)
+    for (int b = 0; b < nt; ++b)
+      for (int c = 0; c < np; c += 3) {
+        const auto f = single->EvalSpectrum(DirectionFromDeg({table.theta_deg[a], 0}),
+                                            DirectionFromDeg({table.theta_deg[b], table.phi_deg[c]}));
+        for (int l = 0; l < nw; ++l) {
+          EXPECT_GE(at(a, b, c, l), 0);
+          EXPECT_NEAR(at(a, b, c, l), f[l], 1e-6 * std::max(f[l], 1e-3)) << a << " " << b << " " << c << " " << l;
+          // Reciprocity on the table's own axes: (a, 0) -> (b, phi) equals (b, 0) -> (a, -phi).
+          const int mirror = (np - c) % np;
+          EXPECT_NEAR(at(a, b, c, l), at(b, a, mirror, l), 1e-4 * std::max(at(a, b, c, l), 1e-3)) << a << " " << b << " " << c;
+        }
+      }
+}
+
 TEST(FastModelTest, BatchEqualsSingleAndIsThreadIndependent) {
   const Paint p = TwoLayerPearl();
   FastModelOptions o = Options(7);
