@@ -42,6 +42,21 @@ void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, StackBelow* stack);
 void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t,
                        StackBelow* stack);
 
+// The same two steps for operators whose last nodes are zero-weight user nodes: `ng` grid nodes, then
+// `n_in` incidence nodes, then `n_out` viewing nodes. Only what is ever read is computed: the grid block,
+// the incidence columns on the grid, the viewing rows on the grid, viewing x incidence, and the diagonal
+// of every user node (its unscattered and specularly reflected beam); of t_down, the grid rows and the
+// diagonal (what the totals read). Everything else of the result is 0.
+// A path through a user node costs a factor kUserWeight unless it stays on that node (its diagonal), so
+// the grid block is solved alone (ng^3 instead of N^3) and each user node adds O(ng^2); the result differs
+// from the full one by O(kUserWeight) relative.
+struct UserNodes {
+  int ng = 0, n_in = 0, n_out = 0;
+};
+void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, const UserNodes& u, StackBelow* stack);
+void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t, const UserNodes& u,
+                       StackBelow* stack);
+
 // General adding of two slabs (slab 1 above slab 2).
 SlabOperators Add(const SlabOperators& top, const SlabOperators& bottom);
 

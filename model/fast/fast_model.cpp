@@ -862,6 +862,8 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     }
     return km;
   };
+  // The adding computes only what is read of the user nodes (adding.h).
+  const UserNodes users{ng, n_in, n_out};
   // Sublayers that the last solve_order solved exactly in depth rather than by doubling.
   std::vector<char> exact_depth(num_sub, 0);
   auto solve_order = [&](int m, const Kernels& km, StackBelow* st) {
@@ -955,7 +957,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
               st->r_top = R;
               if (want_t) st->t_down.setZero();
             } else {
-              AddSymmetricOnTop(R, T, st);
+              AddSymmetricOnTop(R, T, users, st);
             }
             continue;
           }
@@ -983,7 +985,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
             break;
           }
         }
-        AddSymmetricOnTop(R, T, st);
+        AddSymmetricOnTop(R, T, users, st);
       }
       // Interface above this layer.
       VectorXd ra, rb, t;
@@ -991,7 +993,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       // Two layers of the same index, holding the same directions, meet without an interface.
       bool same_medium = L > 0 && n_layer[L - 1] == n_layer[L];
       for (int k = 0; same_medium && k < N; ++k) same_medium = (lg[L - 1].mu[k] > 0) == (lg[L].mu[k] > 0);
-      if (!same_medium) AddInterfaceOnTop(ra, rb, t, st);
+      if (!same_medium) AddInterfaceOnTop(ra, rb, t, users, st);
     }
   };
 

@@ -205,6 +205,53 @@ TEST(EigenSlabTest, ConservativeLayerByExtrapolation) {
   EXPECT_FALSE(SolveConservativeSlab(g, std::numeric_limits<double>::infinity(), &r, &t));
 }
 
+// The adding restricted to what is read of the user nodes (adding.h, UserNodes) against the full N x N
+// adding, for a layer on a stack with specular user diagonals (a mirror-like substrate below) and for an
+// interface with total internal reflection on some grid nodes: every block of R that is read, the grid
+// rows of T (all that the totals read), and the user diagonals, within 1e-9 (the dropped paths cost a
+// factor kUserWeight = 1e-12).
+TEST(EigenSlabTest, AddingOnTheReadBlocksMatchesFullAdding) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 6; ++trial) {
+    const int ng = 6 + trial, n = ng + 4;
+    MatrixXd r, t, r2, t2;
+    ASSERT_TRUE(SolveSlabExactly(RandomGenerator(&rng, ng, 1.3, false), 0.8, &r, &t));
+    ASSERT_TRUE(SolveSlabExactly(RandomGenerator(&rng, ng, 1.1, false), 2.0, &r2, &t2));
+    StackBelow full;
+    full.r_top = r2;
+    for (int k = 0; k < n; ++k) full.r_top(k, k) += 0.2 + 0.5 * u(rng);  // specular part of the stack
+    full.t_down = t2;
+    StackBelow blocks = full;
+    const UserNodes users{ng, 2, 2};
+    VectorXd ra(n), rb(n), tt(n);
+    for (int k = 0; k < n; ++k) {
+      const bool tir = k < ng && k % 3 == 2;  // exists only below the interface
+      ra[k] = tir ? 0 : 0.04 + 0.3 * u(rng);
+      rb[k] = tir ? 1 : ra[k];
+      tt[k] = tir ? 0 : 1 - ra[k];
+    }
+    AddSymmetricOnTop(r, t, &full);
+    AddSymmetricOnTop(r, t, users, &blocks);
+    AddInterfaceOnTop(ra, rb, tt, &full);
+    AddInterfaceOnTop(ra, rb, tt, users, &blocks);
+    const std::string label = "trial " + std::to_string(trial);
+    // R: every block that is read; the transmission into the medium below is read on the grid only.
+    const MatrixXd& rb_ = blocks.r_top;
+    const MatrixXd& rf = full.r_top;
+    EXPECT_LT(BlockError(rb_, rf, 0, ng, 0, ng), 1e-9) << "R grid, " << label;
+    EXPECT_LT(BlockError(rb_, rf, ng + 2, 2, 0, ng), 1e-9) << "R viewing rows, " << label;
+    EXPECT_LT(BlockError(rb_, rf, 0, ng, ng, 2), 1e-9) << "R incidence columns, " << label;
+    EXPECT_LT(BlockError(rb_, rf, ng + 2, 2, ng, 2), 1e-9) << "R viewing x incidence, " << label;
+    EXPECT_LT(BlockError(blocks.t_down, full.t_down, 0, ng, 0, ng), 1e-9) << "T grid, " << label;
+    EXPECT_LT(BlockError(blocks.t_down, full.t_down, 0, ng, ng, 2), 1e-9) << "T incidence columns, " << label;
+    for (int k = ng; k < n; ++k) {
+      EXPECT_NEAR(blocks.r_top(k, k), full.r_top(k, k), 1e-9 * std::abs(full.r_top(k, k))) << label;
+      EXPECT_NEAR(blocks.t_down(k, k), full.t_down(k, k), 1e-9 * std::abs(full.t_down(k, k))) << label;
+    }
+  }
+}
+
 // The whole model: exact thick sublayers against doubling everything from a start 16 times thinner than
 // the default, on every example paint, at the six ASTM geometries plus two off-plane ones.
 TEST(EigenSlabTest, FastModelMatchesThinStartDoubling) {
