@@ -255,11 +255,19 @@ struct FastModel::Impl {
   };
   // The wavelength-independent part of a layer's kernel samples and projected-cosine weights, shared by
   // all wavelengths when no binder is dispersive (the nodes are then the same at every wavelength).
+  // Samples are indexed idx = (t * pairs + k (k + 1) / 2 + i) * J + j for the node pairs k >= i (pairs =
+  // N (N + 1) / 2), t = 0 reflection, 1 transmission.
+  struct FlakeSample {
+    size_t idx;
+    int bin;          // flake optics bin below |p_in . h|
+    double frac;      // linear weight of bin + 1
+    double d;         // D_grid(h)
+  };
   struct LayerGeom {
     int P = 0, F = 0;
-    std::vector<double> hg;                 // [idx * P + p], idx = ((t * N + k) * N + i) * J + j
-    std::vector<std::vector<double>> d, c;  // per flake: D_grid(h) and |p_in . h| at idx
-    std::vector<std::vector<double>> h;     // per flake: [k * kCosBins + b]
+    std::vector<double> hg;                        // [idx * P + p]
+    std::vector<std::vector<FlakeSample>> flake;   // per flake: the samples where D_grid > 0, idx ascending
+    std::vector<std::vector<double>> h;            // per flake: [k * kCosBins + b]
   };
   struct Solve {
     std::vector<double> in_s, out_s;
@@ -479,26 +487,25 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       auto gm = std::make_shared<LayerGeom>();
       gm->P = static_cast<int>(lo.hg.size());
       gm->F = static_cast<int>(lo.flakes.size());
-      const size_t total = static_cast<size_t>(2) * N * N * J;
+      const size_t pairs = static_cast<size_t>(N) * (N + 1) / 2;
+      const size_t total = 2 * pairs * J;
       gm->hg.assign(total * gm->P, 0.0);
-      gm->d.assign(gm->F, std::vector<double>(total, 0.0));
-      gm->c.assign(gm->F, std::vector<double>(total, 0.0));
+      gm->flake.assign(gm->F, {});
       gm->h.assign(gm->F, std::vector<double>(static_cast<size_t>(N) * kCosBins, 0.0));
       for (int f = 0; f < gm->F; ++f)
         for (int k = 0; k < N; ++k)
           if (g.mu[k] > 0) ProjectedCosineWeights(*lo.flakes[f].d_true, g.mu[k], &gm->h[f][static_cast<size_t>(k) * kCosBins]);
-      for (int i = 0; i < N; ++i) {
-        if (g.mu[i] <= 0) continue;
-        const Vector3 p_in(grid.s[i] / lo.n, 0, -g.mu[i]);
+      for (int t = 0; t < 2; ++t)
         for (int k = 0; k < N; ++k) {
           if (g.mu[k] <= 0) continue;
-          if (k < i) continue;  // pairs are read from their mirror (below)
           const double sk = grid.s[k] / lo.n;
-          for (int t = 0; t < 2; ++t)
+          for (int i = 0; i <= k; ++i) {  // the pair (i, k) is the same kernel (mirror)
+            if (g.mu[i] <= 0) continue;
+            const Vector3 p_in(grid.s[i] / lo.n, 0, -g.mu[i]);
             for (int j = 0; j < J; ++j) {
               const double ph = kTwoPi * j / nphi;
               const Vector3 p_out(sk * std::cos(ph), sk * std::sin(ph), t == 0 ? g.mu[k] : -g.mu[k]);
-              const size_t idx = ((static_cast<size_t>(t) * N + k) * N + i) * J + j;
+              const size_t idx = (t * pairs + static_cast<size_t>(k) * (k + 1) / 2 + i) * J + j;
               if (gm->P > 0) {
                 const double ct = std::clamp(p_in.dot(p_out), -1.0, 1.0);
                 for (int q = 0; q < gm->P; ++q) gm->hg[idx * gm->P + q] = Hg(lo.hg[q].second, ct);
@@ -509,13 +516,17 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
                 if (nrm <= 1e-12) continue;
                 hv /= nrm;
                 for (int f = 0; f < gm->F; ++f) {
-                  gm->d[f][idx] = lo.flakes[f].d_grid->D(std::abs(hv.z()));
-                  gm->c[f][idx] = std::abs(p_in.dot(hv));
+                  const double dv = lo.flakes[f].d_grid->D(std::abs(hv.z()));
+                  if (!(dv > 0)) continue;
+                  // The bin and weight of FlakeTable::RAt, found once for every wavelength.
+                  const double xb = std::clamp(std::abs(p_in.dot(hv)), 0.0, 1.0) * (kCosBins - 1);
+                  const int b = std::min(static_cast<int>(xb), kCosBins - 2);
+                  gm->flake[f].push_back({idx, b, xb - b, dv});
                 }
               }
             }
+          }
         }
-      }
       return gm;
     };
     if (!lo.scatters() && lo.flakes.empty()) {
@@ -554,28 +565,23 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       g.sigs[k] = std::min(ss, st);
     }
     g.sigt_grid = g.sigt;
+    // Samples at this wavelength: the pigments' HG terms (dense), then each flake's sparse terms.
     const size_t pairs = static_cast<size_t>(N) * (N + 1) / 2;
-    g.samples_r.assign(pairs * J, 0.0);
-    g.samples_t.assign(pairs * J, 0.0);
-    for (int t = 0; t < 2; ++t) {
-      std::vector<double>& dst = t == 0 ? g.samples_r : g.samples_t;
-      for (int k = 0; k < N; ++k)
-        for (int i = 0; i <= k; ++i) {
-          if (g.mu[i] <= 0 || g.mu[k] <= 0) continue;
-          const size_t base = ((static_cast<size_t>(t) * N + k) * N + i) * J;
-          double* out_s = &dst[(static_cast<size_t>(k) * (k + 1) / 2 + i) * J];
-          for (int j = 0; j < J; ++j) {
-            const size_t idx = base + j;
-            double v = 0;
-            for (int q = 0; q < geo->P; ++q) v += lo.hg[q].first * geo->hg[idx * geo->P + q];
-            for (int f = 0; f < geo->F; ++f) {
-              const double dv = geo->d[f][idx];
-              if (dv > 0) v += 0.25 * lo.flakes[f].c * dv * lo.flakes[f].table.RAt(geo->c[f][idx]);
-            }
-            out_s[j] = v;
-          }
-        }
+    std::vector<double> all(2 * pairs * J, 0.0);
+    if (geo->P > 0)
+      for (size_t idx = 0; idx < all.size(); ++idx) {
+        double v = 0;
+        for (int q = 0; q < geo->P; ++q) v += lo.hg[q].first * geo->hg[idx * geo->P + q];
+        all[idx] = v;
+      }
+    for (int f = 0; f < geo->F; ++f) {
+      const double c4 = 0.25 * lo.flakes[f].c;
+      const FlakeTable& tab = lo.flakes[f].table;
+      for (const FlakeSample& e : geo->flake[f])
+        all[e.idx] += c4 * e.d * (tab.R[e.bin] * (1 - e.frac) + tab.R[e.bin + 1] * e.frac);
     }
+    g.samples_r.assign(all.begin(), all.begin() + static_cast<long>(pairs * J));
+    g.samples_t.assign(all.begin() + static_cast<long>(pairs * J), all.end());
   }
   // Fourier coefficients of a kernel: the trapezoidal rule over the J azimuth samples of every pair, as one
   // product of the packed samples (pairs x J, row-major) with the orders' cosines (J x orders); column b
