@@ -587,15 +587,18 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   // product of the packed samples (pairs x J, row-major) with the orders' cosines (J x orders); column b
   // of the result unpacked to the symmetric N x N matrix of that order.
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  auto fourier_block = [&](const std::vector<double>& samples, int m0, int count) {
+  auto cosines = [&](int m0, int count) {  // trapezoid weights times cos(m dphi_j), J x count
     MatrixXd c(J, count);
     for (int b = 0; b < count; ++b)
       for (int j = 0; j < J; ++j) {
         const double wj = (j == 0 || j == J - 1) ? 1.0 : 2.0;
         c(j, b) = wj * std::cos((m0 + b) * kTwoPi * j / nphi) / nphi;
       }
+    return c;
+  };
+  auto fourier_block = [&](const std::vector<double>& samples, int m0, int count) {
     const Eigen::Map<const RowMajor> S(samples.data(), static_cast<long>(N) * (N + 1) / 2, J);
-    return MatrixXd(S * c);
+    return MatrixXd(S * cosines(m0, count));
   };
   auto unpack = [&](const MatrixXd& coef, int b) {
     MatrixXd k(N, N);
@@ -848,6 +851,11 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   struct OrderBlock {
     int m0 = -1;
     std::array<MatrixXd, 2> coef;  // (pairs x kOrderBlock), column b is order m0 + b
+    // The pairs whose samples vary with the azimuth, and those samples gathered (rows x J): a sample row
+    // that is constant (an isotropic pigment's, or all zero: a narrow lobe's transmission kernel) has no
+    // orders m >= 1 (the trapezoid rule's cosines sum to zero), so it is left out of the products.
+    std::array<std::vector<int>, 2> varying;
+    std::array<RowMajor, 2> gathered;
   };
   std::vector<OrderBlock> blocks(num_layers);
   auto kernels_of_order = [&](int m) {
@@ -859,10 +867,31 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         continue;
       }
       OrderBlock& blk = blocks[L];
+      if (blk.m0 < 0) {
+        for (int t = 0; t < 2; ++t) {
+          const std::vector<double>& samples = t == 0 ? lg[L].samples_r : lg[L].samples_t;
+          const long pairs = static_cast<long>(N) * (N + 1) / 2;
+          for (long r = 0; r < pairs; ++r) {
+            const double* row = &samples[static_cast<size_t>(r) * J];
+            bool varies = false;
+            for (int j = 1; j < J && !varies; ++j) varies = row[j] != row[0];
+            if (varies) blk.varying[t].push_back(static_cast<int>(r));
+          }
+          blk.gathered[t].resize(static_cast<long>(blk.varying[t].size()), J);
+          for (size_t q = 0; q < blk.varying[t].size(); ++q)
+            blk.gathered[t].row(static_cast<long>(q)) =
+                Eigen::Map<const Eigen::RowVectorXd>(&samples[static_cast<size_t>(blk.varying[t][q]) * J], J);
+        }
+      }
       if (blk.m0 < 0 || m < blk.m0 || m >= blk.m0 + kOrderBlock) {
         blk.m0 = m;
-        blk.coef[0] = fourier_block(lg[L].samples_r, m, kOrderBlock);
-        blk.coef[1] = fourier_block(lg[L].samples_t, m, kOrderBlock);
+        const MatrixXd c = cosines(m, kOrderBlock);
+        for (int t = 0; t < 2; ++t) {
+          blk.coef[t] = MatrixXd::Zero(static_cast<long>(N) * (N + 1) / 2, kOrderBlock);
+          if (blk.varying[t].empty()) continue;
+          const MatrixXd v = blk.gathered[t] * c;
+          for (size_t q = 0; q < blk.varying[t].size(); ++q) blk.coef[t].row(blk.varying[t][q]) = v.row(static_cast<long>(q));
+        }
       }
       for (int t = 0; t < 2; ++t) km[L][t] = unpack(blk.coef[t], m - blk.m0);
     }
