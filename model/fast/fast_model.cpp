@@ -751,7 +751,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   };
   // Start of the doubling of each scattering sublayer: thickness d0 = d / 2^nd, and the unscattered
   // transmission E of the thin start (the same for every Fourier order: it is the delta part).
-  auto thin_start = [&](int L, const Sublayer& sl, double tau0, Start* s0) {
+  // size_only: just the thickness d0 and the number of doublings nd (a sublayer that will be solved
+  // exactly, or doubled from the finer start, never reads the rest of this one).
+  auto thin_start = [&](int L, const Sublayer& sl, double tau0, Start* s0, bool size_only) {
     const LayerGrid& g = lg[L];
     const LayerOptics& lo = out.optics[L];
     s0->kk.resize(N);
@@ -767,6 +769,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       s0->nd = static_cast<int>(std::ceil(std::log2(sig_max * d / tau0)));
       s0->d0 = std::ldexp(d, -s0->nd);
     }
+    if (size_only) return;
     const double d0 = s0->d0;
     // The single-scattering start misses light scattered twice inside the thin sublayer (O(d0^2)); the
     // scattering share of what it attenuated on the way out goes back into the unscattered beam, so that
@@ -809,9 +812,11 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   for (int q = 0; q < num_sub; ++q) {
     const int L = index.layer_of[q];
     const Sublayer& sl = layers[L].sublayers[q - index.first[L]];
-    thin_start(L, sl, o.sublayer_optical_depth, &starts[q]);
+    thin_start(L, sl, o.sublayer_optical_depth, &starts[q], true);
     if (o.exact_thick_sublayers && (std::isinf(sl.thickness_um) || starts[q].nd >= kMinDoublingsForExact))
-      thin_start(L, sl, o.sublayer_optical_depth / 64, &starts_fine[q]);
+      thin_start(L, sl, o.sublayer_optical_depth / 64, &starts_fine[q], false);
+    else
+      thin_start(L, sl, o.sublayer_optical_depth, &starts[q], false);
   }
 
   out.env.clear();
