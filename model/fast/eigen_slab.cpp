@@ -91,9 +91,10 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
   // User nodes seen as viewing directions: the grid field scattered into them, integrated along their
   // path to the top (R) and to the bottom (T). Row vectors over the modes.
   struct ViewRow {
-    Eigen::RowVectorXd up_p, up_q, dn_q, dn_p;  // coefficients of diag(p) / diag(q) terms
-    VectorXd p, qv;                             // path integrals per mode
-    Eigen::RowVectorXd bx, fx;                  // B(x, grid), F(x, grid)
+    // Exit to the top (R) and to the bottom (T) per unit mode amplitude: the coefficients of the diag(p) /
+    // diag(q) terms times the path integrals p, q per mode.
+    Eigen::RowVectorXd up_a, up_b, dn_a, dn_b;
+    Eigen::RowVectorXd bx, fx;  // B(x, grid), F(x, grid)
   };
   auto view_row = [&](int xn) {
     ViewRow vr;
@@ -104,23 +105,22 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
       vr.fx[j] = g.f(xn, grid[j]);
     }
     const Eigen::RowVectorXd bgp = vr.bx * gp, bgm = vr.bx * gm, fgp = vr.fx * gp, fgm = vr.fx * gm;
-    vr.up_p = bgp + fgm;  // R: (B G+ + F G-) diag(p) a + (B G- + F G+) diag(q) b
-    vr.up_q = bgm + fgp;
-    vr.dn_q = fgp + bgm;  // T: (F G+ + B G-) diag(q) a + (F G- + B G+) diag(p) b
-    vr.dn_p = fgm + bgp;
-    vr.p.resize(ng);
-    vr.qv.resize(ng);
+    Eigen::RowVectorXd pv(ng), qv(ng);
     for (int j = 0; j < ng; ++j) {
-      vr.p[j] = PathIntegral(g.k[xn] + lambda[j], d);
-      vr.qv[j] = CrossIntegral(g.k[xn], lambda[j], d);
+      pv[j] = PathIntegral(g.k[xn] + lambda[j], d);
+      qv[j] = CrossIntegral(g.k[xn], lambda[j], d);
     }
+    vr.up_a = (bgp + fgm).cwiseProduct(pv);  // R: (B G+ + F G-) diag(p) a + (B G- + F G+) diag(q) b
+    vr.up_b = (bgm + fgp).cwiseProduct(qv);
+    vr.dn_a = (fgp + bgm).cwiseProduct(qv);  // T: (F G+ + B G-) diag(q) a + (F G- + B G+) diag(p) b
+    vr.dn_b = (fgm + bgp).cwiseProduct(pv);
     return vr;
   };
   auto exit_up = [&](const ViewRow& vr, const MatrixXd& aa, const MatrixXd& bb) -> MatrixXd {
-    return vr.up_p.cwiseProduct(vr.p.transpose()) * aa + vr.up_q.cwiseProduct(vr.qv.transpose()) * bb;
+    return vr.up_a * aa + vr.up_b * bb;
   };
   auto exit_down = [&](const ViewRow& vr, const MatrixXd& aa, const MatrixXd& bb) -> MatrixXd {
-    return vr.dn_q.cwiseProduct(vr.qv.transpose()) * aa + vr.dn_p.cwiseProduct(vr.p.transpose()) * bb;
+    return vr.dn_a * aa + vr.dn_b * bb;
   };
 
   std::vector<ViewRow> rows(users.size());
@@ -174,8 +174,8 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
       const int on = users[viewing[iv]];
       const ViewRow& vr = rows[viewing[iv]];
       const double p0 = PathIntegral(g.k[on] + kappa, d), q0 = CrossIntegral(kappa, g.k[on], d);
-      (*r_v)[iv] = (vr.bx.dot(yu) + vr.fx.dot(yv)) * p0 + exit_up(vr, ai, bi)(0, 0);
-      (*t_v)[iv] = (vr.fx.dot(yu) + vr.bx.dot(yv)) * q0 + exit_down(vr, ai, bi)(0, 0);
+      (*r_v)[iv] = (vr.bx.dot(yu) + vr.fx.dot(yv)) * p0 + vr.up_a.dot(ai) + vr.up_b.dot(bi);
+      (*t_v)[iv] = (vr.fx.dot(yu) + vr.bx.dot(yv)) * q0 + vr.dn_a.dot(ai) + vr.dn_b.dot(bi);
     }
   };
   // Smallest distance of kappa^2 to a mode's lambda^2, relative.
