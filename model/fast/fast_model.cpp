@@ -27,7 +27,7 @@ constexpr int kCosBins = 129;  // flake optics tabulated on cos(incidence on the
 // (SolveSlabExactly costs about as much as four doublings).
 constexpr int kMinDoublingsForExact = 5;
 // The grid holds a flake lobe of spread sigma (degrees) with ceil(kLobeNodeDegrees / sigma) escape nodes
-// (refine_for_narrow_lobes; measured in docs/benchmarks/fast.md, "Narrow lobes").
+// (refine_for_narrow_lobes; measured in docs/benchmarks/fast.md §3c).
 constexpr double kLobeNodeDegrees = 30;
 
 // ---------------------------------------------------------------------------------------------------
@@ -143,7 +143,7 @@ struct LayerOptics {
   std::vector<std::pair<double, double>> hg;  // pigments: (sigma_s per um, g)
   struct FlakeData {
     double c = 0;  // area per volume, per um
-    const Orientation* d_true = nullptr;  // the real spread and the grid's (widened) one, see Impl
+    const Orientation* d_true = nullptr;  // the real spread, and the grid's (widened only on request)
     const Orientation* d_grid = nullptr;
     FlakeTable table;
   };
@@ -157,7 +157,7 @@ inline double Hg(double g, double cos_t) {
 }
 
 // Volume scattering kernel sigma_s(p_in -> p_out) per um per sr, propagation directions; grid = true
-// uses the widened lobes.
+// uses the grid's lobes (the real ones unless grid_min_sigma_deg widens them).
 double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, bool grid) {
   double k = 0;
   if (!lo.hg.empty()) {

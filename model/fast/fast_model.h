@@ -5,10 +5,11 @@
 //
 //   f(wi, wo) = f_single,exact(wi, wo) + [ f_grid(wi, wo) - f_single,grid(wi, wo) ]
 //
-// The grid solves the whole stack with flake lobes widened to what its quadrature resolves, and with the
-// requested directions added as zero-weight nodes (so that the first and last legs of every path are
-// exact); its own single-scattering term (same kernel, same attenuation, same Fourier truncation) is
-// subtracted order by order and replaced by the exact single scattering of the real, narrow lobes,
+// The grid solves the whole stack with the flake lobes sampled at its node pairs (renormalised to the
+// true scattering totals), and with the requested directions added as zero-weight nodes (so that the first
+// and last legs of every path are exact); its own single-scattering term (same kernel, same attenuation,
+// same Fourier truncation) is subtracted order by order and replaced by the exact single scattering of
+// the real, narrow lobes at the exact directions,
 // including every path through specular reflections at interfaces, total internal reflection and a
 // mirror substrate before or after the scattering event. The smooth remainder converges in a few Fourier
 // orders.
@@ -53,7 +54,7 @@ struct FastModelOptions {
   // the real lobes (renormalised to the true scattering totals), which is the default. Widening was the
   // default until 2026-12-14 (60° / escape_nodes); measured against converged runs it only ever made the
   // multiply scattered remainder worse: on the Ershov pearl (sigma 5°) 8 escape nodes give 6.4 % error
-  // widened to 7.5° and 0.21 % with the real lobes (docs/benchmarks/fast.md, "Narrow lobes").
+  // widened to 7.5° and 0.21 % with the real lobes (docs/benchmarks/fast.md §3b).
   double grid_min_sigma_deg = 0;
   // When a flake's spread is below kLobeNodeDegrees (30°) / escape_nodes, raise escape_nodes to
   // ceil(30° / sigma), up to max_auto_escape_nodes: below that the escape cone's nodes are too far apart for
