@@ -16,31 +16,6 @@ void DoubleSymmetric(MatrixXd* r, MatrixXd* t) {
   *t = (*t) * x;
 }
 
-void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, StackBelow* stack) {
-  const long n = r.rows();
-  MatrixXd a = MatrixXd::Identity(n, n);
-  a.noalias() -= r * stack->r_top;
-  const MatrixXd x = a.partialPivLu().solve(t);  // (I - R_b1 R_t2)^-1 T_d1
-  const MatrixXd tr = t * stack->r_top;
-  MatrixXd r_new = r;
-  r_new.noalias() += tr * x;
-  stack->r_top = std::move(r_new);
-  if (stack->t_down.size() > 0) stack->t_down = stack->t_down * x;
-}
-
-void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t,
-                       StackBelow* stack) {
-  const long n = r_above.size();
-  MatrixXd a = -(r_below.asDiagonal() * stack->r_top);
-  a.diagonal().array() += 1.0;
-  const MatrixXd x = a.partialPivLu().solve(MatrixXd(t.asDiagonal()));
-  MatrixXd r_new = t.asDiagonal() * (stack->r_top * x);
-  r_new.diagonal() += r_above;
-  stack->r_top = std::move(r_new);
-  if (stack->t_down.size() > 0) stack->t_down = stack->t_down * x;
-  (void)n;
-}
-
 namespace {
 
 // Blocks of an N x N operator: G the grid, I the incidence nodes, O the viewing nodes.
@@ -187,6 +162,16 @@ void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const V
     stack->t_down = std::move(tn);
   }
   stack->r_top = std::move(out);
+}
+
+// Every node a grid node: the blockwise steps are then the plain N x N adding.
+void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, StackBelow* stack) {
+  AddSymmetricOnTop(r, t, UserNodes{static_cast<int>(r.rows()), 0, 0}, stack);
+}
+
+void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t,
+                       StackBelow* stack) {
+  AddInterfaceOnTop(r_above, r_below, t, UserNodes{static_cast<int>(r_above.size()), 0, 0}, stack);
 }
 
 SlabOperators Add(const SlabOperators& s1, const SlabOperators& s2) {
