@@ -89,128 +89,139 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
   }
 
   // User nodes seen as viewing directions: the grid field scattered into them, integrated along their
-  // path to the top (R) and to the bottom (T). Row vectors over the modes.
-  struct ViewRow {
-    // Exit to the top (R) and to the bottom (T) per unit mode amplitude: the coefficients of the diag(p) /
-    // diag(q) terms times the path integrals p, q per mode.
-    Eigen::RowVectorXd up_a, up_b, dn_a, dn_b;
-    Eigen::RowVectorXd bx, fx;  // B(x, grid), F(x, grid)
-  };
-  auto view_row = [&](int xn) {
-    ViewRow vr;
-    vr.bx.resize(ng);
-    vr.fx.resize(ng);
+  // path to the top (R) and to the bottom (T). One row per user node, over the modes, all users at once.
+  const int nus = static_cast<int>(users.size());
+  MatrixXd bx(nus, ng), fx(nus, ng);
+  for (int u = 0; u < nus; ++u)
     for (int j = 0; j < ng; ++j) {
-      vr.bx[j] = g.b(xn, grid[j]);
-      vr.fx[j] = g.f(xn, grid[j]);
+      bx(u, j) = g.b(users[u], grid[j]);
+      fx(u, j) = g.f(users[u], grid[j]);
     }
-    const Eigen::RowVectorXd bgp = vr.bx * gp, bgm = vr.bx * gm, fgp = vr.fx * gp, fgm = vr.fx * gm;
-    Eigen::RowVectorXd pv(ng), qv(ng);
-    for (int j = 0; j < ng; ++j) {
-      pv[j] = PathIntegral(g.k[xn] + lambda[j], d);
-      qv[j] = CrossIntegral(g.k[xn], lambda[j], d);
-    }
-    vr.up_a = (bgp + fgm).cwiseProduct(pv);  // R: (B G+ + F G-) diag(p) a + (B G- + F G+) diag(q) b
-    vr.up_b = (bgm + fgp).cwiseProduct(qv);
-    vr.dn_a = (fgp + bgm).cwiseProduct(qv);  // T: (F G+ + B G-) diag(q) a + (F G- + B G+) diag(p) b
-    vr.dn_b = (fgm + bgp).cwiseProduct(pv);
-    return vr;
-  };
-  auto exit_up = [&](const ViewRow& vr, const MatrixXd& aa, const MatrixXd& bb) -> MatrixXd {
-    return vr.up_a * aa + vr.up_b * bb;
-  };
-  auto exit_down = [&](const ViewRow& vr, const MatrixXd& aa, const MatrixXd& bb) -> MatrixXd {
-    return vr.dn_a * aa + vr.dn_b * bb;
-  };
-
-  std::vector<ViewRow> rows(users.size());
-  for (size_t u = 0; u < users.size(); ++u) {
-    const int xn = users[u];
-    rows[u] = view_row(xn);
-    const MatrixXd rx = exit_up(rows[u], amp_a, amp_b);    // 1 x ng
-    const MatrixXd tx = exit_down(rows[u], amp_a, amp_b);  // 1 x ng
-    for (int j = 0; j < ng; ++j) {
-      if (g.role[xn] == NodeRole::kViewing) {
-        r(xn, grid[j]) = rx(0, j);
-        t(xn, grid[j]) = tx(0, j);
-      } else {  // incidence: reciprocity, K(g, x) = K(x, g)
-        const double ratio = g.w[xn] / g.w[grid[j]];
-        r(grid[j], xn) = rx(0, j) * ratio;
-        t(grid[j], xn) = tx(0, j) * ratio;
+  // Exit to the top (R) and to the bottom (T) per unit mode amplitude: the coefficients of the diag(p) /
+  // diag(q) terms times the path integrals p, q per mode:
+  //   R: (B G+ + F G-) diag(p) a + (B G- + F G+) diag(q) b,  T: (F G+ + B G-) diag(q) a + (F G- + B G+) diag(p) b.
+  MatrixXd up_a(nus, ng), up_b(nus, ng), dn_a(nus, ng), dn_b(nus, ng);
+  {
+    const MatrixXd bgp = bx * gp, bgm = bx * gm, fgp = fx * gp, fgm = fx * gm;
+    for (int j = 0; j < ng; ++j)
+      for (int u = 0; u < nus; ++u) {
+        const double kx = g.k[users[u]];
+        const double pv = PathIntegral(kx + lambda[j], d), qv = CrossIntegral(kx, lambda[j], d);
+        up_a(u, j) = (bgp(u, j) + fgm(u, j)) * pv;
+        up_b(u, j) = (bgm(u, j) + fgp(u, j)) * qv;
+        dn_a(u, j) = (fgp(u, j) + bgm(u, j)) * qv;
+        dn_b(u, j) = (fgm(u, j) + bgp(u, j)) * pv;
       }
+  }
+  {
+    const MatrixXd rx = up_a * amp_a + up_b * amp_b;  // nus x ng
+    const MatrixXd tx = dn_a * amp_a + dn_b * amp_b;
+    for (int u = 0; u < nus; ++u) {
+      const int xn = users[u];
+      for (int j = 0; j < ng; ++j) {
+        if (g.role[xn] == NodeRole::kViewing) {
+          r(xn, grid[j]) = rx(u, j);
+          t(xn, grid[j]) = tx(u, j);
+        } else {  // incidence: reciprocity, K(g, x) = K(x, g)
+          const double ratio = g.w[xn] / g.w[grid[j]];
+          r(grid[j], xn) = rx(u, j) * ratio;
+          t(grid[j], xn) = tx(u, j) * ratio;
+        }
+      }
+      t(xn, xn) = infinite ? 0.0 : std::exp(-g.k[xn] * d);
     }
-    t(xn, xn) = infinite ? 0.0 : std::exp(-g.k[xn] * d);
   }
 
   // Viewing x incidence entries: direct single scattering plus the grid field the incident beam drives.
-  const Eigen::PartialPivLU<MatrixXd> lu_v(v);
-  std::vector<int> viewing;
-  for (size_t u = 0; u < users.size(); ++u)
-    if (g.role[users[u]] == NodeRole::kViewing) viewing.push_back(static_cast<int>(u));
+  std::vector<int> viewing, incidence;
+  for (int u = 0; u < nus; ++u) (g.role[users[u]] == NodeRole::kViewing ? viewing : incidence).push_back(u);
   const int nv = static_cast<int>(viewing.size());
-  // The multiply scattered part for an incidence beam exp(-kappa z) along node `in` (its scattering into
-  // the grid is the in-column of F and B): R and T into each viewing node.
-  auto driven = [&](int in, double kappa, VectorXd* r_v, VectorXd* t_v) {
-    VectorXd fc(ng), bc(ng);
-    for (int j = 0; j < ng; ++j) {
-      fc[j] = g.f(grid[j], in);
-      bc[j] = g.b(grid[j], in);
-    }
-    // Particular solution u = Y_u exp(-kappa z), v = Y_v exp(-kappa z): (P Q - kappa^2) s = P (f + b) +
-    // kappa (f - b) for s = Y_u + Y_v, and Delta = Y_u - Y_v = P^-1 (f - b + kappa s).
-    VectorXd modal = lu_v.solve(p * (fc + bc) + kappa * (fc - bc));
-    for (int j = 0; j < ng; ++j) modal[j] /= lambda2[j] - kappa * kappa;
-    const VectorXd s = v * modal;
-    const VectorXd delta = lu_p.solve(fc - bc + kappa * s);
-    const VectorXd yu = 0.5 * (s + delta), yv = 0.5 * (s - delta);
-    // Homogeneous part: no grid light enters at the top or the bottom.
-    const double ek = infinite ? 0.0 : std::exp(-kappa * d);
-    const VectorXd gyv = lu_gp.solve(yv) * ek;
-    const VectorXd ai = lu_den.solve(-yu + gm * e.asDiagonal() * gyv);
-    const VectorXd bi = -gyv - he * ai;
-    r_v->resize(nv);
-    t_v->resize(nv);
-    for (int iv = 0; iv < nv; ++iv) {
-      const int on = users[viewing[iv]];
-      const ViewRow& vr = rows[viewing[iv]];
-      const double p0 = PathIntegral(g.k[on] + kappa, d), q0 = CrossIntegral(kappa, g.k[on], d);
-      (*r_v)[iv] = (vr.bx.dot(yu) + vr.fx.dot(yv)) * p0 + vr.up_a.dot(ai) + vr.up_b.dot(bi);
-      (*t_v)[iv] = (vr.fx.dot(yu) + vr.bx.dot(yv)) * q0 + vr.dn_a.dot(ai) + vr.dn_b.dot(bi);
-    }
-  };
-  // Smallest distance of kappa^2 to a mode's lambda^2, relative.
-  auto gap = [&](double kappa) {
-    double gmin = 1;
-    for (int j = 0; j < ng; ++j)
-      gmin = std::min(gmin, std::abs(lambda2[j] - kappa * kappa) / std::max(lambda2[j], kappa * kappa));
-    return gmin;
-  };
-  for (size_t ui = 0; ui < users.size(); ++ui) {
-    const int in = users[ui];
-    if (g.role[in] != NodeRole::kIncidence || nv == 0) continue;
-    const double kappa = g.k[in];
-    VectorXd r_v, t_v;
-    if (gap(kappa) >= 1e-6) {
-      driven(in, kappa, &r_v, &t_v);
-    } else {
-      // The beam is in resonance with a mode (common: opaque flakes aligned with the layer have the same
-      // extinction per unit depth along every direction, so many modes sit at the beam's exponent). The
-      // response is a smooth (entire) function of kappa; take the mean of kappa (1 +- delta) off the
-      // resonance, which is exact to O(delta^2).
+  if (nv > 0 && !incidence.empty()) {
+    // Smallest distance of kappa^2 to a mode's lambda^2, relative.
+    auto gap = [&](double kappa) {
+      double gmin = 1;
+      for (int j = 0; j < ng; ++j)
+        gmin = std::min(gmin, std::abs(lambda2[j] - kappa * kappa) / std::max(lambda2[j], kappa * kappa));
+      return gmin;
+    };
+    // The beams to drive: each incidence node at its own kappa, or, in resonance with a mode (common:
+    // opaque flakes aligned with the layer have the same extinction per unit depth along every direction,
+    // so many modes sit at the beam's exponent), at kappa (1 +- delta) off the resonance with weight 1/2
+    // each. The response is a smooth (entire) function of kappa, so the mean is exact to O(delta^2).
+    struct Beam {
+      int u;         // index into users
+      double kappa;
+      double weight;
+    };
+    std::vector<Beam> beams;
+    for (int u : incidence) {
+      const double kappa = g.k[users[u]];
+      if (gap(kappa) >= 1e-6) {
+        beams.push_back({u, kappa, 1.0});
+        continue;
+      }
       double dl = 1e-3;
       while (dl < 0.05 && (gap(kappa * (1 + dl)) < 1e-5 || gap(kappa * (1 - dl)) < 1e-5)) dl *= 2;
       if (dl >= 0.05) return false;
-      VectorXd r_a, t_a, r_b, t_b;
-      driven(in, kappa * (1 + dl), &r_a, &t_a);
-      driven(in, kappa * (1 - dl), &r_b, &t_b);
-      r_v = 0.5 * (r_a + r_b);
-      t_v = 0.5 * (t_a + t_b);
+      beams.push_back({u, kappa * (1 + dl), 0.5});
+      beams.push_back({u, kappa * (1 - dl), 0.5});
     }
+    const int nb = static_cast<int>(beams.size());
+    // Particular solution for a beam exp(-kappa z) along node `in` (its scattering into the grid is the
+    // in-column of F and B): u = Y_u exp(-kappa z), v = Y_v exp(-kappa z), with (P Q - kappa^2) s =
+    // P (f + b) + kappa (f - b) for s = Y_u + Y_v, and Delta = Y_u - Y_v = P^-1 (f - b + kappa s). One column
+    // per beam.
+    MatrixXd fc(ng, nb), bc(ng, nb);
+    VectorXd kap(nb), ek(nb);
+    for (int col = 0; col < nb; ++col) {
+      const int in = users[beams[col].u];
+      for (int j = 0; j < ng; ++j) {
+        fc(j, col) = g.f(grid[j], in);
+        bc(j, col) = g.b(grid[j], in);
+      }
+      kap[col] = beams[col].kappa;
+      ek[col] = infinite ? 0.0 : std::exp(-kap[col] * d);
+    }
+    const Eigen::PartialPivLU<MatrixXd> lu_v(v);
+    MatrixXd modal = lu_v.solve(p * (fc + bc) + (fc - bc) * kap.asDiagonal());
+    for (int col = 0; col < nb; ++col)
+      for (int j = 0; j < ng; ++j) modal(j, col) /= lambda2[j] - kap[col] * kap[col];
+    const MatrixXd s = v * modal;
+    const MatrixXd delta = lu_p.solve(fc - bc + s * kap.asDiagonal());
+    const MatrixXd yu = 0.5 * (s + delta), yv = 0.5 * (s - delta);
+    // Homogeneous part: no grid light enters at the top or the bottom.
+    const MatrixXd gyv = lu_gp.solve(yv) * ek.asDiagonal();
+    const MatrixXd ai = lu_den.solve(gm * e.asDiagonal() * gyv - yu);
+    const MatrixXd bi = -gyv - he * ai;
+    MatrixXd bxv(nv, ng), fxv(nv, ng), upa(nv, ng), upb(nv, ng), dna(nv, ng), dnb(nv, ng);
     for (int iv = 0; iv < nv; ++iv) {
-      const int on = users[viewing[iv]];
-      const double p0 = PathIntegral(g.k[on] + kappa, d), q0 = CrossIntegral(kappa, g.k[on], d);
-      r(on, in) = g.b(on, in) * p0 + r_v[iv];
-      t(on, in) = g.f(on, in) * q0 + t_v[iv];
+      const int u = viewing[iv];
+      bxv.row(iv) = bx.row(u);
+      fxv.row(iv) = fx.row(u);
+      upa.row(iv) = up_a.row(u);
+      upb.row(iv) = up_b.row(u);
+      dna.row(iv) = dn_a.row(u);
+      dnb.row(iv) = dn_b.row(u);
+    }
+    const MatrixXd r_dir = bxv * yu + fxv * yv, t_dir = fxv * yu + bxv * yv;  // nv x nb
+    const MatrixXd r_hom = upa * ai + upb * bi, t_hom = dna * ai + dnb * bi;
+    for (int col = 0; col < nb; ++col) {
+      const int in = users[beams[col].u];
+      for (int iv = 0; iv < nv; ++iv) {
+        const int on = users[viewing[iv]];
+        const double p0 = PathIntegral(g.k[on] + kap[col], d), q0 = CrossIntegral(kap[col], g.k[on], d);
+        r(on, in) += beams[col].weight * (r_dir(iv, col) * p0 + r_hom(iv, col));
+        t(on, in) += beams[col].weight * (t_dir(iv, col) * q0 + t_hom(iv, col));
+      }
+    }
+    // The direct single scattering, at the beam's own kappa.
+    for (int u : incidence) {
+      const int in = users[u];
+      for (int iv = 0; iv < nv; ++iv) {
+        const int on = users[viewing[iv]];
+        r(on, in) += g.b(on, in) * PathIntegral(g.k[on] + g.k[in], d);
+        t(on, in) += g.f(on, in) * CrossIntegral(g.k[in], g.k[on], d);
+      }
     }
   }
   if (!r.allFinite() || !t.allFinite()) return false;

@@ -233,6 +233,9 @@ struct FastModel::Impl {
   const FastModelOptions* opt = nullptr;
   std::vector<LayerSpec> layers;
   std::vector<std::vector<FlakeOptics>> flake_optics;  // per layer, flakes with pvc > 0
+  // Per layer, flakes with pvc > 0: the (layer, flake) of the first flake with the same optics (the same
+  // stack or mirror in the same binder), whose table at a wavelength this one reuses; itself if none.
+  std::vector<std::vector<std::pair<int, int>>> same_optics;
   // Per layer, flakes with pvc > 0: the orientation distribution, real [0] and as the grid holds it [1].
   std::vector<std::vector<std::array<Orientation, 2>>> orientations;
   StackIndex index;
@@ -419,7 +422,10 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       fo.c = f.AreaConcentrationPerUm();
       fo.d_true = &orientations[L][fi][0];
       fo.d_grid = &orientations[L][fi][1];
-      fo.table = MakeFlakeTable(flake_optics[L][fi++], lambda);
+      const auto [Ls, fs] = same_optics[L][fi];
+      fo.table = (Ls == L && fs == static_cast<int>(fi)) ? MakeFlakeTable(flake_optics[L][fi], lambda)
+                                                         : out.optics[Ls].flakes[fs].table;
+      ++fi;
       lo.flakes.push_back(std::move(fo));
     }
   }
@@ -986,12 +992,19 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
           }
           MatrixXd Rl, Tl;
           if (SolveSlabExactly(gen, d, &Rl, &Tl) || SolveConservativeSlab(gen, d, &Rl, &Tl)) {
-            MatrixXd R = MatrixXd::Zero(N, N), T = MatrixXd::Zero(N, N);
-            for (int c = 0; c < na; ++c)
-              for (int r = 0; r < na; ++r) {
-                R(live[r], live[c]) = Rl(r, c);
-                T(live[r], live[c]) = Tl(r, c);
-              }
+            MatrixXd R, T;
+            if (na == N) {  // every node lives here: no remapping
+              R = std::move(Rl);
+              T = std::move(Tl);
+            } else {
+              R.setZero(N, N);
+              T.setZero(N, N);
+              for (int c = 0; c < na; ++c)
+                for (int r = 0; r < na; ++r) {
+                  R(live[r], live[c]) = Rl(r, c);
+                  T(live[r], live[c]) = Tl(r, c);
+                }
+            }
             exact_depth[qf] = 1;
             if (semi_infinite) {
               st->r_top = R;
@@ -1047,35 +1060,59 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   }
 
   // Grid single scattering at the user pairs for order m (same kernel, extinction and truncation as the
-  // grid), in BRDF units: ss(o, i).
-  auto grid_single = [&](const Kernels& km) {
-    MatrixXd ss = MatrixXd::Zero(n_out, n_in);
-    if (!o.exact_single_scattering) return ss;
+  // grid), in BRDF units: ss(o, i) = sum over layers of K_r,m(o, i) C_r(o, i) + K_t,m(o, i) C_t(o, i).
+  // The depth factors C (path integrals through the specular environments) do not depend on the order,
+  // only on which sublayers it solved exactly (exact_depth, the same for most orders): made once per
+  // pattern.
+  struct DepthFactors {
+    std::vector<char> pattern;
+    std::vector<std::array<MatrixXd, 2>> c;  // per layer: C_r, C_t (n_out x n_in)
+  };
+  std::vector<DepthFactors> depth_factors;
+  auto depth_factors_for = [&](const std::vector<char>& pattern) -> const DepthFactors& {
+    for (const DepthFactors& df : depth_factors)
+      if (df.pattern == pattern) return df;
+    DepthFactors df;
+    df.pattern = pattern;
+    df.c.resize(num_layers);
     std::vector<SpecularEnv> env_grid;
-    for (int u = 0; u < nu; ++u) env_grid.push_back(make_env(ng + u, true, exact_depth));
+    for (int u = 0; u < nu; ++u) env_grid.push_back(make_env(ng + u, true, pattern));
     for (int L = 0; L < num_layers; ++L) {
       const LayerOptics& lo = out.optics[L];
       if (!lo.scatters()) continue;
       const LayerGrid& g = lg[L];
-      const MatrixXd& kr = km[L][0];
-      const MatrixXd& kt = km[L][1];
+      MatrixXd cr = MatrixXd::Zero(n_out, n_in), ct = MatrixXd::Zero(n_out, n_in);
       for (int a = 0; a < n_in; ++a)
         for (int b = 0; b < n_out; ++b) {
           const int i = ng + a, k = ng + n_in + b;
           const double scale = g.alpha[i] * g.alpha[k] / (lo.n * lo.n * g.mu[i] * g.mu[k]);
           const SpecularEnv& ei = env_grid[a];
           const SpecularEnv& eo = env_grid[n_in + b];
-          double acc = 0;
+          double acc_r = 0, acc_t = 0;
           for (int q = index.first[L]; q < index.first[L] + static_cast<int>(layers[L].sublayers.size()); ++q) {
             const Sublayer& sl = layers[L].sublayers[q - index.first[L]];
             if (sl.scale <= 0) continue;
             const double P = PathIntegral(ei.k[q] + eo.k[q], sl.thickness_um);
             const double Q = CrossIntegral(ei.k[q], eo.k[q], sl.thickness_um);
-            acc += sl.scale * (kr(k, i) * (ei.a_down[q] * eo.a_down[q] + ei.a_up[q] * eo.a_up[q]) * P +
-                               kt(k, i) * (ei.a_down[q] * eo.a_up[q] + ei.a_up[q] * eo.a_down[q]) * Q);
+            acc_r += sl.scale * (ei.a_down[q] * eo.a_down[q] + ei.a_up[q] * eo.a_up[q]) * P;
+            acc_t += sl.scale * (ei.a_down[q] * eo.a_up[q] + ei.a_up[q] * eo.a_down[q]) * Q;
           }
-          ss(b, a) += acc * scale;
+          cr(b, a) = acc_r * scale;
+          ct(b, a) = acc_t * scale;
         }
+      df.c[L] = {std::move(cr), std::move(ct)};
+    }
+    depth_factors.push_back(std::move(df));
+    return depth_factors.back();
+  };
+  auto grid_single = [&](const Kernels& km) {
+    MatrixXd ss = MatrixXd::Zero(n_out, n_in);
+    if (!o.exact_single_scattering) return ss;
+    const DepthFactors& df = depth_factors_for(exact_depth);
+    for (int L = 0; L < num_layers; ++L) {
+      if (!out.optics[L].scatters()) continue;
+      ss += km[L][0].block(ng + n_in, ng, n_out, n_in).cwiseProduct(df.c[L][0]) +
+            km[L][1].block(ng + n_in, ng, n_out, n_in).cwiseProduct(df.c[L][1]);
     }
     return ss;
   };
@@ -1232,12 +1269,43 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
   im.paint = &model->paint_;
   im.opt = &model->options_;
   im.grid_sigma_min_rad = effective.grid_min_sigma_deg > 0 ? Radians(effective.grid_min_sigma_deg) : 0.0;
+  // Two flakes have the same optics when they have the same stack or mirror material (no tabulated
+  // reflectance) in binders of the same dispersion.
+  auto same_optics = [](const Flake& a, const Binder& ba, const Flake& b, const Binder& bb) {
+    if (a.kind != b.kind || a.reflectance || b.reflectance || a.material != b.material) return false;
+    if (ba.cauchy_a != bb.cauchy_a || ba.cauchy_b_um2 != bb.cauchy_b_um2 || ba.cauchy_c_um4 != bb.cauchy_c_um4)
+      return false;
+    if (a.stack.size() != b.stack.size()) return false;
+    for (size_t i = 0; i < a.stack.size(); ++i)
+      if (a.stack[i].material != b.stack[i].material || a.stack[i].thickness_nm != b.stack[i].thickness_nm)
+        return false;
+    return true;
+  };
   for (const Layer& layer : model->paint_.layers) {
     im.flake_optics.emplace_back();
     im.orientations.emplace_back();
+    im.same_optics.emplace_back();
     for (const Flake& f : layer.flakes) {
       if (!(f.pvc > 0)) continue;
       im.flake_optics.back().push_back(*FlakeOptics::Create(f, layer.binder));
+      const int L = static_cast<int>(im.same_optics.size()) - 1;
+      std::pair<int, int> src{L, static_cast<int>(im.same_optics.back().size())};
+      bool found = false;
+      for (int Lp = 0; Lp <= L && !found; ++Lp) {
+        const Layer& lp = model->paint_.layers[Lp];
+        int fp = 0;
+        for (const Flake& g : lp.flakes) {
+          if (!(g.pvc > 0)) continue;
+          if (Lp == L && fp == src.second) break;
+          if (same_optics(f, layer.binder, g, lp.binder)) {
+            src = {Lp, fp};
+            found = true;
+            break;
+          }
+          ++fp;
+        }
+      }
+      im.same_optics.back().push_back(src);
       const double sigma = Radians(f.orientation_sigma_deg);
       const Orientation real = MakeOrientation(sigma);
       const Orientation grid = effective.exact_single_scattering && im.grid_sigma_min_rad > sigma
