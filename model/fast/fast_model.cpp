@@ -1213,7 +1213,7 @@ Status FastModelOptions::Validate() const {
     return Status::Error("azimuth_samples: must be even and in [8, 65536]");
   if (azimuth_samples < 2 * max_fourier_orders)
     return Status::Error("azimuth_samples: must be at least 2 * max_fourier_orders");
-  if (profile_sublayers < 1 || profile_sublayers > 256) return Status::Error("profile_sublayers: must be in [1, 256]");
+  if (profile_sublayers < 0 || profile_sublayers > 256) return Status::Error("profile_sublayers: must be in [0, 256]");
   if (threads < 0) return Status::Error("threads: must be >= 0");
   if (!(grid_min_sigma_deg <= 90)) return Status::Error("grid_min_sigma_deg: must be <= 90");
   if (max_auto_escape_nodes < 1 || max_auto_escape_nodes > 256)
@@ -1314,7 +1314,8 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
       im.orientations.back().push_back({real, grid});
     }
     LayerSpec spec;
-    const int p = layer.depth_profile.IsUniform() ? 1 : options.profile_sublayers;
+    // One sublayer at the profile's mean scale, ScaleAt(1/2) (the profile is linear), unless asked to cut.
+    const int p = layer.depth_profile.IsUniform() || options.profile_sublayers == 0 ? 1 : options.profile_sublayers;
     for (int q = 0; q < p; ++q)
       spec.sublayers.push_back({layer.thickness_um / p, layer.depth_profile.ScaleAt((q + 0.5) / p)});
     im.index.first.push_back(static_cast<int>(im.index.layer_of.size()));

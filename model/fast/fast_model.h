@@ -63,8 +63,12 @@ struct FastModelOptions {
   // the model reports the nodes used.
   bool refine_for_narrow_lobes = true;
   int max_auto_escape_nodes = 40;
-  // Uniform sublayers a layer with a depth profile is cut into (concentrations at their mid-depth).
-  int profile_sublayers = 8;
+  // A depth profile scales every concentration of its layer alike, so the layer's transfer equation
+  // depends on depth only through the optical depth, and the layer is exactly a uniform one at the
+  // profile's mean scale (docs/model.md §1). 0: solved so, as one sublayer; p >= 1: cut into p uniform
+  // sublayers with the concentrations of their mid-depth instead (a check of that reduction, p times the
+  // cost).
+  int profile_sublayers = 0;
   // Exact single scattering at the requested directions (the sharp/smooth split). false: the grid alone,
   // with the real lobes, which is only accurate with a very fine grid (used to test the split).
   bool exact_single_scattering = true;

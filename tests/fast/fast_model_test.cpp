@@ -244,6 +244,54 @@ TEST(FastModelTest, ThickLayerHidesSubstrate) {
   }
 }
 
+// A depth profile scales every concentration of its layer alike, so the layer depends on depth only through
+// its optical depth (docs/model.md §1): cut into 16 sublayers at their mid-depth concentrations (the general
+// multi-sublayer solve), a profile and its reverse give the same BRDF as the uniform layer at the mean
+// scale, which is what the model solves by default. Measured: equal to 7e-15 (every sublayer here is solved
+// exactly in depth; a doubled one would add its start's error).
+TEST(FastModelTest, DepthProfileActsThroughOpticalDepthOnly) {
+  Paint p;
+  p.layers.push_back(MakeLayer(30, 1.5));
+  Layer base = MakeLayer(20, 1.5);
+  base.flakes.push_back(MirrorFlake(0.03, 12, 0.9, 0.3));
+  base.pigments.push_back(MakePigment(0.02, 1.5, 2.0, 0.4));
+  p.layers.push_back(base);
+  p.substrate.kind = SubstrateKind::kLambertian;
+  p.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.3);
+  Paint uniform = p, settled = p, floated = p;
+  uniform.layers[1].depth_profile = {0.9, 0.9};
+  settled.layers[1].depth_profile = {0.3, 1.5};
+  floated.layers[1].depth_profile = {1.5, 0.3};
+  FastModelOptions cut = Options();
+  cut.profile_sublayers = 16;
+  auto m_uniform = Make(uniform, Options());
+  auto m_settled = Make(settled, Options());
+  auto m_settled_cut = Make(settled, cut);
+  auto m_floated_cut = Make(floated, cut);
+  // Everything in the upper part of the layer (1.8 at the top to 0 at the bottom, mean 0.9).
+  Paint top = p;
+  top.layers[1].depth_profile = {1.8, 0.0};
+  auto m_top = Make(top, cut);
+  double worst = 0, top_diff = 0;
+  for (auto [ti, to, po] : {std::tuple{45.0, 60.0, 180.0}, {45.0, 20.0, 180.0}, {45.0, 65.0, 0.0}, {10.0, 70.0, 90.0}}) {
+    const Vector3 wi = Dir(ti, 0), wo = Dir(to, po);
+    const double ref = EvalOne(*m_uniform, wi, wo);
+    ASSERT_GT(ref, 0);
+    for (const FastModel* m : {m_settled.get(), m_settled_cut.get(), m_floated_cut.get()})
+      worst = std::max(worst, std::abs(EvalOne(*m, wi, wo) - ref) / ref);
+    top_diff = std::max(top_diff, std::abs(EvalOne(*m_top, wi, wo) - ref) / ref);
+  }
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_LT(top_diff, 1e-9);
+  // A different mean scale (another optical depth) is another paint: the comparison can fail.
+  Paint thicker = p;
+  thicker.layers[1].depth_profile = {0.9, 1.3};
+  auto m_thicker = Make(thicker, cut);
+  EXPECT_GT(std::abs(EvalOne(*m_thicker, Dir(45, 0), Dir(60, 180)) - EvalOne(*m_uniform, Dir(45, 0), Dir(60, 180))) /
+                EvalOne(*m_uniform, Dir(45, 0), Dir(60, 180)),
+            1e-3);
+}
+
 // Refining the quadrature, the Fourier tolerance and the initial sublayer converges.
 TEST(FastModelTest, ConvergesUnderRefinement) {
   const Paint p = TwoLayerPearl(10);
