@@ -869,6 +869,28 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     std::array<RowMajor, 2> gathered;
   };
   std::vector<OrderBlock> blocks(num_layers);
+  // A layer none of whose sample rows varies with the azimuth (isotropic pigments only) has no kernel of
+  // order m >= 1: for those orders it only attenuates, exactly, and is not solved.
+  std::vector<char> azimuth_free(num_layers, 0);
+  for (int L = 0; L < num_layers; ++L) {
+    if (!out.optics[L].scatters()) continue;
+    OrderBlock& blk = blocks[L];
+    for (int t = 0; t < 2; ++t) {
+      const std::vector<double>& samples = t == 0 ? lg[L].samples_r : lg[L].samples_t;
+      const long pairs = static_cast<long>(N) * (N + 1) / 2;
+      for (long r = 0; r < pairs; ++r) {
+        const double* row = &samples[static_cast<size_t>(r) * J];
+        bool varies = false;
+        for (int j = 1; j < J && !varies; ++j) varies = row[j] != row[0];
+        if (varies) blk.varying[t].push_back(static_cast<int>(r));
+      }
+      blk.gathered[t].resize(static_cast<long>(blk.varying[t].size()), J);
+      for (size_t q = 0; q < blk.varying[t].size(); ++q)
+        blk.gathered[t].row(static_cast<long>(q)) =
+            Eigen::Map<const Eigen::RowVectorXd>(&samples[static_cast<size_t>(blk.varying[t][q]) * J], J);
+    }
+    azimuth_free[L] = blk.varying[0].empty() && blk.varying[1].empty();
+  }
   auto kernels_of_order = [&](int m) {
     Kernels km(num_layers);
     for (int L = 0; L < num_layers; ++L) {
@@ -877,23 +899,8 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         km[L] = k0[L];
         continue;
       }
+      if (azimuth_free[L]) continue;
       OrderBlock& blk = blocks[L];
-      if (blk.m0 < 0) {
-        for (int t = 0; t < 2; ++t) {
-          const std::vector<double>& samples = t == 0 ? lg[L].samples_r : lg[L].samples_t;
-          const long pairs = static_cast<long>(N) * (N + 1) / 2;
-          for (long r = 0; r < pairs; ++r) {
-            const double* row = &samples[static_cast<size_t>(r) * J];
-            bool varies = false;
-            for (int j = 1; j < J && !varies; ++j) varies = row[j] != row[0];
-            if (varies) blk.varying[t].push_back(static_cast<int>(r));
-          }
-          blk.gathered[t].resize(static_cast<long>(blk.varying[t].size()), J);
-          for (size_t q = 0; q < blk.varying[t].size(); ++q)
-            blk.gathered[t].row(static_cast<long>(q)) =
-                Eigen::Map<const Eigen::RowVectorXd>(&samples[static_cast<size_t>(blk.varying[t][q]) * J], J);
-        }
-      }
       if (blk.m0 < 0 || m < blk.m0 || m >= blk.m0 + kOrderBlock) {
         blk.m0 = m;
         const MatrixXd c = cosines(m, kOrderBlock);
@@ -949,8 +956,10 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         const double d = subs[q].thickness_um, sc = subs[q].scale;
         VectorXd kk(N);
         for (int k = 0; k < N; ++k) kk[k] = g.mu[k] > 0 ? sc * g.sigt_grid[k] / g.mu[k] : 0;
-        const bool scat = lo.scatters() && sc > 0;
+        const bool scat = lo.scatters() && sc > 0 && !(m > 0 && azimuth_free[L]);
         if (!scat) {
+          // Its unscattered beam is the plain exponential (no thin start), as for an exact sublayer.
+          if (lo.scatters()) exact_depth[index.first[L] + q] = 1;
           if (std::isinf(d)) {
             st->r_top.setZero();
             if (want_t) st->t_down.setZero();
@@ -1110,7 +1119,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     if (!o.exact_single_scattering) return ss;
     const DepthFactors& df = depth_factors_for(exact_depth);
     for (int L = 0; L < num_layers; ++L) {
-      if (!out.optics[L].scatters()) continue;
+      if (!out.optics[L].scatters() || km[L][0].size() == 0) continue;  // no kernel of this order
       ss += km[L][0].block(ng + n_in, ng, n_out, n_in).cwiseProduct(df.c[L][0]) +
             km[L][1].block(ng + n_in, ng, n_out, n_in).cwiseProduct(df.c[L][1]);
     }

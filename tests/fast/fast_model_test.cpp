@@ -292,6 +292,32 @@ TEST(FastModelTest, DepthProfileActsThroughOpticalDepthOnly) {
             1e-3);
 }
 
+// An isotropic layer (g = 0 pigments only) has no kernel of order m >= 1, so for those orders the model only
+// attenuates through it instead of solving it; with g = 1e-7 it is solved at every order. Under a pearl
+// layer, whose orders m >= 1 pass through it to the substrate and back, the two agree to O(g).
+TEST(FastModelTest, IsotropicLayerOnlyAttenuatesAboveOrderZero) {
+  Paint p;
+  p.layers.push_back(MakeLayer(30, 1.5));
+  Layer pearl = MakeLayer(20, 1.5);
+  pearl.flakes.push_back(PearlFlake(0.04, 6));
+  p.layers.push_back(pearl);
+  Layer base = MakeLayer(10, 1.5);
+  base.pigments.push_back(MakePigment(0.04, 0.5, 1.0, 0.0));
+  p.layers.push_back(base);
+  p.substrate.kind = SubstrateKind::kConductor;  // a mirror below: the orders m >= 1 come back through the base
+  p.substrate.material = "Al";
+  Paint q = p;
+  q.layers[2].pigments[0].g = 1e-7;
+  auto iso = Make(p, Options()), solved = Make(q, Options());
+  double worst = 0;
+  for (auto [ti, to, po] : {std::tuple{45.0, 30.0, 180.0}, {45.0, 60.0, 180.0}, {45.0, 65.0, 0.0}, {20.0, 50.0, 90.0}}) {
+    const double a = EvalOne(*iso, Dir(ti, 0), Dir(to, po)), b = EvalOne(*solved, Dir(ti, 0), Dir(to, po));
+    ASSERT_GT(b, 0);
+    worst = std::max(worst, std::abs(a - b) / b);
+  }
+  EXPECT_LT(worst, 1e-6);
+}
+
 // Refining the quadrature, the Fourier tolerance and the initial sublayer converges.
 TEST(FastModelTest, ConvergesUnderRefinement) {
   const Paint p = TwoLayerPearl(10);
