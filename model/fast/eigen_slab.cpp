@@ -62,8 +62,14 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
     if (!infinite && lambda[j] * d < kMinLambdaD) return false;
   }
   // Eigenvectors of P Q: L^-T Y in the scaled basis, back with W^(-1/2).
-  const MatrixXd vs = l.transpose().triangularView<Eigen::Upper>().solve(es.eigenvectors());
+  const MatrixXd& y = es.eigenvectors();
+  const MatrixXd vs = l.transpose().triangularView<Eigen::Upper>().solve(y);
   const MatrixXd v = sq.cwiseInverse().asDiagonal() * vs;
+  // V^-1 = Y^T L^T W^(1/2) (Y is orthogonal): no factorisation of V. (X = P^-1 V Lambda also equals
+  // Q V Lambda^-1, but that loses the slow modes to cancellation in Q V: solved with P instead.)
+  auto v_inverse_times = [&](const MatrixXd& z) -> MatrixXd {
+    return y.transpose() * (l.transpose().triangularView<Eigen::Upper>() * (sq.asDiagonal() * z));
+  };
   const Eigen::PartialPivLU<MatrixXd> lu_p(p);
   const MatrixXd x = lu_p.solve(v) * lambda.asDiagonal();
   const MatrixXd gp = 0.5 * (v + x), gm = 0.5 * (v - x);
@@ -182,8 +188,7 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
       kap[col] = beams[col].kappa;
       ek[col] = infinite ? 0.0 : std::exp(-kap[col] * d);
     }
-    const Eigen::PartialPivLU<MatrixXd> lu_v(v);
-    MatrixXd modal = lu_v.solve(p * (fc + bc) + (fc - bc) * kap.asDiagonal());
+    MatrixXd modal = v_inverse_times(p * (fc + bc) + (fc - bc) * kap.asDiagonal());
     for (int col = 0; col < nb; ++col)
       for (int j = 0; j < ng; ++j) modal(j, col) /= lambda2[j] - kap[col] * kap[col];
     const MatrixXd s = v * modal;
