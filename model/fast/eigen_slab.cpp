@@ -78,15 +78,16 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
   VectorXd e(ng);
   for (int j = 0; j < ng; ++j) e[j] = infinite ? 0.0 : std::exp(-lambda[j] * d);
   const MatrixXd he = h * e.asDiagonal();
-  const Eigen::PartialPivLU<MatrixXd> lu_den(gp - gm * e.asDiagonal() * he);
+  const MatrixXd ehe = e.asDiagonal() * he;
+  const Eigen::PartialPivLU<MatrixXd> lu_den(gp - gm * ehe);
 
-  // Grid incidence: mode amplitudes for every grid column, then R and T on the grid.
+  // Grid incidence: the mode amplitudes of the grid columns are a = D^-1 and b = -H E D^-1 (D the matrix
+  // just factorised), so R = (G- - G+ E H E) D^-1 and T = (G+ - G- H) E D^-1.
   const MatrixXd amp_a = lu_den.solve(MatrixXd::Identity(ng, ng));
-  const MatrixXd amp_b = -he * amp_a;
   MatrixXd r = MatrixXd::Zero(n, n), t = MatrixXd::Zero(n, n);
   {
-    const MatrixXd rg = gm * amp_a + gp * e.asDiagonal() * amp_b;
-    const MatrixXd tg = gp * e.asDiagonal() * amp_a + gm * amp_b;
+    const MatrixXd rg = (gm - gp * ehe) * amp_a;
+    const MatrixXd tg = ((gp - gm * h) * e.asDiagonal()) * amp_a;
     for (int cc = 0; cc < ng; ++cc)
       for (int rr = 0; rr < ng; ++rr) {
         r(grid[rr], grid[cc]) = rg(rr, cc);
@@ -120,8 +121,8 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
       }
   }
   {
-    const MatrixXd rx = up_a * amp_a + up_b * amp_b;  // nus x ng
-    const MatrixXd tx = dn_a * amp_a + dn_b * amp_b;
+    const MatrixXd rx = (up_a - up_b * he) * amp_a;  // nus x ng: up_a a + up_b b
+    const MatrixXd tx = (dn_a - dn_b * he) * amp_a;
     for (int u = 0; u < nus; ++u) {
       const int xn = users[u];
       for (int j = 0; j < ng; ++j) {

@@ -9,7 +9,7 @@
 // 3. Time vs error against a converged run as the quadrature, the Fourier tolerance and the initial
 //    sublayer change (written to --csv for docs/img/fast_time_error.png).
 //    3b/3c/3d: the grid's lobes widened vs real on coarse grids, the nodes narrow lobes need, and escape vs
-//    trapped nodes.
+//    trapped nodes. 3e: two ways of solving less (fewer wavelengths, coarser high orders) and their errors.
 // 4. Scaling with the number of layers.
 #include <algorithm>
 #include <chrono>
@@ -315,6 +315,75 @@ int main(int argc, char** argv) {
         times.push_back(ms);
       }
       std::printf("| %s | %d | %d | %.2f | %.2e |\n", name, e, t, Median(times), MaxRelError(f, pref));
+    }
+  }
+
+  // Two ways of solving less that were measured and rejected (docs/benchmarks/fast.md §3e).
+  std::printf("\n## 3e. Solving less: fewer wavelengths, coarser high orders (6 ASTM geometries, default options)\n\n");
+  std::printf("Remainder solved at every s-th wavelength only and interpolated linearly between (its error against the\n"
+              "remainder solved at every wavelength, relative to the whole f):\n\n");
+  std::printf("| paint | s = 2 | s = 4 |\n|---|---|---|\n");
+  for (const char* name : {"ershov_pearl_over_blue.json", "red_pearl_over_black.json", "white_pearl.json", "solid_blue.json",
+                           "silver_metallic.json"}) {
+    const std::string file = dir + "/" + name;
+    if (!std::filesystem::exists(file)) continue;
+    const nacre::Paint pp = *nacre::LoadPaint(file);
+    FastModelOptions o;
+    o.threads = hw;
+    auto m = FastModel::Create(pp, o);
+    const auto q = Astm();
+    const size_t nw = o.wavelengths.size();
+    std::vector<double> single(q.size() * nw), rest(q.size() * nw);
+    (*m)->EvalParts(q, single, rest);
+    double fmax = 0;
+    for (size_t i = 0; i < rest.size(); ++i) fmax = std::max(fmax, single[i] + rest[i]);
+    std::printf("| %s |", name);
+    for (size_t step : {2, 4}) {
+      double e = 0;
+      for (size_t g = 0; g < q.size(); ++g)
+        for (size_t l = 0; l < nw; ++l) {
+          const size_t l0 = std::min(l / step * step, (nw - 1) / step * step - step), l1 = l0 + step;
+          if (l1 >= nw) continue;
+          const double t = static_cast<double>(l - l0) / static_cast<double>(step);
+          const double interp = rest[g * nw + l0] * (1 - t) + rest[g * nw + l1] * t;
+          const double f = single[g * nw + l] + rest[g * nw + l];
+          e = std::max(e, std::abs(interp - rest[g * nw + l]) / std::max(f, 1e-3 * fmax));
+        }
+      std::printf(" %.2e |", e);
+    }
+    std::printf("\n");
+  }
+  std::printf("\nOrders 0 .. k-1 on 8 + 8 nodes, orders >= k on 4 + 4 (%s, against the section 3 reference):\n\n",
+              std::filesystem::path(pearl).filename().c_str());
+  std::printf("| k | max rel. error | 8 + 8 alone | 4 + 4 alone |\n|---|---|---|---|\n");
+  {
+    auto parts = [&](int nodes, int max_orders, std::vector<double>* single, std::vector<double>* rest) {
+      FastModelOptions o;
+      o.SetQuadrature(nodes);
+      o.refine_for_narrow_lobes = false;
+      o.threads = hw;
+      if (max_orders > 0) o.max_fourier_orders = max_orders;
+      auto m = FastModel::Create(paint, o);
+      const auto q = Astm();
+      single->assign(q.size() * o.wavelengths.size(), 0);
+      rest->assign(single->size(), 0);
+      (*m)->EvalParts(q, *single, *rest);
+    };
+    std::vector<double> s8, r8, s4, r4, tmp;
+    parts(8, 0, &s8, &r8);
+    parts(4, 0, &s4, &r4);
+    std::vector<double> f8(s8.size()), f4(s8.size());
+    for (size_t i = 0; i < f8.size(); ++i) {
+      f8[i] = s8[i] + r8[i];
+      f4[i] = s4[i] + r4[i];
+    }
+    for (int k : {1, 2, 3}) {
+      std::vector<double> r8k, r4k;
+      parts(8, k, &tmp, &r8k);
+      parts(4, k, &tmp, &r4k);
+      std::vector<double> f(s8.size());
+      for (size_t i = 0; i < f.size(); ++i) f[i] = s8[i] + r8k[i] + (r4[i] - r4k[i]);
+      std::printf("| %d | %.2e | %.2e | %.2e |\n", k, MaxRelError(f, ref), MaxRelError(f8, ref), MaxRelError(f4, ref));
     }
   }
 
