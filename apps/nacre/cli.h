@@ -14,7 +14,9 @@
 #include <stdexcept>
 #include <iostream>
 #include <string>
+#include <vector>
 
+#include "model/core/geometry.h"
 #include "model/core/status.h"
 
 namespace nacre::cli {
@@ -51,6 +53,11 @@ inline void WriteStdoutOrFail(const std::string& text) {
   std::cout.flush();
   if (!std::cout) throw InternalError("writing to stdout failed");
 }
+
+// The geometries of a command that takes `--geometry G.csv` (header theta_i,phi_i,theta_o,phi_o, degrees)
+// or `--astm-e2194` (astm true: the six ASTM E2194 geometries). A polar angle outside [0, 90) or an empty
+// file is bad input naming the row and column.
+std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv);
 
 }  // namespace nacre::cli
 

@@ -85,27 +85,6 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
   throw BadInput("--model: '" + a.model + "'; expected one of: " + kModelNames);
 }
 
-std::vector<Geometry> ReadGeometries(const BrdfArgs& a) {
-  std::vector<Geometry> out;
-  if (a.astm) {
-    for (const auto& g : AstmE2194Geometries()) out.push_back(g.geometry);
-    return out;
-  }
-  const CsvTable t = ValueOrFail(ReadCsvFile(a.geometry, {"theta_i", "phi_i", "theta_o", "phi_o"}));
-  const int ti = t.Column("theta_i"), pi = t.Column("phi_i"), to = t.Column("theta_o"), po = t.Column("phi_o");
-  for (size_t r = 0; r < t.rows.size(); ++r) {
-    const auto& row = t.rows[r];
-    Geometry g{{row[ti], row[pi]}, {row[to], row[po]}};
-    for (auto [v, name] : {std::pair{g.in.theta_deg, "theta_i"}, {g.out.theta_deg, "theta_o"}})
-      if (!(v >= 0 && v < 90))
-        throw BadInput(a.geometry + ": data row " + std::to_string(r + 1) + ", column " + name + " = " +
-                       FormatDouble(v) + "; expected a polar angle in [0, 90) degrees");
-    out.push_back(g);
-  }
-  if (out.empty()) throw BadInput(a.geometry + ": no geometries; expected rows of theta_i,phi_i,theta_o,phi_o");
-  return out;
-}
-
 void Run(const BrdfArgs& a) {
   if (a.astm == !a.geometry.empty()) throw BadInput("give exactly one of --geometry and --astm-e2194");
   if (a.output != "spectral" && a.output != "xyz" && a.output != "lab")
@@ -117,7 +96,7 @@ void Run(const BrdfArgs& a) {
   if (!observer.ok()) throw BadInput("--observer: " + observer.status().message());
   auto grid = WavelengthGrid::FromStepName(a.grid);
   if (!grid.ok()) throw BadInput("--grid: " + grid.status().message());
-  const std::vector<Geometry> geoms = ReadGeometries(a);
+  const std::vector<Geometry> geoms = ReadGeometries(a.astm, a.geometry);
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
   const std::unique_ptr<SpectralBrdf> model = MakeModel(a, paint, *grid);
 

@@ -48,29 +48,6 @@ struct CompareArgs {
   std::string flake_placement = "independent";
 };
 
-std::vector<Geometry> ReadGeometries(const CompareArgs& a) {
-  std::vector<Geometry> out;
-  if (a.astm) {
-    for (const auto& g : AstmE2194Geometries()) out.push_back(g.geometry);
-    return out;
-  }
-  const CsvTable t = ValueOrFail(ReadCsvFile(a.geometry, {"theta_i", "phi_i", "theta_o", "phi_o"}));
-  const int ti = t.Column("theta_i"), pi = t.Column("phi_i"), to = t.Column("theta_o"), po = t.Column("phi_o");
-  for (size_t r = 0; r < t.rows.size(); ++r) {
-    const auto& row = t.rows[r];
-    Geometry g{{row[ti], row[pi]}, {row[to], row[po]}};
-    for (auto [v, name] : {std::pair{g.in.theta_deg, "theta_i"}, {g.out.theta_deg, "theta_o"}}) {
-      if (!(v >= 0 && v < 90)) {
-        throw BadInput(a.geometry + ": data row " + std::to_string(r + 1) + ", column " + name + " = " +
-                       FormatDouble(v) + "; expected a polar angle in [0, 90) degrees");
-      }
-    }
-    out.push_back(g);
-  }
-  if (out.empty()) throw BadInput(a.geometry + ": no geometries; expected rows of theta_i,phi_i,theta_o,phi_o");
-  return out;
-}
-
 struct ModelValues {
   std::string name;
   std::vector<double> f, u;  // [q * nw + l]
@@ -95,7 +72,7 @@ void Run(const CompareArgs& a) {
   if (!observer.ok()) throw BadInput("--observer: " + observer.status().message());
   auto grid = WavelengthGrid::FromStepName(a.grid);
   if (!grid.ok()) throw BadInput("--grid: " + grid.status().message());
-  const std::vector<Geometry> geoms = ReadGeometries(a);
+  const std::vector<Geometry> geoms = ReadGeometries(a.astm, a.geometry);
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
   std::vector<SpectralBrdf::Query> queries;
   for (const Geometry& g : geoms) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
