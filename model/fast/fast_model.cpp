@@ -140,6 +140,7 @@ FlakeTable MakeFlakeTable(const FlakeOptics& optics, double lambda_nm) {
 struct LayerOptics {
   double n = 1.5;
   double sigma_a = 0;                        // pigments' absorption, per um
+  double kernel_scale = 1;                   // FastModelOptions::scattering_scale
   std::vector<std::pair<double, double>> hg;  // pigments: (sigma_s per um, g)
   struct FlakeData {
     double c = 0;  // area per volume, per um
@@ -162,7 +163,7 @@ double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, 
   double k = 0;
   if (!lo.hg.empty()) {
     const double c = std::clamp(p_in.dot(p_out), -1.0, 1.0);
-    for (const auto& [s, g] : lo.hg) k += s * Hg(g, c);
+    for (const auto& [s, g] : lo.hg) k += lo.kernel_scale * s * Hg(g, c);
   }
   if (!lo.flakes.empty()) {
     Vector3 h = p_out - p_in;
@@ -173,7 +174,7 @@ double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, 
       const double cos_inc = std::abs(p_in.dot(h));
       for (const auto& f : lo.flakes) {
         const double d = (grid ? f.d_grid : f.d_true)->D(cos_h);
-        if (d > 0) k += 0.25 * f.c * d * f.table.RAt(cos_inc);
+        if (d > 0) k += lo.kernel_scale * 0.25 * f.c * d * f.table.RAt(cos_inc);
       }
     }
   }
@@ -199,7 +200,7 @@ void Coefficients(const LayerOptics& lo, double mu, double* sigma_t, double* sig
     ss += f.c * sca;
   }
   *sigma_t = st;
-  *sigma_s = std::min(ss, st);
+  *sigma_s = std::min(lo.kernel_scale * ss, st);
 }
 
 struct Sublayer {
@@ -409,6 +410,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     const Layer& layer = paint->layers[L];
     LayerOptics& lo = out.optics[L];
     lo.n = n_layer[L];
+    lo.kernel_scale = o.scattering_scale;
     for (const Pigment& p : layer.pigments) {
       lo.sigma_a += p.pvc * std::max(0.0, p.absorption_per_um(lambda));
       // Membership must not depend on the wavelength (the kernel geometry is shared between them).
@@ -568,7 +570,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         ss += lo.flakes[f].c * sca;
       }
       g.sigt[k] = st;
-      g.sigs[k] = std::min(ss, st);
+      g.sigs[k] = std::min(lo.kernel_scale * ss, st);
     }
     g.sigt_grid = g.sigt;
     // Samples at this wavelength: the pigments' HG terms (dense), then each flake's sparse terms.
@@ -578,10 +580,10 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       for (size_t idx = 0; idx < all.size(); ++idx) {
         double v = 0;
         for (int q = 0; q < geo->P; ++q) v += lo.hg[q].first * geo->hg[idx * geo->P + q];
-        all[idx] = v;
+        all[idx] = lo.kernel_scale * v;
       }
     for (int f = 0; f < geo->F; ++f) {
-      const double c4 = 0.25 * lo.flakes[f].c;
+      const double c4 = lo.kernel_scale * 0.25 * lo.flakes[f].c;
       const FlakeTable& tab = lo.flakes[f].table;
       for (const FlakeSample& e : geo->flake[f])
         all[e.idx] += c4 * e.d * (tab.R[e.bin] * (1 - e.frac) + tab.R[e.bin + 1] * e.frac);
@@ -1224,6 +1226,7 @@ Status FastModelOptions::Validate() const {
     return Status::Error("azimuth_samples: must be at least 2 * max_fourier_orders");
   if (profile_sublayers < 0 || profile_sublayers > 256) return Status::Error("profile_sublayers: must be in [0, 256]");
   if (threads < 0) return Status::Error("threads: must be >= 0");
+  if (!(scattering_scale > 0 && scattering_scale <= 1)) return Status::Error("scattering_scale: must be in (0, 1]");
   if (!(grid_min_sigma_deg <= 90)) return Status::Error("grid_min_sigma_deg: must be <= 90");
   if (max_auto_escape_nodes < 1 || max_auto_escape_nodes > 256)
     return Status::Error("max_auto_escape_nodes: must be in [1, 256]");

@@ -76,6 +76,10 @@ struct FastModelOptions {
   // of their generator (eigen_slab.h), falling back to doubling where that is not usable. false: always
   // double (used to test the two against each other).
   bool exact_thick_sublayers = true;
+  // Multiplies every scattering kernel (pigments' and flakes') by s, keeping the extinction: every albedo
+  // times s. A diagnostic, not a physical setting: the remainder after the exact single scattering is then
+  // O(s^2) (tested), and its s^2 coefficient is the light scattered twice (docs/benchmarks/fast.md §3f).
+  double scattering_scale = 1;
   WavelengthGrid wavelengths = WavelengthGrid::Default();
   // Worker threads over wavelengths; 0 = all hardware threads.
   int threads = 1;

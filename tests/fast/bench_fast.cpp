@@ -1,5 +1,6 @@
 // Benchmarks of the fast model (a program printing tables; not run by CTest). See docs/benchmarks/fast.md.
 //   bench_fast [--quick] [--csv PATH]
+//   bench_fast --orders-of-scattering   (section 3f alone)
 //   bench_fast --paint P.json [--reps N] [--quadrature Q] [--table T]   (only section 1's cold single-thread
 //       time for one paint, for profiling: N cold evaluations, median and minimum printed; Q + Q nodes if
 //       given; with T, a T x T x 2T table instead of the ASTM geometries)
@@ -10,6 +11,7 @@
 //    sublayer change (written to --csv for docs/img/fast_time_error.png).
 //    3b/3c/3d: the grid's lobes widened vs real on coarse grids, the nodes narrow lobes need, and escape vs
 //    trapped nodes. 3e: two ways of solving less (fewer wavelengths, coarser high orders) and their errors.
+//    3f: the remainder split into light scattered twice and more, and the coarse grids' error in each.
 // 4. Scaling with the number of layers.
 #include <algorithm>
 #include <chrono>
@@ -102,12 +104,84 @@ double MaxRelError(const std::vector<double>& a, const std::vector<double>& ref)
   return e;
 }
 
+// 3f. Light scattered twice against the rest of the remainder, and where a coarse grid's error sits.
+// Every kernel scaled by s (FastModelOptions::scattering_scale, extinction kept): remainder(s) = s^2 f2 +
+// s^3 f3 + ..., f2 by Richardson from s = 0.01 and 0.02. All runs at Fourier tolerance 1e-9 (the series'
+// tolerance is relative to its largest term, the single scattering, O(s)), 512 azimuth samples.
+void SectionScatteringOrders(const nacre::Paint& paint, const std::string& pearl, int hw) {
+  struct Parts {
+    std::vector<double> f, single, twice, more;
+  };
+  auto parts = [&](int nodes) {
+    auto run = [&](double scale, std::vector<double>* single, std::vector<double>* rest) {
+      FastModelOptions o;
+      o.SetQuadrature(nodes);
+      o.refine_for_narrow_lobes = false;
+      o.fourier_tolerance = 1e-9;
+      o.azimuth_samples = 512;
+      o.max_fourier_orders = 200;
+      o.scattering_scale = scale;
+      o.threads = hw;
+      auto m = FastModel::Create(paint, o);
+      const auto q = Astm();
+      single->assign(q.size() * o.wavelengths.size(), 0);
+      rest->assign(single->size(), 0);
+      (*m)->EvalParts(q, *single, *rest);
+    };
+    const double sc = 0.01;
+    std::vector<double> s1, r1, sa, ra, sb, rb;
+    run(1, &s1, &r1);
+    run(sc, &sa, &ra);
+    run(2 * sc, &sb, &rb);
+    Parts p;
+    for (size_t i = 0; i < s1.size(); ++i) {
+      p.f.push_back(s1[i] + r1[i]);
+      p.single.push_back(s1[i]);
+      p.twice.push_back(2 * ra[i] / (sc * sc) - rb[i] / (4 * sc * sc));
+      p.more.push_back(r1[i] - p.twice.back());
+    }
+    return p;
+  };
+  const Parts fine = parts(24);
+  std::printf("\n## 3f. Scattered once, twice, more (%s, 6 ASTM geometries; 24 + 24 nodes)\n\n",
+              std::filesystem::path(pearl).filename().c_str());
+  std::printf("| aspecular angle | single | twice | three or more times |\n|---|---|---|---|\n");
+  const char* aspec[] = {"-15", "15", "25", "45", "75", "110"};
+  const FastModelOptions defaults;
+  const std::vector<double>& nm = defaults.wavelengths.nm();
+  const size_t nw = nm.size();
+  size_t l550 = 0;
+  for (size_t l = 0; l < nw; ++l)
+    if (std::abs(nm[l] - 550) < std::abs(nm[l550] - 550)) l550 = l;
+  for (size_t g = 0; g < 6; ++g) {
+    const size_t i = g * nw + l550;
+    std::printf("| %s° | %.3f | %.3f | %.3f |\n", aspec[g], fine.single[i] / fine.f[i], fine.twice[i] / fine.f[i],
+                fine.more[i] / fine.f[i]);
+  }
+  std::printf("\n(shares of f at %.0f nm)\n\n| nodes | max error of f | of its twice-scattered part | of the rest |\n|---|---|---|---|\n",
+              nm[l550]);
+  double fmax = 0;
+  for (double v : fine.f) fmax = std::max(fmax, v);
+  for (int n : {3, 4, 6, 8}) {
+    const Parts c = parts(n);
+    double ef = 0, et = 0, em = 0;
+    for (size_t i = 0; i < c.f.size(); ++i) {
+      const double den = std::max(fine.f[i], 1e-3 * fmax);
+      ef = std::max(ef, std::abs(c.f[i] - fine.f[i]) / den);
+      et = std::max(et, std::abs(c.twice[i] - fine.twice[i]) / den);
+      em = std::max(em, std::abs(c.more[i] - fine.more[i]) / den);
+    }
+    std::printf("| %d + %d | %.2e | %.2e | %.2e |\n", n, n, ef, et, em);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   bool quick = false;
   std::string csv_path, only_paint;
   int only_reps = 20, only_quadrature = 0, only_table = 0;
+  bool only_orders = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") quick = true;
@@ -116,6 +190,12 @@ int main(int argc, char** argv) {
     if (a == "--reps" && i + 1 < argc) only_reps = std::max(1, std::atoi(argv[++i]));
     if (a == "--quadrature" && i + 1 < argc) only_quadrature = std::atoi(argv[++i]);
     if (a == "--table" && i + 1 < argc) only_table = std::atoi(argv[++i]);
+    if (a == "--orders-of-scattering") only_orders = true;
+  }
+  if (only_orders) {  // section 3f alone
+    const std::string file = std::string(NACRE_DATA_DIR) + "/paints/ershov_pearl_over_blue.json";
+    SectionScatteringOrders(*nacre::LoadPaint(file), file, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    return 0;
   }
   if (!only_paint.empty()) {
     auto paint = nacre::LoadPaint(only_paint);
@@ -386,6 +466,8 @@ int main(int argc, char** argv) {
       std::printf("| %d | %.2e | %.2e | %.2e |\n", k, MaxRelError(f, ref), MaxRelError(f8, ref), MaxRelError(f4, ref));
     }
   }
+
+  SectionScatteringOrders(paint, pearl, hw);
 
   std::printf("\n## 4. Scaling with the number of layers (copies of the pearl's flake layer), 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n");
   std::printf("| layers | CPU time (ms) |\n|---|---|\n");

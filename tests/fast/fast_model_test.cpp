@@ -318,6 +318,40 @@ TEST(FastModelTest, IsotropicLayerOnlyAttenuatesAboveOrderZero) {
   EXPECT_LT(worst, 1e-6);
 }
 
+// The split into exact single scattering and a grid remainder is consistent: with every kernel scaled by s
+// (the extinction kept), the single scattering is s times that at s = 1 and the remainder, light scattered at
+// least twice, is O(s^2). An inconsistent subtraction (the grid's own single scattering not matching what is
+// added exactly) would leave an O(s) term in the remainder. Specular substrate, so that no event but the
+// layer's scattering is diffuse.
+TEST(FastModelTest, RemainderIsSecondOrderInTheScattering) {
+  Paint p = TwoLayerPearl();
+  p.substrate.kind = SubstrateKind::kConductor;
+  p.substrate.material = "Al";
+  auto parts = [&](double s, std::vector<double>* single, std::vector<double>* rest) {
+    FastModelOptions o = Options();
+    o.scattering_scale = s;
+    o.fourier_tolerance = 1e-10;  // relative to the largest term, which is single scattering, O(s)
+    std::vector<SpectralBrdf::Query> q;
+    for (auto [ti, to, po] : {std::tuple{45.0, 30.0, 180.0}, {45.0, 60.0, 180.0}, {45.0, 20.0, 0.0}, {30.0, 50.0, 100.0}})
+      q.push_back({Dir(ti, 0), Dir(to, po)});
+    single->assign(q.size(), 0);
+    rest->assign(q.size(), 0);
+    Make(p, o)->EvalParts(q, *single, *rest);
+  };
+  std::vector<double> s1, r1, s2, r2, s0, r0;
+  parts(1e-3, &s1, &r1);
+  parts(2e-3, &s2, &r2);
+  parts(1.0, &s0, &r0);
+  for (size_t i = 0; i < s1.size(); ++i) {
+    ASSERT_GT(s1[i], 0);
+    ASSERT_GT(r1[i], 0);
+    EXPECT_NEAR(s2[i] / s1[i], 2.0, 1e-9) << "geometry " << i;
+    EXPECT_NEAR(s1[i] / s0[i], 1e-3, 1e-12) << "geometry " << i;
+    EXPECT_NEAR(r2[i] / r1[i], 4.0, 0.05) << "geometry " << i;
+    EXPECT_LT(r1[i] / s1[i], 1e-2) << "geometry " << i;
+  }
+}
+
 // Refining the quadrature, the Fourier tolerance and the initial sublayer converges.
 TEST(FastModelTest, ConvergesUnderRefinement) {
   const Paint p = TwoLayerPearl(10);
