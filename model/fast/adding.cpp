@@ -174,17 +174,4 @@ void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const V
   AddInterfaceOnTop(r_above, r_below, t, UserNodes{static_cast<int>(r_above.size()), 0, 0}, stack);
 }
 
-SlabOperators Add(const SlabOperators& s1, const SlabOperators& s2) {
-  const long n = s1.r_top.rows();
-  const MatrixXd id = MatrixXd::Identity(n, n);
-  const MatrixXd x = (id - s1.r_bottom * s2.r_top).partialPivLu().solve(s1.t_down);
-  const MatrixXd y = (id - s2.r_top * s1.r_bottom).partialPivLu().solve(s2.t_up);
-  SlabOperators out;
-  out.t_down = s2.t_down * x;
-  out.r_top = s1.r_top + s1.t_up * (s2.r_top * x);
-  out.t_up = s1.t_up * y;
-  out.r_bottom = s2.r_bottom + s2.t_down * (s1.r_bottom * y);
-  return out;
-}
-
 }  // namespace nacre::fast

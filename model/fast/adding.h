@@ -20,10 +20,6 @@ namespace nacre::fast {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-struct SlabOperators {
-  MatrixXd r_top, t_down, r_bottom, t_up;
-};
-
 // What a stack below a plane does to light arriving from above: its reflection, and its transmission into
 // the medium under it (zero for an opaque stack).
 struct StackBelow {
@@ -56,8 +52,5 @@ struct UserNodes {
 void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, const UserNodes& u, StackBelow* stack);
 void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t, const UserNodes& u,
                        StackBelow* stack);
-
-// General adding of two slabs (slab 1 above slab 2).
-SlabOperators Add(const SlabOperators& top, const SlabOperators& bottom);
 
 }  // namespace nacre::fast
