@@ -1293,6 +1293,12 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
         return false;
     return true;
   };
+  struct Registered {
+    std::pair<int, int> at;  // (layer, index among its flakes with pvc > 0)
+    const Flake* flake;
+    const Binder* binder;
+  };
+  std::vector<Registered> registered;  // the flakes before this one
   for (const Layer& layer : model->paint_.layers) {
     im.flake_optics.emplace_back();
     im.orientations.emplace_back();
@@ -1300,23 +1306,15 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
     for (const Flake& f : layer.flakes) {
       if (!(f.pvc > 0)) continue;
       im.flake_optics.back().push_back(*FlakeOptics::Create(f, layer.binder));
-      const int L = static_cast<int>(im.same_optics.size()) - 1;
-      std::pair<int, int> src{L, static_cast<int>(im.same_optics.back().size())};
-      bool found = false;
-      for (int Lp = 0; Lp <= L && !found; ++Lp) {
-        const Layer& lp = model->paint_.layers[Lp];
-        int fp = 0;
-        for (const Flake& g : lp.flakes) {
-          if (!(g.pvc > 0)) continue;
-          if (Lp == L && fp == src.second) break;
-          if (same_optics(f, layer.binder, g, lp.binder)) {
-            src = {Lp, fp};
-            found = true;
-            break;
-          }
-          ++fp;
+      const std::pair<int, int> here{static_cast<int>(im.same_optics.size()) - 1,
+                                     static_cast<int>(im.same_optics.back().size())};
+      std::pair<int, int> src = here;
+      for (const Registered& r : registered)
+        if (same_optics(f, layer.binder, *r.flake, *r.binder)) {
+          src = r.at;
+          break;
         }
-      }
+      registered.push_back({here, &f, &layer.binder});
       im.same_optics.back().push_back(src);
       const double sigma = Radians(f.orientation_sigma_deg);
       const Orientation real = MakeOrientation(sigma);

@@ -97,6 +97,16 @@ std::vector<double> EvalAstm(const nacre::Paint& paint, const FastModelOptions& 
   return f;
 }
 
+// The exact single scattering and the grid's remainder at the 6 ASTM geometries ([q * nw + l] each).
+void EvalAstmParts(const nacre::Paint& paint, const FastModelOptions& o, std::vector<double>* single,
+                   std::vector<double>* rest) {
+  auto m = FastModel::Create(paint, o);
+  const auto q = Astm();
+  single->assign(q.size() * o.wavelengths.size(), 0);
+  rest->assign(single->size(), 0);
+  (*m)->EvalParts(q, *single, *rest);
+}
+
 double MaxRelError(const std::vector<double>& a, const std::vector<double>& ref) {
   double e = 0, fmax = 0;
   for (double v : ref) fmax = std::max(fmax, std::abs(v));
@@ -122,11 +132,7 @@ void SectionScatteringOrders(const nacre::Paint& paint, const std::string& pearl
       o.max_fourier_orders = 200;
       o.scattering_scale = scale;
       o.threads = hw;
-      auto m = FastModel::Create(paint, o);
-      const auto q = Astm();
-      single->assign(q.size() * o.wavelengths.size(), 0);
-      rest->assign(single->size(), 0);
-      (*m)->EvalParts(q, *single, *rest);
+      EvalAstmParts(paint, o, single, rest);
     };
     const double sc = 0.01;
     std::vector<double> s1, r1, sa, ra, sb, rb;
@@ -410,11 +416,10 @@ int main(int argc, char** argv) {
     const nacre::Paint pp = *nacre::LoadPaint(file);
     FastModelOptions o;
     o.threads = hw;
-    auto m = FastModel::Create(pp, o);
     const auto q = Astm();
     const size_t nw = o.wavelengths.size();
-    std::vector<double> single(q.size() * nw), rest(q.size() * nw);
-    (*m)->EvalParts(q, single, rest);
+    std::vector<double> single, rest;
+    EvalAstmParts(pp, o, &single, &rest);
     double fmax = 0;
     for (size_t i = 0; i < rest.size(); ++i) fmax = std::max(fmax, single[i] + rest[i]);
     std::printf("| %s |", name);
@@ -443,11 +448,7 @@ int main(int argc, char** argv) {
       o.refine_for_narrow_lobes = false;
       o.threads = hw;
       if (max_orders > 0) o.max_fourier_orders = max_orders;
-      auto m = FastModel::Create(paint, o);
-      const auto q = Astm();
-      single->assign(q.size() * o.wavelengths.size(), 0);
-      rest->assign(single->size(), 0);
-      (*m)->EvalParts(q, *single, *rest);
+      EvalAstmParts(paint, o, single, rest);
     };
     std::vector<double> s8, r8, s4, r4, tmp;
     parts(8, 0, &s8, &r8);
