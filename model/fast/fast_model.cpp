@@ -308,6 +308,30 @@ int IndexOf(const std::vector<double>& set, double s) {
 
 double SnellS(const Vector3& w) { return std::min(1.0, std::sqrt(w.x() * w.x() + w.y() * w.y())); }
 
+// The worker count for `n` independent items: the option (0 = all hardware threads), at most n.
+int WorkersFor(int threads_option, size_t n) {
+  int threads = threads_option;
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(n, 1)));
+}
+
+// fn(i) for every i in [0, n) on `workers` threads (on the calling thread alone if workers <= 1), each
+// thread taking the next index when it finishes one.
+template <typename Fn>
+void ForEachIndex(int workers, size_t n, const Fn& fn) {
+  if (workers <= 1) {
+    for (size_t i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::atomic<size_t> next{0};
+  std::vector<std::thread> pool;
+  for (int t = 0; t < workers; ++t)
+    pool.emplace_back([&] {
+      for (size_t i = next++; i < n; i = next++) fn(i);
+    });
+  for (auto& th : pool) th.join();
+}
+
 }  // namespace
 
 std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const std::vector<double>& in_s,
@@ -333,21 +357,7 @@ std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const st
   solve->geom.resize(paint->layers.size());
   const size_t nw = opt->wavelengths.size();
   solve->per_lambda.resize(nw);
-  int threads = opt->threads;
-  if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  threads = std::min<int>(threads, static_cast<int>(nw));
-  if (threads <= 1) {
-    for (size_t l = 0; l < nw; ++l) SolveLambda(solve.get(), l);
-  } else {
-    std::atomic<size_t> next{0};
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) {
-      pool.emplace_back([&] {
-        for (size_t l = next++; l < nw; l = next++) SolveLambda(solve.get(), l);
-      });
-    }
-    for (auto& th : pool) th.join();
-  }
+  ForEachIndex(WorkersFor(opt->threads, nw), nw, [&](size_t l) { SolveLambda(solve.get(), l); });
   std::lock_guard<std::mutex> lock(cache_mutex);
   int orders = 0;
   for (const auto& p : solve->per_lambda) orders = std::max(orders, p.orders);
@@ -1164,19 +1174,23 @@ void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<doub
   const auto solve = GetSolve(in_s, out_s, false);
   const int num_layers = static_cast<int>(paint->layers.size());
   const int n_in = static_cast<int>(solve->in_s.size());
-  for (size_t qi = 0; qi < queries.size(); ++qi) {
+  size_t max_orders = 0;
+  for (const PerLambda& pl : solve->per_lambda) max_orders = std::max(max_orders, pl.ms.size());
+  auto eval_query = [&](size_t qi) {
     const Query& q = queries[qi];
     const int a = IndexOf(solve->in_s, SnellS(q.wi));
     const int b = IndexOf(solve->out_s, SnellS(q.wo));
     NACRE_CHECK(a >= 0 && b >= 0);
-    // Azimuth difference of the propagation directions: (phi_o) - (phi_i + pi).
+    // Azimuth difference of the propagation directions: (phi_o) - (phi_i + pi). The Fourier series'
+    // weights 2 cos(m dphi) (1 for m = 0) are the same at every wavelength.
     const double phi_i = std::atan2(q.wi.y(), q.wi.x()), phi_o = std::atan2(q.wo.y(), q.wo.x());
     const double dphi = phi_o - phi_i - kPi;
+    std::vector<double> weight(max_orders);
+    for (size_t m = 0; m < max_orders; ++m) weight[m] = (m == 0 ? 1.0 : 2.0) * std::cos(static_cast<double>(m) * dphi);
     for (size_t l = 0; l < nw; ++l) {
       const PerLambda& pl = solve->per_lambda[l];
       double r = 0;
-      for (size_t m = 0; m < pl.ms.size(); ++m)
-        r += (m == 0 ? 1.0 : 2.0) * pl.ms[m](b, a) * std::cos(static_cast<double>(m) * dphi);
+      for (size_t m = 0; m < pl.ms.size(); ++m) r += weight[m] * pl.ms[m](b, a);
       double ss = 0;
       if (opt->exact_single_scattering) {
         const int ui = a, uo = n_in + b;
@@ -1209,7 +1223,10 @@ void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<doub
       // every lobe.
       rest[qi * nw + l] = std::max(0.0, r);
     }
-  }
+  };
+  // A table's thousands of queries are worth threads; a few geometries are not.
+  constexpr size_t kQueriesPerWorker = 64;
+  ForEachIndex(WorkersFor(opt->threads, queries.size() / kQueriesPerWorker), queries.size(), eval_query);
 }
 
 // ---------------------------------------------------------------------------------------------------

@@ -1,9 +1,10 @@
 // Benchmarks of the fast model (a program printing tables; not run by CTest). See docs/benchmarks/fast.md.
 //   bench_fast [--quick] [--csv PATH]
 //   bench_fast --orders-of-scattering   (section 3f alone)
-//   bench_fast --paint P.json [--reps N] [--quadrature Q] [--table T]   (only section 1's cold single-thread
+//   bench_fast --paint P.json [--reps N] [--quadrature Q] [--table T] [--threads K]   (only section 1's cold
 //       time for one paint, for profiling: N cold evaluations, median and minimum printed; Q + Q nodes if
-//       given; with T, a T x T x 2T table instead of the ASTM geometries)
+//       given; with T, a T x T x 2T table instead of the ASTM geometries; on K threads, wall time, else
+//       CPU time on one)
 // 1. The 6 ASTM E2194 geometries, 41 wavelengths, for every data/paints/*.json: cold (new model, first
 //    call) and warm (repeat), 1 thread and all threads; medians of repeated runs.
 // 2. A full table (BuildTable).
@@ -186,7 +187,7 @@ void SectionScatteringOrders(const nacre::Paint& paint, const std::string& pearl
 int main(int argc, char** argv) {
   bool quick = false;
   std::string csv_path, only_paint;
-  int only_reps = 20, only_quadrature = 0, only_table = 0;
+  int only_reps = 20, only_quadrature = 0, only_table = 0, only_threads = 1;
   bool only_orders = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -196,6 +197,7 @@ int main(int argc, char** argv) {
     if (a == "--reps" && i + 1 < argc) only_reps = std::max(1, std::atoi(argv[++i]));
     if (a == "--quadrature" && i + 1 < argc) only_quadrature = std::atoi(argv[++i]);
     if (a == "--table" && i + 1 < argc) only_table = std::atoi(argv[++i]);
+    if (a == "--threads" && i + 1 < argc) only_threads = std::max(1, std::atoi(argv[++i]));
     if (a == "--orders-of-scattering") only_orders = true;
   }
   if (only_orders) {  // section 3f alone
@@ -210,26 +212,28 @@ int main(int argc, char** argv) {
       return 1;
     }
     FastModelOptions o;
-    o.threads = 1;
+    o.threads = only_threads;
     if (only_quadrature > 0) o.SetQuadrature(only_quadrature);
     std::vector<double> times;
     for (int r = 0; r < only_reps; ++r) {
       double ms = 0;
       if (only_table > 0) {
         auto m = FastModel::Create(*paint, o);
+        const auto t0 = Clock::now();
         const double c0 = CpuMs();
         (*m)->BuildTable(only_table, 2 * only_table);
-        ms = CpuMs() - c0;
+        ms = only_threads == 1 ? CpuMs() - c0 : Ms(t0, Clock::now());
       } else {
         EvalAstm(*paint, o, &ms);
       }
       times.push_back(ms);
     }
-    std::printf("%s: %s, 41 wavelengths, 1 thread, cold: median %.2f ms, min %.2f ms CPU (%d runs)\n", only_paint.c_str(),
+    std::printf("%s: %s, 41 wavelengths, %d thread(s), cold: median %.2f ms, min %.2f ms %s (%d runs)\n", only_paint.c_str(),
                 only_table > 0 ? ("table " + std::to_string(only_table) + " x " + std::to_string(only_table) + " x " +
                                   std::to_string(2 * only_table)).c_str()
                                : "6 ASTM geometries",
-                Median(times), *std::min_element(times.begin(), times.end()), only_reps);
+                only_threads, Median(times), *std::min_element(times.begin(), times.end()),
+                only_threads == 1 ? "CPU" : "wall", only_reps);
     return 0;
   }
   const int reps = quick ? 3 : 7;
@@ -264,15 +268,26 @@ int main(int argc, char** argv) {
   if (!std::filesystem::exists(pearl)) pearl = files.front().string();
   const nacre::Paint paint = *nacre::LoadPaint(pearl);
 
-  std::printf("\n## 2. Full table (BuildTable), %s, 41 wavelengths, 1 thread\n\n", std::filesystem::path(pearl).filename().c_str());
-  std::printf("| n_theta | n_phi | entries | CPU time (ms) |\n|---|---|---|---|\n");
+  std::printf("\n## 2. Full table (BuildTable), %s, 41 wavelengths, cold (median of %d)\n\n",
+              std::filesystem::path(pearl).filename().c_str(), reps);
+  std::printf("| n_theta | n_phi | entries | 1 thread (CPU ms) | %d threads (wall ms) |\n|---|---|---|---|---|\n", hw);
   for (auto [nt, np] : std::vector<std::pair<int, int>>{{8, 16}, {16, 32}}) {
-    FastModelOptions o;
-    o.threads = 1;
-    auto m = FastModel::Create(paint, o);
-    const double c0 = CpuMs();
-    const auto table = (*m)->BuildTable(nt, np);
-    std::printf("| %d | %d | %zu | %.1f |\n", nt, np, table.f.size(), CpuMs() - c0);
+    double per_threads[2];
+    size_t entries = 0;
+    for (int k = 0; k < 2; ++k) {
+      FastModelOptions o;
+      o.threads = k == 0 ? 1 : hw;
+      std::vector<double> times;
+      for (int r = 0; r < reps; ++r) {
+        auto m = FastModel::Create(paint, o);
+        const auto t0 = Clock::now();
+        const double c0 = CpuMs();
+        entries = (*m)->BuildTable(nt, np).f.size();
+        times.push_back(k == 0 ? CpuMs() - c0 : Ms(t0, Clock::now()));
+      }
+      per_threads[k] = Median(times);
+    }
+    std::printf("| %d | %d | %zu | %.1f | %.1f |\n", nt, np, entries, per_threads[0], per_threads[1]);
   }
 
   std::printf("\n## 3. Time vs error, %s, 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n",

@@ -501,6 +501,19 @@ TEST(FastModelTest, BatchEqualsSingleAndIsThreadIndependent) {
   for (int l = 0; l < 7; ++l) EXPECT_EQ(single[l], f1[2 * 7 + l]);
 }
 
+TEST(FastModelTest, TableIsThreadIndependent) {
+  // A table's queries are evaluated on the worker threads too (6 x 6 x 12 = 432 of them, beyond the 64
+  // per worker below which they stay on the calling thread); every entry must be the one-thread value.
+  const Paint p = TwoLayerPearl();
+  FastModelOptions o = Options(5);
+  const FastTable t1 = Make(p, o)->BuildTable(6, 12);
+  o.threads = 3;
+  const FastTable t3 = Make(p, o)->BuildTable(6, 12);
+  ASSERT_EQ(t1.f.size(), t3.f.size());
+  ASSERT_EQ(t1.f.size(), static_cast<size_t>(6 * 6 * 12 * 5));
+  for (size_t i = 0; i < t1.f.size(); ++i) ASSERT_EQ(t1.f[i], t3.f[i]) << i;
+}
+
 TEST(FastModelTest, RejectsBadCompositions) {
   Paint p;
   EXPECT_FALSE(FastModel::Create(p, Options()).ok());
