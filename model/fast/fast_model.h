@@ -81,7 +81,7 @@ struct FastModelOptions {
   // O(s^2) (tested), and its s^2 coefficient is the light scattered twice (docs/benchmarks/fast.md §3f).
   double scattering_scale = 1;
   WavelengthGrid wavelengths = WavelengthGrid::Default();
-  // Worker threads over wavelengths; 0 = all hardware threads.
+  // Worker threads over wavelengths (and over the queries of a large batch); 0 = all hardware threads.
   int threads = 1;
 
   // escape_nodes = trapped_nodes = n: the proportion of the defaults, which the command line's single

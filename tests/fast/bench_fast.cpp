@@ -223,6 +223,7 @@ int main(int argc, char** argv) {
         const double c0 = CpuMs();
         (*m)->BuildTable(only_table, 2 * only_table);
         ms = only_threads == 1 ? CpuMs() - c0 : Ms(t0, Clock::now());
+        if (r == 0) std::printf("Fourier orders: %d\n", (*m)->last_fourier_orders());
       } else {
         EvalAstm(*paint, o, &ms);
       }
@@ -270,10 +271,11 @@ int main(int argc, char** argv) {
 
   std::printf("\n## 2. Full table (BuildTable), %s, 41 wavelengths, cold (median of %d)\n\n",
               std::filesystem::path(pearl).filename().c_str(), reps);
-  std::printf("| n_theta | n_phi | entries | 1 thread (CPU ms) | %d threads (wall ms) |\n|---|---|---|---|---|\n", hw);
+  std::printf("| n_theta | n_phi | entries | 1 thread (CPU ms) | %d threads (wall ms) | Fourier orders |\n|---|---|---|---|---|---|\n", hw);
   for (auto [nt, np] : std::vector<std::pair<int, int>>{{8, 16}, {16, 32}}) {
     double per_threads[2];
     size_t entries = 0;
+    int orders = 0;
     for (int k = 0; k < 2; ++k) {
       FastModelOptions o;
       o.threads = k == 0 ? 1 : hw;
@@ -284,10 +286,11 @@ int main(int argc, char** argv) {
         const double c0 = CpuMs();
         entries = (*m)->BuildTable(nt, np).f.size();
         times.push_back(k == 0 ? CpuMs() - c0 : Ms(t0, Clock::now()));
+        orders = (*m)->last_fourier_orders();
       }
       per_threads[k] = Median(times);
     }
-    std::printf("| %d | %d | %zu | %.1f | %.1f |\n", nt, np, entries, per_threads[0], per_threads[1]);
+    std::printf("| %d | %d | %zu | %.1f | %.1f | %d |\n", nt, np, entries, per_threads[0], per_threads[1], orders);
   }
 
   std::printf("\n## 3. Time vs error, %s, 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n",
