@@ -181,23 +181,25 @@ double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, 
   return k;
 }
 
-// True extinction and scattering coefficients (profile scale 1) for a direction of polar cosine mu.
-void Coefficients(const LayerOptics& lo, double mu, double* sigma_t, double* sigma_s) {
+// True extinction and scattering coefficients (profile scale 1) along one direction, given for each flake
+// f its ProjectedCosineWeights along that direction (weights(f): kCosBins values).
+template <typename FlakeWeights>
+void Coefficients(const LayerOptics& lo, const FlakeWeights& weights, double* sigma_t, double* sigma_s) {
   double st = lo.sigma_a, ss = 0;
   for (const auto& [s, g] : lo.hg) {
     st += s;
     ss += s;
   }
-  std::array<double, kCosBins> h;
-  for (const auto& f : lo.flakes) {
-    ProjectedCosineWeights(*f.d_true, mu, h.data());
+  for (size_t f = 0; f < lo.flakes.size(); ++f) {
+    const double* h = weights(f);
+    const FlakeTable& tab = lo.flakes[f].table;
     double ext = 0, sca = 0;
     for (int b = 0; b < kCosBins; ++b) {
-      ext += h[b] * (1 - f.table.T[b]);
-      sca += h[b] * f.table.R[b];
+      ext += h[b] * (1 - tab.T[b]);
+      sca += h[b] * tab.R[b];
     }
-    st += f.c * ext;
-    ss += f.c * sca;
+    st += lo.flakes[f].c * ext;
+    ss += lo.flakes[f].c * sca;
   }
   *sigma_t = st;
   *sigma_s = std::min(lo.kernel_scale * ss, st);
@@ -548,8 +550,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       return gm;
     };
     if (!lo.scatters() && lo.flakes.empty()) {
+      const auto no_flakes = [](size_t) -> const double* { return nullptr; };
       for (int k = 0; k < N; ++k)
-        if (g.mu[k] > 0) Coefficients(lo, g.mu[k], &g.sigt[k], &g.sigs[k]);
+        if (g.mu[k] > 0) Coefficients(lo, no_flakes, &g.sigt[k], &g.sigs[k]);
       g.sigt_grid = g.sigt;
       continue;
     }
@@ -560,27 +563,11 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     } else {
       geo = build();
     }
-    // Coefficients at this wavelength.
-    double sig_pig = lo.sigma_a, sca_pig = 0;
-    for (const auto& hg : lo.hg) {
-      sig_pig += hg.first;
-      sca_pig += hg.first;
-    }
+    // Coefficients at this wavelength, from the flakes' projected-cosine weights of the geometry.
     for (int k = 0; k < N; ++k) {
       if (g.mu[k] <= 0) continue;
-      double st = sig_pig, ss = sca_pig;
-      for (int f = 0; f < geo->F; ++f) {
-        const double* hk = &geo->h[f][static_cast<size_t>(k) * kCosBins];
-        double ext = 0, sca = 0;
-        for (int b = 0; b < kCosBins; ++b) {
-          ext += hk[b] * (1 - lo.flakes[f].table.T[b]);
-          sca += hk[b] * lo.flakes[f].table.R[b];
-        }
-        st += lo.flakes[f].c * ext;
-        ss += lo.flakes[f].c * sca;
-      }
-      g.sigt[k] = st;
-      g.sigs[k] = std::min(lo.kernel_scale * ss, st);
+      const auto weights = [&](size_t f) { return &geo->h[f][static_cast<size_t>(k) * kCosBins]; };
+      Coefficients(lo, weights, &g.sigt[k], &g.sigs[k]);
     }
     g.sigt_grid = g.sigt;
     // Samples at this wavelength: the pigments' HG terms (dense), then each flake's sparse terms.
