@@ -98,6 +98,18 @@ std::vector<double> EvalAstm(const nacre::Paint& paint, const FastModelOptions& 
   return f;
 }
 
+// One cold BuildTable(nt, np) on a new model: CPU ms on one thread, wall ms on more (as EvalAstm).
+double TimeTable(const nacre::Paint& paint, const FastModelOptions& o, int nt, int np, size_t* entries, int* orders) {
+  auto m = FastModel::Create(paint, o);
+  const auto t0 = Clock::now();
+  const double c0 = CpuMs();
+  const size_t n = (*m)->BuildTable(nt, np).f.size();
+  const double ms = o.threads == 1 ? CpuMs() - c0 : Ms(t0, Clock::now());
+  if (entries) *entries = n;
+  if (orders) *orders = (*m)->last_fourier_orders();
+  return ms;
+}
+
 // The exact single scattering and the grid's remainder at the 6 ASTM geometries ([q * nw + l] each).
 void EvalAstmParts(const nacre::Paint& paint, const FastModelOptions& o, std::vector<double>* single,
                    std::vector<double>* rest) {
@@ -218,12 +230,9 @@ int main(int argc, char** argv) {
     for (int r = 0; r < only_reps; ++r) {
       double ms = 0;
       if (only_table > 0) {
-        auto m = FastModel::Create(*paint, o);
-        const auto t0 = Clock::now();
-        const double c0 = CpuMs();
-        (*m)->BuildTable(only_table, 2 * only_table);
-        ms = only_threads == 1 ? CpuMs() - c0 : Ms(t0, Clock::now());
-        if (r == 0) std::printf("Fourier orders: %d\n", (*m)->last_fourier_orders());
+        int orders = 0;
+        ms = TimeTable(*paint, o, only_table, 2 * only_table, nullptr, &orders);
+        if (r == 0) std::printf("Fourier orders: %d\n", orders);
       } else {
         EvalAstm(*paint, o, &ms);
       }
@@ -280,14 +289,7 @@ int main(int argc, char** argv) {
       FastModelOptions o;
       o.threads = k == 0 ? 1 : hw;
       std::vector<double> times;
-      for (int r = 0; r < reps; ++r) {
-        auto m = FastModel::Create(paint, o);
-        const auto t0 = Clock::now();
-        const double c0 = CpuMs();
-        entries = (*m)->BuildTable(nt, np).f.size();
-        times.push_back(k == 0 ? CpuMs() - c0 : Ms(t0, Clock::now()));
-        orders = (*m)->last_fourier_orders();
-      }
+      for (int r = 0; r < reps; ++r) times.push_back(TimeTable(paint, o, nt, np, &entries, &orders));
       per_threads[k] = Median(times);
     }
     std::printf("| %d | %d | %zu | %.1f | %.1f | %d |\n", nt, np, entries, per_threads[0], per_threads[1], orders);
