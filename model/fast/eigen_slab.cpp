@@ -240,12 +240,17 @@ bool SolveConservativeSlab(const GeneratorSlab& g, double d, MatrixXd* r_out, Ma
   if (std::isinf(d)) return false;  // a semi-infinite medium's R goes as sqrt(eps): not analytic
   // The operators change on the scale eps tau^2 = 1 (the diffusion length of the absorbing medium reaching
   // the thickness), tau the optical thickness along the least attenuated node; keep eps tau^2 small.
+  // Not too small either: the diffusion pair of modes +-lambda, lambda ~ sqrt(eps), nearly coincide, and
+  // the rounding of the two solves grows as eps falls. Measured on the conservative slabs of
+  // EigenSlabTest.ConservativeLayerByExtrapolation (worst energy error over tau = 0.4..37; g++ builds for
+  // x86-64 and x86-64-v3, clang for x86-64-v3): c = 1e-10: 8e-9..1.1e-8, 1e-8: 6e-10..1.8e-9, 1e-6:
+  // 0.8..1.3e-10 (rounding and truncation balanced), 1e-4: 2e-8 (truncation, O(eps^2)).
   double k_min = std::numeric_limits<double>::infinity();
   for (int i = 0; i < static_cast<int>(g.k.size()); ++i)
     if (g.role[i] == NodeRole::kGrid) k_min = std::min(k_min, g.k[i]);
   const double tau = k_min * d;
   if (!(tau > 0) || !std::isfinite(tau)) return false;
-  for (double c : {1e-8, 1e-6}) {
+  for (double c : {1e-6, 1e-5}) {
     const double eps = c / std::max(1.0, tau * tau);
     GeneratorSlab g1 = g, g2 = g;
     g1.k *= 1 + eps;

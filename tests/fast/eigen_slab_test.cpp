@@ -169,8 +169,9 @@ TEST(EigenSlabTest, RefusesAConservativeLayer) {
 }
 
 // A conservative layer is solved at extinction k (1 + eps), k (1 + 2 eps) and extrapolated to eps = 0: it
-// must match doubling from a very thin start, conserve energy on the grid (measured: 1e-11..2e-10, where
-// the doubled reference has 2e-9..6e-9 from its start), and refuse a semi-infinite layer.
+// must match doubling from a very thin start, conserve energy on the grid (measured: 5e-13..1.3e-10 with the
+// g++ builds for x86-64 and x86-64-v3 and the clang one for x86-64-v3, where the doubled reference has
+// 2e-9..6e-9 from its start), and refuse a semi-infinite layer.
 TEST(EigenSlabTest, ConservativeLayerByExtrapolation) {
   std::mt19937 rng(5);
   for (int trial = 0; trial < 6; ++trial) {
