@@ -14,6 +14,10 @@ option(NACRE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(NACRE_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(NACRE_BUILD_TESTS "Build the tests" ${NACRE_IS_TOP_PROJECT})
 option(NACRE_BUILD_BENCHMARKS "Build the benchmarks" ${NACRE_IS_TOP_PROJECT})
+# The instruction set to build for (-march=...); empty means the compiler's default, which runs on any
+# x86-64. scripts/build passes x86-64-v3 (AVX2 + FMA) when the build machine runs it: the fast model's
+# small dense products gain 1.1-1.2x (docs/benchmarks/fast.md, "Instruction set").
+set(NACRE_ARCH "" CACHE STRING "Target instruction set passed as -march (empty: the compiler's default)")
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

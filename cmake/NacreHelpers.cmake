@@ -13,6 +13,10 @@ function(nacre_set_warnings target)
   endif()
 endfunction()
 
+if(NACRE_ARCH)
+  add_compile_options(-march=${NACRE_ARCH})
+endif()
+
 if(NACRE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -3,7 +3,13 @@
 file(GLOB NACRE_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(nacre main.cpp cli.cpp transport_options.cpp ${NACRE_CMD_SOURCES})
 target_link_libraries(nacre PRIVATE nacre_apps_deps CLI11::CLI11)
-target_compile_definitions(nacre PRIVATE NACRE_VERSION="${PROJECT_VERSION}")
+# The instruction set goes into --version: results differ between builds in the last digits (FMA).
+if(NACRE_ARCH)
+  set(nacre_arch_note "${NACRE_ARCH}")
+else()
+  set(nacre_arch_note "the compiler's default target")
+endif()
+target_compile_definitions(nacre PRIVATE NACRE_VERSION="${PROJECT_VERSION}" NACRE_ARCH_NOTE="${nacre_arch_note}")
 nacre_set_warnings(nacre)
 
 # Everything the subcommands use; an interface target so that the list lives in one place.
