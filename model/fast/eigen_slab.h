@@ -48,8 +48,9 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, Eigen::MatrixXd* r, Eige
 // has lambda = 0, and SolveSlabExactly refuses it) of a finite sublayer: solved exactly at extinction
 // k (1 + eps) and k (1 + 2 eps), which absorb, and extrapolated to eps = 0 (Richardson: the operators of a
 // finite slab are analytic in eps, so 2 X(eps) - X(2 eps) = X(0) + O(eps^2)). They change on the scale
-// eps tau^2 ~ 1 (tau the optical thickness along the least attenuated node), so eps = 1e-8 / max(1, tau^2)
-// (error ~1e-16), and 100 times that if the diffusion mode is still too slow for SolveSlabExactly.
+// eps tau^2 ~ 1 (tau the optical thickness along the least attenuated node), so eps = 1e-6 / max(1, tau^2),
+// where the O(eps^2) truncation and the rounding of the two solves (which grows as eps falls) balance near
+// 1e-10 (eigen_slab.cpp), and 10 times that if the diffusion mode is still too slow for SolveSlabExactly.
 // Returns false, leaving r and t alone, when neither works (a thin sublayer: then doubling is cheap).
 bool SolveConservativeSlab(const GeneratorSlab& g, double d, Eigen::MatrixXd* r, Eigen::MatrixXd* t);
 
