@@ -16,6 +16,7 @@
 #include "model/fast/fast_model.h"
 #include "model/fast/quadrature.h"
 #include "model/paint/paint.h"
+#include "tests/fast/random_generator.h"
 
 namespace nacre::fast {
 namespace {
@@ -23,40 +24,6 @@ namespace {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-
-// A reciprocal generator: F = S_f W, B = S_b W with S symmetric, extinction `absorb` times what scatters
-// out (absorb = 1: conservative). Nodes [ng, ng + 2) are incidence user nodes, [ng + 2, ng + 4) viewing.
-GeneratorSlab RandomGenerator(std::mt19937* rng, int ng, double absorb, bool flat_k) {
-  std::uniform_real_distribution<double> u(0, 1);
-  const int n = ng + 4;
-  GeneratorSlab g;
-  g.w.resize(n);
-  g.k.resize(n);
-  g.role.assign(n, NodeRole::kGrid);
-  for (int i = 0; i < n; ++i) {
-    g.w[i] = i < ng ? 0.05 + 0.2 * u(*rng) : kUserWeight;
-    if (i >= ng) g.role[i] = i < ng + 2 ? NodeRole::kIncidence : NodeRole::kViewing;
-  }
-  MatrixXd sf(n, n), sb(n, n);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j <= i; ++j) {
-      sf(i, j) = sf(j, i) = u(*rng);
-      sb(i, j) = sb(j, i) = u(*rng);
-    }
-  if (flat_k) sf *= 0.01, sb *= 0.01;  // weak coupling: every mode near the common extinction
-  g.f = sf * g.w.asDiagonal();
-  g.b = sb * g.w.asDiagonal();
-  double kmax = 0;
-  for (int i = 0; i < n; ++i) {
-    double out = 0;
-    for (int k = 0; k < ng; ++k) out += (sf(k, i) + sb(k, i)) * g.w[k];
-    g.k[i] = out * absorb * (1 + u(*rng));
-    kmax = std::max(kmax, g.k[i]);
-  }
-  // Opaque aligned flakes: the same extinction per unit depth along every direction (resonant beams).
-  if (flat_k) g.k.setConstant(kmax);
-  return g;
-}
 
 // Doubling from a second-order start of thickness d / 2^26 (start error ~1e-16).
 void Doubled(const GeneratorSlab& g, double d, MatrixXd* r, MatrixXd* t) {
