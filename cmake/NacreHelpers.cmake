@@ -1,5 +1,5 @@
-# Helpers shared by every folder: warnings, sanitizers, and one-line declarations of tests,
-# fuzz targets and benchmarks.
+# Helpers shared by every folder: warnings, the instruction set, sanitizers, and one-line declarations
+# of tests, fuzz targets and benchmarks.
 
 # The repository root, also when Nacre is built as a subproject.
 get_filename_component(NACRE_ROOT_DIR "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)

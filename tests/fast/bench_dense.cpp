@@ -8,6 +8,7 @@
 // Times are medians of 7 batches, nanoseconds per call, one thread.
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <random>
 #include <vector>
