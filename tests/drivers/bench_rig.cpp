@@ -13,6 +13,7 @@
 #include "drivers/rig.h"
 #include "sim/rig.h"
 #include "sim/sim_link.h"
+#include "tests/bench_timing.h"
 
 namespace nacre {
 namespace {
@@ -45,10 +46,7 @@ class TimedTransport final : public drivers::Transport {
   drivers::Transport& inner_;
 };
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using nacre::bench::Median;
 
 int Run(int samples) {
   std::printf("| link | shutter | link rate (B/s) | bytes per spectrum (to host) | link limit (spectra/s) | measured (spectra/s, simulated) | host overhead per spectrum (us, median) |\n");

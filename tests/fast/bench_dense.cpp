@@ -6,8 +6,6 @@
 //   build/bin/bench_dense
 //
 // Times are medians of 7 batches, nanoseconds per call, one thread.
-#include <algorithm>
-#include <chrono>
 #include <cstdlib>
 #include <cstdio>
 #include <random>
@@ -16,27 +14,20 @@
 #include <Eigen/Dense>
 
 #include "model/fast/eigen_slab.h"
+#include "tests/bench_timing.h"
 #include "tests/fast/random_generator.h"
 
 namespace {
 
 using Eigen::MatrixXd;
-using Eigen::VectorXd;
 using nacre::fast::GeneratorSlab;
 
 volatile double g_sink = 0;  // keeps the timed work from being optimised away
 
+// Nanoseconds per call of fn, the median of 7 batches of `calls`.
 template <typename Fn>
-double MedianNs(int calls, const Fn& fn) {
-  std::vector<double> t;
-  for (int batch = 0; batch < 7; ++batch) {
-    const auto start = std::chrono::steady_clock::now();
-    for (int i = 0; i < calls; ++i) fn();
-    const auto stop = std::chrono::steady_clock::now();
-    t.push_back(std::chrono::duration<double, std::nano>(stop - start).count() / calls);
-  }
-  std::nth_element(t.begin(), t.begin() + 3, t.end());
-  return t[3];
+double MedianNs(long calls, const Fn& fn) {
+  return nacre::bench::MedianNsPerCall([&] { for (long i = 0; i < calls; ++i) fn(); }, calls, 7);
 }
 
 template <int N>
@@ -92,5 +83,5 @@ int main() {
   std::printf("| n | operation | dynamic size (ns) | fixed size (ns) | ratio |\n|---|---|---|---|---|\n");
   Row<8>();
   Row<16>();
-  return g_sink == 12345.678 ? 1 : 0;
+  return 0;
 }

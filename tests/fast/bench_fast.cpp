@@ -29,6 +29,7 @@
 #include "model/core/geometry.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
+#include "tests/bench_timing.h"
 
 namespace {
 
@@ -43,10 +44,7 @@ double CpuMs() {
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
 }
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using nacre::bench::Median;
 
 std::vector<nacre::SpectralBrdf::Query> Astm() {
   std::vector<nacre::SpectralBrdf::Query> q;

@@ -1,7 +1,6 @@
 // Benchmark program (not run by CTest): time of the colour functions the fast model and the fit call per
 // evaluation. Prints a table of medians over repeats. Run: build/bin/spectra_bench
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -9,23 +8,11 @@
 #include "model/spectra/color_difference.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
+#include "tests/bench_timing.h"
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-template <typename F>
-double MedianNsPerCall(F&& f, long calls_per_repeat, int repeats = 15) {
-  std::vector<double> t;
-  for (int r = 0; r < repeats; ++r) {
-    const auto t0 = Clock::now();
-    f();
-    const auto t1 = Clock::now();
-    t.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / static_cast<double>(calls_per_repeat));
-  }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
-}
+using nacre::bench::MedianNsPerCall;
 
 volatile double g_sink = 0;
 
