@@ -58,7 +58,10 @@ void RunFit(const FitArgs& a) {
   }
   const FitStart start = LoadFitStart(a.paint, a.solver);
   const WavelengthGrid grid = ValueOrFail(WavelengthGrid::FromValues(samples.wavelengths_nm));
-  auto fitter = Fitter::Create(start.paint_json, start.parameters, FastFactory(a.model.fast, grid, start.paint), o);
+  std::vector<Geometry> geometries;
+  for (const BrdfSample& sample : samples.samples) geometries.push_back(sample.geometry);
+  auto fitter = Fitter::Create(start.paint_json, start.parameters,
+                               FastFactory(a.model.fast, grid, start.paint, geometries), o);
   if (!fitter.ok()) throw BadInput(a.paint + ": " + fitter.status().message());
   auto set = (*fitter)->SetSamples(std::move(samples));
   if (!set.ok()) throw BadInput(a.samples + ": " + set.message());

@@ -46,15 +46,17 @@ inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string
       ->check(CLI::Range(0, 4));
 }
 
-// The fast model for a fit: every composition the fit tries gets the grid of `grid_paint` (the start), so
-// that the model stays smooth in the parameters (fast::FixedGridFor).
-inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid, const Paint& grid_paint) {
+// The fast model for a fit: every composition the fit tries gets the grid of `grid_paint` (the start) and
+// the Fourier orders it needs at `geometries` (those of the data; none: adaptive orders), so that the model
+// stays smooth in the parameters (fast::FixedGridFor).
+inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid, const Paint& grid_paint,
+                                std::span<const Geometry> geometries = {}) {
   fast::FastModelOptions opt;
   opt.wavelengths = grid;
   opt.threads = m.threads;
   opt.SetQuadrature(m.quadrature);
   opt.fourier_tolerance = m.fourier_tolerance;
-  opt = fast::FixedGridFor(grid_paint, opt);
+  opt = fast::FixedGridFor(grid_paint, opt, geometries);
   return [opt](const Paint& paint) { return fast::MakeFastModel(paint, opt); };
 }
 

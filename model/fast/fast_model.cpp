@@ -286,7 +286,7 @@ struct FastModel::Impl {
 
   mutable std::mutex cache_mutex;
   mutable std::vector<std::shared_ptr<const Solve>> cache;
-  mutable int last_orders = 0;
+  mutable std::vector<int> last_orders;  // per wavelength
 
   std::shared_ptr<const Solve> GetSolve(const std::vector<double>& in_s, const std::vector<double>& out_s,
                                         bool totals) const;
@@ -295,6 +295,39 @@ struct FastModel::Impl {
 };
 
 namespace {
+
+// The media of one wavelength and the indices that cut its direction grid (quadrature.h).
+struct GridMedia {
+  std::vector<double> n_layer;  // binder index per layer
+  double n_cap = 1;             // the largest index of a layer that scatters (at least 1)
+  std::vector<double> cuts;     // for MakeDirectionGrid
+};
+
+// Directions above n_cap cannot be reached from air or from any scattering event; leaving them out also
+// avoids undriven directions trapped between two total internal reflections in clear layers (a singular
+// adding step). The grid is cut at n_cap and at the index of every layer (and transparent substrate) below
+// it, or, when cut_layers is not empty (FastModelOptions::grid_cut_layers), of the ones it marks.
+GridMedia GridMediaAt(const Paint& paint, double lambda, const std::vector<bool>& cut_layers) {
+  const int num_layers = static_cast<int>(paint.layers.size());
+  const Substrate& sub = paint.substrate;
+  GridMedia m;
+  m.n_layer.resize(num_layers);
+  for (int L = 0; L < num_layers; ++L) {
+    const Layer& layer = paint.layers[L];
+    m.n_layer[L] = layer.binder.n(lambda);
+    bool scat = !layer.flakes.empty();
+    for (const Pigment& p : layer.pigments) scat = scat || (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0);
+    if (L == num_layers - 1 && sub.kind == SubstrateKind::kLambertian) scat = true;
+    if (scat) m.n_cap = std::max(m.n_cap, m.n_layer[L]);
+  }
+  const bool all = cut_layers.empty();
+  for (int L = 0; L < num_layers; ++L)
+    if ((all || cut_layers[L]) && m.n_layer[L] <= m.n_cap) m.cuts.push_back(m.n_layer[L]);
+  m.cuts.push_back(m.n_cap);
+  if (sub.kind == SubstrateKind::kTransparent && (all || cut_layers[num_layers]) && sub.n < m.n_cap)
+    m.cuts.push_back(sub.n);
+  return m;
+}
 
 // Finds a cached solve whose node sets contain every s (within 1e-14).
 bool Contains(const std::vector<double>& set, double s) {
@@ -361,9 +394,8 @@ std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const st
   solve->per_lambda.resize(nw);
   ForEachIndex(WorkersFor(opt->threads, nw), nw, [&](size_t l) { SolveLambda(solve.get(), l); });
   std::lock_guard<std::mutex> lock(cache_mutex);
-  int orders = 0;
-  for (const auto& p : solve->per_lambda) orders = std::max(orders, p.orders);
-  last_orders = orders;
+  last_orders.clear();
+  for (const auto& p : solve->per_lambda) last_orders.push_back(p.orders);
   if (cache.size() >= 32) cache.erase(cache.begin());
   cache.push_back(solve);
   return solve;
@@ -377,31 +409,10 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   const Substrate& sub = paint->substrate;
 
   // Media and the direction grid.
-  std::vector<double> n_layer(num_layers);
-  double n_max = 1;
-  for (int L = 0; L < num_layers; ++L) {
-    n_layer[L] = paint->layers[L].binder.n(lambda);
-    n_max = std::max(n_max, n_layer[L]);
-  }
-  // Directions above the largest index of a layer that scatters cannot be reached from air or from any
-  // scattering event; leaving them out also avoids undriven directions trapped between two total internal
-  // reflections in clear layers (a singular adding step).
-  double n_cap = 1;
-  for (int L = 0; L < num_layers; ++L) {
-    const Layer& layer = paint->layers[L];
-    bool scat = !layer.flakes.empty();
-    for (const Pigment& p : layer.pigments) scat = scat || (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0);
-    if (L == num_layers - 1 && sub.kind == SubstrateKind::kLambertian) scat = true;
-    if (scat) n_cap = std::max(n_cap, n_layer[L]);
-  }
-  std::vector<double> indices;
-  for (double n : n_layer)
-    if (n <= n_cap) indices.push_back(n);
-  indices.push_back(n_cap);
+  const GridMedia media = GridMediaAt(*paint, lambda, o.grid_cut_layers);
+  const std::vector<double>& n_layer = media.n_layer;
   const bool transparent = sub.kind == SubstrateKind::kTransparent;
-  if (transparent && sub.n < n_cap) indices.push_back(sub.n);
-  (void)n_max;
-  DirectionGrid grid = MakeDirectionGrid(indices, o.escape_nodes, o.trapped_nodes);
+  DirectionGrid grid = MakeDirectionGrid(media.cuts, o.escape_nodes, o.trapped_nodes);
   const int n_in = static_cast<int>(solve->in_s.size());
   const int n_out = static_cast<int>(solve->out_s.size());
   for (double s : solve->in_s) grid.AddUserNode(s);
@@ -1128,7 +1139,9 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   out.ms.clear();
   double scale = 0;
   int quiet = 0;
-  for (int m = 0; m < o.max_fourier_orders; ++m) {
+  const bool fixed_orders = !o.fourier_orders.empty();
+  const int orders = fixed_orders ? o.fourier_orders[l] : o.max_fourier_orders;
+  for (int m = 0; m < orders; ++m) {
     StackBelow st;
     const Kernels km = kernels_of_order(m);
     solve_order(m, km, &st);
@@ -1139,7 +1152,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     f -= grid_single(km);
     const double change = (m == 0 ? 1 : 2) * f.cwiseAbs().maxCoeff();
     out.ms.push_back(std::move(f));
-    if (m > 0) {
+    if (m > 0 && !fixed_orders) {
       quiet = (change <= o.fourier_tolerance * scale) ? quiet + 1 : 0;
       if (quiet >= 2) break;
     }
@@ -1224,6 +1237,11 @@ Status FastModelOptions::Validate() const {
   if (max_fourier_orders < 1 || max_fourier_orders > 2048) return Status::Error("max_fourier_orders: must be in [1, 2048]");
   if (!(sublayer_optical_depth > 0 && sublayer_optical_depth <= 1))
     return Status::Error("sublayer_optical_depth: must be in (0, 1]");
+  if (!fourier_orders.empty() && fourier_orders.size() != wavelengths.size())
+    return Status::Error("fourier_orders: has " + std::to_string(fourier_orders.size()) + " counts; expected none or one per wavelength (" +
+                         std::to_string(wavelengths.size()) + ")");
+  for (int k : fourier_orders)
+    if (k < 1 || k > max_fourier_orders) return Status::Error("fourier_orders: each count must be in [1, max_fourier_orders]");
   if (azimuth_samples < 8 || azimuth_samples % 2 != 0 || azimuth_samples > 1 << 16)
     return Status::Error("azimuth_samples: must be even and in [8, 65536]");
   if (azimuth_samples < 2 * max_fourier_orders)
@@ -1244,6 +1262,10 @@ FastModel::~FastModel() = default;
 StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const FastModelOptions& options) {
   NACRE_RETURN_IF_ERROR(options.Validate().WithContext("fast model options"));
   if (paint.layers.empty()) return Status::Error("layers: the fast model needs at least one layer");
+  if (!options.grid_cut_layers.empty() && options.grid_cut_layers.size() != paint.layers.size() + 1)
+    return Status::Error("fast model options: grid_cut_layers has " + std::to_string(options.grid_cut_layers.size()) +
+                         " entries; expected one per layer and one for the substrate (" +
+                         std::to_string(paint.layers.size() + 1) + ")");
   for (size_t L = 0; L < paint.layers.size(); ++L) {
     const Layer& layer = paint.layers[L];
     const std::string where = "layers[" + std::to_string(L) + "]";
@@ -1418,6 +1440,13 @@ FastTable FastModel::BuildTable(int n_theta, int n_phi) const {
 
 int FastModel::last_fourier_orders() const {
   std::lock_guard<std::mutex> lock(impl_->cache_mutex);
+  int orders = 0;
+  for (int k : impl_->last_orders) orders = std::max(orders, k);
+  return orders;
+}
+
+std::vector<int> FastModel::last_fourier_orders_by_wavelength() const {
+  std::lock_guard<std::mutex> lock(impl_->cache_mutex);
   return impl_->last_orders;
 }
 
@@ -1434,9 +1463,42 @@ FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options
   return effective;
 }
 
-FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options) {
+FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options, std::span<const Geometry> geometries) {
   FastModelOptions fixed = WithGridFor(paint, options);
   fixed.refine_for_narrow_lobes = false;
+  // A layer cuts the fixed grid when, at some wavelength, its index is a cut of the start composition's
+  // grid that no earlier layer makes (MakeDirectionGrid merges cuts within 1e-6); the largest scattering
+  // index cuts it anyway. The substrate's entry is the last.
+  const size_t num_layers = paint.layers.size();
+  std::vector<bool> cut(num_layers + 1, false);
+  constexpr double kSame = 1e-6;
+  for (double lambda : options.wavelengths.nm()) {
+    const GridMedia m = GridMediaAt(paint, lambda, {});
+    std::vector<double> made{1.0, m.n_cap};
+    auto claim = [&](double n) {
+      if (n > m.n_cap + kSame) return false;
+      for (double c : made)
+        if (std::abs(n - c) <= kSame) return false;
+      made.push_back(n);
+      return true;
+    };
+    for (size_t L = 0; L < num_layers; ++L)
+      if (claim(m.n_layer[L])) cut[L] = true;
+    if (paint.substrate.kind == SubstrateKind::kTransparent && claim(paint.substrate.n)) cut[num_layers] = true;
+  }
+  fixed.grid_cut_layers = std::move(cut);
+  if (geometries.empty() || !fixed.fourier_orders.empty()) return fixed;
+  auto start = FastModel::Create(paint, fixed);
+  if (!start.ok()) return fixed;
+  std::vector<SpectralBrdf::Query> queries;
+  for (const Geometry& g : geometries) {
+    const Vector3 wi = DirectionFromDeg(g.in), wo = DirectionFromDeg(g.out);
+    if (wi.z() > 0 && wo.z() > 0) queries.push_back({wi, wo});  // the fit refuses the others
+  }
+  if (queries.empty()) return fixed;
+  std::vector<double> f(queries.size() * fixed.wavelengths.size());
+  (*start)->EvalBatch(queries, f, {});
+  fixed.fourier_orders = (*start)->last_fourier_orders_by_wavelength();
   return fixed;
 }
 

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "model/core/brdf.h"
+#include "model/core/geometry.h"
 #include "model/core/status.h"
 #include "model/paint/paint.h"
 #include "model/spectra/spectrum.h"
@@ -46,6 +47,12 @@ struct FastModelOptions {
   // change no requested value by more than this fraction of the largest one.
   double fourier_tolerance = 1e-4;
   int max_fourier_orders = 48;
+  // Not empty: one count per wavelength, and exactly that many orders there, without the stopping test.
+  // The test makes the model jump by up to the tolerance where a change of composition adds or drops an
+  // order (on the Ershov pearl, 2e-5 in one value at isolated values of the pearl coat's sigma); a fit
+  // needs the same counts for every composition it tries (FixedGridFor with geometries). Each count is at
+  // most max_fourier_orders.
+  std::vector<int> fourier_orders;
   // Doubling starts from sublayers of at most this optical thickness (single-scattering initialisation).
   double sublayer_optical_depth = 1.0 / 512;
   // Samples of the azimuth difference for the kernel's Fourier coefficients (trapezoidal rule).
@@ -63,6 +70,14 @@ struct FastModelOptions {
   // the model reports the nodes used.
   bool refine_for_narrow_lobes = true;
   int max_auto_escape_nodes = 40;
+  // Which indices cut the direction grid into its segments (quadrature.h): one entry per layer, then one
+  // for a transparent substrate. Empty (the default): every index up to the largest of a layer that
+  // scatters, the most accurate grid for the composition at hand. A marked layer cuts the grid at its
+  // current index; the largest scattering index always does. FixedGridFor marks the layers that cut the
+  // grid of its start composition, so that two indices equal there stay one cut while a fit moves one of
+  // them: otherwise a segment of n_trapped new nodes opens as they part, and the model jumps (by 5e-5 on
+  // the Ershov pearl when its clear coat's index leaves the pearl coat's 1.45; docs/fit.md, "Derivatives").
+  std::vector<bool> grid_cut_layers;
   // A depth profile scales every concentration of its layer alike, so the layer's transfer equation
   // depends on depth only through the optical depth, and the layer is exactly a uniform one at the
   // profile's mean scale (docs/model.md §1). 0: solved so, as one sublayer; p >= 1: cut into p uniform
@@ -136,8 +151,9 @@ class FastModel : public SpectralBrdf {
 
   const FastModelOptions& options() const { return options_; }
   const Paint& paint() const { return paint_; }
-  // Fourier orders used by the last solve, max over wavelengths (for benchmarks).
+  // Fourier orders used by the last solve, max over wavelengths (for benchmarks), and at each wavelength.
   int last_fourier_orders() const;
+  std::vector<int> last_fourier_orders_by_wavelength() const;
 
   struct Impl;
 
@@ -154,8 +170,12 @@ StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const 
 // lobe (refine_for_narrow_lobes). FixedGridFor returns the same grid with the refinement switched off, for
 // callers that evaluate many compositions and need one grid for all of them: the node count is an integer
 // function of sigma, so a refined grid would make the model jump where sigma crosses 30° / k (a fit would
-// see a discontinuity in its derivatives). The fit uses the grid of its start composition.
+// see a discontinuity in its derivatives). It also keeps the start composition's cuts of the grid
+// (grid_cut_layers), for the same reason, and, given the geometries a caller will ask for, the number of
+// Fourier orders the start needs there at each wavelength (fourier_orders), unless the start cannot be
+// modelled (then the orders stay adaptive). The fit uses the grid of its start composition.
 FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options);
-FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options);
+FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options,
+                              std::span<const Geometry> geometries = {});
 
 }  // namespace nacre::fast

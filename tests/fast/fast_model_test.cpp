@@ -431,6 +431,81 @@ TEST(FastModelTest, NarrowLobesAreHeldByTheGrid) {
   EXPECT_EQ(Make(narrower, Options())->options().escape_nodes, 40);
 }
 
+// A fit's model must be smooth in the composition (docs/fit.md, "Derivatives"). Two things in the model
+// are integers chosen per composition, and FixedGridFor fixes both at the start composition's choice.
+// The cuts of the direction grid: the clear coat and the base coat of TwoLayerPearl share the index 1.5,
+// one cut; as the clear coat's index parts from it, a per-composition grid gains a cut and a segment of
+// trapped nodes, and the values jump. The fixed grid keeps one cut and the values stay smooth.
+TEST(FastModelTest, FixedGridIsSmoothWhereTwoIndicesPart) {
+  const Paint p = TwoLayerPearl();
+  const FastModelOptions fixed = FixedGridFor(p, Options());
+  ASSERT_EQ(fixed.grid_cut_layers.size(), p.layers.size() + 1);
+  EXPECT_FALSE(fixed.grid_cut_layers[0]);  // 1.5: the base coat's, the largest scattering index
+  const double h = 1e-5;
+  auto second_difference = [&](const FastModelOptions& o, const Vector3& wi, const Vector3& wo) {
+    double f[3];
+    for (int k = 0; k < 3; ++k) {
+      Paint q = p;
+      q.layers[0].binder.cauchy_a = 1.5 + (k - 1) * h;
+      f[k] = EvalOne(*Make(q, o), wi, wo);
+    }
+    return std::abs(f[0] - 2 * f[1] + f[2]) / f[1];
+  };
+  double worst_fixed = 0, worst_free = 0;
+  for (const auto& g : AstmE2194Geometries()) {
+    const Vector3 wi = DirectionFromDeg(g.geometry.in), wo = DirectionFromDeg(g.geometry.out);
+    worst_fixed = std::max(worst_fixed, second_difference(fixed, wi, wo));
+    worst_free = std::max(worst_free, second_difference(Options(), wi, wo));
+  }
+  // Smooth: f'' h^2 with h = 1e-5 is ~1e-10 of f (measured 6e-11); the per-composition grid jumps by 6e-4.
+  EXPECT_LT(worst_fixed, 1e-8);
+  EXPECT_GT(worst_free, 1e-6);
+
+  // At the start composition the fixed grid is the start's own: the same values to the last bit.
+  auto start_fixed = Make(p, fixed), start_free = Make(p, Options());
+  for (const auto& g : AstmE2194Geometries()) {
+    const Vector3 wi = DirectionFromDeg(g.geometry.in), wo = DirectionFromDeg(g.geometry.out);
+    EXPECT_EQ(EvalOne(*start_fixed, wi, wo), EvalOne(*start_free, wi, wo)) << "aspecular " << g.aspecular_deg;
+  }
+}
+
+// The Fourier orders: the series stops where two orders change no requested value by more than the
+// tolerance, so the count moves with the composition (by one order where it does, a jump of up to the
+// tolerance). Given the geometries, FixedGridFor fixes the start's count for every composition.
+TEST(FastModelTest, FixedOrdersAreTheStartsAtEveryComposition) {
+  const Paint p = TwoLayerPearl();
+  const FastModelOptions o = Options(4);
+  std::vector<Geometry> geos;
+  for (const auto& g : AstmE2194Geometries()) geos.push_back(g.geometry);
+  std::vector<SpectralBrdf::Query> queries;
+  for (const Geometry& g : geos) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  std::vector<double> f(queries.size() * o.wavelengths.size());
+  auto counts = [&](const Paint& q, const FastModelOptions& opt) {
+    auto m = Make(q, opt);
+    m->EvalBatch(queries, f, {});
+    return m->last_fourier_orders_by_wavelength();
+  };
+  const std::vector<int> start = counts(p, o);
+  ASSERT_EQ(start.size(), o.wavelengths.size());
+  const FastModelOptions fixed = FixedGridFor(p, o, geos);
+  EXPECT_EQ(fixed.fourier_orders, start);
+  EXPECT_TRUE(FixedGridFor(p, o).fourier_orders.empty());  // no geometries: adaptive
+  bool adaptive_moves = false;
+  for (double sigma : {4.0, 6.0, 12.0, 20.0}) {
+    Paint q = p;
+    q.layers[1].flakes[0].orientation_sigma_deg = sigma;
+    EXPECT_EQ(counts(q, fixed), start) << "sigma " << sigma;
+    adaptive_moves = adaptive_moves || counts(q, o) != start;
+  }
+  EXPECT_TRUE(adaptive_moves);  // else this test would not see the difference
+
+  FastModelOptions bad = o;
+  bad.fourier_orders = {3, 3};  // not one per wavelength
+  EXPECT_FALSE(FastModel::Create(p, bad).ok());
+  bad.fourier_orders = {3, 3, 3, bad.max_fourier_orders + 1};
+  EXPECT_FALSE(FastModel::Create(p, bad).ok());
+}
+
 TEST(FastModelTest, SplitMatchesFineGridWithoutSplit) {
   const Paint p = TwoLayerPearl(12);
   FastModelOptions fine = Options();

@@ -35,9 +35,10 @@ fast::FastModelOptions SmallOptions() {
   return o;
 }
 
-// One grid for the truth and every composition the fit tries (fast::FixedGridFor).
+// One grid, and one Fourier order count at the ASTM geometries, for the truth and every composition the
+// fit tries (fast::FixedGridFor), as `nacre fit` does.
 ModelFactory FastFactory(const Paint& grid_paint) {
-  const fast::FastModelOptions o = fast::FixedGridFor(grid_paint, SmallOptions());
+  const fast::FastModelOptions o = fast::FixedGridFor(grid_paint, SmallOptions(), AstmGeometries());
   return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
 }
 
