@@ -59,12 +59,12 @@ std::string ReadText(const std::string& path) {
   return s;
 }
 
-ModelFactory Factory(const Args& a, const Paint& grid_paint) {
+ModelFactory Factory(const Args& a, const Paint& grid_paint, std::span<const Geometry> geometries = {}) {
   fast::FastModelOptions o;
   o.wavelengths = WavelengthGrid::Uniform(380, 780, a.grid_step);
   o.SetQuadrature(a.quadrature);
   o.threads = 1;
-  o = fast::FixedGridFor(grid_paint, o);  // one grid for every composition (fast::FixedGridFor)
+  o = fast::FixedGridFor(grid_paint, o, geometries);  // one grid and order count for every composition
   return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
 }
 
@@ -98,14 +98,15 @@ SampleSet Synthesize(const Args& a, const std::string& truth, const std::vector<
   return SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()), geos, so);
 }
 
+// A fitter of `paths` from `start` for data at `geometries` (they fix the model's Fourier orders).
 std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start, const std::vector<std::string>& paths,
-                                   FitOptions o) {
+                                   FitOptions o, const std::vector<Geometry>& geometries) {
   auto params = ResolveFreeParameters(start, paths);
   NACRE_CHECK(params.ok()) << params.status().message();
   o.aperture.rings = a.rings;
   auto start_paint = ParsePaint(start);
   NACRE_CHECK(start_paint.ok()) << start_paint.status().message();
-  auto f = Fitter::Create(start, *params, Factory(a, *start_paint), o);
+  auto f = Fitter::Create(start, *params, Factory(a, *start_paint, geometries), o);
   NACRE_CHECK(f.ok()) << f.status().message();
   return std::move(f).value();
 }
@@ -126,7 +127,7 @@ void BenchEval(const Args& a, const std::string& paint) {
       b.rings = rings;
       const SampleSet data = Synthesize(b, paint, geos);
       FitOptions o;
-      auto fitter = MakeFitter(b, paint, {kPaths8[0]}, o);
+      auto fitter = MakeFitter(b, paint, {kPaths8[0]}, o, geos);
       NACRE_CHECK(fitter->SetSamples(data).ok());
       std::vector<double> t;
       for (int k = 0; k < 3; ++k) {
@@ -142,11 +143,12 @@ void BenchEval(const Args& a, const std::string& paint) {
 
 void BenchDerivatives(const Args& a, const std::string& paint) {
   std::printf("\nFinite-difference Jacobian vs Richardson reference (6 ASTM geometries, %zu parameters)\n", kPaths8.size());
-  std::printf("| scheme | relative step | evaluations per Jacobian | max column error (relative) | median column error |\n"
-              "|---|---|---|---|---|\n");
-  const SampleSet data = Synthesize(a, paint, AstmGeometries());
+  std::printf("| scheme | relative step | evaluations per Jacobian | max column error (relative) | worst column | max two-sided column error | median column error |\n"
+              "|---|---|---|---|---|---|---|\n");
+  const std::vector<Geometry> geos = AstmGeometries();
+  const SampleSet data = Synthesize(a, paint, geos);
   FitOptions o;
-  auto ref_fitter = MakeFitter(a, paint, kPaths8, o);
+  auto ref_fitter = MakeFitter(a, paint, kPaths8, o, geos);
   NACRE_CHECK(ref_fitter->SetSamples(data).ok());
   const std::vector<double> x = ref_fitter->values();
   const size_t np = x.size();
@@ -156,6 +158,7 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
   const auto r0 = ref_fitter->Residuals(x);
   NACRE_CHECK(r0.ok()) << r0.status().message();
   std::vector<std::vector<double>> ref(np);
+  std::vector<char> two_sided(np, 1);
   for (size_t j = 0; j < np; ++j) {
     const auto at = [&](double dx) {
       std::vector<double> xs = x;
@@ -181,6 +184,7 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
     const double w = plus_ok && minus_ok ? 4.0 / 3 : 2.0, v = plus_ok && minus_ok ? 1.0 / 3 : 1.0;
     ref[j].resize(d1.size());
     for (size_t i = 0; i < d1.size(); ++i) ref[j][i] = w * d2[i] - v * d1[i];
+    two_sided[j] = plus_ok && minus_ok;
     if (!(plus_ok && minus_ok)) std::printf("(reference for %s: one-sided, a neighbour is not valid)\n", kPaths8[j].c_str());
   }
   for (Differences d : {Differences::kForward, Differences::kCentral}) {
@@ -188,13 +192,14 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
       FitOptions fo;
       fo.differences = d;
       fo.relative_step = step;
-      auto fitter = MakeFitter(a, paint, kPaths8, fo);
+      auto fitter = MakeFitter(a, paint, kPaths8, fo, geos);
       NACRE_CHECK(fitter->SetSamples(data).ok());
       const long e0 = fitter->model_evaluations();
       const auto J = fitter->Jacobian(x);
       NACRE_CHECK(J.ok());
       const long evals = fitter->model_evaluations() - e0;
-      double worst = 0;
+      double worst = 0, worst_two_sided = 0;
+      size_t worst_j = 0;
       std::vector<double> errors;
       for (size_t j = 0; j < np; ++j) {
         double err = 0, norm = 0;
@@ -202,11 +207,14 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
           err += std::pow((*J)[i * np + j] - ref[j][i], 2);
           norm += ref[j][i] * ref[j][i];
         }
-        worst = std::max(worst, std::sqrt(err / std::max(norm, 1e-300)));
-        errors.push_back(std::sqrt(err / std::max(norm, 1e-300)));
+        const double e = std::sqrt(err / std::max(norm, 1e-300));
+        if (e > worst) worst = e, worst_j = j;
+        if (two_sided[j]) worst_two_sided = std::max(worst_two_sided, e);
+        errors.push_back(e);
       }
       std::sort(errors.begin(), errors.end());
-      std::printf("| %s | %.0e | %ld | %.2e | %.2e |\n", ToString(d), step, evals, worst, errors[errors.size() / 2]);
+      std::printf("| %s | %.0e | %ld | %.2e | %s | %.2e | %.2e |\n", ToString(d), step, evals, worst, kPaths8[worst_j].c_str(),
+                  worst_two_sided, errors[errors.size() / 2]);
     }
   }
 }
@@ -258,7 +266,7 @@ void BenchFit(const Args& a, const std::string& paint) {
     o.differences = a.differences;
     o.cubic_line_search = a.cubic_line_search;
     if (a.line_search_steps >= 0) o.line_search_steps = a.line_search_steps;
-    auto fitter = MakeFitter(a, start, paths, o);
+    auto fitter = MakeFitter(a, start, paths, o, geos);
     NACRE_CHECK(fitter->SetSamples(data).ok());
     auto r = fitter->Fit();
     NACRE_CHECK(r.ok()) << r.status().message();
@@ -286,7 +294,7 @@ void BenchFitDifferences(const Args& a, const std::string& paint) {
       o.max_iterations = a.max_iterations;
       o.differences = d;
       o.relative_step = step;
-      auto fitter = MakeFitter(a, start, paths, o);
+      auto fitter = MakeFitter(a, start, paths, o, geos);
       NACRE_CHECK(fitter->SetSamples(data).ok());
       auto r = fitter->Fit();
       NACRE_CHECK(r.ok()) << r.status().message();
