@@ -6,10 +6,9 @@
 //   build/bin/bench_dense
 //
 // The second table measures the route left open for the 1 ms goal: one eigensolver run for W wavelengths
-// at once (they share the grid and the orders), each matrix entry holding W lanes, as Jacobi
-// rotations in round-robin order (no data-dependent control flow but the convergence test, so the lanes
-// stay in step), against
-// Eigen's solver one matrix at a time. The lanes' results are checked against Eigen's before timing.
+// at once (they share the grid and the orders), each matrix entry holding W lanes, as Jacobi rotations in
+// round-robin order (no data-dependent control flow but the convergence test, so the lanes stay in step),
+// against Eigen's solver one matrix at a time. The lanes' results are checked against Eigen's before timing.
 //
 // Times are medians of 7 batches, nanoseconds per call, one thread.
 #include <algorithm>
