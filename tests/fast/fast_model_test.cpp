@@ -438,7 +438,9 @@ TEST(FastModelTest, NarrowLobesAreHeldByTheGrid) {
 // trapped nodes, and the values jump. The fixed grid keeps one cut and the values stay smooth.
 TEST(FastModelTest, FixedGridIsSmoothWhereTwoIndicesPart) {
   const Paint p = TwoLayerPearl();
-  const FastModelOptions fixed = FixedGridFor(p, Options());
+  std::vector<Geometry> geos;  // also fix the Fourier orders, as a fit does, so that only the cuts can jump
+  for (const auto& g : AstmE2194Geometries()) geos.push_back(g.geometry);
+  const FastModelOptions fixed = FixedGridFor(p, Options(), geos);
   ASSERT_EQ(fixed.grid_cut_layers.size(), p.layers.size() + 1);
   EXPECT_FALSE(fixed.grid_cut_layers[0]);  // 1.5: the base coat's, the largest scattering index
   const double h = 1e-5;
@@ -461,12 +463,14 @@ TEST(FastModelTest, FixedGridIsSmoothWhereTwoIndicesPart) {
   EXPECT_LT(worst_fixed, 1e-8);
   EXPECT_GT(worst_free, 1e-6);
 
-  // At the start composition the fixed grid is the start's own: the same values to the last bit.
-  auto start_fixed = Make(p, fixed), start_free = Make(p, Options());
-  for (const auto& g : AstmE2194Geometries()) {
-    const Vector3 wi = DirectionFromDeg(g.geometry.in), wo = DirectionFromDeg(g.geometry.out);
-    EXPECT_EQ(EvalOne(*start_fixed, wi, wo), EvalOne(*start_free, wi, wo)) << "aspecular " << g.aspecular_deg;
-  }
+  // At the start composition, asked for the geometries it was fixed for (the counts belong to that
+  // request), the fixed model is the start's own: the same values to the last bit.
+  std::vector<SpectralBrdf::Query> queries;
+  for (const Geometry& g : geos) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  std::vector<double> f_fixed(queries.size()), f_free(queries.size());
+  Make(p, fixed)->EvalBatch(queries, f_fixed, {});
+  Make(p, Options())->EvalBatch(queries, f_free, {});
+  for (size_t q = 0; q < queries.size(); ++q) EXPECT_EQ(f_fixed[q], f_free[q]) << "geometry " << q;
 }
 
 // The Fourier orders: the series stops where two orders change no requested value by more than the
