@@ -37,8 +37,10 @@ double MedianNs(long calls, const Fn& fn) {
   return nacre::bench::MedianNsPerCall([&] { for (long i = 0; i < calls; ++i) fn(); }, calls, 7);
 }
 
+// Prints the first table's rows for n = N; returns Eigen's time for one eigendecomposition (ns), the
+// baseline of the second table.
 template <int N>
-void Row() {
+double Row() {
   using Fixed = Eigen::Matrix<double, N, N>;
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(-1, 1);
@@ -81,6 +83,7 @@ void Row() {
   std::printf("| %d | 1150 of them (41 wavelengths x 14 orders x 2 layers), ms: eigendecompositions | %.2f | %.2f | |\n",
               N, 1150 * eig_d * 1e-6, 1150 * eig_f * 1e-6);
   std::printf("| %d | 1150 of them, ms: SolveSlabExactly | %.2f | | |\n", N, 1150 * slab * 1e-6);
+  return eig_d;
 }
 
 // Jacobi eigendecomposition of W symmetric N x N matrices at once (N even): lane w of every entry belongs
@@ -226,17 +229,9 @@ void JacobiRow(double eigen_ns) {
               eigen_ns / (batch / W), 1150 * batch / W * 1e-6);
 }
 
+// eigen_ns: Eigen's time for one matrix, from the first table (Row).
 template <int N>
-void JacobiRows() {
-  std::mt19937 rng(2);
-  std::uniform_real_distribution<double> u(-1, 1);
-  MatrixXd g(N, N);
-  for (int i = 0; i < N * N; ++i) g.data()[i] = u(rng);
-  const MatrixXd s = g * g.transpose() + N * MatrixXd::Identity(N, N);
-  const double eigen_ns = MedianNs(2000, [&] {
-    const Eigen::SelfAdjointEigenSolver<MatrixXd> es(s);
-    g_sink = g_sink + es.eigenvalues()[0] + es.eigenvectors()(0, 0);
-  });
+void JacobiRows(double eigen_ns) {
   std::printf("| %d | Eigen, one matrix | | | %.0f | %.0f | 1.00 | %.2f |\n", N, eigen_ns, eigen_ns, 1150 * eigen_ns * 1e-6);
   JacobiRow<N, 1>(eigen_ns);
   JacobiRow<N, 4>(eigen_ns);
@@ -248,12 +243,11 @@ void JacobiRows() {
 int main() {
   std::printf("## Dense algebra of one exact sublayer, 1 thread (median of 7 batches, ns per call)\n\n");
   std::printf("| n | operation | dynamic size (ns) | fixed size (ns) | ratio |\n|---|---|---|---|---|\n");
-  Row<8>();
-  Row<16>();
-  std::printf("\n## Eigendecomposition batched across wavelengths: W matrices in one cyclic Jacobi run (ns)\n\n");
+  const double eigen8 = Row<8>(), eigen16 = Row<16>();
+  std::printf("\n## Eigendecomposition batched across wavelengths: W matrices in one Jacobi run (ns)\n\n");
   std::printf("| n | lanes W | sweeps | worst error vs Eigen (relative) | per batch | per matrix | Eigen / per matrix | 1150 matrices (ms) |\n"
               "|---|---|---|---|---|---|---|---|\n");
-  JacobiRows<8>();
-  JacobiRows<16>();
+  JacobiRows<8>(eigen8);
+  JacobiRows<16>(eigen16);
   return 0;
 }
