@@ -100,8 +100,7 @@ void Run(const BrdfArgs& a) {
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
   const std::unique_ptr<SpectralBrdf> model = MakeModel(a, paint, *grid);
 
-  std::vector<SpectralBrdf::Query> queries;
-  for (const Geometry& g : geoms) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  const std::vector<SpectralBrdf::Query> queries = QueriesFor(geoms);
   const size_t nw = model->wavelengths_nm().size();
   std::vector<double> f(queries.size() * nw), u(a.with_errors ? f.size() : 0);
   model->EvalBatch(queries, f, u);

@@ -74,8 +74,7 @@ void Run(const CompareArgs& a) {
   if (!grid.ok()) throw BadInput("--grid: " + grid.status().message());
   const std::vector<Geometry> geoms = ReadGeometries(a.astm, a.geometry);
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
-  std::vector<SpectralBrdf::Query> queries;
-  for (const Geometry& g : geoms) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  const std::vector<SpectralBrdf::Query> queries = QueriesFor(geoms);
   const size_t nw = grid->size(), nq = queries.size();
 
   std::vector<ModelValues> models;

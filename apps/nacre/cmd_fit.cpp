@@ -99,8 +99,7 @@ SampleSet SynthesizeFull(const SynthArgs& a, const Paint& paint, const Wavelengt
   opt.progress = ::isatty(STDERR_FILENO) != 0;
   auto mc = MonteCarloBrdf::Create(paint, opt);
   if (!mc.ok()) throw BadInput(a.paint + ": " + mc.status().message());
-  std::vector<SpectralBrdf::Query> queries;
-  for (const Geometry& g : geos) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  const std::vector<SpectralBrdf::Query> queries = QueriesFor(geos);
   const size_t nw = grid.nm().size();
   std::vector<double> f(queries.size() * nw), u(f.size());
   (*mc)->EvalBatch(queries, f, u);

@@ -58,4 +58,13 @@ class SpectralBrdf {
   }
 };
 
+// The queries of geometries given in degrees (Geometry's convention, docs/conventions.md), one per geometry
+// in order.
+inline std::vector<SpectralBrdf::Query> QueriesFor(std::span<const Geometry> geometries) {
+  std::vector<SpectralBrdf::Query> queries;
+  queries.reserve(geometries.size());
+  for (const Geometry& g : geometries) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  return queries;
+}
+
 }  // namespace nacre

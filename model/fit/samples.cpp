@@ -225,8 +225,7 @@ SampleSet SynthesizeSamples(std::shared_ptr<const SpectralBrdf> model, const std
   SampleSet set;
   set.wavelengths_nm = seen.wavelengths_nm();
   const size_t nw = set.wavelengths_nm.size();
-  std::vector<SpectralBrdf::Query> queries;
-  for (const Geometry& g : geometries) queries.push_back({DirectionFromDeg(g.in), DirectionFromDeg(g.out)});
+  const std::vector<SpectralBrdf::Query> queries = QueriesFor(geometries);
   std::vector<double> f(queries.size() * nw);
   seen.EvalBatch(queries, f, {});
   std::mt19937_64 rng(options.seed);
