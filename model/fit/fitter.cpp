@@ -117,6 +117,10 @@ struct Fitter::Impl {
   long evaluations = 0;
   std::vector<std::pair<std::string, bool>> terminations;  // of the local solves of the current fit
   std::deque<std::pair<std::vector<double>, std::shared_ptr<const Prediction>>> cache;
+  // FitOptions::refresh in the current fit: solves added, whether it settled, and why not.
+  int refreshes = 0;
+  bool settled = true;
+  std::string refresh_message;
 
   size_t p() const { return params.size(); }
   size_t nw() const { return set.wavelengths_nm.size(); }
@@ -133,10 +137,15 @@ struct Fitter::Impl {
     return x;
   }
 
-  Status ComputePrediction(const std::vector<double>& x, std::vector<double>* f) {
+  // The composition at parameter values x: the start document with them written in, parsed.
+  StatusOr<Paint> PaintAt(const std::vector<double>& x) const {
     json d = doc;
     for (size_t j = 0; j < p(); ++j) d[pointers[j]] = x[j];
-    auto paint = ParsePaint(d.dump());
+    return ParsePaint(d.dump());
+  }
+
+  Status ComputePrediction(const std::vector<double>& x, std::vector<double>* f) {
+    auto paint = PaintAt(x);
     if (!paint.ok()) return paint.status();
     auto model = factory(*paint);
     if (!model.ok()) return model.status();
@@ -294,6 +303,8 @@ struct Fitter::Impl {
   class SampleCost;
   void AddBlocks(ceres::Problem* problem, double* y);
   StartResult Solve(const std::vector<double>& y0, bool from_screen);
+  void SetSolution(const std::vector<double>& x);
+  void FollowDiscretisation(std::vector<StartResult>* results, int* best);
   Status PrepareExtra(size_t s);
   StatusOr<FitReport> Report(const std::vector<StartResult>& starts, int best, int screen_points,
                              std::chrono::steady_clock::time_point t0, long evaluations_before);
@@ -415,6 +426,9 @@ StatusOr<FitReport> Fitter::Impl::Report(const std::vector<StartResult>& starts,
   rep.cost = starts[static_cast<size_t>(best)].final_cost;
   rep.termination = terminations[static_cast<size_t>(best)].first;
   rep.converged = terminations[static_cast<size_t>(best)].second;
+  rep.model_refreshes = refreshes;
+  rep.discretisation_settled = settled;
+  rep.refresh_message = refresh_message;
   const std::vector<double>& x = values;
   std::vector<double> y = ToY(x);
   auto pred = Predict(y.data());
@@ -690,6 +704,52 @@ std::string Fitter::FittedPaintJson() const {
   return d.dump(2) + "\n";
 }
 
+void Fitter::Impl::SetSolution(const std::vector<double>& x) {
+  values = x;
+  for (size_t j = 0; j < p(); ++j) values[j] = std::clamp(values[j], params[j].lower, params[j].upper);
+}
+
+// FitOptions::refresh: while the model's discretisation at the solution differs from the one in use, take
+// the new one and solve again from the solution. The refresh owns the comparison (it knows what the
+// factory fixes); a failed solve keeps the solution before it, now reported with the new model.
+void Fitter::Impl::FollowDiscretisation(std::vector<StartResult>* results, int* best) {
+  refreshes = 0;
+  settled = true;
+  refresh_message.clear();
+  if (!options.refresh) return;
+  for (;;) {
+    auto paint = PaintAt(values);
+    if (!paint.ok()) {  // the solution came from a parsed document: not expected
+      settled = false;
+      refresh_message = "the solution does not parse: " + paint.status().message();
+      return;
+    }
+    ModelFactory next = options.refresh(*paint);
+    if (!next) return;
+    if (refreshes == options.max_refreshes) {
+      settled = false;
+      refresh_message = "the model's discretisation still changed at the solution after " +
+                        std::to_string(refreshes) + " refreshes (the last change is not solved)";
+      return;
+    }
+    factory = std::move(next);
+    cache.clear();
+    StartResult r = Solve(ToY(values), false);
+    r.after_refresh = true;
+    if (!std::isfinite(r.final_cost)) {
+      settled = false;
+      refresh_message = "the solve with the model rebuilt at the solution failed (" + terminations.back().first +
+                        "); the solution before it is kept";
+      terminations.pop_back();
+      return;
+    }
+    ++refreshes;
+    SetSolution(r.solution);
+    results->push_back(std::move(r));
+    *best = static_cast<int>(results->size()) - 1;
+  }
+}
+
 StatusOr<FitReport> Fitter::Fit() {
   Impl& m = *impl_;
   if (m.set.samples.empty()) return Status::Error("no samples to fit");
@@ -745,8 +805,8 @@ StatusOr<FitReport> Fitter::Fit() {
   if (!std::isfinite(results[static_cast<size_t>(best)].final_cost)) {
     return Status::Error("the fit failed from every start: " + m.terminations[0].first);
   }
-  m.values = results[static_cast<size_t>(best)].solution;
-  for (size_t j = 0; j < np; ++j) m.values[j] = std::clamp(m.values[j], m.params[j].lower, m.params[j].upper);
+  m.SetSolution(results[static_cast<size_t>(best)].solution);
+  m.FollowDiscretisation(&results, &best);
   return m.Report(results, best, screen, t0, ev0);
 }
 
@@ -758,9 +818,10 @@ StatusOr<FitReport> Fitter::Refit() {
   m.terminations.clear();
   std::vector<StartResult> results = {m.Solve(m.ToY(m.values), false)};
   if (!std::isfinite(results[0].final_cost)) return Status::Error("the refit failed: " + m.terminations[0].first);
-  m.values = results[0].solution;
-  for (size_t j = 0; j < m.p(); ++j) m.values[j] = std::clamp(m.values[j], m.params[j].lower, m.params[j].upper);
-  return m.Report(results, 0, 0, t0, ev0);
+  m.SetSolution(results[0].solution);
+  int best = 0;
+  m.FollowDiscretisation(&results, &best);
+  return m.Report(results, best, 0, t0, ev0);
 }
 
 StatusOr<std::vector<double>> Fitter::Predict(const std::vector<double>& x) {

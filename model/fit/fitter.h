@@ -38,6 +38,12 @@ namespace nacre {
 // (the solver steps back). Its wavelengths need not match the samples': predictions are resampled.
 using ModelFactory = std::function<StatusOr<std::unique_ptr<SpectralBrdf>>(const Paint& paint)>;
 
+// A factory whose model has a discretisation fixed at one composition (the fast model's grid and Fourier
+// order counts, fast::FixedGridFor, fixed at the start so that the model is smooth in the parameters) is
+// only accurate near that composition. A ModelRefresh gets the fit's solution and returns the factory with
+// the discretisation fixed there, or an empty function when that is the one in use (FitOptions::refresh).
+using ModelRefresh = std::function<ModelFactory(const Paint& solution)>;
+
 enum class FitSpace { kSpectral, kLab };
 const char* ToString(FitSpace space);  // "spectral", "lab"
 StatusOr<FitSpace> FitSpaceFromString(const std::string& text);
@@ -80,6 +86,11 @@ struct FitOptions {
   // A parameter is reported not identifiable when its standard uncertainty exceeds this fraction of its
   // typical size (docs/fit.md), or when it takes part in the Jacobian's null space.
   double unidentifiable_relative_u = 0.5;
+  // Set: after the local solves, the factory is rebuilt at the solution and the fit solved again from it
+  // with the new one, until the refresh returns an empty factory or max_refreshes solves were added
+  // (docs/fit.md, "The model's discretisation follows the solution").
+  ModelRefresh refresh;
+  int max_refreshes = 3;
 };
 
 struct FittedParameter {
@@ -112,6 +123,9 @@ struct StartResult {
   double final_cost = 0;
   int iterations = 0;
   bool from_screen = false;  // false: the start composition (or the previous solution for Refit)
+  // true: a solve from the previous best solution with the model's discretisation rebuilt there
+  // (FitOptions::refresh).
+  bool after_refresh = false;
   // What Ceres asked for: cost-only evaluations and evaluations with the Jacobian (each of those costs
   // up to 2p (central) or p (forward) model evaluations beyond its base point), and line-search steps.
   int residual_evaluations = 0;
@@ -146,6 +160,12 @@ struct FitReport {
   double seconds = 0;
   bool converged = false;
   std::string termination;  // Ceres's message for the best start
+  // Solves added after FitOptions::refresh rebuilt the model at the solution, and whether the refresh then
+  // had nothing to change (false: the discretisation still moved after max_refreshes, or a solve with a
+  // rebuilt model failed and the solution before it was kept; refresh_message says which).
+  int model_refreshes = 0;
+  bool discretisation_settled = true;
+  std::string refresh_message;
   std::vector<double> wavelengths_nm;
   std::vector<double> values() const;
 };

@@ -86,6 +86,7 @@ std::string FitReportJson(const FitReport& r) {
   json starts = json::array();
   for (const StartResult& s : r.starts) {
     starts.push_back({{"from_screen", s.from_screen},
+                      {"after_refresh", s.after_refresh},
                       {"start", s.start},
                       {"solution", s.solution},
                       {"initial_cost", Number(s.initial_cost)},
@@ -102,7 +103,10 @@ std::string FitReportJson(const FitReport& r) {
                    {"model_evaluations", r.model_evaluations},
                    {"seconds", r.seconds},
                    {"converged", r.converged},
-                   {"termination", r.termination}};
+                   {"termination", r.termination},
+                   {"model_refreshes", r.model_refreshes},
+                   {"discretisation_settled", r.discretisation_settled},
+                   {"refresh_message", r.refresh_message}};
   return doc.dump(2) + "\n";
 }
 
@@ -148,6 +152,11 @@ std::string FitReportText(const FitReport& r) {
      << r.iterations << " iterations, " << r.model_evaluations << " model evaluations, "
      << Fmt("%.3f", r.seconds) << " s; " << (r.converged ? "converged" : "NOT converged") << ": " << r.termination
      << "\n";
+  if (r.model_refreshes > 0) {
+    os << "  model rebuilt at the solution " << r.model_refreshes << " time(s) (its grid or Fourier orders had "
+       << "changed there) and solved again from it\n";
+  }
+  if (!r.discretisation_settled) os << "  WARNING: " << r.refresh_message << "\n";
   return os.str();
 }
 

@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "model/spectra/color_difference.h"
@@ -50,11 +51,11 @@ SampleSet Synthesize(const std::string& truth_json, const std::vector<Geometry>&
 }
 
 std::unique_ptr<Fitter> MakeFitter(const std::vector<std::string>& paths, FitOptions options,
-                                   const std::string& bounds = "") {
+                                   const std::string& bounds = "", ModelFactory factory = StandInFactory()) {
   auto params = ResolveFreeParameters(testing::kTestPaintJson, paths, bounds);
   NACRE_CHECK(params.ok()) << params.status().message();
   options.aperture = SmallAperture();
-  auto fitter = Fitter::Create(testing::kTestPaintJson, *params, StandInFactory(), options);
+  auto fitter = Fitter::Create(testing::kTestPaintJson, *params, std::move(factory), options);
   NACRE_CHECK(fitter.ok()) << fitter.status().message();
   return std::move(fitter).value();
 }
@@ -328,6 +329,91 @@ TEST(Fitter, WarmStartFollowsAScan) {
   bad.f.pop_back();
   EXPECT_FALSE(fitter->AddSample(bad).ok());
   EXPECT_EQ(fitter->num_samples(), 24u);
+}
+
+// A stand-in for a model whose discretisation is fixed at one composition (the fast model in a fit,
+// fast::FixedGridFor): exact at the aluminium flakes' spread sigma_fixed and wrong away from it, as if the
+// spread were sigma + 0.1 (sigma - sigma_fixed).
+ModelFactory FixedAtSigma(double sigma_fixed) {
+  return [sigma_fixed](const Paint& p) {
+    Paint q = p;
+    double& s = q.layers[1].flakes[0].orientation_sigma_deg;
+    s += 0.1 * (s - sigma_fixed);
+    return testing::MakeStandIn(q, Grid());
+  };
+}
+double AlSigma(const Paint& p) { return p.layers[1].flakes[0].orientation_sigma_deg; }
+
+TEST(Fitter, RefreshRebuildsTheModelAtTheSolution) {
+  const SampleSet data = Synthesize(FourTruth(), HemisphereScan(24), 0.005, 23);
+  const double start_sigma = AlSigma(*ParsePaint(testing::kTestPaintJson));
+  ASSERT_NE(start_sigma, kFourTruth[1]);
+  // The model fixed at the start: the fit converges, but to a spread biased toward the start (the
+  // fixed point of s + 0.1 (s - 8) = 10.5 is 10.27), many uncertainties away from the truth.
+  FitOptions o;
+  o.starts = 1;
+  auto fixed = MakeFitter(kFour, o, "", FixedAtSigma(start_sigma));
+  ASSERT_TRUE(fixed->SetSamples(data).ok());
+  auto r0 = fixed->Fit();
+  ASSERT_TRUE(r0.ok()) << r0.status().message();
+  EXPECT_GT(std::abs(r0->parameters[1].value - kFourTruth[1]), 5 * r0->parameters[1].uncertainty)
+      << r0->parameters[1].value << " ± " << r0->parameters[1].uncertainty;
+  EXPECT_EQ(r0->model_refreshes, 0);
+  // With the refresh (which, like the fast model's, rebuilds only when the solution's discretisation
+  // differs from the one in use: here by more than 0.01° of spread), the model follows the solution.
+  std::vector<double> seen;
+  auto in_use = std::make_shared<double>(start_sigma);
+  o.refresh = [&seen, in_use](const Paint& solution) -> ModelFactory {
+    seen.push_back(AlSigma(solution));
+    if (std::abs(AlSigma(solution) - *in_use) < 0.01) return {};
+    *in_use = AlSigma(solution);
+    return FixedAtSigma(*in_use);
+  };
+  auto fitter = MakeFitter(kFour, o, "", FixedAtSigma(start_sigma));
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_TRUE(r->converged) << r->termination;
+  ExpectRecovered(*r, kFourTruth);
+  EXPECT_GE(r->model_refreshes, 2);
+  EXPECT_LE(r->model_refreshes, o.max_refreshes);
+  EXPECT_TRUE(r->discretisation_settled) << r->refresh_message;
+  ASSERT_EQ(seen.size(), static_cast<size_t>(r->model_refreshes) + 1);  // the last call found nothing to change
+  EXPECT_DOUBLE_EQ(seen.front(), r0->parameters[1].value);  // first called at the fixed model's solution
+  ASSERT_EQ(r->starts.size(), 1u + static_cast<size_t>(r->model_refreshes));
+  EXPECT_FALSE(r->starts[0].after_refresh);
+  EXPECT_TRUE(r->starts.back().after_refresh);
+  EXPECT_EQ(r->best_start, static_cast<int>(r->starts.size()) - 1);
+  EXPECT_NE(FitReportText(*r).find("model rebuilt at the solution"), std::string::npos);
+  const json doc = json::parse(FitReportJson(*r));
+  EXPECT_EQ(doc["solver"]["model_refreshes"], r->model_refreshes);
+  EXPECT_EQ(doc["solver"]["starts"].back()["after_refresh"], true);
+  // The warm refit keeps the rebuilt model and refreshes again only where the solution moves.
+  auto again = fitter->Refit();
+  ASSERT_TRUE(again.ok()) << again.status().message();
+  ExpectRecovered(*again, kFourTruth);
+  EXPECT_TRUE(again->discretisation_settled);
+}
+
+TEST(Fitter, RefreshThatNeverSettlesStopsAndSaysSo) {
+  const SampleSet data = Synthesize(FourTruth(), AstmGeometries(), 0.01, 24);
+  FitOptions o;
+  o.starts = 1;
+  o.max_refreshes = 2;
+  int calls = 0;
+  o.refresh = [&calls](const Paint&) -> ModelFactory {
+    ++calls;
+    return StandInFactory();
+  };
+  auto fitter = MakeFitter(kFour, o);
+  ASSERT_TRUE(fitter->SetSamples(data).ok());
+  auto r = fitter->Fit();
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->model_refreshes, 2);
+  EXPECT_EQ(calls, 3);
+  EXPECT_FALSE(r->discretisation_settled);
+  EXPECT_NE(r->refresh_message.find("after 2 refreshes"), std::string::npos) << r->refresh_message;
+  EXPECT_NE(FitReportText(*r).find("WARNING: " + r->refresh_message), std::string::npos);
 }
 
 TEST(Fitter, ReportJsonCarriesTheResults) {
