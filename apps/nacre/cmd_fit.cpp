@@ -60,8 +60,8 @@ void RunFit(const FitArgs& a) {
   const WavelengthGrid grid = ValueOrFail(WavelengthGrid::FromValues(samples.wavelengths_nm));
   std::vector<Geometry> geometries;
   for (const BrdfSample& sample : samples.samples) geometries.push_back(sample.geometry);
-  auto fitter = Fitter::Create(start.paint_json, start.parameters,
-                               FastFactory(a.model.fast, grid, start.paint, geometries), o);
+  ModelFactory factory = FastFitFactory(a.model.fast, grid, start.paint, geometries, &o);  // sets o.refresh
+  auto fitter = Fitter::Create(start.paint_json, start.parameters, std::move(factory), o);
   if (!fitter.ok()) throw BadInput(a.paint + ": " + fitter.status().message());
   auto set = (*fitter)->SetSamples(std::move(samples));
   if (!set.ok()) throw BadInput(a.samples + ": " + set.message());

@@ -380,7 +380,8 @@ void Run(const ScanArgs& a) {
     fo.aperture.detector_half_angle_deg = a.detector_half_angle_deg;
     const WavelengthGrid model_grid =
         a.fit_grid_nm > 0 ? WavelengthGrid::Uniform(options.first_nm, options.last_nm, a.fit_grid_nm) : grid;
-    auto f = Fitter::Create(start.paint_json, start.parameters, FastFactory(a.fit_model, model_grid, start.paint, plan.geometries), fo);
+    ModelFactory factory = FastFitFactory(a.fit_model, model_grid, start.paint, plan.geometries, &fo);  // sets fo.refresh
+    auto f = Fitter::Create(start.paint_json, start.parameters, std::move(factory), fo);
     if (!f.ok()) throw BadInput(a.fit_start + ": " + f.status().message());
     fitter = std::move(f).value();
     SampleSet empty;

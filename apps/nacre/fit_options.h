@@ -14,6 +14,7 @@
 
 #include "apps/nacre/cli.h"
 #include "model/fast/fast_model.h"
+#include "model/fit/fast_fit.h"
 #include "model/fit/fitter.h"
 #include "model/fit/parameters.h"
 #include "model/paint/paint.h"
@@ -46,18 +47,32 @@ inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string
       ->check(CLI::Range(0, 4));
 }
 
-// The fast model for a fit: every composition the fit tries gets the grid of `grid_paint` (the start) and
-// the Fourier orders it needs at `geometries` (those of the data; none: adaptive orders), so that the model
-// stays smooth in the parameters (fast::FixedGridFor).
-inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid, const Paint& grid_paint,
-                                std::span<const Geometry> geometries = {}) {
+// The fast model's options as the command line sets them, before a composition fixes its discretisation.
+inline fast::FastModelOptions FastBaseOptions(const FitModelArgs& m, const WavelengthGrid& grid) {
   fast::FastModelOptions opt;
   opt.wavelengths = grid;
   opt.threads = m.threads;
   opt.SetQuadrature(m.quadrature);
   opt.fourier_tolerance = m.fourier_tolerance;
-  opt = fast::FixedGridFor(grid_paint, opt, geometries);
+  return opt;
+}
+
+// The fast model with the grid of `grid_paint` and, at `geometries` (none: adaptive orders), the Fourier
+// orders it needs there, for any composition (fast::FixedGridFor).
+inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid, const Paint& grid_paint,
+                                std::span<const Geometry> geometries = {}) {
+  const fast::FastModelOptions opt = fast::FixedGridFor(grid_paint, FastBaseOptions(m, grid), geometries);
   return [opt](const Paint& paint) { return fast::MakeFastModel(paint, opt); };
+}
+
+// The fast model for a fit: fixed at the start composition `start` and the data's `geometries`, so that
+// it stays smooth in the parameters, and rebuilt at each solution where that discretisation has moved
+// (sets o->refresh; model/fit/fast_fit.h).
+inline ModelFactory FastFitFactory(const FitModelArgs& m, const WavelengthGrid& grid, const Paint& start,
+                                   std::span<const Geometry> geometries, FitOptions* o) {
+  FastFitModel fit = MakeFastFitModel(FastBaseOptions(m, grid), start, geometries);
+  o->refresh = std::move(fit.refresh);
+  return std::move(fit.factory);
 }
 
 // The solver's options and the free parameters.

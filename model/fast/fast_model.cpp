@@ -1502,6 +1502,12 @@ FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& option
   return fixed;
 }
 
+bool SameDiscretisation(const FastModelOptions& a, const FastModelOptions& b) {
+  return a.escape_nodes == b.escape_nodes && a.trapped_nodes == b.trapped_nodes &&
+         a.refine_for_narrow_lobes == b.refine_for_narrow_lobes && a.grid_cut_layers == b.grid_cut_layers &&
+         a.fourier_orders == b.fourier_orders;
+}
+
 StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const FastModelOptions& options) {
   auto m = FastModel::Create(paint, options);
   if (!m.ok()) return m.status();

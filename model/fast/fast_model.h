@@ -177,5 +177,8 @@ StatusOr<std::unique_ptr<SpectralBrdf>> MakeFastModel(const Paint& paint, const 
 FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options);
 FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options,
                               std::span<const Geometry> geometries = {});
+// Whether models built with a and with b discretise alike: the same nodes, grid cuts, narrow-lobe
+// refinement and Fourier order counts (FixedGridFor at a fit's solution against the options in use).
+bool SameDiscretisation(const FastModelOptions& a, const FastModelOptions& b);
 
 }  // namespace nacre::fast

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "model/fast/fast_model.h"
+#include "model/fit/fast_fit.h"
 #include "model/fit/fitter.h"
 #include "model/spectra/color_difference.h"
 #include "model/spectra/colorimetry.h"
@@ -108,6 +109,71 @@ TEST_P(FastModelFit, RecoversTheComposition) {
     EXPECT_LE(std::abs(p.value - truth_values[i]), 3 * p.uncertainty)
         << p.path << " " << p.value << " ± " << p.uncertainty << " vs " << truth_values[i] << "\n" << FitReportText(*r);
   }
+}
+
+// The fit's model is fixed at its start (grid and Fourier orders); when the solution lies where the fast
+// model would discretise differently, FitOptions::refresh (MakeFastFitModel, as `nacre fit` uses it)
+// rebuilds it there. The truth: the Ershov pearl with both flakes' spread at 2.5°, whose narrow lobes get
+// 12 escape nodes instead of the start's 6 (at 5°), and more Fourier orders; the data come from the fast
+// model at the truth with its own discretisation, without noise, so that only the model's discretisation
+// separates the two fits.
+TEST(FastModelFitRefresh, FollowsTheSolutionsDiscretisation) {
+  json doc = json::parse(ReadPaint("ershov_pearl_over_blue.json"));
+  const std::vector<std::string> paths = {"layers[1].flakes[0].orientation_sigma_deg",
+                                          "layers[2].flakes[0].orientation_sigma_deg", "layers[1].flakes[0].pvc"};
+  for (int L : {1, 2}) doc["layers"][L]["flakes"][0]["orientation_sigma_deg"] = 2.5;
+  const std::string truth = doc.dump();
+  for (int L : {1, 2}) doc["layers"][L]["flakes"][0]["orientation_sigma_deg"] = 5.0;
+  const std::string start = doc.dump();
+  auto truth_paint = ParsePaint(truth), start_paint = ParsePaint(start);
+  ASSERT_TRUE(truth_paint.ok() && start_paint.ok());
+  const std::vector<Geometry> geometries = AstmGeometries();
+  auto truth_model = fast::MakeFastModel(*truth_paint, SmallOptions());
+  ASSERT_TRUE(truth_model.ok()) << truth_model.status().message();
+  ApertureOptions aperture;
+  aperture.rings = 0;
+  SyntheticOptions so;
+  so.add_noise = false;
+  so.aperture = aperture;
+  const SampleSet data = SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(truth_model).value()),
+                                           geometries, so);
+  const std::vector<double> truth_values = {2.5, 2.5, 0.0012};
+  auto fit = [&](bool refresh) {
+    auto params = ResolveFreeParameters(start, paths);
+    NACRE_CHECK(params.ok()) << params.status().message();
+    FitOptions o;
+    o.aperture = aperture;
+    o.starts = 1;
+    FastFitModel model = MakeFastFitModel(SmallOptions(), *start_paint, geometries);
+    if (refresh) o.refresh = model.refresh;
+    auto fitter = Fitter::Create(start, *params, model.factory, o);
+    NACRE_CHECK(fitter.ok()) << fitter.status().message();
+    NACRE_CHECK((*fitter)->SetSamples(data).ok());
+    auto r = (*fitter)->Fit();
+    NACRE_CHECK(r.ok()) << r.status().message();
+    return std::move(r).value();
+  };
+  // Largest error of the three values relative to the truth.
+  auto worst = [&](const FitReport& r) {
+    double w = 0;
+    for (size_t i = 0; i < paths.size(); ++i)
+      w = std::max(w, std::abs(r.parameters[i].value - truth_values[i]) / truth_values[i]);
+    return w;
+  };
+  // Measured (g++ Release, x86-64-v3): fixed at the start, worst 5.2e-3 and the fitted colour 0.08 ΔE00
+  // from the data; following the solution, one refresh, 1.4e-4 and 0.000 ΔE00. (At the tool's default
+  // 8 + 8 nodes and 41 wavelengths the fixed fit is much worse: docs/fit.md.)
+  const FitReport fixed = fit(false), followed = fit(true);
+  EXPECT_EQ(fixed.model_refreshes, 0);
+  EXPECT_GT(worst(fixed), 2e-3) << FitReportText(fixed);
+  EXPECT_GT(fixed.max_delta_e00, 0.04) << FitReportText(fixed);
+  EXPECT_GE(followed.model_refreshes, 1) << FitReportText(followed);
+  EXPECT_TRUE(followed.discretisation_settled) << followed.refresh_message;
+  EXPECT_LT(worst(followed), 1e-3) << FitReportText(followed);
+  EXPECT_LT(followed.max_delta_e00, 0.01) << FitReportText(followed);
+  std::printf("worst relative error: fixed at the start %.3g (max ΔE00 %.3f), following the solution %.3g "
+              "(max ΔE00 %.3f, %d refreshes)\n",
+              worst(fixed), fixed.max_delta_e00, worst(followed), followed.max_delta_e00, followed.model_refreshes);
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -1,7 +1,7 @@
 // Benchmark of the fit with the fast model (a bench program printing tables; not run by CTest).
-//   fit_bench [eval|derivatives|fit|fit-differences] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N]
+//   fit_bench [eval|derivatives|fit|fit-differences|refresh] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N]
 //             [--starts N] [--scan N] [--max-iterations N] [--cases SAMPLES:FREE,...] [--differences central|forward]
-//             [--cubic-line-search] [--line-search-steps N]
+//             [--cubic-line-search] [--line-search-steps N] [--no-refresh]
 // eval:        seconds per model evaluation (build + predict all samples through the aperture), by
 //              aperture rings, on the 6 ASTM geometries and a 200-geometry scan.
 // derivatives: error of forward and central differences at several relative steps against a Richardson
@@ -11,6 +11,9 @@
 //              --max-iterations caps each local solve, for a reduced measurement of the slow cases).
 // fit-differences: the same fit with forward and with central differences (relative steps 1e-6..1e-4):
 //              model evaluations, time, final cost and ΔE00 — what "fastest at equal accuracy" means for a fit.
+// refresh:     fits whose solution lies where the model discretises differently from the start (narrower or
+//              wider flake lobes, more flakes), with the model fixed at the start and with it following the
+//              solution (FitOptions::refresh, as `nacre fit` does); --no-refresh makes the other modes fix it.
 // Medians of repeated runs where a run is short; single runs (stated) where a fit takes seconds.
 #include <algorithm>
 #include <chrono>
@@ -23,6 +26,7 @@
 #include <vector>
 
 #include "model/fast/fast_model.h"
+#include "model/fit/fast_fit.h"
 #include "model/fit/fitter.h"
 #include "model/fit/parameters.h"
 #include "model/fit/samples.h"
@@ -46,6 +50,7 @@ struct Args {
   Differences differences = Differences::kForward;
   bool cubic_line_search = false;
   int line_search_steps = -1;  // -1: FitOptions' default
+  bool refresh = true;         // the fits rebuild the model at their solution, as `nacre fit` does
 };
 
 std::string ReadText(const std::string& path) {
@@ -59,12 +64,17 @@ std::string ReadText(const std::string& path) {
   return s;
 }
 
-ModelFactory Factory(const Args& a, const Paint& grid_paint, std::span<const Geometry> geometries = {}) {
+fast::FastModelOptions BaseOptions(const Args& a) {
   fast::FastModelOptions o;
   o.wavelengths = WavelengthGrid::Uniform(380, 780, a.grid_step);
   o.SetQuadrature(a.quadrature);
   o.threads = 1;
-  o = fast::FixedGridFor(grid_paint, o, geometries);  // one grid and order count for every composition
+  return o;
+}
+
+// The model of the synthetic data: the fast model with its own discretisation at the truth.
+ModelFactory Factory(const Args& a, const Paint& grid_paint) {
+  const fast::FastModelOptions o = fast::FixedGridFor(grid_paint, BaseOptions(a));
   return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
 }
 
@@ -106,7 +116,11 @@ std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start, cons
   o.aperture.rings = a.rings;
   auto start_paint = ParsePaint(start);
   NACRE_CHECK(start_paint.ok()) << start_paint.status().message();
-  auto f = Fitter::Create(start, *params, Factory(a, *start_paint, geometries), o);
+  // One grid and order count for every composition, fixed at the start and, unless --no-refresh, rebuilt
+  // at each solution where it has moved (model/fit/fast_fit.h).
+  FastFitModel model = MakeFastFitModel(BaseOptions(a), *start_paint, geometries);
+  if (a.refresh) o.refresh = model.refresh;
+  auto f = Fitter::Create(start, *params, model.factory, o);
   NACRE_CHECK(f.ok()) << f.status().message();
   return std::move(f).value();
 }
@@ -308,6 +322,70 @@ void BenchFitDifferences(const Args& a, const std::string& paint) {
   }
 }
 
+// Fits of the Ershov pearl's flake spreads and its clear coat's flake concentration from its nominal
+// composition (the start) to a truth that the fast model discretises differently: narrower lobes (more
+// escape nodes and Fourier orders), wider ones (fewer orders), three times the flakes. The data: the fast
+// model at the truth with its own discretisation, 1 % noise, the 6 ASTM geometries. Each fit with the
+// model fixed at the start, following the solution (FitOptions::refresh), and fixed at the truth (which
+// no user has: it shows what the discretisation alone costs, apart from the problem's own minima).
+void BenchRefresh(const Args& a, const std::string& paint) {
+  const std::vector<std::string> paths = {"layers[1].flakes[0].orientation_sigma_deg",
+                                          "layers[2].flakes[0].orientation_sigma_deg", "layers[1].flakes[0].pvc"};
+  std::printf("\nModel fixed at the start, following the solution, fixed at the truth (%g nm grid, quadrature %d, "
+              "%d aperture ring(s), 6 ASTM geometries, 1 %% noise, 1 start, 1 thread; one run each)\n",
+              a.grid_step, a.quadrature, a.rings);
+  std::printf("| truth | model | refreshes | escape nodes at the end | sigma 1 | sigma 2 | pvc 1 |"
+              " worst abs(value - truth) / u | mean ΔE00 | model evaluations | seconds |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+  struct Truth {
+    const char* name;
+    double sigma_factor, pvc_factor;
+  };
+  auto start_paint = ParsePaint(paint);
+  NACRE_CHECK(start_paint.ok());
+  for (const Truth& t : {Truth{"sigma 2.5°", 0.5, 1}, Truth{"sigma 10°", 2, 1}, Truth{"pvc 1 x 3", 1, 3}}) {
+    json doc = json::parse(paint);
+    std::vector<double> truth;
+    for (const std::string& p : paths) {
+      json::json_pointer ptr(ToJsonPointer(*ParseParameterPath(p)));
+      doc[ptr] = doc[ptr].get<double>() * (p.find("sigma") != std::string::npos ? t.sigma_factor : t.pvc_factor);
+      truth.push_back(doc[ptr].get<double>());
+    }
+    const std::string truth_json = doc.dump();
+    auto truth_paint = ParsePaint(truth_json);
+    NACRE_CHECK(truth_paint.ok());
+    const SampleSet data = Synthesize(a, truth_json, AstmGeometries());
+    for (int mode = 0; mode < 3; ++mode) {  // fixed at the start, following, fixed at the truth
+      auto params = ResolveFreeParameters(paint, paths);
+      NACRE_CHECK(params.ok()) << params.status().message();
+      FitOptions o;
+      o.starts = 1;
+      o.max_iterations = a.max_iterations;
+      o.aperture.rings = a.rings;
+      FastFitModel model = MakeFastFitModel(BaseOptions(a), mode == 2 ? *truth_paint : *start_paint, AstmGeometries());
+      if (mode == 1) o.refresh = model.refresh;
+      auto fitter = Fitter::Create(paint, *params, model.factory, o);
+      NACRE_CHECK(fitter.ok()) << fitter.status().message();
+      NACRE_CHECK((*fitter)->SetSamples(data).ok());
+      auto r = (*fitter)->Fit();
+      NACRE_CHECK(r.ok()) << r.status().message();
+      double worst_z = 0;
+      for (size_t i = 0; i < paths.size(); ++i)
+        worst_z = std::max(worst_z, std::abs(r->parameters[i].value - truth[i]) / r->parameters[i].uncertainty);
+      auto at = ParsePaint((*fitter)->FittedPaintJson());
+      NACRE_CHECK(at.ok());
+      const Paint& grid_at = mode == 0 ? *start_paint : mode == 2 ? *truth_paint : *at;
+      std::printf("| %s | %s | %d%s | %d | %.4g | %.4g | %.4g | %.1f | %.3f | %ld | %.1f |\n", t.name,
+                  mode == 0 ? "fixed at the start" : mode == 1 ? "following the solution" : "fixed at the truth",
+                  r->model_refreshes, r->discretisation_settled ? "" : " (not settled)",
+                  fast::FixedGridFor(grid_at, BaseOptions(a)).escape_nodes, r->parameters[0].value,
+                  r->parameters[1].value, r->parameters[2].value, worst_z, r->mean_delta_e00, r->model_evaluations,
+                  r->seconds);
+      std::fflush(stdout);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace nacre
 
@@ -328,6 +406,7 @@ int main(int argc, char** argv) {
     else if (s == "--max-iterations") a.max_iterations = std::stoi(next());
     else if (s == "--cases") a.cases = next();
     else if (s == "--cubic-line-search") a.cubic_line_search = true;
+    else if (s == "--no-refresh") a.refresh = false;
     else if (s == "--line-search-steps") a.line_search_steps = std::stoi(next());
     else if (s == "--differences") {
       auto d = nacre::DifferencesFromString(next());
@@ -342,5 +421,6 @@ int main(int argc, char** argv) {
   if (a.what == "derivatives" || a.what == "all") nacre::BenchDerivatives(a, paint);
   if (a.what == "fit" || a.what == "all") nacre::BenchFit(a, paint);
   if (a.what == "fit-differences") nacre::BenchFitDifferences(a, paint);
+  if (a.what == "refresh") nacre::BenchRefresh(a, paint);
   return 0;
 }
