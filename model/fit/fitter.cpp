@@ -711,7 +711,8 @@ void Fitter::Impl::SetSolution(const std::vector<double>& x) {
 
 // FitOptions::refresh: while the model's discretisation at the solution differs from the one in use, take
 // the new one and solve again from the solution. The refresh owns the comparison (it knows what the
-// factory fixes); a failed solve keeps the solution before it, now reported with the new model.
+// factory fixes), and every factory it returns is taken; a failed solve, or one more change after
+// max_refreshes, keeps the solution before it, reported with the new model.
 void Fitter::Impl::FollowDiscretisation(std::vector<StartResult>* results, int* best) {
   refreshes = 0;
   settled = true;
@@ -726,14 +727,15 @@ void Fitter::Impl::FollowDiscretisation(std::vector<StartResult>* results, int* 
     }
     ModelFactory next = options.refresh(*paint);
     if (!next) return;
+    // Taken in any case: the refresh has made it the one in use, and the report is then computed with it.
+    factory = std::move(next);
+    cache.clear();
     if (refreshes == options.max_refreshes) {
       settled = false;
       refresh_message = "the model's discretisation still changed at the solution after " +
-                        std::to_string(refreshes) + " refreshes (the last change is not solved)";
+                        std::to_string(refreshes) + " refreshes (the report uses the model rebuilt there; no solve did)";
       return;
     }
-    factory = std::move(next);
-    cache.clear();
     StartResult r = Solve(ToY(values), false);
     r.after_refresh = true;
     if (!std::isfinite(r.final_cost)) {

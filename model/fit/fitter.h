@@ -88,7 +88,9 @@ struct FitOptions {
   double unidentifiable_relative_u = 0.5;
   // Set: after the local solves, the factory is rebuilt at the solution and the fit solved again from it
   // with the new one, until the refresh returns an empty factory or max_refreshes solves were added
-  // (docs/fit.md, "The model's discretisation follows the solution").
+  // (docs/fit.md, "The model's discretisation follows the solution"). Every factory it returns becomes
+  // the one in use (a refresh may keep state on that), also the one past max_refreshes, with which the
+  // report is then computed.
   ModelRefresh refresh;
   int max_refreshes = 3;
 };

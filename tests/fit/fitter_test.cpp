@@ -400,10 +400,13 @@ TEST(Fitter, RefreshThatNeverSettlesStopsAndSaysSo) {
   FitOptions o;
   o.starts = 1;
   o.max_refreshes = 2;
-  int calls = 0;
-  o.refresh = [&calls](const Paint&) -> ModelFactory {
-    ++calls;
-    return StandInFactory();
+  int calls = 0, last_used = 0;  // which refresh's factory built the last model
+  o.refresh = [&calls, &last_used](const Paint&) -> ModelFactory {
+    const int k = ++calls;
+    return [k, &last_used](const Paint& p) {
+      last_used = k;
+      return testing::MakeStandIn(p, Grid());
+    };
   };
   auto fitter = MakeFitter(kFour, o);
   ASSERT_TRUE(fitter->SetSamples(data).ok());
@@ -411,6 +414,7 @@ TEST(Fitter, RefreshThatNeverSettlesStopsAndSaysSo) {
   ASSERT_TRUE(r.ok()) << r.status().message();
   EXPECT_EQ(r->model_refreshes, 2);
   EXPECT_EQ(calls, 3);
+  EXPECT_EQ(last_used, 3);  // the factory past the cap is the one in use: the report was computed with it
   EXPECT_FALSE(r->discretisation_settled);
   EXPECT_NE(r->refresh_message.find("after 2 refreshes"), std::string::npos) << r->refresh_message;
   EXPECT_NE(FitReportText(*r).find("WARNING: " + r->refresh_message), std::string::npos);
