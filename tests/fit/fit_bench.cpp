@@ -108,9 +108,11 @@ SampleSet Synthesize(const Args& a, const std::string& truth, const std::vector<
   return SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()), geos, so);
 }
 
-// A fitter of `paths` from `start` for data at `geometries` (they fix the model's Fourier orders).
+// A fitter of `paths` from `start` for data at `geometries` (they fix the model's Fourier orders), with
+// the model fixed at `fixed_at` (null: at the start).
 std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start, const std::vector<std::string>& paths,
-                                   FitOptions o, const std::vector<Geometry>& geometries) {
+                                   FitOptions o, const std::vector<Geometry>& geometries,
+                                   const Paint* fixed_at = nullptr) {
   auto params = ResolveFreeParameters(start, paths);
   NACRE_CHECK(params.ok()) << params.status().message();
   o.aperture.rings = a.rings;
@@ -118,7 +120,7 @@ std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start, cons
   NACRE_CHECK(start_paint.ok()) << start_paint.status().message();
   // One grid and order count for every composition, fixed at the start and, unless --no-refresh, rebuilt
   // at each solution where it has moved (model/fit/fast_fit.h).
-  FastFitModel model = MakeFastFitModel(BaseOptions(a), *start_paint, geometries);
+  FastFitModel model = MakeFastFitModel(BaseOptions(a), fixed_at ? *fixed_at : *start_paint, geometries);
   if (a.refresh) o.refresh = model.refresh;
   auto f = Fitter::Create(start, *params, model.factory, o);
   NACRE_CHECK(f.ok()) << f.status().message();
@@ -356,23 +358,19 @@ void BenchRefresh(const Args& a, const std::string& paint) {
     NACRE_CHECK(truth_paint.ok());
     const SampleSet data = Synthesize(a, truth_json, AstmGeometries());
     for (int mode = 0; mode < 3; ++mode) {  // fixed at the start, following, fixed at the truth
-      auto params = ResolveFreeParameters(paint, paths);
-      NACRE_CHECK(params.ok()) << params.status().message();
+      Args b = a;
+      b.refresh = mode == 1;
       FitOptions o;
       o.starts = 1;
       o.max_iterations = a.max_iterations;
-      o.aperture.rings = a.rings;
-      FastFitModel model = MakeFastFitModel(BaseOptions(a), mode == 2 ? *truth_paint : *start_paint, AstmGeometries());
-      if (mode == 1) o.refresh = model.refresh;
-      auto fitter = Fitter::Create(paint, *params, model.factory, o);
-      NACRE_CHECK(fitter.ok()) << fitter.status().message();
-      NACRE_CHECK((*fitter)->SetSamples(data).ok());
-      auto r = (*fitter)->Fit();
+      auto fitter = MakeFitter(b, paint, paths, o, AstmGeometries(), mode == 2 ? &*truth_paint : nullptr);
+      NACRE_CHECK(fitter->SetSamples(data).ok());
+      auto r = fitter->Fit();
       NACRE_CHECK(r.ok()) << r.status().message();
       double worst_z = 0;
       for (size_t i = 0; i < paths.size(); ++i)
         worst_z = std::max(worst_z, std::abs(r->parameters[i].value - truth[i]) / r->parameters[i].uncertainty);
-      auto at = ParsePaint((*fitter)->FittedPaintJson());
+      auto at = ParsePaint(fitter->FittedPaintJson());
       NACRE_CHECK(at.ok());
       const Paint& grid_at = mode == 0 ? *start_paint : mode == 2 ? *truth_paint : *at;
       std::printf("| %s | %s | %d%s | %d | %.4g | %.4g | %.4g | %.1f | %.3f | %ld | %.1f |\n", t.name,
