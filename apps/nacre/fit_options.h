@@ -61,8 +61,7 @@ inline fast::FastModelOptions FastBaseOptions(const FitModelArgs& m, const Wavel
 // orders it needs there, for any composition (fast::FixedGridFor).
 inline ModelFactory FastFactory(const FitModelArgs& m, const WavelengthGrid& grid, const Paint& grid_paint,
                                 std::span<const Geometry> geometries = {}) {
-  const fast::FastModelOptions opt = fast::FixedGridFor(grid_paint, FastBaseOptions(m, grid), geometries);
-  return [opt](const Paint& paint) { return fast::MakeFastModel(paint, opt); };
+  return FastFactoryFixedAt(FastBaseOptions(m, grid), grid_paint, geometries);
 }
 
 // The fast model for a fit: fixed at the start composition `start` and the data's `geometries`, so that

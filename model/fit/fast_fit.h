@@ -21,24 +21,33 @@ struct FastFitModel {
   ModelRefresh refresh;  // for FitOptions::refresh
 };
 
+// The fast model with options `o`, for any composition.
+inline ModelFactory FastFactoryWith(const fast::FastModelOptions& o) {
+  return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
+}
+
+// The fast model with the discretisation fast::FixedGridFor gives at `grid_paint` and `geometries`,
+// for any composition.
+inline ModelFactory FastFactoryFixedAt(const fast::FastModelOptions& base, const Paint& grid_paint,
+                                       std::span<const Geometry> geometries = {}) {
+  return FastFactoryWith(fast::FixedGridFor(grid_paint, base, geometries));
+}
+
 // `base`: the fast model's options before fixing (quadrature, tolerance, wavelengths, threads);
 // `geometries`: those of the data (none: the Fourier orders stay adaptive).
 inline FastFitModel MakeFastFitModel(const fast::FastModelOptions& base, const Paint& start,
                                      std::span<const Geometry> geometries) {
-  auto make = [](const fast::FastModelOptions& o) -> ModelFactory {
-    return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
-  };
   FastFitModel fit;
   // The options in use, shared by the refresh's copies: a refresh that returns a factory has made it
   // the one in use (the Fitter takes every factory it returns).
   auto in_use = std::make_shared<fast::FastModelOptions>(fast::FixedGridFor(start, base, geometries));
-  fit.factory = make(*in_use);
-  fit.refresh = [base, in_use, make, g = std::vector<Geometry>(geometries.begin(), geometries.end())](
+  fit.factory = FastFactoryWith(*in_use);
+  fit.refresh = [base, in_use, g = std::vector<Geometry>(geometries.begin(), geometries.end())](
                     const Paint& solution) -> ModelFactory {
     fast::FastModelOptions here = fast::FixedGridFor(solution, base, g);
     if (fast::SameDiscretisation(here, *in_use)) return {};
     *in_use = here;
-    return make(here);
+    return FastFactoryWith(here);
   };
   return fit;
 }

@@ -137,12 +137,13 @@ struct Fitter::Impl {
     return x;
   }
 
-  // The composition at parameter values x: the start document with them written in, parsed.
-  StatusOr<Paint> PaintAt(const std::vector<double>& x) const {
+  // The start document with parameter values x written in, and the composition it describes.
+  json DocAt(const std::vector<double>& x) const {
     json d = doc;
     for (size_t j = 0; j < p(); ++j) d[pointers[j]] = x[j];
-    return ParsePaint(d.dump());
+    return d;
   }
+  StatusOr<Paint> PaintAt(const std::vector<double>& x) const { return ParsePaint(DocAt(x).dump()); }
 
   Status ComputePrediction(const std::vector<double>& x, std::vector<double>* f) {
     auto paint = PaintAt(x);
@@ -699,9 +700,7 @@ Status Fitter::SetValues(const std::vector<double>& values) {
 }
 
 std::string Fitter::FittedPaintJson() const {
-  json d = impl_->doc;
-  for (size_t j = 0; j < impl_->p(); ++j) d[impl_->pointers[j]] = impl_->values[j];
-  return d.dump(2) + "\n";
+  return impl_->DocAt(impl_->values).dump(2) + "\n";
 }
 
 void Fitter::Impl::SetSolution(const std::vector<double>& x) {

@@ -39,8 +39,7 @@ fast::FastModelOptions SmallOptions() {
 // One grid, and one Fourier order count at the ASTM geometries, for the truth and every composition the
 // fit tries (fast::FixedGridFor), as `nacre fit` does.
 ModelFactory FastFactory(const Paint& grid_paint) {
-  const fast::FastModelOptions o = fast::FixedGridFor(grid_paint, SmallOptions(), AstmGeometries());
-  return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
+  return FastFactoryFixedAt(SmallOptions(), grid_paint, AstmGeometries());
 }
 
 struct Case {

@@ -74,8 +74,7 @@ fast::FastModelOptions BaseOptions(const Args& a) {
 
 // The model of the synthetic data: the fast model with its own discretisation at the truth.
 ModelFactory Factory(const Args& a, const Paint& grid_paint) {
-  const fast::FastModelOptions o = fast::FixedGridFor(grid_paint, BaseOptions(a));
-  return [o](const Paint& p) { return fast::MakeFastModel(p, o); };
+  return FastFactoryFixedAt(BaseOptions(a), grid_paint);
 }
 
 const std::vector<std::string> kPaths8 = {
