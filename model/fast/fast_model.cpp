@@ -11,6 +11,9 @@
 #include "model/core/check.h"
 #include "model/fast/adding.h"
 #include "model/fast/eigen_slab.h"
+#include "model/fast/internal/layer_optics.h"
+#include "model/fast/internal/polar_nodes.h"
+#include "model/fast/internal/specular_env.h"
 #include "model/fast/path_integrals.h"
 #include "model/fast/quadrature.h"
 #include "model/optics/fresnel.h"
@@ -22,7 +25,6 @@ namespace nacre::fast {
 namespace {
 
 constexpr double kTwoPi = 2 * kPi;
-constexpr int kCosBins = 129;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
 // Sublayers whose doubling would take at least this many steps are solved exactly in depth instead
 // (SolveSlabExactly costs about as much as four doublings).
 constexpr int kMinDoublingsForExact = 5;
@@ -31,203 +33,6 @@ constexpr int kMinDoublingsForExact = 5;
 constexpr double kLobeNodeDegrees = 30;
 
 // ---------------------------------------------------------------------------------------------------
-// Flake orientation: D(h) = exp(-theta_h^2 / 2 sigma^2) / Z over the upper hemisphere, int D dw = 1.
-struct Orientation {
-  double sigma = 0;
-  double inv_two_sigma2 = 0;
-  double inv_norm = 0;
-  double theta_max = 0;  // D is negligible beyond (8 sigma), or pi/2
-  double cos_theta_max = 0;
-  std::vector<double> x, w;  // Gauss nodes in theta_h on [0, theta_max] (every integral over normals)
-  double D(double cos_h) const {
-    if (cos_h < cos_theta_max) return 0;  // beyond theta_max, without the acos
-    const double th = std::acos(std::min(1.0, cos_h));
-    if (th > theta_max) return 0;
-    return std::exp(-th * th * inv_two_sigma2) * inv_norm;
-  }
-};
-
-// Gauss nodes in theta_h used for every integral over flake normals.
-constexpr int kThetaNodes = 32;
-constexpr int kPhiNodes = 48;  // midpoint rule on [0, pi] (the integrands are even in phi_h)
-
-Orientation MakeOrientation(double sigma_rad) {
-  Orientation o;
-  o.sigma = sigma_rad;
-  o.inv_two_sigma2 = 1 / (2 * sigma_rad * sigma_rad);
-  o.theta_max = std::min(kPi / 2, 8 * sigma_rad);
-  o.cos_theta_max = std::cos(o.theta_max) * (1 - 1e-12);
-  GaussLegendre(kThetaNodes, 0, o.theta_max, &o.x, &o.w);
-  double z = 0;
-  for (int q = 0; q < kThetaNodes; ++q) z += o.w[q] * std::exp(-o.x[q] * o.x[q] * o.inv_two_sigma2) * std::sin(o.x[q]);
-  o.inv_norm = 1 / (kTwoPi * z);
-  return o;
-}
-
-// Hat-function weights H[b] such that int D(h) |p.h| g(|p.h|) dw_h = sum_b H[b] g(b / (kCosBins - 1)) for
-// g linear between bins, for a direction p of polar cosine mu.
-void ProjectedCosineWeights(const Orientation& o, double mu, double* h_out) {
-  std::fill(h_out, h_out + kCosBins, 0.0);
-  const std::vector<double>& x = o.x;
-  const std::vector<double>& w = o.w;
-  const double sin_p = std::sqrt(std::max(0.0, 1 - mu * mu));
-  const double dphi = kPi / kPhiNodes;
-  for (int q = 0; q < kThetaNodes; ++q) {
-    const double st = std::sin(x[q]), ct = std::cos(x[q]);
-    const double wq = w[q] * std::exp(-x[q] * x[q] * o.inv_two_sigma2) * o.inv_norm * st * 2 * dphi;
-    for (int k = 0; k < kPhiNodes; ++k) {
-      const double ph = (k + 0.5) * dphi;
-      const double c = std::abs(sin_p * st * std::cos(ph) + mu * ct);
-      const double xb = std::min(1.0, c) * (kCosBins - 1);
-      const int b = std::min(static_cast<int>(xb), kCosBins - 2);
-      const double f = xb - b;
-      h_out[b] += wq * c * (1 - f);
-      h_out[b + 1] += wq * c * f;
-    }
-  }
-}
-
-// ---------------------------------------------------------------------------------------------------
-// Optics of one flake at one wavelength, tabulated on cos of the incidence angle on the flake.
-struct FlakeTable {
-  std::array<double, kCosBins> R{}, T{};
-  double RAt(double c) const {
-    const double xb = std::clamp(c, 0.0, 1.0) * (kCosBins - 1);
-    const int b = std::min(static_cast<int>(xb), kCosBins - 2);
-    const double f = xb - b;
-    return R[b] * (1 - f) + R[b + 1] * f;
-  }
-};
-
-Status CheckFlake(const Flake& flake, const std::string& where) {
-  if (!(flake.thickness_um > 0)) return Status::Error(where + ".thickness_um: must be > 0");
-  if (!(flake.pvc >= 0 && flake.pvc < 1)) return Status::Error(where + ".pvc: must be in [0, 1)");
-  if (!(flake.orientation_sigma_deg > 0 && flake.orientation_sigma_deg <= 90))
-    return Status::Error(where + ".orientation_sigma_deg: must be in (0, 90]");
-  if (flake.kind == FlakeKind::kMirror) {
-    if (flake.reflectance) {
-      if (flake.reflectance->MinValue() < 0 || flake.reflectance->MaxValue() > 1)
-        return Status::Error(where + ".reflectance: values must lie in [0, 1]");
-      return Status::Ok();
-    }
-    if (FindMaterial(flake.material) == nullptr)
-      return Status::Error(where + ".material: unknown material \"" + flake.material + "\"");
-    return Status::Ok();
-  }
-  if (flake.stack.empty()) return Status::Error(where + ".stack: an interference flake needs films");
-  for (size_t i = 0; i < flake.stack.size(); ++i) {
-    if (FindMaterial(flake.stack[i].material) == nullptr)
-      return Status::Error(where + ".stack[" + std::to_string(i) + "].material: unknown material \"" +
-                           flake.stack[i].material + "\"");
-    if (!(flake.stack[i].thickness_nm >= 0))
-      return Status::Error(where + ".stack[" + std::to_string(i) + "].thickness_nm: must be >= 0");
-  }
-  return Status::Ok();
-}
-
-FlakeTable MakeFlakeTable(const FlakeOptics& optics, double lambda_nm) {
-  FlakeTable t;
-  for (int b = 0; b < kCosBins; ++b) {
-    const FlakeRT rt = optics.Evaluate(lambda_nm, static_cast<double>(b) / (kCosBins - 1));
-    t.R[b] = std::clamp(rt.R, 0.0, 1.0);
-    t.T[b] = std::clamp(rt.T, 0.0, 1.0 - t.R[b]);
-  }
-  return t;
-}
-
-// ---------------------------------------------------------------------------------------------------
-// A layer's scatterers at one wavelength (concentrations at profile scale 1).
-struct LayerOptics {
-  double n = 1.5;
-  double sigma_a = 0;                        // pigments' absorption, per um
-  double kernel_scale = 1;                   // FastModelOptions::scattering_scale
-  std::vector<std::pair<double, double>> hg;  // pigments: (sigma_s per um, g)
-  struct FlakeData {
-    double c = 0;  // area per volume, per um
-    const Orientation* d_true = nullptr;  // the real spread, and the grid's (widened only on request)
-    const Orientation* d_grid = nullptr;
-    FlakeTable table;
-  };
-  std::vector<FlakeData> flakes;
-  bool scatters() const { return !hg.empty() || !flakes.empty(); }
-};
-
-inline double Hg(double g, double cos_t) {
-  const double d = 1 + g * g - 2 * g * cos_t;
-  return (1 - g * g) / (4 * kPi * d * std::sqrt(d));
-}
-
-// Volume scattering kernel sigma_s(p_in -> p_out) per um per sr, propagation directions; grid = true
-// uses the grid's lobes (the real ones unless grid_min_sigma_deg widens them).
-double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, bool grid) {
-  double k = 0;
-  if (!lo.hg.empty()) {
-    const double c = std::clamp(p_in.dot(p_out), -1.0, 1.0);
-    for (const auto& [s, g] : lo.hg) k += lo.kernel_scale * s * Hg(g, c);
-  }
-  if (!lo.flakes.empty()) {
-    Vector3 h = p_out - p_in;
-    const double nrm = h.norm();
-    if (nrm > 1e-12) {
-      h /= nrm;
-      const double cos_h = std::abs(h.z());
-      const double cos_inc = std::abs(p_in.dot(h));
-      for (const auto& f : lo.flakes) {
-        const double d = (grid ? f.d_grid : f.d_true)->D(cos_h);
-        if (d > 0) k += lo.kernel_scale * 0.25 * f.c * d * f.table.RAt(cos_inc);
-      }
-    }
-  }
-  return k;
-}
-
-// True extinction and scattering coefficients (profile scale 1) along one direction, given for each flake
-// f its ProjectedCosineWeights along that direction (weights(f): kCosBins values).
-template <typename FlakeWeights>
-void Coefficients(const LayerOptics& lo, const FlakeWeights& weights, double* sigma_t, double* sigma_s) {
-  double st = lo.sigma_a, ss = 0;
-  for (const auto& [s, g] : lo.hg) {
-    st += s;
-    ss += s;
-  }
-  for (size_t f = 0; f < lo.flakes.size(); ++f) {
-    const double* h = weights(f);
-    const FlakeTable& tab = lo.flakes[f].table;
-    double ext = 0, sca = 0;
-    for (int b = 0; b < kCosBins; ++b) {
-      ext += h[b] * (1 - tab.T[b]);
-      sca += h[b] * tab.R[b];
-    }
-    st += lo.flakes[f].c * ext;
-    ss += lo.flakes[f].c * sca;
-  }
-  *sigma_t = st;
-  *sigma_s = std::min(lo.kernel_scale * ss, st);
-}
-
-struct Sublayer {
-  double thickness_um;
-  double scale;
-};
-
-struct LayerSpec {
-  std::vector<Sublayer> sublayers;  // top to bottom
-};
-
-// ---------------------------------------------------------------------------------------------------
-// Specular environment of one direction (Snell invariant s <= 1) through the whole stack: for each
-// sublayer, the amplitude of the unscattered field going down at its top (a_down) and going up at its
-// bottom (a_up) for unit basic radiance incident from air. By reciprocity the same numbers give the
-// fraction of light emitted inside that reaches air.
-struct SpecularEnv {
-  std::vector<double> a_down, a_up, k;  // per sublayer (flattened over layers), k = sigma_t / mu
-};
-
-struct StackIndex {
-  std::vector<int> layer_of;  // per flattened sublayer
-  std::vector<int> first;     // first flattened sublayer of each layer
-};
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------------
@@ -257,6 +62,11 @@ struct FastModel::Impl {
     int num_escape = 0, num_grid = 0;
     std::vector<double> s;
     double n_sub = 1;
+    std::complex<double> substrate_eta;  // a conductor substrate's index at this wavelength
+    // A solve on polar nodes (Solve::polar_nodes > 0): per layer, the true sigma_t at scale 1 of the
+    // direction at each node's polar angle in air (PolarNodes order), for the exact single scattering at
+    // directions between the nodes.
+    std::vector<std::vector<double>> sigt_polar;
     int orders = 0;
   };
   // The wavelength-independent part of a layer's kernel samples and projected-cosine weights, shared by
@@ -278,6 +88,10 @@ struct FastModel::Impl {
   struct Solve {
     std::vector<double> in_s, out_s;
     bool totals = false;
+    // > 0: the user nodes are the first polar_nodes - 1 PolarNodes (grazing left out: the remainder vanishes
+    // there) as incidence and as viewing directions, and the Fourier series stops only when every node pair
+    // has converged relative to its own value (EvalOnPolarNodes interpolates between them).
+    int polar_nodes = 0;
     std::vector<PerLambda> per_lambda;
     bool shared_geometry = false;
     std::mutex geom_mutex;
@@ -289,9 +103,16 @@ struct FastModel::Impl {
   mutable std::vector<int> last_orders;  // per wavelength
 
   std::shared_ptr<const Solve> GetSolve(const std::vector<double>& in_s, const std::vector<double>& out_s,
-                                        bool totals) const;
+                                        bool totals, int polar_nodes = 0) const;
   void SolveLambda(Solve* solve, size_t l) const;
   void EvalQueries(std::span<const Query> queries, std::span<double> single, std::span<double> rest) const;
+  // Many directions at linear cost: the remainder from one solve on polar nodes, interpolated; the exact
+  // single scattering at every direction.
+  void EvalOnPolarNodes(std::span<const Query> queries, std::span<double> single, std::span<double> rest) const;
+  // The exact single scattering of query q at one wavelength, given both directions' cosines in every
+  // layer (mu_i[L], mu_o[L]) and their specular environments with the true extinction.
+  double ExactSingle(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
+                     const SpecularEnv& ei, const SpecularEnv& eo) const;
 };
 
 namespace {
@@ -341,6 +162,19 @@ int IndexOf(const std::vector<double>& set, double s) {
   return -1;
 }
 
+// Specular reflectance of the substrate for a direction of cosine mu in the last layer (index n); eta: a
+// conductor substrate's index at the wavelength.
+double SubstrateSpecular(const Substrate& sub, std::complex<double> eta, double mu, double n) {
+  switch (sub.kind) {
+    case SubstrateKind::kConductor:
+      return FresnelConductor(mu, eta / n);
+    case SubstrateKind::kTransparent:
+      return FresnelDielectric(mu, sub.n / n);
+    default:
+      return 0;
+  }
+}
+
 double SnellS(const Vector3& w) { return std::min(1.0, std::sqrt(w.x() * w.x() + w.y() * w.y())); }
 
 // The worker count for `n` independent items: the option (0 = all hardware threads), at most n.
@@ -371,11 +205,11 @@ void ForEachIndex(int workers, size_t n, const Fn& fn) {
 
 std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const std::vector<double>& in_s,
                                                                        const std::vector<double>& out_s,
-                                                                       bool totals) const {
+                                                                       bool totals, int polar_nodes) const {
   {
     std::lock_guard<std::mutex> lock(cache_mutex);
     for (const auto& c : cache) {
-      if (c->totals != totals) continue;
+      if (c->totals != totals || c->polar_nodes != polar_nodes) continue;
       bool ok = true;
       for (double s : in_s) ok = ok && Contains(c->in_s, s);
       for (double s : out_s) ok = ok && Contains(c->out_s, s);
@@ -386,6 +220,7 @@ std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const st
   solve->in_s = in_s;
   solve->out_s = out_s;
   solve->totals = totals;
+  solve->polar_nodes = polar_nodes;
   solve->shared_geometry = true;
   for (const Layer& layer : paint->layers)
     solve->shared_geometry = solve->shared_geometry && layer.binder.cauchy_b_um2 == 0 && layer.binder.cauchy_c_um4 == 0;
@@ -426,6 +261,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   out.num_escape = grid.num_escape;
   out.num_grid = ng;
   out.n_sub = sub.n;
+  if (sub.kind == SubstrateKind::kConductor) out.substrate_eta = FindMaterial(sub.material)->Index(lambda);
 
   // Layer optics at this wavelength.
   out.optics.resize(num_layers);
@@ -676,18 +512,25 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       out.mu_user[u * num_layers + L] = lg[L].mu[ng + u];
       out.sigt_user[u * num_layers + L] = lg[L].sigt[ng + u];
     }
-
-  // Specular reflectance of the substrate for a direction of cosine mu in the last layer (index n).
-  auto substrate_specular = [&](double mu, double n) -> double {
-    switch (sub.kind) {
-      case SubstrateKind::kConductor:
-        return FresnelConductor(mu, FindMaterial(sub.material)->Index(lambda) / n);
-      case SubstrateKind::kTransparent:
-        return FresnelDielectric(mu, sub.n / n);
-      default:
-        return 0;
+  // A solve on polar nodes: the true sigma_t along every node's direction, grazing (s = 1) included, which
+  // is not a user node.
+  if (solve->polar_nodes > 0) {
+    const PolarNodes nodes(solve->polar_nodes);
+    out.sigt_polar.assign(num_layers, std::vector<double>(nodes.size(), 0.0));
+    for (int L = 0; L < num_layers; ++L) {
+      const LayerOptics& lo = out.optics[L];
+      std::vector<std::vector<double>> h(lo.flakes.size(), std::vector<double>(kCosBins));
+      for (int j = 0; j < nodes.size(); ++j) {
+        const double s_air = j == nodes.size() - 1 ? 1.0 : std::sin(nodes.theta(j));
+        const double mu = std::sqrt(std::max(0.0, 1 - (s_air / lo.n) * (s_air / lo.n)));
+        for (size_t f = 0; f < lo.flakes.size(); ++f) ProjectedCosineWeights(*lo.flakes[f].d_true, mu, h[f].data());
+        double sigs = 0;
+        Coefficients(lo, [&](size_t f) { return h[f].data(); }, &out.sigt_polar[L][j], &sigs);
+      }
     }
-  };
+  }
+
+  auto substrate_specular = [&](double mu, double n) { return SubstrateSpecular(sub, out.substrate_eta, mu, n); };
   struct Start {
     double d0 = 0;
     int nd = 0;
@@ -707,63 +550,19 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   // grid_ext: the grid's extinction; exact (per flattened sublayer, may be empty): the sublayer was solved
   // exactly in depth, so its unscattered beam carries no start correction.
   auto make_env = [&](int node, bool grid_ext, const std::vector<char>& exact) {
-    SpecularEnv env;
-    env.a_down.resize(num_sub);
-    env.a_up.resize(num_sub);
-    env.k.resize(num_sub);
-    std::vector<double> t(num_sub), t_top(num_sub), r_up(num_sub), r_down(num_sub);
+    std::vector<double> k(num_sub), mu(num_layers);
+    for (int L = 0; L < num_layers; ++L) mu[L] = lg[L].mu[node];
     for (int q = 0; q < num_sub; ++q) {
       const int L = index.layer_of[q];
-      const int sq = q - index.first[L];
-      const Sublayer& sl = layers[L].sublayers[sq];
-      const double mu_q = lg[L].mu[node];
-      const double sig = (grid_ext ? lg[L].sigt_grid[node] : lg[L].sigt[node]) * sl.scale;
-      env.k[q] = sig / mu_q;
+      const Sublayer& sl = layers[L].sublayers[q - index.first[L]];
+      k[q] = (grid_ext ? lg[L].sigt_grid[node] : lg[L].sigt[node]) * sl.scale / mu[L];
       const bool exact_q = !exact.empty() && exact[q] == 1;
       const Start& st_q = (!exact.empty() && exact[q] == 2) ? starts_fine[q] : starts[q];
-      if (grid_ext && !exact_q && st_q.e.size() > 0 && st_q.e[node] > 0) env.k[q] = -std::log(st_q.e[node]) / st_q.d0;
-      t[q] = std::isinf(sl.thickness_um) ? 0.0 : std::exp(-env.k[q] * sl.thickness_um);
+      if (grid_ext && !exact_q && st_q.e.size() > 0 && st_q.e[node] > 0) k[q] = -std::log(st_q.e[node]) / st_q.d0;
     }
-    // Down: transmission from air to the top of each sublayer, reflectance looking up.
-    double tt = 0, ru = 0;
-    for (int q = 0; q < num_sub; ++q) {
-      const int L = index.layer_of[q];
-      if (q == index.first[L]) {
-        const double n_above = L == 0 ? 1.0 : n_layer[L - 1];
-        const double mu_above = L == 0 ? std::sqrt(std::max(0.0, 1 - grid.s[node] * grid.s[node]))
-                                       : lg[L - 1].mu[node];
-        const double r = FresnelDielectric(mu_above, n_layer[L] / n_above);
-        if (L == 0) {
-          tt = 1 - r;
-          ru = r;
-        } else {
-          const double den = 1 - r * ru;
-          tt = tt * (1 - r) / den;
-          ru = r + (1 - r) * (1 - r) * ru / den;
-        }
-      }
-      t_top[q] = tt;
-      r_up[q] = ru;
-      tt *= t[q];
-      ru *= t[q] * t[q];
-    }
-    // Up: reflectance looking down at the bottom of each sublayer.
-    double rd = substrate_specular(lg[num_layers - 1].mu[node], n_layer[num_layers - 1]);
-    for (int q = num_sub - 1; q >= 0; --q) {
-      r_down[q] = rd;
-      rd *= t[q] * t[q];
-      const int L = index.layer_of[q];
-      if (q == index.first[L] && L > 0) {
-        const double r = FresnelDielectric(lg[L - 1].mu[node], n_layer[L] / n_layer[L - 1]);
-        rd = r + (1 - r) * (1 - r) * rd / (1 - r * rd);
-      }
-    }
-    for (int q = 0; q < num_sub; ++q) {
-      const double b = 1 / (1 - r_up[q] * r_down[q] * t[q] * t[q]);
-      env.a_down[q] = t_top[q] * b;
-      env.a_up[q] = t_top[q] * b * r_down[q] * t[q];
-    }
-    return env;
+    const double mu_air = std::sqrt(std::max(0.0, 1 - grid.s[node] * grid.s[node]));
+    return MakeSpecularEnv(mu_air, mu, std::move(k), n_layer, substrate_specular(mu[num_layers - 1], n_layer[num_layers - 1]),
+                           layers, index);
   };
   // Start of the doubling of each scattering sublayer: thickness d0 = d / 2^nd, and the unscattered
   // transmission E of the thin start (the same for every Fourier order: it is the delta part).
@@ -1138,6 +937,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
 
   out.ms.clear();
   double scale = 0;
+  MatrixXd pair_scale;
   int quiet = 0;
   const bool fixed_orders = !o.fourier_orders.empty();
   const int orders = fixed_orders ? o.fourier_orders[l] : o.max_fourier_orders;
@@ -1149,16 +949,68 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     for (int a = 0; a < n_in; ++a)
       for (int b = 0; b < n_out; ++b) f(b, a) = st.r_top(ng + n_in + b, ng + a) / (kTwoPi * W[ng + a]);
     if (m == 0) scale = f.cwiseAbs().maxCoeff();
+    if (m == 0 && solve->polar_nodes > 0) {
+      // Each node pair converges relative to its own value (down to 1e-3 of the largest): the nodes span
+      // the whole hemisphere, and grazing values are orders of magnitude below normal ones.
+      pair_scale = f.cwiseAbs().cwiseMax(std::max(1e-3 * scale, 1e-300));
+    }
     f -= grid_single(km);
     const double change = (m == 0 ? 1 : 2) * f.cwiseAbs().maxCoeff();
+    const bool converged = solve->polar_nodes > 0
+                               ? ((m == 0 ? 1 : 2) * f.cwiseAbs().cwiseQuotient(pair_scale).maxCoeff() <= o.fourier_tolerance)
+                               : change <= o.fourier_tolerance * scale;
     out.ms.push_back(std::move(f));
     if (m > 0 && !fixed_orders) {
-      quiet = (change <= o.fourier_tolerance * scale) ? quiet + 1 : 0;
+      quiet = converged ? quiet + 1 : 0;
       if (quiet >= 2) break;
     }
   }
   out.orders = static_cast<int>(out.ms.size());
 }
+
+double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
+                                   const SpecularEnv& ei, const SpecularEnv& eo) const {
+  double ss = 0;
+  const int num_layers = static_cast<int>(paint->layers.size());
+  for (int L = 0; L < num_layers; ++L) {
+    const LayerOptics& lo = pl.optics[L];
+    if (!lo.scatters()) continue;
+    const double mui = mu_i[L], muo = mu_o[L];
+    const Vector3 pi_dn(-q.wi.x() / lo.n, -q.wi.y() / lo.n, -mui);
+    const Vector3 pi_up(pi_dn.x(), pi_dn.y(), mui);
+    const Vector3 po_up(q.wo.x() / lo.n, q.wo.y() / lo.n, muo);
+    const Vector3 po_dn(po_up.x(), po_up.y(), -muo);
+    const double k_du = Kernel(lo, pi_dn, po_up, false), k_ud = Kernel(lo, pi_up, po_dn, false);
+    const double k_dd = Kernel(lo, pi_dn, po_dn, false), k_uu = Kernel(lo, pi_up, po_up, false);
+    double acc = 0;
+    for (int qq = index.first[L]; qq < index.first[L] + static_cast<int>(layers[L].sublayers.size()); ++qq) {
+      const Sublayer& sl = layers[L].sublayers[qq - index.first[L]];
+      if (sl.scale <= 0) continue;
+      const double P = PathIntegral(ei.k[qq] + eo.k[qq], sl.thickness_um);
+      const double Q = CrossIntegral(ei.k[qq], eo.k[qq], sl.thickness_um);
+      acc += sl.scale * ((k_du * ei.a_down[qq] * eo.a_down[qq] + k_ud * ei.a_up[qq] * eo.a_up[qq]) * P +
+                         (k_dd * ei.a_down[qq] * eo.a_up[qq] + k_uu * ei.a_up[qq] * eo.a_down[qq]) * Q);
+    }
+    ss += acc / (lo.n * lo.n * mui * muo);
+  }
+  return ss;
+}
+
+namespace {
+
+// The weights 2 cos(m dphi) (1 for m = 0) of the Fourier series at the azimuth difference of the
+// propagation directions, dphi = phi_o - (phi_i + pi); the same at every wavelength.
+void FourierWeights(const SpectralBrdf::Query& q, size_t orders, std::vector<double>* weight) {
+  const double phi_i = std::atan2(q.wi.y(), q.wi.x()), phi_o = std::atan2(q.wo.y(), q.wo.x());
+  const double dphi = phi_o - phi_i - kPi;
+  weight->resize(orders);
+  for (size_t m = 0; m < orders; ++m) (*weight)[m] = (m == 0 ? 1.0 : 2.0) * std::cos(static_cast<double>(m) * dphi);
+}
+
+// A table's thousands of queries are worth threads; a few geometries are not.
+constexpr size_t kQueriesPerWorker = 64;
+
+}  // namespace
 
 void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<double> single,
                                   std::span<double> rest) const {
@@ -1168,6 +1020,10 @@ void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<doub
     const double si = SnellS(q.wi), so = SnellS(q.wo);
     if (!Contains(in_s, si)) in_s.push_back(si);
     if (!Contains(out_s, so)) out_s.push_back(so);
+    if (opt->polar_nodes > 0 && static_cast<int>(in_s.size() + out_s.size()) > opt->max_exact_polar_angles) {
+      EvalOnPolarNodes(queries, single, rest);
+      return;
+    }
   }
   std::sort(in_s.begin(), in_s.end());
   std::sort(out_s.begin(), out_s.end());
@@ -1181,52 +1037,120 @@ void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<doub
     const int a = IndexOf(solve->in_s, SnellS(q.wi));
     const int b = IndexOf(solve->out_s, SnellS(q.wo));
     NACRE_CHECK(a >= 0 && b >= 0);
-    // Azimuth difference of the propagation directions: (phi_o) - (phi_i + pi). The Fourier series'
-    // weights 2 cos(m dphi) (1 for m = 0) are the same at every wavelength.
-    const double phi_i = std::atan2(q.wi.y(), q.wi.x()), phi_o = std::atan2(q.wo.y(), q.wo.x());
-    const double dphi = phi_o - phi_i - kPi;
-    std::vector<double> weight(max_orders);
-    for (size_t m = 0; m < max_orders; ++m) weight[m] = (m == 0 ? 1.0 : 2.0) * std::cos(static_cast<double>(m) * dphi);
+    std::vector<double> weight;
+    FourierWeights(q, max_orders, &weight);
     for (size_t l = 0; l < nw; ++l) {
       const PerLambda& pl = solve->per_lambda[l];
       double r = 0;
       for (size_t m = 0; m < pl.ms.size(); ++m) r += weight[m] * pl.ms[m](b, a);
-      double ss = 0;
-      if (opt->exact_single_scattering) {
-        const int ui = a, uo = n_in + b;
-        for (int L = 0; L < num_layers; ++L) {
-          const LayerOptics& lo = pl.optics[L];
-          if (!lo.scatters()) continue;
-          const double mui = pl.mu_user[ui * num_layers + L], muo = pl.mu_user[uo * num_layers + L];
-          const Vector3 pi_dn(-q.wi.x() / lo.n, -q.wi.y() / lo.n, -mui);
-          const Vector3 pi_up(pi_dn.x(), pi_dn.y(), mui);
-          const Vector3 po_up(q.wo.x() / lo.n, q.wo.y() / lo.n, muo);
-          const Vector3 po_dn(po_up.x(), po_up.y(), -muo);
-          const double k_du = Kernel(lo, pi_dn, po_up, false), k_ud = Kernel(lo, pi_up, po_dn, false);
-          const double k_dd = Kernel(lo, pi_dn, po_dn, false), k_uu = Kernel(lo, pi_up, po_up, false);
-          const SpecularEnv& ei = pl.env[ui];
-          const SpecularEnv& eo = pl.env[uo];
-          double acc = 0;
-          for (int qq = index.first[L]; qq < index.first[L] + static_cast<int>(layers[L].sublayers.size()); ++qq) {
-            const Sublayer& sl = layers[L].sublayers[qq - index.first[L]];
-            if (sl.scale <= 0) continue;
-            const double P = PathIntegral(ei.k[qq] + eo.k[qq], sl.thickness_um);
-            const double Q = CrossIntegral(ei.k[qq], eo.k[qq], sl.thickness_um);
-            acc += sl.scale * ((k_du * ei.a_down[qq] * eo.a_down[qq] + k_ud * ei.a_up[qq] * eo.a_up[qq]) * P +
-                               (k_dd * ei.a_down[qq] * eo.a_up[qq] + k_uu * ei.a_up[qq] * eo.a_down[qq]) * Q);
-          }
-          ss += acc / (lo.n * lo.n * mui * muo);
-        }
-      }
-      single[qi * nw + l] = ss;
+      const int ui = a, uo = n_in + b;
+      single[qi * nw + l] = opt->exact_single_scattering
+                                ? ExactSingle(pl, q, &pl.mu_user[ui * num_layers], &pl.mu_user[uo * num_layers],
+                                              pl.env[ui], pl.env[uo])
+                                : 0.0;
       // Multiple scattering is positive; a truncated Fourier series may dip just below zero far from
       // every lobe.
       rest[qi * nw + l] = std::max(0.0, r);
     }
   };
-  // A table's thousands of queries are worth threads; a few geometries are not.
-  constexpr size_t kQueriesPerWorker = 64;
   ForEachIndex(WorkersFor(opt->threads, queries.size() / kQueriesPerWorker), queries.size(), eval_query);
+}
+
+void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span<double> single,
+                                       std::span<double> rest) const {
+  const size_t nw = opt->wavelengths.size();
+  const int num_layers = static_cast<int>(paint->layers.size());
+  const int num_sub = static_cast<int>(index.layer_of.size());
+  const PolarNodes nodes(opt->polar_nodes);
+  const int M = nodes.size();
+  // Every node but grazing, as incidence and as viewing directions.
+  std::vector<double> node_s;
+  for (int j = 0; j + 1 < M; ++j) node_s.push_back(j == 0 ? 0.0 : std::sin(nodes.theta(j)));
+  const auto solve = GetSolve(node_s, node_s, false, M);
+  std::vector<int> at_in(M - 1), at_out(M - 1);
+  for (int j = 0; j + 1 < M; ++j) {
+    at_in[j] = IndexOf(solve->in_s, node_s[j]);
+    at_out[j] = IndexOf(solve->out_s, node_s[j]);
+    NACRE_CHECK(at_in[j] >= 0 && at_out[j] >= 0);
+  }
+  size_t max_orders = 0;
+  for (const PerLambda& pl : solve->per_lambda) max_orders = std::max(max_orders, pl.ms.size());
+  // Per wavelength, the remainder's coefficients of the node pairs stacked as one matrix, row m (M - 1) + b
+  // (order m, viewing node b), column a (incidence node a): a block of queries interpolates in the
+  // incidence angle with one matrix product, then in the viewing angle and over the orders per query.
+  const int nn = M - 1;
+  std::vector<MatrixXd> stacked(nw);
+  for (size_t l = 0; l < nw; ++l) {
+    const PerLambda& pl = solve->per_lambda[l];
+    stacked[l].resize(static_cast<long>(pl.ms.size()) * nn, nn);
+    for (size_t m = 0; m < pl.ms.size(); ++m)
+      for (int a = 0; a < nn; ++a)
+        for (int b = 0; b < nn; ++b) stacked[l](static_cast<long>(m) * nn + b, a) = pl.ms[m](at_out[b], at_in[a]);
+  }
+  constexpr size_t kBlock = 128;
+  const size_t num_blocks = (queries.size() + kBlock - 1) / kBlock;
+  auto eval_block = [&](size_t blk) {
+    const size_t q0 = blk * kBlock, nq = std::min(kBlock, queries.size() - q0);
+    MatrixXd wi(M, nq), wo(M, nq), weight(max_orders, nq);
+    std::vector<double> fw;
+    for (size_t c = 0; c < nq; ++c) {
+      const Query& q = queries[q0 + c];
+      nodes.Weights(std::acos(std::clamp(q.wi.z(), 0.0, 1.0)), wi.col(static_cast<long>(c)).data());
+      nodes.Weights(std::acos(std::clamp(q.wo.z(), 0.0, 1.0)), wo.col(static_cast<long>(c)).data());
+      FourierWeights(q, max_orders, &fw);
+      for (size_t m = 0; m < max_orders; ++m) weight(static_cast<long>(m), static_cast<long>(c)) = fw[m];
+    }
+    std::vector<double> mu_i(num_layers), mu_o(num_layers), n_layer(num_layers);
+    MatrixXd t;
+    for (size_t l = 0; l < nw; ++l) {
+      const PerLambda& pl = solve->per_lambda[l];
+      // The remainder: the Fourier series of the node pairs' coefficients, interpolated in both polar
+      // angles (the grazing node's value is 0, so its weight drops out).
+      t.noalias() = stacked[l] * wi.topRows(nn);
+      const long orders = static_cast<long>(pl.ms.size());
+      for (size_t c = 0; c < nq; ++c) {
+        const long cc = static_cast<long>(c);
+        double r = 0;
+        for (long m = 0; m < orders; ++m)
+          r += weight(m, cc) * t.col(cc).segment(m * nn, nn).dot(wo.col(cc).head(nn));
+        rest[(q0 + c) * nw + l] = std::max(0.0, r);
+      }
+      if (!opt->exact_single_scattering) {
+        for (size_t c = 0; c < nq; ++c) single[(q0 + c) * nw + l] = 0;
+        continue;
+      }
+      for (int L = 0; L < num_layers; ++L) n_layer[L] = pl.optics[L].n;
+      for (size_t c = 0; c < nq; ++c) {
+        const Query& q = queries[q0 + c];
+        SpecularEnv env_i, env_o;
+        for (int side = 0; side < 2; ++side) {
+          const Vector3& w = side == 0 ? q.wi : q.wo;
+          const double* wt = (side == 0 ? wi : wo).col(static_cast<long>(c)).data();
+          double* mu = side == 0 ? mu_i.data() : mu_o.data();
+          const double s = SnellS(w);
+          std::vector<double> k(num_sub);
+          for (int L = 0; L < num_layers; ++L) {
+            const double sn = s / n_layer[L];
+            mu[L] = std::sqrt(std::max(0.0, 1 - sn * sn));
+          }
+          for (int qq = 0; qq < num_sub; ++qq) {
+            const int L = index.layer_of[qq];
+            double sigt = 0;
+            for (int j = 0; j < M; ++j) sigt += wt[j] * pl.sigt_polar[L][j];
+            k[qq] = sigt * layers[L].sublayers[qq - index.first[L]].scale / mu[L];
+          }
+          const double r_sub =
+              SubstrateSpecular(paint->substrate, pl.substrate_eta, mu[num_layers - 1], n_layer[num_layers - 1]);
+          (side == 0 ? env_i : env_o) = MakeSpecularEnv(std::sqrt(std::max(0.0, 1 - s * s)),
+                                                        std::span<const double>(mu, num_layers), std::move(k),
+                                                        n_layer, r_sub, layers, index);
+        }
+        single[(q0 + c) * nw + l] = ExactSingle(pl, q, mu_i.data(), mu_o.data(), env_i, env_o);
+      }
+    }
+  };
+  // Blocks of queries on the worker threads (one block is already 128 queries).
+  ForEachIndex(WorkersFor(opt->threads, num_blocks), num_blocks, eval_block);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -1235,6 +1159,10 @@ Status FastModelOptions::Validate() const {
   if (trapped_nodes < 1 || trapped_nodes > 256) return Status::Error("trapped_nodes: must be in [1, 256]");
   if (!(fourier_tolerance > 0 && fourier_tolerance < 1)) return Status::Error("fourier_tolerance: must be in (0, 1)");
   if (max_fourier_orders < 1 || max_fourier_orders > 2048) return Status::Error("max_fourier_orders: must be in [1, 2048]");
+  if (max_exact_polar_angles < 2 || max_exact_polar_angles > 4096)
+    return Status::Error("max_exact_polar_angles: must be in [2, 4096]");
+  if (polar_nodes != 0 && (polar_nodes < 4 || polar_nodes > 128))
+    return Status::Error("polar_nodes: must be 0 or in [4, 128]");
   if (!(sublayer_optical_depth > 0 && sublayer_optical_depth <= 1))
     return Status::Error("sublayer_optical_depth: must be in (0, 1]");
   if (!fourier_orders.empty() && fourier_orders.size() != wavelengths.size())

@@ -593,6 +593,78 @@ TEST(FastModelTest, TableIsThreadIndependent) {
   for (size_t i = 0; i < t1.f.size(); ++i) ASSERT_EQ(t1.f[i], t3.f[i]) << i;
 }
 
+// Random directions over the hemisphere (incidence and viewing), a fixed seed.
+std::vector<SpectralBrdf::Query> RandomQueries(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<SpectralBrdf::Query> q;
+  for (int i = 0; i < n; ++i) q.push_back({Dir(Degrees(std::acos(u(rng))), 360 * u(rng)), Dir(Degrees(std::acos(u(rng))), 360 * u(rng))});
+  return q;
+}
+
+// A metallic coat: narrow mirror-flake lobes (the remainder's sharpest features) over a black substrate.
+Paint Metallic() {
+  Paint p;
+  p.layers.push_back(MakeLayer(30, 1.5));
+  Layer base = MakeLayer(15, 1.5);
+  base.flakes.push_back(MirrorFlake(0.05, 3, 0.9));
+  base.pigments.push_back(MakePigment(0.01, 1.0, 0.5, 0.2));
+  p.layers.push_back(base);
+  p.substrate.kind = SubstrateKind::kBlack;
+  return p;
+}
+
+// A batch with more distinct polar angles than max_exact_polar_angles takes its remainder from one solve on
+// polar nodes, interpolated in both polar angles, and its single scattering at each direction: it agrees
+// with the same directions solved one by one as nodes of their own solves (the only way before).
+TEST(FastModelTest, ManyDirectionsAgreeWithTheirOwnNodes) {
+  const std::vector<SpectralBrdf::Query> q = RandomQueries(50, 11);
+  for (const Paint& p : {TwoLayerPearl(8), Metallic()}) {
+    FastModelOptions o = Options(3);
+    auto batch = Make(p, o);
+    const size_t nw = 3;
+    std::vector<double> f(q.size() * nw), one(q.size() * nw);
+    batch->EvalBatch(q, f, {});
+    auto single = Make(p, o);
+    for (size_t i = 0; i < q.size(); ++i)
+      single->EvalBatch(std::span<const SpectralBrdf::Query>(&q[i], 1), std::span<double>(&one[i * nw], nw), {});
+    double fmax = 0, worst = 0;
+    for (double v : one) fmax = std::max(fmax, v);
+    for (size_t i = 0; i < f.size(); ++i) {
+      EXPECT_GE(f[i], 0);
+      worst = std::max(worst, std::abs(f[i] - one[i]) / std::max(one[i], 1e-3 * fmax));
+    }
+    std::cout << "polar nodes against each direction's own solve: max relative difference " << worst << "\n";
+    // Measured: 6.8e-5 (pearl), 8.9e-4 (metallic, sigma 3°). The metallic's does not move with the
+    // number of polar nodes (8.3e-4 at 20, 24 and 32): it is the Fourier series stopping on each node
+    // pair's own value where a single direction's solve stops on its one value.
+    EXPECT_LT(worst, 2e-3);
+  }
+}
+
+// The polar-node path keeps reciprocity (the same nodes serve incidence and viewing, the interpolation is
+// the same in both angles), positivity, and thread independence.
+TEST(FastModelTest, ManyDirectionsAreReciprocalAndThreadIndependent) {
+  std::vector<SpectralBrdf::Query> q = RandomQueries(30, 5);
+  const size_t n = q.size();
+  for (size_t i = 0; i < n; ++i) q.push_back({q[i].wo, q[i].wi});
+  FastModelOptions o = Options(2);
+  const Paint p = TwoLayerPearl(6);
+  auto m = Make(p, o);
+  std::vector<double> f(q.size() * 2);
+  m->EvalBatch(q, f, {});
+  for (size_t i = 0; i < n * 2; ++i) {
+    const double a = f[i], b = f[n * 2 + i];
+    EXPECT_GT(a, 0);
+    EXPECT_LT(std::abs(a - b), 1e-6 * std::max(a, b)) << "query " << i / 2;
+  }
+  o.threads = 3;
+  auto m3 = Make(p, o);
+  std::vector<double> f3(f.size());
+  m3->EvalBatch(q, f3, {});
+  for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(f[i], f3[i]);
+}
+
 TEST(FastModelTest, RejectsBadCompositions) {
   Paint p;
   EXPECT_FALSE(FastModel::Create(p, Options()).ok());
