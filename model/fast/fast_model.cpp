@@ -31,6 +31,8 @@ constexpr int kMinDoublingsForExact = 5;
 // The grid holds a flake lobe of spread sigma (degrees) with ceil(kLobeNodeDegrees / sigma) escape nodes
 // (refine_for_narrow_lobes; measured in docs/benchmarks/fast.md §3c).
 constexpr double kLobeNodeDegrees = 30;
+// FastModel::Impl::polar_ok.
+constexpr double kMinPolarIndex = 1.1;
 
 // ---------------------------------------------------------------------------------------------------
 }  // namespace
@@ -48,6 +50,12 @@ struct FastModel::Impl {
   std::vector<std::vector<std::array<Orientation, 2>>> orientations;
   StackIndex index;
   double grid_sigma_min_rad = 0;
+  // Whether a batch of many directions may take its remainder from polar nodes: every layer's index is at
+  // least kMinPolarIndex at every wavelength. Inside a medium of index near 1 a direction of air near
+  // grazing runs near the layer's plane, where the remainder is not analytic (a slab without a top
+  // interface has H(mu_i) H(mu_o) / (mu_i + mu_o), singular at the grazing corner), and the interpolation
+  // fails (3 % at index 1; 4e-4 at 1.1: FastModelTest.ManyDirectionsAgreeWithTheirOwnNodes).
+  bool polar_ok = false;
 
   // Everything a solve keeps per wavelength.
   struct PerLambda {
@@ -88,9 +96,9 @@ struct FastModel::Impl {
   struct Solve {
     std::vector<double> in_s, out_s;
     bool totals = false;
-    // > 0: the user nodes are the first polar_nodes - 1 PolarNodes (grazing left out: the remainder vanishes
-    // there) as incidence and as viewing directions, and the Fourier series stops only when every node pair
-    // has converged relative to its own value (EvalOnPolarNodes interpolates between them).
+    // > 0: the user nodes are the polar_nodes PolarNodes as incidence and as viewing directions, and the
+    // Fourier series stops only when every node pair has converged relative to its own value
+    // (EvalOnPolarNodes interpolates between them).
     int polar_nodes = 0;
     std::vector<PerLambda> per_lambda;
     bool shared_geometry = false;
@@ -512,8 +520,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       out.mu_user[u * num_layers + L] = lg[L].mu[ng + u];
       out.sigt_user[u * num_layers + L] = lg[L].sigt[ng + u];
     }
-  // A solve on polar nodes: the true sigma_t along every node's direction, grazing (s = 1) included, which
-  // is not a user node.
+  // A solve on polar nodes: the true sigma_t along every node's direction.
   if (solve->polar_nodes > 0) {
     const PolarNodes nodes(solve->polar_nodes);
     out.sigt_polar.assign(num_layers, std::vector<double>(nodes.size(), 0.0));
@@ -521,7 +528,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       const LayerOptics& lo = out.optics[L];
       std::vector<std::vector<double>> h(lo.flakes.size(), std::vector<double>(kCosBins));
       for (int j = 0; j < nodes.size(); ++j) {
-        const double s_air = j == nodes.size() - 1 ? 1.0 : std::sin(nodes.theta(j));
+        const double s_air = std::sin(nodes.theta(j));
         const double mu = std::sqrt(std::max(0.0, 1 - (s_air / lo.n) * (s_air / lo.n)));
         for (size_t f = 0; f < lo.flakes.size(); ++f) ProjectedCosineWeights(*lo.flakes[f].d_true, mu, h[f].data());
         double sigs = 0;
@@ -1020,7 +1027,8 @@ void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<doub
     const double si = SnellS(q.wi), so = SnellS(q.wo);
     if (!Contains(in_s, si)) in_s.push_back(si);
     if (!Contains(out_s, so)) out_s.push_back(so);
-    if (opt->polar_nodes > 0 && static_cast<int>(in_s.size() + out_s.size()) > opt->max_exact_polar_angles) {
+    if (opt->polar_nodes > 0 && polar_ok &&
+        static_cast<int>(in_s.size() + out_s.size()) > opt->max_exact_polar_angles) {
       EvalOnPolarNodes(queries, single, rest);
       return;
     }
@@ -1063,22 +1071,22 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
   const int num_sub = static_cast<int>(index.layer_of.size());
   const PolarNodes nodes(opt->polar_nodes);
   const int M = nodes.size();
-  // Every node but grazing, as incidence and as viewing directions.
+  // Every node as an incidence and as a viewing direction.
   std::vector<double> node_s;
-  for (int j = 0; j + 1 < M; ++j) node_s.push_back(j == 0 ? 0.0 : std::sin(nodes.theta(j)));
+  for (int j = 0; j < M; ++j) node_s.push_back(std::sin(nodes.theta(j)));
   const auto solve = GetSolve(node_s, node_s, false, M);
-  std::vector<int> at_in(M - 1), at_out(M - 1);
-  for (int j = 0; j + 1 < M; ++j) {
+  std::vector<int> at_in(M), at_out(M);
+  for (int j = 0; j < M; ++j) {
     at_in[j] = IndexOf(solve->in_s, node_s[j]);
     at_out[j] = IndexOf(solve->out_s, node_s[j]);
     NACRE_CHECK(at_in[j] >= 0 && at_out[j] >= 0);
   }
   size_t max_orders = 0;
   for (const PerLambda& pl : solve->per_lambda) max_orders = std::max(max_orders, pl.ms.size());
-  // Per wavelength, the remainder's coefficients of the node pairs stacked as one matrix, row m (M - 1) + b
+  // Per wavelength, the remainder's coefficients of the node pairs stacked as one matrix, row m M + b
   // (order m, viewing node b), column a (incidence node a): a block of queries interpolates in the
   // incidence angle with one matrix product, then in the viewing angle and over the orders per query.
-  const int nn = M - 1;
+  const int nn = M;
   std::vector<MatrixXd> stacked(nw);
   for (size_t l = 0; l < nw; ++l) {
     const PerLambda& pl = solve->per_lambda[l];
@@ -1105,14 +1113,14 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
     for (size_t l = 0; l < nw; ++l) {
       const PerLambda& pl = solve->per_lambda[l];
       // The remainder: the Fourier series of the node pairs' coefficients, interpolated in both polar
-      // angles (the grazing node's value is 0, so its weight drops out).
-      t.noalias() = stacked[l] * wi.topRows(nn);
+      // angles.
+      t.noalias() = stacked[l] * wi;
       const long orders = static_cast<long>(pl.ms.size());
       for (size_t c = 0; c < nq; ++c) {
         const long cc = static_cast<long>(c);
         double r = 0;
         for (long m = 0; m < orders; ++m)
-          r += weight(m, cc) * t.col(cc).segment(m * nn, nn).dot(wo.col(cc).head(nn));
+          r += weight(m, cc) * t.col(cc).segment(m * nn, nn).dot(wo.col(cc));
         rest[(q0 + c) * nw + l] = std::max(0.0, r);
       }
       if (!opt->exact_single_scattering) {
@@ -1235,6 +1243,9 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
   im.paint = &model->paint_;
   im.opt = &model->options_;
   im.grid_sigma_min_rad = effective.grid_min_sigma_deg > 0 ? Radians(effective.grid_min_sigma_deg) : 0.0;
+  im.polar_ok = true;
+  for (const Layer& layer : paint.layers)
+    for (double lambda : effective.wavelengths.nm()) im.polar_ok = im.polar_ok && layer.binder.n(lambda) >= kMinPolarIndex;
   // Two flakes have the same optics when they have the same stack or mirror material (no tabulated
   // reflectance) in binders of the same dispersion.
   auto same_optics = [](const Flake& a, const Binder& ba, const Flake& b, const Binder& bb) {

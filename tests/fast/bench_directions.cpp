@@ -1,7 +1,7 @@
 // Many directions at linear cost (a program printing a table; not run by CTest). See
 // docs/benchmarks/fast.md, "Many directions".
 //   bench_directions [--paint P.json] [--max-n N] [--reference-directions K] [--reference-quadrature Q]
-//                    [--exact-up-to N]
+//                    [--exact-up-to N] [--sweep N]
 // For N = 10, 100, ... up to --max-n random directions (incidence and viewing uniform over the hemisphere,
 // a fixed seed), each in a child process of its own so that its peak memory is its own: a new model, one
 // EvalBatch of the N queries (cold: the solve included), then the same batch again (warm), on one thread.
@@ -9,6 +9,7 @@
 // --exact-up-to directions; rows "polar" take the default (the remainder on polar nodes). The error is the
 // largest over the first K directions and 41 wavelengths of |f - f_ref| / max(f_ref, 1e-3 max f_ref),
 // against a reference with Q + Q nodes and a Fourier tolerance of 1e-7 evaluated one direction at a time.
+// Then (unless --sweep 0) the same for --sweep directions (1000) as the number of polar nodes varies.
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -74,9 +75,9 @@ std::vector<double> Reference(const nacre::Paint& paint, const std::vector<Query
   return f;
 }
 
-Row Measure(const nacre::Paint& paint, size_t n, bool polar, const std::vector<double>& ref, size_t k) {
+Row Measure(const nacre::Paint& paint, size_t n, int polar_nodes, const std::vector<double>& ref, size_t k) {
   FastModelOptions o;
-  if (!polar) o.polar_nodes = 0;
+  o.polar_nodes = polar_nodes;
   const std::vector<Query> q = RandomQueries(n);
   const size_t nw = o.wavelengths.size();
   std::vector<double> f(n * nw);
@@ -105,13 +106,13 @@ Row Measure(const nacre::Paint& paint, size_t n, bool polar, const std::vector<d
 }
 
 // Runs Measure in a child process (its own peak memory) and returns its row.
-Row InChild(const nacre::Paint& paint, size_t n, bool polar, const std::vector<double>& ref, size_t k) {
+Row InChild(const nacre::Paint& paint, size_t n, int polar_nodes, const std::vector<double>& ref, size_t k) {
   int fd[2];
   if (pipe(fd) != 0) std::abort();
   const pid_t pid = fork();
   if (pid == 0) {
     close(fd[0]);
-    const Row r = Measure(paint, n, polar, ref, k);
+    const Row r = Measure(paint, n, polar_nodes, ref, k);
     if (write(fd[1], &r, sizeof r) != static_cast<ssize_t>(sizeof r)) _exit(1);
     _exit(0);
   }
@@ -128,7 +129,7 @@ Row InChild(const nacre::Paint& paint, size_t n, bool polar, const std::vector<d
 
 int main(int argc, char** argv) {
   std::string paint_file = std::string(NACRE_DATA_DIR) + "/paints/ershov_pearl_over_blue.json";
-  size_t max_n = 100000, k = 40, exact_up_to = 100;
+  size_t max_n = 100000, k = 40, exact_up_to = 100, sweep_n = 1000;
   int ref_q = 32;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
@@ -137,6 +138,7 @@ int main(int argc, char** argv) {
     else if (a == "--reference-directions") k = std::strtoul(argv[i + 1], nullptr, 10);
     else if (a == "--reference-quadrature") ref_q = std::atoi(argv[i + 1]);
     else if (a == "--exact-up-to") exact_up_to = std::strtoul(argv[i + 1], nullptr, 10);
+    else if (a == "--sweep") sweep_n = std::strtoul(argv[i + 1], nullptr, 10);
     else {
       std::fprintf(stderr, "bench_directions: unknown option %s\n", a.c_str());
       return 2;
@@ -155,9 +157,17 @@ int main(int argc, char** argv) {
   for (size_t n = 10; n <= max_n; n *= 10)
     for (bool polar : {false, true}) {
       if (!polar && n > exact_up_to) continue;
-      const Row r = InChild(*paint, n, polar, ref, k);
+      const Row r = InChild(*paint, n, polar ? FastModelOptions().polar_nodes : 0, ref, k);
       std::printf("| %zu | %s | %.1f | %.1f | %.0f | %d | %.2e |\n", n, polar ? "polar nodes" : "its directions",
                   r.cold_ms, r.warm_ms, r.peak_mb, r.orders, r.error);
       std::fflush(stdout);
     }
+  if (sweep_n == 0) return 0;
+  std::printf("\n%zu directions, the number of polar nodes varied:\n\n", sweep_n);
+  std::printf("| polar nodes | cold (ms) | warm (ms) | Fourier orders | max rel. error |\n|---|---|---|---|---|\n");
+  for (int m : {8, 12, 16, 20, 24}) {
+    const Row r = InChild(*paint, sweep_n, m, ref, k);
+    std::printf("| %d | %.1f | %.1f | %d | %.2e |\n", m, r.cold_ms, r.warm_ms, r.orders, r.error);
+    std::fflush(stdout);
+  }
 }

@@ -619,7 +619,12 @@ Paint Metallic() {
 // with the same directions solved one by one as nodes of their own solves (the only way before).
 TEST(FastModelTest, ManyDirectionsAgreeWithTheirOwnNodes) {
   const std::vector<SpectralBrdf::Query> q = RandomQueries(50, 11);
-  for (const Paint& p : {TwoLayerPearl(8), Metallic()}) {
+  // A flake medium with the weakest top interface that still takes the polar nodes (binder index 1.1).
+  Paint bare;
+  bare.layers.push_back(MakeLayer(20, 1.1));
+  bare.layers[0].flakes.push_back(PearlFlake(0.2, 15));
+  bare.substrate.kind = SubstrateKind::kBlack;
+  for (const Paint& p : {TwoLayerPearl(8), Metallic(), bare}) {
     FastModelOptions o = Options(3);
     auto batch = Make(p, o);
     const size_t nw = 3;
@@ -635,11 +640,27 @@ TEST(FastModelTest, ManyDirectionsAgreeWithTheirOwnNodes) {
       worst = std::max(worst, std::abs(f[i] - one[i]) / std::max(one[i], 1e-3 * fmax));
     }
     std::cout << "polar nodes against each direction's own solve: max relative difference " << worst << "\n";
-    // Measured: 6.8e-5 (pearl), 8.9e-4 (metallic, sigma 3°). The metallic's does not move with the
-    // number of polar nodes (8.3e-4 at 20, 24 and 32): it is the Fourier series stopping on each node
-    // pair's own value where a single direction's solve stops on its one value.
+    // Measured: 1.7e-4 (pearl), 8.2e-4 (metallic, sigma 3°), 3.7e-4 (index 1.1). The metallic's does
+    // not move with the number of polar nodes (8.3e-4 at 20, 24 and 32): it is the Fourier series stopping
+    // on each node pair's own value where a single direction's solve stops on its one value.
     EXPECT_LT(worst, 2e-3);
   }
+}
+
+// Without a top interface the remainder is singular at grazing and cannot be interpolated: a batch of
+// many directions is then solved at its own directions, exactly as with polar_nodes = 0.
+TEST(FastModelTest, ManyDirectionsWithoutAnInterfaceAreSolvedAtTheirOwnNodes) {
+  Paint bare;
+  bare.layers.push_back(MakeLayer(20, 1.0));
+  bare.layers[0].flakes.push_back(PearlFlake(0.2, 15));
+  bare.substrate.kind = SubstrateKind::kBlack;
+  const std::vector<SpectralBrdf::Query> q = RandomQueries(12, 3);
+  FastModelOptions o = Options(1);
+  std::vector<double> f(q.size()), g(q.size());
+  Make(bare, o)->EvalBatch(q, f, {});
+  o.polar_nodes = 0;
+  Make(bare, o)->EvalBatch(q, g, {});
+  for (size_t i = 0; i < q.size(); ++i) EXPECT_EQ(f[i], g[i]) << i;
 }
 
 // The polar-node path keeps reciprocity (the same nodes serve incidence and viewing, the interpolation is

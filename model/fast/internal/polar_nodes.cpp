@@ -13,11 +13,11 @@ PolarNodes::PolarNodes(int n) {
   theta_.resize(n);
   bary_.resize(n);
   for (int j = 0; j < n; ++j) {
-    theta_[j] = 0.25 * kPi * (1 - std::cos(kPi * j / (n - 1)));
-    // Barycentric weights of the Chebyshev–Lobatto points (an affine map does not change them).
-    bary_[j] = ((j % 2) ? -1.0 : 1.0) * ((j == 0 || j == n - 1) ? 0.5 : 1.0);
+    const double a = kPi * (2 * j + 1) / (2 * n);
+    theta_[j] = 0.25 * kPi * (1 - std::cos(a));
+    // Barycentric weights of the Chebyshev points of the first kind (an affine map does not change them).
+    bary_[j] = ((j % 2) ? -1.0 : 1.0) * std::sin(a);
   }
-  theta_[n - 1] = 0.5 * kPi;
 }
 
 void PolarNodes::Weights(double theta, double* w) const {
