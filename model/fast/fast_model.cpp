@@ -383,7 +383,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
               const size_t idx = (t * pairs + static_cast<size_t>(k) * (k + 1) / 2 + i) * J + j;
               if (gm->P > 0) {
                 const double ct = std::clamp(p_in.dot(p_out), -1.0, 1.0);
-                for (int q = 0; q < gm->P; ++q) gm->hg[idx * gm->P + q] = Hg(lo.hg[q].second, ct);
+                for (int q = 0; q < gm->P; ++q) gm->hg[idx * gm->P + q] = HenyeyGreenstein(lo.hg[q].second, ct);
               }
               if (gm->F > 0) {
                 Vector3 hv = p_out - p_in;

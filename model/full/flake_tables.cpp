@@ -1,8 +1,10 @@
 #include "model/full/flake_tables.h"
 
+
 #include <cmath>
 
 #include "model/core/geometry.h"
+#include "model/optics/scattering.h"
 
 namespace nacre::full {
 
@@ -20,14 +22,14 @@ StatusOr<FlakeTables> FlakeTables::Create(const Flake& flake, const Binder& bind
 
   // Orientation: pdf of theta proportional to exp(-theta^2 / 2 sigma^2) sin(theta) on [0, theta_max].
   if (t.sigma_rad_ > 0) {
-    const double theta_max = std::min(kPi / 2, 10 * t.sigma_rad_);
+    const double theta_max = FlakeOrientationCutoff(t.sigma_rad_);
     const int n = 2048;
     t.theta_nodes_.resize(n + 1);
     t.cdf_.resize(n + 1);
     double acc = 0, prev = 0;
     for (int i = 0; i <= n; ++i) {
       const double th = theta_max * i / n;
-      const double p = std::exp(-th * th / (2 * t.sigma_rad_ * t.sigma_rad_)) * std::sin(th);
+      const double p = FlakeOrientationShape(th, t.sigma_rad_) * std::sin(th);
       if (i > 0) acc += 0.5 * (p + prev) * (theta_max / n);
       prev = p;
       t.theta_nodes_[i] = th;
@@ -47,7 +49,7 @@ StatusOr<FlakeTables> FlakeTables::Create(const Flake& flake, const Binder& bind
 
 double FlakeTables::D(double theta_h) const {
   if (sigma_rad_ <= 0) return 0;
-  return d_norm_ * std::exp(-theta_h * theta_h / (2 * sigma_rad_ * sigma_rad_));
+  return d_norm_ * FlakeOrientationShape(theta_h, sigma_rad_);
 }
 
 double FlakeTables::SampleTheta(double u) const {
@@ -73,7 +75,7 @@ void FlakeTables::BuildImplicitExtinction(int n_wavelengths) {
       for (size_t l = 0; l < nw; ++l) acc[l] = mu * (1 - T(static_cast<int>(l), mu));
     } else {
       // Midpoint rule over theta in [0, theta_max] and phi in [0, pi] (the integrand is even in phi).
-      const double theta_max = std::min(kPi / 2, 10 * sigma_rad_);
+      const double theta_max = FlakeOrientationCutoff(sigma_rad_);
       const int nt = 96, np = 48;
       for (int a = 0; a < nt; ++a) {
         const double th = theta_max * (a + 0.5) / nt;

@@ -1,5 +1,6 @@
 #include "model/full/monte_carlo.h"
 
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 #include "model/full/rng.h"
 #include "model/optics/fresnel.h"
 #include "model/optics/materials.h"
+#include "model/optics/scattering.h"
 
 namespace nacre {
 
@@ -65,11 +67,6 @@ void Basis(const Vector3& n, Vector3* b1, Vector3* b2) {
   const double b = n.x() * n.y() * a;
   *b1 = Vector3(1 + sign * n.x() * n.x() * a, sign * b, -sign * n.x());
   *b2 = Vector3(b, sign + n.y() * n.y() * a, -n.y());
-}
-
-double HgPhase(double g, double cos_t) {
-  const double d = 1 + g * g - 2 * g * cos_t;
-  return (1 - g * g) / (4 * kPi * d * std::sqrt(d));
 }
 
 Vector3 SampleHg(double g, const Vector3& w, Rng& rng) {
@@ -709,7 +706,7 @@ class Walker {
           if (nee) {
             const double g = pig.g;
             const Vector3 d0 = dir;
-            NextEvent(layer, pos, -1, rng, [&](size_t, const Vector3& wk) { return HgPhase(g, d0.dot(wk)); });
+            NextEvent(layer, pos, -1, rng, [&](size_t, const Vector3& wk) { return HenyeyGreenstein(g, d0.dot(wk)); });
           }
           dir = SampleHg(pig.g, dir, rng);
           covered = nee;

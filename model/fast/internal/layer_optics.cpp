@@ -9,7 +9,7 @@ Orientation MakeOrientation(double sigma_rad) {
   Orientation o;
   o.sigma = sigma_rad;
   o.inv_two_sigma2 = 1 / (2 * sigma_rad * sigma_rad);
-  o.theta_max = std::min(kPi / 2, 8 * sigma_rad);
+  o.theta_max = FlakeOrientationCutoff(sigma_rad);
   o.cos_theta_max = std::cos(o.theta_max) * (1 - 1e-12);
   GaussLegendre(kThetaNodes, 0, o.theta_max, &o.x, &o.w);
   double z = 0;

@@ -13,6 +13,7 @@
 
 #include "model/core/geometry.h"
 #include "model/core/status.h"
+#include "model/optics/scattering.h"
 #include "model/paint/flake_optics.h"
 #include "model/paint/paint.h"
 
@@ -26,7 +27,7 @@ struct Orientation {
   double sigma = 0;
   double inv_two_sigma2 = 0;
   double inv_norm = 0;
-  double theta_max = 0;  // D is negligible beyond (8 sigma), or pi/2
+  double theta_max = 0;  // FlakeOrientationCutoff(sigma)
   double cos_theta_max = 0;
   std::vector<double> x, w;  // Gauss nodes in theta_h on [0, theta_max] (every integral over normals)
   double D(double cos_h) const {
@@ -80,18 +81,13 @@ struct LayerOptics {
   bool scatters() const { return !hg.empty() || !flakes.empty(); }
 };
 
-inline double Hg(double g, double cos_t) {
-  const double d = 1 + g * g - 2 * g * cos_t;
-  return (1 - g * g) / (4 * kPi * d * std::sqrt(d));
-}
-
 // Volume scattering kernel sigma_s(p_in -> p_out) per um per sr, propagation directions; grid = true
 // uses the grid's lobes (the real ones unless grid_min_sigma_deg widens them).
 inline double Kernel(const LayerOptics& lo, const Vector3& p_in, const Vector3& p_out, bool grid) {
   double k = 0;
   if (!lo.hg.empty()) {
     const double c = std::clamp(p_in.dot(p_out), -1.0, 1.0);
-    for (const auto& [s, g] : lo.hg) k += lo.kernel_scale * s * Hg(g, c);
+    for (const auto& [s, g] : lo.hg) k += lo.kernel_scale * s * HenyeyGreenstein(g, c);
   }
   if (!lo.flakes.empty()) {
     Vector3 h = p_out - p_in;
