@@ -1108,7 +1108,9 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
       FourierWeights(q, max_orders, &fw);
       for (size_t m = 0; m < max_orders; ++m) weight(static_cast<long>(m), static_cast<long>(c)) = fw[m];
     }
-    std::vector<double> mu_i(num_layers), mu_o(num_layers), n_layer(num_layers);
+    std::vector<double> mu_i(num_layers), mu_o(num_layers), n_layer(num_layers), k(num_sub);
+    SpecularEnv env_i, env_o;
+    SpecularEnvScratch scratch;
     MatrixXd t;
     for (size_t l = 0; l < nw; ++l) {
       const PerLambda& pl = solve->per_lambda[l];
@@ -1130,13 +1132,11 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
       for (int L = 0; L < num_layers; ++L) n_layer[L] = pl.optics[L].n;
       for (size_t c = 0; c < nq; ++c) {
         const Query& q = queries[q0 + c];
-        SpecularEnv env_i, env_o;
         for (int side = 0; side < 2; ++side) {
           const Vector3& w = side == 0 ? q.wi : q.wo;
           const double* wt = (side == 0 ? wi : wo).col(static_cast<long>(c)).data();
           double* mu = side == 0 ? mu_i.data() : mu_o.data();
           const double s = SnellS(w);
-          std::vector<double> k(num_sub);
           for (int L = 0; L < num_layers; ++L) {
             const double sn = s / n_layer[L];
             mu[L] = std::sqrt(std::max(0.0, 1 - sn * sn));
@@ -1149,9 +1149,8 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
           }
           const double r_sub =
               SubstrateSpecular(paint->substrate, pl.substrate_eta, mu[num_layers - 1], n_layer[num_layers - 1]);
-          (side == 0 ? env_i : env_o) = MakeSpecularEnv(std::sqrt(std::max(0.0, 1 - s * s)),
-                                                        std::span<const double>(mu, num_layers), std::move(k),
-                                                        n_layer, r_sub, layers, index);
+          FillSpecularEnv(std::sqrt(std::max(0.0, 1 - s * s)), std::span<const double>(mu, num_layers), k, n_layer,
+                          r_sub, layers, index, &scratch, side == 0 ? &env_i : &env_o);
         }
         single[(q0 + c) * nw + l] = ExactSingle(pl, q, mu_i.data(), mu_o.data(), env_i, env_o);
       }

@@ -10,11 +10,28 @@ namespace nacre::fast {
 SpecularEnv MakeSpecularEnv(double mu_air, std::span<const double> mu_layer, std::vector<double> k,
                             std::span<const double> n_layer, double r_substrate,
                             const std::vector<LayerSpec>& layers, const StackIndex& index) {
-  const int num_sub = static_cast<int>(index.layer_of.size());
   SpecularEnv env;
+  SpecularEnvScratch scratch;
+  FillSpecularEnv(mu_air, mu_layer, k, n_layer, r_substrate, layers, index, &scratch, &env);
+  return env;
+}
+
+void FillSpecularEnv(double mu_air, std::span<const double> mu_layer, std::span<const double> k,
+                     std::span<const double> n_layer, double r_substrate, const std::vector<LayerSpec>& layers,
+                     const StackIndex& index, SpecularEnvScratch* scratch, SpecularEnv* out) {
+  const int num_sub = static_cast<int>(index.layer_of.size());
+  SpecularEnv& env = *out;
   env.a_down.resize(num_sub);
   env.a_up.resize(num_sub);
-  std::vector<double> t(num_sub), t_top(num_sub), r_up(num_sub), r_down(num_sub);
+  env.k.assign(k.begin(), k.end());
+  std::vector<double>& t = scratch->t;
+  std::vector<double>& t_top = scratch->t_top;
+  std::vector<double>& r_up = scratch->r_up;
+  std::vector<double>& r_down = scratch->r_down;
+  t.resize(num_sub);
+  t_top.resize(num_sub);
+  r_up.resize(num_sub);
+  r_down.resize(num_sub);
   for (int q = 0; q < num_sub; ++q) {
     const int L = index.layer_of[q];
     const double d = layers[L].sublayers[q - index.first[L]].thickness_um;
@@ -58,8 +75,6 @@ SpecularEnv MakeSpecularEnv(double mu_air, std::span<const double> mu_layer, std
     env.a_down[q] = t_top[q] * b;
     env.a_up[q] = t_top[q] * b * r_down[q] * t[q];
   }
-  env.k = std::move(k);
-  return env;
 }
 
 }  // namespace nacre::fast

@@ -38,4 +38,13 @@ SpecularEnv MakeSpecularEnv(double mu_air, std::span<const double> mu_layer, std
                             std::span<const double> n_layer, double r_substrate,
                             const std::vector<LayerSpec>& layers, const StackIndex& index);
 
+// The same into *env, reusing its storage and that of *scratch (no allocation once they have their
+// sizes): for the many directions of a batch.
+struct SpecularEnvScratch {
+  std::vector<double> t, t_top, r_up, r_down;
+};
+void FillSpecularEnv(double mu_air, std::span<const double> mu_layer, std::span<const double> k,
+                     std::span<const double> n_layer, double r_substrate, const std::vector<LayerSpec>& layers,
+                     const StackIndex& index, SpecularEnvScratch* scratch, SpecularEnv* env);
+
 }  // namespace nacre::fast
