@@ -103,8 +103,10 @@ struct FastModelOptions {
   // is still evaluated at every requested direction. That solve is cached like any other, so later
   // batches of any size cost only the sums. Its Fourier series stops when every node pair has converged
   // to fourier_tolerance of its own value (down to 1e-3 of the largest). polar_nodes = 0: every batch is
-  // solved at its own directions.
-  int max_exact_polar_angles = 16;
+  // solved at its own directions. The default threshold is the polar solve's own count of user nodes
+  // (2 x 16): a batch with fewer costs no more at its own directions (a fit's 6 geometries through a
+  // 7-node aperture: 0.16 s an evaluation there, 0.26 s on polar nodes; docs/benchmarks/fit.md).
+  int max_exact_polar_angles = 32;
   int polar_nodes = 16;
   WavelengthGrid wavelengths = WavelengthGrid::Default();
   // Worker threads over wavelengths (and over the queries of a large batch); 0 = all hardware threads.

@@ -6,7 +6,8 @@
 // a fixed seed), each in a child process of its own so that its peak memory is its own: a new model, one
 // EvalBatch of the N queries (cold: the solve included), then the same batch again (warm), on one thread.
 // Rows "nodes" solve the batch at its own directions (polar_nodes = 0, the only way before), up to
-// --exact-up-to directions; rows "polar" take the default (the remainder on polar nodes). The error is the
+// --exact-up-to directions; rows "polar" the remainder on polar nodes (at every N, also below the default
+// max_exact_polar_angles). The error is the
 // largest over the first K directions and 41 wavelengths of |f - f_ref| / max(f_ref, 1e-3 max f_ref),
 // against a reference with Q + Q nodes and a Fourier tolerance of 1e-7 evaluated one direction at a time.
 // Then (unless --sweep 0) the same for --sweep directions (1000) as the number of polar nodes varies.
@@ -78,6 +79,7 @@ std::vector<double> Reference(const nacre::Paint& paint, const std::vector<Query
 Row Measure(const nacre::Paint& paint, size_t n, int polar_nodes, const std::vector<double>& ref, size_t k) {
   FastModelOptions o;
   o.polar_nodes = polar_nodes;
+  o.max_exact_polar_angles = 2;  // the polar rows take the polar nodes at every N
   const std::vector<Query> q = RandomQueries(n);
   const size_t nw = o.wavelengths.size();
   std::vector<double> f(n * nw);

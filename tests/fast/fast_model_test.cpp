@@ -654,7 +654,7 @@ TEST(FastModelTest, ManyDirectionsWithoutAnInterfaceAreSolvedAtTheirOwnNodes) {
   bare.layers.push_back(MakeLayer(20, 1.0));
   bare.layers[0].flakes.push_back(PearlFlake(0.2, 15));
   bare.substrate.kind = SubstrateKind::kBlack;
-  const std::vector<SpectralBrdf::Query> q = RandomQueries(12, 3);
+  const std::vector<SpectralBrdf::Query> q = RandomQueries(20, 3);  // 40 polar angles
   FastModelOptions o = Options(1);
   std::vector<double> f(q.size()), g(q.size());
   Make(bare, o)->EvalBatch(q, f, {});
