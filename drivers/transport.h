@@ -1,6 +1,6 @@
 // Transport: the byte stream between the host and the rig's controller, whatever carries it. The protocol
 // client (client.h) sees only this interface; backends are a socket (Unix or TCP on loopback, for the
-// simulated rig: socket_transport.h) and, in later work, USB bulk endpoints (libusb) and a serial port
+// simulated rig: socket_transport.h), USB bulk endpoints (libusb: usb/usb_transport.h) and a serial port
 // (libserialport). The simulator's in-process link (sim/sim_link.h) implements it too.
 //
 // Contract for every backend:

@@ -1,7 +1,7 @@
 // Per-flake-type tables the Monte Carlo walk reads in its inner loop: the flake's reflectance and
 // transmittance in the binder against the cosine of the local angle of incidence (per wavelength), the
 // orientation distribution D(h) (Gaussian in the polar angle, per unit solid angle, normalised over the
-// upper hemisphere as in /work/shared/notes/radiative-transfer.md) with a sampler, and, for implicit flakes,
+// upper hemisphere as in docs/model.md, section 1) with a sampler, and, for implicit flakes,
 // the direction-dependent extinction sigma_t(mu) / c = \int D(h) |w.h| (1 - T(|w.h|)) dw_h.
 #pragma once
 
