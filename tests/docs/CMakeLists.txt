@@ -1,0 +1,10 @@
+# Tests that keep the documentation in step with the code and with itself.
+
+# docs/commands/reference.md must be the tool's own --help-all output (scripts/update-command-reference).
+add_test(NAME command_reference_in_step
+         COMMAND ${CMAKE_SOURCE_DIR}/scripts/update-command-reference --check $<TARGET_FILE:nacre>)
+
+# `nacre --version` names the version and the instruction set the build targets (scripts/build).
+add_test(NAME nacre_version COMMAND $<TARGET_FILE:nacre> --version)
+set_tests_properties(nacre_version PROPERTIES
+                     PASS_REGULAR_EXPRESSION "^nacre ${PROJECT_VERSION} \\(built for [^)]+\\)")
