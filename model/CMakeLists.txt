@@ -1,5 +1,6 @@
 # The physics. Each sub-folder is one library; none links anything but the standard library and Eigen,
-# except fit/, the only one that links Ceres.
+# except paint/ (nlohmann-json and the header-only valijson, privately) and fit/, the only one that links
+# Ceres. README.md in this folder gives the order in which they depend on each other.
 add_subdirectory(core)
 add_subdirectory(spectra)
 add_subdirectory(optics)
