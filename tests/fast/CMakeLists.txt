@@ -1,6 +1,7 @@
 # Tests of the fast paint model (model/fast).
 nacre_add_test(fast_slab_test SOURCES slab_test.cpp LIBS nacre_fast)
 nacre_add_test(fast_model_test SOURCES fast_model_test.cpp LIBS nacre_fast)
+nacre_add_test(fast_polar_nodes_test SOURCES polar_nodes_test.cpp LIBS nacre_fast)
 nacre_add_test(fast_stress_test SOURCES stress_test.cpp LIBS nacre_fast TIMEOUT 600)
 nacre_add_bench(bench_fast SOURCES bench_fast.cpp LIBS nacre_fast nacre_paint)
 nacre_add_bench(bench_dense SOURCES bench_dense.cpp LIBS nacre_fast)
