@@ -98,8 +98,8 @@ struct FastModelOptions {
   // Many directions at linear cost (docs/model.md §2, "Many directions"). A batch with more distinct
   // polar angles (incidence and viewing counted together) than max_exact_polar_angles is not solved at
   // its own directions, which would make each of them a node of the solve (time growing with the cube of
-  // their number): the smooth remainder is solved once, at polar_nodes Chebyshev–Lobatto polar angles of
-  // air over [0°, 90°], and interpolated between them in both polar angles; the exact single scattering
+  // their number): the smooth remainder is solved once, at polar_nodes Chebyshev polar angles of air over
+  // [0°, 90°] (first kind), and interpolated between them in both polar angles; the exact single scattering
   // is still evaluated at every requested direction. That solve is cached like any other, so later
   // batches of any size cost only the sums. Its Fourier series stops when every node pair has converged
   // to fourier_tolerance of its own value (down to 1e-3 of the largest). polar_nodes = 0: every batch is
