@@ -7,6 +7,17 @@
 
 namespace nacre::fast {
 
+namespace {
+// Optical depths from here on are solved as the semi-infinite slab. The doubling starts from a sublayer
+// d / 2^n thinner than 1/262144 of a mean free path along the most grazing node, and n comes from
+// log2(d * sigma_max * 262144): for depths near 1e303 that product overflows to inf and the start is
+// garbage (the slab came out fully transmitting). Well below that, from 1e200 on, the finite slab's
+// transmission is at most about 4 / (3 tau (1 - g)) < 1e-183 even for g = 1 - 2^-53 (conservative
+// diffusion): physically it is the semi-infinite slab. (Numerically the ~700 doublings of such a depth
+// round differently from the semi-infinite solve: up to 3e-4 in UR1 at 256 nodes, n = 4, albedo 1.)
+constexpr double kSemiInfiniteDepth = 1e200;
+}  // namespace
+
 StatusOr<SlabResult> SolveSlab(const SlabSpec& spec) {
   if (!(spec.albedo >= 0 && spec.albedo <= 1)) return Status::Error("albedo: must be in [0, 1]");
   if (!(spec.optical_depth > 0)) return Status::Error("optical depth: must be > 0 or inf");
@@ -17,12 +28,14 @@ StatusOr<SlabResult> SolveSlab(const SlabSpec& spec) {
   if (!(spec.mu0 > 0 && spec.mu0 <= 1)) return Status::Error("mu0: must be in (0, 1]");
   if (spec.quadrature < 2 || spec.quadrature > 256) return Status::Error("quadrature: must be in [2, 256]");
 
+  const double depth =
+      spec.optical_depth >= kSemiInfiniteDepth ? std::numeric_limits<double>::infinity() : spec.optical_depth;
   Paint paint;
   Layer slide;
   slide.thickness_um = 1;
   slide.binder.cauchy_a = spec.n_slide;
   Layer slab;
-  slab.thickness_um = spec.optical_depth;
+  slab.thickness_um = depth;
   slab.binder.cauchy_a = spec.n;
   Pigment p;
   p.pvc = 1;
@@ -32,7 +45,7 @@ StatusOr<SlabResult> SolveSlab(const SlabSpec& spec) {
   slab.pigments.push_back(p);
   if (spec.n_slide != 0) paint.layers.push_back(slide);
   paint.layers.push_back(slab);
-  if (spec.n_slide != 0 && !std::isinf(spec.optical_depth)) paint.layers.push_back(slide);
+  if (spec.n_slide != 0 && !std::isinf(depth)) paint.layers.push_back(slide);
   paint.substrate.kind = SubstrateKind::kTransparent;
   paint.substrate.n = 1;
 

@@ -137,6 +137,31 @@ TEST(SlabTest, SemiInfiniteConservative) {
   EXPECT_EQ(r.ut1, 0);
 }
 
+// A slab too thick for any light to cross is the semi-infinite slab, up to the largest double: 1e303 and
+// above came out fully transmitting (the doubling's start overflowed), 1e302 and inf were right.
+TEST(SlabTest, HugeOpticalDepthIsSemiInfinite) {
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    double albedo, g, n, slide;
+    int quadrature;
+  };
+  for (const Case& c : {Case{0.5, 0, 1, 0, 16}, Case{1, 0.9, 3, 0, 8}, Case{0.99, -0.5, 1.5, 1.5, 64}}) {
+    const SlabResult want = Solve(c.albedo, inf, c.g, c.n, c.slide, c.quadrature);
+    for (double depth : {1e200, 1e303, 1.7e308, std::numeric_limits<double>::max()}) {
+      const SlabResult got = Solve(c.albedo, depth, c.g, c.n, c.slide, c.quadrature);
+      EXPECT_EQ(got.ur1, want.ur1) << depth << " albedo " << c.albedo;
+      EXPECT_EQ(got.ut1, want.ut1) << depth << " albedo " << c.albedo;
+      EXPECT_EQ(got.uru, want.uru) << depth << " albedo " << c.albedo;
+      EXPECT_EQ(got.utu, want.utu) << depth << " albedo " << c.albedo;
+    }
+    // Just below the switch the finite slab is solved as such, and agrees.
+    const SlabResult near = Solve(c.albedo, 0.99e200, c.g, c.n, c.slide, c.quadrature);
+    EXPECT_NEAR(near.ur1, want.ur1, 1e-12) << c.albedo;
+    EXPECT_NEAR(near.uru, want.uru, 1e-12) << c.albedo;
+    EXPECT_LT(near.ut1, 1e-150) << c.albedo;
+  }
+}
+
 TEST(SlabTest, RejectsBadInput) {
   SlabSpec s;
   s.albedo = 1.5;
