@@ -12,7 +12,9 @@
 //   wavelength             uint32     picometre       PmFromNm / NmFromPm
 //   spectrometer counts    uint32     ADC counts, summed over the averages of a measurement
 //
-// The conversions round to nearest and saturate at the wire type's range, so no overflow is undefined.
+// The conversions round to nearest and saturate at the wire type's range, so no overflow is undefined. NaN
+// becomes the type's minimum (INT32_MIN millidegrees, 0 µs), which no request accepts: a NaN a host lets
+// through reaches the firmware as a value it refuses with an error frame, not as 0 (a valid angle).
 #pragma once
 
 #include <cmath>
@@ -26,7 +28,7 @@ template <typename I>
 constexpr I RoundSaturate(double x) {
   constexpr double lo = static_cast<double>(std::numeric_limits<I>::min());
   constexpr double hi = static_cast<double>(std::numeric_limits<I>::max());
-  if (!(x == x)) return 0;  // NaN
+  if (!(x == x)) return std::numeric_limits<I>::min();  // NaN: outside every accepted range (see above)
   if (x <= lo) return std::numeric_limits<I>::min();
   if (x >= hi) return std::numeric_limits<I>::max();
   return static_cast<I>(x < 0 ? x - 0.5 : x + 0.5);

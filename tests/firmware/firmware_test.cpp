@@ -1,11 +1,13 @@
 // Behaviour of the controller firmware, stepped with simulated time on the ideal test HAL (test_hal.h):
 // identification, homing, motion limits and the collision zone, measurement sequencing, retries, the
 // watchdog and fault reporting.
+#include "firmware-host/firmware/firmware.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
-#include "firmware-host/firmware/firmware.h"
 #include "firmware-host/firmware/motion.h"
 #include "firmware-host/protocol/units.h"
 #include "tests/firmware/test_hal.h"
@@ -169,6 +171,26 @@ TEST_F(HomedRig, RefusesTargetsOutsideLimits) {
   EXPECT_EQ(ErrorOf(r), ErrorCode::kOutOfLimits);
   EXPECT_EQ(DetailOf(r), 3u);
   EXPECT_EQ(rig.fw().Status().motion_state, proto::MotionState::kIdle);
+}
+
+// A non-finite angle a host converts for the wire (Pose::FromDeg) arrives as a value the firmware refuses
+// with an error frame: NaN as 0 would have been a valid zenith, and the rig moved there.
+TEST_F(HomedRig, RefusesNonFiniteTargets) {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const Pose targets[] = {Pose::FromDeg(nan, 0, 30, 180), Pose::FromDeg(45, nan, 30, 180),
+                          Pose::FromDeg(45, 0, nan, 180), Pose::FromDeg(45, 0, 30, nan),
+                          Pose::FromDeg(inf, 0, 30, 180), Pose::FromDeg(45, -inf, 30, 180)};
+  for (size_t i = 0; i < std::size(targets); ++i) {
+    proto::MoveToRequest mv;
+    mv.target = targets[i];
+    const auto r = rig.Request(mv);
+    EXPECT_EQ(ErrorOf(r), ErrorCode::kOutOfLimits) << "target " << i;
+    EXPECT_EQ(DetailOf(r), i < 4 ? i : i - 4) << "target " << i;
+  }
+  EXPECT_EQ(rig.fw().Status().motion_state, proto::MotionState::kIdle);
+  // A NaN integration time is refused too (0 µs is below the minimum).
+  EXPECT_EQ(ErrorOf(rig.Request(proto::MeasureRequest{proto::UsFromSeconds(nan), 1, true})),
+            ErrorCode::kPayloadValue);
 }
 
 TEST_F(HomedRig, RefusesTargetsInsideTheZone) {
