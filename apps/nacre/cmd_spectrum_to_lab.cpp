@@ -1,6 +1,5 @@
 // `nacre spectrum-to-lab`: CIE XYZ and CIELAB of a reflectance factor spectrum given as a CSV file.
 // Reference: docs/commands/spectrum-to-lab.md; integration and formulas: docs/colour.md.
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -8,6 +7,7 @@
 
 #include "apps/nacre/cli.h"
 #include "model/core/csv.h"
+#include "model/core/text_file.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
 
@@ -59,11 +59,7 @@ void Run(const SpectrumToLabArgs& args) {
     text = ss.str();
     source = "<stdin>";
   } else {
-    std::ifstream in(args.input, std::ios::binary);
-    if (!in) throw BadInput(args.input + ": cannot open for reading");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    text = ss.str();
+    text = ValueOrFail(ReadTextFile(args.input));
   }
   const CsvTable table = ValueOrFail(ParseCsv(text, source, {"nm", "value"}));
   const std::vector<int> lines = DataRowLines(text);

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "apps/nacre/cli.h"
+#include "model/core/text_file.h"
 #include "model/fast/fast_model.h"
 #include "model/fit/fast_fit.h"
 #include "model/fit/fitter.h"
@@ -132,13 +133,7 @@ inline FitOptions MakeFitOptions(const FitSolverArgs& a) {
   return o;
 }
 
-inline std::string ReadFileOrFail(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw BadInput(path + ": cannot open the file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+inline std::string ReadFileOrFail(const std::string& path) { return ValueOrFail(ReadTextFile(path)); }
 
 inline void WriteFileOrFail(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);

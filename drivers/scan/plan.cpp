@@ -2,9 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+
+#include "model/core/text_file.h"
 
 namespace nacre::scan {
 namespace {
@@ -118,7 +119,7 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
   try {
     j = nlohmann::json::parse(json_text);
   } catch (const nlohmann::json::parse_error& e) {
-    return Status::Error(source + ": not valid JSON: " + e.what());
+    return Status::Error(source + ": " + JsonSyntaxError(json_text, e.byte, e.what()));
   }
   if (!j.is_object()) return Status::Error(source + ": expected a JSON object");
   if (j.value("schema", "") != "nacre.plan/1")
@@ -180,11 +181,9 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
 }
 
 StatusOr<ScanPlan> LoadPlanFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return Status::Error(path + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ParsePlan(ss.str(), path);
+  StatusOr<std::string> text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  return ParsePlan(*text, path);
 }
 
 std::array<double, 4> JointsOf(const Geometry& g) {

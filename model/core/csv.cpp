@@ -5,9 +5,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <ostream>
 #include <sstream>
+
+#include "model/core/text_file.h"
 
 namespace nacre {
 namespace {
@@ -85,11 +86,9 @@ StatusOr<CsvTable> ParseCsv(const std::string& text, const std::string& source,
 }
 
 StatusOr<CsvTable> ReadCsvFile(const std::string& path, const std::vector<std::string>& required) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ParseCsv(ss.str(), path, required);
+  StatusOr<std::string> text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  return ParseCsv(*text, path, required);
 }
 
 std::string FormatDouble(double v) {

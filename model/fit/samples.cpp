@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "model/core/csv.h"
+#include "model/core/text_file.h"
 
 namespace nacre {
 namespace {
@@ -27,15 +28,6 @@ bool WavelengthOf(const std::string& name, const std::string& prefix, double* nm
   char* end = nullptr;
   *nm = std::strtod(rest.c_str(), &end);
   return end == rest.c_str() + rest.size() && *nm > 0;
-}
-
-StatusOr<std::string> ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open the file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return Status::Error(path + ": cannot read the file");
-  return text.str();
 }
 
 }  // namespace
@@ -156,14 +148,14 @@ std::string SidecarPath(const std::string& csv_path) {
 }
 
 StatusOr<SampleSet> ReadSamples(const std::string& csv_path) {
-  auto text = ReadText(csv_path);
+  auto text = ReadTextFile(csv_path);
   if (!text.ok()) return text.status();
   auto set = ParseSamplesCsv(*text, csv_path);
   if (!set.ok()) return set.status();
   const std::string sidecar = SidecarPath(csv_path);
   std::ifstream probe(sidecar);
   if (probe) {
-    auto stext = ReadText(sidecar);
+    auto stext = ReadTextFile(sidecar);
     if (!stext.ok()) return stext.status();
     auto meta = ParseSampleSidecar(*stext, sidecar);
     if (!meta.ok()) return meta.status();

@@ -3,13 +3,12 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 
-#include <nlohmann/json.hpp>
-
+#include "model/core/text_file.h"
 #include "model/optics/materials.h"
 #include "model/paint/paint_internal.h"
 #include "model/paint/spectrum_library.h"
@@ -112,20 +111,6 @@ class DuplicateKeyGuard {
   std::vector<Frame> frames_;
 };
 
-// 1-based line and column of the byte at `offset`.
-std::pair<size_t, size_t> LineColumn(std::string_view text, size_t offset) {
-  size_t line = 1, column = 1;
-  for (size_t i = 0; i < std::min(offset, text.size()); ++i) {
-    if (text[i] == '\n') {
-      ++line;
-      column = 1;
-    } else {
-      ++column;
-    }
-  }
-  return {line, column};
-}
-
 StatusOr<json> ParseJson(std::string_view text) {
   DuplicateKeyGuard guard;
   try {
@@ -137,14 +122,7 @@ StatusOr<json> ParseJson(std::string_view text) {
   } catch (const ParseRefusal& r) {
     return Status::Error(r.message);
   } catch (const json::parse_error& e) {
-    // e.byte is the 1-based offset of the character where parsing failed.
-    const auto [line, column] =
-        LineColumn(text, e.byte > 0 ? static_cast<size_t>(e.byte - 1) : size_t{0});
-    std::string detail = e.what();
-    const size_t at = detail.find("syntax error");
-    if (at != std::string::npos) detail = detail.substr(at);
-    return Status::Error("line " + std::to_string(line) + ", column " + std::to_string(column) +
-                         ": JSON " + detail);
+    return Status::Error(JsonSyntaxError(text, e.byte, e.what()));
   } catch (const json::out_of_range& e) {
     // A number literal too large for a double ("1e999"): locate its first occurrence for the message.
     std::string detail = e.what();
@@ -154,8 +132,7 @@ StatusOr<json> ParseJson(std::string_view text) {
     if (q2 != std::string::npos) {
       const size_t at = text.find(detail.substr(q1 + 1, q2 - q1 - 1));
       if (at != std::string_view::npos) {
-        const auto [line, column] = LineColumn(text, at);
-        where = "line " + std::to_string(line) + ", column " + std::to_string(column) + ": ";
+        where = LineColumnAt(text, at) + ": ";
       }
       detail = detail.substr(q1, q2 - q1 + 1);
     }
@@ -495,12 +472,9 @@ StatusOr<Paint> ParsePaint(std::string_view json_text) {
 }
 
 StatusOr<Paint> LoadPaint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(path + ": cannot open the file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return Status::Error(path + ": cannot read the file");
-  auto paint = ParsePaint(text.str());
+  StatusOr<std::string> text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  auto paint = ParsePaint(*text);
   if (!paint.ok()) return paint.status().WithContext(path);
   return paint;
 }

@@ -2,22 +2,7 @@
 # End-to-end test of `nacre fit` and `nacre fit-synth`: bad input exits 2 with one line naming the problem;
 # a small fit (coarse fast model, 6 ASTM geometries) recovers a pigment pvc and writes FITTED.json whose
 # other fields are those of the start. Usage: cli_test.sh NACRE DATA_DIR
-set -u
-nacre=$1
-data=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-expect_exit() {  # expect_exit CODE PATTERN args...
-  local code=$1 pattern=$2
-  shift 2
-  "$nacre" "$@" >"$tmp/out" 2>"$tmp/err"
-  local got=$?
-  if [[ $got != "$code" ]] || ! grep -q -- "$pattern" "$tmp/err" "$tmp/out"; then
-    echo "FAIL: nacre $* -> exit $got (expected $code), stderr: $(cat "$tmp/err")"
-    fail=1
-  fi
-}
+source "$(dirname "$0")/../cli/lib.sh"
 paint=$data/paints/solid_blue.json
 fast="--quadrature 2 --aperture-rings 0 --threads 1"
 expect_exit 0 "wrote 6 samples" fit-synth --paint "$paint" --geometries astm --u 0.01 --seed 3 $fast --out "$tmp/s.csv"

@@ -6,27 +6,7 @@
 # recorded (the refits do not lose any); the fitted pvc ends much closer to the hidden truth than the start,
 # and the fitted composition differs from the start only in that value.
 # Usage: scan_fit_cli_test.sh NACRE DATA_DIR
-set -u
-nacre=$1
-data=$2
-tmp=$(mktemp -d)
-sim_pid=
-cleanup() {
-  [[ -n $sim_pid ]] && { kill -TERM "$sim_pid" 2>/dev/null; wait "$sim_pid" 2>/dev/null; }
-  [[ -n ${KEEP_TMP:-} ]] && echo "kept $tmp" || rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail=0
-expect_exit() {  # expect_exit CODE PATTERN args...
-  local code=$1 pattern=$2
-  shift 2
-  "$nacre" "$@" >"$tmp/out" 2>"$tmp/err"
-  local got=$?
-  if [[ $got != "$code" ]] || ! grep -q -- "$pattern" "$tmp/err" "$tmp/out"; then
-    echo "FAIL: nacre $* -> exit $got (expected $code), stderr: $(cat "$tmp/err")"
-    fail=1
-  fi
-}
+source "$(dirname "$0")/../cli/lib.sh"
 truth=$data/paints/solid_blue.json
 sed 's/"pvc": 0.06/"pvc": 0.045/' "$truth" >"$tmp/start.json"
 free='layers[1].pigments[0].pvc'
@@ -40,10 +20,7 @@ expect_exit 2 'expected LO < HI' scan --sim-socket "$sock" --astm-e2194 --out "$
 expect_exit 2 'cannot open' scan --sim-socket "$sock" --astm-e2194 --out "$tmp/x.csv" \
   --fit-start "$tmp/none.json" --fit-free "$free"
 
-"$nacre" sim --paint "$truth" --socket "$sock" --speedup 1000 --seed 3 --quiet &
-sim_pid=$!
-for _ in $(seq 100); do [[ -S $sock ]] && break; sleep 0.1; done
-[[ -S $sock ]] || { echo "FAIL: the simulated rig did not start"; exit 1; }
+start_sim "$sock" --paint "$truth" --speedup 1000 --seed 3 --quiet
 
 "$nacre" scan --sim-socket "$sock" --watchdog-ms 600000 --astm-e2194 --out "$tmp/s.csv" --quiet \
   --fit-start "$tmp/start.json" --fit-free "$free" --fit-quadrature 2 --fit-threads 1 --fit-grid 20 \

@@ -82,7 +82,7 @@ TEST(PlanTest, PlanFileKindsAndErrors) {
   ASSERT_TRUE(hemi.ok());
 
   const std::pair<const char*, const char*> bad[] = {
-      {"{", "not valid JSON"},
+      {"{", "p.json: line 1, column 2: JSON syntax error"},
       {R"({"schema":"x","kind":"list"})", "schema"},
       {R"({"schema":"nacre.plan/1","kind":"spiral"})", "kind: 'spiral'"},
       {R"({"schema":"nacre.plan/1","kind":"in-plane","theta_i_deg":45})", "plan.theta_o_min_deg: missing"},

@@ -1,0 +1,43 @@
+#include "model/core/text_file.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+namespace nacre {
+
+StatusOr<std::string> ReadTextFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    return Status::Error(path + ": is a directory; expected a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::Error(path + ": cannot open the file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) return Status::Error(path + ": cannot read the file");
+  return text.str();
+}
+
+std::string LineColumnAt(std::string_view text, size_t offset) {
+  size_t line = 1, column = 1;
+  for (size_t i = 0; i < std::min(offset, text.size()); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return "line " + std::to_string(line) + ", column " + std::to_string(column);
+}
+
+std::string JsonSyntaxError(std::string_view text, size_t byte, const std::string& what) {
+  std::string detail = what;
+  const size_t at = detail.find("syntax error");
+  if (at != std::string::npos) detail = detail.substr(at);
+  return LineColumnAt(text, byte > 0 ? byte - 1 : 0) + ": JSON " + detail;
+}
+
+}  // namespace nacre
