@@ -1,5 +1,8 @@
 #include "apps/nacre/cli.h"
 
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <vector>
 
 #include "model/core/csv.h"
@@ -17,8 +20,85 @@ bool RegisterCommand(SetupFn setup) {
   return true;
 }
 
+namespace {
+// Parses an option's text as a double as CLI11 does (the whole text, or not a number).
+bool ParseNumber(const std::string& text, double* v) {
+  if (text.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  *v = std::strtod(text.c_str(), &end);
+  return end == text.c_str() + text.size();
+}
+
+// Every floating-point option of every command refuses nan and inf (which CLI11 reads as numbers, and which
+// a range check written as `v < lo || v > hi` lets through), before the command sees them.
+const CLI::Validator kFinite(
+    [](std::string& text) {
+      double v = 0;
+      if (ParseNumber(text, &v) && !std::isfinite(v)) return text + " is not a finite number";
+      return std::string();
+    },
+    "", "FINITE");
+
+void RefuseNonFiniteNumbers(CLI::App* app) {
+  for (CLI::Option* o : app->get_options()) {
+    if (o->get_type_name().rfind("FLOAT", 0) == 0) o->check(kFinite);
+  }
+  for (CLI::App* sub : app->get_subcommands([](CLI::App*) { return true; })) RefuseNonFiniteNumbers(sub);
+}
+}  // namespace
+
 void SetupAll(CLI::App& app) {
   for (SetupFn fn : Registry()) fn(app);
+  RefuseNonFiniteNumbers(&app);
+}
+
+std::string UnknownCommandMessage(const CLI::App& app) {
+  const CLI::App* at = &app;
+  while (!at->get_subcommands().empty()) at = at->get_subcommands().back();
+  const std::vector<const CLI::App*> commands = at->get_subcommands([](const CLI::App*) { return true; });
+  if (commands.empty() || at->get_require_subcommand_min() == 0) return "";
+  std::string names;
+  for (const CLI::App* c : commands) names += (names.empty() ? "" : ", ") + c->get_name();
+  const std::string parent = at == &app ? "" : at->get_name() + ": ";
+  const std::vector<std::string> rest = at->remaining();
+  const std::string what = rest.empty() ? "a command is required" : "unknown command " + rest.front();
+  return parent + what + "; expected one of: " + names;
+}
+
+CLI::Validator NumberIn(double lo, double hi, Ends ends) {
+  const bool open_below = ends == Ends::kOpenBelow || ends == Ends::kOpen;
+  const bool open_above = ends == Ends::kOpenAbove || ends == Ends::kOpen;
+  // "in [lo, hi]", "in (lo, hi]", ... or "> lo" when hi is infinite.
+  const std::string interval = std::isinf(hi) ? (open_below ? "> " : ">= ") + FormatDouble(lo)
+                                              : std::string(open_below ? "in (" : "in [") + FormatDouble(lo) +
+                                                    ", " + FormatDouble(hi) + (open_above ? ")" : "]");
+  return CLI::Validator(
+      [=](std::string& text) {
+        double v = 0;
+        if (!ParseNumber(text, &v)) return "'" + text + "' is not a number " + interval;
+        if (!std::isfinite(v)) return text + " is not a finite number";
+        const bool below = open_below ? !(v > lo) : !(v >= lo);
+        const bool above = open_above ? !(v < hi) : !(v <= hi);
+        if (below || above) return text + " is not " + interval;
+        return std::string();
+      },
+      interval, "NumberIn");
+}
+
+CLI::Option* AddThreadsOption(CLI::App* sub, int* threads, const std::string& help, const std::string& name) {
+  return sub->add_option(name, *threads, help)->check(NumberIn(0, 1024));
+}
+CLI::Option* AddQuadratureOption(CLI::App* sub, int* nodes, const std::string& help,
+                                 const std::string& name) {
+  return sub->add_option(name, *nodes, help)->check(NumberIn(1, 256));  // fast::FastModelOptions' range
+}
+CLI::Option* AddFourierToleranceOption(CLI::App* sub, double* tolerance, const std::string& help,
+                                       const std::string& name) {
+  return sub->add_option(name, *tolerance, help)->check(NumberIn(0, 1, Ends::kOpen));
+}
+CLI::Option* AddConeDegOption(CLI::App* sub, double* half_angle_deg, const std::string& help) {
+  return sub->add_option("--cone-deg", *half_angle_deg, help)->check(NumberIn(0, 20, Ends::kOpenBelow));
 }
 
 std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv) {

@@ -11,8 +11,9 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
-#include <stdexcept>
 #include <iostream>
+#include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,29 @@ inline void WriteStdoutOrFail(const std::string& text) {
   std::cout.flush();
   if (!std::cout) throw InternalError("writing to stdout failed");
 }
+
+// After a parse that failed for want of a (sub)command: "unknown command frobnicate; expected one of: brdf,
+// ..." (or "a command is required; ...") for the deepest command parsed; empty when no command is missing.
+std::string UnknownCommandMessage(const CLI::App& app);
+
+// Which ends of NumberIn's interval belong to it.
+enum class Ends { kClosed, kOpenBelow, kOpenAbove, kOpen };
+
+// The check of a numeric option (a CLI11 validator): a finite number in the interval [lo, hi] (ends as
+// given; hi = infinity for no upper bound). Its description states the interval in --help; a failure is
+// one line naming the option and the interval ("--quadrature: 0 is not in [1, 256]").
+CLI::Validator NumberIn(double lo, double hi, Ends ends = Ends::kClosed);
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The model options several commands take, each defined here once with its range (`name` gives a prefixed
+// spelling, as --fit-threads).
+CLI::Option* AddThreadsOption(CLI::App* sub, int* threads, const std::string& help,
+                              const std::string& name = "--threads");
+CLI::Option* AddQuadratureOption(CLI::App* sub, int* nodes, const std::string& help,
+                                 const std::string& name = "--quadrature");
+CLI::Option* AddFourierToleranceOption(CLI::App* sub, double* tolerance, const std::string& help,
+                                       const std::string& name = "--fourier-tolerance");
+CLI::Option* AddConeDegOption(CLI::App* sub, double* half_angle_deg, const std::string& help);
 
 // The geometries of a command that takes `--geometry G.csv` (header theta_i,phi_i,theta_o,phi_o, degrees)
 // or `--astm-e2194` (astm true: the six ASTM E2194 geometries). A polar angle outside [0, 90) or an empty

@@ -199,12 +199,12 @@ void Setup(CLI::App& app) {
   sub->add_option("--illuminant", args->illuminant, "D65, D50 or A (xyz, lab)")->default_val("D65");
   sub->add_option("--observer", args->observer, "2 or 10 degrees (xyz, lab)")->default_val("10");
   sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
-  sub->add_option("--threads", args->threads, "worker threads (0: all cores)")->default_val(0);
+  AddThreadsOption(sub, &args->threads, "worker threads (0: all cores)")->default_val(0);
   sub->add_flag("--with-errors", args->with_errors, "also print standard errors (u_ columns; 0 for fast)");
-  sub->add_option("--quadrature", args->quadrature,
-                  "fast model: quadrature nodes on the escape cone and on each trapped segment")
+  AddQuadratureOption(sub, &args->quadrature,
+                      "fast model: quadrature nodes on the escape cone and on each trapped segment")
       ->default_val(8);
-  sub->add_option("--fourier-tolerance", args->fourier_tolerance, "fast model: Fourier series tolerance")
+  AddFourierToleranceOption(sub, &args->fourier_tolerance, "fast model: Fourier series tolerance")
       ->default_val(1e-4);
   sub->add_option("--target-rel-error", args->target_rel_error,
                   "full, mc-implicit: stop when every value's relative standard error is below this")
@@ -214,7 +214,7 @@ void Setup(CLI::App& app) {
       ->default_val(0);
   sub->add_option("--seed", args->seed, "full, mc-implicit: random seed (same seed, same result on any thread count)")
       ->default_val(1);
-  sub->add_option("--cone-deg", args->cone_deg, "full, mc-implicit: half-angle of the detector cone (degrees)")
+  AddConeDegOption(sub, &args->cone_deg, "full, mc-implicit: half-angle of the detector cone (degrees)")
       ->default_val(2.0);
   sub->add_option("--flake-placement", args->flake_placement,
                   "full: independent (discs may interpenetrate) or non-overlapping (hard core)")

@@ -56,9 +56,6 @@ struct ModelValues {
 
 void Run(const CompareArgs& a) {
   if (a.astm == !a.geometry.empty()) throw BadInput("give exactly one of --geometry and --astm-e2194");
-  if (!(a.cone_deg > 0 && a.cone_deg <= 20)) {
-    throw BadInput("--cone-deg " + FormatDouble(a.cone_deg) + ": expected a half-angle in (0, 20] degrees");
-  }
   if (!(a.target_rel_error >= 0)) throw BadInput("--target-rel-error: expected a value >= 0");
   if (!(a.time_budget_s >= 0)) throw BadInput("--time-budget-s: expected a value >= 0");
   if (a.target_rel_error == 0 && a.time_budget_s == 0 && a.max_paths == 0) {
@@ -220,7 +217,7 @@ void Setup(CLI::App& app) {
   sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
   sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->default_val("D65");
   sub->add_option("--observer", args->observer, "2 or 10 degrees")->default_val("10");
-  sub->add_option("--cone-deg", args->cone_deg, "detector cone half-angle in degrees, (0, 20]")->default_val(2);
+  AddConeDegOption(sub, &args->cone_deg, "detector cone half-angle in degrees")->default_val(2);
   sub->add_option("--target-rel-error", args->target_rel_error,
                   "Monte Carlo: stop at this relative standard error of every geometry's spectral mean")
       ->default_val(0.01);
@@ -233,7 +230,7 @@ void Setup(CLI::App& app) {
   sub->add_option("--flake-placement", args->flake_placement,
                   "full model: independent (discs may interpenetrate) or non-overlapping (hard core)")
       ->default_val("independent");
-  sub->add_option("--threads", args->threads, "worker threads (0: all cores)")->default_val(0);
+  AddThreadsOption(sub, &args->threads, "worker threads (0: all cores)")->default_val(0);
   sub->add_flag("--csv", args->csv, "CSV instead of the table");
   sub->add_flag("--no-full", args->no_full, "skip the full (explicit-flake) model");
   sub->add_flag("--no-implicit", args->no_implicit, "skip the implicit-flake Monte Carlo");

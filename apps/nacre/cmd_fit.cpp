@@ -32,10 +32,10 @@ void AddModelOptions(CLI::App* sub, ModelArgs* m) {
   AddFitModelOptions(sub, &m->fast);
   sub->add_option("--source-half-angle", m->source_half_angle_deg,
                   "Source divergence half-angle in degrees (default: the sidecar's, else 0.5)")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(NumberIn(0, 10));
   sub->add_option("--detector-half-angle", m->detector_half_angle_deg,
                   "Detector acceptance half-angle in degrees (default: the sidecar's, else 1.0)")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(NumberIn(0, 10));
 }
 
 struct FitArgs {
@@ -178,8 +178,10 @@ void Setup(CLI::App& app) {
   auto s = std::make_shared<SynthArgs>();
   syn->add_option("--paint", s->paint, "Composition (nacre.paint/1 JSON)")->required();
   syn->add_option("--geometries", s->geometries, "astm (the 6 ASTM E2194 geometries) or scan:N (N-geometry hemisphere scan)");
-  syn->add_option("--u", s->relative_u, "Relative standard uncertainty of f (default 0.01)")->check(CLI::Range(0.0, 1.0));
-  syn->add_option("--u-floor", s->absolute_u, "Absolute floor of u in sr^-1 (default 1e-4)")->check(CLI::PositiveNumber);
+  syn->add_option("--u", s->relative_u, "Relative standard uncertainty of f (default 0.01)")
+      ->check(NumberIn(0, 1));
+  syn->add_option("--u-floor", s->absolute_u, "Absolute floor of u in sr^-1 (default 1e-4)")
+      ->check(NumberIn(0, kInf, Ends::kOpenBelow));
   syn->add_option("--seed", s->seed, "Noise seed (default 1)");
   syn->add_option("--grid", s->grid, "Wavelength step over 380-780 nm: 10, 5 or 1 (default 10)");
   syn->add_option("--out", s->out, "SAMPLES.csv to write (the sidecar goes beside it)")->required();
@@ -189,9 +191,10 @@ void Setup(CLI::App& app) {
       ->check(CLI::IsMember({"fast", "full"}));
   syn->add_option("--target-rel-error", s->target_rel_error,
                   "full: stop when every value's relative standard error is below this (default 0.01)")
-      ->check(CLI::Range(0.0, 1.0));
-  syn->add_option("--time-budget", s->time_budget_s, "full: stop after this many seconds per incidence (0: none)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NumberIn(0, 1));
+  syn->add_option("--time-budget", s->time_budget_s,
+                  "full: stop after this many seconds per incidence (0: none)")
+      ->check(NumberIn(0, kInf));
   AddModelOptions(syn, &s->model);
   syn->callback([s] { RunSynth(*s); });
 }

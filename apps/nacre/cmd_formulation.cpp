@@ -32,12 +32,9 @@ void Setup(CLI::App& app) {
   sub->add_option("--solids-fraction", args->solids_fraction,
                   "Volume solids of the wet paint, in (0, 1]: wet thickness = dry thickness / F")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0).description("in (0, 1]"));
+      ->check(NumberIn(0, 1, Ends::kOpenBelow));
   sub->add_flag("--json", args->json, "Print the sheet as JSON instead of tables");
-  sub->callback([args] {
-    if (!(args->solids_fraction > 0)) throw BadInput("--solids-fraction: 0 is outside (0, 1]");
-    Run(*args);
-  });
+  sub->callback([args] { Run(*args); });
 }
 
 }  // namespace

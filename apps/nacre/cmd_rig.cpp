@@ -62,7 +62,8 @@ void Setup(CLI::App& app) {
   auto a = std::make_shared<RigArgs>();
   CLI::App* rig = app.add_subcommand("rig", "Control a rig by hand: identify, home, move, lamp, measure, status");
   AddTransportOptions(rig, &a->transport);
-  rig->add_option("--timeout-ms", a->timeout_ms, "Response timeout per attempt (default 200)");
+  rig->add_option("--timeout-ms", a->timeout_ms, "Response timeout per attempt (default 200)")
+      ->check(NumberIn(1, 600000));
   rig->require_subcommand(1);
 
   rig->add_subcommand("identify", "Print the rig's identity, configuration and wavelength range")->callback([a] {
@@ -101,13 +102,12 @@ void Setup(CLI::App& app) {
     std::cout << "lamp " << a->lamp_state << std::endl;
   });
   CLI::App* measure = rig->add_subcommand("measure", "Take a spectrum at the current position; CSV nm,counts on stdout");
-  measure->add_option("--integration-ms", a->integration_ms, "Integration time per scan (default 100)");
-  measure->add_option("--averages", a->averages, "Scans averaged (default 1)");
+  measure->add_option("--integration-ms", a->integration_ms, "Integration time per scan (default 100)")
+      ->check(NumberIn(0, kInf, Ends::kOpenBelow));
+  measure->add_option("--averages", a->averages, "Scans averaged (default 1)")->check(NumberIn(1, 65535));
   measure->add_flag("--dark", a->dark, "Keep the shutter closed (dark spectrum)");
   measure->add_flag("--lamp", a->lamp_first, "Switch the lamp on and wait for its warm-up first");
   measure->callback([a] {
-    if (!(a->integration_ms > 0)) throw BadInput("--integration-ms: must be > 0");
-    if (a->averages < 1 || a->averages > 65535) throw BadInput("--averages: must be in [1, 65535]");
     auto t = OpenOrFail(*a);
     auto r = ConnectOrFail(*t, *a);
     if (a->lamp_first) RigFail(r->SetLamp(true));
@@ -117,7 +117,8 @@ void Setup(CLI::App& app) {
               << " dark=" << (s->dark ? 1 : 0) << " saturated_pixels=" << s->saturated_pixels
               << " spectrometer_temp_c=" << s->spectrometer_temp_c << "\n";
     WriteCsvHeader(std::cout, {"nm", "counts"});
-    for (size_t p = 0; p < s->counts.size(); ++p) WriteCsvRow(std::cout, {s->wavelengths_nm[p], s->counts[p]});
+    for (size_t p = 0; p < s->counts.size(); ++p)
+      WriteCsvRow(std::cout, {s->wavelengths_nm[p], s->counts[p]});
     std::cout.flush();
   });
   rig->add_subcommand("status", "Print the rig's status (position, lamp, faults, temperatures, link counters)")

@@ -587,7 +587,7 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--fit-min-samples", args->fit_min_samples,
                   "On-line fit: samples before the first refit (0: as many as free parameters)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(NumberIn(0, kInf))
       ->capture_default_str();
   sub->add_option("--fit-out", args->fit_out, "On-line fit: the fitted composition (default: SAMPLES-fitted.json), "
                                               "rewritten after each refit");

@@ -75,8 +75,10 @@ void Setup(CLI::App& app) {
   sub->add_option("--illuminant", args->illuminant, "D65, D50 or A (with --output lab)")->default_val("D65");
   sub->add_option("--observer", args->observer, "2 or 10 (degrees, with --output lab)")->default_val("10");
   sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
-  sub->add_option("--threads", args->threads, "worker threads over wavelengths (0: all cores)")->default_val(0);
-  sub->add_option("--quadrature", args->quadrature, "quadrature nodes on the escape cone and on each trapped segment")->default_val(16);
+  AddThreadsOption(sub, &args->threads, "worker threads over wavelengths (0: all cores)")->default_val(0);
+  AddQuadratureOption(sub, &args->quadrature,
+                      "quadrature nodes on the escape cone and on each trapped segment")
+      ->default_val(16);
   sub->callback([args] { Run(*args); });
 }
 

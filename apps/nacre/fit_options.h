@@ -34,18 +34,21 @@ struct FitModelArgs {
 inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string& prefix = "") {
   const std::string what = prefix.empty() ? "Fast model: " : "On-line fit, fast model: ";
   sub->add_option("--" + prefix + "quadrature", m->quadrature,
-                  what + "Gauss nodes on the escape cone and on each trapped segment (default " + std::to_string(m->quadrature) + ")")
-      ->check(CLI::Range(2, 64));
-  sub->add_option("--" + prefix + "fourier-tolerance", m->fourier_tolerance,
-                  what + "Fourier series tolerance (default 1e-4)")
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--" + prefix + "threads", m->threads, what + "worker threads over wavelengths (0 = all; default " + std::to_string(m->threads) + ")")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--" + prefix + "aperture-rings", m->aperture_rings,
-                  (prefix.empty() ? std::string() : std::string("On-line fit: ")) +
-                      "Rings of the aperture quadrature per cone (0 = axis only = 1 node, 1 = 7 nodes; default " +
-                      std::to_string(m->aperture_rings) + ")")
-      ->check(CLI::Range(0, 4));
+                  what + "Gauss nodes on the escape cone and on each trapped segment (default " +
+                      std::to_string(m->quadrature) + ")")
+      ->check(NumberIn(2, 64));
+  AddFourierToleranceOption(sub, &m->fourier_tolerance, what + "Fourier series tolerance (default 1e-4)",
+                            "--" + prefix + "fourier-tolerance");
+  AddThreadsOption(
+      sub, &m->threads,
+      what + "worker threads over wavelengths (0 = all; default " + std::to_string(m->threads) + ")",
+      "--" + prefix + "threads");
+  sub->add_option(
+         "--" + prefix + "aperture-rings", m->aperture_rings,
+         (prefix.empty() ? std::string() : std::string("On-line fit: ")) +
+             "Rings of the aperture quadrature per cone (0 = axis only = 1 node, 1 = 7 nodes; default " +
+             std::to_string(m->aperture_rings) + ")")
+      ->check(NumberIn(0, 4));
 }
 
 // The fast model's options as the command line sets them, before a composition fixes its discretisation.
@@ -101,24 +104,26 @@ inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::stri
       ->check(CLI::IsMember({"spectral", "lab"}));
   sub->add_option("--" + prefix + "loss", a->loss, on + "Robust loss per geometry: huber, cauchy or none (default huber)")
       ->check(CLI::IsMember({"huber", "cauchy", "none"}));
-  sub->add_option("--" + prefix + "loss-scale", a->loss_scale,
-                  on + "RMS normalised residual of a geometry above which the loss downweights it (default 2)")
-      ->check(CLI::PositiveNumber);
+  sub->add_option(
+         "--" + prefix + "loss-scale", a->loss_scale,
+         on + "RMS normalised residual of a geometry above which the loss downweights it (default 2)")
+      ->check(NumberIn(0, kInf, Ends::kOpenBelow));
   if (prefix.empty()) {
     sub->add_option("--starts", a->starts,
                     "Local solves from the best screened starts (1 = start composition only; default 8)")
-        ->check(CLI::Range(1, 1000));
+        ->check(NumberIn(1, 1000));
   }
-  sub->add_option("--" + prefix + "max-iterations", a->max_iterations,
-                  on + (prefix.empty() ? "Iterations per local solve (default 50)"
-                                       : "Iterations per refit (default " + std::to_string(a->max_iterations) + ")"))
-      ->check(CLI::Range(1, 10000));
+  sub->add_option(
+         "--" + prefix + "max-iterations", a->max_iterations,
+         on + (prefix.empty() ? "Iterations per local solve (default 50)"
+                              : "Iterations per refit (default " + std::to_string(a->max_iterations) + ")"))
+      ->check(NumberIn(1, 10000));
   sub->add_option("--" + prefix + "differences", a->differences,
                   on + "Finite differences: forward or central (default forward)")
       ->check(CLI::IsMember({"central", "forward"}));
   sub->add_option("--" + prefix + "relative-step", a->relative_step,
                   on + "Finite-difference step relative to a parameter's size (default 1e-6)")
-      ->check(CLI::Range(1e-10, 0.05));
+      ->check(NumberIn(1e-10, 0.05));
 }
 
 inline FitOptions MakeFitOptions(const FitSolverArgs& a) {

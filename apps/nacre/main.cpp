@@ -19,6 +19,12 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::RequiredError& e) {
+    // A missing or misspelt command: name it and list the commands ("A subcommand is required" does neither).
+    const std::string unknown = nacre::cli::UnknownCommandMessage(app);
+    std::cerr << "nacre: " << (unknown.empty() ? std::string(e.what()) + " (see --help)" : unknown)
+              << std::endl;
+    return nacre::cli::kExitBadInput;
   } catch (const CLI::ParseError& e) {
     // CLI11's own message names the option and what it expected; keep it to one line.
     std::cerr << "nacre: " << e.what() << " (see --help)" << std::endl;

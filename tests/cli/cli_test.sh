@@ -8,6 +8,29 @@ source "$(dirname "$0")/lib.sh"
 paint=$data/paints/solid_blue.json
 none=$tmp/none.sock
 
+# Commands: a misspelt one is named, with the list.
+expect_bad '^nacre: unknown command frobnicate; expected one of: .*brdf, .*color-diff' frobnicate
+expect_bad '^nacre: a command is required; expected one of: .*brdf'
+expect_bad '^nacre: rig: unknown command frob; expected one of: identify, home, move' rig --sim-socket "$none" frob
+
+# The shared model options name themselves and their range (not the paint file and an internal field).
+expect_bad '^nacre: --threads: -1 is not in \[0, 1024\]' brdf --paint "$paint" --astm-e2194 --threads -1
+expect_bad '^nacre: --quadrature: 0 is not in \[1, 256\]' brdf --paint "$paint" --astm-e2194 --quadrature 0
+expect_bad '^nacre: --fourier-tolerance: 0 is not in (0, 1)' brdf --paint "$paint" --astm-e2194 --fourier-tolerance 0
+expect_bad '^nacre: --cone-deg: 0 is not in (0, 20\]' brdf --paint "$paint" --astm-e2194 --model full --cone-deg 0
+expect_bad '^nacre: --quadrature: 0 is not in \[1, 256\]' totals --paint "$paint" --quadrature 0
+expect_bad '^nacre: --threads: -1 is not in \[0, 1024\]' compare-models --paint "$paint" --astm-e2194 --threads -1
+expect_bad '^nacre: --cone-deg: 30 is not in (0, 20\]' compare-models --paint "$paint" --astm-e2194 --cone-deg 30
+expect_bad '^nacre: --fit-threads: -2 is not in \[0, 1024\]' scan --sim-socket "$none" --astm-e2194 --out "$tmp/s.csv" --fit-threads -2
+
+# nan and inf are refused by every floating-point option, before the command runs.
+expect_bad '^nacre: --theta-i: nan is not a finite number' totals --paint "$paint" --theta-i nan
+expect_bad '^nacre: --kL: inf is not a finite number' color-diff --input "$tmp/none.csv" --kL inf
+expect_bad '^nacre: --albedo: -inf is not a finite number' slab --albedo -inf --optical-depth 1
+expect_bad '^nacre: angles: nan is not a finite number' rig --sim-socket "$none" move nan 0 30 180
+expect_bad '^nacre: angles: inf is not a finite number' rig --sim-socket "$none" move 45 0 30 inf
+expect_bad '^nacre: --integration-ms: nan is not a finite number' rig --sim-socket "$none" measure --integration-ms nan
+
 # A directory where a file is expected.
 expect_bad "^nacre: $tmp: is a directory; expected a file" brdf --paint "$tmp" --astm-e2194
 expect_bad "^nacre: $tmp: is a directory; expected a file" brdf --paint "$paint" --geometry "$tmp"
