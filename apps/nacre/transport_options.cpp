@@ -30,8 +30,16 @@ std::unique_ptr<drivers::Transport> OpenTransportOrFail(const TransportArgs& a, 
     t = std::make_unique<drivers::SocketTransport>(
         ValueOrFail(drivers::ParseSocketAddress(a.sim_socket.empty() ? "tcp:" + a.tcp : "unix:" + a.sim_socket)));
   }
+  // Nothing listening, no such device: the address given is wrong (or the rig is off), which is bad input,
+  // not an internal failure of the tool.
   const Status s = t->Open();
-  if (!s.ok()) throw InternalError(command + ": cannot reach the rig: " + s.message());
+  if (!s.ok()) {
+    const std::string at = !a.sim_socket.empty() ? a.sim_socket
+                           : !a.tcp.empty()      ? a.tcp
+                           : !a.port.empty()     ? a.port
+                                                 : a.usb;
+    throw BadInput(command + ": cannot reach the rig at " + at + ": " + s.message());
+  }
   return t;
 }
 

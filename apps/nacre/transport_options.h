@@ -24,7 +24,8 @@ struct TransportArgs {
 };
 
 void AddTransportOptions(CLI::App* sub, TransportArgs* args);
-// Opens the chosen transport; bad option values are BadInput (exit 2), an unreachable rig InternalError.
+// Opens the chosen transport; bad option values and an unreachable rig ("cannot reach the rig at ADDRESS")
+// are BadInput (exit 2).
 std::unique_ptr<drivers::Transport> OpenTransportOrFail(const TransportArgs& args, const std::string& command);
 
 }  // namespace nacre::cli

@@ -41,4 +41,8 @@ expect_bad "^nacre: $tmp: is a directory; expected a file" scan --sim-socket "$n
 printf '{"schema": "nacre.plan/1",\n "kind": ' >"$tmp/plan.json"
 expect_bad "^nacre: $tmp/plan.json: line 2, column 10: JSON syntax error" scan --sim-socket "$none" --plan "$tmp/plan.json" --out "$tmp/s.csv"
 if grep -q 'json.exception' "$tmp/err"; then echo "FAIL: raw exception text: $(cat "$tmp/err")"; fail=1; fi
+
+# Nothing listening: a plain message naming the address, exit 2, not an internal error.
+expect_bad "^nacre: rig: cannot reach the rig at $none: " rig --sim-socket "$none" status
+expect_bad "^nacre: scan: cannot reach the rig at $none: " scan --sim-socket "$none" --astm-e2194 --out "$tmp/s.csv"
 exit $fail
