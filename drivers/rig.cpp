@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "firmware-host/protocol/units.h"
+#include "model/core/range.h"
 
 namespace nacre::drivers {
 namespace {
@@ -17,6 +19,9 @@ std::string Trimmed(const char* data, size_t n) {
 
 // How long a dark spectrum stays valid (device uptime): the dark current follows the temperature.
 constexpr double kDarkValidityS = 120;
+
+// No limit on a value before Connect has read the rig's configuration (only finiteness is checked then).
+constexpr double kHuge = std::numeric_limits<double>::max();
 
 }  // namespace
 
@@ -39,6 +44,7 @@ Status Rig::Connect() {
   info_.protocol_version = id.protocol_version;
   info_.capabilities = id.capabilities;
   NACRE_RETURN_IF_ERROR(client_.Call(proto::GetConfigRequest{}, &info_.config));
+  configured_ = true;
   info_.wavelengths_nm.assign(id.pixel_count, 0);
   for (uint16_t first = 0; first < id.pixel_count;) {
     proto::GetWavelengthsRequest req;
@@ -142,7 +148,31 @@ Status Rig::MoveDirect(const proto::Pose& target) {
                     &req.target, "MoveTo");
 }
 
+Status Rig::CheckTarget(const Geometry& g) const {
+  const std::array<double, proto::kAxisCount> deg = {g.in.theta_deg, g.in.phi_deg, g.out.theta_deg,
+                                                     g.out.phi_deg};
+  const std::array<const char*, proto::kAxisCount> names = {"theta_i", "phi_i", "theta_o", "phi_o"};
+  for (size_t k = 0; k < deg.size(); ++k) {
+    const proto::AxisConfig& a = info_.config.axes[k];
+    const double lo = configured_ ? proto::DegFromMdeg(a.min_mdeg) : -kHuge;
+    const double hi = configured_ ? proto::DegFromMdeg(a.max_mdeg) : kHuge;
+    NACRE_RETURN_IF_ERROR(CheckInRange(deg[k], lo, hi, names[k], " degrees (the rig's travel)"));
+  }
+  return Status::Ok();
+}
+
+Status Rig::CheckMeasure(double integration_ms, int averages) const {
+  const proto::ConfigResponse& c = info_.config;
+  NACRE_RETURN_IF_ERROR(CheckInRange(integration_ms, configured_ ? c.min_integration_us * 1e-3 : 0,
+                                     configured_ ? c.max_integration_us * 1e-3 : kHuge, "integration time",
+                                     " ms (the rig's range)"));
+  NACRE_RETURN_IF_ERROR(
+      CheckInRange(averages, 1, configured_ ? c.max_averages : 65535, "averages", " (the rig's range)"));
+  return Status::Ok();
+}
+
 Status Rig::MoveTo(const Geometry& g) {
+  NACRE_RETURN_IF_ERROR(CheckTarget(g));
   const proto::Pose target = proto::Pose::FromDeg(g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg);
   Status direct = MoveDirect(target);
   if (!direct.ok() && client_.last_device_error().code == proto::ErrorCode::kForbiddenZone) {
@@ -345,6 +375,7 @@ StatusOr<Spectrum> Rig::FinishSpectrum(const SpectrumAssembler& assembler, const
 }
 
 StatusOr<Spectrum> Rig::Measure(double integration_ms, int averages, bool dark) {
+  NACRE_RETURN_IF_ERROR(CheckMeasure(integration_ms, averages));
   Status last;
   for (int attempt = 0; attempt < options_.measure_attempts; ++attempt) {
     StatusOr<Spectrum> s = MeasureOnce(integration_ms, averages, dark);

@@ -99,6 +99,14 @@ class Rig {
   Status Connect();
   const RigInfo& info() const { return info_; }
 
+  // Whether the rig accepts these, by the limits of its configuration (read by Connect): a finite target
+  // inside every axis's travel; an integration time and a number of averages in its ranges. The error
+  // names the value and the range ("theta_i = 95 is outside the rig's travel [0, 85] degrees"). MoveTo and
+  // Measure check first, so nothing non-finite or out of range is sent (the conversion to wire integers
+  // would saturate it, or turn nan into a number).
+  Status CheckTarget(const Geometry& g) const;
+  Status CheckMeasure(double integration_ms, int averages) const;
+
   Status Home();
   Status MoveTo(const Geometry& g);
   Status SetLamp(bool on, bool wait_until_ready = true);
@@ -147,6 +155,7 @@ class Rig {
   ProtocolClient client_;
   RigOptions options_;
   RigInfo info_;
+  bool configured_ = false;  // info_.config holds the rig's configuration
   Geometry commanded_;
   std::vector<proto::FaultEvent> fault_events_;
   std::deque<Event> held_;  // events that arrived while waiting for something else

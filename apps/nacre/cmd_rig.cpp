@@ -90,7 +90,9 @@ void Setup(CLI::App& app) {
   move->callback([a] {
     auto t = OpenOrFail(*a);
     auto r = ConnectOrFail(*t, *a);
-    RigFail(r->MoveTo(Geometry{{a->pose[0], a->pose[1]}, {a->pose[2], a->pose[3]}}));
+    const Geometry target{{a->pose[0], a->pose[1]}, {a->pose[2], a->pose[3]}};
+    FailIfError(r->CheckTarget(target).WithContext("move"));  // bad input, not a failure of the rig
+    RigFail(r->MoveTo(target));
     std::cout << "at " << a->pose[0] << " " << a->pose[1] << " " << a->pose[2] << " " << a->pose[3] << std::endl;
   });
   CLI::App* lamp = rig->add_subcommand("lamp", "Switch the lamp on (waits for its warm-up) or off");
@@ -110,6 +112,7 @@ void Setup(CLI::App& app) {
   measure->callback([a] {
     auto t = OpenOrFail(*a);
     auto r = ConnectOrFail(*t, *a);
+    FailIfError(r->CheckMeasure(a->integration_ms, a->averages).WithContext("measure"));
     if (a->lamp_first) RigFail(r->SetLamp(true));
     StatusOr<drivers::Spectrum> s = r->Measure(a->integration_ms, a->averages, a->dark);
     RigFail(s.ok() ? Status::Ok() : s.status());

@@ -45,4 +45,16 @@ if grep -q 'json.exception' "$tmp/err"; then echo "FAIL: raw exception text: $(c
 # Nothing listening: a plain message naming the address, exit 2, not an internal error.
 expect_bad "^nacre: rig: cannot reach the rig at $none: " rig --sim-socket "$none" status
 expect_bad "^nacre: scan: cannot reach the rig at $none: " scan --sim-socket "$none" --astm-e2194 --out "$tmp/s.csv"
+
+# A simulated rig: requests outside its limits are bad input (exit 2) naming the angle and the range.
+sock=$tmp/rig.sock
+start_sim "$sock" --white --speedup 1000 --seed 3 --quiet
+expect_ok '^homed' rig --sim-socket "$sock" home
+expect_bad '^nacre: move: theta_i = 95 is outside \[0, 85\] degrees' rig --sim-socket "$sock" move 95 0 30 180
+expect_bad '^nacre: move: theta_o = -1 is outside \[0, ' rig --sim-socket "$sock" move 45 0 -1 180
+expect_bad '^nacre: move: phi_o = 1e+09 is outside \[-180, 180\] degrees' rig --sim-socket "$sock" move 45 0 30 1e9
+expect_bad '^nacre: measure: integration time = 1e+09 is outside ' rig --sim-socket "$sock" measure --integration-ms 1e9 --dark
+expect_bad '^nacre: --averages: 0 is not in \[1, 65535\]' rig --sim-socket "$sock" measure --averages 0 --dark
+expect_ok '^at 45 0 30 180$' rig --sim-socket "$sock" move 45 0 30 180
+expect_ok '^position_deg: 45 0 30 180$' rig --sim-socket "$sock" status
 exit $fail
