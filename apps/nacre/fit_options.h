@@ -86,6 +86,7 @@ struct FitSolverArgs {
   int starts = 8;
   int max_iterations = 50;
   double relative_step = 1e-6;
+  std::string prefix;  // "" or "fit-": how the options are spelt, for the messages that name them
 };
 
 // With `prefix` "fit-" (on-line refit) there is no --starts: each refit is one warm-started local solve.
@@ -93,6 +94,7 @@ struct FitSolverArgs {
 // on). The help shows the defaults `a` holds.
 inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::string& prefix, bool required_free) {
   const std::string on = prefix.empty() ? "" : "On-line fit: ";
+  a->prefix = prefix;
   auto* free = sub->add_option("--" + prefix + "free", a->free,
                                on + "Comma-separated JSON paths of the free parameters, e.g. layers[1].flakes[0].pvc,"
                                     "layers[1].flakes[0].stack[0].thickness_nm");
@@ -160,7 +162,8 @@ inline FitStart LoadFitStart(const std::string& paint_path, const FitSolverArgs&
   auto p = ParsePaint(s.paint_json);
   if (!p.ok()) throw BadInput(paint_path + ": " + p.status().message());
   s.paint = *p;
-  auto params = ResolveFreeParameters(s.paint_json, SplitList(a.free), a.bounds);
+  auto params = ResolveFreeParameters(s.paint_json, SplitList(a.free), a.bounds, "--" + a.prefix + "free",
+                                      "--" + a.prefix + "bounds");
   if (!params.ok()) throw BadInput(params.status().message());
   s.parameters = std::move(params).value();
   return s;

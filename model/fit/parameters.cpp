@@ -151,27 +151,30 @@ std::vector<std::string> SplitList(std::string_view text, char separator) {
 
 StatusOr<std::vector<FreeParameter>> ResolveFreeParameters(std::string_view paint_json,
                                                            const std::vector<std::string>& paths,
-                                                           std::string_view bounds_spec) {
+                                                           std::string_view bounds_spec,
+                                                           const std::string& free_option,
+                                                           const std::string& bounds_option) {
   json doc = json::parse(paint_json, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return Status::Error("the start composition is not valid JSON");
-  if (paths.empty()) return Status::Error("--free: no parameter paths given");
+  if (paths.empty()) return Status::Error(free_option + ": no parameter paths given");
   std::vector<FreeParameter> params;
   std::set<std::string> seen;
   std::vector<std::string> pointers;
   for (const std::string& path : paths) {
     auto steps = ParseParameterPath(path);
-    if (!steps.ok()) return steps.status().WithContext("--free");
+    if (!steps.ok()) return steps.status().WithContext(free_option);
     const std::string ptr = ToJsonPointer(*steps);
-    if (!seen.insert(ptr).second) return Status::Error("--free: \"" + path + "\" is given twice");
+    if (!seen.insert(ptr).second) return Status::Error(free_option + ": \"" + path + "\" is given twice");
     const json::json_pointer jp(ptr);
-    if (!doc.contains(jp)) return Status::Error("--free: \"" + path + "\" does not exist in the composition");
+    if (!doc.contains(jp))
+      return Status::Error(free_option + ": \"" + path + "\" does not exist in the composition");
     const json& v = doc.at(jp);
     if (!v.is_number()) {
-      return Status::Error("--free: \"" + path + "\" is " + std::string(v.type_name()) +
+      return Status::Error(free_option + ": \"" + path + "\" is " + std::string(v.type_name()) +
                            " in the composition; expected a number");
     }
     auto bounds = DefaultBounds(*steps);
-    if (!bounds.ok()) return bounds.status().WithContext("--free: \"" + path + "\"");
+    if (!bounds.ok()) return bounds.status().WithContext(free_option + ": \"" + path + "\"");
     FreeParameter p;
     p.path = path;
     p.start = v.get<double>();
@@ -183,32 +186,34 @@ StatusOr<std::vector<FreeParameter>> ResolveFreeParameters(std::string_view pain
   for (const std::string& item : SplitList(bounds_spec)) {
     const size_t eq = item.find('=');
     if (eq == std::string::npos) {
-      return Status::Error("--bounds: \"" + item + "\": expected PATH=LO:HI");
+      return Status::Error(bounds_option + ": \"" + item + "\": expected PATH=LO:HI");
     }
     const std::string path = Trim(item.substr(0, eq));
     const std::string range = Trim(item.substr(eq + 1));
     auto steps = ParseParameterPath(path);
-    if (!steps.ok()) return steps.status().WithContext("--bounds");
+    if (!steps.ok()) return steps.status().WithContext(bounds_option);
     const std::string ptr = ToJsonPointer(*steps);
     size_t k = 0;
     while (k < pointers.size() && pointers[k] != ptr) ++k;
     if (k == pointers.size()) {
-      return Status::Error("--bounds: \"" + path + "\" is not one of the --free parameters");
+      return Status::Error(bounds_option + ": \"" + path + "\" is not one of the " + free_option +
+                           " parameters");
     }
     const size_t colon = range.find(':');
     if (colon == std::string::npos) {
-      return Status::Error("--bounds: \"" + item + "\": expected LO:HI after '='");
+      return Status::Error(bounds_option + ": \"" + item + "\": expected LO:HI after '='");
     }
     const std::string lo = Trim(range.substr(0, colon)), hi = Trim(range.substr(colon + 1));
     FreeParameter& p = params[k];
     if (!lo.empty() && !ParseDouble(lo, &p.lower)) {
-      return Status::Error("--bounds: \"" + item + "\": lower bound \"" + lo + "\" is not a number");
+      return Status::Error(bounds_option + ": \"" + item + "\": lower bound \"" + lo + "\" is not a number");
     }
     if (!hi.empty() && !ParseDouble(hi, &p.upper)) {
-      return Status::Error("--bounds: \"" + item + "\": upper bound \"" + hi + "\" is not a number");
+      return Status::Error(bounds_option + ": \"" + item + "\": upper bound \"" + hi + "\" is not a number");
     }
     if (std::isnan(p.lower) || std::isnan(p.upper) || !(p.lower < p.upper)) {
-      return Status::Error("--bounds: \"" + item + "\": expected LO < HI, got " + Num(p.lower) + ":" + Num(p.upper));
+      return Status::Error(bounds_option + ": \"" + item + "\": expected LO < HI, got " + Num(p.lower) + ":" +
+                           Num(p.upper));
     }
     p.bounds_from_user = true;
   }

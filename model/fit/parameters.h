@@ -43,8 +43,12 @@ std::vector<std::string> SplitList(std::string_view text, char separator = ',');
 // hold a number (an error names the first that does not), gets default bounds, then `bounds_spec`
 // ("path=lo:hi,path2=lo:hi"; either side may be empty to keep the default) overrides them. The start
 // value is clamped into the bounds. Duplicated paths and bounds for paths that are not free are errors.
+// Errors begin with the name of the option that gave the paths or the bounds (`free_option`,
+// `bounds_option`: "--free" and "--bounds" for `nacre fit`, "--fit-free" ... for `nacre scan`).
 StatusOr<std::vector<FreeParameter>> ResolveFreeParameters(std::string_view paint_json,
                                                            const std::vector<std::string>& paths,
-                                                           std::string_view bounds_spec = {});
+                                                           std::string_view bounds_spec = {},
+                                                           const std::string& free_option = "--free",
+                                                           const std::string& bounds_option = "--bounds");
 
 }  // namespace nacre

@@ -13,9 +13,9 @@ free='layers[1].pigments[0].pvc'
 sock=$tmp/rig.sock
 # Bad input: checked before any rig is contacted (there is none on $sock yet).
 expect_exit 2 'needs both --fit-start' scan --sim-socket "$sock" --astm-e2194 --out "$tmp/x.csv" --fit-free "$free"
-expect_exit 2 'layers\[9\].pigments\[0\].pvc" does not exist' scan --sim-socket "$sock" --astm-e2194 \
+expect_exit 2 '^nacre: --fit-free: "layers\[9\].pigments\[0\].pvc" does not exist' scan --sim-socket "$sock" --astm-e2194 \
   --out "$tmp/x.csv" --fit-start "$tmp/start.json" --fit-free 'layers[9].pigments[0].pvc'
-expect_exit 2 'expected LO < HI' scan --sim-socket "$sock" --astm-e2194 --out "$tmp/x.csv" \
+expect_exit 2 '^nacre: --fit-bounds: .*expected LO < HI' scan --sim-socket "$sock" --astm-e2194 --out "$tmp/x.csv" \
   --fit-start "$tmp/start.json" --fit-free "$free" --fit-bounds "$free=0.3:0.1"
 expect_exit 2 'cannot open' scan --sim-socket "$sock" --astm-e2194 --out "$tmp/x.csv" \
   --fit-start "$tmp/none.json" --fit-free "$free"
