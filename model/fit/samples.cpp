@@ -1,12 +1,15 @@
 #include "model/fit/samples.h"
 
+#include <array>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 
 #include "model/core/csv.h"
+#include "model/core/range.h"
 #include "model/core/text_file.h"
 
 namespace nacre {
@@ -28,6 +31,25 @@ bool WavelengthOf(const std::string& name, const std::string& prefix, double* nm
   char* end = nullptr;
   *nm = std::strtod(rest.c_str(), &end);
   return end == rest.c_str() + rest.size() && *nm > 0;
+}
+
+// The stated ranges of a sample's numbers (docs/commands/fit.md): an azimuth within a turn either way; f
+// and u within 1e6 sr^-1 (a glint seen through a 1° aperture is about 1e3), u at least 1e-9 sr^-1. Beyond
+// them a value is a typo or a unit slip, and the fit's squared residuals ((f - f_model) / u)^2 would
+// overflow to inf and the solver's cost to nan.
+constexpr double kMaxAbsPhiDeg = 360;
+constexpr double kMaxAbsF = 1e6;
+constexpr double kMinU = 1e-9;
+
+// Two rows with the same directions (to 1e-9, phi modulo a turn) are the same geometry.
+std::array<long long, 6> GeometryKey(const Geometry& g) {
+  std::array<long long, 6> key{};
+  const Vector3 wi = DirectionFromDeg(g.in), wo = DirectionFromDeg(g.out);
+  for (int c = 0; c < 3; ++c) {
+    key[static_cast<size_t>(c)] = std::llround(wi[c] * 1e9);
+    key[static_cast<size_t>(c + 3)] = std::llround(wo[c] * 1e9);
+  }
+  return key;
 }
 
 }  // namespace
@@ -66,6 +88,7 @@ StatusOr<SampleSet> ParseSamplesCsv(const std::string& text, const std::string& 
   const int ti = table->Column("theta_i"), pi = table->Column("phi_i");
   const int to = table->Column("theta_o"), po = table->Column("phi_o");
   // Data lines: the table keeps no line numbers, so rows are numbered among data rows (1 = first).
+  std::map<std::array<long long, 6>, size_t> seen;  // geometry -> its first data row
   for (size_t r = 0; r < table->rows.size(); ++r) {
     const std::vector<double>& row = table->rows[r];
     const std::string where = source + ": data row " + std::to_string(r + 1);
@@ -77,12 +100,25 @@ StatusOr<SampleSet> ParseSamplesCsv(const std::string& text, const std::string& 
         return Status::Error(where + ", " + name + ": " + Num(v) + " is outside [0, 90) (reflection only)");
       }
     }
+    for (auto [name, v] : {std::pair{"phi_i", s.geometry.in.phi_deg}, {"phi_o", s.geometry.out.phi_deg}}) {
+      NACRE_RETURN_IF_ERROR(CheckInRange(v, -kMaxAbsPhiDeg, kMaxAbsPhiDeg, where + ", " + name, " degrees"));
+    }
+    const auto [first, fresh] = seen.emplace(GeometryKey(s.geometry), r + 1);
+    if (!fresh) {
+      return Status::Error(
+          where + " repeats the geometry of data row " + std::to_string(first->second) +
+          "; give each geometry once (repeated measurements as their mean and its u: docs/fit.md)");
+    }
     for (size_t l = 0; l < f_col.size(); ++l) {
       const double f = row[static_cast<size_t>(f_col[l])], u = row[static_cast<size_t>(u_col[l])];
+      const std::string& f_name = table->header[static_cast<size_t>(f_col[l])];
+      const std::string& u_name = table->header[static_cast<size_t>(u_col[l])];
       if (!(u > 0)) {
-        return Status::Error(where + ", " + table->header[static_cast<size_t>(u_col[l])] + ": " + Num(u) +
+        return Status::Error(where + ", " + u_name + ": " + Num(u) +
                              " is not > 0; expected the standard uncertainty of f");
       }
+      NACRE_RETURN_IF_ERROR(CheckInRange(f, -kMaxAbsF, kMaxAbsF, where + ", " + f_name, " sr^-1"));
+      NACRE_RETURN_IF_ERROR(CheckInRange(u, kMinU, kMaxAbsF, where + ", " + u_name, " sr^-1"));
       s.f.push_back(f);
       s.u.push_back(u);
     }

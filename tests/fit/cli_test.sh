@@ -16,6 +16,15 @@ expect_exit 2 'space' "${base[@]}" --free 'layers[1].pigments[0].pvc' --space xy
 expect_exit 2 'cannot open' fit --samples "$tmp/none.csv" --paint "$paint" --free 'layers[1].pigments[0].pvc' --out "$tmp/f.json"
 printf 'theta_i,phi_i,theta_o,phi_o,f_500\n45,0,45,180,0.1\n' >"$tmp/bad.csv"
 expect_exit 2 'no matching "u_500"' fit --samples "$tmp/bad.csv" --paint "$paint" --free 'layers[1].pigments[0].pvc' --out "$tmp/f.json"
+# A value outside the stated range: exit 2 naming the row and column (it made the solver's cost nan).
+awk -F, -v OFS=, 'NR == 3 { $5 = "1e300" } { print }' "$tmp/s.csv" >"$tmp/huge.csv"
+expect_exit 2 'huge.csv: data row 2, f_380 = 1e+300 is outside' fit --samples "$tmp/huge.csv" --paint "$paint" \
+  --free 'layers[1].pigments[0].pvc' --out "$tmp/f.json" $fast --starts 1
+# Every row given twice: refused (the uncertainties would have shrunk by sqrt(2); docs/fit.md).
+{ cat "$tmp/s.csv"; tail -n +2 "$tmp/s.csv"; } >"$tmp/twice.csv"
+cp "$tmp/s.json" "$tmp/twice.json"
+expect_exit 2 'twice.csv: data row 7 repeats the geometry of data row 1' fit --samples "$tmp/twice.csv" \
+  --paint "$paint" --free 'layers[1].pigments[0].pvc' --out "$tmp/f.json" $fast --starts 1
 # A real fit: the start has pvc 0.06 (the truth); start it at 0.05 and expect 0.06 back within 3 sigma.
 sed 's/"pvc": 0.06/"pvc": 0.05/' "$paint" >"$tmp/start.json"
 expect_exit 0 'layers\[1\].pigments\[0\].pvc' fit --samples "$tmp/s.csv" --paint "$tmp/start.json" --out "$tmp/fitted.json" \

@@ -117,5 +117,48 @@ TEST(Samples, BadFilesNameTheProblem) {
   EXPECT_FALSE(ParseSampleSidecar("[1", "s.json").ok());
 }
 
+// Values outside the stated ranges name the row and column: one 1e300 made the fit's cost nan (an
+// "internal error" from Ceres) instead of bad input.
+TEST(Samples, ValuesOutsideTheStatedRangesNameRowAndColumn) {
+  const std::string head =
+      "theta_i,phi_i,theta_o,phi_o,f_500,u_500,f_600,u_600\n45,0,45,180,0.1,0.01,0.1,0.01\n";
+  struct Case {
+    std::string row, expect;
+  };
+  const std::vector<Case> cases = {
+      {"45,0,30,180,1e300,0.01,0.1,0.01",
+       "x.csv: data row 2, f_500 = 1e+300 is outside [-1e+06, 1e+06] sr^-1"},
+      {"45,0,30,180,0.1,0.01,-2e6,0.01", "data row 2, f_600 = -2e+06 is outside"},
+      {"45,0,30,180,0.1,1e300,0.1,0.01", "data row 2, u_500 = 1e+300 is outside [1e-09, 1e+06] sr^-1"},
+      {"45,0,30,180,0.1,0.01,0.1,1e-300", "data row 2, u_600 = 1e-300 is outside"},
+      {"45,1e300,30,180,0.1,0.01,0.1,0.01", "data row 2, phi_i = 1e+300 is outside [-360, 360] degrees"},
+      {"45,0,30,-400,0.1,0.01,0.1,0.01", "data row 2, phi_o = -400 is outside"},
+  };
+  for (const Case& c : cases) {
+    auto s = ParseSamplesCsv(head + c.row + "\n", "x.csv");
+    ASSERT_FALSE(s.ok()) << c.row;
+    EXPECT_NE(s.status().message().find(c.expect), std::string::npos) << s.status().message();
+  }
+  // The ends of the ranges are accepted.
+  EXPECT_TRUE(ParseSamplesCsv(head + "45,-360,30,360,1e6,1e6,-1e6,1e-9\n", "x.csv").ok());
+}
+
+// A geometry given twice is refused naming both rows (docs/fit.md, "Repeated geometries"): a file whose
+// rows were all duplicated was accepted, and the fit's uncertainties shrank by sqrt(2).
+TEST(Samples, RepeatedGeometriesAreRefused) {
+  const std::string head = "theta_i,phi_i,theta_o,phi_o,f_500,u_500\n";
+  const std::string a = "45,0,30,180,0.1,0.01\n", b = "45,0,60,180,0.2,0.01\n";
+  auto twice = ParseSamplesCsv(head + a + b + a + b, "x.csv");
+  ASSERT_FALSE(twice.ok());
+  EXPECT_EQ(twice.status().message(),
+            "x.csv: data row 3 repeats the geometry of data row 1; give each geometry once (repeated "
+            "measurements as their mean and its u: docs/fit.md)");
+  // The same directions written differently are the same geometry: phi +-180, any phi at the pole.
+  EXPECT_FALSE(ParseSamplesCsv(head + a + "45,0,30,-180,0.1,0.01\n", "x.csv").ok());
+  EXPECT_FALSE(ParseSamplesCsv(head + "45,0,0,0,0.1,0.01\n45,0,0,90,0.1,0.01\n", "x.csv").ok());
+  // Different geometries, however close, are not.
+  EXPECT_TRUE(ParseSamplesCsv(head + a + "45,0,30.001,180,0.1,0.01\n", "x.csv").ok());
+}
+
 }  // namespace
 }  // namespace nacre
