@@ -8,6 +8,7 @@
 
 #include "apps/nacre/cli.h"
 #include "model/core/csv.h"
+#include "model/core/range.h"
 #include "model/spectra/color_difference.h"
 
 namespace nacre::cli {
@@ -23,6 +24,11 @@ struct ColorDiffArgs {
   CLI::Option* kH_opt = nullptr;
   CLI::Option* cie94_opt = nullptr;
 };
+
+// The stated range of every L*, a*, b* value (docs/commands/color-diff.md): wide enough for any colour
+// (L* of a glint ten times the white's reflectance is 234), narrow enough that every formula stays finite
+// (a pair 1e308 apart made dE = inf).
+constexpr double kMaxAbsLab = 1000;
 
 StatusOr<CsvTable> ReadInput(const std::string& path, const std::vector<std::string>& required) {
   if (path != "-") return ReadCsvFile(path, required);
@@ -67,7 +73,13 @@ void Run(const ColorDiffArgs& args) {
   std::vector<std::string> header = table.header;
   header.push_back("dE");
   WriteCsvHeader(out, header);
-  for (const auto& row : table.rows) {
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    const std::vector<double>& row = table.rows[r];
+    for (int i = 0; i < 6; ++i) {
+      FailIfError(CheckInRange(row[static_cast<size_t>(c[i])], -kMaxAbsLab, kMaxAbsLab,
+                               (args.input == "-" ? "<stdin>" : args.input) + ": data row " +
+                                   std::to_string(r + 1) + ", column " + cols[static_cast<size_t>(i)]));
+    }
     const Lab lab1{row[c[0]], row[c[1]], row[c[2]]};
     const Lab lab2{row[c[3]], row[c[4]], row[c[5]]};
     double dE = 0;

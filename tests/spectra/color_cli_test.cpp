@@ -124,6 +124,24 @@ TEST_F(ColorCliTest, ColorDiffFormulasAndFactors) {
   EXPECT_EQ(ParseOut(r).rows[0][6], 5);
 }
 
+// Values outside the stated range [-1000, 1000] are bad input naming the row and column: a pair 1e308
+// apart printed dE = inf with exit status 0.
+TEST_F(ColorCliTest, ColorDiffRefusesValuesOutsideTheStatedRange) {
+  const std::string huge = Write("huge.csv", "L1,a1,b1,L2,a2,b2\n50,0,0,53,4,0\n1e308,0,0,-1e308,0,0\n");
+  for (const char* formula : {"cie76", "cie94", "cie2000"}) {
+    ExpectBadInput(Run(std::string("color-diff --formula ") + formula + " --input '" + huge + "'"),
+                   "huge.csv: data row 2, column L1 = 1e+308 is outside [-1000, 1000]");
+  }
+  const std::string b2 = Write("b2.csv", "L1,a1,b1,L2,a2,b2\n50,0,0,53,4,-1000.5\n");
+  ExpectBadInput(Run("color-diff --input '" + b2 + "'"), "data row 1, column b2 = -1000.5 is outside");
+  ExpectBadInput(Run("color-diff --input -", b2), "<stdin>: data row 1, column b2");
+  // The ends are accepted and give a finite dE.
+  const std::string ends = Write("ends.csv", "L1,a1,b1,L2,a2,b2\n1000,1000,1000,-1000,-1000,-1000\n");
+  const Result r = Run("color-diff --formula cie76 --input '" + ends + "'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NEAR(ParseOut(r).rows[0][6], 2000 * std::sqrt(3.0), 1e-9);
+}
+
 TEST_F(ColorCliTest, ColorDiffBadInput) {
   const std::string good = Write("good.csv", "L1,a1,b1,L2,a2,b2\n50,0,0,53,4,0\n");
   ExpectBadInput(Run("color-diff --formula cie3000 --input '" + good + "'"), "expected cie76, cie94 or cie2000");
