@@ -1,6 +1,7 @@
 #include "sim/rig.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -120,7 +121,7 @@ void SimHal::Step(double dt_s) {
   lamp_.Step(dt_s);
   for (SimThermal& t : thermal_) t.Step(dt_s, lamp_.on() && !lamp_.failed());
   for (SimMotor& m : motors_) m.Step(dt_s);
-  if (integrating_ && now_s_ >= exposure_end_s_ - 1e-12) {
+  if (integrating_ && now_s_ >= exposure_end_s_ - 1e-12 && !(hold_exposure_for_render_ && SignalPending())) {
     // The exposure sees the state at its end (the firmware does not move axes while integrating).
     const Geometry g = TrueGeometry();
     const std::vector<double>& signal = SignalAt(g);
@@ -145,14 +146,34 @@ Geometry SimHal::TrueGeometry() const {
   return Geometry{{motors_[0].load_deg(), motors_[1].load_deg()}, {motors_[2].load_deg(), motors_[3].load_deg()}};
 }
 
-const std::vector<double>& SimHal::SignalAt(const Geometry& g) {
+std::array<int64_t, 5> SimHal::SignalKey(const Geometry& g) const {
   auto key_of = [](double deg) { return static_cast<int64_t>(std::llround(deg * 1e6)); };
-  const std::array<int64_t, 5> key = {static_cast<int64_t>(slot_), key_of(g.in.theta_deg), key_of(g.in.phi_deg),
-                                      key_of(g.out.theta_deg), key_of(g.out.phi_deg)};
+  return {static_cast<int64_t>(slot_), key_of(g.in.theta_deg), key_of(g.in.phi_deg), key_of(g.out.theta_deg),
+          key_of(g.out.phi_deg)};
+}
+
+bool SimHal::SignalPending() const {
+  return pending_signal_.valid() &&
+         pending_signal_.wait_for(std::chrono::seconds(0)) != std::future_status::ready;
+}
+
+const std::vector<double>& SimHal::SignalAt(const Geometry& g) {
+  if (pending_signal_.valid()) {
+    // Collect the worker's render, waiting for it if need be (one runs at a time, and nothing else
+    // evaluates the model meanwhile).
+    std::vector<double> rendered = pending_signal_.get();
+    if (signal_cache_.size() > 4096) signal_cache_.clear();
+    signal_cache_.emplace(pending_key_, std::move(rendered));
+  }
+  const std::array<int64_t, 5> key = SignalKey(g);
   auto it = signal_cache_.find(key);
   if (it != signal_cache_.end()) return it->second;
   if (signal_cache_.size() > 4096) signal_cache_.clear();
-  const SpectralBrdf& brdf = slot_ == HolderSlot::kWhiteTile ? *white_ : *sample_;
+  return signal_cache_.emplace(key, RenderSignal(slot_ == HolderSlot::kWhiteTile ? *white_ : *sample_, g))
+      .first->second;
+}
+
+std::vector<double> SimHal::RenderSignal(const SpectralBrdf& brdf, const Geometry& g) const {
   // Directions from the arm angles; a negative zenith is the same direction on the other side.
   const Vector3 wi = DirectionFromAngles(Radians(g.in.theta_deg), Radians(g.in.phi_deg));
   const Vector3 wo = DirectionFromAngles(Radians(g.out.theta_deg), Radians(g.out.phi_deg));
@@ -166,7 +187,7 @@ const std::vector<double>& SimHal::SignalAt(const Geometry& g) {
     const std::vector<double> on_pixels = Resample(brdf.wavelengths_nm(), f, spectrometer_.pixel_nm());
     for (size_t p = 0; p < signal.size(); ++p) signal[p] = wo.z() * on_pixels[p];
   }
-  return signal_cache_.emplace(key, std::move(signal)).first->second;
+  return signal;
 }
 
 void SimHal::SetAxisSetpoint(fw::Axis axis, int32_t raw_mdeg) {
@@ -195,6 +216,13 @@ void SimHal::StartIntegration(uint32_t integration_us) {
   integrating_ = true;
   exposure_s_ = proto::SecondsFromUs(integration_us);
   exposure_end_s_ = now_s_ + exposure_s_;
+  const Geometry g = TrueGeometry();
+  const std::array<int64_t, 5> key = SignalKey(g);
+  if (!pending_signal_.valid() && signal_cache_.find(key) == signal_cache_.end()) {
+    pending_key_ = key;
+    std::shared_ptr<const SpectralBrdf> brdf = slot_ == HolderSlot::kWhiteTile ? white_ : sample_;
+    pending_signal_ = std::async(std::launch::async, [this, brdf, g] { return RenderSignal(*brdf, g); });
+  }
 }
 bool SimHal::IntegrationReady() { return !integrating_; }
 void SimHal::ReadPixels(std::span<uint32_t> counts) {
@@ -295,7 +323,14 @@ void SimRig::DeliverToDevice() {
 void SimRig::Advance(double dt_s) {
   NACRE_CHECK_GE(dt_s, 0);
   tick_accum_s_ += dt_s;
+  const bool held_at_start = hal_.HoldingForRender();
   while (tick_accum_s_ >= options_.tick_s * (1 - 1e-9)) {
+    if (!held_at_start && hal_.HoldingForRender()) {
+      // An exposure's render began during this step: the rest of the step is not taken (the server
+      // slows time while the render runs), or the firmware would reach its spectrometer deadline.
+      tick_accum_s_ = 0;
+      break;
+    }
     tick_accum_s_ -= options_.tick_s;
     hal_.Step(options_.tick_s);
     now_us_ = static_cast<uint64_t>(std::llround(hal_.now_s() * 1e6));

@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <future>
 #include <map>
 #include <memory>
 #include <random>
@@ -107,6 +108,16 @@ class SimHal final : public fw::Hal {
   Geometry TrueGeometry() const;
   // The detected signal F(λ) on the pixel grid for the mounted slot at `g` (cached per geometry).
   const std::vector<double>& SignalAt(const Geometry& g);
+  // A paint model can take longer to render a new geometry than a host waits for an answer (200 ms),
+  // and the simulator's loop used to stop answering meanwhile: the host saw request retries on a link
+  // with no faults. So an exposure's signal is rendered on a worker thread from the start of the
+  // exposure (the axes do not move while integrating). SignalPending: that render is still running.
+  // With SetHoldExposureWhileRendering(true) (the server, sim/server.cpp) the exposure does not end
+  // before its render is done, so the rig can be stepped and answer meanwhile; otherwise (in-process
+  // links, tests) the exposure's end waits for the render. Either way the counts are the same.
+  bool SignalPending() const;
+  void SetHoldExposureWhileRendering(bool hold) { hold_exposure_for_render_ = hold; }
+  bool HoldingForRender() const { return hold_exposure_for_render_ && SignalPending(); }
   uint64_t exposures() const { return exposures_; }
 
  private:
@@ -130,6 +141,12 @@ class SimHal final : public fw::Hal {
   uint64_t exposures_ = 0;
   // Cache of F(λ) per (slot, geometry rounded to 1e-6 degree).
   std::map<std::array<int64_t, 5>, std::vector<double>> signal_cache_;
+  // The render started by StartIntegration for pending_key_ (valid() until collected by SignalAt).
+  std::future<std::vector<double>> pending_signal_;
+  std::array<int64_t, 5> pending_key_{};
+  bool hold_exposure_for_render_ = false;
+  std::array<int64_t, 5> SignalKey(const Geometry& g) const;
+  std::vector<double> RenderSignal(const SpectralBrdf& brdf, const Geometry& g) const;
   std::vector<std::vector<uint8_t>> tx_;
 };
 

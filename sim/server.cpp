@@ -7,6 +7,19 @@
 
 namespace nacre::sim {
 
+double SimulatedStepS(double wall_s, bool rendering, const ServerOptions& options, double* render_spent_s) {
+  constexpr double kRenderSpeedup = 0.1, kRenderBudgetS = 0.05;
+  if (!rendering) {
+    *render_spent_s = 0;
+    return wall_s * options.speedup;
+  }
+  const double step = std::clamp(
+      std::min(wall_s * std::min(options.speedup, kRenderSpeedup), kRenderBudgetS - *render_spent_s), 0.0,
+      options.max_step_s);
+  *render_spent_s += step;
+  return step;
+}
+
 Status RunServer(SimRig& rig, drivers::SocketListener& listener, const ServerOptions& options,
                  const std::atomic<bool>& stop) {
   NACRE_CHECK_GT(options.speedup, 0);
@@ -16,9 +29,14 @@ Status RunServer(SimRig& rig, drivers::SocketListener& listener, const ServerOpt
   using Clock = std::chrono::steady_clock;
   Clock::time_point last = Clock::now();
   double debt_s = 0;  // simulated time owed to the rig
+  double render_spent_s = 0;
+  rig.hal().SetHoldExposureWhileRendering(true);  // keep answering while a sample renders (sim/rig.h)
   auto advance_time = [&] {
     const Clock::time_point now = Clock::now();
-    debt_s += std::chrono::duration<double>(now - last).count() * options.speedup;
+    const bool rendering = rig.hal().SignalPending();
+    if (rendering) debt_s = 0;  // no catching up afterwards on the time held back
+    debt_s += SimulatedStepS(std::chrono::duration<double>(now - last).count(), rendering, options,
+                             &render_spent_s);
     last = now;
     const double step = std::min(debt_s, options.max_step_s);
     rig.Advance(step);

@@ -23,6 +23,14 @@ struct ServerOptions {
   std::function<void(SimRig&)> on_tick;
 };
 
+// The simulated time a loop pass advances the rig by, for `wall_s` of wall time since the last pass.
+// Normally wall_s x speedup (at most max_step_s). While the rig renders an exposure's signal
+// (SimHal::SignalPending) time runs at a tenth of the wall clock at most, and for no more than 50 ms
+// per render (*render_spent_s, reset when no render runs): the firmware's 1 ms ticks then go on
+// answering the host every 10 ms of wall time, and the exposure it waits for never reaches its
+// spectrometer deadline (exposure + 100 ms). A render longer than 0.5 s stops time for the rest.
+double SimulatedStepS(double wall_s, bool rendering, const ServerOptions& options, double* render_spent_s);
+
 // Listens on an already bound listener and runs until *stop.
 Status RunServer(SimRig& rig, drivers::SocketListener& listener, const ServerOptions& options,
                  const std::atomic<bool>& stop);

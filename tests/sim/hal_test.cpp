@@ -3,11 +3,14 @@
 // spectrometer sees it.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <numeric>
+#include <thread>
 
 #include "firmware-host/firmware/config.h"
 #include "sim/rig.h"
+#include "sim/server.h"
 
 namespace nacre::sim {
 namespace {
@@ -92,6 +95,83 @@ TEST(SimHalTest, ExposureTakesItsTimeAndSeesTheWarmingLamp) {
   EXPECT_LT(dark, 0.01 * warm);
   EXPECT_EQ(hal.exposures(), 3u);
   EXPECT_TRUE(hal.LampOk());
+}
+
+// A sample whose every evaluation waits until the test opens a gate: a paint model slower than the host's
+// response deadline, without any timing in the test.
+class GatedSample final : public SpectralBrdf {
+ public:
+  explicit GatedSample(const std::atomic<bool>* open) : open_(open) {}
+  const std::vector<double>& wavelengths_nm() const override { return nm_; }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override {
+    while (!open_->load()) std::this_thread::yield();
+    std::fill(f.begin(), f.end(), 0.2);
+  }
+  void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
+  std::string Name() const override { return "gated"; }
+
+ private:
+  const std::atomic<bool>* open_;
+  std::vector<double> nm_{380, 780};
+};
+
+// The demo's scans reported request retries with no faults injected: the simulator rendered a new
+// geometry's signal (200-330 ms for the demo's paint) inside its loop, which then answered nothing, and
+// the host's 200 ms deadline ran out. The render now runs from the exposure's start on a worker; held,
+// the exposure does not end (the rig can be stepped and answer) until the render is done, and the
+// counts are those of an exposure rendered at its end.
+TEST(SimHalTest, HeldExposureWaitsForItsRenderWhileTheRigSteps) {
+  std::atomic<bool> open{false};
+  RigOptions o;
+  o.seed = 5;
+  o.sample = std::make_shared<GatedSample>(&open);
+  SimHal held(o, fw::DefaultRigConfig());
+  held.SetHoldExposureWhileRendering(true);
+  held.SetLampPower(true);
+  held.SetShutter(true);
+  held.StartIntegration(100000);
+  EXPECT_TRUE(held.SignalPending());
+  for (int i = 0; i < 1000; ++i) held.Step(1e-3);  // ten times the exposure: it waits for the render
+  EXPECT_FALSE(held.IntegrationReady());
+  EXPECT_TRUE(held.SignalPending());
+  open = true;
+  while (held.SignalPending()) std::this_thread::yield();
+  held.Step(1e-3);
+  ASSERT_TRUE(held.IntegrationReady());
+  std::vector<uint32_t> got(held.PixelCount());
+  held.ReadPixels(got);
+
+  // The same exposure, not held (its end waits for the render), ending at the same simulated time
+  // (t = 1.001 s): the same counts.
+  SimHal plain(o, fw::DefaultRigConfig());
+  plain.SetLampPower(true);
+  plain.SetShutter(true);
+  for (int i = 0; i < 901; ++i) plain.Step(1e-3);
+  plain.StartIntegration(100000);
+  for (int i = 0; i < 1000 && !plain.IntegrationReady(); ++i) plain.Step(1e-3);
+  ASSERT_TRUE(plain.IntegrationReady());
+  EXPECT_FALSE(plain.SignalPending());
+  std::vector<uint32_t> want(plain.PixelCount());
+  plain.ReadPixels(want);
+  EXPECT_EQ(got, want);
+}
+
+// The server's clock while a render runs: slow (a tenth of wall time) and bounded (50 ms per render), so
+// the firmware keeps answering and its spectrometer deadline (exposure + 100 ms) is never reached.
+TEST(SimServerTest, SimulatedTimeWhileRendering) {
+  ServerOptions o;
+  o.speedup = 1000;
+  double spent = 0;
+  EXPECT_DOUBLE_EQ(SimulatedStepS(1e-3, false, o, &spent), 1.0);
+  EXPECT_DOUBLE_EQ(SimulatedStepS(1e-3, true, o, &spent), 1e-4);
+  double total = 1e-4;
+  for (int i = 0; i < 10000; ++i) total += SimulatedStepS(1e-3, true, o, &spent);  // 10 s of wall time
+  EXPECT_NEAR(total, 0.05, 1e-12);
+  EXPECT_DOUBLE_EQ(SimulatedStepS(1e-3, false, o, &spent), 1.0);  // the render done: full speed, budget reset
+  EXPECT_DOUBLE_EQ(SimulatedStepS(1e-3, true, o, &spent), 1e-4);
+  o.speedup = 0.01;  // slower than the render rate already: unchanged
+  spent = 0;
+  EXPECT_DOUBLE_EQ(SimulatedStepS(1e-3, true, o, &spent), 1e-5);
 }
 
 TEST(SimHalTest, LampFailureAndOverTemperatureAreVisibleToTheFirmware) {
