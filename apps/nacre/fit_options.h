@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "apps/nacre/cli.h"
+#include "model/core/text_file.h"
 #include "model/fast/fast_model.h"
 #include "model/fit/fast_fit.h"
 #include "model/fit/fitter.h"
@@ -33,18 +34,21 @@ struct FitModelArgs {
 inline void AddFitModelOptions(CLI::App* sub, FitModelArgs* m, const std::string& prefix = "") {
   const std::string what = prefix.empty() ? "Fast model: " : "On-line fit, fast model: ";
   sub->add_option("--" + prefix + "quadrature", m->quadrature,
-                  what + "Gauss nodes on the escape cone and on each trapped segment (default " + std::to_string(m->quadrature) + ")")
-      ->check(CLI::Range(2, 64));
-  sub->add_option("--" + prefix + "fourier-tolerance", m->fourier_tolerance,
-                  what + "Fourier series tolerance (default 1e-4)")
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--" + prefix + "threads", m->threads, what + "worker threads over wavelengths (0 = all; default " + std::to_string(m->threads) + ")")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--" + prefix + "aperture-rings", m->aperture_rings,
-                  (prefix.empty() ? std::string() : std::string("On-line fit: ")) +
-                      "Rings of the aperture quadrature per cone (0 = axis only = 1 node, 1 = 7 nodes; default " +
-                      std::to_string(m->aperture_rings) + ")")
-      ->check(CLI::Range(0, 4));
+                  what + "Gauss nodes on the escape cone and on each trapped segment (default " +
+                      std::to_string(m->quadrature) + ")")
+      ->check(NumberIn(2, 64));
+  AddFourierToleranceOption(sub, &m->fourier_tolerance, what + "Fourier series tolerance (default 1e-4)",
+                            "--" + prefix + "fourier-tolerance");
+  AddThreadsOption(
+      sub, &m->threads,
+      what + "worker threads over wavelengths (0 = all; default " + std::to_string(m->threads) + ")",
+      "--" + prefix + "threads");
+  sub->add_option(
+         "--" + prefix + "aperture-rings", m->aperture_rings,
+         (prefix.empty() ? std::string() : std::string("On-line fit: ")) +
+             "Rings of the aperture quadrature per cone (0 = axis only = 1 node, 1 = 7 nodes; default " +
+             std::to_string(m->aperture_rings) + ")")
+      ->check(NumberIn(0, 4));
 }
 
 // The fast model's options as the command line sets them, before a composition fixes its discretisation.
@@ -82,6 +86,7 @@ struct FitSolverArgs {
   int starts = 8;
   int max_iterations = 50;
   double relative_step = 1e-6;
+  std::string prefix;  // "" or "fit-": how the options are spelt, for the messages that name them
 };
 
 // With `prefix` "fit-" (on-line refit) there is no --starts: each refit is one warm-started local solve.
@@ -89,6 +94,7 @@ struct FitSolverArgs {
 // on). The help shows the defaults `a` holds.
 inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::string& prefix, bool required_free) {
   const std::string on = prefix.empty() ? "" : "On-line fit: ";
+  a->prefix = prefix;
   auto* free = sub->add_option("--" + prefix + "free", a->free,
                                on + "Comma-separated JSON paths of the free parameters, e.g. layers[1].flakes[0].pvc,"
                                     "layers[1].flakes[0].stack[0].thickness_nm");
@@ -100,24 +106,26 @@ inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::stri
       ->check(CLI::IsMember({"spectral", "lab"}));
   sub->add_option("--" + prefix + "loss", a->loss, on + "Robust loss per geometry: huber, cauchy or none (default huber)")
       ->check(CLI::IsMember({"huber", "cauchy", "none"}));
-  sub->add_option("--" + prefix + "loss-scale", a->loss_scale,
-                  on + "RMS normalised residual of a geometry above which the loss downweights it (default 2)")
-      ->check(CLI::PositiveNumber);
+  sub->add_option(
+         "--" + prefix + "loss-scale", a->loss_scale,
+         on + "RMS normalised residual of a geometry above which the loss downweights it (default 2)")
+      ->check(NumberIn(0, kInf, Ends::kOpenBelow));
   if (prefix.empty()) {
     sub->add_option("--starts", a->starts,
                     "Local solves from the best screened starts (1 = start composition only; default 8)")
-        ->check(CLI::Range(1, 1000));
+        ->check(NumberIn(1, 1000));
   }
-  sub->add_option("--" + prefix + "max-iterations", a->max_iterations,
-                  on + (prefix.empty() ? "Iterations per local solve (default 50)"
-                                       : "Iterations per refit (default " + std::to_string(a->max_iterations) + ")"))
-      ->check(CLI::Range(1, 10000));
+  sub->add_option(
+         "--" + prefix + "max-iterations", a->max_iterations,
+         on + (prefix.empty() ? "Iterations per local solve (default 50)"
+                              : "Iterations per refit (default " + std::to_string(a->max_iterations) + ")"))
+      ->check(NumberIn(1, 10000));
   sub->add_option("--" + prefix + "differences", a->differences,
                   on + "Finite differences: forward or central (default forward)")
       ->check(CLI::IsMember({"central", "forward"}));
   sub->add_option("--" + prefix + "relative-step", a->relative_step,
                   on + "Finite-difference step relative to a parameter's size (default 1e-6)")
-      ->check(CLI::Range(1e-10, 0.05));
+      ->check(NumberIn(1e-10, 0.05));
 }
 
 inline FitOptions MakeFitOptions(const FitSolverArgs& a) {
@@ -132,13 +140,7 @@ inline FitOptions MakeFitOptions(const FitSolverArgs& a) {
   return o;
 }
 
-inline std::string ReadFileOrFail(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw BadInput(path + ": cannot open the file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+inline std::string ReadFileOrFail(const std::string& path) { return ValueOrFail(ReadTextFile(path)); }
 
 inline void WriteFileOrFail(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
@@ -160,7 +162,8 @@ inline FitStart LoadFitStart(const std::string& paint_path, const FitSolverArgs&
   auto p = ParsePaint(s.paint_json);
   if (!p.ok()) throw BadInput(paint_path + ": " + p.status().message());
   s.paint = *p;
-  auto params = ResolveFreeParameters(s.paint_json, SplitList(a.free), a.bounds);
+  auto params = ResolveFreeParameters(s.paint_json, SplitList(a.free), a.bounds, "--" + a.prefix + "free",
+                                      "--" + a.prefix + "bounds");
   if (!params.ok()) throw BadInput(params.status().message());
   s.parameters = std::move(params).value();
   return s;

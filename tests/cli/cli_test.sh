@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# End to end: bad input to any `nacre` command exits 2 with nothing on stdout and one line on stderr that
+# names the option, file or value and what was expected; never "internal error", never a crash. Covers
+# unknown commands, the shared option ranges, nan/inf in any number option, a directory given for a file,
+# an unreachable rig, a truncated plan, and rig requests outside the rig's limits (against `nacre sim`).
+# Usage: cli_test.sh NACRE DATA_DIR
+source "$(dirname "$0")/lib.sh"
+paint=$data/paints/solid_blue.json
+none=$tmp/none.sock
+
+# Commands: a misspelt one is named, with the list.
+expect_bad '^nacre: unknown command frobnicate; expected one of: .*brdf, .*color-diff' frobnicate
+expect_bad '^nacre: a command is required; expected one of: .*brdf'
+expect_bad '^nacre: rig: unknown command frob; expected one of: identify, home, move' rig --sim-socket "$none" frob
+
+# The shared model options name themselves and their range (not the paint file and an internal field).
+expect_bad '^nacre: --threads: -1 is not in \[0, 1024\]' brdf --paint "$paint" --astm-e2194 --threads -1
+expect_bad '^nacre: --quadrature: 0 is not in \[1, 256\]' brdf --paint "$paint" --astm-e2194 --quadrature 0
+expect_bad '^nacre: --fourier-tolerance: 0 is not in (0, 1)' brdf --paint "$paint" --astm-e2194 --fourier-tolerance 0
+expect_bad '^nacre: --cone-deg: 0 is not in (0, 20\]' brdf --paint "$paint" --astm-e2194 --model full --cone-deg 0
+expect_bad '^nacre: --quadrature: 0 is not in \[1, 256\]' totals --paint "$paint" --quadrature 0
+expect_bad '^nacre: --threads: -1 is not in \[0, 1024\]' compare-models --paint "$paint" --astm-e2194 --threads -1
+expect_bad '^nacre: --cone-deg: 30 is not in (0, 20\]' compare-models --paint "$paint" --astm-e2194 --cone-deg 30
+expect_bad '^nacre: --fit-threads: -2 is not in \[0, 1024\]' scan --sim-socket "$none" --astm-e2194 --out "$tmp/s.csv" --fit-threads -2
+
+# nan and inf are refused by every floating-point option, before the command runs.
+expect_bad '^nacre: --theta-i: nan is not a finite number' totals --paint "$paint" --theta-i nan
+expect_bad '^nacre: --kL: inf is not a finite number' color-diff --input "$tmp/none.csv" --kL inf
+expect_bad '^nacre: --albedo: -inf is not a finite number' slab --albedo -inf --optical-depth 1
+expect_bad '^nacre: angles: nan is not a finite number' rig --sim-socket "$none" move nan 0 30 180
+expect_bad '^nacre: angles: inf is not a finite number' rig --sim-socket "$none" move 45 0 30 inf
+expect_bad '^nacre: --integration-ms: nan is not a finite number' rig --sim-socket "$none" measure --integration-ms nan
+
+# A directory where a file is expected.
+expect_bad "^nacre: $tmp: is a directory; expected a file" brdf --paint "$tmp" --astm-e2194
+expect_bad "^nacre: $tmp: is a directory; expected a file" brdf --paint "$paint" --geometry "$tmp"
+expect_bad "^nacre: $tmp: is a directory; expected a file" fit --samples "$tmp" --paint "$paint" --free 'layers[1].pigments[0].pvc' --out "$tmp/f.json"
+expect_bad "^nacre: $tmp: is a directory; expected a file" scan --sim-socket "$none" --plan "$tmp" --out "$tmp/s.csv"
+
+# A truncated plan: the line and column, not nlohmann's raw exception.
+printf '{"schema": "nacre.plan/1",\n "kind": ' >"$tmp/plan.json"
+expect_bad "^nacre: $tmp/plan.json: line 2, column 10: JSON syntax error" scan --sim-socket "$none" --plan "$tmp/plan.json" --out "$tmp/s.csv"
+if grep -q 'json.exception' "$tmp/err"; then echo "FAIL: raw exception text: $(cat "$tmp/err")"; fail=1; fi
+
+# Nothing listening: a plain message naming the address, exit 2, not an internal error.
+expect_bad "^nacre: rig: cannot reach the rig at $none: " rig --sim-socket "$none" status
+expect_bad "^nacre: scan: cannot reach the rig at $none: " scan --sim-socket "$none" --astm-e2194 --out "$tmp/s.csv"
+
+# A simulated rig: requests outside its limits are bad input (exit 2) naming the angle and the range.
+sock=$tmp/rig.sock
+start_sim "$sock" --white --speedup 1000 --seed 3 --quiet
+expect_ok '^homed' rig --sim-socket "$sock" home
+expect_bad '^nacre: move: theta_i = 95 is outside \[0, 85\] degrees' rig --sim-socket "$sock" move 95 0 30 180
+expect_bad '^nacre: move: theta_o = -1 is outside \[0, ' rig --sim-socket "$sock" move 45 0 -1 180
+expect_bad '^nacre: move: phi_o = 1e+09 is outside \[-180, 180\] degrees' rig --sim-socket "$sock" move 45 0 30 1e9
+expect_bad '^nacre: measure: integration time = 1e+09 is outside ' rig --sim-socket "$sock" measure --integration-ms 1e9 --dark
+expect_bad '^nacre: --averages: 0 is not in \[1, 65535\]' rig --sim-socket "$sock" measure --averages 0 --dark
+expect_ok '^at 45 0 30 180$' rig --sim-socket "$sock" move 45 0 30 180
+expect_ok '^position_deg: 45 0 30 180$' rig --sim-socket "$sock" status
+exit $fail
