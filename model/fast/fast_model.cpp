@@ -71,10 +71,6 @@ struct FastModel::Impl {
     std::vector<double> s;
     double n_sub = 1;
     std::complex<double> substrate_eta;  // a conductor substrate's index at this wavelength
-    // A solve on polar nodes (Solve::polar_nodes > 0): per layer, the true sigma_t at scale 1 of the
-    // direction at each node's polar angle in air (PolarNodes order), for the exact single scattering at
-    // directions between the nodes.
-    std::vector<std::vector<double>> sigt_polar;
     int orders = 0;
   };
   // The wavelength-independent part of a layer's kernel samples and projected-cosine weights, shared by
@@ -520,22 +516,6 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       out.mu_user[u * num_layers + L] = lg[L].mu[ng + u];
       out.sigt_user[u * num_layers + L] = lg[L].sigt[ng + u];
     }
-  // A solve on polar nodes: the true sigma_t along every node's direction.
-  if (solve->polar_nodes > 0) {
-    const PolarNodes nodes(solve->polar_nodes);
-    out.sigt_polar.assign(num_layers, std::vector<double>(nodes.size(), 0.0));
-    for (int L = 0; L < num_layers; ++L) {
-      const LayerOptics& lo = out.optics[L];
-      std::vector<std::vector<double>> h(lo.flakes.size(), std::vector<double>(kCosBins));
-      for (int j = 0; j < nodes.size(); ++j) {
-        const double s_air = std::sin(nodes.theta(j));
-        const double mu = std::sqrt(std::max(0.0, 1 - (s_air / lo.n) * (s_air / lo.n)));
-        for (size_t f = 0; f < lo.flakes.size(); ++f) ProjectedCosineWeights(*lo.flakes[f].d_true, mu, h[f].data());
-        double sigs = 0;
-        Coefficients(lo, [&](size_t f) { return h[f].data(); }, &out.sigt_polar[L][j], &sigs);
-      }
-    }
-  }
 
   auto substrate_specular = [&](double mu, double n) { return SubstrateSpecular(sub, out.substrate_eta, mu, n); };
   struct Start {
@@ -1086,14 +1066,18 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
   // Per wavelength, the remainder's coefficients of the node pairs stacked as one matrix, row m M + b
   // (order m, viewing node b), column a (incidence node a): a block of queries interpolates in the
   // incidence angle with one matrix product, then in the viewing angle and over the orders per query.
-  const int nn = M;
+  // And the true sigma_t at scale 1 along each node's direction, [L * M + j], which the solve computed for
+  // its user nodes: interpolated on the same nodes, it gives the extinction between them.
   std::vector<MatrixXd> stacked(nw);
+  std::vector<std::vector<double>> sigt_nodes(nw, std::vector<double>(static_cast<size_t>(num_layers) * M));
   for (size_t l = 0; l < nw; ++l) {
     const PerLambda& pl = solve->per_lambda[l];
-    stacked[l].resize(static_cast<long>(pl.ms.size()) * nn, nn);
+    for (int L = 0; L < num_layers; ++L)
+      for (int j = 0; j < M; ++j) sigt_nodes[l][L * M + j] = pl.sigt_user[at_in[j] * num_layers + L];
+    stacked[l].resize(static_cast<long>(pl.ms.size()) * M, M);
     for (size_t m = 0; m < pl.ms.size(); ++m)
-      for (int a = 0; a < nn; ++a)
-        for (int b = 0; b < nn; ++b) stacked[l](static_cast<long>(m) * nn + b, a) = pl.ms[m](at_out[b], at_in[a]);
+      for (int a = 0; a < M; ++a)
+        for (int b = 0; b < M; ++b) stacked[l](static_cast<long>(m) * M + b, a) = pl.ms[m](at_out[b], at_in[a]);
   }
   constexpr size_t kBlock = 128;
   const size_t num_blocks = (queries.size() + kBlock - 1) / kBlock;
@@ -1122,7 +1106,7 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
         const long cc = static_cast<long>(c);
         double r = 0;
         for (long m = 0; m < orders; ++m)
-          r += weight(m, cc) * t.col(cc).segment(m * nn, nn).dot(wo.col(cc));
+          r += weight(m, cc) * t.col(cc).segment(m * M, M).dot(wo.col(cc));
         rest[(q0 + c) * nw + l] = std::max(0.0, r);
       }
       if (!opt->exact_single_scattering) {
@@ -1144,7 +1128,7 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
           for (int qq = 0; qq < num_sub; ++qq) {
             const int L = index.layer_of[qq];
             double sigt = 0;
-            for (int j = 0; j < M; ++j) sigt += wt[j] * pl.sigt_polar[L][j];
+            for (int j = 0; j < M; ++j) sigt += wt[j] * sigt_nodes[l][L * M + j];
             k[qq] = sigt * layers[L].sublayers[qq - index.first[L]].scale / mu[L];
           }
           const double r_sub =
