@@ -1,6 +1,7 @@
 # model/fast: the fast paint model (adding-doubling with exact single scattering). See README.md.
 nacre_add_library(nacre_fast
   SOURCES quadrature.cpp adding.cpp eigen_slab.cpp fast_model.cpp slab.cpp
-          internal/layer_optics.cpp internal/polar_nodes.cpp internal/specular_env.cpp
+          internal/layer_optics.cpp internal/polar_nodes.cpp internal/shadow_hiding.cpp
+          internal/specular_env.cpp
   PUBLIC_LIBS nacre_core nacre_spectra nacre_optics nacre_paint Eigen3::Eigen Threads::Threads)
 set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_fast)

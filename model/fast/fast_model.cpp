@@ -13,6 +13,7 @@
 #include "model/fast/eigen_slab.h"
 #include "model/fast/internal/layer_optics.h"
 #include "model/fast/internal/polar_nodes.h"
+#include "model/fast/internal/shadow_hiding.h"
 #include "model/fast/internal/specular_env.h"
 #include "model/fast/path_integrals.h"
 #include "model/fast/quadrature.h"
@@ -71,6 +72,7 @@ struct FastModel::Impl {
     std::vector<double> s;
     double n_sub = 1;
     std::complex<double> substrate_eta;  // a conductor substrate's index at this wavelength
+    double lambertian_albedo = 0;        // a lambertian substrate's albedo at this wavelength, else 0
     int orders = 0;
   };
   // The wavelength-independent part of a layer's kernel samples and projected-cosine weights, shared by
@@ -117,6 +119,11 @@ struct FastModel::Impl {
   // layer (mu_i[L], mu_o[L]) and their specular environments with the true extinction.
   double ExactSingle(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
                      const SpecularEnv& ei, const SpecularEnv& eo) const;
+  // Correlated paths (FastModelOptions::correlated_paths) of the light a lambertian substrate reflects
+  // without scattering on either way: the part the flakes' shared blockers add to the independent paths'
+  // value, which the grid's remainder holds.
+  double SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
+                          const SpecularEnv& ei, const SpecularEnv& eo) const;
 };
 
 namespace {
@@ -265,6 +272,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   out.num_escape = grid.num_escape;
   out.num_grid = ng;
   out.n_sub = sub.n;
+  if (sub.kind == SubstrateKind::kLambertian) out.lambertian_albedo = std::clamp(sub.albedo(lambda), 0.0, 1.0);
   if (sub.kind == SubstrateKind::kConductor) out.substrate_eta = FindMaterial(sub.material)->Index(lambda);
 
   // Layer optics at this wavelength.
@@ -285,6 +293,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       if (!(f.pvc > 0)) continue;
       LayerOptics::FlakeData fo;
       fo.c = f.AreaConcentrationPerUm();
+      fo.diameter_um = SharedDiameter(f.diameter_um, f.diameter_sigma_um);
       fo.d_true = &orientations[L][fi][0];
       fo.d_grid = &orientations[L][fi][1];
       const auto [Ls, fs] = same_optics[L][fi];
@@ -969,18 +978,79 @@ double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const d
     const Vector3 po_dn(po_up.x(), po_up.y(), -muo);
     const double k_du = Kernel(lo, pi_dn, po_up, false), k_ud = Kernel(lo, pi_up, po_dn, false);
     const double k_dd = Kernel(lo, pi_dn, po_dn, false), k_uu = Kernel(lo, pi_up, po_up, false);
+    // Correlated paths (shadow_hiding.h): the way in from above and the way out upwards share the
+    // layer's flakes near both; the other pairs of ways (through a reflection below) are left independent.
+    const int nf = static_cast<int>(lo.flakes.size());
+    thread_local std::vector<SharedBlockers> blockers;
+    blockers.resize(static_cast<size_t>(nf));
+    double sep = 0;
+    const bool correlated = opt->correlated_paths && nf > 0 && mui > 0 && muo > 0;
+    if (correlated) {
+      // Lateral offsets per unit height of the way back towards the light (-pi_dn) and of the way out.
+      const double ax = -pi_dn.x() / mui - po_up.x() / muo, ay = -pi_dn.y() / mui - po_up.y() / muo;
+      sep = std::sqrt(ax * ax + ay * ay);
+    }
+    double depth = 0;  // of the sublayer's top below the top of the layer
     double acc = 0;
     for (int qq = index.first[L]; qq < index.first[L] + static_cast<int>(layers[L].sublayers.size()); ++qq) {
       const Sublayer& sl = layers[L].sublayers[qq - index.first[L]];
+      const double z0 = depth;
+      depth += sl.thickness_um;
       if (sl.scale <= 0) continue;
-      const double P = PathIntegral(ei.k[qq] + eo.k[qq], sl.thickness_um);
+      double P;
+      if (correlated) {
+        for (int f = 0; f < nf; ++f) {
+          const auto& fd = lo.flakes[f];
+          const double oi = std::clamp(1 - fd.table.TAt(mui), 0.0, 1.0);
+          const double oo = std::clamp(1 - fd.table.TAt(muo), 0.0, 1.0);
+          blockers[f] = {oi * oo * fd.c * sl.scale, fd.diameter_um};
+        }
+        P = CorrelatedPathIntegral(ei.k[qq] + eo.k[qq], z0, sl.thickness_um, sep,
+                                   blockers);
+      } else {
+        P = PathIntegral(ei.k[qq] + eo.k[qq], sl.thickness_um);
+      }
       const double Q = CrossIntegral(ei.k[qq], eo.k[qq], sl.thickness_um);
       acc += sl.scale * ((k_du * ei.a_down[qq] * eo.a_down[qq] + k_ud * ei.a_up[qq] * eo.a_up[qq]) * P +
                          (k_dd * ei.a_down[qq] * eo.a_up[qq] + k_uu * ei.a_up[qq] * eo.a_down[qq]) * Q);
     }
     ss += acc / (lo.n * lo.n * mui * muo);
   }
+  if (opt->correlated_paths && pl.lambertian_albedo > 0) ss += SubstrateHotSpot(pl, q, mu_i, mu_o, ei, eo);
   return ss;
+}
+
+double FastModel::Impl::SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
+                                         const SpecularEnv& ei, const SpecularEnv& eo) const {
+  const int num_layers = static_cast<int>(paint->layers.size());
+  const int last = static_cast<int>(index.layer_of.size()) - 1;
+  const double h_last = layers[num_layers - 1].sublayers.back().thickness_um;
+  if (!std::isfinite(h_last)) return 0;
+  const double ai = ei.a_down[last] * std::exp(-ei.k[last] * h_last);
+  const double ao = eo.a_down[last] * std::exp(-eo.k[last] * h_last);
+  if (!(ai > 0 && ao > 0)) return 0;
+  // From the substrate up: the rays' separation s grows through every layer; the flakes of each layer
+  // that lie near both rays are met once.
+  double e = 0, s = 0;
+  for (int L = num_layers - 1; L >= 0; --L) {
+    const LayerOptics& lo = pl.optics[L];
+    const double mui = mu_i[L], muo = mu_o[L];
+    if (!(mui > 0 && muo > 0)) return 0;
+    const double ax = q.wi.x() / (lo.n * mui) - q.wo.x() / (lo.n * muo);
+    const double ay = q.wi.y() / (lo.n * mui) - q.wo.y() / (lo.n * muo);
+    const double d = std::sqrt(ax * ax + ay * ay);
+    const auto& subs = layers[L].sublayers;
+    for (auto sl = subs.rbegin(); sl != subs.rend(); ++sl) {
+      for (const auto& fd : lo.flakes) {
+        const double b = std::clamp(1 - fd.table.TAt(mui), 0.0, 1.0) * std::clamp(1 - fd.table.TAt(muo), 0.0, 1.0) *
+                         fd.c * sl->scale;
+        e += b * SharedDepthFrom(s, sl->thickness_um, d, fd.diameter_um);
+      }
+      s += sl->thickness_um * d;
+    }
+  }
+  const double n = pl.optics[num_layers - 1].n;
+  return pl.lambertian_albedo / (kPi * n * n) * ai * ao * std::expm1(e);
 }
 
 namespace {

@@ -91,6 +91,13 @@ struct FastModelOptions {
   // of their generator (eigen_slab.h), falling back to doubling where that is not usable. false: always
   // double (used to test the two against each other).
   bool exact_thick_sublayers = true;
+  // Shadow hiding in flake layers (docs/model.md §1, "Correlated paths"): the light scattered once in a
+  // layer with flakes, on its way in from above and out upwards, meets the flakes that lie near both ways
+  // once, not twice. Thin discs parallel to the layer, a Poisson field; the multiply scattered light stays
+  // independent. false: every path independent, the physics of the implicit Monte Carlo (which the
+  // fast-vs-implicit checks compare with). Part of the exact single scattering: without it
+  // (exact_single_scattering = false) every path is independent.
+  bool correlated_paths = true;
   // Multiplies every scattering kernel (pigments' and flakes') by s, keeping the extinction: every albedo
   // times s. A diagnostic, not a physical setting: the remainder after the exact single scattering is then
   // O(s^2) (tested), and its s^2 coefficient is the light scattered twice (docs/benchmarks/fast.md §3f).

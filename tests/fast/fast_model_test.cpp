@@ -262,10 +262,14 @@ TEST(FastModelTest, DepthProfileActsThroughOpticalDepthOnly) {
   uniform.layers[1].depth_profile = {0.9, 0.9};
   settled.layers[1].depth_profile = {0.3, 1.5};
   floated.layers[1].depth_profile = {1.5, 0.3};
-  FastModelOptions cut = Options();
+  // A property of the transfer equation, whose paths are independent: with correlated paths the shared
+  // flakes near the top count for more than those below, and the depth profile matters.
+  FastModelOptions independent = Options();
+  independent.correlated_paths = false;
+  FastModelOptions cut = independent;
   cut.profile_sublayers = 16;
-  auto m_uniform = Make(uniform, Options());
-  auto m_settled = Make(settled, Options());
+  auto m_uniform = Make(uniform, independent);
+  auto m_settled = Make(settled, independent);
   auto m_settled_cut = Make(settled, cut);
   auto m_floated_cut = Make(floated, cut);
   // Everything in the upper part of the layer (1.8 at the top to 0 at the bottom, mean 0.9).
@@ -520,7 +524,9 @@ TEST(FastModelTest, SplitMatchesFineGridWithoutSplit) {
   fine.azimuth_samples = 512;
   fine.fourier_tolerance = 1e-6;
   auto ref = Make(p, fine);
-  auto fast = Make(p, Options());
+  FastModelOptions split = Options();
+  split.correlated_paths = false;  // the grid alone has independent paths
+  auto fast = Make(p, split);
   for (const auto& g : AstmE2194Geometries()) {
     const Vector3 wi = DirectionFromDeg(g.geometry.in), wo = DirectionFromDeg(g.geometry.out);
     const double a = EvalOne(*fast, wi, wo), b = EvalOne(*ref, wi, wo);

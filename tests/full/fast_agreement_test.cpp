@@ -41,7 +41,7 @@ void ExpectAgreement(const std::string& name, const Paint& paint, const std::vec
                      const std::vector<SpectralBrdf::Query>& q, uint64_t max_paths, double sigmas = 3,
                      double max_chi2_per_value = 0) {
   const double cone_deg = 2;
-  auto fast_or = testing::FastOverCone(paint, wl, q, cone_deg, 4, 1);
+  auto fast_or = testing::FastOverCone(paint, wl, q, cone_deg, 4, 1, /*correlated_paths=*/false);
   ASSERT_TRUE(fast_or.ok()) << name << ": " << fast_or.status().message();
   const std::vector<double>& f_fast = *fast_or;
 

@@ -38,8 +38,9 @@ Paint SweepPaint(const std::string& type, double pvc, double diameter_um, double
 
 StatusOr<std::vector<double>> FastOverCone(const Paint& paint, const std::vector<double>& wl,
                                            std::span<const SpectralBrdf::Query> q, double cone_deg, int rings,
-                                           int threads) {
+                                           int threads, bool correlated_paths) {
   fast::FastModelOptions fo;
+  fo.correlated_paths = correlated_paths;
   auto grid = WavelengthGrid::FromValues(wl);
   if (!grid.ok()) return grid.status();
   fo.wavelengths = *grid;

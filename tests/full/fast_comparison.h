@@ -19,9 +19,11 @@ Paint SweepPaint(const std::string& type, double pvc, double diameter_um, double
 
 // The fast model of `paint` on the wavelengths wl, averaged over a detector cone of half-angle cone_deg
 // (ApertureAveragedBrdf with `rings` rings, no source cone), at every query: f[q * wl.size() + l], the
-// quantity the Monte Carlo's cone estimate is compared with.
+// quantity the Monte Carlo's cone estimate is compared with. correlated_paths: the fast model's shadow
+// hiding (FastModelOptions::correlated_paths), on against the full model, off against the implicit one,
+// whose paths are independent.
 StatusOr<std::vector<double>> FastOverCone(const Paint& paint, const std::vector<double>& wl,
                                            std::span<const SpectralBrdf::Query> q, double cone_deg, int rings,
-                                           int threads);
+                                           int threads, bool correlated_paths);
 
 }  // namespace nacre::testing

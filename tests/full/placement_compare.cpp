@@ -84,7 +84,7 @@ int Main(int argc, char** argv) {
   for (const Case& c : cases) {
     // The sweep's metallic paint (Al mirror flakes, sigma 10 deg, a 20 um layer).
     const Paint paint = testing::SweepPaint("metallic", c.pvc, c.diameter_um, 10, 20);
-    auto fast_or = testing::FastOverCone(paint, wl, q, cone_deg, 2, threads);
+    auto fast_or = testing::FastOverCone(paint, wl, q, cone_deg, 2, threads, /*correlated_paths=*/true);
     if (!fast_or.ok()) {
       std::cerr << "fast: " << fast_or.status().message() << "\n";
       return 1;

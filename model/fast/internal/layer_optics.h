@@ -52,11 +52,15 @@ void ProjectedCosineWeights(const Orientation& o, double mu, double* h_out);
 // Optics of one flake at one wavelength, tabulated on cos of the incidence angle on the flake.
 struct FlakeTable {
   std::array<double, kCosBins> R{}, T{};
-  double RAt(double c) const {
+  double RAt(double c) const { return At(R, c); }
+  double TAt(double c) const { return At(T, c); }
+
+ private:
+  static double At(const std::array<double, kCosBins>& v, double c) {
     const double xb = std::clamp(c, 0.0, 1.0) * (kCosBins - 1);
     const int b = std::min(static_cast<int>(xb), kCosBins - 2);
     const double f = xb - b;
-    return R[b] * (1 - f) + R[b + 1] * f;
+    return v[b] * (1 - f) + v[b + 1] * f;
   }
 };
 
@@ -73,6 +77,7 @@ struct LayerOptics {
   std::vector<std::pair<double, double>> hg;  // pigments: (sigma_s per um, g)
   struct FlakeData {
     double c = 0;  // area per volume, per um
+    double diameter_um = 0;  // for the correlated paths: SharedDiameter of the flake's distribution
     const Orientation* d_true = nullptr;  // the real spread, and the grid's (widened only on request)
     const Orientation* d_grid = nullptr;
     FlakeTable table;
