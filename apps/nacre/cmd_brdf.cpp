@@ -40,6 +40,7 @@ struct BrdfArgs {
   // Fast model.
   int quadrature = 8;
   double fourier_tolerance = 1e-4;
+  bool independent_paths = false;
   // Monte Carlo models (full, mc-implicit).
   double target_rel_error = 0.01;
   double time_budget_s = 0;
@@ -63,6 +64,7 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
     opt.threads = a.threads;
     opt.SetQuadrature(a.quadrature);
     opt.fourier_tolerance = a.fourier_tolerance;
+    opt.correlated_paths = !a.independent_paths;
     auto m = fast::MakeFastModel(paint, opt);
     if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
     return std::move(m).value();
@@ -206,6 +208,9 @@ void Setup(CLI::App& app) {
       ->default_val(8);
   AddFourierToleranceOption(sub, &args->fourier_tolerance, "fast model: Fourier series tolerance")
       ->default_val(1e-4);
+  sub->add_flag("--independent-paths", args->independent_paths,
+                "fast model: every path independent, without the correlated paths in flake layers (the physics "
+                "of mc-implicit; docs/model.md section 1)");
   sub->add_option("--target-rel-error", args->target_rel_error,
                   "full, mc-implicit: stop when every value's relative standard error is below this")
       ->default_val(0.01);

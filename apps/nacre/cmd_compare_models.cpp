@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -52,6 +53,9 @@ struct ModelValues {
   std::string name;
   std::vector<double> f, u;  // [q * nw + l]
   double seconds = 0;
+  // Compared with the fast model with every path independent (the implicit Monte Carlo's physics), not
+  // with the default fast model, whose correlated paths in flake layers the implicit walk does not have.
+  bool vs_independent = false;
 };
 
 void Run(const CompareArgs& a) {
@@ -75,10 +79,13 @@ void Run(const CompareArgs& a) {
   const size_t nw = grid->size(), nq = queries.size();
 
   std::vector<ModelValues> models;
-  {
+  // The fast model over the Monte Carlo's detector cone; correlated: with its correlated paths in flake
+  // layers (the default), compared with the full model; without, with the implicit Monte Carlo.
+  auto fast_over_cone = [&](bool correlated, const std::string& name) {
     fast::FastModelOptions fo;
     fo.wavelengths = *grid;
     fo.threads = a.threads;
+    fo.correlated_paths = correlated;
     auto fm = fast::MakeFastModel(paint, fo);
     if (!fm.ok()) throw BadInput(a.paint + ": " + fm.status().message());
     ApertureOptions ao;
@@ -86,12 +93,15 @@ void Run(const CompareArgs& a) {
     ao.detector_half_angle_deg = a.cone_deg;
     ao.rings = 4;
     const ApertureAveragedBrdf cone(std::shared_ptr<const SpectralBrdf>(std::move(fm).value()), ao);
-    ModelValues v{"fast", std::vector<double>(nq * nw), std::vector<double>(nq * nw, 0.0), 0};
+    ModelValues v{name, std::vector<double>(nq * nw), std::vector<double>(nq * nw, 0.0), 0};
     const auto t0 = std::chrono::steady_clock::now();
     cone.EvalBatch(queries, v.f, {});
     v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    models.push_back(std::move(v));
-  }
+    return v;
+  };
+  models.push_back(fast_over_cone(true, "fast"));
+  std::optional<ModelValues> fast_independent;
+  if (!a.no_implicit) fast_independent = fast_over_cone(false, "fast-independent");
   for (FlakeTreatment mode : {FlakeTreatment::kExplicit, FlakeTreatment::kImplicit}) {
     if (mode == FlakeTreatment::kExplicit && a.no_full) continue;
     if (mode == FlakeTreatment::kImplicit && a.no_implicit) continue;
@@ -110,6 +120,7 @@ void Run(const CompareArgs& a) {
     if (!mc.ok()) throw BadInput(a.paint + ": " + mc.status().message());
     const MonteCarloResult r = (*mc)->Run(queries);
     ModelValues v{(*mc)->Name(), r.f, r.u, 0};
+    v.vs_independent = mode == FlakeTreatment::kImplicit;
     for (const auto& s : r.stats) v.seconds += s.seconds;
     models.push_back(std::move(v));
   }
@@ -141,6 +152,10 @@ void Run(const CompareArgs& a) {
     return mx;
   };
 
+  // The fast model each Monte Carlo model is compared with.
+  auto fast_for = [&](size_t k) -> const ModelValues& {
+    return models[k].vs_independent && fast_independent ? *fast_independent : models[0];
+  };
   std::ostringstream out;
   if (a.csv) {
     std::vector<std::string> header{"theta_i", "phi_i", "theta_o", "phi_o"};
@@ -148,9 +163,10 @@ void Run(const CompareArgs& a) {
       for (const char* c : {"Y_", "uY_", "L_", "a_", "b_"}) header.push_back(c + m.name);
     }
     for (size_t k = 1; k < models.size(); ++k) {
-      header.push_back("dY_fast_vs_" + models[k].name);
-      header.push_back("maxrel_fast_vs_" + models[k].name);
-      header.push_back("dE00_fast_vs_" + models[k].name);
+      const std::string vs = fast_for(k).name + "_vs_" + models[k].name;
+      header.push_back("dY_" + vs);
+      header.push_back("maxrel_" + vs);
+      header.push_back("dE00_" + vs);
     }
     WriteCsvHeader(out, header);
     for (size_t q = 0; q < nq; ++q) {
@@ -162,9 +178,10 @@ void Run(const CompareArgs& a) {
         row.insert(row.end(), {cs.back().Y, cs.back().uY, cs.back().lab.L, cs.back().lab.a, cs.back().lab.b});
       }
       for (size_t k = 1; k < models.size(); ++k) {
-        row.push_back((cs[0].Y - cs[k].Y) / cs[k].Y);
-        row.push_back(max_rel(models[k], models[0], q));
-        row.push_back(DeltaE2000(cs[k].lab, cs[0].lab));
+        const Colour f = colour(fast_for(k), q);
+        row.push_back((f.Y - cs[k].Y) / cs[k].Y);
+        row.push_back(max_rel(models[k], fast_for(k), q));
+        row.push_back(DeltaE2000(cs[k].lab, f.lab));
       }
       WriteCsvRow(out, row);
     }
@@ -174,6 +191,10 @@ void Run(const CompareArgs& a) {
         << " deg; Y of R = pi f, " << a.illuminant << " / " << a.observer << " deg\n";
     for (const auto& m : models) {
       std::snprintf(buf, sizeof(buf), "# %-12s %8.2f s\n", m.name.c_str(), m.seconds);
+      out << buf;
+    }
+    if (fast_independent) {
+      std::snprintf(buf, sizeof(buf), "# %-12s %8.2f s\n", fast_independent->name.c_str(), fast_independent->seconds);
       out << buf;
     }
     std::snprintf(buf, sizeof(buf), "%-22s %8s", "geometry (ti,pi,to,po)", "Y_fast");
@@ -189,11 +210,11 @@ void Run(const CompareArgs& a) {
       std::snprintf(buf, sizeof(buf), "%5.1f,%5.1f,%5.1f,%5.1f %8.3f", g.in.theta_deg, g.in.phi_deg,
                     g.out.theta_deg, g.out.phi_deg, colour(models[0], q).Y);
       out << buf;
-      const Colour c0 = colour(models[0], q);
       for (size_t k = 1; k < models.size(); ++k) {
+        const Colour c0 = colour(fast_for(k), q);
         const Colour ck = colour(models[k], q);
         std::snprintf(buf, sizeof(buf), " %8.3f +- %6.3f %+8.2f %8.2f %7.2f", ck.Y, ck.uY,
-                      100 * (c0.Y - ck.Y) / ck.Y, 100 * max_rel(models[k], models[0], q),
+                      100 * (c0.Y - ck.Y) / ck.Y, 100 * max_rel(models[k], fast_for(k), q),
                       DeltaE2000(ck.lab, c0.lab));
         out << buf;
       }
@@ -201,6 +222,10 @@ void Run(const CompareArgs& a) {
     }
     out << "# dY%: (fast - model) / model of Y; maxrel%: largest |f_fast - f| / f over wavelengths; "
            "dE00: CIEDE2000 between fast and the model\n";
+    if (fast_independent) {
+      out << "# mc-implicit is compared with the fast model with every path independent (its physics; "
+             "Y_fast is the default model, with correlated paths in flake layers)\n";
+    }
   }
   WriteStdoutOrFail(out.str());
 }

@@ -931,6 +931,121 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     return ss;
   };
 
+  // Correlated paths (ExactSingle): the light that the shared blockers let out after one event is light
+  // that the grid's independent paths sent on to further events, off blockers that are not there; it is
+  // taken from the remainder (docs/model.md section 1, "Correlated paths"). Per user node u, over the
+  // escape nodes at order 0: Phi, the energy the correlation adds to the light scattered once (the grid's
+  // own single scattering times the correlated-to-independent ratio of its depth integral in the plane of
+  // the flake lobe, and the substrate's direct return averaged over the azimuth), R1 the grid's single
+  // scattering, Rest = r_sce - R1, and q = Rest / (Rest + absorbed), the part of the light that enters and
+  // is not scattered out at once that escapes later (1 without absorption). Then y_u = q Phi / (2 Rest),
+  // and every order of the remainder is scaled by (1 - y_o)(1 - y_i): reciprocal, and to first order in y
+  // it removes Phi q from the light leaving each incidence.
+  std::vector<double> y_node(nu, 0.0);
+  bool any_flakes = false;
+  for (int L = 0; L < num_layers; ++L) any_flakes = any_flakes || !out.optics[L].flakes.empty();
+  const bool compensate = o.correlated_paths && o.exact_single_scattering && any_flakes && !solve->totals;
+  auto phantom_compensation = [&](const Kernels& km, const StackBelow& st) {
+    const int ne = grid.num_escape;
+    std::vector<SpecularEnv> env(N);
+    for (int k = 0; k < ne; ++k) env[k] = make_env(k, true, exact_depth);
+    for (int u = 0; u < nu; ++u) env[ng + u] = make_env(ng + u, true, exact_depth);
+    std::vector<SharedBlockers> blockers;
+    // 1 - T of every flake along every node used here, per layer: [L][f * N + node].
+    std::vector<std::vector<double>> opaque(num_layers);
+    for (int L = 0; L < num_layers; ++L) {
+      const LayerOptics& lo = out.optics[L];
+      opaque[L].assign(lo.flakes.size() * static_cast<size_t>(N), 0.0);
+      for (size_t f = 0; f < lo.flakes.size(); ++f)
+        for (int node = 0; node < N; ++node)
+          if (node < ne || node >= ng)
+            opaque[L][f * N + node] = std::clamp(1 - lo.flakes[f].table.TAt(lg[L].mu[node]), 0.0, 1.0);
+    }
+    const int last = num_sub - 1;
+    const double h_last = layers[num_layers - 1].sublayers.back().thickness_um;
+    const double albedo = out.lambertian_albedo;
+    for (int u = 0; u < nu; ++u) {
+      const int i = ng + u;
+      // The solve drives the incidence copies (columns of r_top) and reads the viewing copies (rows); by
+      // reciprocity either gives a node's directional-hemispherical reflectance.
+      double r_sce = 0;
+      if (u < n_in) {
+        for (int k = 0; k < ne; ++k) r_sce += st.r_top(k, i) * W[k];
+        r_sce /= W[i];
+      } else {
+        for (int k = 0; k < ne; ++k) r_sce += st.r_top(i, k);
+      }
+      const double r_spec = st.r_top(i, i);
+      double r1 = 0, phi = 0;
+      const SpecularEnv& ei = env[i];
+      for (int k = 0; k < ne; ++k) {
+        const SpecularEnv& ek = env[k];
+        double ss = 0, extra = 0;
+        for (int L = 0; L < num_layers; ++L) {
+          const LayerOptics& lo = out.optics[L];
+          if (!lo.scatters() || km[L][0].size() == 0) continue;
+          const LayerGrid& g = lg[L];
+          if (!(g.mu[i] > 0 && g.mu[k] > 0)) continue;
+          const double scale = g.alpha[i] * g.alpha[k] / (lo.n * lo.n * g.mu[i] * g.mu[k]);
+          // The flake lobe's plane: the way out on the far side of the normal from the way in.
+          const double sep = grid.s[i] / (lo.n * g.mu[i]) + grid.s[k] / (lo.n * g.mu[k]);
+          double acc_r = 0, acc_t = 0, acc_corr = 0, depth = 0;
+          for (int q = index.first[L]; q < index.first[L] + static_cast<int>(layers[L].sublayers.size()); ++q) {
+            const Sublayer& sl = layers[L].sublayers[q - index.first[L]];
+            const double z0 = depth;
+            depth += sl.thickness_um;
+            if (sl.scale <= 0) continue;
+            const double P = PathIntegral(ei.k[q] + ek.k[q], sl.thickness_um);
+            const double Q = CrossIntegral(ei.k[q], ek.k[q], sl.thickness_um);
+            blockers.clear();
+            for (size_t f = 0; f < lo.flakes.size(); ++f)
+              blockers.push_back({opaque[L][f * N + i] * opaque[L][f * N + k] * lo.flakes[f].c * sl.scale,
+                                  lo.flakes[f].diameter_um});
+            const double Pc = CorrelatedPathIntegral(ei.k[q] + ek.k[q], z0, sl.thickness_um, sep, blockers);
+            acc_r += sl.scale * (ei.a_down[q] * ek.a_down[q] + ei.a_up[q] * ek.a_up[q]) * P;
+            acc_t += sl.scale * (ei.a_down[q] * ek.a_up[q] + ei.a_up[q] * ek.a_down[q]) * Q;
+            acc_corr += sl.scale * ei.a_down[q] * ek.a_down[q] * (Pc - P);
+          }
+          ss += (km[L][0](k, i) * acc_r + km[L][1](k, i) * acc_t) * scale;
+          extra += km[L][0](k, i) * acc_corr * scale;
+        }
+        // The substrate's direct return (SubstrateHotSpot), averaged over the azimuth between the two.
+        if (albedo > 0 && std::isfinite(h_last)) {
+          const double ai = ei.a_down[last] * std::exp(-ei.k[last] * h_last);
+          const double ak = ek.a_down[last] * std::exp(-ek.k[last] * h_last);
+          constexpr int kAzimuths = 4;
+          double mean = 0;
+          for (int j = 0; j < kAzimuths && ai * ak > 1e-12; ++j) {
+            const double c = std::cos(kPi * (j + 0.5) / kAzimuths);
+            double e = 0, sacc = 0;
+            for (int L = num_layers - 1; L >= 0; --L) {
+              const LayerOptics& lo = out.optics[L];
+              const LayerGrid& g = lg[L];
+              const double ti = grid.s[i] / (lo.n * g.mu[i]), tk = grid.s[k] / (lo.n * g.mu[k]);
+              const double d = std::sqrt(std::max(0.0, ti * ti + tk * tk - 2 * ti * tk * c));
+              for (auto sl = layers[L].sublayers.rbegin(); sl != layers[L].sublayers.rend(); ++sl) {
+                for (size_t f = 0; f < lo.flakes.size(); ++f)
+                  e += opaque[L][f * N + i] * opaque[L][f * N + k] * lo.flakes[f].c * sl->scale *
+                       SharedDepthFrom(sacc, sl->thickness_um, d, lo.flakes[f].diameter_um);
+                sacc += sl->thickness_um * d;
+              }
+            }
+            mean += std::expm1(e) / kAzimuths;
+          }
+          const double nb = out.optics[num_layers - 1].n;
+          extra += albedo / (kPi * nb * nb) * ai * ak * mean;
+        }
+        r1 += kTwoPi * W[k] * ss;
+        phi += kTwoPi * W[k] * extra;
+      }
+      const double rest = r_sce - r1;
+      if (!(rest > 0) || !(phi > 0)) continue;
+      const double absorbed = std::max(0.0, 1 - r_sce - r_spec);
+      const double q = rest / (rest + absorbed);
+      y_node[u] = std::clamp(0.5 * q * phi / rest, 0.0, 0.5);
+    }
+  };
+
   out.ms.clear();
   double scale = 0;
   MatrixXd pair_scale;
@@ -950,6 +1065,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       // the whole hemisphere, and grazing values are orders of magnitude below normal ones.
       pair_scale = f.cwiseAbs().cwiseMax(std::max(1e-3 * scale, 1e-300));
     }
+    if (m == 0 && compensate) phantom_compensation(km, st);
     f -= grid_single(km);
     const double change = (m == 0 ? 1 : 2) * f.cwiseAbs().maxCoeff();
     const bool converged = solve->polar_nodes > 0
@@ -960,6 +1076,11 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
       quiet = converged ? quiet + 1 : 0;
       if (quiet >= 2) break;
     }
+  }
+  if (compensate) {
+    for (MatrixXd& f : out.ms)
+      for (int a = 0; a < n_in; ++a)
+        for (int b = 0; b < n_out; ++b) f(b, a) *= (1 - y_node[n_in + b]) * (1 - y_node[a]);
   }
   out.orders = static_cast<int>(out.ms.size());
 }
@@ -1023,6 +1144,9 @@ double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const d
 double FastModel::Impl::SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
                                          const SpecularEnv& ei, const SpecularEnv& eo) const {
   const int num_layers = static_cast<int>(paint->layers.size());
+  bool flakes = false;
+  for (int L = 0; L < num_layers; ++L) flakes = flakes || !pl.optics[L].flakes.empty();
+  if (!flakes) return 0;
   const int last = static_cast<int>(index.layer_of.size()) - 1;
   const double h_last = layers[num_layers - 1].sublayers.back().thickness_um;
   if (!std::isfinite(h_last)) return 0;

@@ -1,6 +1,9 @@
 // Benchmarks of the fast model (a program printing tables; not run by CTest). See docs/benchmarks/fast.md.
 //   bench_fast [--quick] [--csv PATH]
 //   bench_fast --orders-of-scattering   (section 3f alone)
+//   bench_fast --correlation-cost [--reps N]   (what the correlated paths cost: every example paint's cold
+//       and warm ASTM time on one thread with FastModelOptions::correlated_paths on and off, runs
+//       alternated, medians and their ratio)
 //   bench_fast --paint P.json [--reps N] [--quadrature Q] [--table T] [--threads K]   (only section 1's cold
 //       time for one paint, for profiling: N cold evaluations, median and minimum printed; Q + Q nodes if
 //       given; with T, a T x T x 2T table instead of the ASTM geometries; on K threads, wall time, else
@@ -194,11 +197,46 @@ void SectionScatteringOrders(const nacre::Paint& paint, const std::string& pearl
 
 }  // namespace
 
+// data/paints/*.json, sorted.
+std::vector<std::filesystem::path> ExamplePaints() {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(NACRE_DATA_DIR) + "/paints"))
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// The correlated paths' cost (--correlation-cost): one-thread CPU times with the correction on and off,
+// each repetition running both (alternated, so that the machine's load falls on both alike).
+void SectionCorrelationCost(int reps) {
+  const std::vector<std::filesystem::path> files = ExamplePaints();
+  std::printf("## Correlated paths: cost, 6 ASTM geometries, 41 wavelengths, 1 thread (CPU ms, median of %d)\n\n", reps);
+  std::printf("| paint | cold, on | cold, off | cold on / off | warm, on | warm, off | warm on / off |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  for (const auto& path : files) {
+    auto paint = nacre::LoadPaint(path.string());
+    if (!paint.ok()) continue;
+    std::vector<double> cold[2], warm[2];
+    for (int r = 0; r < reps; ++r)
+      for (int on = 0; on < 2; ++on) {
+        FastModelOptions o;
+        o.threads = 1;
+        o.correlated_paths = on == 1;
+        const Timing t = TimeAstm(*paint, o, 1);
+        cold[on].push_back(t.cold_ms);
+        warm[on].push_back(t.warm_ms);
+      }
+    const double c1 = Median(cold[1]), c0 = Median(cold[0]), w1 = Median(warm[1]), w0 = Median(warm[0]);
+    std::printf("| %s | %.2f | %.2f | %.3f | %.4f | %.4f | %.2f |\n", path.filename().c_str(), c1, c0, c1 / c0, w1, w0,
+                w1 / w0);
+  }
+}
+
 int main(int argc, char** argv) {
   bool quick = false;
   std::string csv_path, only_paint;
   int only_reps = 20, only_quadrature = 0, only_table = 0, only_threads = 1;
-  bool only_orders = false;
+  bool only_orders = false, correlation_cost = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--quick") quick = true;
@@ -209,10 +247,15 @@ int main(int argc, char** argv) {
     if (a == "--table" && i + 1 < argc) only_table = std::atoi(argv[++i]);
     if (a == "--threads" && i + 1 < argc) only_threads = std::max(1, std::atoi(argv[++i]));
     if (a == "--orders-of-scattering") only_orders = true;
+    if (a == "--correlation-cost") correlation_cost = true;
   }
   if (only_orders) {  // section 3f alone
     const std::string file = std::string(NACRE_DATA_DIR) + "/paints/ershov_pearl_over_blue.json";
     SectionScatteringOrders(*nacre::LoadPaint(file), file, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    return 0;
+  }
+  if (correlation_cost) {
+    SectionCorrelationCost(only_reps);
     return 0;
   }
   if (!only_paint.empty()) {
@@ -247,10 +290,7 @@ int main(int argc, char** argv) {
   const int reps = quick ? 3 : 7;
   const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const std::string dir = std::string(NACRE_DATA_DIR) + "/paints";
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(dir))
-    if (e.path().extension() == ".json") files.push_back(e.path());
-  std::sort(files.begin(), files.end());
+  const std::vector<std::filesystem::path> files = ExamplePaints();
 
   std::printf("## 1. ASTM E2194 6 geometries, 41 wavelengths, default options (median of %d)\n\n", reps);
   std::printf("| paint | layers | cold 1 thread (CPU ms) | warm 1 thread (CPU ms) | cold %d threads (wall ms) | warm %d threads (wall ms) | Fourier orders |\n",

@@ -84,10 +84,10 @@ TEST(ShadowHidingTest, DepthIntegralAgreesWithBruteForce) {
       }
       ref *= c.h / n;
     }
-    // 16 Gauss nodes: measured at most 1.6e-4 (the dense 50 um case, where the shared part falls off
-    // across the layer), against a fast model accurate to a few 1e-3 and a correction of tens of %.
+    // 2 x 6 Gauss nodes: measured at most 2.6e-4 (2 x 8: 3.8e-5), against a fast model accurate to a few
+    // 1e-3 and a correction of tens of %.
     worst = std::max(worst, std::abs(got - ref) / ref);
-    EXPECT_NEAR(got, ref, 3e-4 * ref) << "K " << c.K << " d " << c.d;
+    EXPECT_NEAR(got, ref, 5e-4 * ref) << "K " << c.K << " d " << c.d;
     // And it is more than the independent paths' integral, by no more than one path's extinction removed.
     EXPECT_GT(got, PathIntegral(c.K, c.h));
   }
@@ -149,7 +149,14 @@ TEST(ShadowHidingTest, VanishesForDiluteLayersOnly) {
     const Paint dense = FlakeCoat(kind, 0.05, 15, 10, 0.3);
     const auto on = Eval(dense, true, q), off = Eval(dense, false, q);
     EXPECT_GT(MaxRelative(on, off), kind == FlakeKind::kMirror ? 0.2 : 0.05);
-    for (size_t i = 0; i < on.size(); ++i) EXPECT_GE(on[i], off[i]) << i;  // shared blockers only add light
+    // Shared blockers only add light scattered once; the remainder gives up the light they let out.
+    std::vector<double> s_on(q.size() * 3), r_on(q.size() * 3), s_off(q.size() * 3), r_off(q.size() * 3);
+    (*FastModel::Create(dense, Options(true)))->EvalParts(q, s_on, r_on);
+    (*FastModel::Create(dense, Options(false)))->EvalParts(q, s_off, r_off);
+    for (size_t i = 0; i < on.size(); ++i) {
+      EXPECT_GE(s_on[i], s_off[i]) << i;
+      EXPECT_LE(r_on[i], r_off[i]) << i;
+    }
   }
 }
 
@@ -175,6 +182,15 @@ TEST(ShadowHidingTest, KeepsReciprocity) {
         const double a = single[i * 3 + l], b = single[(i + 1) * 3 + l];
         EXPECT_NEAR(a, b, 1e-12 + 1e-10 * std::max(a, b)) << i;
       }
+    // The whole BRDF, each direction pair alone (its own nodes: the remainder's share of the light the
+    // shared blockers let out is estimated from the incidence node's column and the viewing node's row of
+    // the solve, equal by the solve's own reciprocity).
+    for (size_t i = 0; i < q.size(); i += 2) {
+      std::vector<double> fa(3), fb(3);
+      (*m)->EvalBatch(std::span<const SpectralBrdf::Query>(&q[i], 1), fa, {});
+      (*m)->EvalBatch(std::span<const SpectralBrdf::Query>(&q[i + 1], 1), fb, {});
+      for (size_t l = 0; l < 3; ++l) EXPECT_NEAR(fa[l], fb[l], 1e-6 * std::max(fa[l], fb[l])) << i;
+    }
   }
 }
 
@@ -198,16 +214,16 @@ double LargestReflectance(std::initializer_list<double> sigmas, double albedo, b
         std::vector<SpectralBrdf::Query> q;
         for (double m : mu)
           for (int k = 0; k < nphi; ++k) q.push_back({wi, DirectionFromDeg({Degrees(std::acos(m)), 360.0 * (k + 0.5) / nphi})});
-        std::vector<double> s_on(q.size() * 3), s_off(q.size() * 3), r(q.size() * 3);
-        (*on)->EvalParts(q, s_on, r);
-        (*off)->EvalParts(q, s_off, r);
+        std::vector<double> f_on(q.size() * 3), f_off(q.size() * 3);
+        (*on)->EvalBatch(q, f_on, {});
+        (*off)->EvalBatch(q, f_off, {});
         const FastTotals t = (*off)->Totals(Radians(theta_i));
         for (size_t l = 0; l < 3; ++l) {
           double extra = 0;
           for (size_t a = 0; a < mu.size(); ++a)
             for (int k = 0; k < nphi; ++k) {
               const size_t i = a * nphi + static_cast<size_t>(k);
-              extra += wmu[a] * mu[a] * (2 * kPi / nphi) * (s_on[i * 3 + l] - s_off[i * 3 + l]);
+              extra += wmu[a] * mu[a] * (2 * kPi / nphi) * (f_on[i * 3 + l] - f_off[i * 3 + l]);
             }
           const double total = t.r_sci[l] + extra;
           worst = std::max(worst, total);
@@ -220,15 +236,15 @@ double LargestReflectance(std::initializer_list<double> sigmas, double albedo, b
   return worst;
 }
 
-// Energy <= 1 on the extreme cases of the accuracy sweep (its grey primer, albedo 0.3) at the spreads of
-// real coats, sigma 10 and 25 degrees. It is not bounded in general: the correction adds the light that
-// escapes after one event, and does not take from the multiply scattered remainder the part of that light
-// which the independent paths' phantom blockers sent on. The excess is largest where the correlation is
-// complete (nearly parallel flakes at normal incidence, the way out along the way in) and where nothing
-// absorbs; the figures are printed here and quoted in docs/model.md §1, "Correlated paths".
+// Energy <= 1 on the extreme cases of the accuracy sweep (its grey primer, albedo 0.3) at every spread
+// (measured: at most 0.86 at sigma 10 and 25 degrees, 0.93 at 3). The light the shared blockers let out
+// is taken from the remainder by an estimate (docs/model.md section 1, "Correlated paths"): exact for the
+// hemisphere as a whole in a lossless medium, and not for each incidence, where it moves energy between
+// incidences. So a lossless coat over a white substrate reflects up to 1.05 at some incidences (without
+// the estimate, 1.19); that figure is printed, not bounded.
 TEST(ShadowHidingTest, EnergyStaysBelowOneOnTheSweepsExtremes) {
   const double real = LargestReflectance({10.0, 25.0}, 0.3, true);
-  const double narrow = LargestReflectance({3.0}, 0.3, false);
+  const double narrow = LargestReflectance({3.0}, 0.3, true);
   const double lossless = LargestReflectance({3.0, 10.0, 25.0}, 1.0, false);
   std::cout << "largest directional-hemispherical reflectance with correlated paths, grey primer: " << real
             << " (sigma 10, 25 deg), " << narrow << " (sigma 3 deg); over a white substrate: " << lossless << "\n";

@@ -102,5 +102,52 @@ TEST(FastAgreementTest, DensePearlOverManyWavelengths) {
   ExpectAgreement("dense pearl", paint, wl, q, 1 << 20, 4, 2);
 }
 
+// The fast model with its correlated paths against the full model (explicit discs), where the goals of
+// docs/model-accuracy.md ask it to be close: the mean over the six ASTM geometries and three wavelengths of
+// (fast - full) / full within 5 % for metallic flakes up to 5 % pvc and 2 % for pearl flakes, allowing two
+// standard errors of that mean. The same mean for every path independent is printed and must be further
+// off by more than three standard errors (the sweep: 15.5 %, 30.4 % and 5.0 % too dark here), so the test
+// sees the correction. The sweep's paint (tests/full/fast_comparison.h), short runs, cases where the
+// correction is large against their noise (at pvc 0.5 % it is 2-10 %, and a short explicit-flake run's mean
+// is off by up to 3 % there: it reads low until its rare bright paths are sampled); the long sweep is a
+// documented command (docs/model-accuracy.md).
+TEST(FastAgreementTest, CorrelatedPathsMatchTheFullModel) {
+  struct SweepCase {
+    const char* type;
+    double pvc, diameter_um, goal;
+  };
+  std::vector<SpectralBrdf::Query> q;
+  for (const auto& g : AstmE2194Geometries()) q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
+  const std::vector<double> wl = {450, 550, 650};
+  for (const SweepCase& c : {SweepCase{"metallic", 0.02, 5, 0.05}, SweepCase{"metallic", 0.02, 50, 0.05},
+                             SweepCase{"pearl", 0.05, 5, 0.02}}) {
+    const Paint paint = testing::SweepPaint(c.type, c.pvc, c.diameter_um, 10, 20);
+    auto on = testing::FastOverCone(paint, wl, q, 2, 2, 0, true);
+    auto off = testing::FastOverCone(paint, wl, q, 2, 2, 0, false);
+    ASSERT_TRUE(on.ok() && off.ok());
+    MonteCarloOptions mo;
+    mo.flakes = FlakeTreatment::kExplicit;
+    mo.wavelengths_nm = wl;
+    mo.cone_half_angle_deg = 2;
+    mo.target_rel_error = 0.02;
+    mo.max_paths = 1 << 21;
+    auto mc = MonteCarloBrdf::Create(paint, mo);
+    ASSERT_TRUE(mc.ok()) << mc.status().message();
+    const MonteCarloResult r = (*mc)->Run(q);
+    double d_on = 0, d_off = 0, u2 = 0;
+    const double n = static_cast<double>(r.f.size());
+    for (size_t k = 0; k < r.f.size(); ++k) {
+      d_on += ((*on)[k] - r.f[k]) / r.f[k] / n;
+      d_off += ((*off)[k] - r.f[k]) / r.f[k] / n;
+      u2 += std::pow(r.u[k] / r.f[k] / n, 2);
+    }
+    const double u = std::sqrt(u2);
+    std::printf("%s pvc %g D %g: mean (fast - full) / full %+.2f %% correlated, %+.2f %% independent (u %.2f %%)\n",
+                c.type, c.pvc, c.diameter_um, 100 * d_on, 100 * d_off, 100 * u);
+    EXPECT_LT(std::abs(d_on), c.goal + 2 * u) << c.type << " pvc " << c.pvc;
+    EXPECT_GT(std::abs(d_off) - std::abs(d_on), 3 * u) << c.type << " pvc " << c.pvc;
+  }
+}
+
 }  // namespace
 }  // namespace nacre

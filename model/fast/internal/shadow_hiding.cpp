@@ -13,10 +13,10 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Nodes of the depth integral before the last blocker saturates (Gauss-Legendre in the variable that
-// makes exp(-K' z) uniform). 16 keep it within 1e-6 of an adaptive reference on the extreme cases of
-// shadow_hiding_test.
-constexpr int kDepthNodes = 16;
+// Gauss nodes on each of the two pieces of the depth integral before the last blocker saturates
+// (CorrelatedPathIntegral), and the e-folds of the integrand the first piece covers.
+constexpr int kDepthNodes = 6;
+constexpr double kFirstPieceDecays = 4;
 
 struct Nodes {
   std::vector<double> t, w;
@@ -56,37 +56,51 @@ double SharedDepthFrom(double s0, double h, double d, double diameter_um) {
 }
 
 double CorrelatedPathIntegral(double K, double z0, double h, double d, std::span<const SharedBlockers> blockers) {
-  double slope = 0;  // E'(z0)
   double z_sat = 0;  // below z0: where the last blocker type saturates
   bool any = false;
   for (const SharedBlockers& b : blockers) {
     if (!(b.b > 0) || !(b.diameter_um > 0)) continue;
     any = true;
-    slope += b.b * (d > 0 ? OverlapFraction(z0 * d / b.diameter_um) : 1.0);
     z_sat = std::max(z_sat, d > 0 ? b.diameter_um / d - z0 : std::numeric_limits<double>::infinity());
   }
   if (!any) return PathIntegral(K, h);
-  auto E = [&](double z) {
+  auto E = [&](double z) {  // the shared part's exponent at depth z below the top of the layer
     double e = 0;
     for (const SharedBlockers& b : blockers)
       if (b.b > 0 && b.diameter_um > 0) e += b.b * SharedDepth(z, d, b.diameter_um);
     return e;
   };
+  auto slope = [&](double z) {  // E'(z)
+    double e = 0;
+    for (const SharedBlockers& b : blockers)
+      if (b.b > 0 && b.diameter_um > 0) e += b.b * (d > 0 ? OverlapFraction(z * d / b.diameter_um) : 1.0);
+    return e;
+  };
   const double e0 = E(z0);
-  const double kp = std::max(0.0, K - slope);  // the decay rate at the top of the sublayer
   const double zs = std::clamp(z_sat, 0.0, h);
+  // [0, zs] in two pieces, the first over about kFirstPieceDecays e-folds of the integrand: on each, Gauss
+  // nodes in the variable that makes exp(-k z) uniform for k the integrand's decay rate at its start, so
+  // that what is left varies slowly (the shared part's curvature) and the nodes sit where the light is.
   double sum = 0;
   if (zs > 0) {
-    // z(t) = -log(1 - t (1 - exp(-K' zs))) / K': exp(-K' z) dz = W dt.
-    const double span = -std::expm1(-kp * zs);  // 1 - exp(-K' zs)
-    const double W = PathIntegral(kp, zs);
+    const double k_top = std::max(0.0, K - slope(z0));
+    const double split = k_top > 0 ? std::min(zs, kFirstPieceDecays / k_top) : zs;
     const Nodes& n = DepthNodes();
-    double acc = 0;
-    for (int j = 0; j < kDepthNodes; ++j) {
-      const double z = kp * zs > 1e-9 ? -std::log1p(-n.t[j] * span) / kp : n.t[j] * zs;
-      acc += n.w[j] * std::exp(E(z0 + z) - e0 - (K - kp) * z);
+    for (int piece = 0; piece < 2; ++piece) {
+      const double za = piece == 0 ? 0 : split, zb = piece == 0 ? split : zs;
+      if (!(zb > za)) continue;
+      const double k = std::max(0.0, K - slope(z0 + za));
+      const double len = zb - za;
+      const double span = -std::expm1(-k * len);  // 1 - exp(-k len)
+      const double W = PathIntegral(k, len);
+      double acc = 0;
+      for (int j = 0; j < kDepthNodes; ++j) {
+        const double dz = k * len > 1e-9 ? -std::log1p(-n.t[j] * span) / k : n.t[j] * len;
+        const double z = za + dz;
+        acc += n.w[j] * std::exp(E(z0 + z) - e0 - K * z + k * dz);
+      }
+      sum += W * acc;
     }
-    sum += W * acc;
   }
   if (zs < h) sum += std::exp(E(z0 + zs) - e0 - K * zs) * PathIntegral(K, h - zs);
   return std::exp(e0) * sum;
