@@ -134,8 +134,15 @@ void RunSynth(const SynthArgs& a) {
       throw BadInput("--geometries: '" + a.geometries + "'; expected scan:N with N in [4, 100000]");
     }
     geos = HemisphereScan(static_cast<int>(n));
+  } else if (a.geometries.rfind("astm+plane:", 0) == 0) {
+    char* end = nullptr;
+    const long n = std::strtol(a.geometries.c_str() + 11, &end, 10);
+    if (*end != '\0' || n < 1 || n > 1000) {
+      throw BadInput("--geometries: '" + a.geometries + "'; expected astm+plane:N with N in [1, 1000]");
+    }
+    geos = AstmWithPlaneSweep(static_cast<int>(n));
   } else {
-    throw BadInput("--geometries: '" + a.geometries + "'; expected astm or scan:N");
+    throw BadInput("--geometries: '" + a.geometries + "'; expected astm, scan:N or astm+plane:N");
   }
   if (a.model_name == "full") {
     const SampleSet set = SynthesizeFull(a, paint, grid, geos);
@@ -177,7 +184,9 @@ void Setup(CLI::App& app) {
   auto* syn = app.add_subcommand("fit-synth", "Synthetic SAMPLES.csv/.json from a composition (fast model with aperture and noise, or the full model)");
   auto s = std::make_shared<SynthArgs>();
   syn->add_option("--paint", s->paint, "Composition (nacre.paint/1 JSON)")->required();
-  syn->add_option("--geometries", s->geometries, "astm (the 6 ASTM E2194 geometries) or scan:N (N-geometry hemisphere scan)");
+  syn->add_option("--geometries", s->geometries,
+                  "astm (the 6 ASTM E2194 geometries), scan:N (N-geometry hemisphere scan) or astm+plane:N (the "
+                  "ASTM geometries and N in their plane of incidence)");
   syn->add_option("--u", s->relative_u, "Relative standard uncertainty of f (default 0.01)")
       ->check(NumberIn(0, 1));
   syn->add_option("--u-floor", s->absolute_u, "Absolute floor of u in sr^-1 (default 1e-4)")

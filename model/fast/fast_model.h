@@ -12,7 +12,9 @@
 // the real, narrow lobes at the exact directions,
 // including every path through specular reflections at interfaces, total internal reflection and a
 // mirror substrate before or after the scattering event. The smooth remainder converges in a few Fourier
-// orders.
+// orders. In flake layers the ways in and out of the light scattered once share their flakes (correlated
+// paths, FastModelOptions::correlated_paths): the exact single scattering carries that, and the remainder
+// gives up the light it adds (docs/model.md §1, "Correlated paths").
 //
 // Cost follows the request: a solve covers the distinct incidence and viewing polar angles of a batch
 // (the 6 ASTM E2194 geometries need 1 + 5 user nodes), and its Fourier coefficients are cached per model

@@ -310,4 +310,14 @@ std::vector<Geometry> HemisphereScan(int count) {
   return out;
 }
 
+std::vector<Geometry> AstmWithPlaneSweep(int count) {
+  std::vector<Geometry> out = AstmGeometries();
+  for (int k = 0; k < count; ++k) {
+    const double a = -30 + 150.0 * (k + 0.5) / count;
+    const double s = std::clamp(45 - a, -79.0, 79.0);  // signed polar angle, > 0 on the mirror side
+    out.push_back({{45, 0}, {std::abs(s), s >= 0 ? 180.0 : 0.0}});
+  }
+  return out;
+}
+
 }  // namespace nacre

@@ -78,5 +78,9 @@ std::vector<Geometry> AstmGeometries();
 // each with an equal share of viewing directions on a Fibonacci spiral over theta_o < 80°, plus the
 // in-plane mirror-side arc — the kind of scan the rig's `scan` command makes.
 std::vector<Geometry> HemisphereScan(int count);
+// The six ASTM geometries and an in-plane sweep at their 45° incidence: `count` viewing directions at
+// aspecular angles evenly spaced over (-30°, 120°) (limited to theta_o < 80°), the multi-angle
+// instruments' geometries and the lobe between them.
+std::vector<Geometry> AstmWithPlaneSweep(int count);
 
 }  // namespace nacre

@@ -18,6 +18,26 @@ std::shared_ptr<const SpectralBrdf> TestModel() {
   return std::make_shared<testing::StandInModel>(*paint, WavelengthGrid::Uniform(400, 700, 20));
 }
 
+// The ASTM geometries first, then the sweep in their plane of incidence, in order of aspecular angle.
+TEST(Samples, AstmWithPlaneSweepAddsInPlaneGeometries) {
+  const std::vector<Geometry> astm = AstmGeometries();
+  const std::vector<Geometry> g = AstmWithPlaneSweep(9);
+  ASSERT_EQ(g.size(), astm.size() + 9);
+  for (size_t i = 0; i < astm.size(); ++i) EXPECT_EQ(g[i].out.theta_deg, astm[i].out.theta_deg);
+  double last_aspecular = -90;
+  for (size_t i = astm.size(); i < g.size(); ++i) {
+    EXPECT_EQ(g[i].in.theta_deg, 45);
+    EXPECT_TRUE(g[i].out.phi_deg == 0 || g[i].out.phi_deg == 180) << i;
+    EXPECT_LT(g[i].out.theta_deg, 80);
+    // Aspecular angle: from the mirror direction (45°, 180°) towards the source.
+    const double aspecular = g[i].out.phi_deg == 180 ? 45 - g[i].out.theta_deg : 45 + g[i].out.theta_deg;
+    EXPECT_GT(aspecular, last_aspecular);
+    EXPECT_GT(aspecular, -30);
+    EXPECT_LT(aspecular, 120);
+    last_aspecular = aspecular;
+  }
+}
+
 TEST(Samples, CsvRoundTripsExactly) {
   SyntheticOptions o;
   o.seed = 7;
