@@ -124,23 +124,24 @@ SampleSet SynthesizeFull(const SynthArgs& a, const Paint& paint, const Wavelengt
 void RunSynth(const SynthArgs& a) {
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
   const WavelengthGrid grid = ValueOrFail(WavelengthGrid::FromStepName(a.grid));
+  // The count N of "prefix:N", within [lo, hi]; -1 if the value has another prefix.
+  auto count_after = [&](const std::string& prefix, long lo, long hi) -> int {
+    if (a.geometries.rfind(prefix, 0) != 0) return -1;
+    char* end = nullptr;
+    const long n = std::strtol(a.geometries.c_str() + prefix.size(), &end, 10);
+    if (*end != '\0' || n < lo || n > hi) {
+      throw BadInput("--geometries: '" + a.geometries + "'; expected " + prefix + "N with N in [" + std::to_string(lo) +
+                     ", " + std::to_string(hi) + "]");
+    }
+    return static_cast<int>(n);
+  };
   std::vector<Geometry> geos;
   if (a.geometries == "astm") {
     geos = AstmGeometries();
-  } else if (a.geometries.rfind("scan:", 0) == 0) {
-    char* end = nullptr;
-    const long n = std::strtol(a.geometries.c_str() + 5, &end, 10);
-    if (*end != '\0' || n < 4 || n > 100000) {
-      throw BadInput("--geometries: '" + a.geometries + "'; expected scan:N with N in [4, 100000]");
-    }
-    geos = HemisphereScan(static_cast<int>(n));
-  } else if (a.geometries.rfind("astm+plane:", 0) == 0) {
-    char* end = nullptr;
-    const long n = std::strtol(a.geometries.c_str() + 11, &end, 10);
-    if (*end != '\0' || n < 1 || n > 1000) {
-      throw BadInput("--geometries: '" + a.geometries + "'; expected astm+plane:N with N in [1, 1000]");
-    }
-    geos = AstmWithPlaneSweep(static_cast<int>(n));
+  } else if (const int n = count_after("scan:", 4, 100000); n >= 0) {
+    geos = HemisphereScan(n);
+  } else if (const int m = count_after("astm+plane:", 1, 1000); m >= 0) {
+    geos = AstmWithPlaneSweep(m);
   } else {
     throw BadInput("--geometries: '" + a.geometries + "'; expected astm, scan:N or astm+plane:N");
   }
