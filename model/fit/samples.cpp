@@ -312,10 +312,18 @@ std::vector<Geometry> HemisphereScan(int count) {
 
 std::vector<Geometry> AstmWithPlaneSweep(int count) {
   std::vector<Geometry> out = AstmGeometries();
+  const size_t astm = out.size();
   for (int k = 0; k < count; ++k) {
     const double a = -30 + 150.0 * (k + 0.5) / count;
     const double s = std::clamp(45 - a, -79.0, 79.0);  // signed polar angle, > 0 on the mirror side
-    out.push_back({{45, 0}, {std::abs(s), s >= 0 ? 180.0 : 0.0}});
+    const Geometry g{{45, 0}, {std::abs(s), s >= 0 ? 180.0 : 0.0}};
+    bool repeats = false;  // an ASTM geometry itself (a fit takes each geometry once)
+    for (size_t i = 0; i < astm; ++i) {
+      const bool normal = out[i].out.theta_deg < 1e-9 && g.out.theta_deg < 1e-9;  // any azimuth
+      repeats = repeats || normal ||
+                (out[i].out.phi_deg == g.out.phi_deg && std::abs(out[i].out.theta_deg - g.out.theta_deg) < 1e-9);
+    }
+    if (!repeats) out.push_back(g);
   }
   return out;
 }

@@ -79,8 +79,9 @@ std::vector<Geometry> AstmGeometries();
 // in-plane mirror-side arc — the kind of scan the rig's `scan` command makes.
 std::vector<Geometry> HemisphereScan(int count);
 // The six ASTM geometries and an in-plane sweep at their 45° incidence: `count` viewing directions at
-// aspecular angles evenly spaced over (-30°, 120°) (limited to theta_o < 80°), the multi-angle
-// instruments' geometries and the lobe between them.
+// aspecular angles evenly spaced over (-30°, 120°) (limited to theta_o < 80°), less any that is an ASTM
+// geometry (a fit takes each geometry once): the multi-angle instruments' geometries and the lobe between
+// them.
 std::vector<Geometry> AstmWithPlaneSweep(int count);
 
 }  // namespace nacre

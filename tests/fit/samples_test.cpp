@@ -22,7 +22,8 @@ std::shared_ptr<const SpectralBrdf> TestModel() {
 TEST(Samples, AstmWithPlaneSweepAddsInPlaneGeometries) {
   const std::vector<Geometry> astm = AstmGeometries();
   const std::vector<Geometry> g = AstmWithPlaneSweep(9);
-  ASSERT_EQ(g.size(), astm.size() + 9);
+  ASSERT_EQ(g.size(), astm.size() + 8);  // the sweep's middle point (aspecular 45°) is an ASTM geometry
+  EXPECT_EQ(AstmWithPlaneSweep(10).size(), astm.size() + 10);
   for (size_t i = 0; i < astm.size(); ++i) EXPECT_EQ(g[i].out.theta_deg, astm[i].out.theta_deg);
   double last_aspecular = -90;
   for (size_t i = astm.size(); i < g.size(); ++i) {
