@@ -1,6 +1,7 @@
 # Nacre: appearance of automotive effect paints.
 # One library target per folder; the physics (model/) links only the standard library and Eigen,
-# the firmware (firmware-host/) links nothing of the host's, and the device stack comes in only in drivers/.
+# the firmware (firmware-host/) links nothing of the host's, and the device stack comes in only in drivers/;
+# render/ (scenes, ray maps, OpenEXR and PNG images) sits above model/.
 cmake_minimum_required(VERSION 3.25)
 project(Nacre VERSION 0.1.0 LANGUAGES CXX)
 
@@ -50,6 +51,7 @@ add_subdirectory(drivers)
 add_subdirectory(drivers/scan)
 add_subdirectory(drivers/usb)
 add_subdirectory(drivers/serial)
+add_subdirectory(render)
 add_subdirectory(apps)
 if(NACRE_BUILD_TESTS)
   add_subdirectory(tests)

@@ -1,0 +1,87 @@
+// The ray map (docs/render.md): a scene traced once. Per pixel, the light reaching the painted surfaces it
+// sees, as a list of (direction entry, RGB weight) pairs, and the light that needs no paint (the background
+// and unpainted objects) as one RGB value. A direction entry is one paint and one pair of directions in the
+// local frame of the surface (z the normal, docs/conventions.md), or one mirror-reflection direction of a
+// painted surface; reshading a ray map with a new paint evaluates the paint at its entries only, then sums.
+//
+// Entries are merged on a grid of Rusinkiewicz's (1998) half/difference angles (theta_h, theta_d, phi_d)
+// with steps (r, 2 r, 4 r), r = resolution_deg: two light samples whose directions fall in one cell of the
+// same paint share an entry, whose directions are those of the first sample (in pixel order) in the cell.
+// phi_d is folded into [0°, 90°] (isotropy, reciprocity and the paints' mirror symmetry). Mirror entries
+// are merged on theta_o with the step r / 4.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "model/core/status.h"
+#include "render/environment.h"
+#include "render/scene.h"
+#include "render/tracer.h"
+
+namespace nacre::render {
+
+inline constexpr uint32_t kRayMapVersion = 1;
+
+struct RayMapOptions {
+  double resolution_deg = 0.5;
+  uint64_t seed = 1;
+  int threads = 0;  // 0: all hardware threads
+  bool progress = false;
+};
+
+struct PaintSlot {
+  std::string path;
+  bool is_b = false;  // the right half of a split sphere
+  bool operator==(const PaintSlot&) const = default;
+};
+
+enum class EntryKind : uint32_t { kBrdf = 0, kMirror = 1 };
+
+struct DirectionEntry {
+  uint32_t slot = 0;
+  EntryKind kind = EntryKind::kBrdf;
+  float wi[3] = {0, 0, 1};  // toward the light (kMirror: unused)
+  float wo[3] = {0, 0, 1};  // toward the camera
+  bool operator==(const DirectionEntry&) const = default;
+};
+
+struct LightSample {
+  uint32_t entry = 0;
+  // Radiance x cos(theta_i) / pdf / count, already divided by the pixel's camera samples (cd/m^2 x sr, as
+  // linear Rec.709 RGB); kMirror: the mirrored radiance (cd/m^2) over the camera samples.
+  float w[3] = {0, 0, 0};
+  bool operator==(const LightSample&) const = default;
+};
+
+struct RayMap {
+  uint32_t width = 0, height = 0;
+  uint32_t samples_per_pixel = 1, light_samples = 0;
+  uint64_t seed = 1;
+  double resolution_deg = 0.5;
+  std::vector<PaintSlot> slots;
+  std::vector<DirectionEntry> entries;
+  std::vector<float> base_rgb;         // 3 per pixel, rows from the top
+  std::vector<uint64_t> pixel_begin;   // width * height + 1 offsets into samples
+  std::vector<LightSample> samples;
+  bool operator==(const RayMap&) const = default;
+};
+
+// Traces the scene. Deterministic for a seed, whatever the number of threads.
+StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const Tracer& tracer,
+                             const RayMapOptions& options);
+
+// LoadScene, the environment, the meshes and BuildRayMap: a scene file traced.
+StatusOr<RayMap> TraceSceneFile(const std::string& scene_path, const RayMapOptions& options);
+
+// The file: "NACRERAY", version (uint32), 0 (uint32), payload size and its FNV-1a 64 checksum (uint64
+// each), then the payload (little-endian, as written by this machine).
+std::string SerializeRayMap(const RayMap& map);
+// `name` prefixes the messages: a bad magic, another version, a truncated or corrupt payload.
+StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name);
+Status WriteRayMap(const RayMap& map, const std::string& path);
+StatusOr<RayMap> ReadRayMap(const std::string& path);
+
+}  // namespace nacre::render

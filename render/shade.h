@@ -1,0 +1,63 @@
+// Reshading a ray map: the paints are evaluated at the ray map's direction entries only (through
+// SpectralBrdf::EvalBatch, one batch per paint) and the image is their weighted sum, spectrally at the
+// models' wavelengths, then in linear Rec.709 / sRGB RGB (D65 white).
+//
+// Spectral light from RGB: the environment's linear RGB c becomes the spectrum
+//   L(lambda) = S_D65(lambda) / K * sum_c c_c b_c(lambda),
+// where the b_c are smooth, fixed combinations of 1, cos(pi x) and cos(2 pi x) over x = (lambda - 380) /
+// 400 nm, chosen so that the colour of the spectrum (CIE 1931 2° observer) reproduces c exactly: the linear
+// method of Glassner (1989), "How to derive a spectrum from an RGB triplet", IEEE CG&A 9(4) 95-99. RGB
+// (1, 1, 1) is then exactly D65 (sum_c b_c = 1), and K makes its luminance 1 cd/m^2. Being linear, the
+// upsampling commutes with the sums of light samples, so each entry folds into one 3 x 3 matrix.
+//
+// A pixel is sum over its samples of M(entry) w, M(entry)_{kc} = sum_lambda (T W)_k(lambda) x(lambda) b_c(lambda),
+// W the CIE weights of Colorimetry (D65, 2°), T the XYZ -> linear sRGB map (white -> 1), x the BRDF f of
+// the entry's directions (kBrdf) or the clear coat's Fresnel reflectance R_F(theta_o) (kMirror: the mirror
+// reflection that the paint BRDF leaves out, docs/conventions.md). A perfect white diffuser under uniform
+// radiance 1 reads 1 in every channel.
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "model/core/brdf.h"
+#include "model/core/status.h"
+#include "render/raymap.h"
+
+namespace nacre::render {
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<float> rgb;  // 3 per pixel, linear Rec.709 / sRGB primaries, D65 white, rows from the top
+};
+
+// The three basis spectra b_r, b_g, b_b at the wavelengths (layout b[c * nw + l]).
+std::vector<double> RgbBasisSpectra(const std::vector<double>& wavelengths_nm);
+
+struct ShadeStats {
+  size_t brdf_entries = 0, mirror_entries = 0, samples = 0;
+  double eval_ms = 0;        // the paint models' evaluation (EvalBatch, SurfaceReflectance)
+  double tables_ms = 0;      // the entries' 3 x 3 matrices
+  double accumulate_ms = 0;  // the per-pixel sums
+};
+
+// slot_models[s]: the paint of the ray map's slot s (several slots may share one model).
+StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
+                      ShadeStats* stats = nullptr);
+
+// The paint file of each slot: the slot's own, or `paint` for every left-half / whole-object slot and
+// `paint_b` for every right-half slot of a split sphere, where given.
+std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint, const std::string& paint_b);
+
+// OpenEXR, 32-bit float R, G, B, with the chromaticities attribute (Rec.709 primaries, D65 white) and
+// whiteLuminance 1 (RGB (1, 1, 1) is 1 cd/m^2).
+Status WriteExr(const Image& image, const std::string& path);
+
+// The PNG preview's tone map (docs/render.md): scale by 2^ev (auto: the log-average luminance, Reinhard
+// et al. 2002's key, to 0.18), then Reinhard's global operator on the luminance, x / (1 + Y), clipped to
+// [0, 1] and sRGB-encoded (IEC 61966-2-1). Returns 8-bit RGB.
+std::vector<unsigned char> ToneMap(const Image& image, const double* ev, double* ev_used = nullptr);
+Status WritePng(int width, int height, const std::vector<unsigned char>& rgb8, const std::string& path);
+
+}  // namespace nacre::render
