@@ -101,6 +101,10 @@ CLI::Option* AddConeDegOption(CLI::App* sub, double* half_angle_deg, const std::
   return sub->add_option("--cone-deg", *half_angle_deg, help)->check(NumberIn(0, 20, Ends::kOpenBelow));
 }
 
+CLI::Option* AddResolutionDegOption(CLI::App* sub, double* resolution_deg, const std::string& help) {
+  return sub->add_option("--resolution-deg", *resolution_deg, help)->check(NumberIn(0.01, 10))->default_val(0.5);
+}
+
 std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv) {
   std::vector<Geometry> out;
   if (astm) {

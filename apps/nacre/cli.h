@@ -77,6 +77,8 @@ CLI::Option* AddQuadratureOption(CLI::App* sub, int* nodes, const std::string& h
 CLI::Option* AddFourierToleranceOption(CLI::App* sub, double* tolerance, const std::string& help,
                                        const std::string& name = "--fourier-tolerance");
 CLI::Option* AddConeDegOption(CLI::App* sub, double* half_angle_deg, const std::string& help);
+// The ray map's merging step (render/raymap.h), [0.01, 10] degrees, default 0.5.
+CLI::Option* AddResolutionDegOption(CLI::App* sub, double* resolution_deg, const std::string& help);
 
 // The geometries of a command that takes `--geometry G.csv` (header theta_i,phi_i,theta_o,phi_o, degrees)
 // or `--astm-e2194` (astm true: the six ASTM E2194 geometries). A polar angle outside [0, 90) or an empty
