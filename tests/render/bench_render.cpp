@@ -1,0 +1,189 @@
+// Reshading (a program printing tables; not run by CTest). See docs/benchmarks/render.md.
+//   bench_render [--threads N] [--resolution-deg R] [--no-sweep]
+// 1. A 640 x 480 split sphere (Ershov pearl against a variant with 30 % fewer pearl flakes) in the booth:
+//    ray map build time and size; a cold reshade (new paint models, their solve and evaluation included);
+//    a warm one (the same models again); a new exposure (the tone map alone); time by stage.
+// 2. The same at the same resolution with a 100k-triangle mesh of the sphere instead of the sphere.
+// 3. The error that merging directions costs: a 80 x 60 image at several --resolution-deg against 0.01°
+//    (every light sample its own entry), relative error of the luminance over the sphere's pixels.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "model/fast/fast_model.h"
+#include "model/paint/paint.h"
+#include "render/raymap.h"
+#include "render/shade.h"
+
+namespace {
+
+using namespace nacre;
+using namespace nacre::render;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+[[noreturn]] void Die(const std::string& what) {
+  std::fprintf(stderr, "bench_render: %s\n", what.c_str());
+  std::exit(1);
+}
+template <typename T>
+T Must(StatusOr<T> s) {
+  if (!s.ok()) Die(s.status().message());
+  return std::move(s).value();
+}
+
+std::string SceneJson(int w, int h, const std::string& object) {
+  return R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 32, "width": )" + std::to_string(w) +
+         R"(, "height": )" + std::to_string(h) + R"(, "samples_per_pixel": 1},
+    "light": {"environment": {"builtin": "booth"}, "samples": 16},
+    "objects": [)" + object + "]}";
+}
+
+// A UV sphere of radius 1 at the origin with n_lat x n_lon quads (two triangles each, one at the poles).
+void WriteSphereObj(const std::string& path, int n_lat, int n_lon) {
+  std::ofstream out(path);
+  out << "v 0 1 0\n";
+  for (int i = 1; i < n_lat; ++i)
+    for (int j = 0; j < n_lon; ++j) {
+      const double t = kPi * i / n_lat, p = 2 * kPi * j / n_lon;
+      out << "v " << std::sin(t) * std::cos(p) << ' ' << std::cos(t) << ' ' << std::sin(t) * std::sin(p) << '\n';
+    }
+  out << "v 0 -1 0\n";
+  const auto v = [&](int i, int j) { return 2 + (i - 1) * n_lon + (j % n_lon); };
+  for (int j = 0; j < n_lon; ++j) out << "f 1 " << v(1, j + 1) << ' ' << v(1, j) << '\n';
+  for (int i = 1; i < n_lat - 1; ++i)
+    for (int j = 0; j < n_lon; ++j)
+      out << "f " << v(i, j) << ' ' << v(i, j + 1) << ' ' << v(i + 1, j + 1) << "\nf " << v(i, j) << ' '
+          << v(i + 1, j + 1) << ' ' << v(i + 1, j) << '\n';
+  const int south = 2 + (n_lat - 1) * n_lon;
+  for (int j = 0; j < n_lon; ++j) out << "f " << south << ' ' << v(n_lat - 1, j) << ' ' << v(n_lat - 1, j + 1) << '\n';
+}
+
+struct Models {
+  std::vector<std::unique_ptr<SpectralBrdf>> owned;
+  std::vector<const SpectralBrdf*> slots;
+};
+Models MakeModels(const RayMap& map, const Paint& a, const Paint& b, int threads) {
+  Models m;
+  fast::FastModelOptions opt;
+  opt.threads = threads;
+  m.owned.push_back(Must(fast::MakeFastModel(a, opt)));
+  m.owned.push_back(Must(fast::MakeFastModel(b, opt)));
+  for (const PaintSlot& s : map.slots) m.slots.push_back(m.owned[s.is_b ? 1 : 0].get());
+  return m;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int threads = 2;
+  double resolution = 0.5;
+  bool sweep = true;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--resolution-deg") && i + 1 < argc) resolution = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--no-sweep")) sweep = false;
+    else Die(std::string("unknown argument ") + argv[i]);
+  }
+  const std::string dir = std::filesystem::temp_directory_path() / ("bench_render." + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string data = NACRE_DATA_DIR;
+  const Paint pearl = Must(LoadPaint(data + "/paints/ershov_pearl_over_blue.json"));
+  Paint variant = pearl;
+  for (Layer& l : variant.layers)
+    for (Flake& f : l.flakes) f.pvc *= 0.7;
+  std::ofstream(dir + "/a.json") << "{}";  // never read: the bench passes its models directly
+  RayMapOptions opt;
+  opt.threads = threads;
+  opt.resolution_deg = resolution;
+
+  std::printf("threads %d, resolution %.3g deg\n\n", threads, resolution);
+  std::printf("| scene | ray map build (ms) | light samples | entries | file (MB) | cold reshade (ms) | of which eval | tables | sums | warm reshade (ms) | new exposure (ms) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  WriteSphereObj(dir + "/sphere.obj", 224, 224);
+  const struct {
+    const char* name;
+    std::string object;
+  } scenes[] = {
+      {"split sphere", R"({"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"})"},
+      {"sphere", R"({"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json"})"},
+      {"mesh (sphere, 99,904 triangles)", R"({"shape": "mesh", "file": "sphere.obj", "paint": "a.json"})"},
+  };
+  for (const auto& sc : scenes) {
+    const Scene scene = Must(ParseScene(SceneJson(640, 480, sc.object), dir));
+    const Environment env = Must(Environment::Create(scene.light));
+    const Tracer tracer = Must(Tracer::Create(scene));
+    auto t0 = Clock::now();
+    const RayMap map = Must(BuildRayMap(scene, env, tracer, opt));
+    const double build_ms = Ms(t0);
+    const double mb = double(SerializeRayMap(map).size()) / 1e6;
+    t0 = Clock::now();
+    Models models = MakeModels(map, pearl, variant, threads);
+    ShadeStats cold;
+    const Image img = Must(Shade(map, models.slots, threads, &cold));
+    const double cold_ms = Ms(t0);
+    t0 = Clock::now();
+    ShadeStats warm;
+    Must(Shade(map, models.slots, threads, &warm));
+    const double warm_ms = Ms(t0);
+    t0 = Clock::now();
+    const double ev = 1.5;
+    const auto rgb8 = ToneMap(img, &ev);
+    const double exposure_ms = Ms(t0);
+    std::printf("| %s | %.0f | %zu | %zu | %.1f | %.0f | %.0f | %.1f | %.1f | %.1f | %.1f |\n", sc.name, build_ms,
+                map.samples.size(), map.entries.size(), mb, cold_ms, cold.eval_ms, cold.tables_ms, cold.accumulate_ms,
+                warm_ms, exposure_ms);
+    if (std::strcmp(sc.name, "split sphere") == 0) {
+      if (!WriteExr(img, dir + "/split.exr").ok() || !WritePng(img.width, img.height, ToneMap(img, nullptr), dir + "/split.png").ok())
+        Die("cannot write the images");
+    }
+    (void)rgb8;
+  }
+  if (sweep) {
+    std::printf("\nMerging directions: 80 x 60, against --resolution-deg 0.01 (each sample its own entry)\n\n");
+    std::printf("| resolution (deg) | entries | reshade (ms) | mean rel. error | 99th percentile | max |\n|---|---|---|---|---|---|\n");
+    const Scene scene = Must(ParseScene(SceneJson(80, 60, scenes[0].object), dir));
+    const Environment env = Must(Environment::Create(scene.light));
+    const Tracer tracer = Must(Tracer::Create(scene));
+    std::vector<float> ref;
+    for (double r : {0.01, 2.0, 1.0, 0.5, 0.25, 0.1}) {
+      RayMapOptions o = opt;
+      o.resolution_deg = r;
+      const RayMap map = Must(BuildRayMap(scene, env, tracer, o));
+      const auto t0 = Clock::now();
+      Models models = MakeModels(map, pearl, variant, threads);
+      const Image img = Must(Shade(map, models.slots, threads));
+      const double ms = Ms(t0);
+      if (ref.empty()) {
+        ref = img.rgb;
+        std::printf("| %.2f (reference) | %zu | %.0f | | | |\n", r, map.entries.size(), ms);
+        continue;
+      }
+      std::vector<double> err;
+      for (size_t p = 0; p + 1 < map.pixel_begin.size(); ++p) {
+        if (map.pixel_begin[p + 1] == map.pixel_begin[p]) continue;
+        const double y = Luminance({img.rgb[3 * p], img.rgb[3 * p + 1], img.rgb[3 * p + 2]});
+        const double yr = Luminance({ref[3 * p], ref[3 * p + 1], ref[3 * p + 2]});
+        if (yr > 0) err.push_back(std::abs(y - yr) / yr);
+      }
+      std::sort(err.begin(), err.end());
+      double mean = 0;
+      for (double e : err) mean += e / double(err.size());
+      std::printf("| %.2f | %zu | %.0f | %.2e | %.2e | %.2e |\n", r, map.entries.size(), ms, mean,
+                  err[err.size() * 99 / 100], err.back());
+    }
+  }
+  std::printf("\nimages: %s/split.exr, split.png\n", dir.c_str());
+  return 0;
+}

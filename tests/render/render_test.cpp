@@ -1,0 +1,247 @@
+// render/: the white furnace, a panel under the sun against the model at each pixel's geometry, ray map
+// files (round trip, refusals) and determinism over thread counts, scene validation messages.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "model/core/brdf.h"
+#include "model/fast/fast_model.h"
+#include "model/paint/paint.h"
+#include "model/spectra/color_space.h"
+#include "model/spectra/colorimetry.h"
+#include "render/raymap.h"
+#include "render/shade.h"
+
+namespace nacre::render {
+namespace {
+
+// A perfect (lossless Lambertian) diffuser: f = 1 / pi, no mirror part.
+class WhiteDiffuser final : public SpectralBrdf {
+ public:
+  const std::vector<double>& wavelengths_nm() const override { return nm_; }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override {
+    std::fill(f.begin(), f.end(), kInvPi);
+  }
+  void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
+  std::string Name() const override { return "white"; }
+
+ private:
+  std::vector<double> nm_ = WavelengthGrid::Default().nm();
+};
+
+Scene MustParse(const std::string& json) {
+  auto s = ParseScene(json, "");
+  EXPECT_TRUE(s.ok()) << s.status().message();
+  return std::move(s).value();
+}
+
+RayMap MustTrace(const Scene& scene, int threads = 2, double resolution = 0.5) {
+  auto env = Environment::Create(scene.light);
+  EXPECT_TRUE(env.ok()) << env.status().message();
+  auto tracer = Tracer::Create(scene);
+  EXPECT_TRUE(tracer.ok()) << tracer.status().message();
+  RayMapOptions opt;
+  opt.threads = threads;
+  opt.resolution_deg = resolution;
+  auto map = BuildRayMap(scene, *env, *tracer, opt);
+  EXPECT_TRUE(map.ok()) << map.status().message();
+  return std::move(map).value();
+}
+
+std::string SphereScene(const std::string& camera_position, const std::string& light) {
+  return R"({"schema": "nacre.scene/1",
+    "camera": {"position": )" + camera_position + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 40, "height": 30},
+    "light": )" + light + R"(,
+    "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "p.json"}]})";
+}
+
+// The white furnace: a perfect diffuser under uniform radiance 1 reads 1 in every channel of every pixel
+// (the background is the environment itself), seen from any side. The cosine-weighted light directions
+// integrate a constant BRDF exactly, so this checks the weights, the RGB -> spectrum -> XYZ -> RGB path and
+// the normalisation, not the sampling noise (a paint's BRDF is not constant: the paint furnace below).
+TEST(RenderTest, WhiteFurnaceReadsOneEverywhere) {
+  const WhiteDiffuser white;
+  for (const char* pos : {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"}) {
+    const RayMap map = MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 8})")));
+    const SpectralBrdf* models[] = {&white};
+    auto img = Shade(map, models, 2);
+    ASSERT_TRUE(img.ok()) << img.status().message();
+    int hits = 0;
+    for (size_t p = 0; p < map.pixel_begin.size() - 1; ++p) hits += map.pixel_begin[p + 1] > map.pixel_begin[p];
+    EXPECT_GT(hits, 200) << pos;  // the sphere covers part of the image
+    for (size_t i = 0; i < img->rgb.size(); ++i) ASSERT_NEAR(img->rgb[i], 1.0, 1e-3) << pos << " value " << i;
+  }
+}
+
+// A lossless paint over a white substrate (a clear coat of index 1.5, no absorption, over a lambertian
+// albedo-1 substrate) under uniform radiance 1: the BRDF's cosine integral plus the clear coat's mirror
+// reflection is 1 at every viewing angle (the model's own totals, checked below to 1e-4). Rendered with 256
+// light directions per pixel the image reads 1 to the sampling noise of a non-constant BRDF, measured at
+// 2.4e-3 (2026-12-20) (not 1e-3: the cosine-weighted directions are exact only for a constant BRDF).
+TEST(RenderTest, LosslessPaintFurnace) {
+  const std::string paint_json = R"({"schema": "nacre.paint/1", "name": "lossless",
+    "layers": [{"name": "clear", "thickness_um": 30, "binder": {"n": 1.5}}],
+    "substrate": {"kind": "lambertian", "albedo": 1}})";
+  auto paint = ParsePaint(paint_json);
+  ASSERT_TRUE(paint.ok()) << paint.status().message();
+  fast::FastModelOptions opt;
+  opt.threads = 2;
+  auto model = fast::FastModel::Create(*paint, opt);
+  ASSERT_TRUE(model.ok());
+  for (double theta : {0.0, 0.7, 1.3}) {
+    const fast::FastTotals totals = (*model)->Totals(theta);
+    for (double r : totals.r_sci) ASSERT_NEAR(r, 1.0, 1e-4) << "the paint is not lossless at " << theta;
+  }
+  const RayMap map = MustTrace(MustParse(SphereScene("[0, 0.6, 4]", R"({"environment": {"builtin": "uniform"}, "samples": 256})")));
+  const SpectralBrdf* models[] = {model->get()};
+  auto img = Shade(map, models, 2);
+  ASSERT_TRUE(img.ok());
+  double worst = 0;
+  for (float v : img->rgb) worst = std::max(worst, std::abs(v - 1.0));
+  EXPECT_LT(worst, 3e-3);
+}
+
+// A panel lit by the sun alone: the ratio between two pixels equals the ratio of the model's Y (of R = pi f,
+// D65, 2°; what `nacre brdf --output xyz --observer 2` prints) at their geometries, computed here from the
+// camera ray through each pixel's centre, to 1e-3.
+TEST(RenderTest, PanelUnderTheSunFollowsTheBrdf) {
+  const std::string json = R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 2, 3], "target": [0, 0, 0], "fov_deg": 30, "width": 32, "height": 24, "samples_per_pixel": 16},
+    "light": {"environment": {"builtin": "uniform", "radiance": 0},
+              "sun": {"direction": [0.3, 0.8, -0.5], "angular_diameter_deg": 0.01, "illuminance_lux": 1000}, "samples": 4},
+    "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [8, 8], "paint": "p.json"}]})";
+  const Scene scene = MustParse(json);
+  const RayMap map = MustTrace(scene, 2, 0.05);
+  auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/solid_blue.json");
+  ASSERT_TRUE(paint.ok());
+  fast::FastModelOptions opt;
+  opt.threads = 2;
+  auto model = fast::FastModel::Create(*paint, opt);
+  ASSERT_TRUE(model.ok());
+  const SpectralBrdf* models[] = {model->get()};
+  auto img = Shade(map, models, 2);
+  ASSERT_TRUE(img.ok());
+
+  // The panel's frame: x = world x, y = world -z, z = the normal (world y).
+  const auto local = [](const Vec3& w) { return Vector3(w.x(), -w.z(), w.y()); };
+  const Camera& cam = scene.camera;
+  const Vec3 f = (cam.target - cam.position).normalized(), r = f.cross(cam.up).normalized(), u = r.cross(f);
+  const double th = std::tan(Radians(cam.fov_deg) / 2), aspect = double(cam.width) / cam.height;
+  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  std::vector<double> pixel_y, model_y;
+  for (auto [x, y] : {std::pair{3, 4}, {16, 12}, {28, 20}, {5, 21}, {26, 2}}) {
+    const Vec3 d = (f + (2 * (x + 0.5) / cam.width - 1) * th * aspect * r + (1 - 2 * (y + 0.5) / cam.height) * th * u).normalized();
+    ASSERT_LT(d.y(), 0);
+    const SpectralBrdf::Query q{local(scene.light.sun.direction).normalized(), local(-d)};
+    std::vector<double> fv(41);
+    (*model)->EvalBatch({&q, 1}, fv, {});
+    for (double& v : fv) v *= kPi;
+    model_y.push_back(col.ToXyz(fv).Y);
+    const float* p = &img->rgb[(size_t(y) * cam.width + size_t(x)) * 3];
+    pixel_y.push_back(Luminance({p[0], p[1], p[2]}));
+  }
+  for (size_t i = 1; i < pixel_y.size(); ++i)
+    EXPECT_NEAR((pixel_y[i] / pixel_y[0]) / (model_y[i] / model_y[0]), 1.0, 1e-3) << "pixel " << i;
+}
+
+Scene SplitSphereOnPanel(const std::string& environment) {
+  return MustParse(R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 35, "width": 48, "height": 36, "samples_per_pixel": 2},
+    "light": {"environment": )" + environment + R"(, "sun": {"direction": [0.3, 0.8, 0.5]}, "samples": 8},
+    "objects": [{"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"},
+                {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})");
+}
+
+TEST(RenderTest, RayMapIsTheSameOnAnyThreadCountAndSurvivesItsFile) {
+  const Scene scene = SplitSphereOnPanel(R"({"builtin": "booth"})");
+  const RayMap one = MustTrace(scene, 1), three = MustTrace(scene, 3);
+  EXPECT_TRUE(one == three);
+  ASSERT_EQ(one.slots.size(), 2u);
+  EXPECT_FALSE(one.slots[0].is_b);
+  EXPECT_TRUE(one.slots[1].is_b);
+  const std::string path = testing::TempDir() + "/render_test.raymap";
+  ASSERT_TRUE(WriteRayMap(one, path).ok());
+  auto back = ReadRayMap(path);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_TRUE(*back == one);
+
+  std::string bytes = SerializeRayMap(one);
+  std::string other = bytes;
+  other[8] = 2;  // the version
+  EXPECT_EQ(ParseRayMap(other, "m").status().message(),
+            "m: ray map version 2; this nacre reads version 1 (rebuild it with nacre raymap)");
+  other = bytes;
+  other[bytes.size() / 2] ^= 0x10;
+  EXPECT_EQ(ParseRayMap(other, "m").status().message(), "m: corrupt: the checksum does not match the data");
+  EXPECT_NE(ParseRayMap(bytes.substr(0, bytes.size() - 7), "m").status().message().find("m: truncated: "), std::string::npos);
+  EXPECT_NE(ParseRayMap("GIF89a", "m").status().message().find("m: not a Nacre ray map"), std::string::npos);
+}
+
+// The shadow of a black sphere on a grey panel, under the sun alone at 45° from the zenith toward +x: the
+// panel point (-1.18, -1, 0) seen by pixel (14, 20) has the sphere between it and the sun (the line toward
+// the sun passes 0.13 from the centre), the corner pixel (2, 2) sees a lit point.
+TEST(RenderTest, ObjectsShadowEachOther) {
+  const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 6, 0.01], "target": [0, 0, 0], "fov_deg": 60, "width": 41, "height": 41},
+    "light": {"environment": {"builtin": "uniform", "radiance": 0}, "sun": {"direction": [1, 1, 0]}, "samples": 4},
+    "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "black"},
+                {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [8, 8], "material": "grey"}]})");
+  const RayMap map = MustTrace(scene);
+  const auto y_at = [&](int x, int y) { return map.base_rgb[(size_t(y) * 41 + size_t(x)) * 3 + 1]; };
+  const float lit = y_at(2, 2), shadow = y_at(14, 20);
+  // One sun sample lies anywhere in the 0.53° disc: cos(theta_i) = cos 45° within +-0.46 % (tan 45° x 0.265°).
+  EXPECT_NEAR(lit, kGreyAlbedo / kPi * 1e5 * std::cos(kPi / 4), 4.7e-3 * lit);
+  EXPECT_EQ(shadow, 0.0f);
+}
+
+TEST(RenderTest, SceneErrorsNameTheJsonPath) {
+  const auto error = [](const std::string& json) {
+    auto s = ParseScene(json, "");
+    return s.ok() ? std::string("ok") : s.status().message();
+  };
+  const std::string head = R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, )";
+  EXPECT_EQ(error(head + R"("camera": {"width": 1e6}, "objects": [{"shape": "sphere"}]})"),
+            "camera.width: 1e+06 is outside [1, 16384]");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "sphere", "colour": 1}]})"),
+            "objects[0].colour: unknown field; expected one of: shape, center, radius, paint, material");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "cube"}]})"),
+            "objects[0].shape: 'cube' is not one of the expected sphere, split_sphere, panel, mesh");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "sphere", "radius": -1}]})"), "objects[0].radius: -1 is outside (0, 1e+06]");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "split_sphere", "paint": "a.json"}]})"),
+            "objects[0].paint_b: missing; expected a non-empty string");
+  EXPECT_EQ(error(R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "sky", "radiance": 2}}, "objects": [{"shape": "sphere"}]})"),
+            "light.environment.radiance: only for the builtin uniform environment");
+  EXPECT_EQ(error(head + R"("camera": {"width": 16384, "height": 16384, "samples_per_pixel": 64}, "objects": [{"shape": "sphere"}]})")
+                .rfind("camera: width x height x samples_per_pixel x (light.samples + 2) = ", 0),
+            0u);
+}
+
+TEST(RenderTest, ObjIndicesOutOfRangeAreRefused) {
+  const std::string path = testing::TempDir() + "/render_test_bad.obj";
+  std::ofstream(path) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n";
+  auto mesh = LoadObj(path);
+  ASSERT_FALSE(mesh.ok());
+  EXPECT_EQ(mesh.status().message(), path + ": face 2 uses vertex 9; expected an index in [1, 3]");
+}
+
+// RGB (1, 1, 1) upsamples to exactly D65 (the basis sums to 1), and each basis spectrum's colour is its
+// own primary.
+TEST(RenderTest, RgbUpsamplingRoundTrips) {
+  const std::vector<double> nm = WavelengthGrid::Default().nm();
+  const std::vector<double> b = RgbBasisSpectra(nm);
+  for (size_t l = 0; l < nm.size(); ++l) EXPECT_NEAR(b[l] + b[nm.size() + l] + b[2 * nm.size() + l], 1.0, 1e-12);
+  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  for (int c = 0; c < 3; ++c) {
+    const Rgb rgb = XyzToLinearSrgb(col.ToXyz(std::span<const double>(b.data() + size_t(c) * nm.size(), nm.size())), col.white());
+    EXPECT_NEAR(rgb.r, c == 0, 1e-12);
+    EXPECT_NEAR(rgb.g, c == 1, 1e-12);
+    EXPECT_NEAR(rgb.b, c == 2, 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace nacre::render
