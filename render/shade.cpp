@@ -200,14 +200,23 @@ std::vector<unsigned char> ToneMap(const Image& image, const double* ev, double*
     k = 0.18 / std::exp(sum / double(std::max<size_t>(n, 1)));
   }
   if (ev_used != nullptr) *ev_used = std::log2(k);
+  // The sRGB encoding to 8 bits through a table on [0, 1] (2^14 steps: at most 0.2 of an 8-bit step off
+  // the exact encoding, at black where its slope is steepest); the tone map stays cheap enough to redo
+  // at every change of exposure.
+  constexpr int kSteps = 1 << 14;
+  static const std::vector<unsigned char> encode = [] {
+    std::vector<unsigned char> t(kSteps + 1);
+    for (int i = 0; i <= kSteps; ++i) t[size_t(i)] = static_cast<unsigned char>(std::lround(255 * SrgbEncode(double(i) / kSteps)));
+    return t;
+  }();
   std::vector<unsigned char> out(n * 3);
+  const float kf = static_cast<float>(k);
   for (size_t i = 0; i < n; ++i) {
-    const Rgb3 c{k * image.rgb[3 * i], k * image.rgb[3 * i + 1], k * image.rgb[3 * i + 2]};
-    const double s = 1 / (1 + std::max(0.0, Luminance(c)));
-    for (int ch = 0; ch < 3; ++ch) {
-      const double v = SrgbEncode(std::clamp(c[size_t(ch)] * s, 0.0, 1.0));
-      out[3 * i + size_t(ch)] = static_cast<unsigned char>(std::lround(255 * std::clamp(v, 0.0, 1.0)));
-    }
+    const float r = kf * image.rgb[3 * i], g = kf * image.rgb[3 * i + 1], b = kf * image.rgb[3 * i + 2];
+    const float s = kSteps / (1 + std::max(0.0f, 0.2126f * r + 0.7152f * g + 0.0722f * b));
+    out[3 * i] = encode[size_t(std::clamp(r * s + 0.5f, 0.0f, float(kSteps)))];
+    out[3 * i + 1] = encode[size_t(std::clamp(g * s + 0.5f, 0.0f, float(kSteps)))];
+    out[3 * i + 2] = encode[size_t(std::clamp(b * s + 0.5f, 0.0f, float(kSteps)))];
   }
   return out;
 }

@@ -245,3 +245,27 @@ TEST(RenderTest, RgbUpsamplingRoundTrips) {
 
 }  // namespace
 }  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+// The preview's tone map at EV 0: RGB (1, 1, 1) has Y = 1, so 1 / (1 + 1) = 0.5, which sRGB encodes as
+// 1.055 x 0.5^(1/2.4) - 0.055 = 0.7354 (IEC 61966-2-1 §5.2), 188 of 255; black stays 0; a 2^-8 grey
+// becomes 1/257, above the curve's linear segment (0.0031308); at EV 1 white maps to 2 / 3.
+TEST(RenderTest, ToneMapFollowsReinhardAndSrgb) {
+  Image img;
+  img.width = 3;
+  img.height = 1;
+  img.rgb = {1, 1, 1, 0, 0, 0, 1.0f / 256, 1.0f / 256, 1.0f / 256};
+  const double ev = 0;
+  const auto out = ToneMap(img, &ev);
+  EXPECT_EQ(out[0], 188);
+  EXPECT_EQ(out[3], 0);
+  const double grey = 1.0 / 256 / (1 + 1.0 / 256);
+  EXPECT_EQ(out[6], std::lround(255 * (1.055 * std::pow(grey, 1 / 2.4) - 0.055)));
+  const double ev2 = 1;
+  EXPECT_EQ(ToneMap(img, &ev2)[0], std::lround(255 * (1.055 * std::pow(2.0 / 3, 1 / 2.4) - 0.055)));
+}
+
+}  // namespace
+}  // namespace nacre::render
