@@ -1,11 +1,12 @@
 // Reshading (a program printing tables; not run by CTest). See docs/benchmarks/render.md.
-//   bench_render [--threads N] [--resolution-deg R] [--no-sweep]
+//   bench_render [--threads N] [--resolution-deg R] [--no-sweep] [--sweep-width W] [--no-scenes]
 // 1. A 640 x 480 split sphere (Ershov pearl against a variant with 30 % fewer pearl flakes) in the booth:
 //    ray map build time and size; a cold reshade (new paint models, their solve and evaluation included);
 //    a warm one (the same models again); a new exposure (the tone map alone); time by stage.
 // 2. The same at the same resolution with a 100k-triangle mesh of the sphere instead of the sphere.
-// 3. The error that merging directions costs: a 80 x 60 image at several --resolution-deg against 0.01°
-//    (every light sample its own entry), relative error of the luminance over the sphere's pixels.
+// 3. The error that merging directions costs: a W x (3/4 W) image (W = 80 by default) at several
+//    --resolution-deg against 0.01° (every light sample its own entry), relative error of the luminance
+//    over the sphere's pixels.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -89,11 +90,14 @@ Models MakeModels(const RayMap& map, const Paint& a, const Paint& b, int threads
 int main(int argc, char** argv) {
   int threads = 2;
   double resolution = 0.5;
-  bool sweep = true;
+  bool sweep = true, scenes_table = true;
+  int sweep_width = 80;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--resolution-deg") && i + 1 < argc) resolution = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-sweep")) sweep = false;
+    else if (!std::strcmp(argv[i], "--no-scenes")) scenes_table = false;
+    else if (!std::strcmp(argv[i], "--sweep-width") && i + 1 < argc) sweep_width = std::atoi(argv[++i]);
     else Die(std::string("unknown argument ") + argv[i]);
   }
   const std::string dir = std::filesystem::temp_directory_path() / ("bench_render." + std::to_string(::getpid()));
@@ -109,8 +113,8 @@ int main(int argc, char** argv) {
   opt.resolution_deg = resolution;
 
   std::printf("threads %d, resolution %.3g deg\n\n", threads, resolution);
-  std::printf("| scene | ray map build (ms) | light samples | entries | file (MB) | cold reshade (ms) | of which eval | tables | sums | warm reshade (ms) | new exposure (ms) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  if (scenes_table) std::printf("| scene | ray map build (ms) | light samples | entries | file (MB) | cold reshade (ms) | of which eval | tables | sums | warm reshade (ms) | new exposure (ms) |\n");
+  if (scenes_table) std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   WriteSphereObj(dir + "/sphere.obj", 224, 224);
   const struct {
     const char* name;
@@ -121,6 +125,7 @@ int main(int argc, char** argv) {
       {"mesh (sphere, 99,904 triangles)", R"({"shape": "mesh", "file": "sphere.obj", "paint": "a.json"})"},
   };
   for (const auto& sc : scenes) {
+    if (!scenes_table) break;
     const Scene scene = Must(ParseScene(SceneJson(640, 480, sc.object), dir));
     const Environment env = Must(Environment::Create(scene.light));
     const Tracer tracer = Must(Tracer::Create(scene));
@@ -151,13 +156,14 @@ int main(int argc, char** argv) {
     (void)rgb8;
   }
   if (sweep) {
-    std::printf("\nMerging directions: 80 x 60, against --resolution-deg 0.01 (each sample its own entry)\n\n");
+    std::printf("\nMerging directions: %d x %d, against --resolution-deg 0.01 (each sample its own entry)\n\n", sweep_width,
+                sweep_width * 3 / 4);
     std::printf("| resolution (deg) | entries | reshade (ms) | mean rel. error | 99th percentile | max |\n|---|---|---|---|---|---|\n");
-    const Scene scene = Must(ParseScene(SceneJson(80, 60, scenes[0].object), dir));
+    const Scene scene = Must(ParseScene(SceneJson(sweep_width, sweep_width * 3 / 4, scenes[0].object), dir));
     const Environment env = Must(Environment::Create(scene.light));
     const Tracer tracer = Must(Tracer::Create(scene));
     std::vector<float> ref;
-    for (double r : {0.01, 2.0, 1.0, 0.5, 0.25, 0.1}) {
+    for (double r : {0.01, 4.0, 2.0, 1.0, 0.5, 0.25, 0.1}) {
       RayMapOptions o = opt;
       o.resolution_deg = r;
       const RayMap map = Must(BuildRayMap(scene, env, tracer, o));
