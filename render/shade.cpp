@@ -5,16 +5,19 @@
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
 #include <ImfStandardAttributes.h>
+#include <ImfStringAttribute.h>
 #include <png.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <thread>
 
 #include "model/core/geometry.h"
+#include "model/spectra/cie.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
 
@@ -62,6 +65,27 @@ std::vector<double> RgbBasisSpectra(const std::vector<double>& nm) {
   return out;
 }
 
+double D65RadiancePerCandela(double lambda_nm) {
+  static const double k = [] {
+    const CmfTable& cmf = StandardObserverTable(Observer::k2Deg);
+    double sum = 0;
+    for (size_t i = 0; i < cmf.nm.size(); ++i)
+      if (cmf.nm[i] >= kColorimetryStartNm && cmf.nm[i] <= kColorimetryStopNm)
+        sum += IlluminantSpd(Illuminant::kD65, cmf.nm[i]) * cmf.ybar[i];
+    return 683 * sum;
+  }();
+  return IlluminantSpd(Illuminant::kD65, lambda_nm) / k;
+}
+
+std::string SpectralChannelName(double nm) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "S0.%.6fnm", nm);
+  std::string s = buf;
+  std::replace(s.begin(), s.end(), '.', ',');
+  s[2] = '.';
+  return s;
+}
+
 std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint, const std::string& paint_b) {
   std::vector<std::string> out;
   for (const PaintSlot& s : map.slots) out.push_back(s.is_b ? (paint_b.empty() ? s.path : paint_b) : (paint.empty() ? s.path : paint));
@@ -69,7 +93,7 @@ std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint,
 }
 
 StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
-                      ShadeStats* stats) {
+                      ShadeStats* stats, SpectralImage* spectral) {
   if (slot_models.size() != map.slots.size())
     return Status::Error("expected " + std::to_string(map.slots.size()) + " paint model(s), got " +
                          std::to_string(slot_models.size()));
@@ -83,6 +107,14 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     (d.kind == EntryKind::kBrdf ? brdf_of : mirror_of)[slot_models[d.slot]].push_back(e);
   }
   std::vector<float> table(map.entries.size() * 9, 0.0f);
+  size_t nw_all = 0;
+  if (spectral != nullptr && !slot_models.empty()) {
+    spectral->nm = slot_models[0]->wavelengths_nm();
+    nw_all = spectral->nm.size();
+    for (const SpectralBrdf* m : slot_models)
+      if (m->wavelengths_nm() != spectral->nm) return Status::Error("the paints' models have different wavelengths");
+  }
+  std::vector<float> entry_values(nw_all * map.entries.size());  // --spectral: f or R_F of each entry
   std::map<const SpectralBrdf*, bool> models;
   for (const auto& [m, v] : brdf_of) models[m] = true;
   for (const auto& [m, v] : mirror_of) models[m] = true;
@@ -102,6 +134,9 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       const Eigen::MatrixXd m = p * f;
       for (size_t i = 0; i < ids.size(); ++i)
         for (int r = 0; r < 9; ++r) table[size_t(ids[i]) * 9 + size_t(r)] = static_cast<float>(m(r, Eigen::Index(i)));
+      if (nw_all > 0)
+        for (size_t i = 0; i < ids.size(); ++i)
+          for (size_t l = 0; l < nw; ++l) entry_values[size_t(ids[i]) * nw + l] = static_cast<float>(values[i * nw + l]);
       st.tables_ms += Ms(t0);
     };
     if (auto it = brdf_of.find(model); it != brdf_of.end()) {
@@ -161,16 +196,50 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   work(0, std::min(n_pixels, chunk));
   for (auto& th : pool) th.join();
   st.accumulate_ms = Ms(t0);
+  if (spectral != nullptr) {
+    // q(lambda) = sum over samples of x_entry(lambda) sum_c w_c b_c(lambda), plus the base's upsampled RGB;
+    // the radiance is q times D65's at 1 cd/m^2.
+    const size_t nw = nw_all;
+    const std::vector<double> basis = RgbBasisSpectra(spectral->nm);
+    std::vector<float> b(3 * nw), d65(nw);
+    for (size_t i = 0; i < 3 * nw; ++i) b[i] = static_cast<float>(basis[i]);
+    for (size_t l = 0; l < nw; ++l) d65[l] = static_cast<float>(D65RadiancePerCandela(spectral->nm[l]));
+    spectral->values.assign(n_pixels * nw, 0.0f);
+    auto spectral_work = [&](size_t begin, size_t end) {
+      std::vector<float> light(nw);
+      for (size_t px = begin; px < end; ++px) {
+        float* q = &spectral->values[px * nw];
+        for (size_t l = 0; l < nw; ++l)
+          q[l] = map.base_rgb[3 * px] * b[l] + map.base_rgb[3 * px + 1] * b[nw + l] + map.base_rgb[3 * px + 2] * b[2 * nw + l];
+        for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
+          const LightSample& ls = map.samples[s];
+          const float* x = &entry_values[size_t(ls.entry) * nw];
+          for (size_t l = 0; l < nw; ++l) q[l] += x[l] * (ls.w[0] * b[l] + ls.w[1] * b[nw + l] + ls.w[2] * b[2 * nw + l]);
+        }
+        for (size_t l = 0; l < nw; ++l) q[l] *= d65[l];
+      }
+    };
+    std::vector<std::thread> spool;
+    for (int k = 1; k < n_threads; ++k)
+      spool.emplace_back(spectral_work, std::min(n_pixels, k * chunk), std::min(n_pixels, (k + 1) * chunk));
+    spectral_work(0, std::min(n_pixels, chunk));
+    for (auto& th : spool) th.join();
+  }
   if (stats != nullptr) *stats = st;
   return img;
 }
 
-Status WriteExr(const Image& image, const std::string& path) {
+Status WriteExr(const Image& image, const std::string& path, const SpectralImage* spectral) {
   try {
     Imf::Header header(image.width, image.height);
     for (const char* c : {"R", "G", "B"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
     Imf::addChromaticities(header, Imf::Chromaticities());  // Rec.709 primaries, D65 white
     Imf::addWhiteLuminance(header, 1.0f);
+    if (spectral != nullptr) {
+      for (double nm : spectral->nm) header.channels().insert(SpectralChannelName(nm), Imf::Channel(Imf::FLOAT));
+      header.insert("spectralLayoutVersion", Imf::StringAttribute("1.0"));
+      header.insert("emissiveUnits", Imf::StringAttribute("W.m^-2.sr^-1"));
+    }
     Imf::OutputFile file(path.c_str(), header);
     Imf::FrameBuffer fb;
     const size_t xs = 3 * sizeof(float), ys = xs * size_t(image.width);
@@ -178,6 +247,12 @@ Status WriteExr(const Image& image, const std::string& path) {
     fb.insert("R", Imf::Slice(Imf::FLOAT, base, xs, ys));
     fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), xs, ys));
     fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), xs, ys));
+    if (spectral != nullptr) {
+      const size_t nw = spectral->nm.size(), sx = nw * sizeof(float), sy = sx * size_t(image.width);
+      char* sbase = const_cast<char*>(reinterpret_cast<const char*>(spectral->values.data()));
+      for (size_t l = 0; l < nw; ++l)
+        fb.insert(SpectralChannelName(spectral->nm[l]), Imf::Slice(Imf::FLOAT, sbase + l * sizeof(float), sx, sy));
+    }
     file.setFrameBuffer(fb);
     file.writePixels(image.height);
   } catch (const std::exception& e) {

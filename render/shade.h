@@ -32,6 +32,17 @@ struct Image {
   std::vector<float> rgb;  // 3 per pixel, linear Rec.709 / sRGB primaries, D65 white, rows from the top
 };
 
+// Spectral radiance per pixel (--spectral): values[pixel * nm.size() + l] in W m^-2 sr^-1 nm^-1 at nm[l]
+// (luminance 683 lm/W x sum L ybar = the RGB image's Y in cd/m^2).
+struct SpectralImage {
+  std::vector<double> nm;
+  std::vector<float> values;
+};
+
+// The spectral radiance (W m^-2 sr^-1 nm^-1) of D65 light of luminance 1 cd/m^2 at lambda: S_D65(lambda) /
+// (683 lm/W x sum over 360-780 nm of S_D65 ybar (CIE 1931 2°) at 1 nm).
+double D65RadiancePerCandela(double lambda_nm);
+
 // The three basis spectra b_r, b_g, b_b at the wavelengths (layout b[c * nw + l]).
 std::vector<double> RgbBasisSpectra(const std::vector<double>& wavelengths_nm);
 
@@ -43,16 +54,22 @@ struct ShadeStats {
 };
 
 // slot_models[s]: the paint of the ray map's slot s (several slots may share one model).
+// `spectral`: when not null, also the spectral image (every model must then have the same wavelengths).
 StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
-                      ShadeStats* stats = nullptr);
+                      ShadeStats* stats = nullptr, SpectralImage* spectral = nullptr);
 
 // The paint file of each slot: the slot's own, or `paint` for every left-half / whole-object slot and
 // `paint_b` for every right-half slot of a split sphere, where given.
 std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint, const std::string& paint_b);
 
 // OpenEXR, 32-bit float R, G, B, with the chromaticities attribute (Rec.709 primaries, D65 white) and
-// whiteLuminance 1 (RGB (1, 1, 1) is 1 cd/m^2).
-Status WriteExr(const Image& image, const std::string& path);
+// whiteLuminance 1 (RGB (1, 1, 1) is 1 cd/m^2); with `spectral`, also its layers in the Spectral OpenEXR
+// layout of Fichet, Pacanowski & Wilkie (2021, JCGT 10(3)): emissive channels "S0.<nm>nm" with a decimal
+// comma and six decimals ("S0.550,000000nm"), spectralLayoutVersion "1.0", emissiveUnits
+// "W.m^-2.sr^-1" (per nm, as the values are densities).
+Status WriteExr(const Image& image, const std::string& path, const SpectralImage* spectral = nullptr);
+// The channel name of a wavelength in that layout.
+std::string SpectralChannelName(double nm);
 
 // The PNG preview's tone map (docs/render.md): scale by 2^ev (auto: the log-average luminance, Reinhard
 // et al. 2002's key, to 0.18), then Reinhard's global operator on the luminance, x / (1 + Y), clipped to

@@ -28,6 +28,7 @@ struct RenderArgs {
   std::string out;
   std::string png;
   std::optional<double> exposure;
+  bool spectral = false;
   uint64_t seed = 1;
   int threads = 0;
   double resolution_deg = 0.5;
@@ -64,8 +65,10 @@ void Run(const RenderArgs& a) {
   }
   if (progress) std::cerr << "render: evaluating " << models.size() << " paint(s) at " << map.entries.size() << " direction entries\n";
   render::ShadeStats stats;
-  const render::Image image = ValueOrFail(render::Shade(map, slot_models, a.threads, &stats));
-  FailIfError(render::WriteExr(image, a.out));
+  render::SpectralImage spectral;
+  const render::Image image =
+      ValueOrFail(render::Shade(map, slot_models, a.threads, &stats, a.spectral ? &spectral : nullptr));
+  FailIfError(render::WriteExr(image, a.out, a.spectral ? &spectral : nullptr));
   std::ostringstream s;
   s << a.out << ": " << image.width << " x " << image.height << ", " << stats.brdf_entries << " BRDF and "
     << stats.mirror_entries << " mirror entries evaluated, " << stats.samples << " light samples\n";
@@ -93,6 +96,9 @@ void Setup(CLI::App& app) {
   sub->add_option("--exposure", args->exposure,
                   "PNG preview: scale by 2^EV before the tone map (default: the log-average luminance to 0.18)")
       ->check(NumberIn(-40, 40));
+  sub->add_flag("--spectral", args->spectral,
+                "also write the spectral radiance (W m^-2 sr^-1 nm^-1) at the model's wavelengths, in the Spectral "
+                "OpenEXR layout (S0.<nm>nm channels)");
   sub->add_option("--seed", args->seed, "with --scene: random seed of the tracing")->default_val(1);
   AddThreadsOption(sub, &args->threads, "worker threads (0: all cores)")->default_val(0);
   AddResolutionDegOption(sub, &args->resolution_deg, "with --scene: as nacre raymap --resolution-deg");

@@ -37,6 +37,16 @@ if command -v exrheader >/dev/null; then
 else
   echo "FAIL: exrheader (Debian openexr) is not installed: scripts/setup"; fail=1
 fi
+# --spectral adds the Spectral OpenEXR layers (Fichet, Pacanowski & Wilkie 2021): S0.<nm>nm and the layout's attributes.
+expect_ok "^$tmp/sp.exr: 32 x 24, " render --raymap "$tmp/s.raymap" --out "$tmp/sp.exr" --spectral
+if command -v exrheader >/dev/null; then
+  exrheader "$tmp/sp.exr" >"$tmp/h.txt" 2>&1
+  for want in 'S0.380,000000nm, 32-bit floating-point' 'S0.780,000000nm, 32-bit floating-point' 'R, 32-bit floating-point' \
+              'spectralLayoutVersion (type string): "1.0"' 'emissiveUnits (type string): "W.m^-2.sr^-1"'; do
+    grep -qF -- "$want" "$tmp/h.txt" || { echo "FAIL: exrheader lacks '$want': $(cat "$tmp/h.txt")"; fail=1; }
+  done
+  [[ $(grep -c 'S0\.[0-9]*,000000nm' "$tmp/h.txt") == 41 ]] || { echo "FAIL: expected 41 spectral channels"; fail=1; }
+fi
 [[ $(head -c 8 "$tmp/s.png" | od -An -c | tr -d ' ') == '211PNG\r\n032\n' ]] || { echo "FAIL: not a PNG: $tmp/s.png"; fail=1; }
 # Traced on the spot with 1 or 2 threads: the same bytes; --paint replaces the left halves' paint.
 expect_ok "^$tmp/t1.exr: " render --scene "$tmp/s.json" --out "$tmp/t1.exr" --threads 1

@@ -11,6 +11,7 @@
 #include "model/core/brdf.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
+#include "model/spectra/cie.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
 #include "render/raymap.h"
@@ -68,8 +69,14 @@ TEST(RenderTest, WhiteFurnaceReadsOneEverywhere) {
   for (const char* pos : {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"}) {
     const RayMap map = MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 8})")));
     const SpectralBrdf* models[] = {&white};
-    auto img = Shade(map, models, 2);
+    SpectralImage spectral;
+    auto img = Shade(map, models, 2, nullptr, &spectral);
     ASSERT_TRUE(img.ok()) << img.status().message();
+    // The spectral layers: D65 of luminance 1 cd/m^2 at every pixel.
+    const size_t nw = spectral.nm.size();
+    ASSERT_EQ(spectral.values.size(), img->rgb.size() / 3 * nw);
+    for (size_t i = 0; i < spectral.values.size(); ++i)
+      ASSERT_NEAR(spectral.values[i] / D65RadiancePerCandela(spectral.nm[i % nw]), 1.0, 1e-3) << pos << " value " << i;
     int hits = 0;
     for (size_t p = 0; p < map.pixel_begin.size() - 1; ++p) hits += map.pixel_begin[p + 1] > map.pixel_begin[p];
     EXPECT_GT(hits, 200) << pos;  // the sphere covers part of the image
@@ -218,6 +225,18 @@ TEST(RenderTest, SceneErrorsNameTheJsonPath) {
   EXPECT_EQ(error(head + R"("camera": {"width": 16384, "height": 16384, "samples_per_pixel": 64}, "objects": [{"shape": "sphere"}]})")
                 .rfind("camera: width x height x samples_per_pixel x (light.samples + 2) = ", 0),
             0u);
+}
+
+// D65 of 1 cd/m^2 in W m^-2 sr^-1 nm^-1: 683 lm/W x sum L ybar = 1 at 1 nm (CIE 15:2004's photometric
+// definition with the 1931 observer), here summed again from the tables.
+TEST(RenderTest, SpectralLayersAreInWattsOfOneCandela) {
+  const CmfTable& cmf = StandardObserverTable(Observer::k2Deg);
+  double y = 0;
+  for (size_t i = 0; i < cmf.nm.size(); ++i)
+    if (cmf.nm[i] >= 360 && cmf.nm[i] <= 780) y += 683 * D65RadiancePerCandela(cmf.nm[i]) * cmf.ybar[i];
+  EXPECT_NEAR(y, 1.0, 1e-12);
+  EXPECT_EQ(SpectralChannelName(550), "S0.550,000000nm");
+  EXPECT_EQ(SpectralChannelName(402.5), "S0.402,500000nm");
 }
 
 TEST(RenderTest, ObjIndicesOutOfRangeAreRefused) {
