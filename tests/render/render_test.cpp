@@ -288,3 +288,94 @@ TEST(RenderTest, ToneMapFollowsReinhardAndSrgb) {
 
 }  // namespace
 }  // namespace nacre::render
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
+
+namespace nacre::render {
+namespace {
+
+// Importance sampling of the environment's residual: the pdf is the residual's luminance over its total,
+// per steradian, so that every sample's luminance / pdf is that total, and the direction drawn lies in the
+// pixel whose radiance the sample reports.
+TEST(RenderTest, EnvironmentSamplesCarryTheirExactPdf) {
+  LightSpec light;
+  light.environment.builtin = Builtin::kBooth;
+  light.environment.rotation_deg = 30;
+  const Environment env = Environment::Create(light).value();
+  ASSERT_TRUE(env.has_residual());
+  double total = 0;  // the residual's luminance integrated over the sphere, pixel by pixel
+  for (int j = 0; j < env.height(); ++j) {
+    const double omega = (2 * kPi / env.width()) * (std::cos(j * kPi / env.height()) - std::cos((j + 1) * kPi / env.height()));
+    for (int i = 0; i < env.width(); ++i) {
+      const double theta = (j + 0.5) * kPi / env.height(), phi = ((i + 0.5) / env.width() - 0.5) * 2 * kPi + Radians(30);
+      const Vec3 d(std::sin(theta) * std::sin(phi), std::cos(theta), -std::sin(theta) * std::cos(phi));
+      const Rgb3 l = env.Radiance(d);
+      total += Luminance({l[0] - env.constant()[0], l[1] - env.constant()[1], l[2] - env.constant()[2]}) * omega;
+    }
+  }
+  for (int k = 0; k < 1000; ++k) {
+    const Environment::Sample s = env.SampleResidual((k + 0.5) / 1000, std::fmod(k * 0.618034, 1.0));
+    ASSERT_GT(s.pdf, 0);
+    EXPECT_NEAR(Luminance(s.residual) / s.pdf, total, 1e-6 * total) << k;
+    const Rgb3 l = env.Radiance(s.dir);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(l[size_t(c)] - env.constant()[size_t(c)], s.residual[size_t(c)], 1e-3) << k;
+  }
+}
+
+// An EXR without R, G, B is refused naming the channel.
+TEST(RenderTest, EnvironmentWithoutRgbIsRefused) {
+  const std::string path = testing::TempDir() + "/render_test_y.exr";
+  {
+    Imf::Header header(8, 4);
+    header.channels().insert("Y", Imf::Channel(Imf::FLOAT));
+    Imf::OutputFile file(path.c_str(), header);
+    std::vector<float> y(32, 1.0f);
+    Imf::FrameBuffer fb;
+    fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(y.data()), sizeof(float), 8 * sizeof(float)));
+    file.setFrameBuffer(fb);
+    file.writePixels(4);
+  }
+  EXPECT_EQ(LoadEnvironmentExr(path, 1, 0).status().message(), path + ": no R channel; expected an RGB OpenEXR image");
+}
+
+// A panel and the same panel as an OBJ mesh of 20,000 triangles in the BVH: every ray hits both at the same
+// distance with the same normal, or neither.
+TEST(RenderTest, MeshBvhHitsWhatThePanelHits) {
+  const std::string path = testing::TempDir() + "/render_test_grid.obj";
+  {
+    std::ofstream obj(path);
+    const int n = 100;
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; j <= n; ++j) obj << "v " << -1 + 2.0 * i / n << " 0 " << -1 + 2.0 * j / n << "\n";
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const int a = i * (n + 1) + j + 1, b = a + n + 1;
+        obj << "f " << a << ' ' << b << ' ' << b + 1 << "\nf " << a << ' ' << b + 1 << ' ' << a + 1 << "\n";
+      }
+  }
+  const std::string head = R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, "objects": [)";
+  const Tracer panel = Tracer::Create(MustParse(head + R"({"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [2, 2]}]})")).value();
+  const Tracer mesh = Tracer::Create(MustParse(head + R"({"shape": "mesh", "file": ")" + path + R"("}]})")).value();
+  ASSERT_EQ(mesh.triangle_count(), 20000u);
+  int hits = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Vec3 o(0.3 * std::sin(k), 2 + std::cos(0.7 * k), 0.5);
+    const Vec3 target(1.3 * std::sin(1.9 * k), 0, 1.3 * std::cos(2.3 * k));
+    const Vec3 d = (target - o).normalized();
+    Hit hp, hm;
+    const bool a = panel.Intersect(o, d, 1e30, &hp), b = mesh.Intersect(o, d, 1e30, &hm);
+    ASSERT_EQ(a, b) << k;
+    if (!a) continue;
+    ++hits;
+    EXPECT_NEAR(hp.t, hm.t, 1e-9) << k;
+    EXPECT_NEAR(hp.normal.dot(hm.normal), 1.0, 1e-12) << k;
+    EXPECT_EQ(panel.Occluded(o, d, 1e30), mesh.Occluded(o, d, 1e30));
+  }
+  EXPECT_GT(hits, 500);
+}
+
+}  // namespace
+}  // namespace nacre::render
