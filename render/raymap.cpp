@@ -49,7 +49,7 @@ void Frame(const Vec3& n, Vec3* t, Vec3* b) {
 }
 
 // Key of a pair of local directions: slot, kind and the cell of (theta_h, theta_d, phi_d).
-uint64_t BrdfKey(uint32_t slot, const Vec3& wi, const Vec3& wo, double step_rad) {
+uint64_t BrdfKey(uint32_t slot, const Vec3& wi, const Vec3& wo, double step_rad, double fd, double fp) {
   const Vec3 h = (wi + wo).normalized();
   const double th = std::acos(std::clamp(h.z(), -1.0, 1.0)), ph = std::atan2(h.y(), h.x());
   // wi in the frame of h: rotate by -phi_h about z, then by -theta_h about y.
@@ -59,7 +59,7 @@ uint64_t BrdfKey(uint32_t slot, const Vec3& wi, const Vec3& wo, double step_rad)
   const double td = std::acos(std::clamp(dz, -1.0, 1.0));
   double pd = std::abs(std::atan2(dy, dx));  // [0, pi]: mirror symmetry
   if (pd > kPi / 2) pd = kPi - pd;           // phi_d and phi_d + pi alike (reciprocity)
-  const uint64_t ih = uint64_t(th / step_rad), id = uint64_t(td / (2 * step_rad)), ip = uint64_t(pd / (4 * step_rad));
+  const uint64_t ih = uint64_t(th / step_rad), id = uint64_t(td / (fd * step_rad)), ip = uint64_t(pd / (fp * step_rad));
   return (uint64_t(slot) << 49) | (ih << 32) | (id << 16) | ip;
 }
 uint64_t MirrorKey(uint32_t slot, const Vec3& wo, double step_rad) {
@@ -170,7 +170,7 @@ struct Builder {
         const Vec3 wo(-d.dot(t), -d.dot(b), std::max(-d.dot(n), 1e-9));
         for (const Light& l : lights) {
           const Vec3 wi(l.dir.dot(t), l.dir.dot(b), l.dir.dot(n));
-          TmpSample s{BrdfKey(slot, wi, wo, step_rad), {}, {}, {}};
+          TmpSample s{BrdfKey(slot, wi, wo, step_rad, opt.theta_d_factor, opt.phi_d_factor), {}, {}, {}};
           for (int c = 0; c < 3; ++c) s.w[c] = static_cast<float>(l.w[size_t(c)] * inv_spp);
           ToFloat3(wi, s.wi);
           ToFloat3(wo, s.wo);

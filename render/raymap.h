@@ -27,6 +27,9 @@ inline constexpr uint32_t kRayMapVersion = 1;
 
 struct RayMapOptions {
   double resolution_deg = 0.5;
+  // The steps in theta_d and phi_d as multiples of resolution_deg (measured against others in
+  // docs/benchmarks/render.md; bench_render --factors).
+  double theta_d_factor = 2, phi_d_factor = 4;
   uint64_t seed = 1;
   int threads = 0;  // 0: all hardware threads
   bool progress = false;

@@ -1,5 +1,6 @@
 // Reshading (a program printing tables; not run by CTest). See docs/benchmarks/render.md.
 //   bench_render [--threads N] [--resolution-deg R] [--no-sweep] [--sweep-width W] [--no-scenes]
+//                [--factors FD FP]   (the theta_d and phi_d steps as multiples of R; default 2 4)
 // 1. A 640 x 480 split sphere (Ershov pearl against a variant with 30 % fewer pearl flakes) in the booth:
 //    ray map build time and size; a cold reshade (new paint models, their solve and evaluation included);
 //    a warm one (the same models again); a new exposure (the tone map alone); time by stage.
@@ -92,11 +93,16 @@ int main(int argc, char** argv) {
   double resolution = 0.5;
   bool sweep = true, scenes_table = true;
   int sweep_width = 80;
+  double opt_factors[2] = {2, 4};
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--resolution-deg") && i + 1 < argc) resolution = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-sweep")) sweep = false;
     else if (!std::strcmp(argv[i], "--no-scenes")) scenes_table = false;
+    else if (!std::strcmp(argv[i], "--factors") && i + 2 < argc) {
+      opt_factors[0] = std::atof(argv[++i]);
+      opt_factors[1] = std::atof(argv[++i]);
+    }
     else if (!std::strcmp(argv[i], "--sweep-width") && i + 1 < argc) sweep_width = std::atoi(argv[++i]);
     else Die(std::string("unknown argument ") + argv[i]);
   }
@@ -111,8 +117,11 @@ int main(int argc, char** argv) {
   RayMapOptions opt;
   opt.threads = threads;
   opt.resolution_deg = resolution;
+  opt.theta_d_factor = opt_factors[0];
+  opt.phi_d_factor = opt_factors[1];
 
-  std::printf("threads %d, resolution %.3g deg\n\n", threads, resolution);
+  std::printf("threads %d, resolution %.3g deg, theta_d x %.3g, phi_d x %.3g\n\n", threads, resolution, opt_factors[0],
+              opt_factors[1]);
   if (scenes_table) std::printf("| scene | ray map build (ms) | light samples | entries | file (MB) | cold reshade (ms) | of which eval | tables | sums | warm reshade (ms) | new exposure (ms) |\n");
   if (scenes_table) std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   WriteSphereObj(dir + "/sphere.obj", 224, 224);
