@@ -289,9 +289,11 @@ std::vector<unsigned char> ToneMap(const Image& image, const double* ev, double*
   for (size_t i = 0; i < n; ++i) {
     const float r = kf * image.rgb[3 * i], g = kf * image.rgb[3 * i + 1], b = kf * image.rgb[3 * i + 2];
     const float s = kSteps / (1 + std::max(0.0f, 0.2126f * r + 0.7152f * g + 0.0722f * b));
-    out[3 * i] = encode[size_t(std::clamp(r * s + 0.5f, 0.0f, float(kSteps)))];
-    out[3 * i + 1] = encode[size_t(std::clamp(g * s + 0.5f, 0.0f, float(kSteps)))];
-    out[3 * i + 2] = encode[size_t(std::clamp(b * s + 0.5f, 0.0f, float(kSteps)))];
+    // A table index for any value, NaN included (as 0): no float-to-integer conversion out of range.
+    const auto index = [](float v) { return v > 0 ? (v < kSteps ? size_t(v + 0.5f) : size_t(kSteps)) : size_t(0); };
+    out[3 * i] = encode[index(r * s)];
+    out[3 * i + 1] = encode[index(g * s)];
+    out[3 * i + 2] = encode[index(b * s)];
   }
   return out;
 }

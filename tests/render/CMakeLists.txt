@@ -2,7 +2,7 @@
 # to end; the reshading benchmark.
 find_package(OpenEXR REQUIRED)  # the tests write EXR files of their own (one without R, G, B)
 nacre_add_test(render_test SOURCES render_test.cpp LIBS nacre_render nacre_fast nacre_paint OpenEXR::OpenEXR)
-if(TARGET nacre AND NOT NACRE_SANITIZE)
+if(TARGET nacre)  # also under the sanitizers: bad input must not crash there either
   add_test(NAME render_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(render_cli_test PROPERTIES TIMEOUT 300)
 endif()
