@@ -379,3 +379,40 @@ TEST(RenderTest, MeshBvhHitsWhatThePanelHits) {
 
 }  // namespace
 }  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+class BlackBrdf final : public SpectralBrdf {
+ public:
+  const std::vector<double>& wavelengths_nm() const override { return nm_; }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override { std::fill(f.begin(), f.end(), 0.0); }
+  void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
+  std::string Name() const override { return "black"; }
+
+ private:
+  std::vector<double> nm_ = WavelengthGrid::Default().nm();
+};
+
+// A split sphere seen from an oblique camera: `paint` on the left half of the image of the sphere,
+// `paint_b` on the right, whichever way the camera looks at it (here a white diffuser against black, under
+// uniform radiance 1: 1 on the left, 0 on the right, at a pixel 5 columns either side of the centre).
+TEST(RenderTest, SplitSphereHalvesAreAsTheCameraSeesThem) {
+  for (const char* pos : {"[0, 0.6, 4]", "[3, 1, -3]"}) {
+    const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
+      "camera": {"position": )" + std::string(pos) + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 41, "height": 31},
+      "light": {"environment": {"builtin": "uniform"}, "samples": 4},
+      "objects": [{"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"}]})");
+    const RayMap map = MustTrace(scene);
+    const WhiteDiffuser white;
+    const BlackBrdf black;
+    std::vector<const SpectralBrdf*> models;
+    for (const PaintSlot& s : map.slots) models.push_back(s.is_b ? static_cast<const SpectralBrdf*>(&black) : &white);
+    const Image img = Shade(map, models, 1).value();
+    EXPECT_NEAR(img.rgb[(15 * 41 + 15) * 3 + 1], 1.0, 1e-3) << pos;
+    EXPECT_NEAR(img.rgb[(15 * 41 + 25) * 3 + 1], 0.0, 1e-6) << pos;
+  }
+}
+
+}  // namespace
+}  // namespace nacre::render
