@@ -416,3 +416,26 @@ TEST(RenderTest, SplitSphereHalvesAreAsTheCameraSeesThem) {
 
 }  // namespace
 }  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+// The booth's level: a grey (albedo 0.5) panel facing up, seen from above, reads 0.5 x 2000 lx / pi
+// (kBoothIlluminanceLux on a horizontal surface) on average over its central pixels, to the sampling noise
+// (the strip lights' samples carry luminance / pdf = their total, so only cos(theta_i) varies: measured
+// 1.4e-3 low on 2026-12-20; 1 % allowed).
+TEST(RenderTest, BoothLightsAHorizontalSurfaceAtItsIlluminance) {
+  const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 5, 0.001], "target": [0, 0, 0], "fov_deg": 20, "width": 21, "height": 21},
+    "light": {"environment": {"builtin": "booth"}, "samples": 16},
+    "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [100, 100], "material": "grey"}]})");
+  const RayMap map = MustTrace(scene);
+  double sum = 0;
+  int n = 0;
+  for (int y = 5; y <= 15; ++y)
+    for (int x = 5; x <= 15; ++x, ++n) sum += map.base_rgb[(size_t(y) * 21 + size_t(x)) * 3 + 1];
+  EXPECT_NEAR(sum / n, kGreyAlbedo * kBoothIlluminanceLux / kPi, 0.01 * kGreyAlbedo * kBoothIlluminanceLux / kPi);
+}
+
+}  // namespace
+}  // namespace nacre::render
