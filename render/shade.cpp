@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 #include <map>
 #include <thread>
 
@@ -93,7 +94,7 @@ std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint,
 }
 
 StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
-                      ShadeStats* stats, SpectralImage* spectral) {
+                      ShadeStats* stats, SpectralImage* spectral, bool progress) {
   if (slot_models.size() != map.slots.size())
     return Status::Error("expected " + std::to_string(map.slots.size()) + " paint model(s), got " +
                          std::to_string(slot_models.size()));
@@ -118,7 +119,9 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   std::map<const SpectralBrdf*, bool> models;
   for (const auto& [m, v] : brdf_of) models[m] = true;
   for (const auto& [m, v] : mirror_of) models[m] = true;
+  size_t paint_number = 0;
   for (const auto& [model, unused] : models) {
+    ++paint_number;
     const std::vector<double>& nm = model->wavelengths_nm();
     const size_t nw = nm.size();
     // P_{kc}(lambda) = (T W)_k(lambda) b_c(lambda): the entry's matrix is P f.
@@ -149,7 +152,18 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       }
       std::vector<double> f(ids.size() * nw);
       const auto t0 = std::chrono::steady_clock::now();
-      model->EvalBatch(queries, f, {});
+      // In tenths when the batch is large, for the progress line (the model's solve is cached after the
+      // first, so the parts cost what the whole does; always cut alike, so that the values do not depend on
+      // whether progress is shown).
+      const size_t parts = ids.size() >= 20000 ? 10 : 1;
+      for (size_t k = 0; k < parts; ++k) {
+        const size_t b = ids.size() * k / parts, e = ids.size() * (k + 1) / parts;
+        model->EvalBatch(std::span(queries).subspan(b, e - b), std::span(f).subspan(b * nw, (e - b) * nw), {});
+        if (progress && parts > 1)
+          std::cerr << "render: paint " << paint_number << " of " << models.size() << ": " << e << " of " << ids.size()
+                    << " entries evaluated ("
+                    << std::lround(Ms(t0) / 1000) << " s)\n";
+      }
       st.eval_ms += Ms(t0);
       st.brdf_entries += ids.size();
       fold(ids, f);

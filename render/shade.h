@@ -55,8 +55,9 @@ struct ShadeStats {
 
 // slot_models[s]: the paint of the ray map's slot s (several slots may share one model).
 // `spectral`: when not null, also the spectral image (every model must then have the same wavelengths).
+// `progress`: a line on stderr after each tenth of a large batch.
 StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
-                      ShadeStats* stats = nullptr, SpectralImage* spectral = nullptr);
+                      ShadeStats* stats = nullptr, SpectralImage* spectral = nullptr, bool progress = false);
 
 // The paint file of each slot: the slot's own, or `paint` for every left-half / whole-object slot and
 // `paint_b` for every right-half slot of a split sphere, where given.

@@ -67,7 +67,7 @@ void Run(const RenderArgs& a) {
   render::ShadeStats stats;
   render::SpectralImage spectral;
   const render::Image image =
-      ValueOrFail(render::Shade(map, slot_models, a.threads, &stats, a.spectral ? &spectral : nullptr));
+      ValueOrFail(render::Shade(map, slot_models, a.threads, &stats, a.spectral ? &spectral : nullptr, progress));
   FailIfError(render::WriteExr(image, a.out, a.spectral ? &spectral : nullptr));
   std::ostringstream s;
   s << a.out << ": " << image.width << " x " << image.height << ", " << stats.brdf_entries << " BRDF and "
