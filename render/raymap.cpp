@@ -434,9 +434,17 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
                     map.pixel_begin.size() == n_pixels + 1 && map.pixel_begin.front() == 0 &&
                     map.pixel_begin.back() == map.samples.size();
   for (size_t i = 0; consistent && i < n_pixels; ++i) consistent = map.pixel_begin[i] <= map.pixel_begin[i + 1];
+  // Directions the models can take (finite, in the upper hemisphere) and finite weights: a file whose
+  // checksum was made to match bad data must not reach a model with them.
+  const auto upper = [](const float w[3]) {
+    return std::isfinite(w[0]) && std::isfinite(w[1]) && std::isfinite(w[2]) && w[2] > 0;
+  };
   for (const DirectionEntry& e : map.entries)
-    consistent = consistent && e.slot < map.slots.size() && (e.kind == EntryKind::kBrdf || e.kind == EntryKind::kMirror);
-  for (const LightSample& s : map.samples) consistent = consistent && s.entry < map.entries.size();
+    consistent = consistent && e.slot < map.slots.size() &&
+                 (e.kind == EntryKind::kMirror || (e.kind == EntryKind::kBrdf && upper(e.wi))) && upper(e.wo);
+  for (const LightSample& s : map.samples)
+    consistent = consistent && s.entry < map.entries.size() && std::isfinite(s.w[0]) && std::isfinite(s.w[1]) &&
+                 std::isfinite(s.w[2]);
   if (!consistent) return error("corrupt: the data is inconsistent");
   return map;
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -435,6 +436,48 @@ TEST(RenderTest, BoothLightsAHorizontalSurfaceAtItsIlluminance) {
   for (int y = 5; y <= 15; ++y)
     for (int x = 5; x <= 15; ++x, ++n) sum += map.base_rgb[(size_t(y) * 21 + size_t(x)) * 3 + 1];
   EXPECT_NEAR(sum / n, kGreyAlbedo * kBoothIlluminanceLux / kPi, 0.01 * kGreyAlbedo * kBoothIlluminanceLux / kPi);
+}
+
+}  // namespace
+}  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+// FNV-1a 64, the ray map's checksum as render/raymap.h defines it.
+uint64_t Fnv1a64(std::string_view bytes) {
+  uint64_t h = 0xcbf29ce484222325ull;
+  for (const char c : bytes) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
+  return h;
+}
+
+// Bytes of the payload changed and the checksum made to match again: the parser refuses the file as corrupt
+// or reads a ray map that shades without fault (never a crash; the sanitizer build runs this too).
+TEST(RenderTest, RayMapsWithMatchingChecksumsButBadDataAreRefusedOrHarmless) {
+  const RayMap map = MustTrace(SplitSphereOnPanel(R"({"builtin": "uniform"})"));
+  const std::string bytes = SerializeRayMap(map);
+  const WhiteDiffuser white;
+  uint64_t state = 7;
+  int refused = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string b = bytes;
+    for (int k = 0; k < 1 + trial % 4; ++k) {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      const size_t at = 32 + (state >> 33) % (b.size() - 32);
+      b[at] = static_cast<char>(b[at] ^ (1 << ((state >> 20) % 8)));
+    }
+    const uint64_t sum = Fnv1a64(std::string_view(b).substr(32));
+    std::memcpy(b.data() + 24, &sum, sizeof sum);
+    auto parsed = ParseRayMap(b, "m");
+    if (!parsed.ok()) {
+      EXPECT_EQ(parsed.status().message().rfind("m: corrupt: ", 0), 0u) << parsed.status().message();
+      ++refused;
+      continue;
+    }
+    std::vector<const SpectralBrdf*> models(parsed->slots.size(), &white);
+    EXPECT_TRUE(Shade(*parsed, models, 1).ok());
+  }
+  EXPECT_GT(refused, 0);
 }
 
 }  // namespace
