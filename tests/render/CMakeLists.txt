@@ -7,3 +7,6 @@ if(TARGET nacre)  # also under the sanitizers: bad input must not crash there ei
   set_tests_properties(render_cli_test PROPERTIES TIMEOUT 300)
 endif()
 nacre_add_bench(bench_render SOURCES bench_render.cpp LIBS nacre_render nacre_fast nacre_paint)
+# Fuzz targets (clang, NACRE_FUZZ; scripts/fuzz scene_fuzzer|raymap_fuzzer SECONDS).
+nacre_add_fuzzer(scene_fuzzer SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/scene_fuzzer.cpp LIBS nacre_render)
+nacre_add_fuzzer(raymap_fuzzer SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/raymap_fuzzer.cpp LIBS nacre_render)
