@@ -1,0 +1,484 @@
+// render/: the white furnace, a panel under the sun against the model at each pixel's geometry, ray map
+// files (round trip, refusals) and determinism over thread counts, scene validation messages.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "model/core/brdf.h"
+#include "model/fast/fast_model.h"
+#include "model/paint/paint.h"
+#include "model/spectra/cie.h"
+#include "model/spectra/color_space.h"
+#include "model/spectra/colorimetry.h"
+#include "render/raymap.h"
+#include "render/shade.h"
+
+namespace nacre::render {
+namespace {
+
+// A perfect (lossless Lambertian) diffuser: f = 1 / pi, no mirror part.
+class WhiteDiffuser final : public SpectralBrdf {
+ public:
+  const std::vector<double>& wavelengths_nm() const override { return nm_; }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override {
+    std::fill(f.begin(), f.end(), kInvPi);
+  }
+  void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
+  std::string Name() const override { return "white"; }
+
+ private:
+  std::vector<double> nm_ = WavelengthGrid::Default().nm();
+};
+
+Scene MustParse(const std::string& json) {
+  auto s = ParseScene(json, "");
+  EXPECT_TRUE(s.ok()) << s.status().message();
+  return std::move(s).value();
+}
+
+RayMap MustTrace(const Scene& scene, int threads = 2, double resolution = 0.5) {
+  auto env = Environment::Create(scene.light);
+  EXPECT_TRUE(env.ok()) << env.status().message();
+  auto tracer = Tracer::Create(scene);
+  EXPECT_TRUE(tracer.ok()) << tracer.status().message();
+  RayMapOptions opt;
+  opt.threads = threads;
+  opt.resolution_deg = resolution;
+  auto map = BuildRayMap(scene, *env, *tracer, opt);
+  EXPECT_TRUE(map.ok()) << map.status().message();
+  return std::move(map).value();
+}
+
+std::string SphereScene(const std::string& camera_position, const std::string& light) {
+  return R"({"schema": "nacre.scene/1",
+    "camera": {"position": )" + camera_position + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 40, "height": 30},
+    "light": )" + light + R"(,
+    "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "p.json"}]})";
+}
+
+// The white furnace: a perfect diffuser under uniform radiance 1 reads 1 in every channel of every pixel
+// (the background is the environment itself), seen from any side. The cosine-weighted light directions
+// integrate a constant BRDF exactly, so this checks the weights, the RGB -> spectrum -> XYZ -> RGB path and
+// the normalisation, not the sampling noise (a paint's BRDF is not constant: the paint furnace below).
+TEST(RenderTest, WhiteFurnaceReadsOneEverywhere) {
+  const WhiteDiffuser white;
+  for (const char* pos : {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"}) {
+    const RayMap map = MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 8})")));
+    const SpectralBrdf* models[] = {&white};
+    SpectralImage spectral;
+    auto img = Shade(map, models, 2, nullptr, &spectral);
+    ASSERT_TRUE(img.ok()) << img.status().message();
+    // The spectral layers: D65 of luminance 1 cd/m^2 at every pixel.
+    const size_t nw = spectral.nm.size();
+    ASSERT_EQ(spectral.values.size(), img->rgb.size() / 3 * nw);
+    for (size_t i = 0; i < spectral.values.size(); ++i)
+      ASSERT_NEAR(spectral.values[i] / D65RadiancePerCandela(spectral.nm[i % nw]), 1.0, 1e-3) << pos << " value " << i;
+    int hits = 0;
+    for (size_t p = 0; p < map.pixel_begin.size() - 1; ++p) hits += map.pixel_begin[p + 1] > map.pixel_begin[p];
+    EXPECT_GT(hits, 200) << pos;  // the sphere covers part of the image
+    for (size_t i = 0; i < img->rgb.size(); ++i) ASSERT_NEAR(img->rgb[i], 1.0, 1e-3) << pos << " value " << i;
+  }
+}
+
+// A lossless paint over a white substrate (a clear coat of index 1.5, no absorption, over a lambertian
+// albedo-1 substrate) under uniform radiance 1: the BRDF's cosine integral plus the clear coat's mirror
+// reflection is 1 at every viewing angle (the model's own totals, checked below to 1e-4). Rendered with 256
+// light directions per pixel the image reads 1 to the sampling noise of a non-constant BRDF, measured at
+// 2.4e-3 (2026-12-20) (not 1e-3: the cosine-weighted directions are exact only for a constant BRDF).
+TEST(RenderTest, LosslessPaintFurnace) {
+  const std::string paint_json = R"({"schema": "nacre.paint/1", "name": "lossless",
+    "layers": [{"name": "clear", "thickness_um": 30, "binder": {"n": 1.5}}],
+    "substrate": {"kind": "lambertian", "albedo": 1}})";
+  auto paint = ParsePaint(paint_json);
+  ASSERT_TRUE(paint.ok()) << paint.status().message();
+  fast::FastModelOptions opt;
+  opt.threads = 2;
+  auto model = fast::FastModel::Create(*paint, opt);
+  ASSERT_TRUE(model.ok());
+  for (double theta : {0.0, 0.7, 1.3}) {
+    const fast::FastTotals totals = (*model)->Totals(theta);
+    for (double r : totals.r_sci) ASSERT_NEAR(r, 1.0, 1e-4) << "the paint is not lossless at " << theta;
+  }
+  const RayMap map = MustTrace(MustParse(SphereScene("[0, 0.6, 4]", R"({"environment": {"builtin": "uniform"}, "samples": 256})")));
+  const SpectralBrdf* models[] = {model->get()};
+  auto img = Shade(map, models, 2);
+  ASSERT_TRUE(img.ok());
+  double worst = 0;
+  for (float v : img->rgb) worst = std::max(worst, std::abs(v - 1.0));
+  EXPECT_LT(worst, 3e-3);
+}
+
+// A panel lit by the sun alone: the ratio between two pixels equals the ratio of the model's Y (of R = pi f,
+// D65, 2°; what `nacre brdf --output xyz --observer 2` prints) at their geometries, computed here from the
+// camera ray through each pixel's centre, to 1e-3.
+TEST(RenderTest, PanelUnderTheSunFollowsTheBrdf) {
+  const std::string json = R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 2, 3], "target": [0, 0, 0], "fov_deg": 30, "width": 32, "height": 24, "samples_per_pixel": 16},
+    "light": {"environment": {"builtin": "uniform", "radiance": 0},
+              "sun": {"direction": [0.3, 0.8, -0.5], "angular_diameter_deg": 0.01, "illuminance_lux": 1000}, "samples": 4},
+    "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [8, 8], "paint": "p.json"}]})";
+  const Scene scene = MustParse(json);
+  const RayMap map = MustTrace(scene, 2, 0.05);
+  auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/solid_blue.json");
+  ASSERT_TRUE(paint.ok());
+  fast::FastModelOptions opt;
+  opt.threads = 2;
+  auto model = fast::FastModel::Create(*paint, opt);
+  ASSERT_TRUE(model.ok());
+  const SpectralBrdf* models[] = {model->get()};
+  auto img = Shade(map, models, 2);
+  ASSERT_TRUE(img.ok());
+
+  // The panel's frame: x = world x, y = world -z, z = the normal (world y).
+  const auto local = [](const Vec3& w) { return Vector3(w.x(), -w.z(), w.y()); };
+  const Camera& cam = scene.camera;
+  const Vec3 f = (cam.target - cam.position).normalized(), r = f.cross(cam.up).normalized(), u = r.cross(f);
+  const double th = std::tan(Radians(cam.fov_deg) / 2), aspect = double(cam.width) / cam.height;
+  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  std::vector<double> pixel_y, model_y;
+  for (auto [x, y] : {std::pair{3, 4}, {16, 12}, {28, 20}, {5, 21}, {26, 2}}) {
+    const Vec3 d = (f + (2 * (x + 0.5) / cam.width - 1) * th * aspect * r + (1 - 2 * (y + 0.5) / cam.height) * th * u).normalized();
+    ASSERT_LT(d.y(), 0);
+    const SpectralBrdf::Query q{local(scene.light.sun.direction).normalized(), local(-d)};
+    std::vector<double> fv(41);
+    (*model)->EvalBatch({&q, 1}, fv, {});
+    for (double& v : fv) v *= kPi;
+    model_y.push_back(col.ToXyz(fv).Y);
+    const float* p = &img->rgb[(size_t(y) * cam.width + size_t(x)) * 3];
+    pixel_y.push_back(Luminance({p[0], p[1], p[2]}));
+  }
+  for (size_t i = 1; i < pixel_y.size(); ++i)
+    EXPECT_NEAR((pixel_y[i] / pixel_y[0]) / (model_y[i] / model_y[0]), 1.0, 1e-3) << "pixel " << i;
+}
+
+Scene SplitSphereOnPanel(const std::string& environment) {
+  return MustParse(R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 35, "width": 48, "height": 36, "samples_per_pixel": 2},
+    "light": {"environment": )" + environment + R"(, "sun": {"direction": [0.3, 0.8, 0.5]}, "samples": 8},
+    "objects": [{"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"},
+                {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})");
+}
+
+TEST(RenderTest, RayMapIsTheSameOnAnyThreadCountAndSurvivesItsFile) {
+  const Scene scene = SplitSphereOnPanel(R"({"builtin": "booth"})");
+  const RayMap one = MustTrace(scene, 1), three = MustTrace(scene, 3);
+  EXPECT_TRUE(one == three);
+  ASSERT_EQ(one.slots.size(), 2u);
+  EXPECT_FALSE(one.slots[0].is_b);
+  EXPECT_TRUE(one.slots[1].is_b);
+  const std::string path = testing::TempDir() + "/render_test.raymap";
+  ASSERT_TRUE(WriteRayMap(one, path).ok());
+  auto back = ReadRayMap(path);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_TRUE(*back == one);
+
+  std::string bytes = SerializeRayMap(one);
+  std::string other = bytes;
+  other[8] = 2;  // the version
+  EXPECT_EQ(ParseRayMap(other, "m").status().message(),
+            "m: ray map version 2; this nacre reads version 1 (rebuild it with nacre raymap)");
+  other = bytes;
+  other[bytes.size() / 2] ^= 0x10;
+  EXPECT_EQ(ParseRayMap(other, "m").status().message(), "m: corrupt: the checksum does not match the data");
+  EXPECT_NE(ParseRayMap(bytes.substr(0, bytes.size() - 7), "m").status().message().find("m: truncated: "), std::string::npos);
+  EXPECT_NE(ParseRayMap("GIF89a", "m").status().message().find("m: not a Nacre ray map"), std::string::npos);
+}
+
+// The shadow of a black sphere on a grey panel, under the sun alone at 45° from the zenith toward +x: the
+// panel point (-1.18, -1, 0) seen by pixel (14, 20) has the sphere between it and the sun (the line toward
+// the sun passes 0.13 from the centre), the corner pixel (2, 2) sees a lit point.
+TEST(RenderTest, ObjectsShadowEachOther) {
+  const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 6, 0.01], "target": [0, 0, 0], "fov_deg": 60, "width": 41, "height": 41},
+    "light": {"environment": {"builtin": "uniform", "radiance": 0}, "sun": {"direction": [1, 1, 0]}, "samples": 4},
+    "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "black"},
+                {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [8, 8], "material": "grey"}]})");
+  const RayMap map = MustTrace(scene);
+  const auto y_at = [&](int x, int y) { return map.base_rgb[(size_t(y) * 41 + size_t(x)) * 3 + 1]; };
+  const float lit = y_at(2, 2), shadow = y_at(14, 20);
+  // One sun sample lies anywhere in the 0.53° disc: cos(theta_i) = cos 45° within +-0.46 % (tan 45° x 0.265°).
+  EXPECT_NEAR(lit, kGreyAlbedo / kPi * 1e5 * std::cos(kPi / 4), 4.7e-3 * lit);
+  EXPECT_EQ(shadow, 0.0f);
+}
+
+TEST(RenderTest, SceneErrorsNameTheJsonPath) {
+  const auto error = [](const std::string& json) {
+    auto s = ParseScene(json, "");
+    return s.ok() ? std::string("ok") : s.status().message();
+  };
+  const std::string head = R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, )";
+  EXPECT_EQ(error(head + R"("camera": {"width": 1e6}, "objects": [{"shape": "sphere"}]})"),
+            "camera.width: 1e+06 is outside [1, 16384]");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "sphere", "colour": 1}]})"),
+            "objects[0].colour: unknown field; expected one of: shape, center, radius, paint, material");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "cube"}]})"),
+            "objects[0].shape: 'cube' is not one of the expected sphere, split_sphere, panel, mesh");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "sphere", "radius": -1}]})"), "objects[0].radius: -1 is outside (0, 1e+06]");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "split_sphere", "paint": "a.json"}]})"),
+            "objects[0].paint_b: missing; expected a non-empty string");
+  EXPECT_EQ(error(R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "sky", "radiance": 2}}, "objects": [{"shape": "sphere"}]})"),
+            "light.environment.radiance: only for the builtin uniform environment");
+  EXPECT_EQ(error(head + R"("camera": {"width": 16384, "height": 16384, "samples_per_pixel": 64}, "objects": [{"shape": "sphere"}]})")
+                .rfind("camera: width x height x samples_per_pixel x (light.samples + 2) = ", 0),
+            0u);
+}
+
+// D65 of 1 cd/m^2 in W m^-2 sr^-1 nm^-1: 683 lm/W x sum L ybar = 1 at 1 nm (CIE 15:2004's photometric
+// definition with the 1931 observer), here summed again from the tables.
+TEST(RenderTest, SpectralLayersAreInWattsOfOneCandela) {
+  const CmfTable& cmf = StandardObserverTable(Observer::k2Deg);
+  double y = 0;
+  for (size_t i = 0; i < cmf.nm.size(); ++i)
+    if (cmf.nm[i] >= 360 && cmf.nm[i] <= 780) y += 683 * D65RadiancePerCandela(cmf.nm[i]) * cmf.ybar[i];
+  EXPECT_NEAR(y, 1.0, 1e-12);
+  EXPECT_EQ(SpectralChannelName(550), "S0.550,000000nm");
+  EXPECT_EQ(SpectralChannelName(402.5), "S0.402,500000nm");
+}
+
+TEST(RenderTest, ObjIndicesOutOfRangeAreRefused) {
+  const std::string path = testing::TempDir() + "/render_test_bad.obj";
+  std::ofstream(path) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n";
+  auto mesh = LoadObj(path);
+  ASSERT_FALSE(mesh.ok());
+  EXPECT_EQ(mesh.status().message(), path + ": face 2 uses vertex 9; expected an index in [1, 3]");
+}
+
+// RGB (1, 1, 1) upsamples to exactly D65 (the basis sums to 1), and each basis spectrum's colour is its
+// own primary.
+TEST(RenderTest, RgbUpsamplingRoundTrips) {
+  const std::vector<double> nm = WavelengthGrid::Default().nm();
+  const std::vector<double> b = RgbBasisSpectra(nm);
+  for (size_t l = 0; l < nm.size(); ++l) EXPECT_NEAR(b[l] + b[nm.size() + l] + b[2 * nm.size() + l], 1.0, 1e-12);
+  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  for (int c = 0; c < 3; ++c) {
+    const Rgb rgb = XyzToLinearSrgb(col.ToXyz(std::span<const double>(b.data() + size_t(c) * nm.size(), nm.size())), col.white());
+    EXPECT_NEAR(rgb.r, c == 0, 1e-12);
+    EXPECT_NEAR(rgb.g, c == 1, 1e-12);
+    EXPECT_NEAR(rgb.b, c == 2, 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+// The preview's tone map at EV 0: RGB (1, 1, 1) has Y = 1, so 1 / (1 + 1) = 0.5, which sRGB encodes as
+// 1.055 x 0.5^(1/2.4) - 0.055 = 0.7354 (IEC 61966-2-1 §5.2), 188 of 255; black stays 0; a 2^-8 grey
+// becomes 1/257, above the curve's linear segment (0.0031308); at EV 1 white maps to 2 / 3.
+TEST(RenderTest, ToneMapFollowsReinhardAndSrgb) {
+  Image img;
+  img.width = 3;
+  img.height = 1;
+  img.rgb = {1, 1, 1, 0, 0, 0, 1.0f / 256, 1.0f / 256, 1.0f / 256};
+  const double ev = 0;
+  const auto out = ToneMap(img, &ev);
+  EXPECT_EQ(out[0], 188);
+  EXPECT_EQ(out[3], 0);
+  const double grey = 1.0 / 256 / (1 + 1.0 / 256);
+  EXPECT_EQ(out[6], std::lround(255 * (1.055 * std::pow(grey, 1 / 2.4) - 0.055)));
+  const double ev2 = 1;
+  EXPECT_EQ(ToneMap(img, &ev2)[0], std::lround(255 * (1.055 * std::pow(2.0 / 3, 1 / 2.4) - 0.055)));
+}
+
+}  // namespace
+}  // namespace nacre::render
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
+
+namespace nacre::render {
+namespace {
+
+// Importance sampling of the environment's residual: the pdf is the residual's luminance over its total,
+// per steradian, so that every sample's luminance / pdf is that total, and the direction drawn lies in the
+// pixel whose radiance the sample reports.
+TEST(RenderTest, EnvironmentSamplesCarryTheirExactPdf) {
+  LightSpec light;
+  light.environment.builtin = Builtin::kBooth;
+  light.environment.rotation_deg = 30;
+  const Environment env = Environment::Create(light).value();
+  ASSERT_TRUE(env.has_residual());
+  double total = 0;  // the residual's luminance integrated over the sphere, pixel by pixel
+  for (int j = 0; j < env.height(); ++j) {
+    const double omega = (2 * kPi / env.width()) * (std::cos(j * kPi / env.height()) - std::cos((j + 1) * kPi / env.height()));
+    for (int i = 0; i < env.width(); ++i) {
+      const double theta = (j + 0.5) * kPi / env.height(), phi = ((i + 0.5) / env.width() - 0.5) * 2 * kPi + Radians(30);
+      const Vec3 d(std::sin(theta) * std::sin(phi), std::cos(theta), -std::sin(theta) * std::cos(phi));
+      const Rgb3 l = env.Radiance(d);
+      total += Luminance({l[0] - env.constant()[0], l[1] - env.constant()[1], l[2] - env.constant()[2]}) * omega;
+    }
+  }
+  for (int k = 0; k < 1000; ++k) {
+    const Environment::Sample s = env.SampleResidual((k + 0.5) / 1000, std::fmod(k * 0.618034, 1.0));
+    ASSERT_GT(s.pdf, 0);
+    EXPECT_NEAR(Luminance(s.residual) / s.pdf, total, 1e-6 * total) << k;
+    const Rgb3 l = env.Radiance(s.dir);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(l[size_t(c)] - env.constant()[size_t(c)], s.residual[size_t(c)], 1e-3) << k;
+  }
+}
+
+// An EXR without R, G, B is refused naming the channel.
+TEST(RenderTest, EnvironmentWithoutRgbIsRefused) {
+  const std::string path = testing::TempDir() + "/render_test_y.exr";
+  {
+    Imf::Header header(8, 4);
+    header.channels().insert("Y", Imf::Channel(Imf::FLOAT));
+    Imf::OutputFile file(path.c_str(), header);
+    std::vector<float> y(32, 1.0f);
+    Imf::FrameBuffer fb;
+    fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(y.data()), sizeof(float), 8 * sizeof(float)));
+    file.setFrameBuffer(fb);
+    file.writePixels(4);
+  }
+  EXPECT_EQ(LoadEnvironmentExr(path, 1, 0).status().message(), path + ": no R channel; expected an RGB OpenEXR image");
+}
+
+// A panel and the same panel as an OBJ mesh of 20,000 triangles in the BVH: every ray hits both at the same
+// distance with the same normal, or neither.
+TEST(RenderTest, MeshBvhHitsWhatThePanelHits) {
+  const std::string path = testing::TempDir() + "/render_test_grid.obj";
+  {
+    std::ofstream obj(path);
+    const int n = 100;
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; j <= n; ++j) obj << "v " << -1 + 2.0 * i / n << " 0 " << -1 + 2.0 * j / n << "\n";
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const int a = i * (n + 1) + j + 1, b = a + n + 1;
+        obj << "f " << a << ' ' << b << ' ' << b + 1 << "\nf " << a << ' ' << b + 1 << ' ' << a + 1 << "\n";
+      }
+  }
+  const std::string head = R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, "objects": [)";
+  const Tracer panel = Tracer::Create(MustParse(head + R"({"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [2, 2]}]})")).value();
+  const Tracer mesh = Tracer::Create(MustParse(head + R"({"shape": "mesh", "file": ")" + path + R"("}]})")).value();
+  ASSERT_EQ(mesh.triangle_count(), 20000u);
+  int hits = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const Vec3 o(0.3 * std::sin(k), 2 + std::cos(0.7 * k), 0.5);
+    const Vec3 target(1.3 * std::sin(1.9 * k), 0, 1.3 * std::cos(2.3 * k));
+    const Vec3 d = (target - o).normalized();
+    Hit hp, hm;
+    const bool a = panel.Intersect(o, d, 1e30, &hp), b = mesh.Intersect(o, d, 1e30, &hm);
+    ASSERT_EQ(a, b) << k;
+    if (!a) continue;
+    ++hits;
+    EXPECT_NEAR(hp.t, hm.t, 1e-9) << k;
+    EXPECT_NEAR(hp.normal.dot(hm.normal), 1.0, 1e-12) << k;
+    EXPECT_EQ(panel.Occluded(o, d, 1e30), mesh.Occluded(o, d, 1e30));
+  }
+  EXPECT_GT(hits, 500);
+}
+
+}  // namespace
+}  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+class BlackBrdf final : public SpectralBrdf {
+ public:
+  const std::vector<double>& wavelengths_nm() const override { return nm_; }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override { std::fill(f.begin(), f.end(), 0.0); }
+  void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
+  std::string Name() const override { return "black"; }
+
+ private:
+  std::vector<double> nm_ = WavelengthGrid::Default().nm();
+};
+
+// A split sphere seen from an oblique camera: `paint` on the left half of the image of the sphere,
+// `paint_b` on the right, whichever way the camera looks at it (here a white diffuser against black, under
+// uniform radiance 1: 1 on the left, 0 on the right, at a pixel 5 columns either side of the centre).
+TEST(RenderTest, SplitSphereHalvesAreAsTheCameraSeesThem) {
+  for (const char* pos : {"[0, 0.6, 4]", "[3, 1, -3]"}) {
+    const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
+      "camera": {"position": )" + std::string(pos) + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 41, "height": 31},
+      "light": {"environment": {"builtin": "uniform"}, "samples": 4},
+      "objects": [{"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"}]})");
+    const RayMap map = MustTrace(scene);
+    const WhiteDiffuser white;
+    const BlackBrdf black;
+    std::vector<const SpectralBrdf*> models;
+    for (const PaintSlot& s : map.slots) models.push_back(s.is_b ? static_cast<const SpectralBrdf*>(&black) : &white);
+    const Image img = Shade(map, models, 1).value();
+    EXPECT_NEAR(img.rgb[(15 * 41 + 15) * 3 + 1], 1.0, 1e-3) << pos;
+    EXPECT_NEAR(img.rgb[(15 * 41 + 25) * 3 + 1], 0.0, 1e-6) << pos;
+  }
+}
+
+}  // namespace
+}  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+// The booth's level: a grey (albedo 0.5) panel facing up, seen from above, reads 0.5 x 2000 lx / pi
+// (kBoothIlluminanceLux on a horizontal surface) on average over its central pixels, to the sampling noise
+// (the strip lights' samples carry luminance / pdf = their total, so only cos(theta_i) varies: measured
+// 1.4e-3 low on 2026-12-20; 1 % allowed).
+TEST(RenderTest, BoothLightsAHorizontalSurfaceAtItsIlluminance) {
+  const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 5, 0.001], "target": [0, 0, 0], "fov_deg": 20, "width": 21, "height": 21},
+    "light": {"environment": {"builtin": "booth"}, "samples": 16},
+    "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [100, 100], "material": "grey"}]})");
+  const RayMap map = MustTrace(scene);
+  double sum = 0;
+  int n = 0;
+  for (int y = 5; y <= 15; ++y)
+    for (int x = 5; x <= 15; ++x, ++n) sum += map.base_rgb[(size_t(y) * 21 + size_t(x)) * 3 + 1];
+  EXPECT_NEAR(sum / n, kGreyAlbedo * kBoothIlluminanceLux / kPi, 0.01 * kGreyAlbedo * kBoothIlluminanceLux / kPi);
+}
+
+}  // namespace
+}  // namespace nacre::render
+
+namespace nacre::render {
+namespace {
+
+// FNV-1a 64, the ray map's checksum as render/raymap.h defines it.
+uint64_t Fnv1a64(std::string_view bytes) {
+  uint64_t h = 0xcbf29ce484222325ull;
+  for (const char c : bytes) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
+  return h;
+}
+
+// Bytes of the payload changed and the checksum made to match again: the parser refuses the file as corrupt
+// or reads a ray map that shades without fault (never a crash; the sanitizer build runs this too).
+TEST(RenderTest, RayMapsWithMatchingChecksumsButBadDataAreRefusedOrHarmless) {
+  const RayMap map = MustTrace(SplitSphereOnPanel(R"({"builtin": "uniform"})"));
+  const std::string bytes = SerializeRayMap(map);
+  const WhiteDiffuser white;
+  uint64_t state = 7;
+  int refused = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string b = bytes;
+    for (int k = 0; k < 1 + trial % 4; ++k) {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      const size_t at = 32 + (state >> 33) % (b.size() - 32);
+      b[at] = static_cast<char>(b[at] ^ (1 << ((state >> 20) % 8)));
+    }
+    const uint64_t sum = Fnv1a64(std::string_view(b).substr(32));
+    std::memcpy(b.data() + 24, &sum, sizeof sum);
+    auto parsed = ParseRayMap(b, "m");
+    if (!parsed.ok()) {
+      EXPECT_EQ(parsed.status().message().rfind("m: corrupt: ", 0), 0u) << parsed.status().message();
+      ++refused;
+      continue;
+    }
+    std::vector<const SpectralBrdf*> models(parsed->slots.size(), &white);
+    EXPECT_TRUE(Shade(*parsed, models, 1).ok());
+  }
+  EXPECT_GT(refused, 0);
+}
+
+}  // namespace
+}  // namespace nacre::render
