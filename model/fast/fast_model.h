@@ -165,7 +165,9 @@ class FastModel : public SpectralBrdf {
   // the grid's smooth remainder; f = single + remainder.
   void EvalParts(std::span<const Query> queries, std::span<double> single_out,
                  std::span<double> remainder_out) const;
-  // Integrated reflectance and transmittance at incidence theta_i (radians, in air).
+  // Integrated reflectance and transmittance at incidence theta_i (radians, in air). From the grid, whose
+  // paths are independent: the correlated paths (correlated_paths) are not in them, and Eval integrated
+  // over the hemisphere differs from them by that correction for a paint with flakes.
   FastTotals Totals(double theta_i_rad) const;
   // The full table on n_theta polar angles (uniform in theta over [0, 89.9°)) and n_phi azimuths over
   // [0, 360°).
