@@ -354,7 +354,7 @@ struct Reader {
       return {};
     }
     std::vector<T> v(n);
-    std::memcpy(v.data(), in.data() + pos, n * sizeof(T));
+    if (n > 0) std::memcpy(v.data(), in.data() + pos, n * sizeof(T));  // no null pointer to memcpy (raymap_fuzzer)
     pos += n * sizeof(T);
     return v;
   }

@@ -111,7 +111,22 @@ TEST(FastAgreementTest, DensePearlOverManyWavelengths) {
 // correction is large against their noise (at pvc 0.5 % it is 2-10 %, and a short explicit-flake run's mean
 // is off by up to 3 % there: it reads low until its rare bright paths are sampled); the long sweep is a
 // documented command (docs/model-accuracy.md).
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define NACRE_SANITIZED 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define NACRE_SANITIZED 1
+#endif
+
 TEST(FastAgreementTest, CorrelatedPathsMatchTheFullModel) {
+#ifdef NACRE_SANITIZED
+  // Three explicit-flake runs take 40 s in the Release build and several minutes under the sanitizers,
+  // which the CI budget does not have; the code they check runs under the sanitizers in
+  // fast_shadow_hiding_test.
+  GTEST_SKIP() << "numerical agreement: run in the Release build";
+#endif
   struct SweepCase {
     const char* type;
     double pvc, diameter_um, goal;

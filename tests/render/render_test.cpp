@@ -230,6 +230,21 @@ TEST(RenderTest, SceneErrorsNameTheJsonPath) {
 
 // D65 of 1 cd/m^2 in W m^-2 sr^-1 nm^-1: 683 lm/W x sum L ybar = 1 at 1 nm (CIE 15:2004's photometric
 // definition with the 1931 observer), here summed again from the tables.
+// Found by the fuzzers: a number beyond a double ended in an uncaught exception; an empty vector in a ray
+// map passed a null pointer to memcpy.
+TEST(RenderTest, FuzzerFindingsAreRefusedOrRoundTrip) {
+  auto s = ParseScene("\n8E8888\n", "");
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().message(), "JSON number '8E8888' is out of range; expected a finite number");
+  RayMap empty;  // one pixel that sees no painted surface: no slots, entries or light samples
+  empty.width = empty.height = 1;
+  empty.base_rgb = {0, 0, 0};
+  empty.pixel_begin = {0, 0};
+  auto back = ParseRayMap(SerializeRayMap(empty), "m");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(*back, empty);
+}
+
 TEST(RenderTest, SpectralLayersAreInWattsOfOneCandela) {
   const CmfTable& cmf = StandardObserverTable(Observer::k2Deg);
   double y = 0;
