@@ -11,6 +11,7 @@
 
 #include "firmware-host/firmware/firmware.h"
 #include "tests/firmware/test_hal.h"
+#include "tests/sanitized.h"
 
 namespace {
 
@@ -53,15 +54,7 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 // malloc itself: glibc's __libc_* entry points let the test wrap it; the sanitizers own malloc, so there
 // only operator new is counted.
-#if defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define NACRE_NO_MALLOC_HOOK 1
-#endif
-#endif
-#if defined(__SANITIZE_ADDRESS__)
-#define NACRE_NO_MALLOC_HOOK 1
-#endif
-#if !defined(NACRE_NO_MALLOC_HOOK) && defined(__GLIBC__)
+#if !defined(NACRE_SANITIZED) && defined(__GLIBC__)
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);

@@ -15,6 +15,7 @@
 #include "firmware-host/firmware/firmware.h"
 #include "firmware-host/firmware/motion.h"
 #include "tests/firmware/test_hal.h"
+#include "tests/sanitized.h"
 
 namespace nacre::fw::testing {
 namespace {
@@ -269,14 +270,6 @@ class Sequence {
 
 // The sanitizer build runs the first 300 sequences (same seeds) to keep CI within its budget; the Release
 // build runs all 1000.
-#if defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define NACRE_SANITIZED 1
-#endif
-#endif
-#if defined(__SANITIZE_ADDRESS__)
-#define NACRE_SANITIZED 1
-#endif
 #ifdef NACRE_SANITIZED
 constexpr int kSequences = 300;
 #else

@@ -14,6 +14,7 @@
 #include "model/paint/paint.h"
 #include "tests/full/fast_comparison.h"
 #include "tests/full/test_paints.h"
+#include "tests/sanitized.h"
 
 namespace nacre {
 namespace {
@@ -111,14 +112,6 @@ TEST(FastAgreementTest, DensePearlOverManyWavelengths) {
 // correction is large against their noise (at pvc 0.5 % it is 2-10 %, and a short explicit-flake run's mean
 // is off by up to 3 % there: it reads low until its rare bright paths are sampled); the long sweep is a
 // documented command (docs/model-accuracy.md).
-#if defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define NACRE_SANITIZED 1
-#endif
-#endif
-#if defined(__SANITIZE_ADDRESS__)
-#define NACRE_SANITIZED 1
-#endif
 
 TEST(FastAgreementTest, CorrelatedPathsMatchTheFullModel) {
 #ifdef NACRE_SANITIZED
