@@ -246,12 +246,8 @@ StatusOr<Scene> ParseScene(std::string_view text, const std::string& base_dir) {
     doc = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
     return Status::Error(JsonSyntaxError(text, e.byte, e.what()));
-  } catch (const json::out_of_range& e) {  // a number literal beyond a double ("1e999"), found by scene_fuzzer
-    std::string detail = e.what();
-    const size_t q1 = detail.find('\'');
-    const size_t q2 = q1 == std::string::npos ? q1 : detail.find('\'', q1 + 1);
-    if (q2 != std::string::npos) detail = detail.substr(q1, q2 - q1 + 1);
-    return Status::Error("JSON number " + detail + " is out of range; expected a finite number");
+  } catch (const json::out_of_range& e) {  // a number literal beyond a double, found by scene_fuzzer
+    return Status::Error(JsonNumberOutOfRange(text, e.what()));
   } catch (const json::exception& e) {
     return Status::Error(std::string("JSON error: ") + e.what());
   }

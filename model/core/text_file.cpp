@@ -40,4 +40,17 @@ std::string JsonSyntaxError(std::string_view text, size_t byte, const std::strin
   return LineColumnAt(text, byte > 0 ? byte - 1 : 0) + ": JSON " + detail;
 }
 
+std::string JsonNumberOutOfRange(std::string_view text, const std::string& what) {
+  std::string detail = what;
+  const size_t q1 = detail.find('\'');
+  const size_t q2 = q1 == std::string::npos ? q1 : detail.find('\'', q1 + 1);
+  std::string where;
+  if (q2 != std::string::npos) {
+    const size_t at = text.find(detail.substr(q1 + 1, q2 - q1 - 1));
+    if (at != std::string_view::npos) where = LineColumnAt(text, at) + ": ";
+    detail = detail.substr(q1, q2 - q1 + 1);
+  }
+  return where + "JSON number " + detail + " is out of range; expected a finite number";
+}
+
 }  // namespace nacre

@@ -24,4 +24,9 @@ std::string LineColumnAt(std::string_view text, size_t offset);
 // prefix dropped).
 std::string JsonSyntaxError(std::string_view text, size_t byte, const std::string& what);
 
+// A number literal in `text` too large for a double ("1e999"), from nlohmann::json::out_of_range's what()
+// ("... number overflow parsing '1e999'"): "line L, column C: JSON number '1e999' is out of range; expected
+// a finite number", located at the literal's first occurrence.
+std::string JsonNumberOutOfRange(std::string_view text, const std::string& what);
+
 }  // namespace nacre

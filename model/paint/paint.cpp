@@ -124,19 +124,7 @@ StatusOr<json> ParseJson(std::string_view text) {
   } catch (const json::parse_error& e) {
     return Status::Error(JsonSyntaxError(text, e.byte, e.what()));
   } catch (const json::out_of_range& e) {
-    // A number literal too large for a double ("1e999"): locate its first occurrence for the message.
-    std::string detail = e.what();
-    const size_t q1 = detail.find('\'');
-    const size_t q2 = q1 == std::string::npos ? q1 : detail.find('\'', q1 + 1);
-    std::string where;
-    if (q2 != std::string::npos) {
-      const size_t at = text.find(detail.substr(q1 + 1, q2 - q1 - 1));
-      if (at != std::string_view::npos) {
-        where = LineColumnAt(text, at) + ": ";
-      }
-      detail = detail.substr(q1, q2 - q1 + 1);
-    }
-    return Status::Error(where + "JSON number " + detail + " is out of range; expected a finite number");
+    return Status::Error(JsonNumberOutOfRange(text, e.what()));
   } catch (const json::exception& e) {
     return Status::Error(std::string("JSON error: ") + e.what());
   }

@@ -235,7 +235,7 @@ TEST(RenderTest, SceneErrorsNameTheJsonPath) {
 TEST(RenderTest, FuzzerFindingsAreRefusedOrRoundTrip) {
   auto s = ParseScene("\n8E8888\n", "");
   ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.status().message(), "JSON number '8E8888' is out of range; expected a finite number");
+  EXPECT_EQ(s.status().message(), "line 2, column 1: JSON number '8E8888' is out of range; expected a finite number");
   RayMap empty;  // one pixel that sees no painted surface: no slots, entries or light samples
   empty.width = empty.height = 1;
   empty.base_rgb = {0, 0, 0};
