@@ -44,6 +44,7 @@ struct FastModel::Impl {
   const FastModelOptions* opt = nullptr;
   std::vector<LayerSpec> layers;
   std::vector<std::vector<FlakeOptics>> flake_optics;  // per layer, flakes with pvc > 0
+  bool any_flakes = false;                               // any layer has a flake with pvc > 0
   // Per layer, flakes with pvc > 0: the (layer, flake) of the first flake with the same optics (the same
   // stack or mirror in the same binder), whose table at a wavelength this one reuses; itself if none.
   std::vector<std::vector<std::pair<int, int>>> same_optics;
@@ -124,9 +125,44 @@ struct FastModel::Impl {
   // value, which the grid's remainder holds.
   double SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
                           const SpecularEnv& ei, const SpecularEnv& eo) const;
+  // The light a lambertian substrate returns from ei's direction into eo's without scattering on either
+  // way, as independent paths give it: albedo / (pi n^2) a_i a_o at the substrate (0 without a lambertian
+  // substrate or when a semi-infinite layer hides it). The correlated paths multiply it by e^E - 1.
+  double SubstrateDirect(const PerLambda& pl, const SpecularEnv& ei, const SpecularEnv& eo) const;
 };
 
 namespace {
+
+// Correlated paths (shadow_hiding.h): a flake's weight (1 - T_i)(1 - T_o) c as a blocker of two ways of
+// cosines mu_i and mu_o in its binder, and the blockers a sublayer of concentration scale `scale` puts on
+// them, one per flake (that weight times scale, and the diameter).
+double SharedWeight(const LayerOptics::FlakeData& f, double mu_i, double mu_o) {
+  return std::clamp(1 - f.table.TAt(mu_i), 0.0, 1.0) * std::clamp(1 - f.table.TAt(mu_o), 0.0, 1.0) * f.c;
+}
+void SharedBlockersOf(const LayerOptics& lo, double mu_i, double mu_o, double scale, std::vector<SharedBlockers>* out) {
+  out->clear();
+  for (const auto& f : lo.flakes) out->push_back({SharedWeight(f, mu_i, mu_o) * scale, f.diameter_um});
+}
+
+// The exponent E of the flakes shared by two rays that meet at the substrate, through every layer from the
+// substrate up: in layer L the rays part by separation(L) per unit height, flake f of the layer weighs
+// weight(L, f) (its SharedWeight at the two rays' cosines there), and the separation accumulates from layer
+// to layer.
+template <typename Separation, typename Weight>
+double SharedFromSubstrate(const std::vector<LayerOptics>& optics, const std::vector<LayerSpec>& layers,
+                           Separation separation, Weight weight) {
+  double e = 0, s = 0;
+  for (int L = static_cast<int>(layers.size()) - 1; L >= 0; --L) {
+    const double d = separation(L);
+    const auto& subs = layers[L].sublayers;
+    for (auto sl = subs.rbegin(); sl != subs.rend(); ++sl) {
+      for (size_t f = 0; f < optics[L].flakes.size(); ++f)
+        e += weight(L, f) * sl->scale * SharedDepthFrom(s, sl->thickness_um, d, optics[L].flakes[f].diameter_um);
+      s += sl->thickness_um * d;
+    }
+  }
+  return e;
+}
 
 // The media of one wavelength and the indices that cut its direction grid (quadrature.h).
 struct GridMedia {
@@ -942,8 +978,6 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
   // and every order of the remainder is scaled by (1 - y_o)(1 - y_i): reciprocal, and to first order in y
   // it removes Phi q from the light leaving each incidence.
   std::vector<double> y_node(nu, 0.0);
-  bool any_flakes = false;
-  for (int L = 0; L < num_layers; ++L) any_flakes = any_flakes || !out.optics[L].flakes.empty();
   const bool compensate = o.correlated_paths && o.exact_single_scattering && any_flakes && !solve->totals;
   auto phantom_compensation = [&](const Kernels& km, const StackBelow& st) {
     const int ne = grid.num_escape;
@@ -951,7 +985,8 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     for (int k = 0; k < ne; ++k) env[k] = make_env(k, true, exact_depth);
     for (int u = 0; u < nu; ++u) env[ng + u] = make_env(ng + u, true, exact_depth);
     std::vector<SharedBlockers> blockers;
-    // 1 - T of every flake along every node used here, per layer: [L][f * N + node].
+    // 1 - T of every flake along every node used here, per layer: [L][f * N + node] (the substrate term
+    // below asks for them at every azimuth).
     std::vector<std::vector<double>> opaque(num_layers);
     for (int L = 0; L < num_layers; ++L) {
       const LayerOptics& lo = out.optics[L];
@@ -961,9 +996,6 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
           if (node < ne || node >= ng)
             opaque[L][f * N + node] = std::clamp(1 - lo.flakes[f].table.TAt(lg[L].mu[node]), 0.0, 1.0);
     }
-    const int last = num_sub - 1;
-    const double h_last = layers[num_layers - 1].sublayers.back().thickness_um;
-    const double albedo = out.lambertian_albedo;
     for (int u = 0; u < nu; ++u) {
       const int i = ng + u;
       // The solve drives the incidence copies (columns of r_top) and reads the viewing copies (rows); by
@@ -997,10 +1029,7 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
             if (sl.scale <= 0) continue;
             const double P = PathIntegral(ei.k[q] + ek.k[q], sl.thickness_um);
             const double Q = CrossIntegral(ei.k[q], ek.k[q], sl.thickness_um);
-            blockers.clear();
-            for (size_t f = 0; f < lo.flakes.size(); ++f)
-              blockers.push_back({opaque[L][f * N + i] * opaque[L][f * N + k] * lo.flakes[f].c * sl.scale,
-                                  lo.flakes[f].diameter_um});
+            SharedBlockersOf(lo, g.mu[i], g.mu[k], sl.scale, &blockers);
             const double Pc = CorrelatedPathIntegral(ei.k[q] + ek.k[q], z0, sl.thickness_um, sep, blockers);
             acc_r += sl.scale * (ei.a_down[q] * ek.a_down[q] + ei.a_up[q] * ek.a_up[q]) * P;
             acc_t += sl.scale * (ei.a_down[q] * ek.a_up[q] + ei.a_up[q] * ek.a_down[q]) * Q;
@@ -1010,31 +1039,21 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
           extra += km[L][0](k, i) * acc_corr * scale;
         }
         // The substrate's direct return (SubstrateHotSpot), averaged over the azimuth between the two.
-        if (albedo > 0 && std::isfinite(h_last)) {
-          const double ai = ei.a_down[last] * std::exp(-ei.k[last] * h_last);
-          const double ak = ek.a_down[last] * std::exp(-ek.k[last] * h_last);
-          constexpr int kAzimuths = 4;
-          double mean = 0;
-          for (int j = 0; j < kAzimuths && ai * ak > 1e-12; ++j) {
-            const double c = std::cos(kPi * (j + 0.5) / kAzimuths);
-            double e = 0, sacc = 0;
-            for (int L = num_layers - 1; L >= 0; --L) {
-              const LayerOptics& lo = out.optics[L];
-              const LayerGrid& g = lg[L];
-              const double ti = grid.s[i] / (lo.n * g.mu[i]), tk = grid.s[k] / (lo.n * g.mu[k]);
-              const double d = std::sqrt(std::max(0.0, ti * ti + tk * tk - 2 * ti * tk * c));
-              for (auto sl = layers[L].sublayers.rbegin(); sl != layers[L].sublayers.rend(); ++sl) {
-                for (size_t f = 0; f < lo.flakes.size(); ++f)
-                  e += opaque[L][f * N + i] * opaque[L][f * N + k] * lo.flakes[f].c * sl->scale *
-                       SharedDepthFrom(sacc, sl->thickness_um, d, lo.flakes[f].diameter_um);
-                sacc += sl->thickness_um * d;
-              }
-            }
-            mean += std::expm1(e) / kAzimuths;
-          }
-          const double nb = out.optics[num_layers - 1].n;
-          extra += albedo / (kPi * nb * nb) * ai * ak * mean;
+        const double direct = SubstrateDirect(out, ei, ek);
+        constexpr int kAzimuths = 4;
+        double mean = 0;
+        for (int j = 0; j < kAzimuths && direct > 0; ++j) {
+          const double c = std::cos(kPi * (j + 0.5) / kAzimuths);
+          auto separation = [&](int L) {
+            const double ti = grid.s[i] / (out.optics[L].n * lg[L].mu[i]), tk = grid.s[k] / (out.optics[L].n * lg[L].mu[k]);
+            return std::sqrt(std::max(0.0, ti * ti + tk * tk - 2 * ti * tk * c));
+          };
+          const double e = SharedFromSubstrate(out.optics, layers, separation, [&](int L, size_t f) {
+            return opaque[L][f * N + i] * opaque[L][f * N + k] * out.optics[L].flakes[f].c;
+          });
+          mean += std::expm1(e) / kAzimuths;
         }
+        extra += direct * mean;
         r1 += kTwoPi * W[k] * ss;
         phi += kTwoPi * W[k] * extra;
       }
@@ -1103,7 +1122,6 @@ double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const d
     // layer's flakes near both; the other pairs of ways (through a reflection below) are left independent.
     const int nf = static_cast<int>(lo.flakes.size());
     thread_local std::vector<SharedBlockers> blockers;
-    blockers.resize(static_cast<size_t>(nf));
     double sep = 0;
     const bool correlated = opt->correlated_paths && nf > 0 && mui > 0 && muo > 0;
     if (correlated) {
@@ -1120,14 +1138,8 @@ double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const d
       if (sl.scale <= 0) continue;
       double P;
       if (correlated) {
-        for (int f = 0; f < nf; ++f) {
-          const auto& fd = lo.flakes[f];
-          const double oi = std::clamp(1 - fd.table.TAt(mui), 0.0, 1.0);
-          const double oo = std::clamp(1 - fd.table.TAt(muo), 0.0, 1.0);
-          blockers[f] = {oi * oo * fd.c * sl.scale, fd.diameter_um};
-        }
-        P = CorrelatedPathIntegral(ei.k[qq] + eo.k[qq], z0, sl.thickness_um, sep,
-                                   blockers);
+        SharedBlockersOf(lo, mui, muo, sl.scale, &blockers);
+        P = CorrelatedPathIntegral(ei.k[qq] + eo.k[qq], z0, sl.thickness_um, sep, blockers);
       } else {
         P = PathIntegral(ei.k[qq] + eo.k[qq], sl.thickness_um);
       }
@@ -1141,40 +1153,38 @@ double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const d
   return ss;
 }
 
-double FastModel::Impl::SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
-                                         const SpecularEnv& ei, const SpecularEnv& eo) const {
+double FastModel::Impl::SubstrateDirect(const PerLambda& pl, const SpecularEnv& ei, const SpecularEnv& eo) const {
+  if (!(pl.lambertian_albedo > 0)) return 0;
   const int num_layers = static_cast<int>(paint->layers.size());
-  bool flakes = false;
-  for (int L = 0; L < num_layers; ++L) flakes = flakes || !pl.optics[L].flakes.empty();
-  if (!flakes) return 0;
   const int last = static_cast<int>(index.layer_of.size()) - 1;
   const double h_last = layers[num_layers - 1].sublayers.back().thickness_um;
   if (!std::isfinite(h_last)) return 0;
   const double ai = ei.a_down[last] * std::exp(-ei.k[last] * h_last);
   const double ao = eo.a_down[last] * std::exp(-eo.k[last] * h_last);
   if (!(ai > 0 && ao > 0)) return 0;
-  // From the substrate up: the rays' separation s grows through every layer; the flakes of each layer
-  // that lie near both rays are met once.
-  double e = 0, s = 0;
-  for (int L = num_layers - 1; L >= 0; --L) {
-    const LayerOptics& lo = pl.optics[L];
-    const double mui = mu_i[L], muo = mu_o[L];
-    if (!(mui > 0 && muo > 0)) return 0;
-    const double ax = q.wi.x() / (lo.n * mui) - q.wo.x() / (lo.n * muo);
-    const double ay = q.wi.y() / (lo.n * mui) - q.wo.y() / (lo.n * muo);
-    const double d = std::sqrt(ax * ax + ay * ay);
-    const auto& subs = layers[L].sublayers;
-    for (auto sl = subs.rbegin(); sl != subs.rend(); ++sl) {
-      for (const auto& fd : lo.flakes) {
-        const double b = std::clamp(1 - fd.table.TAt(mui), 0.0, 1.0) * std::clamp(1 - fd.table.TAt(muo), 0.0, 1.0) *
-                         fd.c * sl->scale;
-        e += b * SharedDepthFrom(s, sl->thickness_um, d, fd.diameter_um);
-      }
-      s += sl->thickness_um * d;
-    }
-  }
   const double n = pl.optics[num_layers - 1].n;
-  return pl.lambertian_albedo / (kPi * n * n) * ai * ao * std::expm1(e);
+  return pl.lambertian_albedo / (kPi * n * n) * ai * ao;
+}
+
+double FastModel::Impl::SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
+                                         const SpecularEnv& ei, const SpecularEnv& eo) const {
+  if (!any_flakes) return 0;
+  const int num_layers = static_cast<int>(paint->layers.size());
+  for (int L = 0; L < num_layers; ++L)
+    if (!(mu_i[L] > 0 && mu_o[L] > 0)) return 0;
+  const double direct = SubstrateDirect(pl, ei, eo);
+  if (!(direct > 0)) return 0;
+  // The rays' lateral offsets per unit height towards the light and towards the viewer, in each layer.
+  auto separation = [&](int L) {
+    const double n = pl.optics[L].n;
+    const double ax = q.wi.x() / (n * mu_i[L]) - q.wo.x() / (n * mu_o[L]);
+    const double ay = q.wi.y() / (n * mu_i[L]) - q.wo.y() / (n * mu_o[L]);
+    return std::sqrt(ax * ax + ay * ay);
+  };
+  const double e = SharedFromSubstrate(pl.optics, layers, separation, [&](int L, size_t f) {
+    return SharedWeight(pl.optics[L].flakes[f], mu_i[L], mu_o[L]);
+  });
+  return direct * std::expm1(e);
 }
 
 namespace {
@@ -1474,6 +1484,7 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
     for (int q = 0; q < p; ++q) im.index.layer_of.push_back(static_cast<int>(im.layers.size()));
     im.layers.push_back(std::move(spec));
   }
+  for (const auto& flakes : im.flake_optics) im.any_flakes = im.any_flakes || !flakes.empty();
   return model;
 }
 
