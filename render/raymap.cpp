@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include "model/core/geometry.h"
+#include "model/core/hash.h"
 #include "model/core/text_file.h"
 
 namespace nacre::render {
@@ -305,15 +306,6 @@ StatusOr<RayMap> TraceSceneFile(const std::string& scene_path, const RayMapOptio
 }
 
 namespace {
-
-uint64_t Fnv1a64(std::string_view bytes) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (const char c : bytes) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
 
 constexpr char kMagic[8] = {'N', 'A', 'C', 'R', 'E', 'R', 'A', 'Y'};
 constexpr size_t kHeaderBytes = 32;

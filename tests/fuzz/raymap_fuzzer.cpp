@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "model/core/brdf.h"
+#include "model/core/hash.h"
 #include "model/spectra/spectrum.h"
 #include "render/raymap.h"
 #include "render/shade.h"
@@ -34,8 +35,7 @@ class Grey final : public nacre::SpectralBrdf {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string payload(reinterpret_cast<const char*>(data), size);
-  uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64, as render/raymap.h defines the checksum
-  for (const char c : payload) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
+  const uint64_t h = nacre::Fnv1a64(payload);  // the checksum render/raymap.h defines
   std::string file = "NACRERAY";
   const uint32_t version = nacre::render::kRayMapVersion, zero = 0;
   const uint64_t n = payload.size();

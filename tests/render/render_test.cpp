@@ -10,6 +10,7 @@
 #include <string>
 
 #include "model/core/brdf.h"
+#include "model/core/hash.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "model/spectra/cie.h"
@@ -458,13 +459,6 @@ TEST(RenderTest, BoothLightsAHorizontalSurfaceAtItsIlluminance) {
 
 namespace nacre::render {
 namespace {
-
-// FNV-1a 64, the ray map's checksum as render/raymap.h defines it.
-uint64_t Fnv1a64(std::string_view bytes) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (const char c : bytes) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
-  return h;
-}
 
 // Bytes of the payload changed and the checksum made to match again: the parser refuses the file as corrupt
 // or reads a ray map that shades without fault (never a crash; the sanitizer build runs this too).
