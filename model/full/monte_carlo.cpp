@@ -134,6 +134,10 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MonteCarloBrdf::Create(const Paint& pa
     return Status::Error("cone half-angle: " + std::to_string(options.cone_half_angle_deg) +
                          " deg is outside (0, 20]");
   }
+  if (!(options.source_half_angle_deg >= 0 && options.source_half_angle_deg <= 20)) {
+    return Status::Error("source half-angle: " + std::to_string(options.source_half_angle_deg) +
+                         " deg is outside [0, 20]");
+  }
   if (!(options.target_rel_error >= 0)) return Status::Error("target relative error must be >= 0");
   if (!(options.time_budget_s >= 0)) return Status::Error("time budget must be >= 0 s");
   if (options.paths_per_batch < 1 || options.batches_per_round < 1) {
@@ -441,7 +445,8 @@ class Walker {
   using Impl = MonteCarloBrdf::Impl;
   Walker(const Impl& m, const MonteCarloOptions& o, const Impl::Group& g, const std::vector<Cone>& cones,
          const Vector3& wi)
-      : m_(m), o_(o), g_(g), cones_(cones), wi_(wi), nwg_(g.l.size()), nq_(cones.size()) {
+      : m_(m), o_(o), g_(g), cones_(cones), wi_(wi), source_(MakeCone(wi, Radians(o.source_half_angle_deg))),
+        nwg_(g.l.size()), nq_(cones.size()) {
     w_.resize(nwg_);
     x_.resize(nq_ * nwg_);
     touched_.resize(nq_);
@@ -649,9 +654,10 @@ class Walker {
     const bool nee = o_.next_event;
     // Enter through the top (the mirror reflection there is not part of the BRDF).
     const double n0 = g_.n[0];
-    const double t0 = 1 - FresnelDielectric(wi_.z(), n0);
+    const Vector3 wi = source_.cos_alpha < 1 ? DrawIncidence(rng) : wi_;
+    const double t0 = 1 - FresnelDielectric(wi.z(), n0);
     std::fill(w_.begin(), w_.end(), t0);
-    Vector3 dir(-wi_.x() / n0, -wi_.y() / n0, 0);
+    Vector3 dir(-wi.x() / n0, -wi.y() / n0, 0);
     dir.z() = -std::sqrt(std::max(0.0, 1 - dir.x() * dir.x() - dir.y() * dir.y()));
     int layer = 0;
     Vector3 p(m_.cell_um * rng.Uniform(), m_.cell_um * rng.Uniform(), 0);
@@ -899,7 +905,19 @@ class Walker {
   const MonteCarloOptions& o_;
   const Impl::Group& g_;
   const std::vector<Cone>& cones_;
+  // A direction uniform over the source cone's solid angle, above the horizon.
+  Vector3 DrawIncidence(Rng& rng) const {
+    for (;;) {
+      const double ct = 1 - rng.Uniform() * (1 - source_.cos_alpha);
+      const double st = std::sqrt(std::max(0.0, 1 - ct * ct));
+      const double ph = 2 * kPi * rng.Uniform();
+      const Vector3 w = ct * source_.axis + st * (std::cos(ph) * source_.b1 + std::sin(ph) * source_.b2);
+      if (w.z() > 1e-9) return w.normalized();
+    }
+  }
+
   Vector3 wi_;
+  Cone source_;
   size_t nwg_, nq_;
   std::vector<double> w_, x_, tau_, kern_, tflake_, r_, t_, coef_, v_;
   std::vector<char> touched_;

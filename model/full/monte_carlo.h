@@ -29,6 +29,10 @@
 
 namespace nacre {
 
+// Changes with every change of the code that alters the model's values (beyond its statistical error), so
+// that results kept on disk (`nacre sim --model full`'s cache) are not reused across it.
+inline constexpr int kFullModelRevision = 1;
+
 enum class FlakeTreatment { kExplicit, kImplicit };
 const char* ToString(FlakeTreatment t);  // "explicit", "implicit"
 StatusOr<FlakeTreatment> FlakeTreatmentFromString(const std::string& s);
@@ -46,6 +50,11 @@ struct MonteCarloOptions {
   FlakePlacementMode placement = FlakePlacementMode::kIndependent;  // explicit flakes only
   std::vector<double> wavelengths_nm;  // empty: the default grid 380-780 nm every 10 nm
   double cone_half_angle_deg = 2.0;    // detector cone, (0, 20]
+  // Source divergence: each path's incidence is drawn uniformly over the solid angle of a cone of this
+  // half-angle around the requested wi (directions below the horizon are redrawn), so a result is the
+  // BRDF averaged uniformly over both cones, as a gonioreflectometer measures it (model/core/aperture.h
+  // averages the same way by quadrature). [0, 20]; 0: a collimated source.
+  double source_half_angle_deg = 0;
   uint64_t seed = 1;
   // Stop once every query's relative standard error (of its spectral mean) is at or below this, checked
   // after each round of paths_per_round paths. 0 disables the test (then max_paths or the time budget

@@ -222,6 +222,31 @@ TEST(MonteCarloTest, Reciprocity) {
   }
 }
 
+// A divergent source (each path's incidence drawn over the source cone) averages the BRDF over both cones.
+// By reciprocity that average, with source cone a around wi and detector cone b around wo, equals the one
+// with the roles swapped: source cone b around wo, detector cone a around wi. Near the peak of narrowly
+// oriented flakes, where the 6° cone changes the value, so that a wrong draw or weight would show.
+TEST(MonteCarloTest, SourceConeIsTheDetectorConeSwapped) {
+  Paint p = PigmentSlab(1.5, 15, 0.05, 0.01, 0.2, SubstrateKind::kLambertian, 0.3);
+  AddMirrorFlake(&p, 0.03, 10, 0.5, 4, 0.9);
+  const Vector3 wi = DirectionFromDeg({40, 0}), wo = DirectionFromDeg({36, 180});
+  MonteCarloOptions o = SmallRun(FlakeTreatment::kImplicit);
+  o.min_paths = o.max_paths = 1 << 18;
+  o.source_half_angle_deg = 6;
+  o.cone_half_angle_deg = 1;
+  const std::vector<SpectralBrdf::Query> forward = {{wi, wo}}, backward = {{wo, wi}};
+  const MonteCarloResult a = (*MonteCarloBrdf::Create(p, o))->Run(forward);
+  o.source_half_angle_deg = 1;
+  o.cone_half_angle_deg = 6;
+  const MonteCarloResult b = (*MonteCarloBrdf::Create(p, o))->Run(backward);
+  ExpectAgree(a.f[0], a.u[0], b.f[0], b.u[0], 4, 0.01, "swapped cones");
+  o.source_half_angle_deg = 0;
+  o.cone_half_angle_deg = 1;
+  const MonteCarloResult collimated = (*MonteCarloBrdf::Create(p, o))->Run(forward);
+  EXPECT_GT(std::abs(collimated.f[0] - a.f[0]), 8 * std::hypot(collimated.u[0], a.u[0]))
+      << "the source cone should change the value here: " << collimated.f[0] << " vs " << a.f[0];
+}
+
 // The same seed gives the same numbers whatever the thread count; another seed gives others.
 TEST(MonteCarloTest, ReproducibleAndThreadIndependent) {
   Paint p = PigmentSlab(1.5, 15, 0.2, 0.02, 0.2, SubstrateKind::kLambertian, 0.5);
@@ -315,6 +340,11 @@ TEST(MonteCarloTest, RejectsBadInput) {
   auto m = MonteCarloBrdf::Create(p, o);
   ASSERT_FALSE(m.ok());
   EXPECT_NE(m.status().message().find("cone"), std::string::npos);
+  o = MonteCarloOptions();
+  o.source_half_angle_deg = -1;
+  m = MonteCarloBrdf::Create(p, o);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("source half-angle"), std::string::npos) << m.status().message();
   o = MonteCarloOptions();
   AddMirrorFlake(&p, 0.05, 10, 0, 12, 0.8);
   m = MonteCarloBrdf::Create(p, o);
