@@ -285,7 +285,7 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
   NACRE_RETURN_IF_ERROR(client_.Call(req, &acc));
   SpectrumAssembler assembler(acc.measurement_id);
   auto Finish = [&](const proto::MeasurementDoneEvent& done) { return FinishSpectrum(assembler, done); };
-  const double budget_s = proto::SecondsFromUs(acc.expected_duration_us) * 1.5 + 2.0;
+  double budget_s = proto::SecondsFromUs(acc.expected_duration_us) * 1.5 + 2.0;
   double waited_s = 0;
   int polls = 0;
   while (waited_s <= budget_s) {
@@ -296,6 +296,9 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
       if (++polls % 5 == 0) {
         StatusOr<proto::StatusResponse> s = GetStatus();  // heartbeat
         if (!s.ok()) return s.status();
+        if (s->measurement_state == proto::MeasurementState::kIntegrating && waited_s + 1.0 > budget_s) {
+          budget_s = std::max(budget_s, std::min(options_.measure_busy_timeout_s, waited_s + 1.0));
+        }
         if (s->measurement_state == proto::MeasurementState::kIdle &&
             waited_s > proto::SecondsFromUs(acc.expected_duration_us) + 1.0) {
           // The device has finished but MeasurementDone was lost on the link. Where the rig can re-read

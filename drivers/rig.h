@@ -45,6 +45,11 @@ struct RigOptions {
   // has settled for references (the simulated lamp is 0.25 % short at "ready"; docs/rig.md).
   double lamp_settle_s = 60;
   int measure_attempts = 3;          // a measurement that lost chunks is repeated
+  // A measurement is waited for 1.5 x its expected duration + 2 s; while the device still reports it
+  // integrating (its heartbeat answers), up to this long. A real spectrometer's own deadline in the
+  // firmware ends a stuck exposure sooner, as a fault; a simulated sample whose model is computed when
+  // first asked (`nacre sim --model full`) can take minutes.
+  double measure_busy_timeout_s = 900;
   int autorange_steps = 8;           // halvings of the integration time on saturation
   uint32_t watchdog_ms = 0;          // 0: leave the device's default
 };

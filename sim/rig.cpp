@@ -103,6 +103,7 @@ SimHal::SimHal(const RigOptions& options, const fw::RigConfig& config)
                SimThermal(ThermalWithFaults(options, proto::TemperatureSensor::kMotorDrivers))},
       spectrometer_(options.spectrometer),
       aperture_(options.aperture),
+      sample_includes_aperture_(options.sample_includes_aperture && options.sample != nullptr),
       serial_(options.serial),
       rng_(options.seed) {
   const std::vector<MotorParams> axes = options.axes.empty() ? DefaultSimAxes(config) : options.axes;
@@ -179,11 +180,15 @@ std::vector<double> SimHal::RenderSignal(const SpectralBrdf& brdf, const Geometr
   const Vector3 wo = DirectionFromAngles(Radians(g.out.theta_deg), Radians(g.out.phi_deg));
   std::vector<double> signal(spectrometer_.pixel_nm().size(), 0.0);
   if (wi.z() > 0 && wo.z() > 0) {
-    // Non-owning alias: ApertureAveragedBrdf wants a shared_ptr; the brdf outlives this call.
-    std::shared_ptr<const SpectralBrdf> alias(std::shared_ptr<const SpectralBrdf>(), &brdf);
-    const ApertureAveragedBrdf averaged(alias, aperture_);
     std::vector<double> f(brdf.wavelengths_nm().size());
-    averaged.Eval(wi, wo, f);
+    if (sample_includes_aperture_ && &brdf == sample_.get()) {
+      brdf.Eval(wi, wo, f);
+    } else {
+      // Non-owning alias: ApertureAveragedBrdf wants a shared_ptr; the brdf outlives this call.
+      std::shared_ptr<const SpectralBrdf> alias(std::shared_ptr<const SpectralBrdf>(), &brdf);
+      const ApertureAveragedBrdf averaged(alias, aperture_);
+      averaged.Eval(wi, wo, f);
+    }
     const std::vector<double> on_pixels = Resample(brdf.wavelengths_nm(), f, spectrometer_.pixel_nm());
     for (size_t p = 0; p < signal.size(); ++p) signal[p] = wo.z() * on_pixels[p];
   }
@@ -324,6 +329,7 @@ void SimRig::Advance(double dt_s) {
   NACRE_CHECK_GE(dt_s, 0);
   tick_accum_s_ += dt_s;
   const bool held_at_start = hal_.HoldingForRender();
+  int ticks = 0;
   while (tick_accum_s_ >= options_.tick_s * (1 - 1e-9)) {
     if (!held_at_start && hal_.HoldingForRender()) {
       // An exposure's render began during this step: the rest of the step is not taken (the server
@@ -332,6 +338,7 @@ void SimRig::Advance(double dt_s) {
       break;
     }
     tick_accum_s_ -= options_.tick_s;
+    ++ticks;
     hal_.Step(options_.tick_s);
     now_us_ = static_cast<uint64_t>(std::llround(hal_.now_s() * 1e6));
     DeliverToDevice();
@@ -341,6 +348,16 @@ void SimRig::Advance(double dt_s) {
       disconnect_done_ = true;
       disconnect_pending_ = true;
     }
+  }
+  if (ticks == 0 && held_at_start && hal_.HoldingForRender()) {
+    // Simulated time stands still while a long render runs (sim/server.cpp), yet the rig must keep
+    // answering the host's requests (a status poll, a heartbeat) or the host gives up on it: the link
+    // carries frames at once and the firmware handles them at the same instant.
+    for (InFlight& f : to_device_) f.arrive_s = std::min(f.arrive_s, now_s());
+    DeliverToDevice();
+    firmware_.Step(now_us_);
+    DeliverToDevice();
+    for (InFlight& f : to_host_) f.arrive_s = std::min(f.arrive_s, now_s());
   }
   while (!to_host_.empty() && to_host_.front().arrive_s <= now_s() + 1e-12) {
     stats_.to_host_bytes += to_host_.front().bytes.size();

@@ -46,6 +46,9 @@ struct RigOptions {
   std::shared_ptr<const SpectralBrdf> sample;  // nullptr: a second white tile
   double white_tile_reflectance = 0.98;        // the reference tile on the holder (flat)
   ApertureOptions aperture;                    // source divergence and detector acceptance
+  // The sample's values are already averaged over that aperture (the full model traces both cones
+  // itself, apps/nacre/cmd_sim.cpp); otherwise the rig averages them by quadrature (ApertureAveragedBrdf).
+  bool sample_includes_aperture = false;
   SpectrometerParams spectrometer;
   LampParams lamp;
   ThermalParams thermal;
@@ -128,6 +131,7 @@ class SimHal final : public fw::Hal {
   std::shared_ptr<const SpectralBrdf> sample_;
   std::shared_ptr<const SpectralBrdf> white_;
   ApertureOptions aperture_;
+  bool sample_includes_aperture_ = false;
   HolderSlot slot_ = HolderSlot::kSample;
   std::string serial_;
   std::mt19937_64 rng_;

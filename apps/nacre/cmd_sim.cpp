@@ -1,14 +1,23 @@
 // `nacre sim`: runs the simulated gonioreflectometer (devices, firmware and sample) as its own process,
 // reachable over a Unix socket or a loopback TCP port. See docs/commands/sim.md.
 #include <atomic>
+#include <chrono>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
 
 #include "apps/nacre/cli.h"
+#include "drivers/scan/plan.h"
 #include "drivers/socket_transport.h"
+#include "model/core/brdf_cache.h"
+#include "model/core/text_file.h"
 #include "model/fast/fast_model.h"
 #include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
@@ -36,7 +45,89 @@ struct SimArgs {
   uint64_t seed = 1;
   bool white_sample = false;
   bool quiet = false;
+  // --model full
+  double target_rel_error = 0.01;
+  std::string cache_dir;  // empty: $XDG_CACHE_HOME/nacre/full-model, else ~/.cache/nacre/full-model
+  bool no_cache = false;
+  bool prefill_astm = false;
+  std::string prefill_plan;
+  int threads = 0;
 };
+
+// The full model's cache entries are evaluated on a grid of this step (model/core/brdf_cache.h): the
+// simulated arms stop up to about 0.01° from the commanded angle (backlash and the position loop's dead
+// band, sim/devices.h), so the geometries of a scan measured again, and those of --prefill-*, land on the
+// same grid points. Moving a geometry by half a step, 0.025°, changes the example paints' BRDF by at most
+// 0.3 % (docs/rig.md), below the 1 % statistical error asked of the model.
+constexpr double kFullModelSnapDeg = 0.05;
+
+std::string DefaultCacheDir() {
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x != nullptr && *x != '\0') {
+    return std::string(x) + "/nacre/full-model";
+  }
+  if (const char* h = std::getenv("HOME"); h != nullptr && *h != '\0') return std::string(h) + "/.cache/nacre/full-model";
+  return ".nacre-cache/full-model";
+}
+
+// The full model as the rig measures it: Monte Carlo with explicit flakes, traced through the rig's
+// source and detector cones, to the target relative error, behind the disk cache. The cache's identity
+// holds everything the values depend on: the model's revision, its options, the aperture and the paint
+// (its JSON re-serialised, so that spacing and key order do not matter).
+// `threads`: of the Monte Carlo model (its values do not depend on it).
+std::shared_ptr<const SpectralBrdf> FullModelSample(const SimArgs& a, const Paint& paint,
+                                                    const ApertureOptions& aperture, int threads) {
+  if (!(a.target_rel_error > 0 && a.target_rel_error <= 0.5)) {
+    throw BadInput("--target-rel-error: " + std::to_string(a.target_rel_error) + " is outside (0, 0.5]");
+  }
+  if (a.threads < 0) throw BadInput("--threads: " + std::to_string(a.threads) + " is below 0");
+  MonteCarloOptions mc;
+  mc.cone_half_angle_deg = aperture.detector_half_angle_deg;
+  mc.source_half_angle_deg = aperture.source_half_angle_deg;
+  mc.target_rel_error = a.target_rel_error;
+  mc.threads = threads;
+  mc.progress = !a.quiet;
+  auto model = MakeFullModel(paint, mc);
+  if (!model.ok()) throw BadInput(a.paint + ": " + model.status().message());
+  std::shared_ptr<const SpectralBrdf> full(std::move(*model));
+  if (a.no_cache) return full;
+  std::ostringstream id;
+  id.precision(17);
+  id << "nacre full model, revision " << kFullModelRevision << "; explicit flakes, "
+     << ToString(mc.placement) << " placement; seed " << mc.seed << "; target relative error "
+     << mc.target_rel_error << "; paths " << mc.min_paths << ".." << mc.max_paths << " in batches of "
+     << mc.paths_per_batch << " x " << mc.batches_per_round << "; cell " << mc.cell_um << " um; dispersion "
+     << mc.dispersion_tolerance << "; max events " << mc.max_events << "; source cone " << mc.source_half_angle_deg
+     << " deg, detector cone " << mc.cone_half_angle_deg << " deg; wavelengths";
+  for (double nm : full->wavelengths_nm()) id << ' ' << nm;
+  const std::string text = ValueOrFail(ReadTextFile(a.paint));
+  id << "\npaint " << nlohmann::json::parse(text).dump();  // LoadPaint has parsed it already
+  BrdfCacheOptions co;
+  co.dir = a.cache_dir.empty() ? DefaultCacheDir() : a.cache_dir;
+  co.identity = id.str();
+  co.snap_deg = kFullModelSnapDeg;
+  auto cached = DiskCachedBrdf::Create(full, co);
+  if (!cached.ok()) throw BadInput("--cache: " + cached.status().message());
+  return std::shared_ptr<const SpectralBrdf>(std::move(*cached));
+}
+
+// Computes (or reads from the cache) the sample at a plan's geometries before the rig listens: one Monte
+// Carlo run per incidence serves all of its detector positions, where asking one geometry at a time,
+// as the scan does, costs a run each.
+void Prefill(const SpectralBrdf& sample, const scan::ScanPlan& plan, bool quiet) {
+  std::vector<SpectralBrdf::Query> queries;
+  for (const Geometry& g : plan.geometries) {
+    const Vector3 wi = DirectionFromDeg(g.in), wo = DirectionFromDeg(g.out);
+    if (wi.z() > 0 && wo.z() > 0) queries.push_back({wi, wo});
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<double> f(queries.size() * sample.wavelengths_nm().size());
+  sample.EvalBatch(queries, f, {});
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!quiet) {
+    std::cerr << "\nnacre sim: " << plan.name << ": the full model at " << queries.size() << " geometries in " << s
+              << " s" << std::endl;
+  }
+}
 
 void Run(const SimArgs& a) {
   if (a.socket.empty() == a.tcp.empty()) throw BadInput("sim: give exactly one of --socket PATH or --tcp 127.0.0.1:PORT");
@@ -62,11 +153,27 @@ void Run(const SimArgs& a) {
       if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
       options.sample = std::shared_ptr<const SpectralBrdf>(std::move(*m));
     } else if (a.model == "full") {
-      auto m = MakeFullModel(paint);
-      if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
-      options.sample = std::shared_ptr<const SpectralBrdf>(std::move(*m));
+      // Before listening the model may take every core; while serving it leaves one to the rig's loop,
+      // which must keep answering the host's requests (200 ms each) during a run.
+      const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+      std::shared_ptr<const SpectralBrdf> prefill = FullModelSample(a, paint, options.aperture, a.threads);
+      if (a.prefill_astm) Prefill(*prefill, scan::AstmE2194Plan(), a.quiet);
+      if (!a.prefill_plan.empty()) {
+        StatusOr<scan::ScanPlan> plan = scan::LoadPlanFile(a.prefill_plan);
+        if (!plan.ok()) throw BadInput("--prefill-plan: " + plan.status().message());
+        Prefill(*prefill, *plan, a.quiet);
+      }
+      if (!a.quiet && !a.no_cache) {
+        const auto c = static_cast<const DiskCachedBrdf&>(*prefill).counters();
+        std::cerr << "nacre sim: full-model cache: " << c.hits << " read, " << c.misses << " computed" << std::endl;
+      }
+      options.sample = FullModelSample(a, paint, options.aperture, a.threads > 0 ? a.threads : std::max(1, hw - 1));
+      options.sample_includes_aperture = true;
     } else {
       throw BadInput("--model: '" + a.model + "' (expected fast or full)");
+    }
+    if (a.model != "full" && (a.prefill_astm || !a.prefill_plan.empty() || !a.cache_dir.empty() || a.no_cache)) {
+      throw BadInput("--prefill-astm, --prefill-plan, --cache and --no-cache go with --model full");
     }
     sample_name = a.model + " model of " + (paint.name.empty() ? a.paint : paint.name);
   }
@@ -108,7 +215,19 @@ void Setup(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("sim", "Run the simulated rig (firmware, devices, sample) over a socket");
   sub->add_option("--paint", args->paint, "Paint composition (nacre.paint/1 JSON) to mount as the sample");
   sub->add_flag("--white", args->white_sample, "Mount a white tile as the sample (no paint)");
-  sub->add_option("--model", args->model, "Paint model for the sample: fast (default) or full");
+  sub->add_option("--model", args->model,
+                  "Paint model for the sample: fast (default) or full (Monte Carlo with explicit flakes, through "
+                  "the rig's aperture, kept in a cache on disk)");
+  sub->add_option("--target-rel-error", args->target_rel_error,
+                  "--model full: relative standard error of each geometry's value (default 0.01)");
+  sub->add_option("--cache", args->cache_dir,
+                  "--model full: cache directory (default $XDG_CACHE_HOME/nacre/full-model or ~/.cache/nacre/full-model)");
+  sub->add_flag("--no-cache", args->no_cache, "--model full: keep nothing on disk");
+  sub->add_flag("--prefill-astm", args->prefill_astm,
+                "--model full: compute the ASTM E2194 geometries before listening (one run for all six)");
+  sub->add_option("--prefill-plan", args->prefill_plan,
+                  "--model full: compute a plan's geometries (nacre.plan/1) before listening");
+  sub->add_option("--threads", args->threads, "--model full: threads of the Monte Carlo model (0: all)");
   sub->add_option("--socket", args->socket, "Listen on this Unix-domain socket path");
   sub->add_option("--tcp", args->tcp, "Listen on 127.0.0.1:PORT (loopback only)");
   sub->add_option("--speedup", args->speedup, "Simulated seconds per wall-clock second (default 1)");

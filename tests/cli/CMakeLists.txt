@@ -5,4 +5,6 @@ if(TARGET nacre AND NOT NACRE_SANITIZE)
   # cannot answer the rig protocol's request deadline.
   add_test(NAME nacre_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(nacre_cli_test PROPERTIES TIMEOUT 300)
+  add_test(NAME sim_full_model_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_full_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
+  set_tests_properties(sim_full_model_cli_test PROPERTIES TIMEOUT 300)
 endif()
