@@ -4,12 +4,19 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <ImfStringAttribute.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
+#include <optional>
+#include <sstream>
+
+#include <Eigen/Dense>
 
 #include "model/core/geometry.h"
+#include "model/spectra/spectrum.h"
 
 namespace nacre::render {
 namespace {
@@ -116,30 +123,52 @@ StatusOr<Environment> Environment::FromImage(int width, int height, std::vector<
                            ") is not finite");
     rgb[k] = std::max(rgb[k], 0.0f);
   }
-  env.rgb_ = std::move(rgb);
+  env.texels_ = std::move(rgb);
   for (int c = 0; c < 3; ++c) {
-    float m = env.rgb_[c];
-    for (size_t k = c; k < env.rgb_.size(); k += 3) m = std::min(m, env.rgb_[k]);
-    env.constant_[c] = m;
+    float m = env.texels_[size_t(c)];
+    for (size_t k = size_t(c); k < env.texels_.size(); k += 3) m = std::min(m, env.texels_[k]);
+    env.constant_[size_t(c)] = m;
   }
-  env.row_cdf_.assign(height + 1, 0);
-  env.col_cdf_.assign(size_t(height) * (width + 1), 0);
-  env.pixel_p_.assign(size_t(height) * width, 0);
-  for (int j = 0; j < height; ++j) {
-    const double omega = RowSolidAngle(j, width, height);
-    double* cdf = &env.col_cdf_[size_t(j) * (width + 1)];
-    for (int i = 0; i < width; ++i) {
-      const float* p = &env.rgb_[(size_t(j) * width + i) * 3];
-      const double w = Luminance({p[0] - env.constant_[0], p[1] - env.constant_[1], p[2] - env.constant_[2]}) * omega;
-      env.pixel_p_[size_t(j) * width + i] = w;
+  std::vector<double> y(size_t(width) * height);
+  for (size_t k = 0; k < y.size(); ++k) {
+    const float* p = &env.texels_[k * 3];
+    y[k] = Luminance({p[0] - env.constant_[0], p[1] - env.constant_[1], p[2] - env.constant_[2]});
+  }
+  env.Tabulate(std::move(y));
+  return env;
+}
+
+void Environment::Tabulate(std::vector<double> y) {
+  row_cdf_.assign(size_t(height_) + 1, 0);
+  col_cdf_.assign(size_t(height_) * (width_ + 1), 0);
+  pixel_p_.assign(size_t(height_) * width_, 0);
+  for (int j = 0; j < height_; ++j) {
+    const double omega = RowSolidAngle(j, width_, height_);
+    double* cdf = &col_cdf_[size_t(j) * (width_ + 1)];
+    for (int i = 0; i < width_; ++i) {
+      const double w = y[size_t(j) * width_ + i] * omega;
+      pixel_p_[size_t(j) * width_ + i] = w;
       cdf[i + 1] = cdf[i] + w;
     }
-    env.row_cdf_[j + 1] = env.row_cdf_[j] + cdf[width];
+    row_cdf_[j + 1] = row_cdf_[j] + cdf[width_];
   }
-  env.residual_total_ = env.row_cdf_[height];
-  if (env.residual_total_ > 0)
-    for (double& p : env.pixel_p_) p /= env.residual_total_;
-  return env;
+  residual_total_ = row_cdf_[height_];
+  if (residual_total_ > 0)
+    for (double& p : pixel_p_) p /= residual_total_;
+  pixel_y_ = std::move(y);
+}
+
+bool Environment::has_constant() const {
+  return std::any_of(constant_.begin(), constant_.begin() + long(k_), [](double c) { return c > 0; });
+}
+
+LightValues Environment::White(double cd) const {
+  LightValues w{};
+  if (basis_.rgb())
+    w[0] = w[1] = w[2] = cd;
+  else
+    w[0] = cd;  // the basis's first spectrum is D65
+  return w;
 }
 
 StatusOr<Environment> Environment::Create(const LightSpec& light) {
@@ -170,9 +199,11 @@ int Environment::Pixel(const Vec3& world_dir) const {
   return j * width_ + i;
 }
 
-Rgb3 Environment::Radiance(const Vec3& world_dir) const {
-  const float* p = &rgb_[size_t(Pixel(world_dir)) * 3];
-  return {p[0], p[1], p[2]};
+LightValues Environment::Radiance(const Vec3& world_dir) const {
+  const float* p = &texels_[size_t(Pixel(world_dir)) * k_];
+  LightValues l{};
+  for (size_t c = 0; c < k_; ++c) l[c] = p[c];
+  return l;
 }
 
 Environment::Sample Environment::SampleResidual(double u1, double u2) const {
@@ -198,10 +229,64 @@ Environment::Sample Environment::SampleResidual(double u1, double u2) const {
   s.dir = RotateY(local, rotation_rad_);
   const size_t k = size_t(j) * width_ + i;
   s.pdf = pixel_p_[k] / RowSolidAngle(j, width_, height_);
-  const float* p = &rgb_[k * 3];
-  s.residual = {p[0] - constant_[0], p[1] - constant_[1], p[2] - constant_[2]};
+  const float* p = &texels_[k * k_];
+  s.residual = {};
+  for (size_t c = 0; c < k_; ++c) s.residual[c] = p[c] - constant_[c];
+  s.luminance = pixel_y_[k];
   return s;
 }
+
+namespace {
+
+std::string OneLine(const std::exception& e) {
+  std::string what = e.what();
+  std::replace(what.begin(), what.end(), '\n', ' ');
+  return what;
+}
+
+// The data window's size, refused unless a latitude-longitude image within the size limit.
+Status CheckLatLong(const std::string& path, const Imf::Header& header, int* width, int* height) {
+  const Imath::Box2i dw = header.dataWindow();
+  *width = dw.max.x - dw.min.x + 1;
+  *height = dw.max.y - dw.min.y + 1;
+  if (*width != 2 * *height)
+    return Status::Error(path + ": " + std::to_string(*width) + " x " + std::to_string(*height) +
+                         " is not a latitude-longitude image; expected a width twice the height");
+  if (double(*width) * *height > double(kMaxImageSide) * kMaxImageSide)
+    return Status::Error(path + ": " + std::to_string(*width) + " x " + std::to_string(*height) +
+                         " is larger than the limit of " + std::to_string(kMaxImageSide) + " x " +
+                         std::to_string(kMaxImageSide / 2));
+  return Status::Ok();
+}
+
+// The emissive channels of the Spectral OpenEXR layout, sorted by wavelength (an EXR lists its channels
+// in the order of their names, which is not that of the wavelengths: "S0.1000nm" before "S0.380nm").
+struct SpectralChannel {
+  double nm;
+  std::string name;
+};
+StatusOr<std::vector<SpectralChannel>> SpectralChannels(const std::string& path, const Imf::ChannelList& list) {
+  std::vector<SpectralChannel> out;
+  for (auto it = list.begin(); it != list.end(); ++it) {
+    const std::string name = it.name();
+    if (name.rfind("S0.", 0) != 0) continue;  // RGB, polarisation (S1-S3), reflective (T), anything else
+    const std::optional<double> nm = ParseSpectralChannelName(name);
+    if (!nm)
+      return Status::Error(path + ": channel " + name + " is not a Spectral OpenEXR emissive channel; expected "
+                           "S0.<wavelength>nm with a decimal comma, such as S0.550,000000nm");
+    out.push_back({*nm, name});
+  }
+  std::stable_sort(out.begin(), out.end(), [](const SpectralChannel& a, const SpectralChannel& b) { return a.nm < b.nm; });
+  for (size_t i = 1; i < out.size(); ++i)
+    if (out[i].nm == out[i - 1].nm)
+      return Status::Error(path + ": channels " + out[i - 1].name + " and " + out[i].name +
+                           " have the same wavelength; expected one channel per wavelength");
+  return out;
+}
+
+}  // namespace
+
+StatusOr<Environment> LoadSpectralEnvironment(const std::string& path, double scale, double rotation_deg);
 
 StatusOr<Environment> LoadEnvironmentExr(const std::string& path, double scale, double rotation_deg) {
   std::error_code ec;
@@ -212,19 +297,15 @@ StatusOr<Environment> LoadEnvironmentExr(const std::string& path, double scale, 
   try {
     Imf::InputFile file(path.c_str());
     const Imf::Header& header = file.header();
+    auto spectral = SpectralChannels(path, header.channels());
+    if (!spectral.ok()) return spectral.status();
+    if (!spectral->empty()) return LoadSpectralEnvironment(path, scale, rotation_deg);
     for (const char* c : {"R", "G", "B"})
       if (header.channels().findChannel(c) == nullptr)
-        return Status::Error(path + ": no " + c + " channel; expected an RGB OpenEXR image");
+        return Status::Error(path + ": no " + c + " channel and no spectral channels; expected an RGB OpenEXR "
+                             "image or a spectral one (S0.<wavelength>nm channels, Spectral OpenEXR)");
+    if (Status st = CheckLatLong(path, header, &width, &height); !st.ok()) return st;
     const Imath::Box2i dw = header.dataWindow();
-    width = dw.max.x - dw.min.x + 1;
-    height = dw.max.y - dw.min.y + 1;
-    if (width != 2 * height)
-      return Status::Error(path + ": " + std::to_string(width) + " x " + std::to_string(height) +
-                           " is not a latitude-longitude image; expected a width twice the height");
-    if (double(width) * height > double(kMaxImageSide) * kMaxImageSide)
-      return Status::Error(path + ": " + std::to_string(width) + " x " + std::to_string(height) +
-                           " is larger than the limit of " + std::to_string(kMaxImageSide) + " x " +
-                           std::to_string(kMaxImageSide / 2));
     rgb.assign(size_t(width) * height * 3, 0);
     Imf::FrameBuffer fb;
     const size_t xs = 3 * sizeof(float), ys = xs * width;
@@ -235,13 +316,167 @@ StatusOr<Environment> LoadEnvironmentExr(const std::string& path, double scale, 
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
   } catch (const std::exception& e) {
-    std::string what = e.what();
-    std::replace(what.begin(), what.end(), '\n', ' ');
-    return Status::Error(path + ": cannot read the OpenEXR image: " + what);
+    return Status::Error(path + ": cannot read the OpenEXR image: " + OneLine(e));
   }
   Scale(rgb, scale);
   auto env = Environment::FromImage(width, height, std::move(rgb), rotation_deg);
   if (!env.ok()) return env.status().WithContext(path);
+  return env;
+}
+
+// The basis of a spectral image (docs/render.md, "Spectral environments"). Its texels are read twice, in
+// bands of rows, so that only K numbers a texel are kept, whatever the file's number of wavelengths:
+// once for their smallest spectrum and their Gram matrix, once for their coefficients and the residual.
+StatusOr<Environment> LoadSpectralEnvironment(const std::string& path, double scale, double rotation_deg) {
+  const std::vector<double> grid = WavelengthGrid::Default().nm();
+  const size_t nw = grid.size();
+  const auto num = [](double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
+  Environment env;
+  try {
+    Imf::InputFile file(path.c_str());
+    const Imf::Header& header = file.header();
+    const std::vector<SpectralChannel> ch = SpectralChannels(path, header.channels()).value();
+    const size_t nc = ch.size();
+    const auto* units = header.findTypedAttribute<Imf::StringAttribute>("emissiveUnits");
+    if (units != nullptr && units->value() != "W.m^-2.sr^-1")
+      return Status::Error(path + ": emissiveUnits is '" + units->value() +
+                           "'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the Spectral OpenEXR layout's)");
+    if (ch.front().nm > grid.front() || ch.back().nm < grid.back())
+      return Status::Error(path + ": the spectral channels cover " + num(ch.front().nm) + "-" + num(ch.back().nm) +
+                           " nm; expected at least " + num(grid.front()) + "-" + num(grid.back()) +
+                           " nm, the paint model's wavelengths");
+    int width = 0, height = 0;
+    if (Status st = CheckLatLong(path, header, &width, &height); !st.ok()) return st;
+    const Imath::Box2i dw = header.dataWindow();
+    // Each node of the grid between two of the file's wavelengths (linear interpolation), and the factor
+    // from W m^-2 sr^-1 nm^-1 to the light's units (D65 of 1 cd/m^2 is 1), with the scene's scale.
+    std::vector<size_t> lo(nw);
+    std::vector<double> t(nw), to_light(nw);
+    Eigen::VectorXd d65 = Eigen::VectorXd::Zero(Eigen::Index(nw));
+    for (size_t l = 0; l < nw; ++l) {
+      size_t a = 0;
+      while (a + 2 < nc && ch[a + 1].nm <= grid[l]) ++a;
+      lo[l] = a;
+      t[l] = (grid[l] - ch[a].nm) / (ch[a + 1].nm - ch[a].nm);
+      d65(Eigen::Index(l)) = D65RadiancePerCandela(grid[l]);
+      to_light[l] = scale / d65(Eigen::Index(l));
+    }
+    const int band = int(std::clamp<size_t>((size_t(1) << 22) / (size_t(width) * nc), 1, size_t(height)));
+    std::vector<float> buf(size_t(band) * width * nc);
+    Eigen::MatrixXd q(Eigen::Index(nw), width);  // one row's texels on the grid
+    // Reads rows [j0, j1) into buf; `row` gets each of them on the grid.
+    const auto read = [&](auto&& row) -> Status {
+      for (int j0 = 0; j0 < height; j0 += band) {
+        const int j1 = std::min(height, j0 + band);
+        Imf::FrameBuffer fb;
+        const size_t xs = nc * sizeof(float), ys = xs * width;
+        char* base = reinterpret_cast<char*>(buf.data()) - (dw.min.x * xs + size_t(dw.min.y + j0) * ys);
+        for (size_t c = 0; c < nc; ++c) fb.insert(ch[c].name, Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
+        file.setFrameBuffer(fb);
+        file.readPixels(dw.min.y + j0, dw.min.y + j1 - 1);
+        for (int j = j0; j < j1; ++j) {
+          for (int i = 0; i < width; ++i) {
+            const float* v = &buf[(size_t(j - j0) * width + i) * nc];
+            for (size_t c = 0; c < nc; ++c)
+              if (!std::isfinite(v[c]))
+                return Status::Error(path + ": pixel (" + std::to_string(i) + ", " + std::to_string(j) + ") channel " +
+                                     ch[c].name + " is not finite");
+            for (size_t l = 0; l < nw; ++l) {  // negative radiance taken as 0, as in an RGB image
+              const double a = std::max(v[lo[l]], 0.0f), b = std::max(v[lo[l] + 1], 0.0f);
+              q(Eigen::Index(l), i) = ((1 - t[l]) * a + t[l] * b) * to_light[l];
+            }
+          }
+          row(j);
+        }
+      }
+      return Status::Ok();
+    };
+    // Pass 1: the smallest spectrum and the Gram matrix of the texels in radiance, weighted by solid angle.
+    Eigen::VectorXd cmin = Eigen::VectorXd::Constant(Eigen::Index(nw), std::numeric_limits<double>::infinity());
+    Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(Eigen::Index(nw), Eigen::Index(nw));
+    if (Status st = read([&](int j) {
+          cmin = cmin.cwiseMin(q.rowwise().minCoeff());
+          const Eigen::MatrixXd r = d65.asDiagonal() * q;
+          gram.noalias() += RowSolidAngle(j, width, height) * r * r.transpose();
+        });
+        !st.ok())
+      return st;
+    // The basis, orthonormal in radiance: D65, the smallest spectrum, then the leading principal components
+    // of what those two leave, until the residual is below kBasisResidual or there are kMaxLightChannels.
+    const double total = gram.trace();
+    std::vector<Eigen::VectorXd> e;
+    const auto add = [&](Eigen::VectorXd v) {
+      const double norm = v.norm();
+      for (const Eigen::VectorXd& u : e) v -= u.dot(v) * u;
+      if (v.norm() > 1e-6 * norm && norm > 0) e.push_back(v.normalized());
+    };
+    add(d65);
+    add(d65.cwiseProduct(cmin));
+    Eigen::MatrixXd proj = Eigen::MatrixXd::Identity(Eigen::Index(nw), Eigen::Index(nw));
+    double captured = 0;
+    for (const Eigen::VectorXd& u : e) {
+      proj -= u * u.transpose();
+      captured += u.dot(gram * u);
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(proj * gram * proj);
+    for (Eigen::Index j = Eigen::Index(nw) - 1; j >= 0 && e.size() < kMaxLightChannels; --j) {
+      if (total - captured <= kBasisResidual * kBasisResidual * total || eig.eigenvalues()(j) <= 1e-12 * total) break;
+      captured += eig.eigenvalues()(j);
+      add(eig.eigenvectors().col(j));
+    }
+    // Stored relative to D65 (B_k = |d65| e_k / d65, so that B_0 = 1 and a texel of D65 at 1 cd/m^2 has the
+    // coefficients (1, 0, ...)); coefficients a_k = e_k . (d65 q) / |d65|.
+    const size_t k_count = e.size();
+    const double s = d65.norm();
+    Eigen::MatrixXd proj_rows = Eigen::MatrixXd::Zero(Eigen::Index(k_count), Eigen::Index(nw));
+    env.basis_.nm = grid;
+    env.basis_.spectra.resize(k_count * nw);
+    for (size_t k = 0; k < k_count; ++k)
+      for (size_t l = 0; l < nw; ++l) {
+        proj_rows(Eigen::Index(k), Eigen::Index(l)) = e[k](Eigen::Index(l)) * d65(Eigen::Index(l)) / s;
+        env.basis_.spectra[k * nw + l] = k == 0 ? 1.0 : s * e[k](Eigen::Index(l)) / d65(Eigen::Index(l));
+      }
+    const Eigen::Map<const Eigen::MatrixXd> basis(env.basis_.spectra.data(), Eigen::Index(nw), Eigen::Index(k_count));
+    env.width_ = width;
+    env.height_ = height;
+    env.k_ = k_count;
+    env.rotation_rad_ = Radians(rotation_deg);
+    const Eigen::VectorXd a_min = proj_rows * cmin;
+    for (size_t k = 0; k < k_count; ++k) env.constant_[k] = a_min(Eigen::Index(k));
+    const std::vector<double> wy = LuminanceWeights(grid);
+    const Eigen::Map<const Eigen::VectorXd> ybar(wy.data(), Eigen::Index(nw));
+    const double y_min = ybar.dot(cmin);
+    // Pass 2: the coefficients (as stored, in float), the residual of their reconstruction and each
+    // texel's luminance less the constant's (>= 0: the texel is at least the smallest spectrum everywhere).
+    env.texels_.resize(size_t(width) * height * k_count);
+    std::vector<double> y(size_t(width) * height);
+    double err = 0;
+    if (Status st = read([&](int j) {
+          const Eigen::MatrixXd a = proj_rows * q;
+          double row_err = 0;
+          Eigen::VectorXd af = Eigen::VectorXd::Zero(Eigen::Index(k_count));
+          for (int i = 0; i < width; ++i) {
+            const size_t px = size_t(j) * width + i;
+            for (size_t k = 0; k < k_count; ++k) {
+              env.texels_[px * k_count + k] = static_cast<float>(a(Eigen::Index(k), i));
+              af(Eigen::Index(k)) = env.texels_[px * k_count + k];
+            }
+            row_err += (d65.cwiseProduct(q.col(i) - basis * af)).squaredNorm();
+            y[px] = std::max(0.0, ybar.dot(q.col(i)) - y_min);
+          }
+          err += RowSolidAngle(j, width, height) * row_err;
+        });
+        !st.ok())
+      return st;
+    env.basis_.residual = total > 0 ? std::sqrt(err / total) : 0;
+    env.Tabulate(std::move(y));
+  } catch (const std::exception& e) {
+    return Status::Error(path + ": cannot read the OpenEXR image: " + OneLine(e));
+  }
   return env;
 }
 

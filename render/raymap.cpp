@@ -69,12 +69,12 @@ uint64_t MirrorKey(uint32_t slot, const Vec3& wo, double step_rad) {
 
 struct TmpSample {
   uint64_t key;
-  float w[3];
+  std::array<float, kMaxLightChannels> w;
   float wi[3];
   float wo[3];
 };
 struct RowOut {
-  std::vector<float> base;       // 3 per pixel
+  std::vector<float> base;       // K per pixel
   std::vector<uint32_t> count;   // samples per pixel
   std::vector<TmpSample> samples;
 };
@@ -96,12 +96,13 @@ struct Builder {
 
   struct Light {
     Vec3 dir;
-    Rgb3 w;
+    LightValues w;
   };
 
   void TraceRow(int y, RowOut* out) const {
     const Camera& cam = scene.camera;
-    out->base.assign(size_t(cam.width) * 3, 0);
+    const size_t nk = env.channels();
+    out->base.assign(size_t(cam.width) * nk, 0);
     out->count.assign(size_t(cam.width), 0);
     out->samples.clear();
     std::vector<TmpSample> pixel;
@@ -112,7 +113,7 @@ struct Builder {
       const auto u_cos = Stratified(n_cos, rng), u_env = Stratified(n_env, rng), u_sun = Stratified(n_sun, rng);
       const auto u_cam = Stratified(cam.samples_per_pixel, rng);
       const double inv_spp = 1.0 / cam.samples_per_pixel;
-      float* base = &out->base[size_t(x) * 3];
+      float* base = &out->base[size_t(x) * nk];
       pixel.clear();
       for (const auto& uc : u_cam) {
         const double px = (2 * (x + uc[0]) / cam.width - 1) * tan_half * aspect;
@@ -120,8 +121,8 @@ struct Builder {
         const Vec3 d = (forward + px * right + py * upv).normalized();
         Hit hit;
         if (!tracer.Intersect(cam.position, d, std::numeric_limits<double>::infinity(), &hit)) {
-          const Rgb3 l = env.Radiance(d);
-          for (int c = 0; c < 3; ++c) base[c] += static_cast<float>(l[size_t(c)] * inv_spp);
+          const LightValues l = env.Radiance(d);
+          for (size_t c = 0; c < nk; ++c) base[c] += static_cast<float>(l[c] * inv_spp);
           continue;
         }
         const Object& ob = scene.objects[size_t(hit.object)];
@@ -136,15 +137,19 @@ struct Builder {
           const double r = std::sqrt(u[0]), phi = 2 * kPi * u[1];
           const Vec3 l = t * (r * std::cos(phi)) + b * (r * std::sin(phi)) + n * std::sqrt(std::max(0.0, 1 - u[0]));
           if (l.dot(n) <= 1e-6 || !visible(l)) continue;
-          const Rgb3& c = env.constant();
-          lights.push_back({l, {kPi * c[0] / n_cos, kPi * c[1] / n_cos, kPi * c[2] / n_cos}});
+          const LightValues& c = env.constant();
+          Light light{l, {}};
+          for (size_t k = 0; k < nk; ++k) light.w[k] = kPi * c[k] / n_cos;
+          lights.push_back(light);
         }
         for (const auto& u : u_env) {
           const Environment::Sample s = env.SampleResidual(u[0], u[1]);
           const double cos = s.dir.dot(n);
           if (cos <= 1e-6 || !(s.pdf > 0) || !visible(s.dir)) continue;
           const double k = cos / (s.pdf * n_env);
-          lights.push_back({s.dir, {s.residual[0] * k, s.residual[1] * k, s.residual[2] * k}});
+          Light light{s.dir, {}};
+          for (size_t c = 0; c < nk; ++c) light.w[c] = s.residual[c] * k;
+          lights.push_back(light);
         }
         if (n_sun > 0) {
           const SunSpec& sun = scene.light.sun;
@@ -156,13 +161,12 @@ struct Builder {
             const Vec3 l = (st * (sa * std::cos(phi)) + sb * (sa * std::sin(phi)) + sun.direction * ca).normalized();
             const double cos = l.dot(n);
             if (cos <= 1e-6 || !visible(l)) continue;
-            const double e = sun.illuminance_lux * cos / n_sun;
-            lights.push_back({l, {e, e, e}});
+            lights.push_back({l, env.White(sun.illuminance_lux * cos / n_sun)});
           }
         }
         if (ob.material == Material::kGrey) {
           for (const Light& l : lights)
-            for (int c = 0; c < 3; ++c) base[c] += static_cast<float>(kGreyAlbedo / kPi * l.w[size_t(c)] * inv_spp);
+            for (size_t c = 0; c < nk; ++c) base[c] += static_cast<float>(kGreyAlbedo / kPi * l.w[c] * inv_spp);
           continue;
         }
         const bool side_b = ob.shape == Shape::kSplitSphere && (hit.point - ob.center).dot(right) > 0;
@@ -171,16 +175,16 @@ struct Builder {
         for (const Light& l : lights) {
           const Vec3 wi(l.dir.dot(t), l.dir.dot(b), l.dir.dot(n));
           TmpSample s{BrdfKey(slot, wi, wo, step_rad, opt.theta_d_factor, opt.phi_d_factor), {}, {}, {}};
-          for (int c = 0; c < 3; ++c) s.w[c] = static_cast<float>(l.w[size_t(c)] * inv_spp);
+          for (size_t c = 0; c < nk; ++c) s.w[c] = static_cast<float>(l.w[c] * inv_spp);
           ToFloat3(wi, s.wi);
           ToFloat3(wo, s.wo);
           pixel.push_back(s);
         }
         const Vec3 mirror = d - 2 * d.dot(n) * n;
         if (visible(mirror)) {
-          const Rgb3 l = env.Radiance(mirror);
+          const LightValues l = env.Radiance(mirror);
           TmpSample s{MirrorKey(slot, wo, step_rad), {}, {0, 0, 1}, {}};
-          for (int c = 0; c < 3; ++c) s.w[c] = static_cast<float>(l[size_t(c)] * inv_spp);
+          for (size_t c = 0; c < nk; ++c) s.w[c] = static_cast<float>(l[c] * inv_spp);
           ToFloat3(wo, s.wo);
           pixel.push_back(s);
         }
@@ -190,7 +194,7 @@ struct Builder {
       uint32_t count = 0;
       for (size_t i = 0; i < pixel.size(); ++i) {
         if (count > 0 && out->samples.back().key == pixel[i].key) {
-          for (int c = 0; c < 3; ++c) out->samples.back().w[c] += pixel[i].w[c];
+          for (size_t c = 0; c < nk; ++c) out->samples.back().w[c] += pixel[i].w[c];
         } else {
           out->samples.push_back(pixel[i]);
           ++count;
@@ -234,7 +238,7 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
   b.tan_half = std::tan(Radians(cam.fov_deg) / 2);
   b.aspect = double(cam.width) / cam.height;
   const int n = scene.light.samples;
-  const bool has_constant = env.constant()[0] > 0 || env.constant()[1] > 0 || env.constant()[2] > 0;
+  const bool has_constant = env.has_constant();
   b.n_cos = has_constant ? (env.has_residual() ? std::max(1, n / 4) : n) : 0;
   b.n_env = env.has_residual() ? n - b.n_cos : 0;
   if (b.n_env == 0 && env.has_residual()) b.n_env = 1;
@@ -245,7 +249,9 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
 
   const int threads = options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
   const size_t n_pixels = size_t(cam.width) * cam.height;
-  map.base_rgb.resize(n_pixels * 3);
+  map.light = env.basis();
+  const size_t nk = env.channels();
+  map.base.resize(n_pixels * nk);
   map.pixel_begin.reserve(n_pixels + 1);
   map.pixel_begin.push_back(0);
   std::unordered_map<uint64_t, uint32_t> entry_of;
@@ -264,7 +270,7 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
     for (auto& th : pool) th.join();
     for (int y = y0; y < y1; ++y) {
       const RowOut& row = rows[size_t(y - y0)];
-      std::copy(row.base.begin(), row.base.end(), map.base_rgb.begin() + long(size_t(y) * cam.width * 3));
+      std::copy(row.base.begin(), row.base.end(), map.base.begin() + long(size_t(y) * cam.width * nk));
       size_t k = 0;
       for (int x = 0; x < cam.width; ++x) {
         for (uint32_t i = 0; i < row.count[size_t(x)]; ++i, ++k) {
@@ -278,12 +284,10 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
             std::memcpy(e.wo, s.wo, sizeof e.wo);
             map.entries.push_back(e);
           }
-          LightSample ls;
-          ls.entry = it->second;
-          std::memcpy(ls.w, s.w, sizeof ls.w);
-          map.samples.push_back(ls);
+          map.sample_entry.push_back(it->second);
+          map.sample_w.insert(map.sample_w.end(), s.w.begin(), s.w.begin() + long(nk));
         }
-        map.pixel_begin.push_back(map.samples.size());
+        map.pixel_begin.push_back(map.sample_entry.size());
       }
     }
     if (options.progress && 100 * y1 / cam.height >= next_report) {
@@ -376,9 +380,13 @@ std::string SerializeRayMap(const RayMap& map) {
     w.PutVector(std::vector<char>(s.path.begin(), s.path.end()));
   }
   w.PutVector(map.entries);
-  w.PutVector(map.base_rgb);
+  w.PutVector(map.light.nm);
+  w.PutVector(map.light.spectra);
+  w.Put(map.light.residual);
+  w.PutVector(map.base);
   w.PutVector(map.pixel_begin);
-  w.PutVector(map.samples);
+  w.PutVector(map.sample_entry);
+  w.PutVector(map.sample_w);
   std::string file(kMagic, sizeof kMagic);
   Writer h;
   h.Put(kRayMapVersion);
@@ -426,13 +434,25 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
     map.slots.push_back(s);
   }
   map.entries = r.GetVector<DirectionEntry>();
-  map.base_rgb = r.GetVector<float>();
+  map.light.nm = r.GetVector<double>();
+  map.light.spectra = r.GetVector<double>();
+  map.light.residual = r.Get<double>();
+  map.base = r.GetVector<float>();
   map.pixel_begin = r.GetVector<uint64_t>();
-  map.samples = r.GetVector<LightSample>();
+  map.sample_entry = r.GetVector<uint32_t>();
+  map.sample_w = r.GetVector<float>();
   const size_t n_pixels = size_t(map.width) * map.height;
-  bool consistent = r.ok && r.pos == payload.size() && map.base_rgb.size() == 3 * n_pixels &&
-                    map.pixel_begin.size() == n_pixels + 1 && map.pixel_begin.front() == 0 &&
-                    map.pixel_begin.back() == map.samples.size();
+  // The basis: RGB (no spectra), or 1 to kMaxLightChannels finite spectra at at least 2 increasing
+  // wavelengths.
+  const LightBasis& lb = map.light;
+  bool consistent = r.ok && (lb.rgb() ? lb.nm.empty() : lb.nm.size() >= 2 && lb.spectra.size() % lb.nm.size() == 0 &&
+                                                            lb.channels() <= kMaxLightChannels);
+  for (size_t i = 0; consistent && i < lb.nm.size(); ++i) consistent = std::isfinite(lb.nm[i]) && (i == 0 || lb.nm[i] > lb.nm[i - 1]);
+  for (const double v : lb.spectra) consistent = consistent && std::isfinite(v);
+  const size_t nk = consistent ? lb.channels() : 0;
+  consistent = consistent && std::isfinite(lb.residual) && r.pos == payload.size() && map.base.size() == nk * n_pixels &&
+               map.pixel_begin.size() == n_pixels + 1 && map.pixel_begin.front() == 0 &&
+               map.pixel_begin.back() == map.sample_entry.size() && map.sample_w.size() == nk * map.sample_entry.size();
   for (size_t i = 0; consistent && i < n_pixels; ++i) consistent = map.pixel_begin[i] <= map.pixel_begin[i + 1];
   // Directions the models can take (finite, in the upper hemisphere) and finite weights: a file whose
   // checksum was made to match bad data must not reach a model with them.
@@ -442,9 +462,9 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
   for (const DirectionEntry& e : map.entries)
     consistent = consistent && e.slot < map.slots.size() &&
                  (e.kind == EntryKind::kMirror || (e.kind == EntryKind::kBrdf && upper(e.wi))) && upper(e.wo);
-  for (const LightSample& s : map.samples)
-    consistent = consistent && s.entry < map.entries.size() && std::isfinite(s.w[0]) && std::isfinite(s.w[1]) &&
-                 std::isfinite(s.w[2]);
+  for (const uint32_t e : map.sample_entry) consistent = consistent && e < map.entries.size();
+  for (const float w : map.sample_w) consistent = consistent && std::isfinite(w);
+  for (const float b : map.base) consistent = consistent && std::isfinite(b);
   if (!consistent) return error("corrupt: the data is inconsistent");
   return map;
 }

@@ -1,6 +1,7 @@
 // The ray map (docs/render.md): a scene traced once. Per pixel, the light reaching the painted surfaces it
-// sees, as a list of (direction entry, RGB weight) pairs, and the light that needs no paint (the background
-// and unpainted objects) as one RGB value. A direction entry is one paint and one pair of directions in the
+// sees, as a list of (direction entry, light weight) pairs, and the light that needs no paint (the background
+// and unpainted objects) as one light value. A light value is K coefficients over the environment's K basis
+// spectra, which the ray map holds (render/light_spectra.h; RGB for an RGB environment, K = 3). A direction entry is one paint and one pair of directions in the
 // local frame of the surface (z the normal, docs/conventions.md), or one mirror-reflection direction of a
 // painted surface; reshading a ray map with a new paint evaluates the paint at its entries only, then sums.
 //
@@ -23,7 +24,8 @@
 
 namespace nacre::render {
 
-inline constexpr uint32_t kRayMapVersion = 1;
+// 2: the light's basis and K numbers a light value (1: RGB only).
+inline constexpr uint32_t kRayMapVersion = 2;
 
 struct RayMapOptions {
   double resolution_deg = 0.5;
@@ -51,14 +53,6 @@ struct DirectionEntry {
   bool operator==(const DirectionEntry&) const = default;
 };
 
-struct LightSample {
-  uint32_t entry = 0;
-  // Radiance x cos(theta_i) / pdf / count, already divided by the pixel's camera samples (cd/m^2 x sr, as
-  // linear Rec.709 RGB); kMirror: the mirrored radiance (cd/m^2) over the camera samples.
-  float w[3] = {0, 0, 0};
-  bool operator==(const LightSample&) const = default;
-};
-
 struct RayMap {
   uint32_t width = 0, height = 0;
   uint32_t samples_per_pixel = 1, light_samples = 0;
@@ -66,9 +60,14 @@ struct RayMap {
   double resolution_deg = 0.5;
   std::vector<PaintSlot> slots;
   std::vector<DirectionEntry> entries;
-  std::vector<float> base_rgb;         // 3 per pixel, rows from the top
-  std::vector<uint64_t> pixel_begin;   // width * height + 1 offsets into samples
-  std::vector<LightSample> samples;
+  LightBasis light;                    // what the light values mean; K = light.channels()
+  std::vector<float> base;             // K per pixel, rows from the top
+  std::vector<uint64_t> pixel_begin;   // width * height + 1 offsets into the samples
+  // Per light sample: its entry, and K numbers: radiance x cos(theta_i) / pdf / count, already divided by
+  // the pixel's camera samples (cd/m^2 x sr, as D65-relative light); kMirror: the mirrored radiance (cd/m^2)
+  // over the camera samples.
+  std::vector<uint32_t> sample_entry;
+  std::vector<float> sample_w;
   bool operator==(const RayMap&) const = default;
 };
 
@@ -80,7 +79,8 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
 StatusOr<RayMap> TraceSceneFile(const std::string& scene_path, const RayMapOptions& options);
 
 // The file: "NACRERAY", version (uint32), 0 (uint32), payload size and its FNV-1a 64 checksum (uint64
-// each), then the payload (little-endian, as written by this machine).
+// each), then the payload (little-endian, as written by this machine): sizes, slots, entries, the light's
+// basis (wavelengths, spectra, residual), base, pixel offsets, sample entries and weights.
 std::string SerializeRayMap(const RayMap& map);
 // `name` prefixes the messages: a bad magic, another version, a truncated or corrupt payload.
 StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name);

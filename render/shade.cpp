@@ -17,10 +17,7 @@
 #include <map>
 #include <thread>
 
-#include "model/core/geometry.h"
-#include "model/spectra/cie.h"
 #include "model/spectra/color_space.h"
-#include "model/spectra/colorimetry.h"
 
 namespace nacre::render {
 namespace {
@@ -29,63 +26,7 @@ double Ms(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// (T W)_k(lambda): reflectance at the grid nodes -> linear sRGB (the perfect diffuser -> 1).
-Eigen::MatrixXd RgbWeights(const std::vector<double>& nm) {
-  const WavelengthGrid grid = WavelengthGrid::FromValues(nm).value();
-  const Colorimetry col = Colorimetry::Create(grid, Illuminant::kD65, Observer::k2Deg).value();
-  Eigen::Matrix3d t;
-  for (int k = 0; k < 3; ++k) {
-    Xyz e;
-    (k == 0 ? e.X : k == 1 ? e.Y : e.Z) = 1;
-    const Rgb c = XyzToLinearSrgb(e, col.white());
-    t.col(k) << c.r, c.g, c.b;
-  }
-  Eigen::MatrixXd w(3, Eigen::Index(nm.size()));
-  for (int k = 0; k < 3; ++k)
-    for (size_t l = 0; l < nm.size(); ++l) w(k, Eigen::Index(l)) = col.weights(k)[l];
-  return t * w;
-}
-
 }  // namespace
-
-std::vector<double> RgbBasisSpectra(const std::vector<double>& nm) {
-  const Eigen::MatrixXd tw = RgbWeights(nm);
-  const Eigen::Index n = Eigen::Index(nm.size());
-  Eigen::MatrixXd phi(n, 3);
-  for (Eigen::Index l = 0; l < n; ++l) {
-    const double x = (nm[size_t(l)] - 380) / 400;
-    phi(l, 0) = 1;
-    phi(l, 1) = std::cos(kPi * x);
-    phi(l, 2) = std::cos(2 * kPi * x);
-  }
-  const Eigen::Matrix3d g = tw * phi;  // RGB of each basis function
-  const Eigen::MatrixXd b = phi * g.inverse();  // columns: b_r, b_g, b_b
-  std::vector<double> out(3 * nm.size());
-  for (int c = 0; c < 3; ++c)
-    for (Eigen::Index l = 0; l < n; ++l) out[size_t(c) * nm.size() + size_t(l)] = b(l, c);
-  return out;
-}
-
-double D65RadiancePerCandela(double lambda_nm) {
-  static const double k = [] {
-    const CmfTable& cmf = StandardObserverTable(Observer::k2Deg);
-    double sum = 0;
-    for (size_t i = 0; i < cmf.nm.size(); ++i)
-      if (cmf.nm[i] >= kColorimetryStartNm && cmf.nm[i] <= kColorimetryStopNm)
-        sum += IlluminantSpd(Illuminant::kD65, cmf.nm[i]) * cmf.ybar[i];
-    return 683 * sum;
-  }();
-  return IlluminantSpd(Illuminant::kD65, lambda_nm) / k;
-}
-
-std::string SpectralChannelName(double nm) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "S0.%.6fnm", nm);
-  std::string s = buf;
-  std::replace(s.begin(), s.end(), '.', ',');
-  s[2] = '.';
-  return s;
-}
 
 std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint, const std::string& paint_b) {
   std::vector<std::string> out;
@@ -99,7 +40,8 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     return Status::Error("expected " + std::to_string(map.slots.size()) + " paint model(s), got " +
                          std::to_string(slot_models.size()));
   ShadeStats st;
-  st.samples = map.samples.size();
+  st.samples = map.sample_entry.size();
+  const size_t nk = map.light.channels(), nt = 3 * nk;  // the light's coefficients, a table's numbers
   const int n_threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
   // Entries grouped by model, so that each model sees one batch.
   std::map<const SpectralBrdf*, std::vector<uint32_t>> brdf_of, mirror_of;
@@ -107,7 +49,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     const DirectionEntry& d = map.entries[e];
     (d.kind == EntryKind::kBrdf ? brdf_of : mirror_of)[slot_models[d.slot]].push_back(e);
   }
-  std::vector<float> table(map.entries.size() * 9, 0.0f);
+  std::vector<float> table(map.entries.size() * nt, 0.0f);
   size_t nw_all = 0;
   if (spectral != nullptr && !slot_models.empty()) {
     spectral->nm = slot_models[0]->wavelengths_nm();
@@ -124,19 +66,19 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     ++paint_number;
     const std::vector<double>& nm = model->wavelengths_nm();
     const size_t nw = nm.size();
-    // P_{kc}(lambda) = (T W)_k(lambda) b_c(lambda): the entry's matrix is P f.
+    // P_{ck}(lambda) = (T W)_c(lambda) B_k(lambda): the entry's matrix is P f.
     const Eigen::MatrixXd tw = RgbWeights(nm);
-    const std::vector<double> basis = RgbBasisSpectra(nm);
-    Eigen::MatrixXd p(9, Eigen::Index(nw));
-    for (int k = 0; k < 3; ++k)
-      for (int c = 0; c < 3; ++c)
-        for (size_t l = 0; l < nw; ++l) p(3 * k + c, Eigen::Index(l)) = tw(k, Eigen::Index(l)) * basis[size_t(c) * nw + l];
+    const std::vector<double> basis = map.light.At(nm);
+    Eigen::MatrixXd p = Eigen::MatrixXd::Zero(Eigen::Index(nt), Eigen::Index(nw));
+    for (size_t c = 0; c < 3; ++c)
+      for (size_t k = 0; k < nk; ++k)
+        for (size_t l = 0; l < nw; ++l) p(Eigen::Index(nk * c + k), Eigen::Index(l)) = tw(Eigen::Index(c), Eigen::Index(l)) * basis[k * nw + l];
     const auto fold = [&](const std::vector<uint32_t>& ids, const std::vector<double>& values) {
       const auto t0 = std::chrono::steady_clock::now();
       const Eigen::Map<const Eigen::MatrixXd> f(values.data(), Eigen::Index(nw), Eigen::Index(ids.size()));
       const Eigen::MatrixXd m = p * f;
       for (size_t i = 0; i < ids.size(); ++i)
-        for (int r = 0; r < 9; ++r) table[size_t(ids[i]) * 9 + size_t(r)] = static_cast<float>(m(r, Eigen::Index(i)));
+        for (size_t r = 0; r < nt; ++r) table[size_t(ids[i]) * nt + r] = static_cast<float>(m(Eigen::Index(r), Eigen::Index(i)));
       if (nw_all > 0)
         for (size_t i = 0; i < ids.size(); ++i)
           for (size_t l = 0; l < nw; ++l) entry_values[size_t(ids[i]) * nw + l] = static_cast<float>(values[i * nw + l]);
@@ -186,17 +128,43 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   Image img;
   img.width = int(map.width);
   img.height = int(map.height);
-  img.rgb = map.base_rgb;
   const size_t n_pixels = size_t(map.width) * map.height;
+  if (map.light.rgb()) {
+    img.rgb = map.base;
+  } else {
+    // The base's light in RGB, at the basis's own wavelengths (it meets no paint): sum_lambda (T W) B_k.
+    const Eigen::MatrixXd tw = RgbWeights(map.light.nm);
+    const Eigen::Map<const Eigen::MatrixXd> basis(map.light.spectra.data(), Eigen::Index(map.light.nm.size()), Eigen::Index(nk));
+    const Eigen::MatrixXd to_rgb = tw * basis;
+    img.rgb.assign(n_pixels * 3, 0.0f);
+    for (size_t px = 0; px < n_pixels; ++px)
+      for (size_t c = 0; c < 3; ++c) {
+        double v = 0;
+        for (size_t k = 0; k < nk; ++k) v += to_rgb(Eigen::Index(c), Eigen::Index(k)) * map.base[px * nk + k];
+        img.rgb[px * 3 + c] = static_cast<float>(v);
+      }
+  }
   auto work = [&](size_t begin, size_t end) {
     for (size_t px = begin; px < end; ++px) {
       float r = 0, g = 0, b = 0;
       for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
-        const LightSample& ls = map.samples[s];
-        const float* m = &table[size_t(ls.entry) * 9];
-        r += m[0] * ls.w[0] + m[1] * ls.w[1] + m[2] * ls.w[2];
-        g += m[3] * ls.w[0] + m[4] * ls.w[1] + m[5] * ls.w[2];
-        b += m[6] * ls.w[0] + m[7] * ls.w[1] + m[8] * ls.w[2];
+        const float* m = &table[size_t(map.sample_entry[s]) * nt];
+        const float* w = &map.sample_w[s * nk];
+        if (nk == 3) {  // RGB light: written out, the same sums (and contractions) as before K was a variable
+          r += m[0] * w[0] + m[1] * w[1] + m[2] * w[2];
+          g += m[3] * w[0] + m[4] * w[1] + m[5] * w[2];
+          b += m[6] * w[0] + m[7] * w[1] + m[8] * w[2];
+          continue;
+        }
+        float sr = 0, sg = 0, sb = 0;
+        for (size_t k = 0; k < nk; ++k) {
+          sr += m[k] * w[k];
+          sg += m[nk + k] * w[k];
+          sb += m[2 * nk + k] * w[k];
+        }
+        r += sr;
+        g += sg;
+        b += sb;
       }
       img.rgb[px * 3] += r;
       img.rgb[px * 3 + 1] += g;
@@ -211,24 +179,39 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   for (auto& th : pool) th.join();
   st.accumulate_ms = Ms(t0);
   if (spectral != nullptr) {
-    // q(lambda) = sum over samples of x_entry(lambda) sum_c w_c b_c(lambda), plus the base's upsampled RGB;
+    // q(lambda) = sum over samples of x_entry(lambda) sum_k w_k B_k(lambda), plus the base's light;
     // the radiance is q times D65's at 1 cd/m^2.
     const size_t nw = nw_all;
-    const std::vector<double> basis = RgbBasisSpectra(spectral->nm);
-    std::vector<float> b(3 * nw), d65(nw);
-    for (size_t i = 0; i < 3 * nw; ++i) b[i] = static_cast<float>(basis[i]);
+    const std::vector<double> basis = map.light.At(spectral->nm);
+    std::vector<float> b(nk * nw), d65(nw);
+    for (size_t i = 0; i < nk * nw; ++i) b[i] = static_cast<float>(basis[i]);
     for (size_t l = 0; l < nw; ++l) d65[l] = static_cast<float>(D65RadiancePerCandela(spectral->nm[l]));
     spectral->values.assign(n_pixels * nw, 0.0f);
     auto spectral_work = [&](size_t begin, size_t end) {
-      std::vector<float> light(nw);
       for (size_t px = begin; px < end; ++px) {
         float* q = &spectral->values[px * nw];
-        for (size_t l = 0; l < nw; ++l)
-          q[l] = map.base_rgb[3 * px] * b[l] + map.base_rgb[3 * px + 1] * b[nw + l] + map.base_rgb[3 * px + 2] * b[2 * nw + l];
-        for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
-          const LightSample& ls = map.samples[s];
-          const float* x = &entry_values[size_t(ls.entry) * nw];
-          for (size_t l = 0; l < nw; ++l) q[l] += x[l] * (ls.w[0] * b[l] + ls.w[1] * b[nw + l] + ls.w[2] * b[2 * nw + l]);
+        const float* base = &map.base[nk * px];
+        if (nk == 3) {  // RGB light: written out, the same sums (and contractions) as before K was a variable
+          for (size_t l = 0; l < nw; ++l) q[l] = base[0] * b[l] + base[1] * b[nw + l] + base[2] * b[2 * nw + l];
+          for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
+            const float* x = &entry_values[size_t(map.sample_entry[s]) * nw];
+            const float w0 = map.sample_w[3 * s], w1 = map.sample_w[3 * s + 1], w2 = map.sample_w[3 * s + 2];
+            for (size_t l = 0; l < nw; ++l) q[l] += x[l] * (w0 * b[l] + w1 * b[nw + l] + w2 * b[2 * nw + l]);
+          }
+        } else {
+          for (size_t l = 0; l < nw; ++l) {
+            q[l] = base[0] * b[l];
+            for (size_t k = 1; k < nk; ++k) q[l] += base[k] * b[k * nw + l];
+          }
+          for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
+            const float* x = &entry_values[size_t(map.sample_entry[s]) * nw];
+            const float* w = &map.sample_w[s * nk];
+            for (size_t l = 0; l < nw; ++l) {
+              float light = w[0] * b[l];
+              for (size_t k = 1; k < nk; ++k) light += w[k] * b[k * nw + l];
+              q[l] += x[l] * light;
+            }
+          }
         }
         for (size_t l = 0; l < nw; ++l) q[l] *= d65[l];
       }

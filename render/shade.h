@@ -2,19 +2,17 @@
 // SpectralBrdf::EvalBatch, one batch per paint) and the image is their weighted sum, spectrally at the
 // models' wavelengths, then in linear Rec.709 / sRGB RGB (D65 white).
 //
-// Spectral light from RGB: the environment's linear RGB c becomes the spectrum
-//   L(lambda) = S_D65(lambda) / K * sum_c c_c b_c(lambda),
-// where the b_c are smooth, fixed combinations of 1, cos(pi x) and cos(2 pi x) over x = (lambda - 380) /
-// 400 nm, chosen so that the colour of the spectrum (CIE 1931 2° observer) reproduces c exactly: the linear
-// method of Glassner (1989), "How to derive a spectrum from an RGB triplet", IEEE CG&A 9(4) 95-99. RGB
-// (1, 1, 1) is then exactly D65 (sum_c b_c = 1), and K makes its luminance 1 cd/m^2. Being linear, the
-// upsampling commutes with the sums of light samples, so each entry folds into one 3 x 3 matrix.
+// The light is the ray map's: K coefficients over K basis spectra B_k relative to D65 of 1 cd/m^2
+// (render/light_spectra.h): for an RGB environment K = 3 and Glassner's (1989) linear upsampling, for a
+// spectral one the basis made from its texels. Being linear, the basis commutes with the sums of light
+// samples, so each entry folds into one 3 x K matrix.
 //
-// A pixel is sum over its samples of M(entry) w, M(entry)_{kc} = sum_lambda (T W)_k(lambda) x(lambda) b_c(lambda),
-// W the CIE weights of Colorimetry (D65, 2°), T the XYZ -> linear sRGB map (white -> 1), x the BRDF f of
-// the entry's directions (kBrdf) or the clear coat's Fresnel reflectance R_F(theta_o) (kMirror: the mirror
-// reflection that the paint BRDF leaves out, docs/conventions.md). A perfect white diffuser under uniform
-// radiance 1 reads 1 in every channel.
+// A pixel is its base light (K coefficients, folded by sum_lambda (T W)(lambda) B_k(lambda); an RGB base is
+// its RGB) plus the sum over its samples of M(entry) w, M(entry)_{ck} = sum_lambda (T W)_c(lambda)
+// x(lambda) B_k(lambda), W the CIE weights of Colorimetry (D65, 2°), T the XYZ -> linear sRGB map (white ->
+// 1), x the BRDF f of the entry's directions (kBrdf) or the clear coat's Fresnel reflectance R_F(theta_o)
+// (kMirror: the mirror reflection that the paint BRDF leaves out, docs/conventions.md). A perfect white
+// diffuser under uniform radiance 1 reads 1 in every channel.
 #pragma once
 
 #include <span>
@@ -39,17 +37,10 @@ struct SpectralImage {
   std::vector<float> values;
 };
 
-// The spectral radiance (W m^-2 sr^-1 nm^-1) of D65 light of luminance 1 cd/m^2 at lambda: S_D65(lambda) /
-// (683 lm/W x sum over 360-780 nm of S_D65 ybar (CIE 1931 2°) at 1 nm).
-double D65RadiancePerCandela(double lambda_nm);
-
-// The three basis spectra b_r, b_g, b_b at the wavelengths (layout b[c * nw + l]).
-std::vector<double> RgbBasisSpectra(const std::vector<double>& wavelengths_nm);
-
 struct ShadeStats {
   size_t brdf_entries = 0, mirror_entries = 0, samples = 0;
   double eval_ms = 0;        // the paint models' evaluation (EvalBatch, SurfaceReflectance)
-  double tables_ms = 0;      // the entries' 3 x 3 matrices
+  double tables_ms = 0;      // the entries' 3 x K matrices
   double accumulate_ms = 0;  // the per-pixel sums
 };
 
@@ -69,8 +60,6 @@ std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint,
 // comma and six decimals ("S0.550,000000nm"), spectralLayoutVersion "1.0", emissiveUnits
 // "W.m^-2.sr^-1" (per nm, as the values are densities).
 Status WriteExr(const Image& image, const std::string& path, const SpectralImage* spectral = nullptr);
-// The channel name of a wavelength in that layout.
-std::string SpectralChannelName(double nm);
 
 // The PNG preview's tone map (docs/render.md): scale by 2^ev (auto: the log-average luminance, Reinhard
 // et al. 2002's key, to 0.18), then Reinhard's global operator on the luminance, x / (1 + Y), clipped to

@@ -29,8 +29,11 @@ void Run(const RaymapArgs& a) {
   const render::RayMap map = ValueOrFail(render::TraceSceneFile(a.scene, opt));
   FailIfError(render::WriteRayMap(map, a.out));
   std::ostringstream s;
-  s << a.out << ": " << map.width << " x " << map.height << " pixels, " << map.samples.size() << " light samples, "
-    << map.entries.size() << " direction entries, " << map.slots.size() << " paint(s)\n";
+  s << a.out << ": " << map.width << " x " << map.height << " pixels, " << map.sample_entry.size() << " light samples, "
+    << map.entries.size() << " direction entries, " << map.slots.size() << " paint(s)";
+  if (!map.light.rgb())  // how well the spectral environment's basis holds it (docs/render.md)
+    s << "; spectral light in " << map.light.channels() << " basis spectra, relative residual " << map.light.residual;
+  s << "\n";
   WriteStdoutOrFail(s.str());
 }
 

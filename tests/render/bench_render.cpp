@@ -156,7 +156,7 @@ int main(int argc, char** argv) {
     const auto rgb8 = ToneMap(img, &ev);
     const double exposure_ms = Ms(t0);
     std::printf("| %s | %.0f | %zu | %zu | %.1f | %.0f | %.0f | %.1f | %.1f | %.1f | %.1f |\n", sc.name, build_ms,
-                map.samples.size(), map.entries.size(), mb, cold_ms, cold.eval_ms, cold.tables_ms, cold.accumulate_ms,
+                map.sample_entry.size(), map.entries.size(), mb, cold_ms, cold.eval_ms, cold.tables_ms, cold.accumulate_ms,
                 warm_ms, exposure_ms);
     if (std::strcmp(sc.name, "split sphere") == 0) {
       if (!WriteExr(img, dir + "/split.exr").ok() || !WritePng(img.width, img.height, ToneMap(img, nullptr), dir + "/split.png").ok())

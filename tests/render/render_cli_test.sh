@@ -2,7 +2,7 @@
 # End to end: `nacre raymap` and `nacre render` write what they say (exrheader reads the images with their
 # R, G, B channels and chromaticities; the same seed gives the same image on any thread count), and every
 # bad input exits 2 with one line naming what is wrong: scene errors by JSON path, a missing EXR, an EXR
-# that is not 2:1, a size that cannot be allocated, OBJ indices out of range, a ray map of another version,
+# that is not 2:1, a spectral EXR with a malformed or repeated wavelength, a size that cannot be allocated, OBJ indices out of range, a ray map of another version,
 # a truncated or corrupt one.
 # Usage: render_cli_test.sh NACRE DATA_DIR
 source "$(dirname "$0")/../cli/lib.sh"
@@ -91,6 +91,20 @@ expect_ok "^$tmp/wide.exr: 16 x 8" render --scene "$tmp/wide.json" --out "$tmp/w
 scene "$tmp/e.json" '{ "file": "wide.exr", "rotation_deg": 90 }' "$split"
 expect_ok "^$tmp/x.raymap: 32 x 24 pixels" raymap --scene "$tmp/e.json" --out "$tmp/x.raymap"
 
+# A spectral environment (Spectral OpenEXR, Fichet, Pacanowski & Wilkie 2021): our own --spectral image,
+# R, G, B beside the S0.<nm>nm channels; the spectral ones are used, and the basis is reported. A channel
+# name that is not a wavelength, or two channels of one wavelength, are refused with one line.
+expect_ok "^$tmp/wide-sp.exr: 16 x 8" render --scene "$tmp/wide.json" --out "$tmp/wide-sp.exr" --spectral
+scene "$tmp/e.json" '{ "file": "wide-sp.exr" }' "$split"
+expect_ok "^$tmp/x.raymap: 32 x 24 pixels, .*; spectral light in [1-8] basis spectra, relative residual " raymap --scene "$tmp/e.json" --out "$tmp/x.raymap"
+expect_ok "^$tmp/x.exr: 32 x 24, " render --raymap "$tmp/x.raymap" --out "$tmp/x.exr"
+# The names are in the header, uncompressed: changed in place, same length.
+perl -0pe 's/S0\.550,000000nm/S0.55O,000000nm/' "$tmp/wide-sp.exr" >"$tmp/bad-sp.exr"
+scene "$tmp/e.json" '{ "file": "bad-sp.exr" }' "$split"
+expect_bad "^nacre: $tmp/e.json: light.environment.file: $tmp/bad-sp.exr: channel S0.55O,000000nm is not a Spectral OpenEXR emissive channel; expected S0.<wavelength>nm with a decimal comma, such as S0.550,000000nm$" raymap --scene "$tmp/e.json" --out "$tmp/x.raymap"
+perl -0pe 's/S0\.560,000000nm/S0.0550,00000nm/' "$tmp/wide-sp.exr" >"$tmp/bad-sp.exr"
+expect_bad "^nacre: $tmp/e.json: light.environment.file: $tmp/bad-sp.exr: channels S0.0550,00000nm and S0.550,000000nm have the same wavelength; expected one channel per wavelength$" raymap --scene "$tmp/e.json" --out "$tmp/x.raymap"
+
 # OBJ meshes: indices out of range, a missing file.
 printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 7\n' >"$tmp/bad.obj"
 scene "$tmp/m.json" '{ "builtin": "booth" }' '[{ "shape": "mesh", "file": "bad.obj", "paint": "a.json" }]'
@@ -99,9 +113,9 @@ scene "$tmp/m.json" '{ "builtin": "booth" }' '[{ "shape": "mesh", "file": "none.
 expect_bad "^nacre: $tmp/m.json: objects\[0\].file: $tmp/none.obj: cannot open the file" raymap --scene "$tmp/m.json" --out "$tmp/x.raymap"
 
 # Ray maps of another version, truncated, corrupt, or not ray maps at all.
-cp "$tmp/s.raymap" "$tmp/v2.raymap"
-printf '\x02' | dd of="$tmp/v2.raymap" bs=1 seek=8 conv=notrunc status=none
-expect_bad "^nacre: $tmp/v2.raymap: ray map version 2; this nacre reads version 1 (rebuild it with nacre raymap)" render --raymap "$tmp/v2.raymap" --out "$tmp/x.exr"
+cp "$tmp/s.raymap" "$tmp/v1.raymap"
+printf '\x01' | dd of="$tmp/v1.raymap" bs=1 seek=8 conv=notrunc status=none
+expect_bad "^nacre: $tmp/v1.raymap: ray map version 1; this nacre reads version 2 (rebuild it with nacre raymap)" render --raymap "$tmp/v1.raymap" --out "$tmp/x.exr"
 head -c 1000 "$tmp/s.raymap" >"$tmp/short.raymap"
 expect_bad "^nacre: $tmp/short.raymap: truncated: 968 bytes of data, the header announces " render --raymap "$tmp/short.raymap" --out "$tmp/x.exr"
 cp "$tmp/s.raymap" "$tmp/flip.raymap"

@@ -2,10 +2,12 @@
 // files (round trip, refusals) and determinism over thread counts, scene validation messages.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <memory>
 #include <string>
 
@@ -179,9 +181,9 @@ TEST(RenderTest, RayMapIsTheSameOnAnyThreadCountAndSurvivesItsFile) {
 
   std::string bytes = SerializeRayMap(one);
   std::string other = bytes;
-  other[8] = 2;  // the version
+  other[8] = 1;  // the version before the light's basis
   EXPECT_EQ(ParseRayMap(other, "m").status().message(),
-            "m: ray map version 2; this nacre reads version 1 (rebuild it with nacre raymap)");
+            "m: ray map version 1; this nacre reads version 2 (rebuild it with nacre raymap)");
   other = bytes;
   other[bytes.size() / 2] ^= 0x10;
   EXPECT_EQ(ParseRayMap(other, "m").status().message(), "m: corrupt: the checksum does not match the data");
@@ -199,7 +201,7 @@ TEST(RenderTest, ObjectsShadowEachOther) {
     "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "black"},
                 {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [8, 8], "material": "grey"}]})");
   const RayMap map = MustTrace(scene);
-  const auto y_at = [&](int x, int y) { return map.base_rgb[(size_t(y) * 41 + size_t(x)) * 3 + 1]; };
+  const auto y_at = [&](int x, int y) { return map.base[(size_t(y) * 41 + size_t(x)) * 3 + 1]; };
   const float lit = y_at(2, 2), shadow = y_at(14, 20);
   // One sun sample lies anywhere in the 0.53° disc: cos(theta_i) = cos 45° within +-0.46 % (tan 45° x 0.265°).
   EXPECT_NEAR(lit, kGreyAlbedo / kPi * 1e5 * std::cos(kPi / 4), 4.7e-3 * lit);
@@ -238,7 +240,7 @@ TEST(RenderTest, FuzzerFindingsAreRefusedOrRoundTrip) {
   EXPECT_EQ(s.status().message(), "line 2, column 1: JSON number '8E8888' is out of range; expected a finite number");
   RayMap empty;  // one pixel that sees no painted surface: no slots, entries or light samples
   empty.width = empty.height = 1;
-  empty.base_rgb = {0, 0, 0};
+  empty.base = {0, 0, 0};
   empty.pixel_begin = {0, 0};
   auto back = ParseRayMap(SerializeRayMap(empty), "m");
   ASSERT_TRUE(back.ok()) << back.status().message();
@@ -328,15 +330,16 @@ TEST(RenderTest, EnvironmentSamplesCarryTheirExactPdf) {
     for (int i = 0; i < env.width(); ++i) {
       const double theta = (j + 0.5) * kPi / env.height(), phi = ((i + 0.5) / env.width() - 0.5) * 2 * kPi + Radians(30);
       const Vec3 d(std::sin(theta) * std::sin(phi), std::cos(theta), -std::sin(theta) * std::cos(phi));
-      const Rgb3 l = env.Radiance(d);
+      const LightValues l = env.Radiance(d);
       total += Luminance({l[0] - env.constant()[0], l[1] - env.constant()[1], l[2] - env.constant()[2]}) * omega;
     }
   }
   for (int k = 0; k < 1000; ++k) {
     const Environment::Sample s = env.SampleResidual((k + 0.5) / 1000, std::fmod(k * 0.618034, 1.0));
     ASSERT_GT(s.pdf, 0);
-    EXPECT_NEAR(Luminance(s.residual) / s.pdf, total, 1e-6 * total) << k;
-    const Rgb3 l = env.Radiance(s.dir);
+    EXPECT_NEAR(Luminance({s.residual[0], s.residual[1], s.residual[2]}) / s.pdf, total, 1e-6 * total) << k;
+    EXPECT_NEAR(s.luminance / s.pdf, total, 1e-6 * total) << k;
+    const LightValues l = env.Radiance(s.dir);
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(l[size_t(c)] - env.constant()[size_t(c)], s.residual[size_t(c)], 1e-3) << k;
   }
 }
@@ -354,7 +357,9 @@ TEST(RenderTest, EnvironmentWithoutRgbIsRefused) {
     file.setFrameBuffer(fb);
     file.writePixels(4);
   }
-  EXPECT_EQ(LoadEnvironmentExr(path, 1, 0).status().message(), path + ": no R channel; expected an RGB OpenEXR image");
+  EXPECT_EQ(LoadEnvironmentExr(path, 1, 0).status().message(),
+            path + ": no R channel and no spectral channels; expected an RGB OpenEXR image or a spectral one "
+                   "(S0.<wavelength>nm channels, Spectral OpenEXR)");
 }
 
 // A panel and the same panel as an OBJ mesh of 20,000 triangles in the BVH: every ray hits both at the same
@@ -449,7 +454,7 @@ TEST(RenderTest, BoothLightsAHorizontalSurfaceAtItsIlluminance) {
   double sum = 0;
   int n = 0;
   for (int y = 5; y <= 15; ++y)
-    for (int x = 5; x <= 15; ++x, ++n) sum += map.base_rgb[(size_t(y) * 21 + size_t(x)) * 3 + 1];
+    for (int x = 5; x <= 15; ++x, ++n) sum += map.base[(size_t(y) * 21 + size_t(x)) * 3 + 1];
   EXPECT_NEAR(sum / n, kGreyAlbedo * kBoothIlluminanceLux / kPi, 0.01 * kGreyAlbedo * kBoothIlluminanceLux / kPi);
 }
 
@@ -493,6 +498,233 @@ TEST(RenderTest, RayMapsWithMatchingChecksumsButBadDataAreRefusedOrHarmless) {
     EXPECT_TRUE(Shade(*parsed, models, 1).ok());
   }
   EXPECT_GT(refused, 0);
+}
+
+}  // namespace
+}  // namespace nacre::render
+
+#include <ImfStringAttribute.h>
+
+namespace nacre::render {
+namespace {
+
+// Spectral OpenEXR environments (docs/render.md, "Spectral environments").
+
+// Writes a lat-long image in the Spectral OpenEXR layout: channel names[c] holds radiance(i, j, nm[c])
+// (W m^-2 sr^-1 nm^-1) at column i, row j; `units` is the emissiveUnits attribute.
+template <typename F>
+void WriteSpectralExr(const std::string& path, int width, int height, const std::vector<double>& nm,
+                      const std::vector<std::string>& names, F&& radiance, const std::string& units = "W.m^-2.sr^-1") {
+  Imf::Header header(width, height);
+  for (const std::string& n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
+  header.insert("spectralLayoutVersion", Imf::StringAttribute("1.0"));
+  header.insert("emissiveUnits", Imf::StringAttribute(units));
+  const size_t nc = names.size();
+  std::vector<float> v(size_t(width) * height * nc);
+  for (int j = 0; j < height; ++j)
+    for (int i = 0; i < width; ++i)
+      for (size_t c = 0; c < nc; ++c) v[(size_t(j) * width + i) * nc + c] = static_cast<float>(radiance(i, j, nm[c]));
+  Imf::OutputFile file(path.c_str(), header);
+  Imf::FrameBuffer fb;
+  for (size_t c = 0; c < nc; ++c)
+    fb.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(v.data() + c), nc * sizeof(float),
+                                   nc * sizeof(float) * size_t(width)));
+  file.setFrameBuffer(fb);
+  file.writePixels(height);
+}
+
+std::vector<double> Range(double start, double stop, double step) {
+  std::vector<double> v;
+  for (double x = start; x <= stop + 1e-9; x += step) v.push_back(x);
+  return v;
+}
+
+std::vector<std::string> Names(const std::vector<double>& nm) {
+  std::vector<std::string> n;
+  for (double x : nm) n.push_back(SpectralChannelName(x));
+  return n;
+}
+
+// A Lambertian BRDF of a spectral reflectance rho(lambda) = 0.2 + 0.6 (lambda - 380) / 400: f = rho / pi.
+class RampDiffuser final : public SpectralBrdf {
+ public:
+  static double Rho(double nm) { return 0.2 + 0.6 * (nm - 380) / 400; }
+  const std::vector<double>& wavelengths_nm() const override { return nm_; }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override {
+    for (size_t l = 0; l < f.size(); ++l) f[l] = Rho(nm_[l]) / kPi;
+  }
+  void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
+  std::string Name() const override { return "ramp"; }
+
+ private:
+  std::vector<double> nm_ = WavelengthGrid::Default().nm();
+};
+
+std::string FileScene(const std::string& exr, const std::string& sun, int samples) {
+  return R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 40, "width": 32, "height": 24, "samples_per_pixel": 2},
+    "light": {"environment": {"file": ")" + exr + R"("}, )" + sun + R"("samples": )" + std::to_string(samples) + R"(},
+    "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "p.json"},
+                {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})";
+}
+
+// A spectral file holding D65 of 1 cd/m^2 (D65RadiancePerCandela) at every texel renders as the RGB file of
+// (1, 1, 1) (the project's definition of the RGB scale), pixel by pixel to 1e-3, with the sun, a grey panel
+// and, on the sphere, the perfect diffuser and a real paint (solid_blue); the spectral layers too. Its
+// basis is the D65 white alone.
+TEST(RenderTest, SpectralD65EnvironmentRendersAsRgbWhite) {
+  const std::string dir = testing::TempDir();
+  const std::vector<double> nm = Range(360, 830, 5);
+  WriteSpectralExr(dir + "/render_test_d65.exr", 16, 8, nm, Names(nm),
+                   [](int, int, double l) { return D65RadiancePerCandela(l); });
+  {
+    Imf::Header header(16, 8);
+    for (const char* c : {"R", "G", "B"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
+    std::vector<float> one(16 * 8, 1.0f);
+    Imf::OutputFile file((dir + "/render_test_white.exr").c_str(), header);
+    Imf::FrameBuffer fb;
+    for (const char* c : {"R", "G", "B"})
+      fb.insert(c, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(one.data()), sizeof(float), 16 * sizeof(float)));
+    file.setFrameBuffer(fb);
+    file.writePixels(8);
+  }
+  const std::string sun = R"("sun": {"direction": [0.3, 0.8, 0.5], "illuminance_lux": 3}, )";
+  const RayMap spectral_map = MustTrace(MustParse(FileScene(dir + "/render_test_d65.exr", sun, 8)));
+  const RayMap rgb_map = MustTrace(MustParse(FileScene(dir + "/render_test_white.exr", sun, 8)));
+  ASSERT_EQ(spectral_map.light.channels(), 1u);
+  EXPECT_LT(spectral_map.light.residual, 1e-6);
+  ASSERT_TRUE(rgb_map.light.rgb());
+  ASSERT_EQ(spectral_map.sample_entry, rgb_map.sample_entry);
+  auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/solid_blue.json");
+  ASSERT_TRUE(paint.ok());
+  fast::FastModelOptions opt;
+  opt.threads = 2;
+  auto blue = fast::FastModel::Create(*paint, opt);
+  ASSERT_TRUE(blue.ok());
+  const WhiteDiffuser white;
+  for (const SpectralBrdf* model : {static_cast<const SpectralBrdf*>(&white), static_cast<const SpectralBrdf*>(blue->get())}) {
+    const SpectralBrdf* models[] = {model};
+    SpectralImage sa, sb;
+    const Image a = Shade(spectral_map, models, 2, nullptr, &sa).value(), b = Shade(rgb_map, models, 2, nullptr, &sb).value();
+    for (size_t i = 0; i < a.rgb.size(); ++i)
+      ASSERT_NEAR(a.rgb[i], b.rgb[i], 1e-3 * std::max(1.0f, std::abs(b.rgb[i]))) << model->Name() << " value " << i;
+    for (size_t i = 0; i < sa.values.size(); ++i)
+      ASSERT_NEAR(sa.values[i], sb.values[i], 1e-3 * std::max(1e-3f, std::abs(sb.values[i]))) << model->Name() << " value " << i;
+  }
+}
+
+// Two narrow-band lights: the upper hemisphere a Gaussian at 600 nm (sigma 20 nm), the lower one at 450 nm
+// (sigma 12 nm), on wavelengths that are not the model's (377.5, 382.5, ... 802.5 nm, and 1000 nm, which
+// an EXR lists before 377.5 as its channels go by name). A panel facing up, of the ramp diffuser, sees
+// the upper light only: its radiance is rho(lambda) L_up(lambda), L_up interpolated linearly to the
+// model's wavelengths, and its RGB the CIE sums of that (Colorimetry, D65 2°, to linear sRGB). With 256
+// light directions the residual's samples leave noise on cos theta_i: measured (2026-12-20) at most 7.5e-4
+// of the red channel at a pixel (2e-3 allowed) and 3e-5 on the panel's mean (2e-4 allowed). Its basis:
+// 4 spectra (white, the smallest spectrum, two components), residual 2e-8.
+TEST(RenderTest, ColouredSpectralEnvironmentEqualsTheDirectIntegral) {
+  const std::string path = testing::TempDir() + "/render_test_two.exr";
+  std::vector<double> nm = Range(377.5, 802.5, 5);
+  nm.push_back(1000);
+  const auto up = [](double l) { return 0.01 * std::exp(-0.5 * std::pow((l - 600) / 20, 2)) + 2e-5; };
+  const auto down = [](double l) { return 0.02 * std::exp(-0.5 * std::pow((l - 450) / 12, 2)) + 1e-5; };
+  const int w = 64, h = 32;
+  WriteSpectralExr(path, w, h, nm, Names(nm), [&](int, int j, double l) { return j < h / 2 ? up(l) : down(l); });
+  const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
+    "camera": {"position": [0, 5, 0.001], "target": [0, 0, 0], "fov_deg": 20, "width": 21, "height": 21},
+    "light": {"environment": {"file": ")" + path + R"("}, "samples": 256},
+    "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [100, 100], "paint": "p.json"}]})");
+  const RayMap map = MustTrace(scene);
+  std::cout << "two-colour image: " << map.light.channels() << " basis spectra, relative residual "
+            << map.light.residual << "\n";
+  EXPECT_EQ(map.light.channels(), 4u);
+  EXPECT_LT(map.light.residual, 1e-6);
+  const RampDiffuser ramp;
+  const SpectralBrdf* models[] = {&ramp};
+  const Image img = Shade(map, models, 2).value();
+  // The direct integral: rho x L_up / D65 of 1 cd/m^2 at the model's wavelengths, as a reflectance.
+  const std::vector<double> grid = WavelengthGrid::Default().nm();
+  std::vector<double> q(grid.size());
+  for (size_t l = 0; l < grid.size(); ++l) {
+    const double lo = 377.5 + 5 * std::floor((grid[l] - 377.5) / 5), t = (grid[l] - lo) / 5;
+    q[l] = RampDiffuser::Rho(grid[l]) * ((1 - t) * up(lo) + t * up(lo + 5)) / D65RadiancePerCandela(grid[l]);
+  }
+  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  const Rgb want = XyzToLinearSrgb(col.ToXyz(q), col.white());
+  ASSERT_GT(want.r, 0.1);
+  double worst = 0;
+  std::array<double, 3> mean{};
+  const size_t n = img.rgb.size() / 3;
+  for (size_t p = 0; p < n; ++p)
+    for (int c = 0; c < 3; ++c) {
+      const double v = c == 0 ? want.r : c == 1 ? want.g : want.b, e = (img.rgb[3 * p + size_t(c)] - v) / want.r;
+      worst = std::max(worst, std::abs(e));
+      mean[size_t(c)] += e / double(n);
+    }
+  std::cout << "worst pixel error relative to the red channel: " << worst << ", of the mean: " << mean[0] << " "
+            << mean[1] << " " << mean[2] << "\n";
+  EXPECT_LT(worst, 2e-3);
+  for (double m : mean) EXPECT_LT(std::abs(m), 2e-4);
+
+  // The ray map's file keeps the basis; the same on any thread count; shading the copy gives the same image.
+  EXPECT_TRUE(MustTrace(scene, 1) == map);
+  auto back = ParseRayMap(SerializeRayMap(map), "m");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_TRUE(*back == map);
+  EXPECT_EQ(Shade(*back, models, 1).value().rgb, img.rgb);
+}
+
+// A rainbow (each row a Gaussian of sigma 10 nm at its own wavelength, 380 to 780 nm down the image) has
+// no small basis: it gets the most, kMaxLightChannels, and reports the residual it reached (measured
+// 0.55 on 2026-12-20); the sampler still sees each texel's luminance.
+TEST(RenderTest, SpectralBasisStopsAtItsLimitAndSaysHowFar) {
+  const std::string path = testing::TempDir() + "/render_test_rainbow.exr";
+  const std::vector<double> nm = Range(370, 790, 2);
+  const int w = 64, h = 32;
+  WriteSpectralExr(path, w, h, nm, Names(nm), [&](int, int j, double l) {
+    return 0.01 * std::exp(-0.5 * std::pow((l - (380 + 400.0 * j / (h - 1))) / 10, 2));
+  });
+  const Environment env = LoadEnvironmentExr(path, 1, 0).value();
+  std::cout << "rainbow: " << env.channels() << " basis spectra, relative residual " << env.basis().residual << "\n";
+  EXPECT_EQ(env.channels(), kMaxLightChannels);
+  EXPECT_GT(env.basis().residual, kBasisResidual);
+  EXPECT_LT(env.basis().residual, 0.6);
+  ASSERT_TRUE(env.has_residual());
+  for (int k = 0; k < 100; ++k) {
+    const Environment::Sample s = env.SampleResidual((k + 0.5) / 100, std::fmod(k * 0.618034, 1.0));
+    ASSERT_GT(s.pdf, 0);
+    ASSERT_GT(s.luminance, 0);
+  }
+}
+
+// Spectral files that cannot be read as they claim are refused with one line naming what is wrong.
+TEST(RenderTest, MalformedSpectralEnvironmentsAreRefused) {
+  const std::string path = testing::TempDir() + "/render_test_bad_spectral.exr";
+  const auto error = [&](const std::vector<double>& nm, const std::vector<std::string>& names,
+                         const std::string& units = "W.m^-2.sr^-1") {
+    WriteSpectralExr(path, 8, 4, nm, names, [](int, int, double) { return 0.01; }, units);
+    auto env = LoadEnvironmentExr(path, 1, 0);
+    return env.ok() ? std::string("ok") : env.status().message();
+  };
+  std::vector<double> nm = Range(380, 780, 20);
+  std::vector<std::string> names = Names(nm);
+  EXPECT_EQ(error(nm, names), "ok");
+  for (const std::string bad : {"S0.5a0,000000nm", "S0.550,0,0nm", "S0.-550nm", "S0.nm", "S0.550,0um", "S0.550"}) {
+    std::vector<std::string> n = names;
+    n[5] = bad;
+    EXPECT_EQ(error(nm, n), path + ": channel " + bad + " is not a Spectral OpenEXR emissive channel; expected "
+                                    "S0.<wavelength>nm with a decimal comma, such as S0.550,000000nm") << bad;
+  }
+  std::vector<std::string> n = names;
+  n.push_back("S0.480nm");  // 480 nm again
+  std::vector<double> m = nm;
+  m.push_back(480);
+  EXPECT_EQ(error(m, n), path + ": channels S0.480,000000nm and S0.480nm have the same wavelength; expected one channel per wavelength");
+  const std::vector<double> visible = Range(400, 700, 10);
+  EXPECT_EQ(error(visible, Names(visible)),
+            path + ": the spectral channels cover 400-700 nm; expected at least 380-780 nm, the paint model's wavelengths");
+  EXPECT_EQ(error(nm, names, "W.m^-2.sr^-1.um^-1"),
+            path + ": emissiveUnits is 'W.m^-2.sr^-1.um^-1'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the "
+                   "Spectral OpenEXR layout's)");
 }
 
 }  // namespace
