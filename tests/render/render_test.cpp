@@ -37,6 +37,19 @@ class WhiteDiffuser final : public SpectralBrdf {
   std::vector<double> nm_ = WavelengthGrid::Default().nm();
 };
 
+// The fast model of an example paint (data/paints/NAME.json) on 2 threads; null (and a failure) if it cannot
+// be made.
+std::unique_ptr<fast::FastModel> ExampleModel(const std::string& name) {
+  auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/" + name + ".json");
+  EXPECT_TRUE(paint.ok()) << paint.status().message();
+  if (!paint.ok()) return nullptr;
+  fast::FastModelOptions opt;
+  opt.threads = 2;
+  auto model = fast::FastModel::Create(*paint, opt);
+  EXPECT_TRUE(model.ok()) << model.status().message();
+  return model.ok() ? std::move(model).value() : nullptr;
+}
+
 Scene MustParse(const std::string& json) {
   auto s = ParseScene(json, "");
   EXPECT_TRUE(s.ok()) << s.status().message();
@@ -126,13 +139,9 @@ TEST(RenderTest, PanelUnderTheSunFollowsTheBrdf) {
     "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [8, 8], "paint": "p.json"}]})";
   const Scene scene = MustParse(json);
   const RayMap map = MustTrace(scene, 2, 0.05);
-  auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/solid_blue.json");
-  ASSERT_TRUE(paint.ok());
-  fast::FastModelOptions opt;
-  opt.threads = 2;
-  auto model = fast::FastModel::Create(*paint, opt);
-  ASSERT_TRUE(model.ok());
-  const SpectralBrdf* models[] = {model->get()};
+  const std::unique_ptr<fast::FastModel> model = ExampleModel("solid_blue");
+  ASSERT_NE(model, nullptr);
+  const SpectralBrdf* models[] = {model.get()};
   auto img = Shade(map, models, 2);
   ASSERT_TRUE(img.ok());
 
@@ -148,7 +157,7 @@ TEST(RenderTest, PanelUnderTheSunFollowsTheBrdf) {
     ASSERT_LT(d.y(), 0);
     const SpectralBrdf::Query q{local(scene.light.sun.direction).normalized(), local(-d)};
     std::vector<double> fv(41);
-    (*model)->EvalBatch({&q, 1}, fv, {});
+    model->EvalBatch({&q, 1}, fv, {});
     for (double& v : fv) v *= kPi;
     model_y.push_back(col.ToXyz(fv).Y);
     const float* p = &img->rgb[(size_t(y) * cam.width + size_t(x)) * 3];
@@ -595,14 +604,10 @@ TEST(RenderTest, SpectralD65EnvironmentRendersAsRgbWhite) {
   EXPECT_LT(spectral_map.light.residual, 1e-6);
   ASSERT_TRUE(rgb_map.light.rgb());
   ASSERT_EQ(spectral_map.sample_entry, rgb_map.sample_entry);
-  auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/solid_blue.json");
-  ASSERT_TRUE(paint.ok());
-  fast::FastModelOptions opt;
-  opt.threads = 2;
-  auto blue = fast::FastModel::Create(*paint, opt);
-  ASSERT_TRUE(blue.ok());
+  const std::unique_ptr<fast::FastModel> blue = ExampleModel("solid_blue");
+  ASSERT_NE(blue, nullptr);
   const WhiteDiffuser white;
-  for (const SpectralBrdf* model : {static_cast<const SpectralBrdf*>(&white), static_cast<const SpectralBrdf*>(blue->get())}) {
+  for (const SpectralBrdf* model : {static_cast<const SpectralBrdf*>(&white), static_cast<const SpectralBrdf*>(blue.get())}) {
     const SpectralBrdf* models[] = {model};
     SpectralImage sa, sb;
     const Image a = Shade(spectral_map, models, 2, nullptr, &sa).value(), b = Shade(rgb_map, models, 2, nullptr, &sb).value();
