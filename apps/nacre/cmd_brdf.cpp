@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -105,7 +106,24 @@ void Run(const BrdfArgs& a) {
   const std::vector<SpectralBrdf::Query> queries = QueriesFor(geoms);
   const size_t nw = model->wavelengths_nm().size();
   std::vector<double> f(queries.size() * nw), u(a.with_errors ? f.size() : 0);
-  model->EvalBatch(queries, f, u);
+  if (const auto* mc = dynamic_cast<const MonteCarloBrdf*>(model.get())) {
+    // The Monte Carlo run itself, for what stopped it: a target that was not reached is said.
+    MonteCarloResult r = mc->Run(queries);
+    f = std::move(r.f);
+    if (a.with_errors) u = std::move(r.u);
+    for (const MonteCarloStats& st : r.stats) {
+      if (st.reached_target || !(a.target_rel_error > 0)) continue;
+      const AnglesDeg in = AnglesFromDirection(st.wi);
+      const bool by_paths = st.paths >= mc->options().max_paths * static_cast<uint64_t>(st.wavelength_groups);
+      std::cerr << "nacre: brdf: warning: at incidence theta_i = " << FormatDouble(in.theta_deg)
+                << ", phi_i = " << FormatDouble(in.phi_deg) << " the target relative error "
+                << FormatDouble(a.target_rel_error) << " was not reached: " << std::setprecision(3) << st.max_rel_error
+                << " after " << st.paths << " paths in " << st.seconds << " s (stopped by "
+                << (by_paths ? "the path limit" : "--time-budget-s") << ")" << std::endl;
+    }
+  } else {
+    model->EvalBatch(queries, f, u);
+  }
 
   std::vector<std::string> header{"theta_i", "phi_i", "theta_o", "phi_o"};
   std::vector<std::string> value_names;

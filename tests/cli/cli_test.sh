@@ -31,6 +31,10 @@ expect_bad '^nacre: angles: nan is not a finite number' rig --sim-socket "$none"
 expect_bad '^nacre: angles: inf is not a finite number' rig --sim-socket "$none" move 45 0 30 inf
 expect_bad '^nacre: --integration-ms: nan is not a finite number' rig --sim-socket "$none" measure --integration-ms nan
 
+# A Monte Carlo target that is not reached is said, with the error reached and what stopped the run.
+expect_exit 0 'warning: at incidence theta_i = 45, phi_i = 0 the target relative error 1e-09 was not reached: .* paths in .* s (stopped by --time-budget-s)' \
+  brdf --paint "$paint" --astm-e2194 --model mc-implicit --target-rel-error 1e-9 --time-budget-s 0.5
+
 # A directory where a file is expected.
 expect_bad "^nacre: $tmp: is a directory; expected a file" brdf --paint "$tmp" --astm-e2194
 expect_bad "^nacre: $tmp: is a directory; expected a file" brdf --paint "$paint" --geometry "$tmp"

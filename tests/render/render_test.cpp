@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -70,9 +71,10 @@ RayMap MustTrace(const Scene& scene, int threads = 2, double resolution = 0.5) {
   return std::move(map).value();
 }
 
-std::string SphereScene(const std::string& camera_position, const std::string& light) {
+std::string SphereScene(const std::string& camera_position, const std::string& light, int samples_per_pixel = 1) {
   return R"({"schema": "nacre.scene/1",
-    "camera": {"position": )" + camera_position + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 40, "height": 30},
+    "camera": {"position": )" + camera_position + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 40, "height": 30,
+               "samples_per_pixel": )" + std::to_string(samples_per_pixel) + R"(},
     "light": )" + light + R"(,
     "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "p.json"}]})";
 }
@@ -103,9 +105,13 @@ TEST(RenderTest, WhiteFurnaceReadsOneEverywhere) {
 
 // A lossless paint over a white substrate (a clear coat of index 1.5, no absorption, over a lambertian
 // albedo-1 substrate) under uniform radiance 1: the BRDF's cosine integral plus the clear coat's mirror
-// reflection is 1 at every viewing angle (the model's own totals, checked below to 1e-4). Rendered with 256
-// light directions per pixel the image reads 1 to the sampling noise of a non-constant BRDF, measured at
-// 2.4e-3 (2026-12-20) (not 1e-3: the cosine-weighted directions are exact only for a constant BRDF).
+// reflection is 1 at every viewing angle (the model's own totals, checked below to 1e-4), so every pixel
+// reads 1, from any side, to 1e-3. Each light sample is evaluated at its own directions here (resolution
+// 0.01°). The cosine-weighted directions are exact only for a constant BRDF: the worst pixel was 1.1e-3
+// off with 256 light directions, and 1.5e-4 with the 1024 used here (the same with 2048: the rest is the
+// model's own energy balance, 1e-4). With the default 0.5° merging of directions (each sample evaluated
+// at its cell's first directions) it was 3.6e-3, near the silhouette where the clear coat's Fresnel
+// factor changes fastest (docs/render.md).
 TEST(RenderTest, LosslessPaintFurnace) {
   const std::string paint_json = R"({"schema": "nacre.paint/1", "name": "lossless",
     "layers": [{"name": "clear", "thickness_um": 30, "binder": {"n": 1.5}}],
@@ -120,13 +126,17 @@ TEST(RenderTest, LosslessPaintFurnace) {
     const fast::FastTotals totals = (*model)->Totals(theta);
     for (double r : totals.r_sci) ASSERT_NEAR(r, 1.0, 1e-4) << "the paint is not lossless at " << theta;
   }
-  const RayMap map = MustTrace(MustParse(SphereScene("[0, 0.6, 4]", R"({"environment": {"builtin": "uniform"}, "samples": 256})")));
-  const SpectralBrdf* models[] = {model->get()};
-  auto img = Shade(map, models, 2);
-  ASSERT_TRUE(img.ok());
-  double worst = 0;
-  for (float v : img->rgb) worst = std::max(worst, std::abs(v - 1.0));
-  EXPECT_LT(worst, 3e-3);
+  for (const char* pos : {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"}) {
+    const RayMap map =
+        MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 1024})")), 2, 0.01);
+    const SpectralBrdf* models[] = {model->get()};
+    auto img = Shade(map, models, 2);
+    ASSERT_TRUE(img.ok());
+    double worst = 0;
+    for (float v : img->rgb) worst = std::max(worst, std::abs(v - 1.0));
+    EXPECT_LT(worst, 1e-3) << pos;
+    std::printf("lossless paint furnace from %s: worst |pixel - 1| = %.2e\n", pos, worst);
+  }
 }
 
 // A panel lit by the sun alone: the ratio between two pixels equals the ratio of the model's Y (of R = pi f,
