@@ -84,6 +84,9 @@ std::shared_ptr<const SpectralBrdf> FullModelSample(const SimArgs& a, const Pain
   mc.cone_half_angle_deg = aperture.detector_half_angle_deg;
   mc.source_half_angle_deg = aperture.source_half_angle_deg;
   mc.target_rel_error = a.target_rel_error;
+  // The target, not a path count, ends a run: 1 % on the 1° detector cone takes about 1.6e8 paths for
+  // the demo's pearl (docs/rig.md), beyond the model's default limit of 2^24.
+  mc.max_paths = 1ull << 34;
   mc.threads = threads;
   mc.progress = !a.quiet;
   auto model = MakeFullModel(paint, mc);
