@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "model/core/csv.h"
 #include "model/core/text_file.h"
 
 namespace nacre::scan {
@@ -122,13 +124,26 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
     return Status::Error(source + ": " + JsonSyntaxError(json_text, e.byte, e.what()));
   }
   if (!j.is_object()) return Status::Error(source + ": expected a JSON object");
-  if (j.value("schema", "") != "nacre.plan/1")
+  if (!j.contains("schema") || !j["schema"].is_string() || j["schema"] != "nacre.plan/1")
     return Status::Error(source + ": schema: expected \"nacre.plan/1\"");
   if (!j.contains("kind") || !j["kind"].is_string())
     return Status::Error(source + ": kind: expected one of astm-e2194, in-plane, hemisphere, list");
   const std::string kind = j["kind"];
-  const double min_sep = j.value("min_separation_deg", 5.0);
   const std::string where = source + ": ";
+  double min_sep = 5.0;
+  if (j.contains("min_separation_deg")) {
+    const auto& v = j["min_separation_deg"];
+    if (!v.is_number() || !(v.get<double>() >= 0 && v.get<double>() < 90))
+      return Status::Error(where + "plan.min_separation_deg: expected a number in [0, 90)");
+    min_sep = v.get<double>();
+  }
+  // A plan is refused before it is built when it would hold more geometries than any scan measures
+  // (a step of 1e-300 would otherwise overflow the count or never end).
+  auto too_many = [&](double count) -> std::optional<Status> {
+    if (count <= static_cast<double>(kMaxPlanGeometries)) return std::nullopt;
+    return Status::Error(where + "plan: " + FormatDouble(std::floor(count)) + " geometries; at most " +
+                         std::to_string(kMaxPlanGeometries) + " (make the steps larger)");
+  };
   auto num = [&](const std::string& key) { return NumberAt(j, key, "plan"); };
   ScanPlan plan;
   if (kind == "astm-e2194") {
@@ -141,6 +156,7 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
     if (!(*hi >= *lo)) return Status::Error(where + "plan.theta_o_max_deg: expected >= theta_o_min_deg");
     if (std::abs(*lo) >= 90 || std::abs(*hi) >= 90 || *ti < 0 || *ti >= 90)
       return Status::Error(where + "plan: angles must lie in (-90°, 90°)");
+    if (auto e = too_many((*hi - *lo) / *st + 1)) return *e;
     plan = InPlaneSweep(*ti, *lo, *hi, *st, min_sep);
   } else if (kind == "hemisphere") {
     if (!j.contains("theta_i_deg") || !j["theta_i_deg"].is_array())
@@ -156,11 +172,13 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
       if (!v->ok()) return v->status().WithContext(source);
     if (!(*st > 0) || !(*ps > 0)) return Status::Error(where + "plan: steps must be > 0");
     if (!(*mx > 0 && *mx < 90)) return Status::Error(where + "plan.theta_o_max_deg: expected (0, 90)");
+    if (auto e = too_many(static_cast<double>(tis.size()) * (*mx / *st + 1) * (360 / *ps + 1))) return *e;
     plan = HemisphericalGrid(tis, *st, *mx, *ps, min_sep);
   } else if (kind == "list") {
     if (!j.contains("geometries") || !j["geometries"].is_array())
       return Status::Error(where + "plan.geometries: expected an array of [theta_i, phi_i, theta_o, phi_o]");
     plan.name = "list";
+    if (auto e = too_many(static_cast<double>(j["geometries"].size()))) return *e;
     for (size_t i = 0; i < j["geometries"].size(); ++i) {
       const auto& g = j["geometries"][i];
       const std::string at = where + "plan.geometries[" + std::to_string(i) + "]";

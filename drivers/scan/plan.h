@@ -36,6 +36,9 @@ ScanPlan InPlaneSweep(double theta_i_deg, double theta_o_min_deg, double theta_o
 ScanPlan HemisphericalGrid(const std::vector<double>& theta_i_deg, double theta_o_step_deg,
                            double theta_o_max_deg, double phi_o_step_deg, double min_separation_deg);
 
+// The most geometries a plan file may hold (a plan is refused before it is built beyond this).
+inline constexpr size_t kMaxPlanGeometries = 1000000;
+
 // Reads a "nacre.plan/1" JSON file; errors name the JSON field.
 StatusOr<ScanPlan> LoadPlanFile(const std::string& path);
 StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& source);

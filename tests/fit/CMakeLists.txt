@@ -19,3 +19,10 @@ if(TARGET nacre AND NOT NACRE_SANITIZE)
   add_test(NAME fit_scan_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scan_fit_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(fit_scan_cli_test PROPERTIES TIMEOUT 300)
 endif()
+# Fuzz target of the CSV readers: the numeric table and the samples file (clang, NACRE_FUZZ).
+set(csv_corpus ${CMAKE_CURRENT_BINARY_DIR}/csv_fuzzer_corpus)
+file(MAKE_DIRECTORY ${csv_corpus})
+file(GLOB csv_seeds ${CMAKE_CURRENT_SOURCE_DIR}/csv_fuzz_seeds/*.csv)
+file(COPY ${csv_seeds} DESTINATION ${csv_corpus})
+nacre_add_fuzzer(csv_fuzzer SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/csv_fuzzer.cpp LIBS nacre_fit nacre_core
+                 SECONDS 5 CORPUS ${csv_corpus})
