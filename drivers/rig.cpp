@@ -1,6 +1,7 @@
 #include "drivers/rig.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -60,11 +61,32 @@ Status Rig::Connect() {
     for (size_t i = 0; i < resp.count; ++i) info_.wavelengths_nm[first + i] = proto::NmFromPm(resp.wavelength_pm[i]);
     first = static_cast<uint16_t>(first + resp.count);
   }
-  if (options_.watchdog_ms > 0) {
-    proto::AckResponse ack;
-    NACRE_RETURN_IF_ERROR(client_.Call(proto::SetWatchdogRequest{options_.watchdog_ms}, &ack));
-  }
+  if (options_.watchdog_ms > 0) NACRE_RETURN_IF_ERROR(SetWatchdog(options_.watchdog_ms));
   return Status::Ok();
+}
+
+Status Rig::SetWatchdog(uint32_t timeout_ms) {
+  proto::AckResponse ack;
+  return client_.Call(proto::SetWatchdogRequest{timeout_ms}, &ack);
+}
+
+StatusOr<double> Rig::MeasureClockRate(int wait_ms) {
+  using Clock = std::chrono::steady_clock;
+  StatusOr<proto::StatusResponse> a = GetStatus();
+  if (!a.ok()) return a.status();
+  const Clock::time_point t0 = Clock::now();
+  // Waiting through the client keeps dispatching whatever the rig sends meanwhile.
+  for (Clock::time_point end = t0 + std::chrono::milliseconds(wait_ms); Clock::now() < end;) {
+    StatusOr<std::optional<Event>> e = client_.WaitEvent(5);
+    if (!e.ok()) return e.status();
+    if (e->has_value()) Dispatch(**e);
+  }
+  StatusOr<proto::StatusResponse> b = GetStatus();
+  if (!b.ok()) return b.status();
+  const double host_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (!(host_s > 0) || b->uptime_us < a->uptime_us) return Status::Error("the rig's clock did not advance");
+  // The two polls' own round trips are inside host_s too; at a 200 ms wait they are a few per cent.
+  return static_cast<double>(b->uptime_us - a->uptime_us) * 1e-6 / host_s;
 }
 
 void Rig::Dispatch(const Event& e) {

@@ -122,6 +122,12 @@ class Rig {
   // Puts the sample or the white tile in the beam (rigs with a sample changer: kCapSampleChanger).
   Status SelectSlot(proto::SampleSlot slot);
   StatusOr<proto::StatusResponse> GetStatus();
+  // How fast the device's clock (its status uptime) runs against this host's steady clock, from two
+  // status polls about wait_ms apart: about 1 for a real rig, the speed-up for a simulated one. Only for
+  // links in real time (a socket, USB, a serial port), not the in-process simulated link.
+  StatusOr<double> MeasureClockRate(int wait_ms = 200);
+  // Sets the device's host watchdog, in ms of the device's clock.
+  Status SetWatchdog(uint32_t timeout_ms);
   // Clears the latched faults whose cause has gone; returns those still active.
   StatusOr<uint32_t> ClearFaults(uint32_t mask = proto::fault::kAll);
 

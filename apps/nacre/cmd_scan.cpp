@@ -12,6 +12,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -402,6 +403,23 @@ void Run(const ScanArgs& a) {
   drivers::Rig rig(*transport, ro);
   const Status connected = rig.Connect();
   if (!connected.ok()) throw InternalError("scan: " + connected.message());
+  if (a.watchdog_ms == 0) {
+    // The rig's watchdog counts its own time. A simulated rig run N times faster than real time would
+    // see this host's pauses N times longer and park; so its watchdog is scaled by the measured rate of
+    // its clock (up to the protocol's 600 s). A real rig runs at 1 and keeps its default.
+    const StatusOr<double> rate = rig.MeasureClockRate();
+    if (!rate.ok()) throw InternalError("scan: " + rate.status().message());
+    if (*rate > 1.5) {
+      const double wd = std::clamp(rig.info().config.watchdog_timeout_ms * *rate, 200.0, 600000.0);
+      const Status set = rig.SetWatchdog(static_cast<uint32_t>(wd));
+      if (!set.ok()) throw InternalError("scan: " + set.message());
+      if (!a.quiet) {
+        std::cerr << "scan: the rig's clock runs " << std::setprecision(3) << *rate
+                  << " times this host's: its watchdog is set to " << wd / 1000 << " s of its time ("
+                  << wd / 1000 / *rate << " s here)" << std::endl;
+      }
+    }
+  }
 
   std::unique_ptr<scan::SampleStore> store =
       a.resume ? ValueOrFail(scan::SampleStore::OpenForResume(store_path, plan, grid.nm()))
@@ -576,8 +594,8 @@ void Setup(CLI::App& app) {
   sub->add_option("--observer", args->observer, "2 or 10 (degrees)")->capture_default_str();
   sub->add_flag("--quiet", args->quiet, "No progress messages on stderr");
   sub->add_option("--watchdog-ms", args->watchdog_ms,
-                  "Host watchdog to set on the rig (0: keep the rig's default). A simulated rig run N times faster "
-                  "than real time needs N times the default");
+                  "Host watchdog to set on the rig (0: the rig's default, scaled by its measured clock rate when it "
+                  "runs faster than real time, as a simulated rig does)");
   sub->add_option("--fit-start", args->fit_start,
                   "On-line fit: the start composition; with --fit-free, refit after each sample (docs/fit.md)");
   AddFitSolverOptions(sub, &args->fit, "fit-", /*required_free=*/false);

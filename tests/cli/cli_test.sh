@@ -61,4 +61,9 @@ expect_bad '^nacre: measure: integration time = 1e+09 is outside ' rig --sim-soc
 expect_bad '^nacre: --averages: 0 is not in \[1, 65535\]' rig --sim-socket "$sock" measure --averages 0 --dark
 expect_ok '^at 45 0 30 180$' rig --sim-socket "$sock" move 45 0 30 180
 expect_ok '^position_deg: 45 0 30 180$' rig --sim-socket "$sock" status
+# A scan needs no --watchdog-ms against a rig run 1000 times faster than real time: the host measures
+# the rig's clock and scales its watchdog (issue 18, row 16; it parked the rig before).
+echo '{"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,30,180],[45,0,0,0]]}' >"$tmp/two.json"
+expect_exit 0 'its watchdog is set to 600 s of its time' scan --sim-socket "$sock" --plan "$tmp/two.json" --out "$tmp/two.csv"
+grep -q '2 planned, 2 measured now, 0 already recorded, 0 failed' "$tmp/err" || { echo "FAIL: scan: $(cat "$tmp/err")"; fail=1; }
 exit $fail
