@@ -1,4 +1,5 @@
 // FitReportJson and FitReportText (declared in fitter.h): the --report file and the stdout summary.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -116,9 +117,24 @@ std::string FitReportText(const FitReport& r) {
      << r.geometries.size() << " samples, " << r.parameters.size() << " free parameters\n";
   size_t width = 4;
   for (const FittedParameter& p : r.parameters) width = std::max(width, p.path.size());
+  // Both uncertainties, labelled: from the samples' stated u alone, and that times the Birge ratio
+  // sqrt(chi^2/dof) when it exceeds 1, the one to quote when the residuals are larger than the stated u
+  // (a model error, or an underestimated u): otherwise the first one claims a precision the fit lacks.
+  const double birge = std::isfinite(r.reduced_chi2) ? std::sqrt(std::max(0.0, r.reduced_chi2)) : NAN;
+  const bool scaled = birge > 1;
+  os << "  value ± u from the samples' stated u";
+  if (scaled) {
+    os << " [± u × Birge ratio " << Fmt("%.3g", birge) << " = sqrt(chi2/dof " << Fmt("%.3g", r.reduced_chi2)
+       << "): the residuals exceed the stated u, so quote the scaled one]";
+  } else if (std::isfinite(birge)) {
+    os << " (chi2/dof " << Fmt("%.3g", r.reduced_chi2) << " <= 1: no scaling)";
+  }
+  os << "\n";
   for (const FittedParameter& p : r.parameters) {
     os << "  " << p.path << std::string(width - p.path.size(), ' ') << "  " << Fmt("%.6g", p.value) << " ± "
-       << Fmt("%.2g", p.uncertainty) << "  (start " << Fmt("%.6g", p.start) << ")";
+       << Fmt("%.2g", p.uncertainty);
+    if (scaled) os << " [± " << Fmt("%.2g", p.scaled_uncertainty) << "]";
+    os << "  (start " << Fmt("%.6g", p.start) << ")";
     if (!p.note.empty()) os << "  [" << (p.identifiable ? "" : "NOT IDENTIFIABLE: ") << p.note << "]";
     os << "\n";
   }

@@ -441,6 +441,30 @@ TEST(Fitter, ReportJsonCarriesTheResults) {
   EXPECT_NE(text.find("mean ΔE00"), std::string::npos);
 }
 
+// The printed report gives both uncertainties, labelled, when chi^2/dof exceeds 1 (issue 18, row 18: the
+// demo's fit printed only the unscaled ones, 5 sigma from the truth at chi^2/dof 53), and only the one
+// when it does not.
+TEST(Fitter, ReportTextLabelsBothUncertaintiesWhenChi2Exceeds1) {
+  FitReport r;
+  FittedParameter p;
+  p.path = "layers[1].flakes[0].pvc";
+  p.value = 0.02;
+  p.uncertainty = 1e-4;
+  p.scaled_uncertainty = 1e-4 * std::sqrt(53.0);
+  r.parameters = {p};
+  r.correlation = {{1.0}};
+  r.reduced_chi2 = 53;
+  const std::string text = FitReportText(r);
+  EXPECT_NE(text.find("value ± u from the samples' stated u [± u × Birge ratio 7.28 = sqrt(chi2/dof 53)"),
+            std::string::npos) << text;
+  EXPECT_NE(text.find("0.02 ± 0.0001 [± 0.00073]"), std::string::npos) << text;
+  r.reduced_chi2 = 0.8;
+  r.parameters[0].scaled_uncertainty = 1e-4;
+  const std::string plain = FitReportText(r);
+  EXPECT_EQ(plain.find("[±"), std::string::npos) << plain;
+  EXPECT_NE(plain.find("(chi2/dof 0.8 <= 1: no scaling)"), std::string::npos) << plain;
+}
+
 TEST(Fitter, RejectsBadSetups) {
   auto params = ResolveFreeParameters(testing::kTestPaintJson, kFour);
   ASSERT_TRUE(params.ok());
