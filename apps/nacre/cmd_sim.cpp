@@ -158,6 +158,9 @@ void Run(const SimArgs& a) {
     } else if (a.model == "full") {
       // Before listening the model may take every core; while serving it leaves one to the rig's loop,
       // which must keep answering the host's requests (200 ms each) during a run.
+      if (a.no_cache && (a.prefill_astm || !a.prefill_plan.empty())) {
+        throw BadInput("--prefill-astm and --prefill-plan keep their values in the cache; drop --no-cache");
+      }
       const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
       std::shared_ptr<const SpectralBrdf> prefill = FullModelSample(a, paint, options.aperture, a.threads);
       if (a.prefill_astm) Prefill(*prefill, scan::AstmE2194Plan(), a.quiet);

@@ -12,6 +12,7 @@ cache=$tmp/cache
 
 expect_bad '^nacre: --target-rel-error: 0.000000 is outside (0, 0.5\]' sim --socket "$sock" --paint "$paint" --model full --target-rel-error 0
 expect_bad '^nacre: --prefill-astm, --prefill-plan, --cache and --no-cache go with --model full' sim --socket "$sock" --paint "$paint" --prefill-astm
+expect_bad '^nacre: --prefill-astm and --prefill-plan keep their values in the cache; drop --no-cache' sim --socket "$sock" --paint "$paint" --model full --no-cache --prefill-astm
 echo x >"$tmp/file"
 expect_bad "^nacre: --cache: cache directory $tmp/file/c: cannot be created" sim --socket "$sock" --paint "$paint" --model full --cache "$tmp/file/c"
 expect_bad "^nacre: --prefill-plan: $tmp/none.json: cannot open" sim --socket "$sock" --paint "$paint" --model full --cache "$cache" --prefill-plan "$tmp/none.json"
