@@ -22,10 +22,17 @@ Eigen::MatrixXd RgbWeights(const std::vector<double>& nm) {
     const Rgb c = XyzToLinearSrgb(e, col.white());
     t.col(k) << c.r, c.g, c.b;
   }
-  Eigen::MatrixXd w(3, Eigen::Index(nm.size()));
-  for (int k = 0; k < 3; ++k)
-    for (size_t l = 0; l < nm.size(); ++l) w(k, Eigen::Index(l)) = col.weights(k)[l];
-  return t * w;
+  // T W written out: Eigen's vectorised 3 x 3 by 3 x n product trips GCC 12's -Warray-bounds (a false
+  // positive on its unaligned AVX loads of the fixed-size 3 x 3) with EIGEN_MAX_ALIGN_BYTES=16.
+  Eigen::MatrixXd tw(3, Eigen::Index(nm.size()));
+  for (int r = 0; r < 3; ++r) {
+    for (size_t l = 0; l < nm.size(); ++l) {
+      double sum = 0;
+      for (int k = 0; k < 3; ++k) sum += t(r, k) * col.weights(k)[l];
+      tw(r, Eigen::Index(l)) = sum;
+    }
+  }
+  return tw;
 }
 
 std::vector<double> LuminanceWeights(const std::vector<double>& nm) {
