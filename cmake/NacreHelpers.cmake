@@ -21,8 +21,7 @@ endif()
 # with AVX (x86-64-v3) would align to 32 bytes with a hand-made allocator, and the linker keeps one copy
 # of each template: a vector allocated by one copy was freed by the other (a heap-buffer-overflow found by
 # the sanitizer build in render/environment.cpp). One alignment for every translation unit, the one Ceres
-# was built with; AVX code then uses unaligned loads (a cold ASTM request of the Ershov pearl within 2 %
-# of its time before, noise of a loaded box: docs/benchmarks/fast.md, "Eigen's alignment").
+# was built with; AVX code then uses unaligned loads, at no measurable cost on these CPUs.
 add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 
 if(NACRE_SANITIZE)
