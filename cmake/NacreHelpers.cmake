@@ -16,13 +16,6 @@ endfunction()
 if(NACRE_ARCH)
   add_compile_options(-march=${NACRE_ARCH})
 endif()
-# Debian's Ceres is linked statically (libceres.a), with its own copies of Eigen's templates compiled for
-# plain x86-64, where Eigen aligns heap blocks to 16 bytes and allocates them with malloc. Code built
-# with AVX (x86-64-v3) would align to 32 bytes with a hand-made allocator, and the linker keeps one copy
-# of each template: a vector allocated by one copy was freed by the other (a heap-buffer-overflow found by
-# the sanitizer build in render/environment.cpp). One alignment for every translation unit, the one Ceres
-# was built with; AVX code then uses unaligned loads, at no measurable cost on these CPUs.
-add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 
 if(NACRE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
