@@ -122,6 +122,10 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
     j = nlohmann::json::parse(json_text);
   } catch (const nlohmann::json::parse_error& e) {
     return Status::Error(source + ": " + JsonSyntaxError(json_text, e.byte, e.what()));
+  } catch (const nlohmann::json::out_of_range& e) {  // a number literal beyond a double, found by plan_fuzzer
+    return Status::Error(source + ": " + JsonNumberOutOfRange(json_text, e.what()));
+  } catch (const nlohmann::json::exception& e) {
+    return Status::Error(source + ": JSON error: " + e.what());
   }
   if (!j.is_object()) return Status::Error(source + ": expected a JSON object");
   if (!j.contains("schema") || !j["schema"].is_string() || j["schema"] != "nacre.plan/1")

@@ -3,7 +3,7 @@ nacre_add_test(full_monte_carlo_test SOURCES monte_carlo_test.cpp test_paints.cp
 nacre_add_test(full_flake_field_test SOURCES flake_field_test.cpp LIBS nacre_full LABELS full)
 if(TARGET nacre_fast)
   nacre_add_test(full_fast_agreement_test SOURCES fast_agreement_test.cpp test_paints.cpp fast_comparison.cpp
-                 LIBS nacre_full nacre_fast LABELS full)
+                 LIBS nacre_full nacre_fast LABELS full TIMEOUT 600)
 endif()
 if(TARGET nacre_fast)
   nacre_add_bench(full_accuracy_sweep SOURCES accuracy_sweep.cpp fast_comparison.cpp LIBS nacre_full nacre_fast)

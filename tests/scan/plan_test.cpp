@@ -93,6 +93,7 @@ TEST(PlanTest, PlanFileKindsAndErrors) {
       // Found by reading for the fuzzer: a non-string schema and a non-number separation threw from
       // nlohmann, and a tiny step overflowed the geometry count.
       {R"({"schema":7,"kind":"list"})", "schema: expected"},
+      {R"({"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,1e999,0]]})", "JSON number '1e999' is out of range"},
       {R"({"schema":"nacre.plan/1","kind":"astm-e2194","min_separation_deg":"5"})", "plan.min_separation_deg"},
       {R"({"schema":"nacre.plan/1","kind":"in-plane","theta_i_deg":45,"theta_o_min_deg":-60,
            "theta_o_max_deg":60,"step_deg":1e-300})", "at most 1000000 (make the steps larger)"},
