@@ -70,48 +70,61 @@ std::string DefaultCacheDir() {
 }
 
 // The full model as the rig measures it: Monte Carlo with explicit flakes, traced through the rig's
-// source and detector cones, to the target relative error, behind the disk cache. The cache's identity
+// source and detector cones, to the target relative error, behind the disk cache. Make(threads) builds it
+// (its values do not depend on the thread count); the cache's identity, made once with the first model,
 // holds everything the values depend on: the model's revision, its options, the aperture and the paint
 // (its JSON re-serialised, so that spacing and key order do not matter).
-// `threads`: of the Monte Carlo model (its values do not depend on it).
-std::shared_ptr<const SpectralBrdf> FullModelSample(const SimArgs& a, const Paint& paint,
-                                                    const ApertureOptions& aperture, int threads) {
-  if (!(a.target_rel_error > 0 && a.target_rel_error <= 0.5)) {
-    throw BadInput("--target-rel-error: " + std::to_string(a.target_rel_error) + " is outside (0, 0.5]");
+class FullModelSample {
+ public:
+  FullModelSample(const SimArgs& a, const Paint& paint, const ApertureOptions& aperture) : a_(a), paint_(paint) {
+    mc_.cone_half_angle_deg = aperture.detector_half_angle_deg;
+    mc_.source_half_angle_deg = aperture.source_half_angle_deg;
+    mc_.target_rel_error = a.target_rel_error;
+    // The target, not a path count, ends a run: 1 % on the 1° detector cone takes about 1.6e8 paths for
+    // the demo's pearl (docs/rig.md), beyond the model's default limit of 2^24.
+    mc_.max_paths = 1ull << 34;
+    mc_.progress = !a.quiet;
   }
-  if (a.threads < 0) throw BadInput("--threads: " + std::to_string(a.threads) + " is below 0");
-  MonteCarloOptions mc;
-  mc.cone_half_angle_deg = aperture.detector_half_angle_deg;
-  mc.source_half_angle_deg = aperture.source_half_angle_deg;
-  mc.target_rel_error = a.target_rel_error;
-  // The target, not a path count, ends a run: 1 % on the 1° detector cone takes about 1.6e8 paths for
-  // the demo's pearl (docs/rig.md), beyond the model's default limit of 2^24.
-  mc.max_paths = 1ull << 34;
-  mc.threads = threads;
-  mc.progress = !a.quiet;
-  auto model = MakeFullModel(paint, mc);
-  if (!model.ok()) throw BadInput(a.paint + ": " + model.status().message());
-  std::shared_ptr<const SpectralBrdf> full(std::move(*model));
-  if (a.no_cache) return full;
-  std::ostringstream id;
-  id.precision(17);
-  id << "nacre full model, revision " << kFullModelRevision << "; explicit flakes, "
-     << ToString(mc.placement) << " placement; seed " << mc.seed << "; target relative error "
-     << mc.target_rel_error << "; paths " << mc.min_paths << ".." << mc.max_paths << " in batches of "
-     << mc.paths_per_batch << " x " << mc.batches_per_round << "; cell " << mc.cell_um << " um; dispersion "
-     << mc.dispersion_tolerance << "; max events " << mc.max_events << "; source cone " << mc.source_half_angle_deg
-     << " deg, detector cone " << mc.cone_half_angle_deg << " deg; wavelengths";
-  for (double nm : full->wavelengths_nm()) id << ' ' << nm;
-  const std::string text = ValueOrFail(ReadTextFile(a.paint));
-  id << "\npaint " << nlohmann::json::parse(text).dump();  // LoadPaint has parsed it already
-  BrdfCacheOptions co;
-  co.dir = a.cache_dir.empty() ? DefaultCacheDir() : a.cache_dir;
-  co.identity = id.str();
-  co.snap_deg = kFullModelSnapDeg;
-  auto cached = DiskCachedBrdf::Create(full, co);
-  if (!cached.ok()) throw BadInput("--cache: " + cached.status().message());
-  return std::shared_ptr<const SpectralBrdf>(std::move(*cached));
-}
+
+  std::shared_ptr<const SpectralBrdf> Make(int threads) {
+    MonteCarloOptions mc = mc_;
+    mc.threads = threads;
+    auto model = MakeFullModel(paint_, mc);
+    if (!model.ok()) throw BadInput(a_.paint + ": " + model.status().message());
+    std::shared_ptr<const SpectralBrdf> full(std::move(*model));
+    if (a_.no_cache) return full;
+    if (!cache_) cache_ = CacheOptions(full->wavelengths_nm());
+    auto cached = DiskCachedBrdf::Create(full, *cache_);
+    if (!cached.ok()) throw BadInput("--cache: " + cached.status().message());
+    return std::shared_ptr<const SpectralBrdf>(std::move(*cached));
+  }
+
+ private:
+  BrdfCacheOptions CacheOptions(const std::vector<double>& wavelengths_nm) const {
+    std::ostringstream id;
+    id.precision(17);
+    id << "nacre full model, revision " << kFullModelRevision << "; explicit flakes, "
+       << ToString(mc_.placement) << " placement; seed " << mc_.seed << "; target relative error "
+       << mc_.target_rel_error << "; paths " << mc_.min_paths << ".." << mc_.max_paths << " in batches of "
+       << mc_.paths_per_batch << " x " << mc_.batches_per_round << "; cell " << mc_.cell_um
+       << " um; dispersion " << mc_.dispersion_tolerance << "; max events " << mc_.max_events
+       << "; source cone " << mc_.source_half_angle_deg << " deg, detector cone " << mc_.cone_half_angle_deg
+       << " deg; wavelengths";
+    for (double nm : wavelengths_nm) id << ' ' << nm;
+    const std::string text = ValueOrFail(ReadTextFile(a_.paint));
+    id << "\npaint " << nlohmann::json::parse(text).dump();  // LoadPaint has parsed it already
+    BrdfCacheOptions co;
+    co.dir = a_.cache_dir.empty() ? DefaultCacheDir() : a_.cache_dir;
+    co.identity = id.str();
+    co.snap_deg = kFullModelSnapDeg;
+    return co;
+  }
+
+  const SimArgs& a_;
+  const Paint& paint_;
+  MonteCarloOptions mc_;
+  std::optional<BrdfCacheOptions> cache_;
+};
 
 // Computes (or reads from the cache) the sample at a plan's geometries before the rig listens: one Monte
 // Carlo run per incidence serves all of its detector positions, where asking one geometry at a time,
@@ -150,6 +163,9 @@ void Run(const SimArgs& a) {
   options.seed = a.seed;
   std::string sample_name = "white tile";
   if (!a.paint.empty()) {
+    if (a.model != "full" && (a.prefill_astm || !a.prefill_plan.empty() || !a.cache_dir.empty() || a.no_cache)) {
+      throw BadInput("--prefill-astm, --prefill-plan, --cache and --no-cache go with --model full");
+    }
     const Paint paint = ValueOrFail(LoadPaint(a.paint));
     if (a.model == "fast") {
       StatusOr<std::unique_ptr<SpectralBrdf>> m = fast::MakeFastModel(paint, fast::FastModelOptions{});
@@ -162,7 +178,8 @@ void Run(const SimArgs& a) {
         throw BadInput("--prefill-astm and --prefill-plan keep their values in the cache; drop --no-cache");
       }
       const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-      std::shared_ptr<const SpectralBrdf> prefill = FullModelSample(a, paint, options.aperture, a.threads);
+      FullModelSample full(a, paint, options.aperture);
+      std::shared_ptr<const SpectralBrdf> prefill = full.Make(a.threads);
       if (a.prefill_astm) Prefill(*prefill, scan::AstmE2194Plan(), a.quiet);
       if (!a.prefill_plan.empty()) {
         StatusOr<scan::ScanPlan> plan = scan::LoadPlanFile(a.prefill_plan);
@@ -173,13 +190,10 @@ void Run(const SimArgs& a) {
         const auto c = static_cast<const DiskCachedBrdf&>(*prefill).counters();
         std::cerr << "nacre sim: full-model cache: " << c.hits << " read, " << c.misses << " computed" << std::endl;
       }
-      options.sample = FullModelSample(a, paint, options.aperture, a.threads > 0 ? a.threads : std::max(1, hw - 1));
+      options.sample = full.Make(a.threads > 0 ? a.threads : std::max(1, hw - 1));
       options.sample_includes_aperture = true;
     } else {
       throw BadInput("--model: '" + a.model + "' (expected fast or full)");
-    }
-    if (a.model != "full" && (a.prefill_astm || !a.prefill_plan.empty() || !a.cache_dir.empty() || a.no_cache)) {
-      throw BadInput("--prefill-astm, --prefill-plan, --cache and --no-cache go with --model full");
     }
     sample_name = a.model + " model of " + (paint.name.empty() ? a.paint : paint.name);
   }
@@ -225,7 +239,8 @@ void Setup(CLI::App& app) {
                   "Paint model for the sample: fast (default) or full (Monte Carlo with explicit flakes, through "
                   "the rig's aperture, kept in a cache on disk)");
   sub->add_option("--target-rel-error", args->target_rel_error,
-                  "--model full: relative standard error of each geometry's value (default 0.01)");
+                  "--model full: relative standard error of each geometry's value (default 0.01)")
+      ->check(NumberIn(0, 0.5, Ends::kOpenBelow));
   sub->add_option("--cache", args->cache_dir,
                   "--model full: cache directory (default $XDG_CACHE_HOME/nacre/full-model or ~/.cache/nacre/full-model)");
   sub->add_flag("--no-cache", args->no_cache, "--model full: keep nothing on disk");
@@ -233,7 +248,7 @@ void Setup(CLI::App& app) {
                 "--model full: compute the ASTM E2194 geometries before listening (one run for all six)");
   sub->add_option("--prefill-plan", args->prefill_plan,
                   "--model full: compute a plan's geometries (nacre.plan/1) before listening");
-  sub->add_option("--threads", args->threads, "--model full: threads of the Monte Carlo model (0: all)");
+  AddThreadsOption(sub, &args->threads, "--model full: threads of the Monte Carlo model (0: all)");
   sub->add_option("--socket", args->socket, "Listen on this Unix-domain socket path");
   sub->add_option("--tcp", args->tcp, "Listen on 127.0.0.1:PORT (loopback only)");
   sub->add_option("--speedup", args->speedup, "Simulated seconds per wall-clock second (default 1)");

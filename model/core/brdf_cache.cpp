@@ -85,40 +85,44 @@ std::string DiskCachedBrdf::Key(const Query& q) const {
   return key.str();
 }
 
-std::string DiskCachedBrdf::EntryPath(const Vector3& wi, const Vector3& wo) const {
-  return options_.dir + "/" + Hex16(Fnv1a64(Key(Query{wi, wo}))) + ".brdf";
+std::string DiskCachedBrdf::PathOf(const std::string& key) const {
+  return options_.dir + "/" + Hex16(Fnv1a64(key)) + ".brdf";
 }
 
-bool DiskCachedBrdf::Load(const std::string& key, const std::string& path, std::span<double> f,
-                          std::span<double> u) const {
+std::string DiskCachedBrdf::EntryPath(const Vector3& wi, const Vector3& wo) const {
+  return PathOf(Key(Query{wi, wo}));
+}
+
+DiskCachedBrdf::Found DiskCachedBrdf::Load(const std::string& key, const std::string& path, std::span<double> f,
+                                           std::span<double> u) const {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
+  if (!in) return Found::kNone;
   std::stringstream buf;
   buf << in.rdbuf();
   const std::string text = buf.str();
   // Layout: header line, "key <bytes>" line, the key's bytes, newline, "values <n>" line, n lines "f u".
   std::istringstream s(text);
   std::string line;
-  if (!std::getline(s, line) || line != kHeader) return false;
+  if (!std::getline(s, line) || line != kHeader) return Found::kOther;
   size_t key_bytes = 0;
   if (!std::getline(s, line) || std::sscanf(line.c_str(), "key %zu", &key_bytes) != 1 || key_bytes != key.size()) {
-    return false;
+    return Found::kOther;
   }
   std::string stored(key_bytes, '\0');
   if (!s.read(stored.data(), static_cast<std::streamsize>(key_bytes)) || stored != key || s.get() != '\n') {
-    return false;
+    return Found::kOther;
   }
   size_t n = 0;
-  if (!std::getline(s, line) || std::sscanf(line.c_str(), "values %zu", &n) != 1 || n != f.size()) return false;
+  if (!std::getline(s, line) || std::sscanf(line.c_str(), "values %zu", &n) != 1 || n != f.size()) return Found::kOther;
   for (size_t l = 0; l < n; ++l) {
     double fv = 0, uv = 0;
-    if (!(s >> fv >> uv) || !std::isfinite(fv) || !std::isfinite(uv) || uv < 0) return false;
+    if (!(s >> fv >> uv) || !std::isfinite(fv) || !std::isfinite(uv) || uv < 0) return Found::kOther;
     f[l] = fv;
     if (!u.empty()) u[l] = uv;
   }
   std::string end;
-  if (!(s >> end) || end != "end") return false;  // a file cut short is not an entry
-  return true;
+  if (!(s >> end) || end != "end") return Found::kOther;  // a file cut short is not an entry
+  return Found::kEntry;
 }
 
 void DiskCachedBrdf::Store(const std::string& key, const std::string& path, std::span<const double> f,
@@ -158,19 +162,18 @@ void DiskCachedBrdf::EvalBatch(std::span<const Query> queries, std::span<double>
   std::vector<size_t> missing_index;
   std::vector<std::string> keys(queries.size()), paths(queries.size());
   for (size_t q = 0; q < queries.size(); ++q) {
-    const Query snapped{Snap(queries[q].wi), Snap(queries[q].wo)};
     keys[q] = Key(queries[q]);
-    paths[q] = options_.dir + "/" + Hex16(Fnv1a64(keys[q])) + ".brdf";
+    paths[q] = PathOf(keys[q]);
     std::span<double> f = f_out.subspan(q * nw, nw);
     std::span<double> u = u_out.empty() ? std::span<double>() : u_out.subspan(q * nw, nw);
-    if (Load(keys[q], paths[q], f, u)) {
+    const Found found = Load(keys[q], paths[q], f, u);
+    if (found == Found::kEntry) {
       ++hits_;
       continue;
     }
-    std::error_code ec;
-    if (std::filesystem::exists(paths[q], ec)) ++replaced_;
+    if (found == Found::kOther) ++replaced_;
     ++misses_;
-    missing.push_back(snapped);
+    missing.push_back(Query{Snap(queries[q].wi), Snap(queries[q].wo)});
     missing_index.push_back(q);
   }
   if (missing.empty()) return;

@@ -62,8 +62,11 @@ class DiskCachedBrdf : public SpectralBrdf {
       : inner_(std::move(inner)), options_(std::move(options)) {}
   // The entry's key for a pair as asked (its grid cells when snapping, else its exact directions).
   std::string Key(const Query& q) const;
-  // Reads the entry; false when there is none or the file does not hold exactly this key.
-  bool Load(const std::string& key, const std::string& path, std::span<double> f, std::span<double> u) const;
+  std::string PathOf(const std::string& key) const;
+  // Reads the entry: kEntry, or kNone when there is no file, kOther when the file does not hold exactly
+  // this key (damaged, cut short, foreign).
+  enum class Found { kEntry, kNone, kOther };
+  Found Load(const std::string& key, const std::string& path, std::span<double> f, std::span<double> u) const;
   void Store(const std::string& key, const std::string& path, std::span<const double> f,
              std::span<const double> u) const;
 

@@ -10,8 +10,9 @@ paint=$data/paints/silver_metallic.json
 sock=$tmp/rig.sock
 cache=$tmp/cache
 
-expect_bad '^nacre: --target-rel-error: 0.000000 is outside (0, 0.5\]' sim --socket "$sock" --paint "$paint" --model full --target-rel-error 0
+expect_bad '^nacre: --target-rel-error: 0 is not in (0, 0.5\]' sim --socket "$sock" --paint "$paint" --model full --target-rel-error 0
 expect_bad '^nacre: --prefill-astm, --prefill-plan, --cache and --no-cache go with --model full' sim --socket "$sock" --paint "$paint" --prefill-astm
+expect_bad '^nacre: --threads: -1 is not in \[0, 1024\]' sim --socket "$sock" --paint "$paint" --model full --threads -1
 expect_bad '^nacre: --prefill-astm and --prefill-plan keep their values in the cache; drop --no-cache' sim --socket "$sock" --paint "$paint" --model full --no-cache --prefill-astm
 echo x >"$tmp/file"
 expect_bad "^nacre: --cache: cache directory $tmp/file/c: cannot be created" sim --socket "$sock" --paint "$paint" --model full --cache "$tmp/file/c"
