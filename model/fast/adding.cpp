@@ -1,5 +1,6 @@
 #include "model/fast/adding.h"
 
+#include <cmath>
 #include <utility>
 
 #include <Eigen/LU>
@@ -172,6 +173,55 @@ void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, StackBelow* stack) 
 void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t,
                        StackBelow* stack) {
   AddInterfaceOnTop(r_above, r_below, t, UserNodes{static_cast<int>(r_above.size()), 0, 0}, stack);
+}
+
+}  // namespace nacre::fast
+
+namespace nacre::fast {
+
+void ConserveEnergy(const VectorXd& w, MatrixXd* r, MatrixXd* t) {
+  const VectorXd out = (r->transpose() * w) + (t->transpose() * w);  // column sums of w^T (R + T)
+  for (long i = 0; i < w.size(); ++i) {
+    if (!(w[i] > 0) || !(out[i] > 0)) continue;
+    const double f = w[i] / out[i];
+    r->col(i) *= f;
+    t->col(i) *= f;
+  }
+}
+
+bool DiffusionTail::Observe(const MatrixXd& r, const MatrixXd& t, double thickness) {
+  MatrixXd s = r + t;
+  const double sum_t = t.sum();
+  bool steady = false;
+  double a = 0, ds = 0;
+  if (seen_ > 0) {
+    ds = (s - s_).cwiseAbs().maxCoeff();
+    if (sum_t > 0 && sum_t_prev_ > 0) {
+      // sum T(d / 2) / sum T(d) = (d + a) / (d / 2 + a) = q gives a = (d / 2) (2 - q) / (q - 1).
+      const double half = thickness / 2, q = sum_t_prev_ / sum_t;
+      a = q > 1 ? half * (2 - q) / (q - 1) : -thickness;
+      steady = seen_ > 1 && q > 1 && q <= 2 && a > -half && ds <= kMaxChange * s.cwiseAbs().maxCoeff() &&
+               ds >= 0.9 * ds_prev_ && std::abs(a - a_prev_) <= kMaxExtrapolationDrift * thickness;
+    }
+  }
+  s_ = std::move(s);
+  t_ = t;
+  thickness_ = thickness;
+  sum_t_prev_ = sum_t;
+  a_prev_ = a;
+  ds_prev_ = ds;
+  ++seen_;
+  return steady;
+}
+
+void DiffusionTail::Extrapolate(double d, MatrixXd* r, MatrixXd* t) const {
+  if (std::isinf(d)) {
+    *r = s_;
+    t->setZero(s_.rows(), s_.cols());
+    return;
+  }
+  *t = t_ * ((thickness_ + a_prev_) / (d + a_prev_));
+  *r = s_ - *t;
 }
 
 }  // namespace nacre::fast

@@ -54,3 +54,47 @@ void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const V
                        StackBelow* stack);
 
 }  // namespace nacre::fast
+
+namespace nacre::fast {
+
+// Makes a conservative slab's operators conserve energy again, column by column: w^T (R + T) = w^T, with
+// w the transfer-form node weights (zero at the nodes absent from the slab). A conservative order's energy
+// error is not damped by doubling: each doubling adds the errors of its two halves and its own rounding,
+// so after doubling from a start of thickness d0 it had grown to about 1e-16 d / d0 (4e-7 at 536 mean free
+// paths from d0 = 2.5e-7, issue 18 row 5). The factors applied are 1 + O(1e-15) per doubling.
+void ConserveEnergy(const VectorXd& w, MatrixXd* r, MatrixXd* t);
+
+// The thick end of a conservative slab's doubling (the m = 0 order of a medium that does not absorb).
+// Its diffusion mode makes I - R R ever closer to singular as the slab thickens (condition ~ its optical
+// thickness), and rounding grows with each doubling until R + T leaves 1 (issue 18 row 5: UR1 1.0118).
+// Transport theory gives the way out: once every other mode has died, a conservative slab of thickness
+// d obeys, entry by entry,
+//   T(d) = T(d_c) (d_c + a) / (d + a),   R(d) + T(d) = R_inf,
+// up to terms exp(-lambda_2 d) (the escape function K(mu) K(mu0) / (d + 2 q0) of van de Hulst, "Multiple
+// Light Scattering" (1980), ch. 14, with a = 2 q0 the extrapolation length). Observe() is called after
+// each doubling and says when the slab has reached that regime, seen in the operators themselves: T
+// halves with each doubling (1 / d, the same a from the last two doublings to 1e-4 of the thickness) while
+// R + T stays put to 1e-6 of its largest entry and has stopped settling: its change no longer falls (the
+// other modes are gone and what is left is rounding; for g = 0.9, n = 3, 8 nodes, with ConserveEnergy, the
+// change is 5e-8 at 134 mean free paths, 4e-15 at 268, 1e-16 from 536 on, and the test passes at 4290;
+// without ConserveEnergy an energy drift that doubles with each doubling took over from 268). From then on Extrapolate() gives the operators at any
+// greater thickness, infinity included, without further doubling. An absorbing slab does not pass the
+// test: its T falls faster than 1 / d.
+class DiffusionTail {
+ public:
+  bool Observe(const MatrixXd& r, const MatrixXd& t, double thickness);
+  void Extrapolate(double d, MatrixXd* r, MatrixXd* t) const;
+
+ private:
+  MatrixXd s_;             // R + T at the last thickness
+  MatrixXd t_;             // T at the last thickness
+  double thickness_ = 0;   // the last thickness
+  double sum_t_prev_ = 0;  // sum of T at the thickness before it
+  double a_prev_ = 0;      // a from the doubling before the last
+  double ds_prev_ = 0;     // the largest change of R + T in the doubling before the last
+  int seen_ = 0;
+  static constexpr double kMaxChange = 1e-6;
+  static constexpr double kMaxExtrapolationDrift = 1e-4;
+};
+
+}  // namespace nacre::fast

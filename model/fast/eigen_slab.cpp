@@ -19,6 +19,12 @@ namespace {
 // The slowest mode's lambda d below which the solution is refused. Measured against doubling from a 2^-26
 // start (EigenSlabTest.SlowModesAreSolved): within the reference's own 1e-8 down to lambda d ~ 1e-7.
 constexpr double kMinLambdaD = 1e-6;
+// The smallest lambda^2 trusted, relative to the largest: rounding leaves an error of about 1e-16 of the
+// largest, so this keeps three digits of margin.
+constexpr double kMinLambda2Ratio = 1e-13;
+// The smallest extinction shift SolveConservativeSlab extrapolates from (c = 1e-10 still gave 1e-8,
+// see there): thicker conservative sublayers are doubled.
+constexpr double kMinConservativeShift = 1e-10;
 }  // namespace
 
 bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixXd* t_out) {
@@ -56,8 +62,12 @@ bool SolveSlabExactly(const GeneratorSlab& g, double d, MatrixXd* r_out, MatrixX
   if (es.info() != Eigen::Success) return false;
   const VectorXd lambda2 = es.eigenvalues();
   VectorXd lambda(ng);
+  // A mode that rounding cannot tell from lambda = 0 (a conservative order, whose diffusion mode comes out
+  // as a few ulps of the largest lambda^2, either sign) is the caller's to double (adding.h, DiffusionTail):
+  // taken as a decaying mode it gave UR1 1.0027 for a conservative half-space (issue 18 row 5).
+  const double lambda2_max = lambda2.cwiseAbs().maxCoeff();
   for (int j = 0; j < ng; ++j) {
-    if (!(lambda2[j] > 0)) return false;
+    if (!(lambda2[j] > kMinLambda2Ratio * lambda2_max)) return false;
     lambda[j] = std::sqrt(lambda2[j]);
     if (!infinite && lambda[j] * d < kMinLambdaD) return false;
   }
@@ -252,6 +262,9 @@ bool SolveConservativeSlab(const GeneratorSlab& g, double d, MatrixXd* r_out, Ma
   if (!(tau > 0) || !std::isfinite(tau)) return false;
   for (double c : {1e-6, 1e-5}) {
     const double eps = c / std::max(1.0, tau * tau);
+    // Below this the two shifted solves are the same problem to rounding (at tau = 1e10, 1 + eps == 1 and
+    // the "extrapolation" was the conservative order solved as if it absorbed: UT1 7e-21 for 1e-10).
+    if (eps < kMinConservativeShift) continue;
     GeneratorSlab g1 = g, g2 = g;
     g1.k *= 1 + eps;
     g2.k *= 1 + 2 * eps;

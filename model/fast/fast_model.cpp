@@ -870,10 +870,31 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         MatrixXd R = s0.pr.cwiseProduct(km[L][0]);
         MatrixXd T = s0.pt.cwiseProduct(km[L][1]);
         T.diagonal() += s0.e;
+        // The m = 0 order of a medium that does not absorb (to 1e-12 of its extinction at every node) is
+        // conservative: its energy is kept exact through the doublings, and its diffusion mode lets a thick
+        // one be extrapolated (adding.h).
+        bool conservative = m == 0;
+        VectorXd w_live = VectorXd::Zero(N);
+        for (int k = 0; k < N && conservative; ++k) {
+          if (g.mu[k] <= 0) continue;
+          conservative = g.sigt[k] - g.sigs[k] <= 1e-12 * g.sigt[k];
+          w_live[k] = W[k];
+        }
+        DiffusionTail tail;
+        double thick = s0.d0;
+        auto double_once = [&] {
+          DoubleSymmetric(&R, &T);
+          if (conservative) ConserveEnergy(w_live, &R, &T);
+          thick *= 2;
+        };
         if (semi_infinite) {
           for (int it = 0; it < 200; ++it) {
-            DoubleSymmetric(&R, &T);
+            double_once();
             if (T.cwiseAbs().maxCoeff() < 1e-13) break;
+            if (conservative && tail.Observe(R, T, thick)) {
+              tail.Extrapolate(d, &R, &T);
+              break;
+            }
           }
           st->r_top = R;
           if (want_t) st->t_down.setZero();
@@ -882,9 +903,13 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
         // Once the doubled sublayer transmits nothing (every entry below 1e-16 of the unscattered
         // beam), further doublings leave R unchanged to rounding and T below that: stop there.
         for (int it = 0; it < nd; ++it) {
-          DoubleSymmetric(&R, &T);
+          double_once();
           if (T.cwiseAbs().maxCoeff() < 1e-16) {
             T.setZero();
+            break;
+          }
+          if (conservative && it + 1 < nd && tail.Observe(R, T, thick)) {
+            tail.Extrapolate(d, &R, &T);
             break;
           }
         }

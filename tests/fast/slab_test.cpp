@@ -118,23 +118,66 @@ TEST(SlabTest, ForwardScatteringMatchedSlab) {
 }
 
 // A conservative slab conserves energy at every incidence and index. The discrete problem conserves it
-// exactly; what is left is rounding over the doublings (a conservative order cannot be solved from its
-// modes, and its fallback doubling starts 64 times thinner: about 24 doublings here, 5e-9).
+// exactly, and the doublings keep it (adding.h, ConserveEnergy; until 2026-12-21 rounding over the fine
+// fallback's 24 doublings left 1e-5 in UR1 + UT1 and 5e-9 in URU + UTU). Left: up to 7e-12, the O(1e-12)
+// of the zero-weight user nodes.
 TEST(SlabTest, ConservativeSlabConservesEnergy) {
   for (double n : {1.0, 1.33, 1.5, 2.0})
     for (double mu0 : {1.0, 0.5, 0.1}) {
       const SlabResult r = Solve(1, 2, 0.7, n, 0, 16, mu0);
-      EXPECT_NEAR(r.ur1 + r.ut1, 1, 1e-5) << n << " " << mu0;
-      EXPECT_NEAR(r.uru + r.utu, 1, 2e-8) << n << " " << mu0;
+      EXPECT_NEAR(r.ur1 + r.ut1, 1, 1e-10) << n << " " << mu0;
+      EXPECT_NEAR(r.uru + r.utu, 1, 1e-10) << n << " " << mu0;
     }
 }
 
-// A semi-infinite conservative medium reflects everything.
+// A semi-infinite conservative medium reflects everything, at every quadrature (issue 18 row 5: UR1 was
+// 1.0118 at the default quadrature for n = 3, g = 0.9, and 1.0027 at 8 nodes in the portable build), to
+// rounding. What is left below 1 is the O(1e-12) of the zero-weight user nodes (adding.h). 128 and 256
+// nodes give the same (nacre slab --albedo 1 --optical-depth inf --quadrature 256) but cost seconds each.
 TEST(SlabTest, SemiInfiniteConservative) {
-  const SlabResult r = Solve(1, std::numeric_limits<double>::infinity(), 0.5, 1.4, 0, 16);
-  EXPECT_NEAR(r.ur1, 1, 2e-4);
-  EXPECT_NEAR(r.uru, 1, 2e-4);
-  EXPECT_EQ(r.ut1, 0);
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    double g, n, slide;
+  };
+  for (const Case& c : {Case{0.5, 1.4, 0}, Case{0.9, 3, 0}, Case{0, 1, 0}, Case{-0.5, 1.5, 1.5}, Case{0.99, 4, 0}})
+    for (int k : {2, 4, 8, 16, 32, 64}) {
+      const SlabResult r = Solve(1, inf, c.g, c.n, c.slide, k);
+      EXPECT_LE(r.ur1, 1 + 1e-14) << c.g << " " << c.n << " " << k;
+      EXPECT_LE(r.uru, 1 + 1e-14) << c.g << " " << c.n << " " << k;
+      EXPECT_NEAR(r.ur1, 1, 1e-10) << c.g << " " << c.n << " " << k;
+      EXPECT_NEAR(r.uru, 1, 1e-10) << c.g << " " << c.n << " " << k;
+      EXPECT_EQ(r.ut1, 0);
+    }
+}
+
+// Thick conservative slabs, beyond what the shifted modal solve reaches (optical depth > 100): doubled with
+// the energy kept, then extrapolated along the diffusion mode (adding.h, DiffusionTail). Energy is kept at
+// every depth and quadrature; before, R + T drifted as 1e-16 d / d0 and the transmission came out negative
+// (-7.7e-4 at depth 1e6) or zero (depth 1e10) in the portable build.
+TEST(SlabTest, ThickConservativeSlabsConserveEnergy) {
+  for (double g : {0.0, 0.9})
+    for (int k : {2, 8, 64})
+      for (double depth : {3e2, 1e4, 1e6, 1e10, 1e50}) {
+        const SlabResult r = Solve(1, depth, g, 3, 0, k);
+        EXPECT_NEAR(r.ur1 + r.ut1, 1, 1e-10) << g << " " << k << " " << depth;
+        EXPECT_NEAR(r.uru + r.utu, 1, 1e-10) << g << " " << k << " " << depth;
+        EXPECT_GT(r.ut1, 0) << g << " " << k << " " << depth;
+        EXPECT_LE(r.ur1, 1 + 1e-14) << g << " " << k << " " << depth;
+      }
+}
+
+// Diffusion asymptotics of a thick, index-matched, isotropically scattering conservative slab of optical
+// depth b (van de Hulst, "Multiple Light Scattering" (1980), ch. 14): diffuse transmission
+// 4 / (3 (b + 2 q0)), and at normal incidence 4 K(1) / (3 (b + 2 q0)) = H(1) / sqrt(3) / (b + 2 q0), with
+// the extrapolation length q0 = 0.710446 and H(1) = 2.90781 of the conservative isotropic H-function
+// (Chandrasekhar, "Radiative Transfer" (1950), ch. IV and table XIII).
+TEST(SlabTest, ThickConservativeSlabFollowsDiffusion) {
+  const double q0 = 0.710446, h1 = 2.90781;
+  for (double b : {1e3, 1e5, 1e8, 1e12, 1e100}) {
+    const SlabResult r = Solve(1, b, 0, 1, 0, 64);
+    EXPECT_NEAR(r.utu * (b + 2 * q0), 4.0 / 3, 1e-6) << b;
+    EXPECT_NEAR(r.ut1 * (b + 2 * q0), h1 / std::sqrt(3.0), 2e-5) << b;
+  }
 }
 
 // A slab too thick for any light to cross is the semi-infinite slab, up to the largest double: 1e303 and
@@ -154,15 +197,11 @@ TEST(SlabTest, HugeOpticalDepthIsSemiInfinite) {
       EXPECT_EQ(got.uru, want.uru) << depth << " albedo " << c.albedo;
       EXPECT_EQ(got.utu, want.utu) << depth << " albedo " << c.albedo;
     }
-    // Just below the switch the finite slab is solved as such, and agrees where it absorbs. A conservative
-    // semi-infinite slab is not held to this: its long doubling is ill-conditioned (issue 18 row 5, not
-    // fixed: UR1 1.0038 in the clang build at 8 nodes, n = 3, g = 0.9, against 0.9998 for the finite slab),
-    // and the two solves round differently from one compiler to the next.
+    // Just below the switch the finite slab is solved as such, and agrees, conservative or not (the
+    // conservative one through its diffusion tail, adding.h).
     const SlabResult near = Solve(c.albedo, 0.99e200, c.g, c.n, c.slide, c.quadrature);
-    if (c.albedo < 1) {
-      EXPECT_NEAR(near.ur1, want.ur1, 1e-12) << c.albedo;
-      EXPECT_NEAR(near.uru, want.uru, 1e-12) << c.albedo;
-    }
+    EXPECT_NEAR(near.ur1, want.ur1, 1e-12) << c.albedo;
+    EXPECT_NEAR(near.uru, want.uru, 1e-12) << c.albedo;
     EXPECT_LT(near.ut1, 1e-150) << c.albedo;
   }
 }
