@@ -46,6 +46,10 @@ class Firmware {
   bool all_homed() const { return homed_mask_ == proto::kAllAxesMask; }
   uint32_t faults() const { return faults_; }
 
+  // Replay cache: the last kReplaySlots responses, with the key (seq, CRC) of their requests
+  // (docs/protocol.md; the protocol model firmware-host/protocol/link.pml has the same number).
+  static constexpr int kReplaySlots = 8;
+
  private:
   // ---- Link and dispatch ----
   void HandleFrame(Link link, const proto::FrameDecoder::Result& result);
@@ -109,8 +113,6 @@ class Firmware {
   uint32_t duplicates_ = 0;
   uint32_t rx_errors_ = 0;
   uint32_t rx_frames_ = 0;
-  // Replay cache: the last kReplaySlots responses with the key (seq, CRC) of their requests.
-  static constexpr int kReplaySlots = 8;
   struct Replay {
     bool valid = false;
     uint16_t seq = 0;
