@@ -126,4 +126,33 @@ std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv)
   return out;
 }
 
+Progress::Progress(std::string prefix) : prefix_(std::move(prefix)), start_(std::chrono::steady_clock::now()) {
+  if (const char* env = std::getenv("NACRE_PROGRESS_SECONDS")) {
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(env, &end);
+    if (end == env || *end != '\0' || errno != 0 || !(v >= 0) || !std::isfinite(v))
+      throw BadInput(std::string("NACRE_PROGRESS_SECONDS: '") + env + "'; expected a number of seconds >= 0");
+    quiet_s_ = v;
+  }
+}
+
+Progress::~Progress() {
+  if (printed_) std::cerr << prefix_ << ": done in " << static_cast<long>(std::lround(Seconds())) << " s" << std::endl;
+}
+
+double Progress::Seconds() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+void Progress::Update(const std::string& what, size_t done, size_t total) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const double t = Seconds();
+  if (t < quiet_s_ || (printed_ && t - last_s_ < quiet_s_)) return;
+  last_s_ = t;
+  printed_ = true;
+  std::cerr << prefix_ << ": " << what << ": " << done << " of " << total << ", " << static_cast<long>(std::lround(t))
+            << " s" << std::endl;
+}
+
 }  // namespace nacre::cli

@@ -11,8 +11,10 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <iostream>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -84,6 +86,27 @@ CLI::Option* AddResolutionDegOption(CLI::App* sub, double* resolution_deg, const
 // or `--astm-e2194` (astm true: the six ASTM E2194 geometries). A polar angle outside [0, 90) or an empty
 // file is bad input naming the row and column.
 std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv);
+
+// Progress of a long job on stderr, for a user who would otherwise see nothing for minutes: silent for the
+// first 2 s, then one line at most every 2 s ("nacre: brdf: wavelengths solved: 12 of 41, 9 s"), and a
+// closing line ("nacre: brdf: done in 83 s") if anything was printed. The environment variable
+// NACRE_PROGRESS_SECONDS (a number >= 0) sets the 2 s, so that tests see every line. Update() may be
+// called from any thread.
+class Progress {
+ public:
+  explicit Progress(std::string prefix);
+  ~Progress();
+  void Update(const std::string& what, size_t done, size_t total);
+
+ private:
+  double Seconds() const;
+  std::string prefix_;
+  std::chrono::steady_clock::time_point start_;
+  double quiet_s_ = 2;
+  double last_s_ = 0;
+  bool printed_ = false;
+  std::mutex mutex_;
+};
 
 }  // namespace nacre::cli
 

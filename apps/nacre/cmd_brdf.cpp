@@ -6,10 +6,14 @@
 // printed as u_ columns with --with-errors).
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -58,7 +62,11 @@ FlakePlacementMode ParsePlacement(const std::string& s) {
   return *m;
 }
 
-std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, const WavelengthGrid& grid) {
+// Rows evaluated and written at a time (fast model): 16384 rows of 41 wavelengths are 5 MB of values.
+constexpr size_t kRowsPerChunk = 16384;
+
+std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, const WavelengthGrid& grid,
+                                        Progress* progress) {
   if (a.model == "fast") {
     fast::FastModelOptions opt;
     opt.wavelengths = grid;
@@ -66,6 +74,7 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
     opt.SetQuadrature(a.quadrature);
     opt.fourier_tolerance = a.fourier_tolerance;
     opt.correlated_paths = !a.independent_paths;
+    opt.solve_progress = [progress](size_t done, size_t total) { progress->Update("wavelengths solved", done, total); };
     auto m = fast::MakeFastModel(paint, opt);
     if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
     return std::move(m).value();
@@ -88,6 +97,66 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
   throw BadInput("--model: '" + a.model + "'; expected one of: " + kModelNames);
 }
 
+// One output row: the geometry, then the values (spectral f, or XYZ / Lab of R = pi f) and, with
+// errors, their standard errors. fq and uq are the row's nw values and errors.
+void AppendRow(const BrdfArgs& a, const Geometry& g, std::span<const double> fq, std::span<const double> uq,
+               const std::optional<Colorimetry>& colorimetry, std::ostream& out) {
+  const size_t nw = fq.size();
+  std::vector<double> row{g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg};
+  if (a.output == "spectral") {
+    row.insert(row.end(), fq.begin(), fq.end());
+    if (a.with_errors) row.insert(row.end(), uq.begin(), uq.end());
+  } else {
+    std::vector<double> r(nw);
+    for (size_t l = 0; l < nw; ++l) r[l] = kPi * fq[l];
+    const Xyz xyz = colorimetry->ToXyz(r);
+    std::array<double, 3> v{xyz.X, xyz.Y, xyz.Z};
+    if (a.output == "lab") {
+      const Lab lab = XyzToLab(xyz, colorimetry->white());
+      v = {lab.L, lab.a, lab.b};
+    }
+    row.insert(row.end(), v.begin(), v.end());
+    if (a.with_errors) {
+      // Standard errors of XYZ from independent per-wavelength errors of R = pi f.
+      std::array<double, 3> ue{};
+      for (int c = 0; c < 3; ++c) {
+        double s = 0;
+        for (size_t l = 0; l < nw; ++l) s += std::pow(colorimetry->weights(c)[l] * kPi * uq[l], 2);
+        ue[c] = std::sqrt(s);
+      }
+      if (a.output == "lab") {
+        // Propagate the XYZ covariance (the same per-wavelength errors feed X, Y and Z) through the
+        // Jacobian of XYZ -> Lab, taken by central differences.
+        double cov[3][3] = {};
+        for (size_t l = 0; l < nw; ++l) {
+          const double var = std::pow(kPi * uq[l], 2);
+          for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) cov[i][j] += colorimetry->weights(i)[l] * colorimetry->weights(j)[l] * var;
+        }
+        double jac[3][3];
+        for (int j = 0; j < 3; ++j) {
+          const double h = 1e-6 * std::max(1.0, std::abs(j == 0 ? xyz.X : j == 1 ? xyz.Y : xyz.Z));
+          Xyz lo = xyz, hi = xyz;
+          (j == 0 ? lo.X : j == 1 ? lo.Y : lo.Z) -= h;
+          (j == 0 ? hi.X : j == 1 ? hi.Y : hi.Z) += h;
+          const Lab a1 = XyzToLab(lo, colorimetry->white()), a2 = XyzToLab(hi, colorimetry->white());
+          jac[0][j] = (a2.L - a1.L) / (2 * h);
+          jac[1][j] = (a2.a - a1.a) / (2 * h);
+          jac[2][j] = (a2.b - a1.b) / (2 * h);
+        }
+        for (int i = 0; i < 3; ++i) {
+          double var = 0;
+          for (int j = 0; j < 3; ++j)
+            for (int k = 0; k < 3; ++k) var += jac[i][j] * cov[j][k] * jac[i][k];
+          ue[static_cast<size_t>(i)] = std::sqrt(std::max(0.0, var));
+        }
+      }
+      row.insert(row.end(), ue.begin(), ue.end());
+    }
+  }
+  WriteCsvRow(out, row);
+}
+
 void Run(const BrdfArgs& a) {
   if (a.astm == !a.geometry.empty()) throw BadInput("give exactly one of --geometry and --astm-e2194");
   if (a.output != "spectral" && a.output != "xyz" && a.output != "lab")
@@ -101,12 +170,15 @@ void Run(const BrdfArgs& a) {
   if (!grid.ok()) throw BadInput("--grid: " + grid.status().message());
   const std::vector<Geometry> geoms = ReadGeometries(a.astm, a.geometry);
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
-  const std::unique_ptr<SpectralBrdf> model = MakeModel(a, paint, *grid);
+  Progress progress("nacre: brdf");
+  const std::unique_ptr<SpectralBrdf> model = MakeModel(a, paint, *grid, &progress);
 
   const std::vector<SpectralBrdf::Query> queries = QueriesFor(geoms);
   const size_t nw = model->wavelengths_nm().size();
-  std::vector<double> f(queries.size() * nw), u(a.with_errors ? f.size() : 0);
+  std::vector<double> f, u;
+  bool computed = false;  // every row at once (Monte Carlo), else chunk by chunk below
   if (const auto* mc = dynamic_cast<const MonteCarloBrdf*>(model.get())) {
+    computed = true;
     // The Monte Carlo run itself, for what stopped it: a target that was not reached is said.
     MonteCarloResult r = mc->Run(queries);
     f = std::move(r.f);
@@ -121,8 +193,6 @@ void Run(const BrdfArgs& a) {
                 << " after " << st.paths << " paths in " << st.seconds << " s (stopped by "
                 << (by_paths ? "the path limit" : "--time-budget-s") << ")" << std::endl;
     }
-  } else {
-    model->EvalBatch(queries, f, u);
   }
 
   std::vector<std::string> header{"theta_i", "phi_i", "theta_o", "phi_o"};
@@ -141,65 +211,29 @@ void Run(const BrdfArgs& a) {
   WriteCsvHeader(out, header);
   std::optional<Colorimetry> colorimetry;
   if (a.output != "spectral") colorimetry = ValueOrFail(Colorimetry::Create(*grid, *illuminant, *observer));
-  for (size_t q = 0; q < geoms.size(); ++q) {
-    std::vector<double> row{geoms[q].in.theta_deg, geoms[q].in.phi_deg, geoms[q].out.theta_deg, geoms[q].out.phi_deg};
-    const std::span<const double> fq(f.data() + q * nw, nw);
-    std::vector<double> uq(a.with_errors ? u.begin() + static_cast<long>(q * nw) : u.end(),
-                           a.with_errors ? u.begin() + static_cast<long>((q + 1) * nw) : u.end());
-    if (a.output == "spectral") {
-      row.insert(row.end(), fq.begin(), fq.end());
-      if (a.with_errors) row.insert(row.end(), uq.begin(), uq.end());
+  // Rows go out as they are computed, kRowsPerChunk at a time, so memory stays flat for any number of
+  // rows (issue 18 row 1: 2.2 GB for a million rows when the whole CSV was held) and a long run shows
+  // its progress.
+  for (size_t first = 0; first < geoms.size(); first += kRowsPerChunk) {
+    const size_t n = std::min(kRowsPerChunk, geoms.size() - first);
+    std::span<const double> fc, uc;
+    if (computed) {
+      fc = std::span<const double>(f).subspan(first * nw, n * nw);
+      if (a.with_errors) uc = std::span<const double>(u).subspan(first * nw, n * nw);
     } else {
-      std::vector<double> r(nw);
-      for (size_t l = 0; l < nw; ++l) r[l] = kPi * fq[l];
-      const Xyz xyz = colorimetry->ToXyz(r);
-      std::array<double, 3> v{xyz.X, xyz.Y, xyz.Z};
-      if (a.output == "lab") {
-        const Lab lab = XyzToLab(xyz, colorimetry->white());
-        v = {lab.L, lab.a, lab.b};
-      }
-      row.insert(row.end(), v.begin(), v.end());
-      if (a.with_errors) {
-        // Standard errors of XYZ from independent per-wavelength errors of R = pi f.
-        std::array<double, 3> ue{};
-        for (int c = 0; c < 3; ++c) {
-          double s = 0;
-          for (size_t l = 0; l < nw; ++l) s += std::pow(colorimetry->weights(c)[l] * kPi * uq[l], 2);
-          ue[c] = std::sqrt(s);
-        }
-        if (a.output == "lab") {
-          // Propagate the XYZ covariance (the same per-wavelength errors feed X, Y and Z) through the
-          // Jacobian of XYZ -> Lab, taken by central differences.
-          double cov[3][3] = {};
-          for (size_t l = 0; l < nw; ++l) {
-            const double var = std::pow(kPi * uq[l], 2);
-            for (int i = 0; i < 3; ++i)
-              for (int j = 0; j < 3; ++j) cov[i][j] += colorimetry->weights(i)[l] * colorimetry->weights(j)[l] * var;
-          }
-          double jac[3][3];
-          for (int j = 0; j < 3; ++j) {
-            const double h = 1e-6 * std::max(1.0, std::abs(j == 0 ? xyz.X : j == 1 ? xyz.Y : xyz.Z));
-            Xyz lo = xyz, hi = xyz;
-            (j == 0 ? lo.X : j == 1 ? lo.Y : lo.Z) -= h;
-            (j == 0 ? hi.X : j == 1 ? hi.Y : hi.Z) += h;
-            const Lab a1 = XyzToLab(lo, colorimetry->white()), a2 = XyzToLab(hi, colorimetry->white());
-            jac[0][j] = (a2.L - a1.L) / (2 * h);
-            jac[1][j] = (a2.a - a1.a) / (2 * h);
-            jac[2][j] = (a2.b - a1.b) / (2 * h);
-          }
-          for (int i = 0; i < 3; ++i) {
-            double var = 0;
-            for (int j = 0; j < 3; ++j)
-              for (int k = 0; k < 3; ++k) var += jac[i][j] * cov[j][k] * jac[i][k];
-            ue[static_cast<size_t>(i)] = std::sqrt(std::max(0.0, var));
-          }
-        }
-        row.insert(row.end(), ue.begin(), ue.end());
-      }
+      f.assign(n * nw, 0);
+      u.assign(a.with_errors ? n * nw : 0, 0);
+      model->EvalBatch(std::span<const SpectralBrdf::Query>(queries).subspan(first, n), f, u);
+      fc = f;
+      uc = u;
     }
-    WriteCsvRow(out, row);
+    for (size_t q = 0; q < n; ++q)
+      AppendRow(a, geoms[first + q], fc.subspan(q * nw, nw),
+                a.with_errors ? uc.subspan(q * nw, nw) : std::span<const double>(), colorimetry, out);
+    WriteStdoutOrFail(out.str());
+    out.str("");
+    if (geoms.size() > kRowsPerChunk) progress.Update("geometries", first + n, geoms.size());
   }
-  WriteStdoutOrFail(out.str());
 }
 
 void Setup(CLI::App& app) {

@@ -274,7 +274,14 @@ std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const st
   solve->geom.resize(paint->layers.size());
   const size_t nw = opt->wavelengths.size();
   solve->per_lambda.resize(nw);
-  ForEachIndex(WorkersFor(opt->threads, nw), nw, [&](size_t l) { SolveLambda(solve.get(), l); });
+  std::mutex progress_mutex;
+  size_t solved = 0;
+  ForEachIndex(WorkersFor(opt->threads, nw), nw, [&](size_t l) {
+    SolveLambda(solve.get(), l);
+    if (!opt->solve_progress) return;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    opt->solve_progress(++solved, nw);
+  });
   std::lock_guard<std::mutex> lock(cache_mutex);
   last_orders.clear();
   for (const auto& p : solve->per_lambda) last_orders.push_back(p.orders);

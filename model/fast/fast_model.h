@@ -22,6 +22,7 @@
 // sum. Wavelengths are solved in parallel (deterministic: each wavelength is computed alone).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -120,6 +121,10 @@ struct FastModelOptions {
   WavelengthGrid wavelengths = WavelengthGrid::Default();
   // Worker threads over wavelengths (and over the queries of a large batch); 0 = all hardware threads.
   int threads = 1;
+  // Called after each wavelength of a solve with (wavelengths solved, wavelengths), one call at a time
+  // (the model serialises them; they may come from any of its threads). A solve at 256 nodes takes
+  // minutes: the command line shows its progress with this. Empty: not called.
+  std::function<void(size_t done, size_t total)> solve_progress;
 
   // escape_nodes = trapped_nodes = n: the proportion of the defaults, which the command line's single
   // --quadrature option sets.

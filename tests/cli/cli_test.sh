@@ -66,4 +66,25 @@ expect_ok '^position_deg: 45 0 30 180$' rig --sim-socket "$sock" status
 echo '{"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,30,180],[45,0,0,0]]}' >"$tmp/two.json"
 expect_exit 0 'its watchdog is set to 600 s of its time' scan --sim-socket "$sock" --plan "$tmp/two.json" --out "$tmp/two.csv"
 grep -q '2 planned, 2 measured now, 0 already recorded, 0 failed' "$tmp/err" || { echo "FAIL: scan: $(cat "$tmp/err")"; fail=1; }
+# brdf writes its rows chunk by chunk as they are computed (issue 18 row 1: the whole CSV was held in
+# memory, 2.2 GB for a million rows, std::bad_alloc past that) and shows its progress on stderr (row 8).
+# 40,000 random geometries, three chunks: the same bytes as the two halves run apart, and with
+# NACRE_PROGRESS_SECONDS=0 every progress line.
+awk 'BEGIN { srand(7); print "theta_i,phi_i,theta_o,phi_o";
+             for (i = 0; i < 40000; ++i) printf "%.3f,%.3f,%.3f,%.3f\n", 80 * rand(), 360 * rand(), 80 * rand(), 360 * rand() }' >"$tmp/g40k.csv"
+{ head -1 "$tmp/g40k.csv"; sed -n 2,20001p "$tmp/g40k.csv"; } >"$tmp/g_a.csv"
+{ head -1 "$tmp/g40k.csv"; sed -n 20002,40001p "$tmp/g40k.csv"; } >"$tmp/g_b.csv"
+NACRE_PROGRESS_SECONDS=0 "$nacre" brdf --paint "$data/paints/solid_blue.json" --geometry "$tmp/g40k.csv" >"$tmp/f40k.csv" 2>"$tmp/p40k.txt" ||
+  { echo "FAIL: brdf on 40,000 geometries: $(cat "$tmp/p40k.txt")"; fail=1; }
+"$nacre" brdf --paint "$data/paints/solid_blue.json" --geometry "$tmp/g_a.csv" >"$tmp/f_a.csv" 2>/dev/null
+"$nacre" brdf --paint "$data/paints/solid_blue.json" --geometry "$tmp/g_b.csv" >"$tmp/f_b.csv" 2>/dev/null
+[[ $(wc -l <"$tmp/f40k.csv") == 40001 ]] || { echo "FAIL: brdf: $(wc -l <"$tmp/f40k.csv") lines for 40,000 geometries"; fail=1; }
+cmp -s "$tmp/f40k.csv" <(cat "$tmp/f_a.csv"; tail -n +2 "$tmp/f_b.csv") ||
+  { echo "FAIL: brdf: the 40,000 rows written in chunks differ from its halves"; fail=1; }
+for line in 'nacre: brdf: wavelengths solved: 41 of 41, ' 'nacre: brdf: geometries: 16384 of 40000, ' \
+            'nacre: brdf: geometries: 32768 of 40000, ' 'nacre: brdf: geometries: 40000 of 40000, ' 'nacre: brdf: done in '; do
+  grep -qF -- "$line" "$tmp/p40k.txt" || { echo "FAIL: brdf progress: no '$line' in: $(cat "$tmp/p40k.txt")"; fail=1; }
+done
+NACRE_PROGRESS_SECONDS=soon expect_bad "^nacre: NACRE_PROGRESS_SECONDS: 'soon'; expected a number of seconds >= 0" \
+  brdf --paint "$data/paints/solid_blue.json" --astm-e2194
 exit $fail
