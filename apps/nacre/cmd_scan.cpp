@@ -397,6 +397,12 @@ void Run(const ScanArgs& a) {
     fit_paths.report = a.fit_report;
   }
 
+  // A store to resume is opened (and held for writing) before the rig is reached, so that a second scan
+  // of the same store is refused at once, not after it has queued for the rig; a new one is created once
+  // the rig answers, so that an unreachable rig leaves no empty store behind.
+  std::unique_ptr<scan::SampleStore> store;
+  if (a.resume) store = ValueOrFail(scan::SampleStore::OpenForResume(store_path, plan, grid.nm()));
+
   auto transport = OpenTransportOrFail(a.transport, "scan");
   drivers::RigOptions ro;
   ro.watchdog_ms = a.watchdog_ms;
@@ -421,9 +427,7 @@ void Run(const ScanArgs& a) {
     }
   }
 
-  std::unique_ptr<scan::SampleStore> store =
-      a.resume ? ValueOrFail(scan::SampleStore::OpenForResume(store_path, plan, grid.nm()))
-               : ValueOrFail(scan::SampleStore::Create(store_path, plan, grid.nm()));
+  if (!store) store = ValueOrFail(scan::SampleStore::Create(store_path, plan, grid.nm()));
 
   const drivers::RigInfo& info = rig.info();
   auto temperatures = [&rig]() {

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -52,7 +53,27 @@ Status SqlError(sqlite3* db, const std::string& what) {
 SampleStore::SampleStore(sqlite3* db, ScanPlan plan, std::vector<double> wavelengths_nm)
     : db_(db), plan_(std::move(plan)), wavelengths_nm_(std::move(wavelengths_nm)) {}
 
-SampleStore::~SampleStore() { sqlite3_close(db_); }
+SampleStore::~SampleStore() {
+  sqlite3_close(db_);
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // after SQLite's own descriptors are closed (see LockForWriting)
+}
+
+Status SampleStore::LockForWriting(const std::string& path) {
+  // flock(2) on a descriptor of the database file itself: independent of the fcntl(2) locks SQLite takes
+  // on Linux, released by the kernel when the process ends (a killed scan leaves no stale lock), and held
+  // per open file, so a second store in the same process is refused too. Closing a descriptor of the file
+  // drops this process's fcntl locks on it, so lock_fd_ stays open until SQLite's connection is closed.
+  lock_fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (lock_fd_ < 0) return Status::Error(path + ": cannot open to lock it: " + std::strerror(errno));
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    if (e == EWOULDBLOCK)
+      return Status::Error(path + ": another nacre scan is writing this sample store; wait for it to end, or "
+                                  "choose another --out");
+    return Status::Error(path + ": cannot lock the sample store: " + std::strerror(e));
+  }
+  return Status::Ok();
+}
 
 Status SampleStore::Exec(const std::string& sql) const {
   char* err = nullptr;
@@ -83,6 +104,7 @@ StatusOr<std::unique_ptr<SampleStore>> SampleStore::Create(const std::string& pa
   auto store = Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   if (!store.ok()) return store.status();
   SampleStore& s = **store;
+  NACRE_RETURN_IF_ERROR(s.LockForWriting(path));
   NACRE_RETURN_IF_ERROR(s.Exec(
       "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;"
       "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
@@ -146,6 +168,7 @@ StatusOr<std::unique_ptr<SampleStore>> SampleStore::OpenForResume(const std::str
   auto store = Open(path, SQLITE_OPEN_READWRITE);
   if (!store.ok()) return store.status();
   SampleStore& s = **store;
+  NACRE_RETURN_IF_ERROR(s.LockForWriting(path));
   NACRE_RETURN_IF_ERROR(s.Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;"));
   NACRE_RETURN_IF_ERROR(s.LoadPlanAndGrid().WithContext(path));
   if (s.wavelengths_nm_ != wavelengths_nm)

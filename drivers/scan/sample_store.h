@@ -47,7 +47,9 @@ class SampleStore {
   SampleStore(const SampleStore&) = delete;
   SampleStore& operator=(const SampleStore&) = delete;
 
-  // A new store at `path` (which must not exist) for this plan and wavelength grid.
+  // A new store at `path` (which must not exist) for this plan and wavelength grid. Create and OpenForResume
+  // hold the store for writing until it is destroyed: a second writer (another `nacre scan`, or a second
+  // store in this process) is refused with a message naming the file. Readers are never blocked.
   static StatusOr<std::unique_ptr<SampleStore>> Create(const std::string& path, const ScanPlan& plan,
                                                        const std::vector<double>& wavelengths_nm);
   // An existing store, to resume: fails unless its plan and wavelengths equal these.
@@ -78,8 +80,10 @@ class SampleStore {
   Status Exec(const std::string& sql) const;
   static StatusOr<std::unique_ptr<SampleStore>> Open(const std::string& path, int flags);
   Status LoadPlanAndGrid();
+  Status LockForWriting(const std::string& path);
 
   sqlite3* db_ = nullptr;  // owned
+  int lock_fd_ = -1;       // owned: a descriptor of the database file holding flock(LOCK_EX), writers only
   ScanPlan plan_;
   std::vector<double> wavelengths_nm_;
 };

@@ -66,6 +66,20 @@ expect_ok '^position_deg: 45 0 30 180$' rig --sim-socket "$sock" status
 echo '{"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,30,180],[45,0,0,0]]}' >"$tmp/two.json"
 expect_exit 0 'its watchdog is set to 600 s of its time' scan --sim-socket "$sock" --plan "$tmp/two.json" --out "$tmp/two.csv"
 grep -q '2 planned, 2 measured now, 0 already recorded, 0 failed' "$tmp/err" || { echo "FAIL: scan: $(cat "$tmp/err")"; fail=1; }
+# A second scan of a store that a first is writing is refused at once (issue 18), and the first goes on.
+python3 -c 'import json; print(json.dumps({"schema": "nacre.plan/1", "kind": "list",
+  "geometries": [[45, 0, 10 + i % 60, 180] for i in range(2000)]}))' >"$tmp/long.json"
+"$nacre" scan --sim-socket "$sock" --plan "$tmp/long.json" --out "$tmp/long.csv" --quiet >"$tmp/long.out" 2>"$tmp/long.err" &
+first=$!
+for _ in $(seq 200); do
+  [[ -s $tmp/long.db-wal || -s $tmp/long.db ]] && break
+  sleep 0.05
+done
+sleep 1  # the store's tables are written in its first transaction, right after it is created
+expect_bad "^nacre: $tmp/long.db: another nacre scan is writing this sample store; wait for it to end, or choose another --out" \
+  scan --sim-socket "$sock" --plan "$tmp/long.json" --out "$tmp/long.csv" --resume
+kill -INT "$first" 2>/dev/null
+wait "$first"
 # brdf writes its rows chunk by chunk as they are computed (issue 18 row 1: the whole CSV was held in
 # memory, 2.2 GB for a million rows, std::bad_alloc past that) and shows its progress on stderr (row 8).
 # 40,000 random geometries, three chunks: the same bytes as the two halves run apart, and with

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -126,6 +127,64 @@ TEST_F(SampleStoreTest, ExportCsvHasTheSamplesFormat) {
   EXPECT_EQ(table->rows[0][table->Column("f_600")], 1.0 / 3.0);
   ASSERT_EQ((*store)->Failures().size(), 1u);
   EXPECT_EQ((*store)->Failures()[0].reason, "motor stall on detector zenith");
+}
+
+// A second writer is refused while the first holds the store (issue 18: two `nacre scan` on one store
+// would each add samples of their own run); readers are not blocked, and the lock goes with the first.
+TEST_F(SampleStoreTest, SecondWriterIsRefusedWhileTheFirstRuns) {
+  const std::vector<double> nm = {400, 500, 600};
+  auto first = SampleStore::Create(path_, plan_, nm);
+  ASSERT_TRUE(first.ok()) << first.status().message();
+  ASSERT_TRUE((*first)->AddSample(Sample(0)).ok());
+  auto second = SampleStore::OpenForResume(path_, plan_, nm);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().message(),
+            path_ + ": another nacre scan is writing this sample store; wait for it to end, or choose another --out");
+  auto reader = SampleStore::OpenReadOnly(path_);
+  ASSERT_TRUE(reader.ok()) << reader.status().message();
+  EXPECT_EQ((*reader)->CompletedIndices().size(), 1u);
+  reader->reset();
+  ASSERT_TRUE((*first)->AddSample(Sample(1)).ok());  // the refused opener took none of the first's locks
+  first->reset();
+  auto resumed = SampleStore::OpenForResume(path_, plan_, nm);
+  ASSERT_TRUE(resumed.ok()) << resumed.status().message();
+  EXPECT_EQ((*resumed)->CompletedIndices().size(), 2u);
+}
+
+// The lock is the kernel's: a writer killed with SIGKILL leaves none behind.
+TEST_F(SampleStoreTest, KilledWriterLeavesNoLock) {
+  const std::vector<double> nm = {400, 500, 600};
+  ASSERT_TRUE(SampleStore::Create(path_, plan_, nm).ok());
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // The parent's probes hold the store for moments: try until this writer has it.
+    for (int i = 0; i < 1000; ++i) {
+      auto s = SampleStore::OpenForResume(path_, plan_, nm);
+      if (s.ok()) {
+        ::pause();  // holds the store until killed
+        ::_exit(0);
+      }
+      ::usleep(2000);
+    }
+    ::_exit(3);
+  }
+  // Wait until the child holds the store (a second writer is refused), then kill it.
+  bool held = false;
+  for (int i = 0; i < 200 && !held; ++i) {
+    auto probe = SampleStore::OpenForResume(path_, plan_, nm);
+    held = !probe.ok();
+    if (!held) {
+      probe->reset();
+      ::usleep(10000);
+    }
+  }
+  EXPECT_TRUE(held);
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  auto after = SampleStore::OpenForResume(path_, plan_, nm);
+  EXPECT_TRUE(after.ok()) << after.status().message();
 }
 
 }  // namespace
