@@ -1,9 +1,14 @@
 #include "sim/server.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <memory>
 #include <vector>
+
+#include "firmware-host/protocol/errors.h"
+#include "firmware-host/protocol/frame.h"
+#include "firmware-host/protocol/messages.h"
 
 namespace nacre::sim {
 
@@ -44,8 +49,43 @@ Status RunServer(SimRig& rig, drivers::SocketListener& listener, const ServerOpt
   };
   std::unique_ptr<drivers::SocketTransport> conn;
   std::vector<uint8_t> buffer(4096);
+  // Hosts that connect while another is served: each is answered, to its first request, with Error busy
+  // (detail kBusyLinkInUse, docs/protocol.md) and then closed; one that says nothing for 2 s is closed.
+  struct Refused {
+    std::unique_ptr<drivers::SocketTransport> conn;
+    proto::FrameDecoder decoder;
+    std::chrono::steady_clock::time_point since;
+  };
+  std::vector<Refused> refused;
+  auto refuse_others = [&] {
+    StatusOr<std::unique_ptr<drivers::SocketTransport>> extra = listener.Accept(0);
+    if (extra.ok() && *extra) {
+      log("refused a second host: one is connected");
+      refused.push_back({std::move(*extra), proto::FrameDecoder{}, Clock::now()});
+    }
+    for (auto it = refused.begin(); it != refused.end();) {
+      bool done = Clock::now() - it->since > std::chrono::seconds(2);
+      StatusOr<size_t> n = it->conn->Read(buffer, 0);
+      if (!n.ok()) done = true;
+      for (size_t i = 0; !done && i < *n; ++i) {
+        proto::FrameDecoder::Result r;
+        if (!it->decoder.Push(buffer[i], &r) || r.error != proto::ErrorCode::kOk) continue;
+        proto::ErrorResponse e;
+        e.code = proto::ErrorCode::kBusy;
+        e.request_type = r.frame.header.type;
+        e.detail = proto::kBusyLinkInUse;
+        std::array<uint8_t, proto::kMaxEncodedFrame> tx;
+        const size_t len =
+            proto::EncodeResponse(static_cast<proto::MessageType>(r.frame.header.type), r.frame.header.seq, e, tx);
+        (void)it->conn->Write(std::span<const uint8_t>(tx.data(), len), 100);
+        done = true;
+      }
+      it = done ? refused.erase(it) : it + 1;
+    }
+  };
   while (!stop.load()) {
     if (options.on_tick) options.on_tick(rig);
+    if (conn || !refused.empty()) refuse_others();
     if (!conn) {
       StatusOr<std::unique_ptr<drivers::SocketTransport>> accepted = listener.Accept(2);
       if (!accepted.ok()) return accepted.status();

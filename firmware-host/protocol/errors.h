@@ -46,6 +46,11 @@ enum class ErrorCode : uint16_t {
   kFollowingError = 0x0409,
 };
 
+// Detail of a kBusy answer from a rig (or simulator) whose link is held by another host: it answers the
+// newcomer's first request with this and closes its connection (docs/protocol.md). (Details 1 and 2 are
+// motion and a measurement in progress.)
+inline constexpr uint32_t kBusyLinkInUse = 3;
+
 // "kFrameCrc" -> "frame_crc" style names, for logs and the command line.
 std::string_view ToString(ErrorCode code);
 std::optional<ErrorCode> ErrorCodeFromString(std::string_view name);

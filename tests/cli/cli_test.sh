@@ -78,6 +78,12 @@ done
 sleep 1  # the store's tables are written in its first transaction, right after it is created
 expect_bad "^nacre: $tmp/long.db: another nacre scan is writing this sample store; wait for it to end, or choose another --out" \
   scan --sim-socket "$sock" --plan "$tmp/long.json" --out "$tmp/long.csv" --resume
+# ... and a second host that reaches for the rig while the first holds it is refused at once, by name
+# (issue 18; before, it queued silently behind the first until its requests timed out).
+expect_exit 1 'identify refused by the rig: busy (another host is connected to the rig; one host at a time)' \
+  rig --sim-socket "$sock" status
+expect_exit 1 'busy (another host is connected to the rig; one host at a time)' \
+  scan --sim-socket "$sock" --astm-e2194 --out "$tmp/other.csv"
 kill -INT "$first" 2>/dev/null
 wait "$first"
 # brdf writes its rows chunk by chunk as they are computed (issue 18 row 1: the whole CSV was held in
