@@ -1,6 +1,7 @@
 #include "drivers/scan/plan.h"
 
 #include <algorithm>
+#include <tuple>
 #include <cmath>
 #include <optional>
 #include <nlohmann/json.hpp>
@@ -250,27 +251,19 @@ double MoveTime(const Geometry& from, const Geometry& to, const RigKinematics& k
   return sequential + 4 * k.settle_s;
 }
 
-PlanOrder OrderForTravel(const ScanPlan& plan, const RigKinematics& k, const Geometry& start) {
-  const size_t n = plan.geometries.size();
-  PlanOrder result;
-  if (n == 0) return result;
+namespace {
+
+// Nearest neighbour from `start`, then 2-opt on the open path, over a full travel-time matrix: O(n^2)
+// memory and about O(n^2) time a pass. Returns indices into `points` in visiting order.
+std::vector<size_t> OrderExactly(const std::vector<Geometry>& points, const RigKinematics& k, const Geometry& start) {
+  const size_t n = points.size();
   // Travel-time matrix; row n is the start position.
   std::vector<double> t((n + 1) * n);
   auto T = [&](size_t from, size_t to) -> double& { return t[from * n + to]; };
   for (size_t i = 0; i <= n; ++i) {
-    const Geometry& gi = i == n ? start : plan.geometries[i];
-    for (size_t j = 0; j < n; ++j) T(i, j) = MoveTime(gi, plan.geometries[j], k);
+    const Geometry& gi = i == n ? start : points[i];
+    for (size_t j = 0; j < n; ++j) T(i, j) = MoveTime(gi, points[j], k);
   }
-  auto cost = [&](const std::vector<size_t>& order) {
-    double c = T(n, order[0]);
-    for (size_t i = 1; i < order.size(); ++i) c += T(order[i - 1], order[i]);
-    return c;
-  };
-  std::vector<size_t> naive(n);
-  for (size_t i = 0; i < n; ++i) naive[i] = i;
-  result.naive_travel_s = cost(naive);
-
-  // Nearest neighbour from the start.
   std::vector<size_t> order;
   std::vector<bool> used(n, false);
   size_t at = n;
@@ -284,7 +277,6 @@ PlanOrder OrderForTravel(const ScanPlan& plan, const RigKinematics& k, const Geo
   }
   // 2-opt on the open path. Moves are nearly but not exactly symmetric (axes differ), so the reversed
   // segment's cost is taken from prefix sums of the forward and the backward edge costs: O(1) a candidate.
-  double current = cost(order);
   std::vector<double> fwd(n, 0.0), bwd(n, 0.0);  // fwd[k] = sum of T(o[m], o[m+1]) for m < k
   auto prefix = [&] {
     for (size_t m = 1; m < n; ++m) {
@@ -307,12 +299,62 @@ PlanOrder OrderForTravel(const ScanPlan& plan, const RigKinematics& k, const Geo
         if (delta < -1e-9) {
           std::reverse(order.begin() + static_cast<long>(i), order.begin() + static_cast<long>(j) + 1);
           prefix();
-          current = cost(order);
           improved = true;
         }
       }
     }
   }
+  return order;
+}
+
+// Travel time of visiting `order` from `start`.
+double PathTime(const ScanPlan& plan, const std::vector<size_t>& order, const RigKinematics& k, const Geometry& start) {
+  double c = 0;
+  const Geometry* at = &start;
+  for (size_t i : order) {
+    c += MoveTime(*at, plan.geometries[i], k);
+    at = &plan.geometries[i];
+  }
+  return c;
+}
+
+}  // namespace
+
+PlanOrder OrderForTravel(const ScanPlan& plan, const RigKinematics& k, const Geometry& start) {
+  const size_t n = plan.geometries.size();
+  PlanOrder result;
+  if (n == 0) return result;
+  std::vector<size_t> naive(n);
+  for (size_t i = 0; i < n; ++i) naive[i] = i;
+  result.naive_travel_s = PathTime(plan, naive, k, start);
+
+  std::vector<size_t> order;
+  if (n <= kExactOrderMax) {
+    order = OrderExactly(plan.geometries, k, start);
+  } else {
+    // A matrix of a large plan does not fit (10,000 geometries: 800 MB, and minutes of 2-opt). Sweep
+    // first, as one would by hand: by source position (1° steps), within it by detector zenith in 10°
+    // bands, the detector azimuth running up and down in turn; then order each window of kExactOrderMax
+    // consecutive geometries exactly, starting where the last one ended. O(n w) time and O(w^2) memory.
+    std::vector<size_t> sweep = naive;
+    auto key = [&](size_t i) {
+      const auto j = JointsOf(plan.geometries[i]);
+      const long src_zen = std::lround(j[0]), src_az = std::lround(j[1]);
+      const long band = static_cast<long>(std::floor(j[2] / 10));
+      const double az = (band % 2 == 0) ? j[3] : -j[3];
+      return std::make_tuple(src_zen, src_az, band, az, i);
+    };
+    std::sort(sweep.begin(), sweep.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
+    Geometry at = start;
+    for (size_t first = 0; first < n; first += kExactOrderMax) {
+      const size_t last = std::min(n, first + kExactOrderMax);
+      std::vector<Geometry> window;
+      for (size_t m = first; m < last; ++m) window.push_back(plan.geometries[sweep[m]]);
+      for (size_t w : OrderExactly(window, k, at)) order.push_back(sweep[first + w]);
+      at = plan.geometries[order.back()];
+    }
+  }
+  double current = PathTime(plan, order, k, start);
   if (current > result.naive_travel_s) {  // never worse than the plan's own order
     order = naive;
     current = result.naive_travel_s;

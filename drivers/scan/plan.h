@@ -77,7 +77,11 @@ struct PlanOrder {
   double naive_travel_s = 0;  // total travel time of the plan's own order
   double Ratio() const { return naive_travel_s > 0 ? travel_s / naive_travel_s : 1.0; }
 };
-// Starts from `start` (the rig's position after homing and references). Deterministic.
+// Starts from `start` (the rig's position after homing and references). Deterministic. Plans of up to
+// kExactOrderMax geometries are ordered as a whole (nearest neighbour, then 2-opt, on the full travel-time
+// matrix); larger ones are swept by source position and detector zenith band first, then ordered so window
+// by window (memory and time linear in the plan's size).
+inline constexpr size_t kExactOrderMax = 500;
 PlanOrder OrderForTravel(const ScanPlan& plan, const RigKinematics& k, const Geometry& start);
 
 }  // namespace nacre::scan
