@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <random>
 #include <thread>
@@ -21,6 +22,8 @@ std::string Hex(uint32_t v) {
 }
 
 }  // namespace
+
+int64_t Transport::NowUs() const { return drivers::NowUs(); }
 
 std::string DescribeFaults(uint32_t faults) {
   if (faults == 0) return "none";
@@ -174,8 +177,12 @@ Status ProtocolClient::Transact(proto::MessageType type, std::span<const uint8_t
   if (n == 0) return Status::Error(std::string(proto::ToString(type)) + ": request too large to frame");
   ++stats_.requests;
   int reconnects = 0;
+  int timeout_ms = FirstAttemptTimeoutMs();
   for (int attempt = 0; attempt < options_.attempts; ++attempt) {
-    if (attempt > 0) ++stats_.retries;
+    if (attempt > 0) {
+      ++stats_.retries;
+      timeout_ms = std::min(2 * timeout_ms, options_.response_timeout_ms);
+    }
     if (!transport_.is_connected()) {
       if (++reconnects > options_.reconnect_attempts) break;
       NACRE_RETURN_IF_ERROR(Reconnect());
@@ -187,12 +194,14 @@ Status ProtocolClient::Transact(proto::MessageType type, std::span<const uint8_t
       return w;
     }
     stats_.bytes_out += n;
-    StatusOr<bool> got = Pump(options_.response_timeout_ms, seq, static_cast<uint8_t>(type), body, false);
+    const int64_t sent_us = transport_.NowUs();
+    StatusOr<bool> got = Pump(timeout_ms, seq, static_cast<uint8_t>(type), body, false);
     if (!got.ok()) {
       if (!transport_.is_connected()) continue;
       return got.status();
     }
     if (*got) {
+      if (attempt == 0) AddRoundTrip(transport_.NowUs() - sent_us);
       if (error_response_) {
         proto::ErrorResponse e;
         if (proto::DecodePayload(std::span<const uint8_t>(*body), &e) != proto::ErrorCode::kOk) {
@@ -207,8 +216,31 @@ Status ProtocolClient::Transact(proto::MessageType type, std::span<const uint8_t
     ++stats_.timeouts;
   }
   return Status::Error(std::string(proto::ToString(type)) + " (seq " + std::to_string(seq) + "): no valid response from " +
-                       transport_.name() + " after " + std::to_string(options_.attempts) + " attempts of " +
-                       std::to_string(options_.response_timeout_ms) + " ms");
+                       transport_.name() + " after " + std::to_string(options_.attempts) + " attempts (the last waited " +
+                       std::to_string(timeout_ms) + " ms)");
+}
+
+int ProtocolClient::FirstAttemptTimeoutMs() const {
+  const int hi = std::max(1, options_.response_timeout_ms);
+  const int lo = std::clamp(options_.min_response_timeout_ms, 1, hi);
+  if (!have_rtt_) return hi;
+  const double rto_us = srtt_us_ + std::max(4 * rttvar_us_, lo * 500.0);
+  return std::clamp(static_cast<int>(std::ceil(rto_us / 1000)), lo, hi);
+}
+
+void ProtocolClient::AddRoundTrip(int64_t rtt_us) {
+  const double r = static_cast<double>(std::max<int64_t>(rtt_us, 0));
+  if (!have_rtt_) {
+    srtt_us_ = r;
+    rttvar_us_ = r / 2;
+    have_rtt_ = true;
+  } else {
+    rttvar_us_ = 0.75 * rttvar_us_ + 0.25 * std::abs(srtt_us_ - r);
+    srtt_us_ = 0.875 * srtt_us_ + 0.125 * r;
+  }
+  stats_.srtt_ms = srtt_us_ * 1e-3;
+  stats_.rttvar_ms = rttvar_us_ * 1e-3;
+  stats_.timeout_ms = FirstAttemptTimeoutMs();
 }
 
 StatusOr<std::optional<Event>> ProtocolClient::WaitEvent(int timeout_ms) {

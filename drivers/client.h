@@ -22,9 +22,18 @@
 
 namespace nacre::drivers {
 
+// How long an attempt waits for its answer. The wait adapts to the link as TCP's retransmission timer
+// does (RFC 6298): a smoothed round trip and its variation, measured on first attempts only (Karn's rule:
+// the answer to a retry cannot be told from the answer to the first try), give
+//   timeout = clamp(srtt + max(4 rttvar, min_response_timeout_ms / 2), min_response_timeout_ms,
+//                   response_timeout_ms),
+// doubled on each retry of the same request up to response_timeout_ms. Before the first measured round
+// trip it is response_timeout_ms. A frame lost on a link that answers in 2 ms then costs tens of
+// milliseconds, not 200 (a 10,000-sample scan with 1 % of frames dropped: docs/benchmarks/rig.md, soak).
 struct ClientOptions {
-  int response_timeout_ms = 200;  // per attempt
-  int attempts = 6;               // first try + retries
+  int response_timeout_ms = 200;      // per attempt: the first, and the most an attempt ever waits
+  int min_response_timeout_ms = 10;   // the least (== response_timeout_ms: a fixed timeout)
+  int attempts = 6;                   // first try + retries
   int reconnect_attempts = 3;     // per request, when the transport reports the link gone
   int reconnect_delay_ms = 50;    // before the second try; doubles up to 500 ms
   // A lost link is tried again for at least this long (and at least reconnect_attempts times) before the
@@ -101,6 +110,8 @@ class ProtocolClient {
     uint64_t lost_events = 0;      // gaps in the event counter
     uint64_t reconnects = 0;
     uint64_t bytes_in = 0, bytes_out = 0;
+    double srtt_ms = 0, rttvar_ms = 0;  // the smoothed round trip and its variation (0: none measured yet)
+    int timeout_ms = 0;                 // what a first attempt waits now
   };
   const Stats& stats() const { return stats_; }
   Transport& transport() { return transport_; }
@@ -112,6 +123,9 @@ class ProtocolClient {
   StatusOr<bool> Pump(int timeout_ms, std::optional<uint16_t> want_seq, uint8_t want_type,
                       std::vector<uint8_t>* body, bool stop_on_event);
   Status Reconnect();
+  // The first attempt's timeout now (see ClientOptions), and a measured first-attempt round trip.
+  int FirstAttemptTimeoutMs() const;
+  void AddRoundTrip(int64_t rtt_us);
 
   Transport& transport_;
   ClientOptions options_;
@@ -121,6 +135,8 @@ class ProtocolClient {
   std::optional<uint16_t> last_event_seq_;
   DeviceError last_error_;
   bool error_response_ = false;
+  bool have_rtt_ = false;
+  double srtt_us_ = 0, rttvar_us_ = 0;
   Stats stats_;
 };
 

@@ -9,6 +9,8 @@
 //     blocks longer); 0 bytes means the timeout passed. An error means the link is gone; is_connected()
 //     is then false until the next successful Open().
 //   - Write() sends all the bytes or fails (timeout, link gone); a partial write is an error.
+//   - NowUs() is the clock that Read()'s timeout counts in: the steady wall clock, or for the in-process
+//     simulator its simulated time. The client measures round trips with it (adaptive timeouts, client.h).
 //   - No method throws; none is thread-safe (one owner at a time).
 #pragma once
 
@@ -32,6 +34,8 @@ class Transport {
   virtual Status Write(std::span<const uint8_t> bytes, int timeout_ms) = 0;
   // Where it goes, for messages: "unix:/run/nacre/rig.sock", "tcp:127.0.0.1:5025".
   virtual std::string name() const = 0;
+  // Microseconds on the clock that Read() waits in (see above); only differences are meaningful.
+  virtual int64_t NowUs() const;
 };
 
 // Opens a transport from an address: "unix:PATH", "tcp:127.0.0.1:PORT" (or "tcp:localhost:PORT"), or a

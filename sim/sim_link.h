@@ -23,6 +23,7 @@ class SimLinkTransport final : public drivers::Transport {
   StatusOr<size_t> Read(std::span<uint8_t> buffer, int timeout_ms) override;
   Status Write(std::span<const uint8_t> bytes, int timeout_ms) override;
   std::string name() const override { return "sim:in-process"; }
+  int64_t NowUs() const override { return static_cast<int64_t>(rig_.now_s() * 1e6); }
 
   uint64_t reconnects() const { return reconnects_; }
 

@@ -548,6 +548,8 @@ void Run(const ScanArgs& a) {
                        {"rehomes", summary->rehomes},
                        {"reconnects", summary->link.reconnects},
                        {"request_retries", summary->link.retries},
+                       {"round_trip_ms", summary->link.srtt_ms},
+                       {"retry_timeout_ms", summary->link.timeout_ms},
                        {"corrupted_frames_rejected", summary->link.bad_frames},
                        {"hdr_geometries", summary->hdr_samples},
                        {"travel_ratio_vs_plan_order", summary->travel_ratio}};

@@ -63,6 +63,10 @@ std::string ScanSummary::Report() const {
      << rehomes << " re-homings, " << link.reconnects << " reconnects, " << link.retries
      << " request retries, " << link.bad_frames << " corrupted frames rejected, " << link.lost_events
      << " lost events noticed\n";
+  if (link.srtt_ms > 0) {
+    os << "link: round trip " << link.srtt_ms << " ms (variation " << link.rttvar_ms << " ms), an answer awaited "
+       << link.timeout_ms << " ms before a retry\n";
+  }
   os << "HDR at " << hdr_samples << " geometries; travel " << travel_ratio << " x the plan's own order; "
      << elapsed_s << " s";
   return os.str();
@@ -217,7 +221,16 @@ Status Scanner::Recover(const Status& failure, bool* fatal) {
   Log("recovering from: " + failure.message());
   StatusOr<proto::StatusResponse> st = rig_.GetStatus();
   if (!st.ok()) return st.status().WithContext("after '" + failure.message() + "', reading the status");
-  if (st->faults == 0) return Status::Ok();
+  if (st->faults == 0) {
+    // The host gave up on an operation the rig may still be doing (a request that went unanswered through
+    // all its attempts while a measurement ran): stop it, or the next attempt is refused as busy, and so is
+    // every geometry after it until the measurement ends on its own.
+    if (st->measurement_state != proto::MeasurementState::kIdle || st->motion_state != proto::MotionState::kIdle) {
+      Log("stopping what the rig was still doing");
+      NACRE_RETURN_IF_ERROR(rig_.Abort());
+    }
+    return Status::Ok();
+  }
   const uint32_t faults = st->faults;
   constexpr uint32_t kFatal = proto::fault::kLampFailure | proto::fault::kOverTemperature | proto::fault::kSpectrometer;
   // Hold where the arms are (re-syncing the setpoints to the encoders after a stall), then clear. A

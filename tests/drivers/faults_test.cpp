@@ -44,6 +44,34 @@ Reference CleanAnswers() {
   return r;
 }
 
+// The answer timeout follows the link (ClientOptions, RFC 6298): on a clean link with 30 ms of latency each
+// way it settles a little above the 60 ms round trip and never fires early; on a fast link it is the 10 ms
+// floor, so a lost frame costs 10 ms instead of 200.
+TEST(FaultsTest, AnswerTimeoutFollowsTheRoundTrip) {
+  for (const double latency_ms : {30.0, 0.0}) {
+    sim::RigOptions o;
+    o.faults.latency_ms = latency_ms;
+    sim::SimRig rig(o);
+    sim::SimLinkTransport link(rig);
+    ProtocolClient c(link);
+    ASSERT_TRUE(c.Connect().ok());
+    EXPECT_EQ(c.stats().timeout_ms, 0);  // nothing measured yet: the first attempt waits the 200 ms ceiling
+    for (int i = 0; i < 40; ++i) {
+      proto::StatusResponse s;
+      ASSERT_TRUE(c.Call(proto::GetStatusRequest{}, &s).ok());
+    }
+    EXPECT_EQ(c.stats().retries, 0u) << "latency " << latency_ms;
+    // The firmware answers within its 1 ms tick; the in-process link's clock is the rig's.
+    EXPECT_NEAR(c.stats().srtt_ms, 2 * latency_ms + 1, 1.5) << "latency " << latency_ms;
+    if (latency_ms > 0) {
+      EXPECT_GT(c.stats().timeout_ms, c.stats().srtt_ms);
+      EXPECT_LT(c.stats().timeout_ms, 2 * c.stats().srtt_ms);
+    } else {
+      EXPECT_EQ(c.stats().timeout_ms, 10);
+    }
+  }
+}
+
 TEST(FaultsTest, CorruptDropDupLinkNeverYieldsABadAnswer) {
   const Reference want = CleanAnswers();
   // corrupt=5e-4 per byte leaves a 420-byte frame intact with probability 0.81: most requests need no retry,
