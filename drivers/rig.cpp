@@ -124,14 +124,18 @@ Status Rig::WaitMotion(uint32_t motion_id, double budget_s, const proto::Pose* t
     if (!e.ok()) return e.status();
     if (!e->has_value()) {
       waited_s += options_.poll_ms * 1e-3;
-      // Heartbeat and fallback: if the MotionDone event was lost, the status shows the axes at rest.
+      // Heartbeat and fallback: if the MotionDone event was lost, the status shows the axes at rest at the
+      // target. The motion is active from its acceptance until MotionDone goes out, and this GetStatus was
+      // sent after the acceptance arrived, so that answer means done. (It used to need a gap in the event
+      // counter as well; a MotionDone lost with no event after it left no gap, and the move failed after
+      // its whole time budget: a soak under 1 % dropped frames met it at the white reference.)
       if (++polls % 5 == 0) {
         StatusOr<proto::StatusResponse> s = GetStatus();
         if (!s.ok()) return s.status();
         if (s->faults & proto::fault::kMotionBlocking) {
           return Status::Error(std::string(what) + " failed: fault " + DescribeFaults(s->faults));
         }
-        if (s->motion_state == proto::MotionState::kIdle && s->moving_mask == 0 && client_.stats().lost_events > 0 &&
+        if (s->motion_state == proto::MotionState::kIdle && s->moving_mask == 0 &&
             (target == nullptr ? s->homed_mask == proto::kAllAxesMask : s->position == *target)) {
           return Status::Ok();  // done; its event was lost on the link
         }
@@ -321,9 +325,15 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
         if (s->measurement_state == proto::MeasurementState::kIntegrating && waited_s + 1.0 > budget_s) {
           budget_s = std::max(budget_s, std::min(options_.measure_busy_timeout_s, waited_s + 1.0));
         }
-        if (s->measurement_state == proto::MeasurementState::kIdle &&
-            waited_s > proto::SecondsFromUs(acc.expected_duration_us) + 1.0) {
-          // The device has finished but MeasurementDone was lost on the link. Where the rig can re-read
+        if (s->measurement_state == proto::MeasurementState::kIdle) {
+          // The device has finished but MeasurementDone was lost on the link. The firmware is measuring
+          // from the moment it accepts until it sends MeasurementDone, and this GetStatus was sent after
+          // the acceptance arrived, so an idle answer means finished; the event went out before the
+          // answer, and every transport keeps the order of bytes, so it is lost, not late. (Were it only
+          // late, the re-read below still returns this measurement's spectrum, by its id, and the late
+          // event is ignored as another measurement's.) The host used to wait out the expected duration
+          // plus a second of its own time here: a second of wall time per lost event, 1000 s of a rig
+          // simulated at --speedup 1000. Where the rig can re-read
           // its last spectrum, do so (it refuses if the measurement did not end normally); the summary
           // fields are then what was requested, and saturation is judged from the counts.
           const Status fetched = RecoverMissing(acc.measurement_id, &assembler);
@@ -425,6 +435,9 @@ StatusOr<Spectrum> Rig::DarkFor(double integration_ms, int averages) {
   }
   StatusOr<Spectrum> d = Measure(integration_ms, averages, true);
   if (!d.ok()) return d.status();
+  // Darks past their validity are dropped here, or the cache would keep one (about 10 kB) per integration
+  // time ever used: the automatic exposure picks a new time for nearly every geometry.
+  std::erase_if(dark_cache_, [&](const auto& e) { return d->end_s - e.second.end_s >= kDarkValidityS; });
   dark_cache_[key] = *d;
   return d;
 }
