@@ -65,10 +65,10 @@ std::string DescribeError(proto::MessageType request, const proto::ErrorResponse
       s += " (field " + std::to_string(e.detail) + ")";
       break;
     case proto::ErrorCode::kBusy:
-      s += e.detail == 1                      ? " (a motion is in progress)"
-           : e.detail == 2                    ? " (a measurement is in progress)"
-           : e.detail == proto::kBusyLinkInUse ? " (another host is connected to the rig; one host at a time)"
-                                              : " (detail " + std::to_string(e.detail) + ")";
+      s += e.detail == proto::kBusyMotion         ? " (a motion is in progress)"
+           : e.detail == proto::kBusyMeasurement  ? " (a measurement is in progress)"
+           : e.detail == proto::kBusyLinkInUse    ? " (another host is connected to the rig; one host at a time)"
+                                                  : " (detail " + std::to_string(e.detail) + ")";
       break;
     default:
       if (e.detail != 0) s += " (detail " + std::to_string(e.detail) + ")";

@@ -70,13 +70,8 @@ Status RunServer(SimRig& rig, drivers::SocketListener& listener, const ServerOpt
       for (size_t i = 0; !done && i < *n; ++i) {
         proto::FrameDecoder::Result r;
         if (!it->decoder.Push(buffer[i], &r) || r.error != proto::ErrorCode::kOk) continue;
-        proto::ErrorResponse e;
-        e.code = proto::ErrorCode::kBusy;
-        e.request_type = r.frame.header.type;
-        e.detail = proto::kBusyLinkInUse;
         std::array<uint8_t, proto::kMaxEncodedFrame> tx;
-        const size_t len =
-            proto::EncodeResponse(static_cast<proto::MessageType>(r.frame.header.type), r.frame.header.seq, e, tx);
+        const size_t len = proto::EncodeError(r.frame.header, proto::ErrorCode::kBusy, proto::kBusyLinkInUse, tx);
         (void)it->conn->Write(std::span<const uint8_t>(tx.data(), len), 100);
         done = true;
       }

@@ -115,11 +115,7 @@ void Firmware::HandleFrame(Link link, const proto::FrameDecoder::Result& result)
 }
 
 size_t Firmware::Error(const FrameView& frame, ErrorCode code, uint32_t detail) {
-  proto::ErrorResponse m;
-  m.code = code;
-  m.request_type = frame.header.type;
-  m.detail = detail;
-  return proto::EncodeResponse(static_cast<MessageType>(frame.header.type), frame.header.seq, m, tx_);
+  return proto::EncodeError(frame.header, code, detail, tx_);
 }
 
 template <typename M>
@@ -208,14 +204,14 @@ size_t Firmware::Execute(const FrameView& f) {
     }
     case MessageType::kSetShutter: {
       NACRE_DECODE_OR_ANSWER(proto::SetShutterRequest, req)
-      if (measuring_) return Error(f, ErrorCode::kBusy, 2);
+      if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
       shutter_open_ = req.open;
       hal_.SetShutter(req.open);
       return Respond(f, proto::AckResponse{});
     }
     case MessageType::kSetLamp: {
       NACRE_DECODE_OR_ANSWER(proto::SetLampRequest, req)
-      if (measuring_ && !measure_.dark) return Error(f, ErrorCode::kBusy, 2);
+      if (measuring_ && !measure_.dark) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
       if (req.on) {
         const uint32_t blocking = faults_ & (proto::fault::kOverTemperature | proto::fault::kLampFailure);
         if (blocking != 0) return Error(f, ErrorCode::kFaultActive, blocking);
@@ -238,13 +234,14 @@ size_t Firmware::Execute(const FrameView& f) {
     case MessageType::kSelectSlot: {
       NACRE_DECODE_OR_ANSWER(proto::SelectSlotRequest, req)
       if (!hal_.HasSampleChanger()) return Error(f, ErrorCode::kUnsupported, 0);
-      if (measuring_ || motion_active()) return Error(f, ErrorCode::kBusy, 0);
+      if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
+      if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
       if (!hal_.SelectSlot(req.slot)) return Error(f, ErrorCode::kUnsupported, 1);
       return Respond(f, proto::AckResponse{});
     }
     case MessageType::kReadSpectrum: {
       NACRE_DECODE_OR_ANSWER(proto::ReadSpectrumRequest, req)
-      if (measuring_) return Error(f, ErrorCode::kBusy, 0);
+      if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
       // Only the last measurement, and only once it has finished normally, is held.
       if (!last_measurement_ok_ || req.measurement_id != measurement_id_) return Error(f, ErrorCode::kPayloadValue, 0);
       if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_) return Error(f, ErrorCode::kPayloadValue, 4);
@@ -303,8 +300,8 @@ size_t Firmware::OnGetWavelengths(const FrameView& f, const proto::GetWavelength
 
 size_t Firmware::OnHome(const FrameView& f, const proto::HomeRequest& req) {
   if (req.axis_mask != 0 && req.axis_mask != proto::kAllAxesMask) return Error(f, ErrorCode::kUnsupported, req.axis_mask);
-  if (motion_active()) return Error(f, ErrorCode::kBusy, 1);
-  if (measuring_) return Error(f, ErrorCode::kBusy, 2);
+  if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
+  if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
   const uint32_t blocking = faults_ & proto::fault::kMotionBlocking;
   if (blocking != 0) return Error(f, ErrorCode::kFaultActive, blocking);
   pending_park_ = false;
@@ -328,8 +325,8 @@ size_t Firmware::OnHome(const FrameView& f, const proto::HomeRequest& req) {
 }
 
 size_t Firmware::OnMoveTo(const FrameView& f, const proto::MoveToRequest& req) {
-  if (motion_active()) return Error(f, ErrorCode::kBusy, 1);
-  if (measuring_) return Error(f, ErrorCode::kBusy, 2);
+  if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
+  if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
   const uint32_t blocking = faults_ & proto::fault::kMotionBlocking;
   if (blocking != 0) return Error(f, ErrorCode::kFaultActive, blocking);
   if (!all_homed()) return Error(f, ErrorCode::kNotHomed, homed_mask_);
@@ -349,8 +346,8 @@ size_t Firmware::OnMoveTo(const FrameView& f, const proto::MoveToRequest& req) {
 }
 
 size_t Firmware::OnMeasure(const FrameView& f, const proto::MeasureRequest& req) {
-  if (motion_active()) return Error(f, ErrorCode::kBusy, 1);
-  if (measuring_) return Error(f, ErrorCode::kBusy, 2);
+  if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
+  if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
   if (req.integration_us < config_.min_integration_us || req.integration_us > config_.max_integration_us) {
     return Error(f, ErrorCode::kPayloadValue, 0);
   }

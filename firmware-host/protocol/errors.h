@@ -46,9 +46,11 @@ enum class ErrorCode : uint16_t {
   kFollowingError = 0x0409,
 };
 
-// Detail of a kBusy answer from a rig (or simulator) whose link is held by another host: it answers the
-// newcomer's first request with this and closes its connection (docs/protocol.md). (Details 1 and 2 are
-// motion and a measurement in progress.)
+// The detail of a kBusy answer (docs/protocol.md): what the rig is busy with. kBusyLinkInUse: a rig (or
+// simulator) whose link is held by another host answers the newcomer's first request with it and closes
+// that connection.
+inline constexpr uint32_t kBusyMotion = 1;
+inline constexpr uint32_t kBusyMeasurement = 2;
 inline constexpr uint32_t kBusyLinkInUse = 3;
 
 // "kFrameCrc" -> "frame_crc" style names, for logs and the command line.

@@ -219,6 +219,14 @@ size_t EncodeResponse(MessageType request_type, uint16_t seq, const ErrorRespons
   return EncodeMessageFrame(static_cast<uint8_t>(MessageType::kError), kFlagResponse, seq, m, out);
 }
 
+size_t EncodeError(const FrameHeader& request, ErrorCode code, uint32_t detail, std::span<uint8_t> out) {
+  ErrorResponse m;
+  m.code = code;
+  m.request_type = request.type;
+  m.detail = detail;
+  return EncodeResponse(static_cast<MessageType>(request.type), request.seq, m, out);
+}
+
 // ---- Empty payloads ----
 #define NACRE_EMPTY_CODEC(T)                                                                   \
   size_t EncodePayload(const T&, std::span<uint8_t>) { return 0; }                             \

@@ -432,6 +432,8 @@ size_t EncodeResponse(MessageType request_type, uint16_t seq, const M& m, std::s
   return EncodeMessageFrame(static_cast<uint8_t>(request_type), kFlagResponse, seq, m, out);
 }
 size_t EncodeResponse(MessageType request_type, uint16_t seq, const ErrorResponse& m, std::span<uint8_t> out);
+// The Error frame that refuses the request with header `request`: code, detail, and the request's type and seq.
+size_t EncodeError(const FrameHeader& request, ErrorCode code, uint32_t detail, std::span<uint8_t> out);
 // An event: type M::kType, flags kFlagEvent, seq = the device's event counter.
 template <typename M>
 size_t EncodeEvent(const M& m, uint16_t seq, std::span<uint8_t> out) {

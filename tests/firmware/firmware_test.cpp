@@ -301,7 +301,7 @@ TEST_F(HomedRig, BusyWhileMoving) {
   ASSERT_EQ(ErrorOf(rig.Request(mv)), ErrorCode::kOk);
   auto r = rig.Request(mv);
   EXPECT_EQ(ErrorOf(r), ErrorCode::kBusy);
-  EXPECT_EQ(DetailOf(r), 1u);
+  EXPECT_EQ(DetailOf(r), proto::kBusyMotion);
   EXPECT_EQ(ErrorOf(rig.Request(proto::MeasureRequest{1000, 1, true})), ErrorCode::kBusy);
   EXPECT_EQ(ErrorOf(rig.Request(proto::HomeRequest{})), ErrorCode::kBusy);
 }
@@ -379,6 +379,12 @@ TEST_F(HomedRig, ReadSpectrumReturnsTheStreamedCountsOfTheLastMeasurement) {
   EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id + 1, 0, 8})), ErrorCode::kPayloadValue);
   EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 390, 32})), ErrorCode::kPayloadValue);
   EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 0})), ErrorCode::kPayloadValue);
+  // While a measurement runs nothing is held: busy, with the measurement as the detail.
+  ASSERT_EQ(ErrorOf(rig.Request(proto::MeasureRequest{10000, 1, true})), ErrorCode::kOk);
+  auto busy = rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 8});
+  EXPECT_EQ(ErrorOf(busy), ErrorCode::kBusy);
+  EXPECT_EQ(DetailOf(busy), proto::kBusyMeasurement);
+  rig.Advance(1000000);
   // A new measurement replaces the held one.
   const Spectrum s2 = MeasureAndWait(rig, proto::MeasureRequest{10000, 1, true});
   EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 8})), ErrorCode::kPayloadValue);
