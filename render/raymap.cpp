@@ -4,7 +4,6 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <thread>
@@ -461,15 +460,7 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
   return map;
 }
 
-Status WriteRayMap(const RayMap& map, const std::string& path) {
-  const std::string bytes = SerializeRayMap(map);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return Status::Error(path + ": cannot open the file for writing");
-  out.write(bytes.data(), std::streamsize(bytes.size()));
-  out.close();
-  if (!out) return Status::Error(path + ": cannot write the file");
-  return Status::Ok();
-}
+Status WriteRayMap(const RayMap& map, const std::string& path) { return WriteWholeFile(path, SerializeRayMap(map)); }
 
 StatusOr<RayMap> ReadRayMap(const std::string& path) {
   auto bytes = ReadTextFile(path);

@@ -20,6 +20,15 @@ StatusOr<std::string> ReadTextFile(const std::string& path) {
   return text.str();
 }
 
+Status WriteWholeFile(const std::string& path, std::string_view bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return Status::Error(path + ": cannot open the file for writing");
+  out.write(bytes.data(), std::streamsize(bytes.size()));
+  out.close();
+  if (!out) return Status::Error(path + ": cannot write the file");
+  return Status::Ok();
+}
+
 std::string LineColumnAt(std::string_view text, size_t offset) {
   size_t line = 1, column = 1;
   for (size_t i = 0; i < std::min(offset, text.size()); ++i) {

@@ -15,6 +15,10 @@ namespace nacre {
 // the parsers would then report as an empty document or a syntax error.)
 StatusOr<std::string> ReadTextFile(const std::string& path);
 
+// Writes `bytes` to the file (created or truncated), or an error naming the path: "PATH: cannot open the
+// file for writing", "PATH: cannot write the file".
+Status WriteWholeFile(const std::string& path, std::string_view bytes);
+
 // "line L, column C" (1-based) of the byte at `offset` of `text`.
 std::string LineColumnAt(std::string_view text, size_t offset);
 

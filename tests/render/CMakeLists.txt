@@ -1,7 +1,8 @@
-# Tests of render/: scenes, ray maps, shading and images; the `nacre raymap` / `nacre render` commands end
-# to end; the reshading benchmark.
+# Tests of render/: scenes, ray maps, shading and images; the RGL tensor file and its warp (exchange_test);
+# the `nacre raymap` / `nacre render` commands end to end; the reshading benchmark.
 find_package(OpenEXR REQUIRED)  # the tests write EXR files of their own (one without R, G, B)
 nacre_add_test(render_test SOURCES render_test.cpp LIBS nacre_render nacre_fast nacre_paint OpenEXR::OpenEXR)
+nacre_add_test(exchange_test SOURCES tensor_file_test.cpp LIBS nacre_render)
 if(TARGET nacre)  # also under the sanitizers: bad input must not crash there either
   add_test(NAME render_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(render_cli_test PROPERTIES TIMEOUT 300)
