@@ -493,12 +493,25 @@ void Run(const ScanArgs& a) {
     for (size_t i = 0; i < f.size(); ++i) r[i] = kPi * f[i];  // reflectance factor R = pi f
     return XyzToLab(colour.ToXyz(r), colour.white());
   };
+  // SAMPLES.csv is exported again after a sample once the last export is long enough ago: at least 2 s,
+  // and at least 20 times as long as that export took, so that exporting costs at most about 5 % of the
+  // scan however many samples it holds. (Exported after every sample, a 10,000-sample scan rewrote and
+  // synced up to 17 MB a sample and slowed to half speed.) The store is the durable record meanwhile.
+  using ExportClock = std::chrono::steady_clock;
+  ExportClock::time_point last_export{};
+  double last_export_s = 0;
   options.on_sample = [&](const scan::SampleRecord& rec, size_t done, size_t total) {
     // The store has made the sample durable before this call; the refit only gets a copy, queued.
     if (online) online->Push({ToBrdfSample(rec)}, done, total);
     std::lock_guard<std::mutex> lock(print_mutex);
-    const Status exported = store->ExportCsv(a.out);
-    if (!exported.ok()) std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path << ")\n";
+    const ExportClock::time_point now = ExportClock::now();
+    if (last_export == ExportClock::time_point{} ||
+        std::chrono::duration<double>(now - last_export).count() >= std::max(2.0, 20 * last_export_s)) {
+      const Status exported = store->ExportCsv(a.out);
+      if (!exported.ok()) std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path << ")\n";
+      last_export = ExportClock::now();
+      last_export_s = std::chrono::duration<double>(last_export - now).count();
+    }
     const Lab m = lab_of(rec.f);
     const Geometry& g = rec.geometry;
     std::cout << std::fixed << std::setprecision(1) << std::setw(4) << done << " " << std::setw(8) << g.in.theta_deg

@@ -260,6 +260,11 @@ std::set<size_t> SampleStore::CompletedIndices() const {
 
 std::vector<SampleRecord> SampleStore::Samples() const {
   std::vector<SampleRecord> out;
+  ForEachSample([&](const SampleRecord& r) { out.push_back(r); });
+  return out;
+}
+
+void SampleStore::ForEachSample(const std::function<void(const SampleRecord&)>& fn) const {
   Statement st(db_, "SELECT idx, f, u, t_unix, attempts, info FROM samples ORDER BY idx");
   while (st.ok() && sqlite3_step(st.get()) == SQLITE_ROW) {
     SampleRecord r;
@@ -271,9 +276,8 @@ std::vector<SampleRecord> SampleStore::Samples() const {
     r.attempts = sqlite3_column_int(st.get(), 4);
     const unsigned char* info = sqlite3_column_text(st.get(), 5);
     r.info_json = info ? reinterpret_cast<const char*>(info) : "{}";
-    out.push_back(std::move(r));
+    fn(r);
   }
-  return out;
 }
 
 std::vector<FailureRecord> SampleStore::Failures() const {
@@ -308,13 +312,13 @@ Status SampleStore::ExportCsv(const std::string& path) const {
     std::ofstream out(tmp, std::ios::trunc);
     if (!out) return Status::Error(tmp + ": cannot open for writing");
     WriteCsvHeader(out, SamplesCsvHeader(wavelengths_nm_));
-    for (const SampleRecord& r : Samples()) {
-      std::vector<double> row{r.geometry.in.theta_deg, r.geometry.in.phi_deg, r.geometry.out.theta_deg,
-                              r.geometry.out.phi_deg};
+    std::vector<double> row;
+    ForEachSample([&](const SampleRecord& r) {
+      row = {r.geometry.in.theta_deg, r.geometry.in.phi_deg, r.geometry.out.theta_deg, r.geometry.out.phi_deg};
       row.insert(row.end(), r.f.begin(), r.f.end());
       row.insert(row.end(), r.u.begin(), r.u.end());
       WriteCsvRow(out, row);
-    }
+    });
     out.flush();
     if (!out) return Status::Error(tmp + ": write failed");
   }

@@ -13,6 +13,7 @@
 // meta(key PRIMARY KEY, value). Spectra are little-endian float64 blobs on the store's wavelengths.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <set>
 #include <string>
@@ -67,12 +68,15 @@ class SampleStore {
 
   std::set<size_t> CompletedIndices() const;
   std::vector<SampleRecord> Samples() const;  // in plan order
+  // Calls fn for each sample in plan order, one record in memory at a time.
+  void ForEachSample(const std::function<void(const SampleRecord&)>& fn) const;
   std::vector<FailureRecord> Failures() const;
   const ScanPlan& plan() const { return plan_; }
   const std::vector<double>& wavelengths_nm() const { return wavelengths_nm_; }
 
   // Writes the samples as CSV (theta_i,phi_i,theta_o,phi_o,f_<nm>...,u_<nm>...) to `path` atomically
-  // (a temporary file, fsync, rename).
+  // (a temporary file, fsync, rename), streaming them from the database (memory independent of their
+  // number). Its cost grows with the samples: a scan re-exports on a schedule, not after every sample.
   Status ExportCsv(const std::string& path) const;
 
  private:
