@@ -496,7 +496,7 @@ void Run(const ScanArgs& a) {
   // SAMPLES.csv is exported again after a sample once the last export is long enough ago: at least 2 s,
   // and at least 20 times as long as that export took, so that exporting costs at most about 5 % of the
   // scan however many samples it holds. (Exported after every sample, a 10,000-sample scan rewrote and
-  // synced up to 17 MB a sample and slowed to half speed.) The store is the durable record meanwhile.
+  // synced up to 17 MB a sample and slowed as it grew.) The store is the durable record meanwhile.
   using ExportClock = std::chrono::steady_clock;
   ExportClock::time_point last_export{};
   double last_export_s = 0;
