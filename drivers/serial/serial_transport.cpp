@@ -2,8 +2,10 @@
 
 #include <libserialport.h>
 #include <poll.h>
+#include <sys/file.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 
 namespace nacre::drivers {
@@ -175,6 +177,18 @@ Status SerialTransport::Open() {
     Status s = m.Fail("opening", rc);
     m.ClosePort();
     return s;
+  }
+  // One host at a time, as the rig's USB interface (claimed) and the simulator's socket (refused) allow:
+  // two programs writing to one port would interleave their frames and each take the other's answers.
+  // An advisory lock, held while the port is open and dropped by the kernel if the program dies; other
+  // programs that lock ports the same way (flock) are kept out too.
+  int fd = -1;
+  if (sp_get_port_handle(m.port, &fd) == SP_OK && fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    m.ClosePort();
+    return Status::Error("serial " + m.resolved + ": in use by another program (" +
+                         (err == EWOULDBLOCK ? std::string("another nacre scan or rig?") : std::strerror(err)) +
+                         "); one host at a time");
   }
   sp_parity parity = m.options.parity == 'E' ? SP_PARITY_EVEN : m.options.parity == 'O' ? SP_PARITY_ODD : SP_PARITY_NONE;
   sp_flowcontrol flow = m.options.flow == FlowControl::kRtsCts    ? SP_FLOWCONTROL_RTSCTS

@@ -194,6 +194,23 @@ TEST(SerialTransportTest, OpensByNameAndBySerialAndRoundTrips) {
   EXPECT_FALSE(bad_name.Open().ok());
 }
 
+// One host at a time: a second program opening the port while the first holds it is refused with a line
+// that says so, and gets the port once the first has closed it.
+TEST(SerialTransportTest, ASecondHostIsRefusedWhileTheFirstHoldsThePort) {
+  auto echo = std::make_shared<EchoEndpoint>();
+  FakeSerialRig rig(echo, "SIM-00007");
+  SerialTransport first("/dev/ttyACM0", {1000000, 8, 'N', 1, FlowControl::kNone});
+  ASSERT_TRUE(first.Open().ok());
+  SerialTransport second("serial:SIM-00007", {1000000, 8, 'N', 1, FlowControl::kNone});
+  const Status refused = second.Open();
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("in use by another program"), std::string::npos) << refused.message();
+  EXPECT_FALSE(second.is_connected());
+  first.Close();
+  const Status after = second.Open();
+  EXPECT_TRUE(after.ok()) << after.message();
+}
+
 TEST(SerialTransportTest, UnplugGivesAnErrorAndReconnects) {
   auto echo = std::make_shared<EchoEndpoint>();
   FakeSerialRig rig(echo, "SIM-00007");
