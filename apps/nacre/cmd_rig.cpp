@@ -39,7 +39,7 @@ std::unique_ptr<drivers::Transport> OpenOrFail(const RigArgs& a) { return OpenTr
 std::unique_ptr<drivers::Rig> ConnectOrFail(drivers::Transport& t, const RigArgs& a) {
   drivers::RigOptions options;
   options.client.response_timeout_ms = a.timeout_ms;
-  options.watchdog_ms = 600000;  // manual use: the host may be idle for minutes between commands
+  options.watchdog_ms = proto::kWatchdogMaxMs;  // manual use: the host may be idle for minutes between commands
   auto rig = std::make_unique<drivers::Rig>(t, options);
   RigFail(rig->Connect());
   return rig;
@@ -62,7 +62,8 @@ void Setup(CLI::App& app) {
   auto a = std::make_shared<RigArgs>();
   CLI::App* rig = app.add_subcommand("rig", "Control a rig by hand: identify, home, move, lamp, measure, status");
   AddTransportOptions(rig, &a->transport);
-  rig->add_option("--timeout-ms", a->timeout_ms, "Response timeout per attempt (default 200)")
+  rig->add_option("--timeout-ms", a->timeout_ms,
+                  "The longest an attempt waits for its answer (default 200; the wait follows the link's round trip, down to 10 ms)")
       ->check(NumberIn(1, 600000));
   rig->require_subcommand(1);
 

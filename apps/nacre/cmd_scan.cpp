@@ -416,7 +416,8 @@ void Run(const ScanArgs& a) {
     const StatusOr<double> rate = rig.MeasureClockRate();
     if (!rate.ok()) throw InternalError("scan: " + rate.status().message());
     if (*rate > 1.5) {
-      const double wd = std::clamp(rig.info().config.watchdog_timeout_ms * *rate, 200.0, 600000.0);
+      const double wd = std::clamp(rig.info().config.watchdog_timeout_ms * *rate, double{proto::kWatchdogMinMs},
+                                   double{proto::kWatchdogMaxMs});
       const Status set = rig.SetWatchdog(static_cast<uint32_t>(wd));
       if (!set.ok()) throw InternalError("scan: " + set.message());
       if (!a.quiet) {

@@ -25,8 +25,8 @@ struct RigConfig {
   HomingConfig homing;
   int32_t following_error_mdeg = 1000; // encoder vs setpoint deviation that raises kFollowingError
   uint32_t watchdog_timeout_ms = 5000;
-  uint32_t watchdog_min_ms = 200;
-  uint32_t watchdog_max_ms = 600000;
+  uint32_t watchdog_min_ms = proto::kWatchdogMinMs;
+  uint32_t watchdog_max_ms = proto::kWatchdogMaxMs;
   uint32_t lamp_warmup_ms = 60000;
   uint32_t lamp_fail_debounce_ms = 50;  // LampOk must be false this long before kLampFailure
   int32_t over_temperature_mc = 70000;  // any sensor above this: lamp off, shutter closed, motion stopped

@@ -170,7 +170,10 @@ struct ClearFaultsRequest {  // payload: u32 mask of fault bits to clear
   uint32_t mask = fault::kAll;
   bool operator==(const ClearFaultsRequest&) const = default;
 };
-struct SetWatchdogRequest {  // payload: u32 timeout_ms (within ConfigResponse limits; never disables)
+// The range a SetWatchdog may ask for (docs/protocol.md); a rig may allow less, never more.
+inline constexpr uint32_t kWatchdogMinMs = 200;
+inline constexpr uint32_t kWatchdogMaxMs = 600000;
+struct SetWatchdogRequest {  // payload: u32 timeout_ms (in [kWatchdogMinMs, kWatchdogMaxMs]; never disables)
   static constexpr MessageType kType = MessageType::kSetWatchdog;
   uint32_t timeout_ms = 0;
   bool operator==(const SetWatchdogRequest&) const = default;
