@@ -3,7 +3,7 @@
 # R, G, B channels and chromaticities; the same seed gives the same image on any thread count), and every
 # bad input exits 2 with one line naming what is wrong: scene errors by JSON path, a missing EXR, an EXR
 # that is not 2:1, a spectral EXR with a malformed or repeated wavelength, a size that cannot be allocated, OBJ indices out of range, a ray map of another version,
-# a truncated or corrupt one.
+# a truncated or corrupt one; `nacre export` (an RGL measured-BSDF file) and its bad options.
 # Usage: render_cli_test.sh NACRE DATA_DIR
 source "$(dirname "$0")/../cli/lib.sh"
 paints=$data/paints
@@ -123,4 +123,19 @@ printf '\xff' | dd of="$tmp/flip.raymap" bs=1 seek=500 conv=notrunc status=none
 expect_bad "^nacre: $tmp/flip.raymap: corrupt: the checksum does not match the data" render --raymap "$tmp/flip.raymap" --out "$tmp/x.exr"
 expect_bad "^nacre: $tmp/s.json: not a Nacre ray map" render --raymap "$tmp/s.json" --out "$tmp/x.exr"
 expect_bad "^nacre: $tmp: is a directory; expected a file" render --raymap "$tmp" --out "$tmp/x.exr"
+# `nacre export`: an RGL measured-BSDF file (small, to be quick), read back by its magic; every bad option
+# exits 2 with one line naming it.
+expect_exit 0 "^nacre: export: $tmp/p.bsdf: rgl-bsdf, 10 fields, spectra 1 x 32 x 41 x 8 x 8, " \
+  export --paint "$paints/solid_blue.json" --out "$tmp/p.bsdf" --resolution 8 --threads 2
+[[ $(head -c 11 "$tmp/p.bsdf") == tensor_file ]] || { echo "FAIL: not a tensor file: $tmp/p.bsdf"; fail=1; }
+expect_bad '^nacre: --format: unknown format obj; expected rgl-bsdf$' export --paint "$paints/solid_blue.json" --format obj --out "$tmp/x.bsdf"
+expect_bad "^nacre: --out: $tmp/none/x.bsdf: cannot write: no folder $tmp/none$" export --paint "$paints/solid_blue.json" --out "$tmp/none/x.bsdf"
+expect_bad "^nacre: --out: $tmp: is a directory; expected a file$" export --paint "$paints/solid_blue.json" --out "$tmp"
+expect_bad '^nacre: --resolution: 3 is not in \[4, 4096\]' export --paint "$paints/solid_blue.json" --out "$tmp/x.bsdf" --resolution 3
+expect_bad '^nacre: --resolution: 4096 needs tables of 86016 MiB; at most 2048 MiB$' export --paint "$paints/solid_blue.json" --out "$tmp/x.bsdf" --resolution 4096
+expect_bad "^nacre: --grid: '1'; expected 10 or 5$" export --paint "$paints/solid_blue.json" --out "$tmp/x.bsdf" --grid 1
+expect_bad '^nacre: --coat-roughness: 0 is not in \[0.005, 1\]' export --paint "$paints/solid_blue.json" --out "$tmp/x.bsdf" --coat-roughness 0
+expect_bad '^nacre: --paint is required' export --out "$tmp/x.bsdf"
+expect_bad "^nacre: $tmp/none.json: cannot open the file" export --paint "$tmp/none.json" --out "$tmp/x.bsdf"
+[[ -e $tmp/x.bsdf ]] && { echo "FAIL: a failed export left $tmp/x.bsdf"; fail=1; }
 exit $fail
