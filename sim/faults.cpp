@@ -67,6 +67,10 @@ StatusOr<FaultSpec> ParseFaultSpec(const std::string& spec) {
       if (seen_disconnect) return TokenError(token, "disconnect_at_s given twice");
       seen_disconnect = true;
       NACRE_RETURN_IF_ERROR(time(&f.disconnect_at_s));
+    } else if (key == "disconnect_every_s") {
+      NACRE_RETURN_IF_ERROR(time(&f.disconnect_every_s));
+      // A period of zero would disconnect at every tick: the host could never send a request.
+      if (f.disconnect_every_s < 0.1) return TokenError(token, "disconnect_every_s must be a period >= 0.1 s");
     } else if (key == "lamp_fail_at_s") {
       NACRE_RETURN_IF_ERROR(time(&f.lamp_fail_at_s));
     } else if (key == "overtemp_at_s") {
@@ -96,7 +100,7 @@ StatusOr<FaultSpec> ParseFaultSpec(const std::string& spec) {
     } else {
       std::string what = "unknown key '";
       what.append(key).append(
-          "' (expected corrupt, drop, dup, latency_ms, disconnect_at_s, stall, lamp_fail_at_s, overtemp_at_s)");
+          "' (expected corrupt, drop, dup, latency_ms, disconnect_at_s, disconnect_every_s, stall, lamp_fail_at_s, overtemp_at_s)");
       return TokenError(token, what);
     }
   }
@@ -119,6 +123,7 @@ std::string FaultSpec::ToString() const {
   if (dup > 0) add("dup", dup);
   if (latency_ms > 0) add("latency_ms", latency_ms);
   if (disconnect_at_s != kNever) add("disconnect_at_s", disconnect_at_s);
+  if (disconnect_every_s != kNever) add("disconnect_every_s", disconnect_every_s);
   for (const StallFault& s : stalls) {
     sep() << "stall=" << AxisNames()[static_cast<size_t>(s.axis)] << ":" << s.deg;
   }

@@ -8,6 +8,7 @@
 //   dup=P                each frame, in either direction, is sent twice with probability P
 //   latency_ms=MS        every frame is delivered MS milliseconds (simulated) after it was sent
 //   disconnect_at_s=T    the device drops the connection at simulated time T (once); the host may reconnect
+//   disconnect_every_s=T the device drops the connection at T, 2T, 3T, ... (simulated; a soak's reconnects)
 //   stall=AXIS:DEG       the axis stalls when its arm reaches DEG degrees; may repeat. AXIS: 0-3, theta_i,
 //                        phi_i, theta_o, phi_o, or the protocol's names (source_zenith, ..., detector_azimuth)
 //   lamp_fail_at_s=T     the lamp's filament fails at simulated time T
@@ -34,6 +35,7 @@ struct FaultSpec {
   double dup = 0;
   double latency_ms = 0;
   double disconnect_at_s = kNever;
+  double disconnect_every_s = kNever;
   std::vector<StallFault> stalls;
   double lamp_fail_at_s = kNever;
   double overtemp_at_s = kNever;

@@ -268,6 +268,7 @@ SimRig::SimRig(RigOptions options)
       firmware_(hal_, config_),
       link_rng_(options_.seed * 0x9E3779B97F4A7C15ull + 1) {
   NACRE_CHECK_GT(options_.tick_s, 0);
+  next_periodic_disconnect_s_ = options_.faults.disconnect_every_s;
   firmware_.Start(0);
 }
 
@@ -346,6 +347,10 @@ void SimRig::Advance(double dt_s) {
     DeliverToDevice();
     if (!disconnect_done_ && now_s() >= options_.faults.disconnect_at_s) {
       disconnect_done_ = true;
+      disconnect_pending_ = true;
+    }
+    if (now_s() >= next_periodic_disconnect_s_) {
+      next_periodic_disconnect_s_ += options_.faults.disconnect_every_s;
       disconnect_pending_ = true;
     }
   }

@@ -170,7 +170,8 @@ class SimRig {
   // Simulated time until the next byte for the host arrives (or infinity when none is in flight).
   double NextOutputInS() const;
 
-  // Disconnect fault: true once, when disconnect_at_s has passed; the server then drops the connection.
+  // Disconnect faults: true once when disconnect_at_s has passed, and once per disconnect_every_s period;
+  // the server (or the in-process link) then drops the connection.
   bool TakeDisconnect();
   // A new host connection: in-flight bytes of the old one are lost.
   void ResetLink();
@@ -208,6 +209,7 @@ class SimRig {
   std::vector<uint8_t> host_out_;
   bool disconnect_done_ = false;
   bool disconnect_pending_ = false;
+  double next_periodic_disconnect_s_ = 0;  // set from disconnect_every_s in the constructor
   uint64_t now_us_ = 0;
   double tick_accum_s_ = 0;
   LinkStats stats_;

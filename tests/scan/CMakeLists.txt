@@ -7,3 +7,14 @@ file(MAKE_DIRECTORY ${plan_corpus})
 file(COPY ${CMAKE_SOURCE_DIR}/data/demo/inplane45.json DESTINATION ${plan_corpus})
 nacre_add_fuzzer(plan_fuzzer SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/plan_fuzzer.cpp LIBS nacre_scan
                  SECONDS 5 CORPUS ${plan_corpus})
+# A short soak through the command line (tests/scan/soak.py; the 10,000-sample run is in
+# docs/benchmarks/rig.md): every geometry stored once or failed with the rig's reason, no outlier value,
+# memory flat, under 1e-3 corrupted bytes, 1 % dropped frames and a disconnect every 50 samples. Not in the
+# sanitizer pass, as the other command-line tests (and its quarantine grows memory by design); the
+# in-process fault tests run there.
+if(TARGET nacre AND NOT NACRE_SANITIZE)
+  add_test(NAME scan_soak_cli_test
+           COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/soak.py --nacre $<TARGET_FILE:nacre> --samples 200
+                   --disconnect-every 50 --timeout-s 600)
+  set_tests_properties(scan_soak_cli_test PROPERTIES TIMEOUT 900 LABELS cli)
+endif()

@@ -247,14 +247,15 @@ TEST(WhiteTileTest, LambertianWithStatedReflectance) {
 
 TEST(FaultSpecTest, ParsesEveryKeyAndRoundTrips) {
   const StatusOr<FaultSpec> f = ParseFaultSpec(
-      "corrupt=1e-3,drop=0.01,dup=0.02,latency_ms=5,disconnect_at_s=30,stall=theta_o:42.5,stall=1:-10,"
-      "lamp_fail_at_s=100,overtemp_at_s=200");
+      "corrupt=1e-3,drop=0.01,dup=0.02,latency_ms=5,disconnect_at_s=30,disconnect_every_s=12.5,"
+      "stall=theta_o:42.5,stall=1:-10,lamp_fail_at_s=100,overtemp_at_s=200");
   ASSERT_TRUE(f.ok()) << f.status().message();
   EXPECT_EQ(f->corrupt, 1e-3);
   EXPECT_EQ(f->drop, 0.01);
   EXPECT_EQ(f->dup, 0.02);
   EXPECT_EQ(f->latency_ms, 5);
   EXPECT_EQ(f->disconnect_at_s, 30);
+  EXPECT_EQ(f->disconnect_every_s, 12.5);
   ASSERT_EQ(f->stalls.size(), 2u);
   EXPECT_EQ(f->stalls[0].axis, 2);
   EXPECT_EQ(f->stalls[0].deg, 42.5);
@@ -276,7 +277,8 @@ TEST(FaultSpecTest, BadTokensAreNamed) {
   for (const Case& c : {Case{"drop=2", "'drop=2'"}, Case{"corrupt=1e-3,dup=x", "'dup=x'"},
                         Case{"latency_ms=-1", "'latency_ms=-1'"}, Case{"stall=theta_q:3", "'stall=theta_q:3'"},
                         Case{"stall=2", "'stall=2'"}, Case{"bogus=1", "'bogus=1'"}, Case{"drop", "'drop'"},
-                        Case{"drop=0.1,,dup=0.1", "''"}, Case{"drop=nan", "'drop=nan'"}}) {
+                        Case{"drop=0.1,,dup=0.1", "''"}, Case{"drop=nan", "'drop=nan'"},
+                        Case{"disconnect_every_s=0", "'disconnect_every_s=0'"}}) {
     const StatusOr<FaultSpec> f = ParseFaultSpec(c.spec);
     ASSERT_FALSE(f.ok()) << c.spec;
     EXPECT_NE(f.status().message().find(c.token), std::string::npos) << f.status().message();
