@@ -75,13 +75,19 @@ StatusOr<double> Rig::MeasureClockRate(int wait_ms) {
   StatusOr<proto::StatusResponse> a = GetStatus();
   if (!a.ok()) return a.status();
   const Clock::time_point t0 = Clock::now();
-  // Waiting through the client keeps dispatching whatever the rig sends meanwhile.
+  // Waiting through the client keeps dispatching whatever the rig sends meanwhile, and a status request
+  // every millisecond keeps its watchdog fed: the rig's default 5 s pass in 5 ms of a rig simulated 1000x
+  // faster, which this measurement is there to find out (it used to wait silently, and such a rig parked
+  // and raised its watchdog fault before the scan had begun).
+  StatusOr<proto::StatusResponse> b = a;
   for (Clock::time_point end = t0 + std::chrono::milliseconds(wait_ms); Clock::now() < end;) {
-    StatusOr<std::optional<Event>> e = client_.WaitEvent(5);
+    StatusOr<std::optional<Event>> e = client_.WaitEvent(1);
     if (!e.ok()) return e.status();
     if (e->has_value()) Dispatch(**e);
+    b = GetStatus();
+    if (!b.ok()) return b.status();
   }
-  StatusOr<proto::StatusResponse> b = GetStatus();
+  b = GetStatus();
   if (!b.ok()) return b.status();
   const double host_s = std::chrono::duration<double>(Clock::now() - t0).count();
   if (!(host_s > 0) || b->uptime_us < a->uptime_us) return Status::Error("the rig's clock did not advance");

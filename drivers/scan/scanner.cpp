@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <future>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -83,6 +84,15 @@ void Scanner::Log(const std::string& line) const {
 
 Status Scanner::Prepare() {
   if (!options_.mount_reference) return Status::Error("scan: no way to put the white tile in the beam");
+  // Faults latched before this scan are cleared first, each named in the log: a rig left without a host
+  // for longer than its watchdog (5 s; 5 ms of a rig simulated 1000x faster) reports `watchdog` from then
+  // on, and a previous scan killed mid-way leaves the same.
+  StatusOr<proto::StatusResponse> st = rig_.GetStatus();
+  if (!st.ok()) return st.status();
+  if (st->faults != 0) {
+    bool fatal = false;
+    NACRE_RETURN_IF_ERROR(Recover(Status::Error("faults reported before the scan began"), &fatal));
+  }
   Log("homing");
   NACRE_RETURN_IF_ERROR(rig_.Home());
   Log("lamp on, waiting for it to settle");
@@ -232,6 +242,7 @@ Status Scanner::Recover(const Status& failure, bool* fatal) {
     return Status::Ok();
   }
   const uint32_t faults = st->faults;
+  Log("clearing the rig's faults: " + drivers::DescribeFaults(faults));
   constexpr uint32_t kFatal = proto::fault::kLampFailure | proto::fault::kOverTemperature | proto::fault::kSpectrometer;
   // Hold where the arms are (re-syncing the setpoints to the encoders after a stall), then clear. A
   // driver's stall flag drops on the controller's next tick, so the clear is retried for a short while.
@@ -267,9 +278,11 @@ StatusOr<ScanSummary> Scanner::Run() {
   summary_.planned = plan.geometries.size();
   const std::set<size_t> done = store_.CompletedIndices();
   summary_.already_done = done.size();
-  NACRE_RETURN_IF_ERROR(Prepare());
 
-  // The remaining geometries, in travel-time order.
+  // The remaining geometries, in travel-time order. Ordered before the references are taken, so that
+  // they are fresh when the first sample is measured (a 10,000-geometry plan takes half a minute to
+  // order: at a rig simulated 1000x faster, nine hours of lamp drift), and on a worker thread while
+  // this one keeps the link alive, or the rig's watchdog parks it meanwhile.
   ScanPlan todo{plan.name, {}};
   std::vector<size_t> todo_index;
   for (size_t i = 0; i < plan.geometries.size(); ++i) {
@@ -290,10 +303,20 @@ StatusOr<ScanSummary> Scanner::Run() {
       }
     }
     if (cfg.min_separation_mdeg > 0) k.min_separation_deg = cfg.min_separation_mdeg * 1e-3;
-    const PlanOrder po = OrderForTravel(todo, k, options_.white_geometry);
+    std::future<PlanOrder> ordering =
+        std::async(std::launch::async, [&] { return OrderForTravel(todo, k, options_.white_geometry); });
+    while (ordering.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+      const StatusOr<proto::StatusResponse> alive = rig_.GetStatus();
+      if (!alive.ok()) {
+        ordering.wait();
+        return alive.status().WithContext("while ordering the plan");
+      }
+    }
+    const PlanOrder po = ordering.get();
     order = po.order;
     summary_.travel_ratio = po.Ratio();
   }
+  NACRE_RETURN_IF_ERROR(Prepare());
 
   for (size_t n = 0; n < order.size(); ++n) {
     const size_t index = todo_index[order[n]];
