@@ -1,6 +1,8 @@
 // Scanner: a whole measurement run on the rig, the body of `nacre scan`.
 //
-//   1. home, lamp on and settled, white reference (the tile in the beam) with its dark;
+//   0. order the remaining geometries for travel time (on a worker thread, the link kept alive);
+//   1. clear faults latched before the scan (named in the log), home, lamp on and settled, white reference
+//      (the tile in the beam) with its dark;
 //   2. for each planned geometry, in travel-time order: move (the rig API detours around the collision
 //      zone), measure with an automatic integration time
 //      (never saturated), several exposures combined pixel by pixel (HDR) where the signal spans more than
