@@ -7,29 +7,24 @@
 // vs model CIELAB and ΔE00. With --fit-start START.json --fit-free PATHS the composition is refitted after
 // each sample, warm-started from the previous solution, on a worker thread: the sample is stored durably
 // first, the measurement goes on while the refit runs, one line per sample shows the parameters
-// converging (and SAMPLES-fit.csv logs them), and the fitted composition is written after each refit.
-#include <sys/resource.h>
-#include <sys/syscall.h>
+// converging (and SAMPLES-fit.csv logs them), and the fitted composition is written after each refit
+// (that worker: scan_online_fit.h).
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
-#include <condition_variable>
 #include <cstdio>
 #include <ctime>
-#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <mutex>
-#include <sstream>
-#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "apps/nacre/cli.h"
 #include "apps/nacre/fit_options.h"
+#include "apps/nacre/scan_online_fit.h"
 #include "apps/nacre/transport_options.h"
 #include "drivers/rig.h"
 #include "drivers/scan/scanner.h"
@@ -131,316 +126,121 @@ std::function<Status(bool)> ReferenceMount(drivers::Rig& rig, const std::string&
   };
 }
 
-std::string FormatValue(double v) {
-  if (!std::isfinite(v)) return "?";
-  std::ostringstream s;
-  s << std::setprecision(5) << v;
-  return s.str();
-}
-
-// The on-line refit. The scan's callback (on the scan's thread) only queues each sample, which the store
-// has already made durable; a worker thread owns the Fitter and, for each queued sample in order, adds it
-// and refits warm-started from the previous solution, prints one line and logs it. A failing refit is
-// reported and the next sample refits from the last good solution. Finish() waits for the queue to
-// drain; Stop() (a scan that stopped) abandons what is queued after the refit in progress.
-class OnlineFit {
- public:
-  struct Paths {
-    std::string out, log, report;
-  };
-  OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, size_t min_samples, std::mutex* print_mutex)
-      : fitter_(std::move(fitter)), paths_(std::move(paths)), min_samples_(min_samples), print_(print_mutex) {
-    log_.open(paths_.log, std::ios::trunc);
-    if (!log_) throw BadInput(paths_.log + ": cannot open for writing");
-    log_ << "n";
-    for (const FreeParameter& p : fitter_->parameters())
-      log_ << "," << p.path << ",u(" << p.path << "),u_scaled(" << p.path << ")";
-    log_ << ",mean_dE00,max_dE00,reduced_chi2,iterations,model_evaluations,seconds,status\n";
-    std::ostringstream head;
-    head << "on-line fit of " << fitter_->parameters().size()
-         << " parameter(s), refitted after each sample (value ± standard uncertainty x max(1, Birge ratio)):";
-    for (size_t j = 0; j < fitter_->parameters().size(); ++j)
-      head << (j ? ", " : " ") << "p" << j + 1 << " = " << fitter_->parameters()[j].path;
-    if (min_samples_ > 1) head << "; the first refit after " << min_samples_ << " samples";
-    Print(head.str());
-    worker_ = std::thread([this] {
-      // Below the scan's priority (Linux: nice is per thread, and the fast model's own threads inherit
-      // it), so that the fit takes only the CPU the rig's I/O leaves.
-      setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
-      Loop();
-    });
-  }
-  ~OnlineFit() { Stop(); }
-  OnlineFit(const OnlineFit&) = delete;
-  OnlineFit& operator=(const OnlineFit&) = delete;
-
-  // Queues samples (more than one: the samples a resumed scan already had) for one refit.
-  void Push(std::vector<BrdfSample> samples, size_t done, size_t total) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      queue_.push_back({std::move(samples), done, total});
-    }
-    wake_.notify_one();
-  }
-  // Waits until every queued refit has run, then stops the worker. Returns the number of refits that failed.
-  int Finish() {
-    size_t queued = 0;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      queued = queue_.size() + (busy_ ? 1 : 0);
-      finishing_ = true;
-    }
-    if (queued > 0) Print("on-line fit: " + std::to_string(queued) + " refit(s) still to run after the scan");
-    wake_.notify_one();
-    if (worker_.joinable()) worker_.join();
-    return failures_;
-  }
-  void Stop() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_one();
-    if (worker_.joinable()) worker_.join();
-  }
-  int refits() const { return refits_; }
-
- private:
-  struct Item {
-    std::vector<BrdfSample> samples;
-    size_t done = 0, total = 0;
-  };
-
-  void Print(const std::string& line) {
-    std::lock_guard<std::mutex> lock(*print_);
-    std::cout << line << std::endl;
-  }
-
-  void Loop() {
-    for (;;) {
-      Item item;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [this] { return stop_ || finishing_ || !queue_.empty(); });
-        if (stop_ || queue_.empty()) return;
-        item = std::move(queue_.front());
-        queue_.pop_front();
-        busy_ = true;
-      }
-      try {
-        RefitOne(item);
-      } catch (const std::exception& e) {
-        failures_++;
-        Print("fit " + std::to_string(item.done) + ": refit failed: " + e.what());
-      }
-      std::lock_guard<std::mutex> lock(mutex_);
-      busy_ = false;
-    }
-  }
-
-  void RefitOne(const Item& item) {
-    const std::string n = std::to_string(item.done) + "/" + std::to_string(item.total);
-    for (const BrdfSample& b : item.samples) {
-      const Status added = fitter_->AddSample(b);
-      if (!added.ok()) {
-        failures_++;
-        Print("fit " + n + ": sample not used by the fit: " + added.message());
-        Log(item.done, nullptr, "sample not used: " + added.message());
-        return;
-      }
-    }
-    if (fitter_->num_samples() < min_samples_) {
-      Print("fit " + n + " | waiting for " + std::to_string(min_samples_) + " samples before the first refit");
-      Log(item.done, nullptr, "waiting");
-      return;
-    }
-    StatusOr<FitReport> r = fitter_->Refit();
-    if (!r.ok()) {
-      failures_++;
-      Print("fit " + n + ": refit failed (" + r.status().message() + "); the next sample refits from the last solution");
-      Log(item.done, nullptr, "failed: " + r.status().message());
-      return;
-    }
-    refits_++;
-    std::ostringstream line;
-    line << "fit " << std::setw(9) << n << " |";
-    for (size_t j = 0; j < r->parameters.size(); ++j) {
-      const FittedParameter& p = r->parameters[j];
-      line << " p" << j + 1 << " " << FormatValue(p.value) << " ± " << FormatValue(p.scaled_uncertainty)
-           << (p.at_bound ? " (at bound)" : "") << " |";
-    }
-    line << " mean dE00 " << std::fixed << std::setprecision(3) << r->mean_delta_e00 << " | " << r->iterations
-         << " it, " << r->model_evaluations << " ev, " << std::setprecision(1) << r->seconds << " s";
-    Print(line.str());
-    Log(item.done, &*r, r->converged ? "converged" : "not converged: " + r->termination);
-    WriteAtomically(paths_.out, fitter_->FittedPaintJson());
-    if (!paths_.report.empty()) WriteAtomically(paths_.report, FitReportJson(*r));
-  }
-
-  void Log(size_t done, const FitReport* r, std::string status) {
-    for (char& c : status)
-      if (c == ',' || c == '\n' || c == '"') c = ';';
-    log_ << done;
-    const size_t np = fitter_->parameters().size();
-    for (size_t j = 0; j < np; ++j) {
-      if (r) {
-        log_ << "," << FormatDouble(r->parameters[j].value) << ","
-             << (std::isfinite(r->parameters[j].uncertainty) ? FormatDouble(r->parameters[j].uncertainty) : "nan") << ","
-             << (std::isfinite(r->parameters[j].scaled_uncertainty) ? FormatDouble(r->parameters[j].scaled_uncertainty)
-                                                                     : "nan");
-      } else {
-        log_ << ",,,";
-      }
-    }
-    if (r) {
-      log_ << "," << FormatDouble(r->mean_delta_e00) << "," << FormatDouble(r->max_delta_e00) << ","
-           << (std::isfinite(r->reduced_chi2) ? FormatDouble(r->reduced_chi2) : "nan") << "," << r->iterations << ","
-           << r->model_evaluations << "," << FormatDouble(r->seconds);
-    } else {
-      log_ << ",,,,,,";
-    }
-    log_ << "," << status << std::endl;
-  }
-
-  void WriteAtomically(const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp";
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      out << text;
-      out.close();
-      if (!out) {
-        Print("fit: cannot write " + tmp);
-        return;
-      }
-    }
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) Print("fit: cannot rename " + tmp + " to " + path + ": " + ec.message());
-  }
-
-  std::unique_ptr<Fitter> fitter_;
-  Paths paths_;
-  size_t min_samples_ = 1;
-  std::mutex* print_;
-  std::ofstream log_;
-  std::thread worker_;
-  std::mutex mutex_;
-  std::condition_variable wake_;
-  std::deque<Item> queue_;
-  bool stop_ = false, finishing_ = false, busy_ = false;
-  int failures_ = 0;  // touched by the worker only until it is joined
-  int refits_ = 0;
-};
-
 BrdfSample ToBrdfSample(const scan::SampleRecord& rec) { return BrdfSample{rec.geometry, rec.f, rec.u}; }
 
-void Run(const ScanArgs& a) {
-  const scan::ScanPlan plan = PlanFrom(a);
+void CheckMeasurementArgs(const ScanArgs& a) {
   if (a.out.empty()) throw BadInput("scan: --out SAMPLES.csv is required");
   if (a.integration_ms <= 0) throw BadInput("scan: --integration-ms must be > 0");
   if (a.averages < 1 || a.averages > 1000) throw BadInput("scan: --averages must be in [1, 1000]");
   if (!(a.tile_reflectance > 0 && a.tile_reflectance <= 1)) throw BadInput("scan: --tile-reflectance must be in (0, 1]");
+}
+
+// The files beside SAMPLES.csv (--out), named after it unless their options say otherwise.
+struct ScanFiles {
+  std::string store, sidecar, compare;
+};
+
+ScanFiles FilesFrom(const ScanArgs& a) {
   const std::filesystem::path out(a.out);
-  const std::string store_path = a.store.empty() ? (out.parent_path() / (out.stem().string() + ".db")).string() : a.store;
-  const std::string sidecar = (out.parent_path() / (out.stem().string() + ".json")).string();
-  const std::string compare_out =
+  ScanFiles f;
+  f.store = a.store.empty() ? (out.parent_path() / (out.stem().string() + ".db")).string() : a.store;
+  f.sidecar = (out.parent_path() / (out.stem().string() + ".json")).string();
+  f.compare =
       a.compare_out.empty() ? (out.parent_path() / (out.stem().string() + "-compare.csv")).string() : a.compare_out;
+  return f;
+}
 
-  // The nominal model, built before touching the rig so that a bad composition fails fast.
-  const Illuminant illuminant = ValueOrFail(IlluminantFromString(a.illuminant));
-  const Observer observer = ValueOrFail(ObserverFromString(a.observer));
-  scan::ScanOptions options;
-  const WavelengthGrid grid = WavelengthGrid::Uniform(options.first_nm, options.last_nm, options.band_nm);
-  const Colorimetry colour = ValueOrFail(Colorimetry::Create(grid, illuminant, observer));
-  std::shared_ptr<const SpectralBrdf> model;
-  if (!a.compare_paint.empty()) {
-    const Paint paint = ValueOrFail(LoadPaint(a.compare_paint));
-    fast::FastModelOptions fo;
-    fo.wavelengths = grid;
-    std::shared_ptr<const SpectralBrdf> inner = ValueOrFail(fast::MakeFastModel(paint, fo));
-    ApertureOptions ap;
-    ap.source_half_angle_deg = a.source_half_angle_deg;
-    ap.detector_half_angle_deg = a.detector_half_angle_deg;
-    model = std::make_shared<ApertureAveragedBrdf>(inner, ap);
-  }
+// The nominal model of --compare, as the instrument sees it (through its aperture); null without --compare.
+std::shared_ptr<const SpectralBrdf> NominalModel(const ScanArgs& a, const WavelengthGrid& grid) {
+  if (a.compare_paint.empty()) return nullptr;
+  const Paint paint = ValueOrFail(LoadPaint(a.compare_paint));
+  fast::FastModelOptions fo;
+  fo.wavelengths = grid;
+  std::shared_ptr<const SpectralBrdf> inner = ValueOrFail(fast::MakeFastModel(paint, fo));
+  ApertureOptions ap;
+  ap.source_half_angle_deg = a.source_half_angle_deg;
+  ap.detector_half_angle_deg = a.detector_half_angle_deg;
+  return std::make_shared<ApertureAveragedBrdf>(inner, ap);
+}
 
-  // The on-line fit's start, parameters and fitter, also before the rig.
-  std::unique_ptr<Fitter> fitter;
-  OnlineFit::Paths fit_paths;
+// The on-line fit's fitter from its start and free parameters, holding no samples yet; null without
+// --fit-start. `grid` is the scan's output grid.
+std::unique_ptr<Fitter> MakeOnlineFitter(const ScanArgs& a, const scan::ScanPlan& plan, const scan::ScanOptions& options,
+                                         const WavelengthGrid& grid, Illuminant illuminant, Observer observer) {
   if (a.fit_start.empty() != a.fit.free.empty())
     throw BadInput("scan: the on-line fit needs both --fit-start START.json and --fit-free PATHS");
-  if (!a.fit_start.empty()) {
-    if (!(a.fit_grid_nm == 0 || (a.fit_grid_nm >= 1 && a.fit_grid_nm <= 100)))
-      throw BadInput("scan: --fit-grid " + FormatDouble(a.fit_grid_nm) + ": expected 0 (the scan's) or a step in [1, 100] nm");
-    const FitStart start = LoadFitStart(a.fit_start, a.fit);
-    FitOptions fo = MakeFitOptions(a.fit);
-    fo.illuminant = illuminant;
-    fo.observer = observer;
-    fo.aperture.rings = a.fit_model.aperture_rings;
-    fo.aperture.source_half_angle_deg = a.source_half_angle_deg;
-    fo.aperture.detector_half_angle_deg = a.detector_half_angle_deg;
-    const WavelengthGrid model_grid =
-        a.fit_grid_nm > 0 ? WavelengthGrid::Uniform(options.first_nm, options.last_nm, a.fit_grid_nm) : grid;
-    ModelFactory factory = FastFitFactory(a.fit_model, model_grid, start.paint, plan.geometries, &fo);  // sets fo.refresh
-    auto f = Fitter::Create(start.paint_json, start.parameters, std::move(factory), fo);
-    if (!f.ok()) throw BadInput(a.fit_start + ": " + f.status().message());
-    fitter = std::move(f).value();
-    SampleSet empty;
-    empty.wavelengths_nm = grid.nm();
-    empty.metadata.source_half_angle_deg = a.source_half_angle_deg;
-    empty.metadata.detector_half_angle_deg = a.detector_half_angle_deg;
-    const Status set = fitter->SetSamples(std::move(empty));
-    if (!set.ok()) throw InternalError("scan: on-line fit: " + set.message());
-    const std::string stem = (out.parent_path() / out.stem()).string();
-    fit_paths.out = a.fit_out.empty() ? stem + "-fitted.json" : a.fit_out;
-    fit_paths.log = a.fit_log.empty() ? stem + "-fit.csv" : a.fit_log;
-    fit_paths.report = a.fit_report;
-  }
+  if (a.fit_start.empty()) return nullptr;
+  if (!(a.fit_grid_nm == 0 || (a.fit_grid_nm >= 1 && a.fit_grid_nm <= 100)))
+    throw BadInput("scan: --fit-grid " + FormatDouble(a.fit_grid_nm) + ": expected 0 (the scan's) or a step in [1, 100] nm");
+  const FitStart start = LoadFitStart(a.fit_start, a.fit);
+  FitOptions fo = MakeFitOptions(a.fit);
+  fo.illuminant = illuminant;
+  fo.observer = observer;
+  fo.aperture.rings = a.fit_model.aperture_rings;
+  fo.aperture.source_half_angle_deg = a.source_half_angle_deg;
+  fo.aperture.detector_half_angle_deg = a.detector_half_angle_deg;
+  const WavelengthGrid model_grid =
+      a.fit_grid_nm > 0 ? WavelengthGrid::Uniform(options.first_nm, options.last_nm, a.fit_grid_nm) : grid;
+  ModelFactory factory = FastFitFactory(a.fit_model, model_grid, start.paint, plan.geometries, &fo);  // sets fo.refresh
+  auto f = Fitter::Create(start.paint_json, start.parameters, std::move(factory), fo);
+  if (!f.ok()) throw BadInput(a.fit_start + ": " + f.status().message());
+  std::unique_ptr<Fitter> fitter = std::move(f).value();
+  SampleSet empty;
+  empty.wavelengths_nm = grid.nm();
+  empty.metadata.source_half_angle_deg = a.source_half_angle_deg;
+  empty.metadata.detector_half_angle_deg = a.detector_half_angle_deg;
+  const Status set = fitter->SetSamples(std::move(empty));
+  if (!set.ok()) throw InternalError("scan: on-line fit: " + set.message());
+  return fitter;
+}
 
-  // A store to resume is opened (and held for writing) before the rig is reached, so that a second scan
-  // of the same store is refused at once, not after it has queued for the rig; a new one is created once
-  // the rig answers, so that an unreachable rig leaves no empty store behind.
-  std::unique_ptr<scan::SampleStore> store;
-  if (a.resume) store = ValueOrFail(scan::SampleStore::OpenForResume(store_path, plan, grid.nm()));
+OnlineFit::Paths OnlineFitPaths(const ScanArgs& a) {
+  const std::filesystem::path out(a.out);
+  const std::string stem = (out.parent_path() / out.stem()).string();
+  OnlineFit::Paths p;
+  p.out = a.fit_out.empty() ? stem + "-fitted.json" : a.fit_out;
+  p.log = a.fit_log.empty() ? stem + "-fit.csv" : a.fit_log;
+  p.report = a.fit_report;
+  return p;
+}
 
-  auto transport = OpenTransportOrFail(a.transport, "scan");
-  drivers::RigOptions ro;
-  ro.watchdog_ms = a.watchdog_ms;
-  drivers::Rig rig(*transport, ro);
+void ConnectRig(drivers::Rig& rig, const ScanArgs& a) {
   const Status connected = rig.Connect();
   if (!connected.ok()) throw InternalError("scan: " + connected.message());
-  if (a.watchdog_ms == 0) {
-    // The rig's watchdog counts its own time. A simulated rig run N times faster than real time would
-    // see this host's pauses N times longer and park; so its watchdog is scaled by the measured rate of
-    // its clock (up to the protocol's 600 s). A real rig runs at 1 and keeps its default.
-    const StatusOr<double> rate = rig.MeasureClockRate();
-    if (!rate.ok()) throw InternalError("scan: " + rate.status().message());
-    if (*rate > 1.5) {
-      const double wd = std::clamp(rig.info().config.watchdog_timeout_ms * *rate, double{proto::kWatchdogMinMs},
-                                   double{proto::kWatchdogMaxMs});
-      const Status set = rig.SetWatchdog(static_cast<uint32_t>(wd));
-      if (!set.ok()) throw InternalError("scan: " + set.message());
-      if (!a.quiet) {
-        std::cerr << "scan: the rig's clock runs " << std::setprecision(3) << *rate
-                  << " times this host's: its watchdog is set to " << wd / 1000 << " s of its time ("
-                  << wd / 1000 / *rate << " s here)" << std::endl;
-      }
-    }
+  if (a.watchdog_ms != 0) return;
+  // The rig's watchdog counts its own time. A simulated rig run N times faster than real time would
+  // see this host's pauses N times longer and park; so its watchdog is scaled by the measured rate of
+  // its clock (up to the protocol's 600 s). A real rig runs at 1 and keeps its default.
+  const StatusOr<double> rate = rig.MeasureClockRate();
+  if (!rate.ok()) throw InternalError("scan: " + rate.status().message());
+  if (*rate <= 1.5) return;
+  const double wd = std::clamp(rig.info().config.watchdog_timeout_ms * *rate, double{proto::kWatchdogMinMs},
+                               double{proto::kWatchdogMaxMs});
+  const Status set = rig.SetWatchdog(static_cast<uint32_t>(wd));
+  if (!set.ok()) throw InternalError("scan: " + set.message());
+  if (!a.quiet) {
+    std::cerr << "scan: the rig's clock runs " << std::setprecision(3) << *rate
+              << " times this host's: its watchdog is set to " << wd / 1000 << " s of its time ("
+              << wd / 1000 / *rate << " s here)" << std::endl;
   }
+}
 
-  if (!store) store = ValueOrFail(scan::SampleStore::Create(store_path, plan, grid.nm()));
+// The rig's temperatures by sensor (°C); empty when the rig does not answer.
+nlohmann::json Temperatures(drivers::Rig& rig) {
+  nlohmann::json t = nlohmann::json::object();
+  StatusOr<proto::StatusResponse> st = rig.GetStatus();
+  if (!st.ok()) return t;
+  for (int i = 0; i < proto::kTemperatureCount; ++i)
+    t[std::string(proto::ToString(static_cast<proto::TemperatureSensor>(i)))] =
+        proto::CelsiusFromMilliCelsius(st->temperature_mc[static_cast<size_t>(i)]);
+  return t;
+}
 
+// The sidecar as the scan starts: the instrument, the aperture, the plan and the store.
+nlohmann::json StartMetadata(const ScanArgs& a, drivers::Rig& rig, const std::string& transport,
+                             const scan::ScanPlan& plan, const std::string& store_path) {
   const drivers::RigInfo& info = rig.info();
-  auto temperatures = [&rig]() {
-    nlohmann::json t = nlohmann::json::object();
-    StatusOr<proto::StatusResponse> st = rig.GetStatus();
-    if (!st.ok()) return t;
-    for (int i = 0; i < proto::kTemperatureCount; ++i)
-      t[std::string(proto::ToString(static_cast<proto::TemperatureSensor>(i)))] =
-          proto::CelsiusFromMilliCelsius(st->temperature_mc[static_cast<size_t>(i)]);
-    return t;
-  };
-  nlohmann::json meta = {
+  return {
       {"schema", "nacre.samples/1"},
       {"instrument",
        {{"model", info.model},
@@ -449,143 +249,256 @@ void Run(const ScanArgs& a) {
         {"hardware_revision", info.hw_revision},
         {"protocol_version", info.protocol_version},
         {"capabilities", info.capabilities},
-        {"transport", transport->name()}}},
+        {"transport", transport}}},
       {"aperture", {{"source_half_angle_deg", a.source_half_angle_deg}, {"detector_half_angle_deg", a.detector_half_angle_deg}}},
       {"white_tile_reflectance", a.tile_reflectance},
       {"plan", {{"name", plan.name}, {"geometries", plan.geometries.size()}}},
       {"store", store_path},
       {"started", IsoTime()},
       {"resumed", a.resume},
-      {"temperatures_c_start", temperatures()},
+      {"temperatures_c_start", Temperatures(rig)},
       {"units", {{"f", "sr^-1"}, {"u", "standard uncertainty, sr^-1"}, {"angles", "degrees"}}}};
+}
 
-  options.settings.integration_ms = a.integration_ms;
-  options.settings.averages = a.averages;
-  options.tile_reflectance = {a.tile_reflectance};
-  options.order_for_travel = !a.no_order;
-  options.mount_reference = ReferenceMount(rig, a.reference);
-  if (!a.quiet) options.log = [](const std::string& line) { std::cerr << "scan: " << line << std::endl; };
+void SetMeasurement(scan::ScanOptions* options, const ScanArgs& a, drivers::Rig& rig) {
+  options->settings.integration_ms = a.integration_ms;
+  options->settings.averages = a.averages;
+  options->tile_reflectance = {a.tile_reflectance};
+  options->order_for_travel = !a.no_order;
+  options->mount_reference = ReferenceMount(rig, a.reference);
+  if (!a.quiet) options->log = [](const std::string& line) { std::cerr << "scan: " << line << std::endl; };
+}
 
-  std::mutex print_mutex;  // the scan's table and the on-line fit's lines share stdout
-  std::unique_ptr<OnlineFit> online;
-  if (fitter) {
-    const size_t min_samples =
-        a.fit_min_samples > 0 ? static_cast<size_t>(a.fit_min_samples) : fitter->parameters().size();
-    online = std::make_unique<OnlineFit>(std::move(fitter), fit_paths, min_samples, &print_mutex);
-    std::vector<BrdfSample> earlier;
-    for (const scan::SampleRecord& r : store->Samples()) earlier.push_back(ToBrdfSample(r));
-    if (!earlier.empty()) {
-      const size_t n = earlier.size();
-      online->Push(std::move(earlier), n, plan.geometries.size());
+// Starts the on-line fit (null without a fitter), its first refit queued with the samples a resumed
+// store already holds.
+std::unique_ptr<OnlineFit> StartOnlineFit(std::unique_ptr<Fitter> fitter, const ScanArgs& a,
+                                          const OnlineFit::Paths& paths, const scan::SampleStore& store,
+                                          size_t planned, std::mutex* print_mutex) {
+  if (!fitter) return nullptr;
+  const size_t min_samples =
+      a.fit_min_samples > 0 ? static_cast<size_t>(a.fit_min_samples) : fitter->parameters().size();
+  auto online = std::make_unique<OnlineFit>(std::move(fitter), paths, min_samples, print_mutex);
+  std::vector<BrdfSample> earlier;
+  for (const scan::SampleRecord& r : store.Samples()) earlier.push_back(ToBrdfSample(r));
+  if (!earlier.empty()) {
+    const size_t n = earlier.size();
+    online->Push(std::move(earlier), n, planned);
+  }
+  return online;
+}
+
+// SAMPLES.csv is exported again after a sample once the last export is long enough ago: at least 2 s,
+// and at least 20 times as long as that export took, so that exporting costs at most about 5 % of the
+// scan however many samples it holds. (Exported after every sample, a 10,000-sample scan rewrote and
+// synced up to 17 MB a sample and slowed as it grew.) The store is the durable record meanwhile.
+class CsvExport {
+ public:
+  CsvExport(const scan::SampleStore& store, std::string csv, std::string store_path)
+      : store_(store), csv_(std::move(csv)), store_path_(std::move(store_path)) {}
+
+  void AfterSample() {
+    const Clock::time_point now = Clock::now();
+    if (last_export_ != Clock::time_point{} &&
+        std::chrono::duration<double>(now - last_export_).count() < std::max(2.0, 20 * last_export_s_))
+      return;
+    const Status exported = store_.ExportCsv(csv_);
+    if (!exported.ok()) std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path_ << ")\n";
+    last_export_ = Clock::now();
+    last_export_s_ = std::chrono::duration<double>(last_export_ - now).count();
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  const scan::SampleStore& store_;
+  std::string csv_, store_path_;
+  Clock::time_point last_export_{};
+  double last_export_s_ = 0;
+};
+
+// The live table on stdout, a row a sample: the measured CIELAB of the reflectance factor and, with a
+// nominal model, the model's beside it and their ΔE00, also appended to the comparison CSV (a new one,
+// or the one a resumed scan had).
+class LiveTable {
+ public:
+  LiveTable(const Colorimetry& colour, const SpectralBrdf* model, const std::string& compare_csv, bool resume)
+      : colour_(colour), model_(model) {
+    if (model_) {
+      compare_.open(compare_csv, resume ? std::ios::app : std::ios::trunc);
+      if (!compare_) throw BadInput(compare_csv + ": cannot open for writing");
+      if (!resume) compare_ << "theta_i,phi_i,theta_o,phi_o,L,a,b,L_model,a_model,b_model,dE00\n";
+      std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L* meas   a*     b*   |  L* model  a*     b*   |  dE00\n";
+    } else {
+      std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L*       a*     b*\n";
     }
   }
 
-  std::ofstream compare;
-  if (model) {
-    compare.open(compare_out, a.resume ? std::ios::app : std::ios::trunc);
-    if (!compare) throw BadInput(compare_out + ": cannot open for writing");
-    if (!a.resume) compare << "theta_i,phi_i,theta_o,phi_o,L,a,b,L_model,a_model,b_model,dE00\n";
-    std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L* meas   a*     b*   |  L* model  a*     b*   |  dE00\n";
-  } else {
-    std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L*       a*     b*\n";
-  }
-  auto lab_of = [&](const std::vector<double>& f) {
-    std::vector<double> r(f.size());
-    for (size_t i = 0; i < f.size(); ++i) r[i] = kPi * f[i];  // reflectance factor R = pi f
-    return XyzToLab(colour.ToXyz(r), colour.white());
-  };
-  // SAMPLES.csv is exported again after a sample once the last export is long enough ago: at least 2 s,
-  // and at least 20 times as long as that export took, so that exporting costs at most about 5 % of the
-  // scan however many samples it holds. (Exported after every sample, a 10,000-sample scan rewrote and
-  // synced up to 17 MB a sample and slowed as it grew.) The store is the durable record meanwhile.
-  using ExportClock = std::chrono::steady_clock;
-  ExportClock::time_point last_export{};
-  double last_export_s = 0;
-  options.on_sample = [&](const scan::SampleRecord& rec, size_t done, size_t total) {
-    // The store has made the sample durable before this call; the refit only gets a copy, queued.
-    if (online) online->Push({ToBrdfSample(rec)}, done, total);
-    std::lock_guard<std::mutex> lock(print_mutex);
-    const ExportClock::time_point now = ExportClock::now();
-    if (last_export == ExportClock::time_point{} ||
-        std::chrono::duration<double>(now - last_export).count() >= std::max(2.0, 20 * last_export_s)) {
-      const Status exported = store->ExportCsv(a.out);
-      if (!exported.ok()) std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path << ")\n";
-      last_export = ExportClock::now();
-      last_export_s = std::chrono::duration<double>(last_export - now).count();
-    }
-    const Lab m = lab_of(rec.f);
+  void Row(const scan::SampleRecord& rec, size_t done, size_t total) {
+    const Lab m = LabOf(rec.f);
     const Geometry& g = rec.geometry;
     std::cout << std::fixed << std::setprecision(1) << std::setw(4) << done << " " << std::setw(8) << g.in.theta_deg
               << std::setw(7) << g.in.phi_deg << std::setw(8) << g.out.theta_deg << std::setw(7) << g.out.phi_deg
               << " | " << std::setprecision(2) << std::setw(7) << m.L << std::setw(7) << m.a << std::setw(7) << m.b;
-    if (model) {
-      const std::vector<double> fm = model->EvalSpectrum(DirectionFromDeg(g.in), DirectionFromDeg(g.out));
-      const Lab l = lab_of(fm);
-      const double de = DeltaE2000(m, l);
-      std::cout << "   | " << std::setw(7) << l.L << std::setw(7) << l.a << std::setw(7) << l.b << "   | "
-                << std::setw(6) << de;
-      compare << FormatDouble(g.in.theta_deg) << "," << FormatDouble(g.in.phi_deg) << "," << FormatDouble(g.out.theta_deg)
-              << "," << FormatDouble(g.out.phi_deg) << "," << FormatDouble(m.L) << "," << FormatDouble(m.a) << ","
-              << FormatDouble(m.b) << "," << FormatDouble(l.L) << "," << FormatDouble(l.a) << "," << FormatDouble(l.b)
-              << "," << FormatDouble(de) << "\n";
-      compare.flush();
-    }
+    if (model_) Compare(g, m);
     std::cout << "   (" << done << "/" << total << ")" << std::endl;
-  };
-
-  scan::Scanner scanner(rig, *store, options);
-  StatusOr<scan::ScanSummary> summary = scanner.Run();
-  const Status exported = store->ExportCsv(a.out);
-  int fit_failures = 0, refits = 0;
-  if (online) {
-    if (summary.ok()) {
-      fit_failures = online->Finish();
-    } else {
-      online->Stop();
-    }
-    refits = online->refits();
-    online.reset();
-    meta["online_fit"] = {{"start", a.fit_start},      {"free", SplitList(a.fit.free)}, {"refits", refits},
-                          {"failed", fit_failures},    {"fitted", fit_paths.out},       {"log", fit_paths.log}};
   }
+
+ private:
+  Lab LabOf(const std::vector<double>& f) const {
+    std::vector<double> r(f.size());
+    for (size_t i = 0; i < f.size(); ++i) r[i] = kPi * f[i];  // reflectance factor R = pi f
+    return XyzToLab(colour_.ToXyz(r), colour_.white());
+  }
+
+  void Compare(const Geometry& g, const Lab& m) {
+    const std::vector<double> fm = model_->EvalSpectrum(DirectionFromDeg(g.in), DirectionFromDeg(g.out));
+    const Lab l = LabOf(fm);
+    const double de = DeltaE2000(m, l);
+    std::cout << "   | " << std::setw(7) << l.L << std::setw(7) << l.a << std::setw(7) << l.b << "   | "
+              << std::setw(6) << de;
+    compare_ << FormatDouble(g.in.theta_deg) << "," << FormatDouble(g.in.phi_deg) << "," << FormatDouble(g.out.theta_deg)
+             << "," << FormatDouble(g.out.phi_deg) << "," << FormatDouble(m.L) << "," << FormatDouble(m.a) << ","
+             << FormatDouble(m.b) << "," << FormatDouble(l.L) << "," << FormatDouble(l.a) << "," << FormatDouble(l.b)
+             << "," << FormatDouble(de) << "\n";
+    compare_.flush();
+  }
+
+  const Colorimetry& colour_;
+  const SpectralBrdf* model_;
+  std::ofstream compare_;
+};
+
+// The acquisition: measures the plan; each sample, once the store has made it durable, is queued for the
+// on-line fit (a copy), then SAMPLES.csv is exported when due and the sample printed. Returns the scan's
+// summary, or why it could not go on.
+StatusOr<scan::ScanSummary> Acquire(drivers::Rig& rig, scan::SampleStore& store, scan::ScanOptions options,
+                                    OnlineFit* online, std::mutex* print_mutex, CsvExport* csv, LiveTable* table) {
+  options.on_sample = [&](const scan::SampleRecord& rec, size_t done, size_t total) {
+    // The store has made the sample durable before this call; the refit only gets a copy, queued.
+    if (online) online->Push({ToBrdfSample(rec)}, done, total);
+    std::lock_guard<std::mutex> lock(*print_mutex);
+    csv->AfterSample();
+    table->Row(rec, done, total);
+  };
+  scan::Scanner scanner(rig, store, std::move(options));
+  return scanner.Run();
+}
+
+struct FitTally {
+  int refits = 0, failures = 0;
+};
+
+// Ends the on-line fit: after a whole scan the queued refits run first, after a stopped one they are
+// abandoned. Records the fit in the sidecar.
+FitTally EndOnlineFit(std::unique_ptr<OnlineFit> online, bool scan_ok, const ScanArgs& a,
+                      const OnlineFit::Paths& paths, nlohmann::json* meta) {
+  FitTally t;
+  if (!online) return t;
+  if (scan_ok) {
+    t.failures = online->Finish();
+  } else {
+    online->Stop();
+  }
+  t.refits = online->refits();
+  online.reset();
+  (*meta)["online_fit"] = {{"start", a.fit_start}, {"free", SplitList(a.fit.free)}, {"refits", t.refits},
+                           {"failed", t.failures}, {"fitted", paths.out},           {"log", paths.log}};
+  return t;
+}
+
+nlohmann::json SummaryJson(const scan::ScanSummary& s) {
+  nlohmann::json failed = nlohmann::json::array();
+  for (const auto& f : s.failed) failed.push_back({{"index", f.plan_index}, {"reason", f.reason}});
+  return {{"planned", s.planned},
+          {"measured", s.measured},
+          {"already_recorded", s.already_done},
+          {"failed", failed},
+          {"retried_geometries", s.retried_geometries},
+          {"faults_cleared", s.faults_cleared},
+          {"rehomes", s.rehomes},
+          {"reconnects", s.link.reconnects},
+          {"request_retries", s.link.retries},
+          {"round_trip_ms", s.link.srtt_ms},
+          {"retry_timeout_ms", s.link.timeout_ms},
+          {"corrupted_frames_rejected", s.link.bad_frames},
+          {"hdr_geometries", s.hdr_samples},
+          {"travel_ratio_vs_plan_order", s.travel_ratio}};
+}
+
+// Completes the sidecar (when the scan ended, the temperatures, its summary or why it stopped) and writes it.
+void WriteSidecar(const std::string& path, nlohmann::json meta, const StatusOr<scan::ScanSummary>& summary,
+                  drivers::Rig& rig) {
   meta["finished"] = IsoTime();
-  meta["temperatures_c_end"] = temperatures();
+  meta["temperatures_c_end"] = Temperatures(rig);
   if (summary.ok()) {
-    nlohmann::json failed = nlohmann::json::array();
-    for (const auto& f : summary->failed) failed.push_back({{"index", f.plan_index}, {"reason", f.reason}});
-    meta["summary"] = {{"planned", summary->planned},
-                       {"measured", summary->measured},
-                       {"already_recorded", summary->already_done},
-                       {"failed", failed},
-                       {"retried_geometries", summary->retried_geometries},
-                       {"faults_cleared", summary->faults_cleared},
-                       {"rehomes", summary->rehomes},
-                       {"reconnects", summary->link.reconnects},
-                       {"request_retries", summary->link.retries},
-                       {"round_trip_ms", summary->link.srtt_ms},
-                       {"retry_timeout_ms", summary->link.timeout_ms},
-                       {"corrupted_frames_rejected", summary->link.bad_frames},
-                       {"hdr_geometries", summary->hdr_samples},
-                       {"travel_ratio_vs_plan_order", summary->travel_ratio}};
+    meta["summary"] = SummaryJson(*summary);
   } else {
     meta["aborted"] = summary.status().message();
   }
-  std::ofstream side(sidecar, std::ios::trunc);
+  std::ofstream side(path, std::ios::trunc);
   side << meta.dump(2) << "\n";
   side.close();
+}
+
+// The scan's exit (1 when it stopped, its last export failed or its on-line fit never succeeded) and, on
+// success, its report and the files it wrote, on stderr.
+void ReportEnd(const ScanArgs& a, const ScanFiles& files, const StatusOr<scan::ScanSummary>& summary,
+               const Status& exported, bool compared, const OnlineFit::Paths& fit_paths, const FitTally& fit) {
   if (!summary.ok())
-    throw InternalError("scan stopped: " + summary.status().message() + "; the samples so far are in " + store_path +
+    throw InternalError("scan stopped: " + summary.status().message() + "; the samples so far are in " + files.store +
                         "; continue with --resume");
   if (!exported.ok()) throw InternalError(exported.message());
   std::cerr << summary->Report() << std::endl;
-  std::cerr << "samples: " << a.out << ", store: " << store_path << ", metadata: " << sidecar
-            << (model ? ", comparison: " + compare_out : "")
+  std::cerr << "samples: " << a.out << ", store: " << files.store << ", metadata: " << files.sidecar
+            << (compared ? ", comparison: " + files.compare : "")
             << (!a.fit_start.empty() ? ", fitted composition: " + fit_paths.out + ", fit log: " + fit_paths.log : "")
             << std::endl;
   if (!a.fit_start.empty()) {
-    std::cerr << "on-line fit: " << refits << " refits, " << fit_failures << " failed" << std::endl;
-    if (refits == 0) throw InternalError("scan: the on-line fit never succeeded (see " + fit_paths.log + ")");
+    std::cerr << "on-line fit: " << fit.refits << " refits, " << fit.failures << " failed" << std::endl;
+    if (fit.refits == 0) throw InternalError("scan: the on-line fit never succeeded (see " + fit_paths.log + ")");
   }
+}
+
+void Run(const ScanArgs& a) {
+  const scan::ScanPlan plan = PlanFrom(a);
+  CheckMeasurementArgs(a);
+  const ScanFiles files = FilesFrom(a);
+
+  // The nominal model and the on-line fit's fitter, built before touching the rig so that a bad
+  // composition fails fast.
+  const Illuminant illuminant = ValueOrFail(IlluminantFromString(a.illuminant));
+  const Observer observer = ValueOrFail(ObserverFromString(a.observer));
+  scan::ScanOptions options;
+  const WavelengthGrid grid = WavelengthGrid::Uniform(options.first_nm, options.last_nm, options.band_nm);
+  const Colorimetry colour = ValueOrFail(Colorimetry::Create(grid, illuminant, observer));
+  const std::shared_ptr<const SpectralBrdf> model = NominalModel(a, grid);
+  std::unique_ptr<Fitter> fitter = MakeOnlineFitter(a, plan, options, grid, illuminant, observer);
+  const OnlineFit::Paths fit_paths = fitter ? OnlineFitPaths(a) : OnlineFit::Paths{};
+
+  // A store to resume is opened (and held for writing) before the rig is reached, so that a second scan
+  // of the same store is refused at once, not after it has queued for the rig; a new one is created once
+  // the rig answers, so that an unreachable rig leaves no empty store behind.
+  std::unique_ptr<scan::SampleStore> store;
+  if (a.resume) store = ValueOrFail(scan::SampleStore::OpenForResume(files.store, plan, grid.nm()));
+  auto transport = OpenTransportOrFail(a.transport, "scan");
+  drivers::RigOptions ro;
+  ro.watchdog_ms = a.watchdog_ms;
+  drivers::Rig rig(*transport, ro);
+  ConnectRig(rig, a);
+  if (!store) store = ValueOrFail(scan::SampleStore::Create(files.store, plan, grid.nm()));
+  nlohmann::json meta = StartMetadata(a, rig, transport->name(), plan, files.store);
+  SetMeasurement(&options, a, rig);
+
+  std::mutex print_mutex;  // the scan's table and the on-line fit's lines share stdout
+  std::unique_ptr<OnlineFit> online =
+      StartOnlineFit(std::move(fitter), a, fit_paths, *store, plan.geometries.size(), &print_mutex);
+  LiveTable table(colour, model.get(), files.compare, a.resume);
+  CsvExport csv(*store, a.out, files.store);
+  const StatusOr<scan::ScanSummary> summary =
+      Acquire(rig, *store, std::move(options), online.get(), &print_mutex, &csv, &table);
+  const Status exported = store->ExportCsv(a.out);
+  const FitTally fit = EndOnlineFit(std::move(online), summary.ok(), a, fit_paths, &meta);
+  WriteSidecar(files.sidecar, std::move(meta), summary, rig);
+  ReportEnd(a, files, summary, exported, model != nullptr, fit_paths, fit);
 }
 
 void Setup(CLI::App& app) {
