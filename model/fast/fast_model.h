@@ -40,10 +40,10 @@ namespace nacre::fast {
 struct FastModelOptions {
   // Gauss nodes of the Snell invariant on the escape cone of air [0, 1], and on each segment above it
   // (between critical angles of the layers): see quadrature.h.
-  // Defaults measured against converged runs (docs/benchmarks/fast.md §3b): with the real flake lobes the
+  // Defaults measured against converged runs (docs/benchmarks/fast.md §3d): with the real flake lobes the
   // error is set mostly by the trapped nodes (light held by total internal reflection between flakes and
   // the top interface), not by the escape cone, whose sharp part the exact single scattering carries. The
-  // red pearl is within 0.22 % at 8 + 8 nodes, 0.49 % at the former default 12 + 6.
+  // red pearl is within 0.23 % at 8 + 8 nodes, 0.50 % at the former default 12 + 6.
   int escape_nodes = 8;
   int trapped_nodes = 8;
   // The Fourier series of the smooth (multiply scattered) remainder stops when two consecutive orders
@@ -115,7 +115,8 @@ struct FastModelOptions {
   // to fourier_tolerance of its own value (down to 1e-3 of the largest). polar_nodes = 0: every batch is
   // solved at its own directions. The default threshold is the polar solve's own count of user nodes
   // (2 x 16): a batch with fewer costs no more at its own directions (a fit's 6 geometries through a
-  // 7-node aperture: 0.16 s an evaluation there, 0.26 s on polar nodes; docs/benchmarks/fit.md).
+  // 7-node aperture: 0.133 s an evaluation there, 0.259 s on polar nodes; docs/benchmarks/fit.md, "One
+  // model evaluation" and "Tried and not kept").
   int max_exact_polar_angles = 32;
   int polar_nodes = 16;
   WavelengthGrid wavelengths = WavelengthGrid::Default();

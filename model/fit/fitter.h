@@ -66,8 +66,8 @@ struct FitOptions {
   int screen_points = 0;   // points screened before the starts are chosen; 0 = max(16 p, 8 starts)
   ApertureOptions aperture;
   // Forward differences with a 1e-6 step: p model evaluations per Jacobian (central: 2p), and on the
-  // fast model the same final cost and ΔE00 as central 1e-4 with 28 % fewer evaluations
-  // (docs/benchmarks/fit.md, "Derivatives").
+  // fast model the same final cost as central 1e-4 in less time (the figures: docs/benchmarks/fit.md,
+  // "Fits" and "Derivatives").
   Differences differences = Differences::kForward;
   double relative_step = 1e-6;  // finite-difference step relative to a parameter's typical size
   int max_iterations = 50;      // per local solve
