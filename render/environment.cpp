@@ -189,15 +189,17 @@ StatusOr<Environment> Environment::Create(const LightSpec& light) {
   return FromImage(w, h, std::move(rgb), e.rotation_deg);
 }
 
-int Environment::Pixel(const Vec3& world_dir) const {
-  const Vec3 d = RotateY(world_dir.normalized(), -rotation_rad_);
+int LatLongPixel(const Vec3& world_dir, int width, int height, double rotation_rad) {
+  const Vec3 d = RotateY(world_dir.normalized(), -rotation_rad);
   const double v = std::acos(std::clamp(d.y(), -1.0, 1.0)) / kPi;
   double u = 0.5 + std::atan2(d.x(), -d.z()) / (2 * kPi);
   u -= std::floor(u);
-  const int i = std::min(width_ - 1, static_cast<int>(u * width_));
-  const int j = std::min(height_ - 1, static_cast<int>(v * height_));
-  return j * width_ + i;
+  const int i = std::min(width - 1, static_cast<int>(u * width));
+  const int j = std::min(height - 1, static_cast<int>(v * height));
+  return j * width + i;
 }
+
+int Environment::Pixel(const Vec3& world_dir) const { return LatLongPixel(world_dir, width_, height_, rotation_rad_); }
 
 LightValues Environment::Radiance(const Vec3& world_dir) const {
   const float* p = &texels_[size_t(Pixel(world_dir)) * k_];

@@ -34,6 +34,10 @@ inline double Luminance(const Rgb3& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 
 // A light value: the first channels() of kMaxLightChannels coefficients (RGB: linear Rec.709).
 using LightValues = std::array<double, kMaxLightChannels>;
 
+// The texel (row * width + col) of a latitude-longitude image turned by rotation_rad about +y that the
+// world direction falls in (the image convention above).
+int LatLongPixel(const Vec3& world_dir, int width, int height, double rotation_rad);
+
 class Environment {
  public:
   // From the scene's light (the sun's direction places the sky's sun).
@@ -60,6 +64,9 @@ class Environment {
   Sample SampleResidual(double u1, double u2) const;
   int width() const { return width_; }
   int height() const { return height_; }
+  // The image itself: channels() numbers a texel, rows from +y down; and its turn about +y.
+  const std::vector<float>& texels() const { return texels_; }
+  double rotation_rad() const { return rotation_rad_; }
 
  private:
   friend StatusOr<Environment> LoadSpectralEnvironment(const std::string&, double, double);

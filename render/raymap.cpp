@@ -77,7 +77,51 @@ struct RowOut {
   std::vector<float> base;       // K per pixel
   std::vector<uint32_t> count;   // samples per pixel
   std::vector<TmpSample> samples;
+  std::vector<SurfaceRecord> records;  // --sparkle
 };
+
+static_assert(sizeof(SurfaceRecord) == 88, "SurfaceRecord is written as it lies in memory: no padding");
+
+// The glints' record of a painted hit (raymap.h). d_raw is the camera ray's unnormalised direction and
+// d_dx, d_dy its change over one pixel; on the hit's tangent plane the hit moves by
+// s (dD - (dD . n) / (D . n) D) for s = t / |D| (Igehy 1999, "Tracing ray differentials"; pbrt-v4's
+// camera ray differentials). The ray passes (jx, jy) of a pixel from its centre; the footprint is the
+// pixel's, centred where the centre's ray would meet the tangent plane.
+SurfaceRecord MakeRecord(const Vec3& d_raw, const Vec3& d_dx, const Vec3& d_dy, double jx, double jy, const Hit& hit,
+                         double unit_um) {
+  SurfaceRecord r;
+  const Vec3& n = hit.normal;
+  int a = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(n[i]) > std::abs(n[a])) a = i;
+  const int iu = (a + 1) % 3, iv = (a + 2) % 3;
+  Vec3 eu = Vec3::Zero(), ev = Vec3::Zero();
+  eu[iu] = 1;
+  ev[iv] = 1;
+  const Vec3 t = (eu - eu.dot(n) * n).normalized(), b = n.cross(t);
+  r.u_um = hit.point[iu] * unit_um;
+  r.v_um = hit.point[iv] * unit_um;
+  const Vec3 d = d_raw.normalized();
+  for (int i = 0; i < 3; ++i) {
+    r.n[i] = float(n[i]);
+    r.t[i] = float(t[i]);
+  }
+  r.wo[0] = float(-d.dot(t));
+  r.wo[1] = float(-d.dot(b));
+  r.wo[2] = float(std::max(-d.dot(n), 1e-9));
+  const double s = hit.t / d_raw.norm(), dn = d_raw.dot(n);
+  const auto edge = [&](const Vec3& dd, float out[2]) {
+    const Vec3 dp = std::abs(dn) > 1e-12 ? Vec3(s * (dd - dd.dot(n) / dn * d_raw)) : Vec3(s * dd);
+    out[0] = float(dp[iu] * unit_um);
+    out[1] = float(dp[iv] * unit_um);
+  };
+  edge(d_dx, r.dx);
+  edge(d_dy, r.dy);
+  r.u_um -= jx * r.dx[0] + jy * r.dy[0];
+  r.v_um -= jx * r.dx[1] + jy * r.dy[1];
+  r.uv_per_area = float(std::abs(n[a]));
+  return r;
+}
 
 void ToFloat3(const Vec3& v, float out[3]) {
   for (int i = 0; i < 3; ++i) out[i] = static_cast<float>(v[i]);
@@ -105,6 +149,7 @@ struct Builder {
     out->base.assign(size_t(cam.width) * nk, 0);
     out->count.assign(size_t(cam.width), 0);
     out->samples.clear();
+    out->records.clear();
     std::vector<TmpSample> pixel;
     std::vector<Light> lights;
     for (int x = 0; x < cam.width; ++x) {
@@ -118,7 +163,7 @@ struct Builder {
       for (const auto& uc : u_cam) {
         const double px = (2 * (x + uc[0]) / cam.width - 1) * tan_half * aspect;
         const double py = (1 - 2 * (y + uc[1]) / cam.height) * tan_half;
-        const Vec3 d = (forward + px * right + py * upv).normalized();
+        const Vec3 d_raw = forward + px * right + py * upv, d = d_raw.normalized();
         Hit hit;
         if (!tracer.Intersect(cam.position, d, std::numeric_limits<double>::infinity(), &hit)) {
           const LightValues l = env.Radiance(d);
@@ -181,7 +226,20 @@ struct Builder {
           pixel.push_back(s);
         }
         const Vec3 mirror = d - 2 * d.dot(n) * n;
-        if (visible(mirror)) {
+        const bool mirror_open = visible(mirror);
+        if (opt.sparkle) {
+          SurfaceRecord r = MakeRecord(d_raw, right * (2 * tan_half * aspect / cam.width),
+                                       upv * (-2 * tan_half / cam.height), uc[0] - 0.5, uc[1] - 0.5, hit,
+                                       scene.unit_mm * 1000);
+          r.pixel = uint32_t(y) * uint32_t(cam.width) + uint32_t(x);
+          r.slot = slot;
+          r.weight = float(inv_spp);
+          const SunSpec& sun = scene.light.sun;
+          if (n_sun > 0 && sun.direction.dot(n) > 0 && visible(sun.direction)) r.flags |= kSunVisible;
+          if (mirror_open) r.flags |= kMirrorOpen;
+          out->records.push_back(r);
+        }
+        if (mirror_open) {
           const LightValues l = env.Radiance(mirror);
           TmpSample s{MirrorKey(slot, wo, step_rad), {}, {0, 0, 1}, {}};
           for (size_t c = 0; c < nk; ++c) s.w[c] = static_cast<float>(l[c] * inv_spp);
@@ -247,6 +305,22 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
     b.sun_cos_max = std::cos(Radians(scene.light.sun.angular_diameter_deg) / 2);
   }
 
+  if (options.sparkle) {
+    map.has_sparkle = true;
+    SparkleData& sp = map.sparkle;
+    sp.unit_mm = scene.unit_mm;
+    sp.env_width = uint32_t(env.width());
+    sp.env_height = uint32_t(env.height());
+    sp.env_rotation_rad = env.rotation_rad();
+    sp.env_texels = env.texels();
+    if (b.n_sun > 0) {
+      sp.sun = true;
+      for (int i = 0; i < 3; ++i) sp.sun_dir[i] = scene.light.sun.direction.normalized()[i];
+      sp.sun_cos_max = b.sun_cos_max;
+      const LightValues l = env.White(scene.light.sun.illuminance_lux / (2 * kPi * (1 - b.sun_cos_max)));
+      sp.sun_radiance.assign(l.begin(), l.begin() + long(env.channels()));
+    }
+  }
   const int threads = options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
   const size_t n_pixels = size_t(cam.width) * cam.height;
   map.light = env.basis();
@@ -272,6 +346,7 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
       const RowOut& row = rows[size_t(y - y0)];
       std::copy(row.base.begin(), row.base.end(), map.base.begin() + long(size_t(y) * cam.width * nk));
       size_t k = 0;
+      map.sparkle.records.insert(map.sparkle.records.end(), row.records.begin(), row.records.end());
       for (int x = 0; x < cam.width; ++x) {
         for (uint32_t i = 0; i < row.count[size_t(x)]; ++i, ++k) {
           const TmpSample& s = row.samples[k];
@@ -354,6 +429,38 @@ struct Reader {
   }
 };
 
+// The glints' data of a parsed ray map: sizes that match, finite numbers, unit vectors, records of
+// existing pixels and slots in pixel order.
+bool SparkleConsistent(const RayMap& map, size_t nk) {
+  const SparkleData& sp = map.sparkle;
+  const auto finite = [](std::initializer_list<double> v) {
+    for (const double x : v)
+      if (!std::isfinite(x)) return false;
+    return true;
+  };
+  const auto unit = [](const float v[3]) {
+    const double n2 = double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2];
+    return std::isfinite(n2) && std::abs(n2 - 1) < 1e-3;
+  };
+  bool ok = sp.unit_mm >= 1e-3 && sp.unit_mm <= 1e7 && sp.env_width >= 1 && sp.env_height >= 1 &&
+            sp.env_width <= 1u << 16 && sp.env_height <= 1u << 16 && std::isfinite(sp.env_rotation_rad) &&
+            sp.env_texels.size() == size_t(sp.env_width) * sp.env_height * nk &&
+            (!sp.sun || (sp.sun_radiance.size() == nk && finite({sp.sun_dir[0], sp.sun_dir[1], sp.sun_dir[2]}) &&
+                         std::abs(sp.sun_dir[0] * sp.sun_dir[0] + sp.sun_dir[1] * sp.sun_dir[1] + sp.sun_dir[2] * sp.sun_dir[2] - 1) < 1e-6 &&
+                         sp.sun_cos_max > 0 && sp.sun_cos_max < 1));
+  for (const float v : sp.env_texels) ok = ok && std::isfinite(v);
+  for (const float v : sp.sun_radiance) ok = ok && std::isfinite(v);
+  const size_t n_pixels = size_t(map.width) * map.height;
+  for (size_t i = 0; ok && i < sp.records.size(); ++i) {
+    const SurfaceRecord& r = sp.records[i];
+    ok = r.pixel < n_pixels && (i == 0 || r.pixel >= sp.records[i - 1].pixel) && r.slot < map.slots.size() &&
+         finite({r.u_um, r.v_um, r.dx[0], r.dx[1], r.dy[0], r.dy[1], r.weight, r.uv_per_area}) && unit(r.n) &&
+         unit(r.t) && unit(r.wo) && r.wo[2] > 0 && r.weight > 0 && r.weight <= 1 && r.uv_per_area > 0.5 &&
+         r.uv_per_area <= 1.001f && std::abs(r.u_um) < 1e15 && std::abs(r.v_um) < 1e15 && r.flags <= 3;
+  }
+  return ok;
+}
+
 }  // namespace
 
 std::string SerializeRayMap(const RayMap& map) {
@@ -377,6 +484,20 @@ std::string SerializeRayMap(const RayMap& map) {
   w.PutVector(map.pixel_begin);
   w.PutVector(map.sample_entry);
   w.PutVector(map.sample_w);
+  w.Put(uint8_t(map.has_sparkle));
+  if (map.has_sparkle) {
+    const SparkleData& sp = map.sparkle;
+    w.Put(sp.unit_mm);
+    w.Put(sp.env_width);
+    w.Put(sp.env_height);
+    w.Put(sp.env_rotation_rad);
+    w.PutVector(sp.env_texels);
+    w.Put(uint8_t(sp.sun));
+    for (const double c : sp.sun_dir) w.Put(c);
+    w.Put(sp.sun_cos_max);
+    w.PutVector(sp.sun_radiance);
+    w.PutVector(sp.records);
+  }
   std::string file(kMagic, sizeof kMagic);
   Writer h;
   h.Put(kRayMapVersion);
@@ -431,6 +552,20 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
   map.pixel_begin = r.GetVector<uint64_t>();
   map.sample_entry = r.GetVector<uint32_t>();
   map.sample_w = r.GetVector<float>();
+  map.has_sparkle = r.Get<uint8_t>() != 0;
+  if (map.has_sparkle) {
+    SparkleData& sp = map.sparkle;
+    sp.unit_mm = r.Get<double>();
+    sp.env_width = r.Get<uint32_t>();
+    sp.env_height = r.Get<uint32_t>();
+    sp.env_rotation_rad = r.Get<double>();
+    sp.env_texels = r.GetVector<float>();
+    sp.sun = r.Get<uint8_t>() != 0;
+    for (double& c : sp.sun_dir) c = r.Get<double>();
+    sp.sun_cos_max = r.Get<double>();
+    sp.sun_radiance = r.GetVector<float>();
+    sp.records = r.GetVector<SurfaceRecord>();
+  }
   const size_t n_pixels = size_t(map.width) * map.height;
   // The basis: RGB (no spectra), or 1 to kMaxLightChannels finite spectra at at least 2 increasing
   // wavelengths.
@@ -455,6 +590,7 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
   for (const uint32_t e : map.sample_entry) consistent = consistent && e < map.entries.size();
   for (const float w : map.sample_w) consistent = consistent && std::isfinite(w);
   for (const float b : map.base) consistent = consistent && std::isfinite(b);
+  if (consistent && map.has_sparkle) consistent = SparkleConsistent(map, nk);
   if (!consistent) return error("corrupt: the data is inconsistent");
   return map;
 }

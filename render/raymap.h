@@ -24,8 +24,8 @@
 
 namespace nacre::render {
 
-// 2: the light's basis and K numbers a light value (1: RGB only).
-inline constexpr uint32_t kRayMapVersion = 2;
+// 3: the glints' records (--sparkle); 2: the light's basis and K numbers a light value (1: RGB only).
+inline constexpr uint32_t kRayMapVersion = 3;
 
 struct RayMapOptions {
   double resolution_deg = 0.5;
@@ -35,6 +35,8 @@ struct RayMapOptions {
   uint64_t seed = 1;
   int threads = 0;  // 0: all hardware threads
   bool progress = false;
+  // Also keep what the glints need (SparkleData): nacre raymap --sparkle.
+  bool sparkle = false;
 };
 
 struct PaintSlot {
@@ -53,6 +55,39 @@ struct DirectionEntry {
   bool operator==(const DirectionEntry&) const = default;
 };
 
+// One camera ray's painted hit, as the glints see it (render/glints.h). The flakes live in a plane of
+// surface coordinates (u, v): the hit's world coordinates on the two axes other than the one its normal
+// is closest to (a triplanar projection, in µm), so that they stay where they are when the camera moves.
+struct SurfaceRecord {
+  double u_um = 0, v_um = 0;
+  uint32_t pixel = 0, slot = 0;
+  float n[3] = {0, 0, 1};   // world normal: the flakes' z
+  float t[3] = {1, 0, 0};   // world tangent: the flakes' x, the u axis on the surface (y = n x t)
+  float wo[3] = {0, 0, 1};  // toward the camera in (t, n x t, n)
+  // The pixel's footprint in (u, v), µm: its two edges (the hit's change over one pixel in x and y, ray
+  // differentials on the tangent plane).
+  float dx[2] = {0, 0}, dy[2] = {0, 0};
+  float uv_per_area = 1;    // (u, v) area per surface area: |n . the projection axis|
+  float weight = 1;         // 1 / the pixel's camera samples
+  uint32_t flags = 0;       // kSunVisible, kMirrorOpen
+  bool operator==(const SurfaceRecord&) const = default;
+};
+inline constexpr uint32_t kSunVisible = 1, kMirrorOpen = 2;
+
+// What the flakes reflect: the environment as traced (K numbers a texel) and the sun's disc.
+struct SparkleData {
+  double unit_mm = 1000;  // the scene's
+  uint32_t env_width = 0, env_height = 0;
+  double env_rotation_rad = 0;
+  std::vector<float> env_texels;  // K per texel
+  bool sun = false;
+  double sun_dir[3] = {0, 1, 0};  // world, unit, toward the sun
+  double sun_cos_max = 1;         // cosine of the disc's angular radius
+  std::vector<float> sun_radiance;  // K numbers: the disc's radiance (illuminance / solid angle)
+  std::vector<SurfaceRecord> records;  // in pixel order
+  bool operator==(const SparkleData&) const = default;
+};
+
 struct RayMap {
   uint32_t width = 0, height = 0;
   uint32_t samples_per_pixel = 1, light_samples = 0;
@@ -68,6 +103,8 @@ struct RayMap {
   // over the camera samples.
   std::vector<uint32_t> sample_entry;
   std::vector<float> sample_w;
+  bool has_sparkle = false;  // traced with RayMapOptions::sparkle
+  SparkleData sparkle;
   bool operator==(const RayMap&) const = default;
 };
 
@@ -80,7 +117,8 @@ StatusOr<RayMap> TraceSceneFile(const std::string& scene_path, const RayMapOptio
 
 // The file: "NACRERAY", version (uint32), 0 (uint32), payload size and its FNV-1a 64 checksum (uint64
 // each), then the payload (little-endian, as written by this machine): sizes, slots, entries, the light's
-// basis (wavelengths, spectra, residual), base, pixel offsets, sample entries and weights.
+// basis (wavelengths, spectra, residual), base, pixel offsets, sample entries and weights, then a byte
+// that says whether the glints' data follows (unit, environment texels, sun, surface records).
 std::string SerializeRayMap(const RayMap& map);
 // `name` prefixes the messages: a bad magic, another version, a truncated or corrupt payload.
 StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name);

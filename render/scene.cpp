@@ -252,10 +252,11 @@ StatusOr<Scene> ParseScene(std::string_view text, const std::string& base_dir) {
     return Status::Error(std::string("JSON error: ") + e.what());
   }
   try {
-    CheckFields(doc, "", {"schema", "camera", "light", "objects"});
+    CheckFields(doc, "", {"schema", "unit_mm", "camera", "light", "objects"});
     if (!doc.contains("schema")) Fail("schema", "missing; expected \"nacre.scene/1\"");
     if (doc["schema"] != "nacre.scene/1") Fail("schema", doc["schema"].dump() + " is not the expected \"nacre.scene/1\"");
     Scene scene;
+    scene.unit_mm = Number(doc, "", "unit_mm", {1e-3, 1e7}, scene.unit_mm);
     scene.camera = doc.contains("camera") ? ParseCamera(doc["camera"]) : Camera{};
     if (!doc.contains("light")) Fail("light", "missing; expected an object");
     scene.light = ParseLight(doc["light"], base_dir);

@@ -74,6 +74,9 @@ struct Object {
 };
 
 struct Scene {
+  // Millimetres per scene length unit: only the glints (nacre render --sparkle) need an absolute size,
+  // to know how many flakes a pixel's footprint holds. 1000: the scene is in metres.
+  double unit_mm = 1000;
   Camera camera;
   LightSpec light;
   std::vector<Object> objects;

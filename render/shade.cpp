@@ -35,10 +35,24 @@ std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint,
 }
 
 StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
-                      ShadeStats* stats, SpectralImage* spectral, bool progress) {
+                      ShadeStats* stats, SpectralImage* spectral, bool progress, const SparkleShade* sparkle) {
   if (slot_models.size() != map.slots.size())
     return Status::Error("expected " + std::to_string(map.slots.size()) + " paint model(s), got " +
                          std::to_string(slot_models.size()));
+  GlintImage glints;
+  std::map<const SpectralBrdf*, const sparkle::FlakeField*> field_of;  // the flaky paints' models
+  if (sparkle != nullptr && !slot_models.empty()) {
+    if (sparkle->slot_fields.size() != slot_models.size())
+      return Status::Error("expected " + std::to_string(slot_models.size()) + " flake field(s), got " +
+                           std::to_string(sparkle->slot_fields.size()));
+    for (const SpectralBrdf* m : slot_models)
+      if (m->wavelengths_nm() != slot_models[0]->wavelengths_nm())
+        return Status::Error("the paints' models have different wavelengths");
+    NACRE_ASSIGN_OR_RETURN(glints, ComputeGlints(map, sparkle->slot_fields, slot_models[0]->wavelengths_nm(), sparkle->options));
+    for (size_t s = 0; s < slot_models.size(); ++s)
+      if (sparkle->slot_fields[s] != nullptr && !sparkle->slot_fields[s]->empty()) field_of[slot_models[s]] = sparkle->slot_fields[s];
+  }
+  const bool sparkling = !glints.explicit_pixel.empty();
   ShadeStats st;
   st.samples = map.sample_entry.size();
   const size_t nk = map.light.channels(), nt = 3 * nk;  // the light's coefficients, a table's numbers
@@ -58,6 +72,8 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       if (m->wavelengths_nm() != spectral->nm) return Status::Error("the paints' models have different wavelengths");
   }
   std::vector<float> entry_values(nw_all * map.entries.size());  // --spectral: f or R_F of each entry
+  // --sparkle: the same for the pixels that show their flakes (f - f_S where the paint has flakes).
+  std::vector<float> table_s(sparkling ? table.size() : 0), entry_values_s(sparkling ? entry_values.size() : 0);
   std::map<const SpectralBrdf*, bool> models;
   for (const auto& [m, v] : brdf_of) models[m] = true;
   for (const auto& [m, v] : mirror_of) models[m] = true;
@@ -73,15 +89,20 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     for (size_t c = 0; c < 3; ++c)
       for (size_t k = 0; k < nk; ++k)
         for (size_t l = 0; l < nw; ++l) p(Eigen::Index(nk * c + k), Eigen::Index(l)) = tw(Eigen::Index(c), Eigen::Index(l)) * basis[k * nw + l];
-    const auto fold = [&](const std::vector<uint32_t>& ids, const std::vector<double>& values) {
+    // Into the tables of the pixels without glints (plain), of those with (smooth), or both.
+    enum class Into { kBoth, kPlain, kSmooth };
+    const auto fold = [&](const std::vector<uint32_t>& ids, const std::vector<double>& values, Into into) {
       const auto t0 = std::chrono::steady_clock::now();
       const Eigen::Map<const Eigen::MatrixXd> f(values.data(), Eigen::Index(nw), Eigen::Index(ids.size()));
       const Eigen::MatrixXd m = p * f;
-      for (size_t i = 0; i < ids.size(); ++i)
-        for (size_t r = 0; r < nt; ++r) table[size_t(ids[i]) * nt + r] = static_cast<float>(m(Eigen::Index(r), Eigen::Index(i)));
-      if (nw_all > 0)
+      for (auto [tab, ev] : {std::pair{&table, &entry_values}, std::pair{&table_s, &entry_values_s}}) {
+        if ((tab == &table && into == Into::kSmooth) || (tab == &table_s && (into == Into::kPlain || !sparkling))) continue;
         for (size_t i = 0; i < ids.size(); ++i)
-          for (size_t l = 0; l < nw; ++l) entry_values[size_t(ids[i]) * nw + l] = static_cast<float>(values[i * nw + l]);
+          for (size_t r = 0; r < nt; ++r) (*tab)[size_t(ids[i]) * nt + r] = static_cast<float>(m(Eigen::Index(r), Eigen::Index(i)));
+        if (nw_all > 0)
+          for (size_t i = 0; i < ids.size(); ++i)
+            for (size_t l = 0; l < nw; ++l) (*ev)[size_t(ids[i]) * nw + l] = static_cast<float>(values[i * nw + l]);
+      }
       st.tables_ms += Ms(t0);
     };
     if (auto it = brdf_of.find(model); it != brdf_of.end()) {
@@ -108,7 +129,26 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       }
       st.eval_ms += Ms(t0);
       st.brdf_entries += ids.size();
-      fold(ids, f);
+      const auto field = field_of.find(model);
+      fold(ids, f, field == field_of.end() ? Into::kBoth : Into::kPlain);
+      if (field != field_of.end()) {
+        // f - f_S: the light the glints do not carry, cut at 0 (f_S may exceed the model's f where the
+        // fast model's correlated paths or multiple scattering differ from the glints' direct ways).
+        std::vector<double> fs(nw);
+        for (size_t i = 0; i < ids.size(); ++i) {
+          field->second->ExpectedBrdf(queries[i].wi, queries[i].wo, fs);
+          bool clamped = false;
+          for (size_t l = 0; l < nw; ++l) {
+            f[i * nw + l] -= fs[l];
+            if (f[i * nw + l] < 0) {
+              f[i * nw + l] = 0;
+              clamped = true;
+            }
+          }
+          st.clamped_entries += clamped;
+        }
+        fold(ids, f, Into::kSmooth);
+      }
     }
     if (auto it = mirror_of.find(model); it != mirror_of.end()) {
       const std::vector<uint32_t>& ids = it->second;
@@ -121,10 +161,11 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       }
       st.eval_ms += Ms(t0);
       st.mirror_entries += ids.size();
-      fold(ids, r);
+      fold(ids, r, Into::kBoth);
     }
   }
   const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::MatrixXd glint_tw = sparkling ? RgbWeights(slot_models[0]->wavelengths_nm()) : Eigen::MatrixXd();
   Image img;
   img.width = int(map.width);
   img.height = int(map.height);
@@ -147,8 +188,9 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   auto work = [&](size_t begin, size_t end) {
     for (size_t px = begin; px < end; ++px) {
       float r = 0, g = 0, b = 0;
+      const float* tab = sparkling && glints.explicit_pixel[px] ? table_s.data() : table.data();
       for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
-        const float* m = &table[size_t(map.sample_entry[s]) * nt];
+        const float* m = &tab[size_t(map.sample_entry[s]) * nt];
         const float* w = &map.sample_w[s * nk];
         if (nk == 3) {  // RGB light: written out, the same sums (and contractions) as before K was a variable
           r += m[0] * w[0] + m[1] * w[1] + m[2] * w[2];
@@ -165,6 +207,14 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
         r += sr;
         g += sg;
         b += sb;
+      }
+      if (sparkling && glints.explicit_pixel[px]) {
+        const float* q = &glints.q[px * glint_tw.cols()];
+        for (Eigen::Index l = 0; l < glint_tw.cols(); ++l) {
+          r += float(glint_tw(0, l)) * q[l];
+          g += float(glint_tw(1, l)) * q[l];
+          b += float(glint_tw(2, l)) * q[l];
+        }
       }
       img.rgb[px * 3] += r;
       img.rgb[px * 3 + 1] += g;
@@ -191,10 +241,12 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       for (size_t px = begin; px < end; ++px) {
         float* q = &spectral->values[px * nw];
         const float* base = &map.base[nk * px];
+        const bool glinting = sparkling && glints.explicit_pixel[px];
+        const std::vector<float>& ev = glinting ? entry_values_s : entry_values;
         if (nk == 3) {  // RGB light: written out, the same sums (and contractions) as before K was a variable
           for (size_t l = 0; l < nw; ++l) q[l] = base[0] * b[l] + base[1] * b[nw + l] + base[2] * b[2 * nw + l];
           for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
-            const float* x = &entry_values[size_t(map.sample_entry[s]) * nw];
+            const float* x = &ev[size_t(map.sample_entry[s]) * nw];
             const float w0 = map.sample_w[3 * s], w1 = map.sample_w[3 * s + 1], w2 = map.sample_w[3 * s + 2];
             for (size_t l = 0; l < nw; ++l) q[l] += x[l] * (w0 * b[l] + w1 * b[nw + l] + w2 * b[2 * nw + l]);
           }
@@ -204,7 +256,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
             for (size_t k = 1; k < nk; ++k) q[l] += base[k] * b[k * nw + l];
           }
           for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
-            const float* x = &entry_values[size_t(map.sample_entry[s]) * nw];
+            const float* x = &ev[size_t(map.sample_entry[s]) * nw];
             const float* w = &map.sample_w[s * nk];
             for (size_t l = 0; l < nw; ++l) {
               float light = w[0] * b[l];
@@ -213,6 +265,8 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
             }
           }
         }
+        if (glinting)
+          for (size_t l = 0; l < nw; ++l) q[l] += glints.q[px * nw + l];
         for (size_t l = 0; l < nw; ++l) q[l] *= d65[l];
       }
     };
@@ -222,6 +276,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     spectral_work(0, std::min(n_pixels, chunk));
     for (auto& th : spool) th.join();
   }
+  st.glints = glints.stats;
   if (stats != nullptr) *stats = st;
   return img;
 }

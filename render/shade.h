@@ -21,6 +21,7 @@
 
 #include "model/core/brdf.h"
 #include "model/core/status.h"
+#include "render/glints.h"
 #include "render/raymap.h"
 
 namespace nacre::render {
@@ -42,13 +43,26 @@ struct ShadeStats {
   double eval_ms = 0;        // the paint models' evaluation (EvalBatch, SurfaceReflectance)
   double tables_ms = 0;      // the entries' 3 x K matrices
   double accumulate_ms = 0;  // the per-pixel sums
+  // --sparkle: the glints, and the BRDF entries whose f - f_S was cut at 0 at some wavelength.
+  GlintStats glints;
+  size_t clamped_entries = 0;
+};
+
+// Glints (render/glints.h): the flakes of each slot's paint, null or empty for none.
+struct SparkleShade {
+  std::vector<const sparkle::FlakeField*> slot_fields;
+  GlintOptions options;
 };
 
 // slot_models[s]: the paint of the ray map's slot s (several slots may share one model).
 // `spectral`: when not null, also the spectral image (every model must then have the same wavelengths).
 // `progress`: a line on stderr after each tenth of a large batch.
+// `sparkle`: when not null, the glints too (the ray map must have its glint records, and every model the
+// same wavelengths as the fields): in the pixels that show their flakes, the BRDF entries of flaky paints
+// take f - f_S (cut at 0) and the flakes' light is added.
 StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
-                      ShadeStats* stats = nullptr, SpectralImage* spectral = nullptr, bool progress = false);
+                      ShadeStats* stats = nullptr, SpectralImage* spectral = nullptr, bool progress = false,
+                      const SparkleShade* sparkle = nullptr);
 
 // The paint file of each slot: the slot's own, or `paint` for every left-half / whole-object slot and
 // `paint_b` for every right-half slot of a split sphere, where given.

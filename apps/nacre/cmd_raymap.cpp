@@ -18,6 +18,7 @@ struct RaymapArgs {
   uint64_t seed = 1;
   int threads = 0;
   double resolution_deg = 0.5;
+  bool sparkle = false;
 };
 
 void Run(const RaymapArgs& a) {
@@ -26,6 +27,7 @@ void Run(const RaymapArgs& a) {
   opt.threads = a.threads;
   opt.resolution_deg = a.resolution_deg;
   opt.progress = ::isatty(STDERR_FILENO) != 0;
+  opt.sparkle = a.sparkle;
   const render::RayMap map = ValueOrFail(render::TraceSceneFile(a.scene, opt));
   FailIfError(render::WriteRayMap(map, a.out));
   std::ostringstream s;
@@ -33,6 +35,7 @@ void Run(const RaymapArgs& a) {
     << map.entries.size() << " direction entries, " << map.slots.size() << " paint(s)";
   if (!map.light.rgb())  // how well the spectral environment's basis holds it (docs/render.md)
     s << "; spectral light in " << map.light.channels() << " basis spectra, relative residual " << map.light.residual;
+  if (map.has_sparkle) s << "; " << map.sparkle.records.size() << " glint records";
   s << "\n";
   WriteStdoutOrFail(s.str());
 }
@@ -49,6 +52,9 @@ void Setup(CLI::App& app) {
   AddResolutionDegOption(sub, &args->resolution_deg,
                          "merge light directions of one paint within this step of the half-angle (2x in the "
                          "difference angle, 4x in its azimuth)");
+  sub->add_flag("--sparkle", args->sparkle,
+                "also keep what nacre render --sparkle needs: each camera ray's painted hit (its place on the surface "
+                "in the scene's unit_mm, frame and pixel footprint) and the environment the flakes mirror");
   sub->callback([args] { Run(*args); });
 }
 

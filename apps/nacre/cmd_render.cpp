@@ -14,6 +14,7 @@
 #include "apps/nacre/cli.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
+#include "model/sparkle/flake_field.h"
 #include "render/raymap.h"
 #include "render/shade.h"
 
@@ -32,6 +33,9 @@ struct RenderArgs {
   uint64_t seed = 1;
   int threads = 0;
   double resolution_deg = 0.5;
+  bool sparkle = false;
+  uint64_t flake_seed = 1;
+  double max_flakes_per_pixel = 4096;
 };
 
 void Run(const RenderArgs& a) {
@@ -46,13 +50,22 @@ void Run(const RenderArgs& a) {
     opt.threads = a.threads;
     opt.resolution_deg = a.resolution_deg;
     opt.progress = progress;
+    opt.sparkle = a.sparkle;
     map = ValueOrFail(render::TraceSceneFile(a.scene, opt));
   }
+  if (a.sparkle && !map.has_sparkle)
+    throw BadInput("--sparkle: " + (a.raymap.empty() ? a.scene : a.raymap) +
+                   " has no glint records; trace it with nacre raymap --sparkle");
   const std::vector<std::string> paths = render::SlotPaints(map, a.paint, a.paint_b);
   std::map<std::string, std::unique_ptr<SpectralBrdf>> models;
+  std::map<std::string, std::unique_ptr<sparkle::FlakeField>> fields;
   std::vector<const SpectralBrdf*> slot_models;
+  render::SparkleShade sparkle;
+  sparkle.options.max_flakes_per_pixel = a.max_flakes_per_pixel;
+  sparkle.options.threads = a.threads;
   for (const std::string& p : paths) {
     auto& m = models[p];
+    auto& field = fields[p];
     if (!m) {
       const Paint paint = ValueOrFail(LoadPaint(p));
       fast::FastModelOptions opt;
@@ -60,18 +73,39 @@ void Run(const RenderArgs& a) {
       auto made = fast::MakeFastModel(paint, opt);
       if (!made.ok()) throw BadInput(p + ": " + made.status().message());
       m = std::move(made).value();
+      if (a.sparkle) {
+        sparkle::FieldOptions fo;
+        fo.seed = a.flake_seed;
+        const WavelengthGrid grid = ValueOrFail(WavelengthGrid::FromValues(m->wavelengths_nm()));
+        auto f = sparkle::FlakeField::Create(paint, grid, fo);
+        if (!f.ok()) throw BadInput(p + ": " + f.status().message());
+        field = std::make_unique<sparkle::FlakeField>(std::move(f).value());
+        if (field->empty()) std::cerr << "render: note: " << p << " has no flakes: no glints on it\n";
+      }
     }
     slot_models.push_back(m.get());
+    sparkle.slot_fields.push_back(field.get());
   }
   if (progress) std::cerr << "render: evaluating " << models.size() << " paint(s) at " << map.entries.size() << " direction entries\n";
   render::ShadeStats stats;
   render::SpectralImage spectral;
   const render::Image image =
-      ValueOrFail(render::Shade(map, slot_models, a.threads, &stats, a.spectral ? &spectral : nullptr, progress));
+      ValueOrFail(render::Shade(map, slot_models, a.threads, &stats, a.spectral ? &spectral : nullptr, progress,
+                                a.sparkle ? &sparkle : nullptr));
   FailIfError(render::WriteExr(image, a.out, a.spectral ? &spectral : nullptr));
   std::ostringstream s;
   s << a.out << ": " << image.width << " x " << image.height << ", " << stats.brdf_entries << " BRDF and "
     << stats.mirror_entries << " mirror entries evaluated, " << stats.samples << " light samples\n";
+  if (a.sparkle) {
+    const render::GlintStats& g = stats.glints;
+    s << "glints: " << g.explicit_pixels << " pixels show their flakes (median " << g.median_flakes_per_footprint
+      << " a footprint), " << g.glints << " of " << g.flakes << " flakes mirror light";
+    if (g.smooth_pixels > 0)
+      s << "; " << g.smooth_pixels << " pixels shaded smoothly, their footprints holding more than "
+        << a.max_flakes_per_pixel << " flakes (--max-flakes-per-pixel)";
+    if (stats.clamped_entries > 0) s << "; f - f_S cut at 0 at " << stats.clamped_entries << " entries";
+    s << "\n";
+  }
   if (!a.png.empty()) {
     double ev = 0;
     const auto rgb8 = render::ToneMap(image, a.exposure ? &*a.exposure : nullptr, &ev);
@@ -102,6 +136,15 @@ void Setup(CLI::App& app) {
   sub->add_option("--seed", args->seed, "with --scene: random seed of the tracing")->default_val(1);
   AddThreadsOption(sub, &args->threads, "worker threads (0: all cores)")->default_val(0);
   AddResolutionDegOption(sub, &args->resolution_deg, "with --scene: as nacre raymap --resolution-deg");
+  sub->add_flag("--sparkle", args->sparkle,
+                "draw the flakes' glints where a pixel's footprint holds few enough flakes (the ray map must be traced "
+                "with --sparkle; docs/render.md \"Sparkle\")");
+  sub->add_option("--flake-seed", args->flake_seed, "with --sparkle: seed of the flakes' places (per surface cell)")
+      ->default_val(1);
+  sub->add_option("--max-flakes-per-pixel", args->max_flakes_per_pixel,
+                  "with --sparkle: a pixel whose footprint would hold more flakes is shaded smoothly")
+      ->default_val(4096)
+      ->check(NumberIn(1, 1e7));
   sub->callback([args] { Run(*args); });
 }
 

@@ -305,6 +305,19 @@ void FlakeField::ApparentPosition(const FlakeInstance& f, const Vector3& wo, dou
   }
 }
 
+double FlakeField::MaxApparentShiftUm(const Vector3& wo) const {
+  double shift = 0;
+  for (const Kind& k : kinds_) {
+    FlakeInstance deepest;
+    deepest.layer = k.layer;
+    deepest.depth_um = layers_[k.layer].top_um + layers_[k.layer].DepthAt(k.tau_cut);
+    double x, y;
+    ApparentPosition(deepest, wo, &x, &y);
+    shift = std::max(shift, std::hypot(x, y));
+  }
+  return shift;
+}
+
 void FlakeField::ExpectedBrdf(const Vector3& wi, const Vector3& wo, std::span<double> f) const {
   std::fill(f.begin(), f.end(), 0.0);
   thread_local std::vector<double> t, t_o;

@@ -91,6 +91,10 @@ class FlakeField {
   // from (x, y) by the depth.
   void ApparentPosition(const FlakeInstance& flake, const Vector3& wo, double* x_um, double* y_um) const;
 
+  // How far from its centre the viewer along wo can see a drawn flake (µm on the surface plane): the
+  // largest ApparentPosition shift, that of the deepest flakes.
+  double MaxApparentShiftUm(const Vector3& wo) const;
+
   // The glints' expected BRDF f_S(wi, wo, λ) (sr⁻¹, air directions): every flake above the cut depth, the
   // direct way in and out, one value per wavelength of grid().
   void ExpectedBrdf(const Vector3& wi, const Vector3& wo, std::span<double> f) const;

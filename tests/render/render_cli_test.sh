@@ -115,7 +115,7 @@ expect_bad "^nacre: $tmp/m.json: objects\[0\].file: $tmp/none.obj: cannot open t
 # Ray maps of another version, truncated, corrupt, or not ray maps at all.
 cp "$tmp/s.raymap" "$tmp/v1.raymap"
 printf '\x01' | dd of="$tmp/v1.raymap" bs=1 seek=8 conv=notrunc status=none
-expect_bad "^nacre: $tmp/v1.raymap: ray map version 1; this nacre reads version 2 (rebuild it with nacre raymap)" render --raymap "$tmp/v1.raymap" --out "$tmp/x.exr"
+expect_bad "^nacre: $tmp/v1.raymap: ray map version 1; this nacre reads version 3 (rebuild it with nacre raymap)" render --raymap "$tmp/v1.raymap" --out "$tmp/x.exr"
 head -c 1000 "$tmp/s.raymap" >"$tmp/short.raymap"
 expect_bad "^nacre: $tmp/short.raymap: truncated: 968 bytes of data, the header announces " render --raymap "$tmp/short.raymap" --out "$tmp/x.exr"
 cp "$tmp/s.raymap" "$tmp/flip.raymap"
@@ -123,6 +123,26 @@ printf '\xff' | dd of="$tmp/flip.raymap" bs=1 seek=500 conv=notrunc status=none
 expect_bad "^nacre: $tmp/flip.raymap: corrupt: the checksum does not match the data" render --raymap "$tmp/flip.raymap" --out "$tmp/x.exr"
 expect_bad "^nacre: $tmp/s.json: not a Nacre ray map" render --raymap "$tmp/s.json" --out "$tmp/x.exr"
 expect_bad "^nacre: $tmp: is a directory; expected a file" render --raymap "$tmp" --out "$tmp/x.exr"
+# --sparkle: a close-up (the scene in mm) traced with the glints' records and rendered with them; a ray map
+# without them, a paint without flakes (a note, no glints), a bad limit and a bad unit.
+cat >"$tmp/close.json" <<JSON
+{ "schema": "nacre.scene/1", "unit_mm": 1,
+  "camera": { "position": [0, 30, 40], "target": [0, 0, 0], "fov_deg": 4, "width": 16, "height": 12 },
+  "light": { "environment": { "builtin": "booth" }, "sun": { "direction": [0, 0.7, -0.71] }, "samples": 8 },
+  "objects": [ { "shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [60, 60], "paint": "a.json" } ] }
+JSON
+cp "$paints/silver_metallic.json" "$tmp/a.json"
+expect_ok "; 192 glint records$" raymap --scene "$tmp/close.json" --out "$tmp/close.raymap" --sparkle --threads 2
+expect_ok "^glints: 192 pixels show their flakes (median " render --raymap "$tmp/close.raymap" --sparkle --out "$tmp/close.exr" --threads 2
+expect_ok "^glints: 0 pixels show their flakes .*; 192 pixels shaded smoothly, their footprints holding more than 1 flakes" \
+  render --raymap "$tmp/close.raymap" --sparkle --max-flakes-per-pixel 1 --out "$tmp/close.exr" --threads 2
+expect_exit 0 "^render: note: $paints/solid_blue.json has no flakes: no glints on it$" \
+  render --raymap "$tmp/close.raymap" --sparkle --paint "$paints/solid_blue.json" --out "$tmp/close.exr" --threads 2
+expect_bad "^nacre: --sparkle: $tmp/s.raymap has no glint records; trace it with nacre raymap --sparkle$" \
+  render --raymap "$tmp/s.raymap" --sparkle --out "$tmp/x.exr"
+expect_bad '^nacre: --max-flakes-per-pixel: 0 is not in \[1, 1e+07\]' render --raymap "$tmp/close.raymap" --sparkle --max-flakes-per-pixel 0 --out "$tmp/x.exr"
+sed 's/"unit_mm": 1,/"unit_mm": 0,/' "$tmp/close.json" >"$tmp/unit.json"
+expect_bad "^nacre: $tmp/unit.json: unit_mm: 0 is outside \[0.001, 1e+07\]" raymap --scene "$tmp/unit.json" --out "$tmp/x.raymap"
 # `nacre export`: an RGL measured-BSDF file (small, to be quick), read back by its magic; every bad option
 # exits 2 with one line naming it.
 expect_exit 0 "^nacre: export: $tmp/p.bsdf: rgl-bsdf, 10 fields, spectra 1 x 32 x 41 x 8 x 8, " \

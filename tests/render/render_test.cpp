@@ -203,7 +203,7 @@ TEST(RenderTest, RayMapIsTheSameOnAnyThreadCountAndSurvivesItsFile) {
   std::string other = bytes;
   other[8] = 1;  // the version before the light's basis
   EXPECT_EQ(ParseRayMap(other, "m").status().message(),
-            "m: ray map version 1; this nacre reads version 2 (rebuild it with nacre raymap)");
+            "m: ray map version 1; this nacre reads version 3 (rebuild it with nacre raymap)");
   other = bytes;
   other[bytes.size() / 2] ^= 0x10;
   EXPECT_EQ(ParseRayMap(other, "m").status().message(), "m: corrupt: the checksum does not match the data");

@@ -1,0 +1,276 @@
+// render/glints.h: the flakes' glints in a rendered image (nacre render --sparkle). Averaged over many
+// pixels they give back the smooth image (the fast model) within their own noise; they belong to places on
+// the surface (the same under a finer camera, unchanged by a change below the flakes, another pattern for
+// another flake seed); a paint without flakes and footprints over the limit are shaded as without
+// --sparkle; the records survive the ray map's file and do not depend on the thread count.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <numeric>
+#include <string>
+
+#include "model/fast/fast_model.h"
+#include "model/paint/paint.h"
+#include "model/sparkle/flake_field.h"
+#include "render/environment.h"
+#include "render/glints.h"
+#include "render/light_spectra.h"
+#include "render/raymap.h"
+#include "render/shade.h"
+#include "render/tracer.h"
+
+namespace nacre::render {
+namespace {
+
+Paint Example(const std::string& name) {
+  auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/" + name + ".json");
+  EXPECT_TRUE(paint.ok()) << paint.status().message();
+  return paint.ok() ? *paint : Paint{};
+}
+
+std::unique_ptr<fast::FastModel> Model(const Paint& paint) {
+  fast::FastModelOptions opt;
+  opt.threads = 2;
+  auto model = fast::FastModel::Create(paint, opt);
+  EXPECT_TRUE(model.ok()) << model.status().message();
+  return model.ok() ? std::move(model).value() : nullptr;
+}
+
+sparkle::FlakeField Field(const Paint& paint, uint64_t seed = 1) {
+  sparkle::FieldOptions fo;
+  fo.seed = seed;
+  auto f = sparkle::FlakeField::Create(paint, WavelengthGrid::Default(), fo);
+  EXPECT_TRUE(f.ok()) << f.status().message();
+  return std::move(f).value();
+}
+
+// A painted panel seen from 50 mm (the scene in mm), under a uniform environment and a sun 8° off the
+// mirror direction of the view: a pixel's footprint is about 0.02 mm² at 40 x 30 pixels.
+constexpr char kSun[] = R"("sun": {"direction": [0, 0.7, -0.71], "illuminance_lux": 1e5}, )";
+// A larger sun, whose glints are many and each less bright: the mean test's power.
+constexpr char kWideSun[] = R"("sun": {"direction": [0, 0.7, -0.71], "angular_diameter_deg": 5, "illuminance_lux": 1e5}, )";
+std::string Closeup(int width, int height, const std::string& environment = R"({"builtin": "uniform", "radiance": 100})",
+                    const std::string& sun = kSun) {
+  return R"({"schema": "nacre.scene/1", "unit_mm": 1,
+    "camera": {"position": [0, 30, 40], "target": [0, 0, 0], "fov_deg": 5, "width": )" + std::to_string(width) +
+         R"(, "height": )" + std::to_string(height) + R"(},
+    "light": {"environment": )" + environment + ", " + sun + R"("samples": 16},
+    "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [60, 60], "paint": "p.json"}]})";
+}
+
+RayMap Trace(const std::string& json, int threads = 2) {
+  auto scene = ParseScene(json, "");
+  EXPECT_TRUE(scene.ok()) << scene.status().message();
+  auto env = Environment::Create(scene->light);
+  auto tracer = Tracer::Create(*scene);
+  EXPECT_TRUE(env.ok() && tracer.ok());
+  RayMapOptions opt;
+  opt.threads = threads;
+  opt.sparkle = true;
+  auto map = BuildRayMap(*scene, *env, *tracer, opt);
+  EXPECT_TRUE(map.ok()) << map.status().message();
+  return std::move(map).value();
+}
+
+std::vector<double> Luminances(const Image& img) {
+  std::vector<double> y;
+  for (size_t p = 0; p < img.rgb.size(); p += 3) y.push_back(Luminance({img.rgb[p], img.rgb[p + 1], img.rgb[p + 2]}));
+  return y;
+}
+
+double Mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size()); }
+
+double Correlation(const std::vector<double>& a, const std::vector<double>& b) {
+  const double ma = Mean(a), mb = Mean(b);
+  double sab = 0, saa = 0, sbb = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    sab += (a[i] - ma) * (b[i] - mb);
+    saa += (a[i] - ma) * (a[i] - ma);
+    sbb += (b[i] - mb) * (b[i] - mb);
+  }
+  return sab / std::sqrt(saa * sbb);
+}
+
+// The pattern of an image of w x h pixels without its smooth change over the panel: each inner pixel less
+// the mean of its four neighbours.
+std::vector<double> Detrend(const std::vector<double>& v, int w, int h) {
+  std::vector<double> r;
+  for (int y = 1; y + 1 < h; ++y)
+    for (int x = 1; x + 1 < w; ++x) {
+      const auto at = [&](int i, int j) { return v[size_t(j) * size_t(w) + size_t(i)]; };
+      r.push_back(at(x, y) - (at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1)) / 4);
+    }
+  return r;
+}
+
+double Spread(const std::vector<double>& v) {
+  const double m = Mean(v);
+  double s = 0;
+  for (const double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / double(v.size() - 1));
+}
+
+// The glints' luminance of each pixel (their q folded to Y).
+std::vector<double> GlintY(const GlintImage& g, size_t pixels) {
+  const Eigen::MatrixXd tw = RgbWeights(WavelengthGrid::Default().nm());
+  const size_t nw = size_t(tw.cols());
+  std::vector<double> y(pixels, 0.0);
+  for (size_t px = 0; px < pixels; ++px) {
+    double rgb[3] = {0, 0, 0};
+    for (size_t l = 0; l < nw; ++l)
+      for (int c = 0; c < 3; ++c) rgb[c] += tw(c, Eigen::Index(l)) * g.q[px * nw + l];
+    y[px] = Luminance({rgb[0], rgb[1], rgb[2]});
+  }
+  return y;
+}
+
+// Glints plus the smooth part (f - f_S) average to the model's image: the mean over the panel's pixels
+// agrees within 4 standard errors of the pixels' own spread (each pixel's flakes are its own), and the
+// glints are there: in the sun some pixels are 10x the median, and the pixels differ from each other 5x
+// more than without them. Under the environment alone, and with a sun, whose few
+// bright glints make the mean heavy-tailed: there, four flake seeds are pooled.
+TEST(GlintsTest, AverageToTheSmoothImage) {
+  const Paint paint = Example("silver_metallic");
+  const auto model = Model(paint);
+  const SpectralBrdf* models[] = {model.get()};
+  for (const bool sun : {false, true}) {
+    const RayMap map = Trace(Closeup(60, 45, R"({"builtin": "uniform", "radiance": 100})", sun ? kWideSun : ""));
+    ASSERT_EQ(map.sparkle.records.size(), 60u * 45u);
+    auto plain = Shade(map, models, 2);
+    ASSERT_TRUE(plain.ok());
+    const std::vector<double> a = Luminances(*plain);
+    std::vector<double> diff;
+    double brightest = 0, median = 0, grain = 0;
+    for (uint64_t seed = 1; seed <= (sun ? 4u : 1u); ++seed) {
+      const sparkle::FlakeField field = Field(paint, seed);
+      SparkleShade sp;
+      sp.slot_fields = {&field};
+      ShadeStats st;
+      auto glinting = Shade(map, models, 2, &st, nullptr, false, &sp);
+      ASSERT_TRUE(glinting.ok()) << glinting.status().message();
+      EXPECT_EQ(st.glints.explicit_pixels, 60u * 45u);
+      EXPECT_EQ(st.glints.smooth_pixels, 0u);
+      EXPECT_EQ(st.clamped_entries, 0u);
+      EXPECT_GT(st.glints.median_flakes_per_footprint, 20);
+      std::vector<double> b = Luminances(*glinting);
+      for (size_t i = 0; i < a.size(); ++i) diff.push_back(b[i] - a[i]);
+      grain = Spread(Detrend(b, 60, 45)) / Spread(Detrend(a, 60, 45));
+      std::sort(b.begin(), b.end());
+      brightest = b.back();
+      median = b[b.size() / 2];
+    }
+    const double md = Mean(diff);
+    double var = 0;
+    for (const double d : diff) var += (d - md) * (d - md);
+    const double stderr_mean = std::sqrt(var / double(diff.size() - 1) / double(diff.size()));
+    std::cout << (sun ? "with the sun" : "environment alone") << ": mean Y with glints / smooth = "
+              << 1 + md / Mean(a) << " +- " << stderr_mean / Mean(a) << "\n";
+    EXPECT_LT(std::abs(md), 4 * stderr_mean + 1e-3 * Mean(a));
+    EXPECT_LT(stderr_mean, 0.02 * Mean(a));  // the test has the power to see an 8 % error
+    std::cout << "  brightest / median pixel " << brightest / median << ", pixel-to-pixel spread " << grain
+              << " x the smooth image's\n";
+    if (sun) {  // under the uniform light alone the glints' grain is of the order of the light samples' noise
+      EXPECT_GT(brightest, 10 * median);
+      EXPECT_GT(grain, 5);
+    }
+  }
+}
+
+// The same flakes under a camera of twice the resolution: each coarse pixel's glints match the mean of its
+// 2 x 2 finer pixels (correlation over the image), and another flake seed gives another pattern. Under
+// uniform light only, so that a flake's light changes smoothly with the view.
+TEST(GlintsTest, StayOnTheSurface) {
+  const Paint paint = Example("silver_metallic");
+  const sparkle::FlakeField field = Field(paint), other = Field(paint, 2);
+  const std::string uniform = R"({"builtin": "uniform", "radiance": 100})";
+  const RayMap coarse = Trace(Closeup(24, 18, uniform, "")), fine = Trace(Closeup(48, 36, uniform, ""));
+  ASSERT_FALSE(coarse.sparkle.sun);
+  const sparkle::FlakeField* f1[] = {&field};
+  const sparkle::FlakeField* f2[] = {&other};
+  const std::vector<double> nm = WavelengthGrid::Default().nm();
+  auto gc = ComputeGlints(coarse, f1, nm, {});
+  auto gf = ComputeGlints(fine, f1, nm, {});
+  auto go = ComputeGlints(coarse, f2, nm, {});
+  ASSERT_TRUE(gc.ok() && gf.ok() && go.ok());
+  const std::vector<double> yc = GlintY(*gc, 24 * 18), yf = GlintY(*gf, 48 * 36), yo = GlintY(*go, 24 * 18);
+  std::vector<double> block(24 * 18, 0.0);
+  for (int y = 0; y < 36; ++y)
+    for (int x = 0; x < 48; ++x) block[size_t(y / 2) * 24 + size_t(x / 2)] += yf[size_t(y) * 48 + size_t(x)] / 4;
+  const double same = Correlation(Detrend(yc, 24, 18), Detrend(block, 24, 18));
+  const double seeds = Correlation(Detrend(yc, 24, 18), Detrend(yo, 24, 18));
+  std::cout << "coarse against 2x2 fine: correlation " << same << "; against another flake seed " << seeds << "\n";
+  EXPECT_GT(same, 0.9);
+  EXPECT_LT(std::abs(seeds), 0.3);
+}
+
+// A change below the flakes (the substrate) leaves the glints as they are, bit for bit; the image still
+// changes (its smooth part).
+TEST(GlintsTest, DoNotMoveWhenTheSubstrateChanges) {
+  Paint paint = Example("silver_metallic"), grey = paint;
+  grey.substrate.kind = SubstrateKind::kLambertian;
+  grey.substrate.albedo = PiecewiseLinearSpectrum::Constant(0.8);
+  const sparkle::FlakeField a = Field(paint), b = Field(grey);
+  const RayMap map = Trace(Closeup(20, 15));
+  const sparkle::FlakeField* fa[] = {&a};
+  const sparkle::FlakeField* fb[] = {&b};
+  auto ga = ComputeGlints(map, fa, WavelengthGrid::Default().nm(), {});
+  auto gb = ComputeGlints(map, fb, WavelengthGrid::Default().nm(), {});
+  ASSERT_TRUE(ga.ok() && gb.ok());
+  EXPECT_EQ(ga->q, gb->q);
+  EXPECT_GT(ga->stats.glints, 0u);
+}
+
+// Without flakes, or with every footprint over the limit, --sparkle gives the image without it.
+TEST(GlintsTest, NoFlakesOrLargeFootprintsShadeAsWithout) {
+  const RayMap map = Trace(Closeup(20, 15));
+  for (const char* name : {"solid_blue", "silver_metallic"}) {
+    const Paint paint = Example(name);
+    const auto model = Model(paint);
+    const sparkle::FlakeField field = Field(paint);
+    const SpectralBrdf* models[] = {model.get()};
+    SparkleShade sp;
+    sp.slot_fields = {&field};
+    const bool flaky = !field.empty();
+    if (flaky) sp.options.max_flakes_per_pixel = 1;
+    ShadeStats st;
+    auto plain = Shade(map, models, 2);
+    auto with = Shade(map, models, 2, &st, nullptr, false, &sp);
+    ASSERT_TRUE(plain.ok() && with.ok());
+    EXPECT_EQ(plain->rgb, with->rgb) << name;
+    EXPECT_EQ(st.glints.explicit_pixels, 0u) << name;
+    EXPECT_EQ(st.glints.smooth_pixels, flaky ? 20u * 15u : 0u) << name;
+  }
+}
+
+// The records are the same on any thread count and survive the ray map's file; the glints too; a ray map
+// without records is refused by name.
+TEST(GlintsTest, RecordsAreDeterministicAndSurviveTheFile) {
+  const std::string json = Closeup(20, 15, R"({"builtin": "booth"})");
+  const RayMap one = Trace(json, 1), three = Trace(json, 3);
+  EXPECT_TRUE(one == three);
+  auto back = ParseRayMap(SerializeRayMap(one), "m");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_TRUE(*back == one);
+  EXPECT_TRUE(back->has_sparkle);
+  EXPECT_EQ(back->sparkle.env_texels.size(), size_t(1024) * 512 * 3);
+  const Paint paint = Example("silver_metallic");
+  const sparkle::FlakeField field = Field(paint);
+  const sparkle::FlakeField* f[] = {&field};
+  GlintOptions o1, o3;
+  o1.threads = 1;
+  o3.threads = 3;
+  auto g1 = ComputeGlints(one, f, WavelengthGrid::Default().nm(), o1);
+  auto g3 = ComputeGlints(one, f, WavelengthGrid::Default().nm(), o3);
+  ASSERT_TRUE(g1.ok() && g3.ok());
+  EXPECT_EQ(g1->q, g3->q);
+  RayMap without = one;
+  without.has_sparkle = false;
+  EXPECT_EQ(ComputeGlints(without, f, WavelengthGrid::Default().nm(), {}).status().message(),
+            "the ray map has no glint records; trace it with nacre raymap --sparkle");
+}
+
+}  // namespace
+}  // namespace nacre::render
