@@ -44,61 +44,110 @@ struct Light {
   size_t nk, nw;
   std::vector<double> basis;  // B_k at the model's wavelengths, [k * nw + l]
   // The light arriving along the world direction wr at a hit of record r, into l (K numbers); false when
-  // there is none.
-  bool At(const SurfaceRecord& r, const Vec3& wr, std::span<double> l) const {
+  // there is none. sun_only: the sun's disc alone.
+  bool At(const SurfaceRecord& r, const Vec3& wr, bool sun_only, std::span<double> l) const {
     const SparkleData& sp = map.sparkle;
     std::fill(l.begin(), l.end(), 0.0);
     bool any = false;
-    if (r.flags & kMirrorOpen) {
+    if (!sun_only && (r.flags & kMirrorOpen)) {
       const float* texel = &sp.env_texels[size_t(LatLongPixel(wr, int(sp.env_width), int(sp.env_height), sp.env_rotation_rad)) * nk];
       for (size_t k = 0; k < nk; ++k) l[k] = texel[k];
       any = true;
     }
-    if (sp.sun && (r.flags & kSunVisible) &&
-        wr.dot(Vec3(sp.sun_dir[0], sp.sun_dir[1], sp.sun_dir[2])) >= sp.sun_cos_max) {
+    if (sp.sun && (r.flags & kSunVisible) && wr.dot(SunDir()) >= sp.sun_cos_max) {
       for (size_t k = 0; k < nk; ++k) l[k] += sp.sun_radiance[k];
       any = true;
     }
     return any;
   }
+  Vec3 SunDir() const { return Vec3(map.sparkle.sun_dir[0], map.sparkle.sun_dir[1], map.sparkle.sun_dir[2]); }
+  // q += scale x[l] sum_k l_k B_k(l).
+  void Add(double scale, std::span<const double> x, std::span<const double> l, std::span<float> q) const {
+    for (size_t j = 0; j < nw; ++j) {
+      double lj = 0;
+      for (size_t k = 0; k < nk; ++k) lj += l[k] * basis[k * nw + j];
+      q[j] += static_cast<float>(scale * x[j] * lj);
+    }
+  }
 };
 
-// The glints of one record into q (nw numbers, added); counts into stats.
-void RecordGlints(const SurfaceRecord& r, const RecordGeometry& g, const sparkle::FlakeField& field, const Light& light,
-                  std::span<float> q, GlintStats* stats) {
-  const double area = std::abs(g.det);
-  if (!(area > 0)) return;
-  const Vector3 wo(g.wo.x(), g.wo.y(), g.wo.z());
-  const double reach = field.MaxApparentShiftUm(wo) + field.MaxDiameterUm();
-  const double hu = 0.5 * (std::abs(r.dx[0]) + std::abs(r.dy[0])) + reach;
-  const double hv = 0.5 * (std::abs(r.dx[1]) + std::abs(r.dy[1])) + reach;
-  // (t, b) on the surface to (u, v): the flakes' apparent shift, which the field gives in (t, b).
-  const double tu = g.t[g.iu], tv = g.t[g.iv], bu = g.b[g.iu], bv = g.b[g.iv];
-  const double scale = r.weight / r.uv_per_area;
-  std::vector<double> w(light.nw), l(light.nk);
-  field.ForEachFlake(r.u_um - hu, r.v_um - hv, r.u_um + hu, r.v_um + hv, [&](const sparkle::FlakeInstance& f) {
+// The flakes of one record, as they are met: each one's share of the footprint and its mirrored light.
+class RecordGlints {
+ public:
+  RecordGlints(const SurfaceRecord& r, const sparkle::FlakeField& field, const Light& light, std::span<float> q,
+               GlintStats* stats)
+      : r_(r), g_(Geometry(r)), field_(field), light_(light), q_(q), stats_(stats),
+        wo_(g_.wo.x(), g_.wo.y(), g_.wo.z()), view_(field, wo_), w_(light.nw), l_(light.nk) {
+    const double reach = field.MaxApparentShiftUm(wo_) + field.MaxDiameterUm();
+    hu_ = 0.5 * (std::abs(r.dx[0]) + std::abs(r.dy[0])) + reach;
+    hv_ = 0.5 * (std::abs(r.dx[1]) + std::abs(r.dy[1])) + reach;
+  }
+
+  // Every flake in the footprint, mirroring the environment and the sun.
+  void All() {
+    if (!(std::abs(g_.det) > 0)) return;
+    field_.ForEachFlake(r_.u_um - hu_, r_.v_um - hv_, r_.u_um + hu_, r_.v_um + hv_,
+                        [&](const sparkle::FlakeInstance& f) { Flake(f, false); });
+  }
+
+  // A footprint of too many flakes: only the sun's glints, from the flakes whose normals face it, less
+  // what they carry on average (which the smooth image holds: f, not f - f_S, in such a pixel).
+  void SunOnly(double cell_um) {
+    const SparkleData& sp = light_.map.sparkle;
+    if (!sp.sun || !(r_.flags & kSunVisible) || !(std::abs(g_.det) > 0)) return;
+    const Vec3 s = light_.SunDir();
+    const Vector3 wl(s.dot(g_.t), s.dot(g_.b), s.dot(g_.n));
+    if (wl.z() <= 0) return;
+    const double radius = std::acos(sp.sun_cos_max);
+    field_.ForEachFlakeFacing(r_.u_um - hu_, r_.v_um - hv_, r_.u_um + hu_, r_.v_um + hv_, cell_um, radius / 4,
+                              wl, radius, wo_, [&](const sparkle::FlakeInstance& f) { Flake(f, true); });
+    // The expectation: f_S at the disc's centre times its irradiance, E cos(theta) = L Omega cos(theta).
+    std::vector<double> fs(light_.nw), sun(light_.nk);
+    field_.ExpectedBrdf(wl.normalized(), wo_, fs);
+    for (size_t k = 0; k < light_.nk; ++k) sun[k] = sp.sun_radiance[k];
+    light_.Add(-r_.weight * 2 * kPi * (1 - sp.sun_cos_max) * wl.normalized().z(), fs, sun, q_);
+  }
+
+ private:
+  void Flake(const sparkle::FlakeInstance& f, bool sun_only) {
     double x, y;
-    field.ApparentPosition(f, wo, &x, &y);
-    const double ou = f.x_um - r.u_um + (x - f.x_um) * tu + (y - f.y_um) * bu;
-    const double ov = f.y_um - r.v_um + (x - f.x_um) * tv + (y - f.y_um) * bv;
+    field_.ApparentPosition(f, wo_, &x, &y);
+    // (t, b) on the surface to (u, v): the flakes' apparent shift, which the field gives in (t, b).
+    const double su = x - f.x_um, sv = y - f.y_um;
+    const double ou = f.x_um - r_.u_um + su * g_.t[g_.iu] + sv * g_.b[g_.iu];
+    const double ov = f.y_um - r_.v_um + su * g_.t[g_.iv] + sv * g_.b[g_.iv];
     // Footprint coordinates: the pixel is [-1/2, 1/2]^2 of its two edges.
-    const double alpha = (ou * r.dy[1] - ov * r.dy[0]) / g.det, beta = (double(r.dx[0]) * ov - double(r.dx[1]) * ou) / g.det;
-    const double h = 0.5 * std::sqrt(field.ProjectedAreaUm2(f, wo) * r.uv_per_area / area);
+    const double alpha = (ou * r_.dy[1] - ov * r_.dy[0]) / g_.det, beta = (double(r_.dx[0]) * ov - double(r_.dx[1]) * ou) / g_.det;
+    const double h = 0.5 * std::sqrt(field_.ProjectedAreaUm2(f, wo_) * r_.uv_per_area / std::abs(g_.det));
     const double cover = Overlap(alpha, h) * Overlap(beta, h);
     if (cover <= 0) return;
-    ++stats->flakes;
+    ++stats_->flakes;
     Vector3 wr;
-    if (!field.Reflect(f, wo, &wr)) return;
-    const Vec3 wr_world = g.t * wr.x() + g.b * wr.y() + g.n * wr.z();
-    if (!light.At(r, wr_world, l)) return;
-    ++stats->glints;
-    field.GlintWeight(f, wo, wr, w);
-    for (size_t j = 0; j < light.nw; ++j) {
-      double lj = 0;
-      for (size_t k = 0; k < light.nk; ++k) lj += l[k] * light.basis[k * light.nw + j];
-      q[j] += static_cast<float>(scale * cover * w[j] * lj);
-    }
-  });
+    if (!field_.Reflect(f, wo_, &wr)) return;
+    if (!light_.At(r_, g_.t * wr.x() + g_.b * wr.y() + g_.n * wr.z(), sun_only, l_)) return;
+    ++stats_->glints;
+    field_.GlintWeight(view_, f, wr, w_);
+    light_.Add(r_.weight / r_.uv_per_area * cover, w_, l_, q_);
+  }
+
+  const SurfaceRecord& r_;
+  const RecordGeometry g_;
+  const sparkle::FlakeField& field_;
+  const Light& light_;
+  std::span<float> q_;
+  GlintStats* stats_;
+  const Vector3 wo_;
+  const sparkle::FlakeField::ViewWay view_;
+  double hu_ = 0, hv_ = 0;
+  std::vector<double> w_, l_;
+};
+
+// The cells of the sun's glints in a large footprint: the field's cell doubled until a footprint of this
+// area (µm²) spans about 4 x 4 of them, so that a pixel draws a few hundred streams whatever its size.
+double SunCellUm(double base_um, double footprint_um2) {
+  double cell = base_um;
+  while (cell * cell * 16 < footprint_um2) cell *= 2;
+  return cell;
 }
 
 }  // namespace
@@ -153,16 +202,23 @@ StatusOr<GlintImage> ComputeGlints(const RayMap& map, std::span<const sparkle::F
           }
         }
         if (!flaky) continue;
-        if (!small) {
-          ++st->smooth_pixels;
-          continue;
-        }
         const uint32_t px = records[begin[gi]].pixel;
-        out.explicit_pixel[px] = 1;
-        ++st->explicit_pixels;
-        for (size_t i = begin[gi]; i < begin[gi + 1]; ++i)
-          if (const auto* f = field_of(records[i]))
-            RecordGlints(records[i], Geometry(records[i]), *f, light, std::span(out.q).subspan(size_t(px) * nw, nw), st);
+        const std::span<float> q = std::span(out.q).subspan(size_t(px) * nw, nw);
+        if (small) {
+          out.explicit_pixel[px] = 1;
+          ++st->explicit_pixels;
+        } else {
+          ++st->smooth_pixels;
+        }
+        for (size_t i = begin[gi]; i < begin[gi + 1]; ++i) {
+          const sparkle::FlakeField* f = field_of(records[i]);
+          if (f == nullptr) continue;
+          RecordGlints glints(records[i], *f, light, q, st);
+          if (small)
+            glints.All();
+          else if (options.sun_glints_beyond)
+            glints.SunOnly(SunCellUm(f->options().cell_um, std::abs(Geometry(records[i]).det)));
+        }
       }
     }
   };

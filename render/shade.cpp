@@ -208,7 +208,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
         g += sg;
         b += sb;
       }
-      if (sparkling && glints.explicit_pixel[px]) {
+      if (sparkling) {  // the glints' light (0 where there are none)
         const float* q = &glints.q[px * glint_tw.cols()];
         for (Eigen::Index l = 0; l < glint_tw.cols(); ++l) {
           r += float(glint_tw(0, l)) * q[l];
@@ -265,7 +265,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
             }
           }
         }
-        if (glinting)
+        if (sparkling)
           for (size_t l = 0; l < nw; ++l) q[l] += glints.q[px * nw + l];
         for (size_t l = 0; l < nw; ++l) q[l] *= d65[l];
       }

@@ -1,6 +1,7 @@
 #include "model/sparkle/flake_field.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -42,6 +43,26 @@ uint64_t CellSeed(uint64_t seed, uint32_t kind, int64_t ix, int64_t iy) {
   h = Mix(h, kind);
   h = Mix(h, static_cast<uint64_t>(ix));
   return Mix(h, static_cast<uint64_t>(iy));
+}
+
+// The stream of one cell and one bin of normals (ForEachFlakeFacing): another population than CellSeed's.
+uint64_t BinSeed(uint64_t seed, uint32_t kind, double cell_um, double bin, int64_t ix, int64_t iy, int64_t bx, int64_t by) {
+  uint64_t h = Mix(0x6e616372652d6269ull, seed);
+  for (const uint64_t v : {uint64_t(kind), std::bit_cast<uint64_t>(cell_um), std::bit_cast<uint64_t>(bin), uint64_t(ix),
+                           uint64_t(iy), uint64_t(bx), uint64_t(by)})
+    h = Mix(h, v);
+  return h;
+}
+
+// A diameter: normal, truncated to (diameter_min_um, diameter_max_um].
+template <typename Kind>
+double DrawDiameter(const Kind& k, Rng& rng) {
+  if (!(k.diameter_sigma_um > 0)) return k.diameter_um;
+  double d;
+  do {
+    d = k.diameter_um + k.diameter_sigma_um * rng.Normal();
+  } while (d <= k.diameter_min_um || d > k.diameter_max_um);
+  return d;
 }
 
 // Direction inside a medium of index n of the way that has the air direction w (both unit; z kept >= 0).
@@ -229,13 +250,59 @@ void FlakeField::ForEachFlake(double x0, double y0, double x1, double y1,
           }
           const double ph = 2 * kPi * rng.Uniform();
           f.normal = {std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)};
-          f.diameter_um = k.diameter_um;
-          if (k.diameter_sigma_um > 0) {
-            do {
-              f.diameter_um = k.diameter_um + k.diameter_sigma_um * rng.Normal();
-            } while (f.diameter_um <= k.diameter_min_um || f.diameter_um > k.diameter_max_um);
-          }
+          f.diameter_um = DrawDiameter(k, rng);
           if (f.x_um >= x0 && f.x_um < x1 && f.y_um >= y0 && f.y_um < y1) visit(f);
+        }
+      }
+    }
+  }
+}
+
+void FlakeField::ForEachFlakeFacing(double x0, double y0, double x1, double y1, double cell, double bin,
+                                    const Vector3& wl, double radius, const Vector3& wo,
+                                    const std::function<void(const FlakeInstance&)>& visit) const {
+  const auto first = [](double v, double step) { return static_cast<int64_t>(std::floor(v / step)); };
+  const int64_t ix0 = first(x0, cell), iy0 = first(y0, cell);
+  const int64_t ix1 = first(std::nextafter(x1, x0), cell), iy1 = first(std::nextafter(y1, y0), cell);
+  for (uint32_t ki = 0; ki < kinds_.size(); ++ki) {
+    const Kind& k = kinds_[ki];
+    const LayerData& ld = layers_[k.layer];
+    if (!(k.per_um2_per_tau > 0) || !(k.tau_cut > 0)) continue;
+    // The mirror normal inside the layer, and how far from it a normal may lie and still send the view
+    // ray into the disc: a tilt of the normal turns the ray inside by twice as much, and refraction out
+    // into air magnifies that by n cos(theta') / cos(theta) >= sqrt(n^2 - 1); half of that, with a margin.
+    const double n = ld.n_geometry;
+    const Vector3 h = (Refracted(wl, n) + Refracted(wo, n)).normalized();
+    const double reach = 0.75 * radius / std::min(1.0, std::sqrt(std::max(n * n - 1, 1e-2)));
+    const int64_t bx0 = first(h.x() - reach, bin), bx1 = first(h.x() + reach, bin);
+    const int64_t by0 = first(h.y() - reach, bin), by1 = first(h.y() + reach, bin);
+    for (int64_t by = by0; by <= by1; ++by) {
+      for (int64_t bx = bx0; bx <= bx1; ++bx) {
+        // The bin's share of the normals: D at its centre times its solid angle (dx dy / z).
+        const double cx = (static_cast<double>(bx) + 0.5) * bin, cy = (static_cast<double>(by) + 0.5) * bin;
+        const double cz2 = 1 - cx * cx - cy * cy;
+        if (cz2 <= 0) continue;
+        const double share = k.D(std::sqrt(cz2)) * bin * bin / std::sqrt(cz2);
+        const double rate = k.per_um2_per_tau * cell * cell * share;
+        if (!(rate > 0)) continue;
+        for (int64_t iy = iy0; iy <= iy1; ++iy) {
+          for (int64_t ix = ix0; ix <= ix1; ++ix) {
+            Rng rng(BinSeed(options_.seed, ki, cell, bin, ix, iy, bx, by));
+            for (double tau = rng.Exponential() / rate; tau <= k.tau_cut; tau += rng.Exponential() / rate) {
+              FlakeInstance f;
+              f.layer = k.layer;
+              f.kind = ki;
+              f.depth_um = ld.top_um + ld.DepthAt(tau);
+              f.x_um = (static_cast<double>(ix) + rng.Uniform()) * cell;
+              f.y_um = (static_cast<double>(iy) + rng.Uniform()) * cell;
+              const double nx = (static_cast<double>(bx) + rng.Uniform()) * bin, ny = (static_cast<double>(by) + rng.Uniform()) * bin;
+              const double nz2 = 1 - nx * nx - ny * ny;
+              f.diameter_um = DrawDiameter(k, rng);
+              if (nz2 <= 0 || std::sqrt(nz2) < k.cos_theta_max) continue;
+              f.normal = {nx, ny, std::sqrt(nz2)};
+              if (f.x_um >= x0 && f.x_um < x1 && f.y_um >= y0 && f.y_um < y1) visit(f);
+            }
+          }
         }
       }
     }
@@ -271,18 +338,34 @@ bool FlakeField::Reflect(const FlakeInstance& f, const Vector3& wo, Vector3* wr)
   return true;
 }
 
-void FlakeField::GlintWeight(const FlakeInstance& f, const Vector3& wo, const Vector3& wr,
-                             std::span<double> weight) const {
+FlakeField::ViewWay::ViewWay(const FlakeField& field, const Vector3& wo) : wo_(wo), nw_(field.grid_.size()) {
+  const size_t layers = field.layers_.size();
+  top_.assign(layers * nw_, 1.0);
+  k_.resize(layers * nw_);
+  for (uint32_t L = 0; L < layers; ++L) {
+    const std::span<double> top(top_.data() + L * nw_, nw_);
+    const double mu = std::max(field.WayTransmission(wo, L, 0, top), 1e-12);
+    for (size_t l = 0; l < nw_; ++l) k_[L * nw_ + l] = field.layers_[L].SigmaT(l, mu) / mu;
+    inside_.push_back(Refracted(wo, field.layers_[L].n_geometry));
+  }
+}
+
+void FlakeField::GlintWeight(const FlakeInstance& f, const Vector3& wo, const Vector3& wr, std::span<double> weight) const {
+  GlintWeight(ViewWay(*this, wo), f, wr, weight);
+}
+
+void FlakeField::GlintWeight(const ViewWay& view, const FlakeInstance& f, const Vector3& wr, std::span<double> weight) const {
   const Kind& k = kinds_[f.kind];
   const LayerData& ld = layers_[k.layer];
   const double tau = ld.TauAt(f.depth_um - ld.top_um);
   thread_local std::vector<double> back;
   back.assign(weight.size(), 1.0);
-  std::fill(weight.begin(), weight.end(), 1.0);
-  WayTransmission(wo, k.layer, tau, weight);
   WayTransmission(wr, k.layer, tau, back);
-  const double cos_inc = std::abs(Refracted(wo, ld.n_geometry).dot(f.normal));
-  for (size_t l = 0; l < weight.size(); ++l) weight[l] *= back[l] * k.table[0].At(l, cos_inc).R;
+  const double* top = &view.top_[k.layer * view.nw_];
+  const double* kv = &view.k_[k.layer * view.nw_];
+  const double cos_inc = std::abs(view.inside_[k.layer].dot(f.normal));
+  for (size_t l = 0; l < weight.size(); ++l)
+    weight[l] = top[l] * std::exp(-tau * kv[l]) * back[l] * k.table[0].At(l, cos_inc).R;
 }
 
 double FlakeField::ProjectedAreaUm2(const FlakeInstance& f, const Vector3& wo) const {

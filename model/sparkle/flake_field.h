@@ -78,13 +78,41 @@ class FlakeField {
   void ForEachFlake(double x0_um, double y0_um, double x1_um, double y1_um,
                     const std::function<void(const FlakeInstance&)>& visit) const;
 
+  // The flakes of a large region that may mirror a view ray along wo into a disc of light (centre wl,
+  // angular radius `radius`, air): only those whose normals lie near the disc's mirror normal, drawn for
+  // bins of normals of side `bin` (in the normal's x and y) in cells of side cell_um, each its own Poisson
+  // stream. The same population in distribution as ForEachFlake's (the same density, depths, sizes and D,
+  // which is taken as constant over a bin), though not the same flakes; a caller that needs the few flakes
+  // that glint in a footprint of millions asks this one (render/glints.h). Deterministic for the seed,
+  // cell size and bin size.
+  void ForEachFlakeFacing(double x0_um, double y0_um, double x1_um, double y1_um, double cell_um, double bin,
+                          const Vector3& wl, double radius, const Vector3& wo,
+                          const std::function<void(const FlakeInstance&)>& visit) const;
+
   // Where the flake's mirror sends the view ray of wo (air, unit, z > 0): *wr in air. False when the
   // reflected ray goes down or is trapped by total internal reflection. Geometry only, cheap: a camera
   // asks it of every flake, and GlintWeight only of those whose wr meets a light.
   bool Reflect(const FlakeInstance& flake, const Vector3& wo, Vector3* wr) const;
+  // The view way's share of GlintWeight, the same for every flake seen along wo (a camera asks it once a
+  // pixel or an image): per layer, the transmission from air to the layer's top (inside it) and the
+  // extinction per unit optical depth along the way there.
+  class ViewWay {
+   public:
+    ViewWay(const FlakeField& field, const Vector3& wo);
+    const Vector3& wo() const { return wo_; }
+
+   private:
+    friend class FlakeField;
+    Vector3 wo_;
+    size_t nw_ = 0;
+    std::vector<double> top_, k_;    // [L * nw + l]
+    std::vector<Vector3> inside_;    // the way's direction in layer L (pointing up)
+  };
+
   // weight[l] such that the radiance reaching the viewer along wo from the flake is weight[l] x the
   // radiance arriving along wr (as Reflect gave it): the two ways' transmission and the flake's R.
   void GlintWeight(const FlakeInstance& flake, const Vector3& wo, const Vector3& wr, std::span<double> weight) const;
+  void GlintWeight(const ViewWay& view, const FlakeInstance& flake, const Vector3& wr, std::span<double> weight) const;
   // The flake's area as the viewer along wo sees it, projected on the surface plane (µm²).
   double ProjectedAreaUm2(const FlakeInstance& flake, const Vector3& wo) const;
   // Where the viewer along wo sees the flake's centre on the surface plane (µm): shifted by refraction

@@ -149,6 +149,7 @@ StatusOr<TextureImage> SimulateTexture(const FlakeField& field, const SpectralBr
     double sum = 0, sum_sq = 0;
   };
   std::vector<Band> out(static_cast<size_t>(bands));
+  const FlakeField::ViewWay view(field, wo);
   std::atomic<int> next{0};
   auto work = [&] {
     std::vector<double> w(nw);
@@ -163,7 +164,7 @@ StatusOr<TextureImage> SimulateTexture(const FlakeField& field, const SpectralBr
         Vector3 wr;
         if (!field.Reflect(f, wo, &wr)) return;
         if (!light.diffuse && wr.dot(wl) < cos_half) return;
-        field.GlintWeight(f, wo, wr, w);
+        field.GlintWeight(view, f, wr, w);
         const double area = field.ProjectedAreaUm2(f, wo);
         for (double& x : w) x *= scale;
         const Xyz g = Scaled(colorimetry, w);

@@ -21,9 +21,20 @@
 #include "render/raymap.h"
 #include "render/shade.h"
 #include "render/tracer.h"
+#include "tests/sanitized.h"
 
 namespace nacre::render {
 namespace {
+
+// The statistical tests need many pixels; under the sanitizers (scripts/test's second pass) they run their
+// code on a few, without judging the statistics.
+#ifdef NACRE_SANITIZED
+constexpr bool kStatistics = false;
+constexpr int kW = 16, kH = 12, kSeeds = 1;
+#else
+constexpr bool kStatistics = true;
+constexpr int kW = 60, kH = 45, kSeeds = 4;
+#endif
 
 Paint Example(const std::string& name) {
   auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/" + name + ".json");
@@ -137,27 +148,27 @@ TEST(GlintsTest, AverageToTheSmoothImage) {
   const auto model = Model(paint);
   const SpectralBrdf* models[] = {model.get()};
   for (const bool sun : {false, true}) {
-    const RayMap map = Trace(Closeup(60, 45, R"({"builtin": "uniform", "radiance": 100})", sun ? kWideSun : ""));
-    ASSERT_EQ(map.sparkle.records.size(), 60u * 45u);
+    const RayMap map = Trace(Closeup(kW, kH, R"({"builtin": "uniform", "radiance": 100})", sun ? kWideSun : ""));
+    ASSERT_EQ(map.sparkle.records.size(), size_t(kW * kH));
     auto plain = Shade(map, models, 2);
     ASSERT_TRUE(plain.ok());
     const std::vector<double> a = Luminances(*plain);
     std::vector<double> diff;
     double brightest = 0, median = 0, grain = 0;
-    for (uint64_t seed = 1; seed <= (sun ? 4u : 1u); ++seed) {
+    for (uint64_t seed = 1; seed <= (sun ? uint64_t(kSeeds) : 1u); ++seed) {
       const sparkle::FlakeField field = Field(paint, seed);
       SparkleShade sp;
       sp.slot_fields = {&field};
       ShadeStats st;
       auto glinting = Shade(map, models, 2, &st, nullptr, false, &sp);
       ASSERT_TRUE(glinting.ok()) << glinting.status().message();
-      EXPECT_EQ(st.glints.explicit_pixels, 60u * 45u);
+      EXPECT_EQ(st.glints.explicit_pixels, size_t(kW * kH));
       EXPECT_EQ(st.glints.smooth_pixels, 0u);
       EXPECT_EQ(st.clamped_entries, 0u);
       EXPECT_GT(st.glints.median_flakes_per_footprint, 20);
       std::vector<double> b = Luminances(*glinting);
       for (size_t i = 0; i < a.size(); ++i) diff.push_back(b[i] - a[i]);
-      grain = Spread(Detrend(b, 60, 45)) / Spread(Detrend(a, 60, 45));
+      grain = Spread(Detrend(b, kW, kH)) / Spread(Detrend(a, kW, kH));
       std::sort(b.begin(), b.end());
       brightest = b.back();
       median = b[b.size() / 2];
@@ -168,6 +179,7 @@ TEST(GlintsTest, AverageToTheSmoothImage) {
     const double stderr_mean = std::sqrt(var / double(diff.size() - 1) / double(diff.size()));
     std::cout << (sun ? "with the sun" : "environment alone") << ": mean Y with glints / smooth = "
               << 1 + md / Mean(a) << " +- " << stderr_mean / Mean(a) << "\n";
+    if (!kStatistics) continue;
     EXPECT_LT(std::abs(md), 4 * stderr_mean + 1e-3 * Mean(a));
     EXPECT_LT(stderr_mean, 0.02 * Mean(a));  // the test has the power to see an 8 % error
     std::cout << "  brightest / median pixel " << brightest / median << ", pixel-to-pixel spread " << grain
@@ -177,6 +189,49 @@ TEST(GlintsTest, AverageToTheSmoothImage) {
       EXPECT_GT(grain, 5);
     }
   }
+}
+
+// Beyond max_flakes_per_pixel, the sun's glints drawn from the flakes that face it alone: they too average
+// to the smooth image, and they sparkle as the flakes placed one by one do (the share of pixels at 3x the
+// smooth one agrees within its binomial noise). Under the sun alone, four flake seeds pooled.
+TEST(GlintsTest, SunGlintsOfLargeFootprintsAreThoseOfTheFlakes) {
+  const Paint paint = Example("silver_metallic");
+  const auto model = Model(paint);
+  const SpectralBrdf* models[] = {model.get()};
+  const RayMap map = Trace(Closeup(kW, kH, R"({"builtin": "uniform", "radiance": 0})", kWideSun));
+  auto plain = Shade(map, models, 2);
+  ASSERT_TRUE(plain.ok());
+  const std::vector<double> a = Luminances(*plain);
+  double share[2] = {0, 0};
+  for (const bool beyond : {false, true}) {
+    std::vector<double> diff;
+    size_t bright = 0;
+    for (uint64_t seed = 1; seed <= uint64_t(kSeeds); ++seed) {
+      const sparkle::FlakeField field = Field(paint, seed);
+      SparkleShade sp;
+      sp.slot_fields = {&field};
+      if (beyond) sp.options.max_flakes_per_pixel = 1;
+      ShadeStats st;
+      auto img = Shade(map, models, 2, &st, nullptr, false, &sp);
+      ASSERT_TRUE(img.ok());
+      EXPECT_EQ(st.glints.smooth_pixels, beyond ? size_t(kW * kH) : 0u);
+      const std::vector<double> b = Luminances(*img);
+      for (size_t i = 0; i < a.size(); ++i) {
+        diff.push_back(b[i] - a[i]);
+        bright += b[i] > 3 * a[i];
+      }
+    }
+    const double md = Mean(diff), se = Spread(diff) / std::sqrt(double(diff.size()));
+    share[beyond] = double(bright) / double(diff.size());
+    std::cout << (beyond ? "facing flakes only" : "every flake") << ": mean Y / smooth = " << 1 + md / Mean(a) << " +- "
+              << se / Mean(a) << ", pixels at 3x the smooth one " << share[beyond] << "\n";
+    if (!kStatistics) continue;
+    EXPECT_LT(std::abs(md), 4 * se + 1e-3 * Mean(a));
+    EXPECT_LT(se, 0.03 * Mean(a));
+  }
+  if (!kStatistics) return;
+  EXPECT_GT(share[0], 0.01);
+  EXPECT_LT(std::abs(share[1] - share[0]), 4 * std::sqrt(share[0] / (kSeeds * kW * kH)));
 }
 
 // The same flakes under a camera of twice the resolution: each coarse pixel's glints match the mean of its
@@ -223,7 +278,8 @@ TEST(GlintsTest, DoNotMoveWhenTheSubstrateChanges) {
   EXPECT_GT(ga->stats.glints, 0u);
 }
 
-// Without flakes, or with every footprint over the limit, --sparkle gives the image without it.
+// Without flakes, or with every footprint over the limit and the sun's glints beyond it off, --sparkle
+// gives the image without it.
 TEST(GlintsTest, NoFlakesOrLargeFootprintsShadeAsWithout) {
   const RayMap map = Trace(Closeup(20, 15));
   for (const char* name : {"solid_blue", "silver_metallic"}) {
@@ -234,7 +290,10 @@ TEST(GlintsTest, NoFlakesOrLargeFootprintsShadeAsWithout) {
     SparkleShade sp;
     sp.slot_fields = {&field};
     const bool flaky = !field.empty();
-    if (flaky) sp.options.max_flakes_per_pixel = 1;
+    if (flaky) {
+      sp.options.max_flakes_per_pixel = 1;
+      sp.options.sun_glints_beyond = false;
+    }
     ShadeStats st;
     auto plain = Shade(map, models, 2);
     auto with = Shade(map, models, 2, &st, nullptr, false, &sp);
