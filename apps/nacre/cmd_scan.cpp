@@ -8,7 +8,8 @@
 // each sample, warm-started from the previous solution, on a worker thread: the sample is stored durably
 // first, the measurement goes on while the refit runs, one line per sample shows the parameters
 // converging (and SAMPLES-fit.csv logs them), and the fitted composition is written after each refit
-// (that worker: scan_online_fit.h).
+// (that worker: scan_online_fit.h). With --dashboard [HOST:]PORT a web page follows the scan live (the
+// rig, progress, spectra, CIELAB and ΔE00, the fit converging: scan_dashboard.h, docs/dashboard.md).
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,6 +25,7 @@
 
 #include "apps/nacre/cli.h"
 #include "apps/nacre/fit_options.h"
+#include "apps/nacre/scan_dashboard.h"
 #include "apps/nacre/scan_online_fit.h"
 #include "apps/nacre/transport_options.h"
 #include "drivers/rig.h"
@@ -70,6 +72,9 @@ struct ScanArgs {
   FitModelArgs fit_model;
   double fit_grid_nm = 0;  // 0: the scan's wavelengths
   int fit_min_samples = 0;  // 0: as many as free parameters
+  // The live dashboard.
+  std::string dashboard;  // [HOST:]PORT, "": none
+  double dashboard_linger_s = 0;
   ScanArgs() {
     fit.max_iterations = 10;
     fit_model.threads = 1;
@@ -273,11 +278,14 @@ void SetMeasurement(scan::ScanOptions* options, const ScanArgs& a, drivers::Rig&
 // store already holds.
 std::unique_ptr<OnlineFit> StartOnlineFit(std::unique_ptr<Fitter> fitter, const ScanArgs& a,
                                           const OnlineFit::Paths& paths, const scan::SampleStore& store,
-                                          size_t planned, std::mutex* print_mutex) {
+                                          size_t planned, std::mutex* print_mutex, ScanDashboard* dash) {
   if (!fitter) return nullptr;
   const size_t min_samples =
       a.fit_min_samples > 0 ? static_cast<size_t>(a.fit_min_samples) : fitter->parameters().size();
-  auto online = std::make_unique<OnlineFit>(std::move(fitter), paths, min_samples, print_mutex);
+  OnlineFit::Observer observer;
+  if (dash)
+    observer = [dash](size_t done, const FitReport* r, const std::string& status) { dash->Refit(done, r, status); };
+  auto online = std::make_unique<OnlineFit>(std::move(fitter), paths, min_samples, print_mutex, std::move(observer));
   std::vector<BrdfSample> earlier;
   for (const scan::SampleRecord& r : store.Samples()) earlier.push_back(ToBrdfSample(r));
   if (!earlier.empty()) {
@@ -318,6 +326,24 @@ class CsvExport {
 // The live table on stdout, a row a sample: the measured CIELAB of the reflectance factor and, with a
 // nominal model, the model's beside it and their ΔE00, also appended to the comparison CSV (a new one,
 // or the one a resumed scan had).
+// The CIELAB of a BRDF spectrum's reflectance factor R = π f.
+Lab LabOfBrdf(const Colorimetry& colour, const std::vector<double>& f) {
+  std::vector<double> r(f.size());
+  for (size_t i = 0; i < f.size(); ++i) r[i] = kPi * f[i];
+  return XyzToLab(colour.ToXyz(r), colour.white());
+}
+
+// A sample's measured CIELAB and, with a nominal model, the model's spectrum, CIELAB and ΔE00.
+SampleColour ColourOf(const Colorimetry& colour, const SpectralBrdf* model, const scan::SampleRecord& rec) {
+  SampleColour c;
+  c.measured = LabOfBrdf(colour, rec.f);
+  if (!model) return c;
+  c.f_model = model->EvalSpectrum(DirectionFromDeg(rec.geometry.in), DirectionFromDeg(rec.geometry.out));
+  c.model = LabOfBrdf(colour, c.f_model);
+  c.delta_e00 = DeltaE2000(c.measured, *c.model);
+  return c;
+}
+
 class LiveTable {
  public:
   LiveTable(const Colorimetry& colour, const SpectralBrdf* model, const std::string& compare_csv, bool resume)
@@ -332,27 +358,20 @@ class LiveTable {
     }
   }
 
-  void Row(const scan::SampleRecord& rec, size_t done, size_t total) {
-    const Lab m = LabOf(rec.f);
+  SampleColour Colour(const scan::SampleRecord& rec) const { return ColourOf(colour_, model_, rec); }
+
+  void Row(const scan::SampleRecord& rec, const SampleColour& c, size_t done, size_t total) {
+    const Lab& m = c.measured;
     const Geometry& g = rec.geometry;
     std::cout << std::fixed << std::setprecision(1) << std::setw(4) << done << " " << std::setw(8) << g.in.theta_deg
               << std::setw(7) << g.in.phi_deg << std::setw(8) << g.out.theta_deg << std::setw(7) << g.out.phi_deg
               << " | " << std::setprecision(2) << std::setw(7) << m.L << std::setw(7) << m.a << std::setw(7) << m.b;
-    if (model_) Compare(g, m);
+    if (c.model) Compare(g, m, *c.model, c.delta_e00);
     std::cout << "   (" << done << "/" << total << ")" << std::endl;
   }
 
  private:
-  Lab LabOf(const std::vector<double>& f) const {
-    std::vector<double> r(f.size());
-    for (size_t i = 0; i < f.size(); ++i) r[i] = kPi * f[i];  // reflectance factor R = pi f
-    return XyzToLab(colour_.ToXyz(r), colour_.white());
-  }
-
-  void Compare(const Geometry& g, const Lab& m) {
-    const std::vector<double> fm = model_->EvalSpectrum(DirectionFromDeg(g.in), DirectionFromDeg(g.out));
-    const Lab l = LabOf(fm);
-    const double de = DeltaE2000(m, l);
+  void Compare(const Geometry& g, const Lab& m, const Lab& l, double de) {
     std::cout << "   | " << std::setw(7) << l.L << std::setw(7) << l.a << std::setw(7) << l.b << "   | "
               << std::setw(6) << de;
     compare_ << FormatDouble(g.in.theta_deg) << "," << FormatDouble(g.in.phi_deg) << "," << FormatDouble(g.out.theta_deg)
@@ -368,17 +387,23 @@ class LiveTable {
 };
 
 // The acquisition: measures the plan; each sample, once the store has made it durable, is queued for the
-// on-line fit (a copy), then SAMPLES.csv is exported when due and the sample printed. Returns the scan's
-// summary, or why it could not go on.
+// on-line fit (a copy), then SAMPLES.csv is exported when due, the sample printed and published on the
+// dashboard (with the rig's status after each geometry). Returns the scan's summary, or why it could not
+// go on.
 StatusOr<scan::ScanSummary> Acquire(drivers::Rig& rig, scan::SampleStore& store, scan::ScanOptions options,
-                                    OnlineFit* online, std::mutex* print_mutex, CsvExport* csv, LiveTable* table) {
+                                    OnlineFit* online, std::mutex* print_mutex, CsvExport* csv, LiveTable* table,
+                                    ScanDashboard* dash) {
   options.on_sample = [&](const scan::SampleRecord& rec, size_t done, size_t total) {
-    // The store has made the sample durable before this call; the refit only gets a copy, queued.
+    // The store has made the sample durable before this call; the refit only gets a copy, queued (after
+    // the dashboard has it, which shows the refit's model at each sample).
+    const SampleColour colour = table->Colour(rec);
+    if (dash) dash->Sample(rec, done, total, colour);
     if (online) online->Push({ToBrdfSample(rec)}, done, total);
     std::lock_guard<std::mutex> lock(*print_mutex);
     csv->AfterSample();
-    table->Row(rec, done, total);
+    table->Row(rec, colour, done, total);
   };
+  if (dash) options.on_progress = [&](const scan::ScanSummary& s) { dash->Progress(s, rig.GetStatus()); };
   scan::Scanner scanner(rig, store, std::move(options));
   return scanner.Run();
 }
@@ -405,32 +430,13 @@ FitTally EndOnlineFit(std::unique_ptr<OnlineFit> online, bool scan_ok, const Sca
   return t;
 }
 
-nlohmann::json SummaryJson(const scan::ScanSummary& s) {
-  nlohmann::json failed = nlohmann::json::array();
-  for (const auto& f : s.failed) failed.push_back({{"index", f.plan_index}, {"reason", f.reason}});
-  return {{"planned", s.planned},
-          {"measured", s.measured},
-          {"already_recorded", s.already_done},
-          {"failed", failed},
-          {"retried_geometries", s.retried_geometries},
-          {"faults_cleared", s.faults_cleared},
-          {"rehomes", s.rehomes},
-          {"reconnects", s.link.reconnects},
-          {"request_retries", s.link.retries},
-          {"round_trip_ms", s.link.srtt_ms},
-          {"retry_timeout_ms", s.link.timeout_ms},
-          {"corrupted_frames_rejected", s.link.bad_frames},
-          {"hdr_geometries", s.hdr_samples},
-          {"travel_ratio_vs_plan_order", s.travel_ratio}};
-}
-
 // Completes the sidecar (when the scan ended, the temperatures, its summary or why it stopped) and writes it.
 void WriteSidecar(const std::string& path, nlohmann::json meta, const StatusOr<scan::ScanSummary>& summary,
                   drivers::Rig& rig) {
   meta["finished"] = IsoTime();
   meta["temperatures_c_end"] = Temperatures(rig);
   if (summary.ok()) {
-    meta["summary"] = SummaryJson(*summary);
+    meta["summary"] = ScanSummaryJson(*summary);
   } else {
     meta["aborted"] = summary.status().message();
   }
@@ -458,6 +464,42 @@ void ReportEnd(const ScanArgs& a, const ScanFiles& files, const StatusOr<scan::S
   }
 }
 
+// The dashboard, serving before the rig is reached (a bad or busy address fails fast); null without
+// --dashboard.
+std::unique_ptr<ScanDashboard> StartDashboard(const ScanArgs& a) {
+  if (a.dashboard.empty()) {
+    if (a.dashboard_linger_s > 0) throw BadInput("scan: --dashboard-linger needs --dashboard [HOST:]PORT");
+    return nullptr;
+  }
+  auto dash = std::make_unique<ScanDashboard>(a.dashboard);
+  std::cerr << "dashboard: " << dash->Url() << std::endl;
+  return dash;
+}
+
+// The scan's facts for the dashboard, and the samples a resumed store already holds (in the order the
+// on-line fit gets them).
+void BeginDashboard(ScanDashboard* dash, const ScanArgs& a, const scan::ScanPlan& plan, const WavelengthGrid& grid,
+                    const Fitter* fitter, const nlohmann::json& meta, const scan::SampleStore& store,
+                    const Colorimetry& colour, const SpectralBrdf* model) {
+  std::vector<std::string> free;
+  if (fitter)
+    for (const FreeParameter& p : fitter->parameters()) free.push_back(p.path);
+  dash->Begin(plan, grid.nm(), a.compare_paint, free, meta["instrument"]);
+  const std::vector<scan::SampleRecord> earlier = store.Samples();
+  for (size_t i = 0; i < earlier.size(); ++i)
+    dash->Sample(earlier[i], i + 1, plan.geometries.size(), ColourOf(colour, model, earlier[i]));
+  dash->Phase("ordering, homing and references");
+}
+
+// Keeps the dashboard's final state served for --dashboard-linger seconds when the scan's command ends.
+struct LingerOnExit {
+  ScanDashboard* dash;
+  double seconds;
+  ~LingerOnExit() {
+    if (dash) dash->Linger(seconds);
+  }
+};
+
 void Run(const ScanArgs& a) {
   const scan::ScanPlan plan = PlanFrom(a);
   CheckMeasurementArgs(a);
@@ -479,6 +521,7 @@ void Run(const ScanArgs& a) {
   // the rig answers, so that an unreachable rig leaves no empty store behind.
   std::unique_ptr<scan::SampleStore> store;
   if (a.resume) store = ValueOrFail(scan::SampleStore::OpenForResume(files.store, plan, grid.nm()));
+  std::unique_ptr<ScanDashboard> dash = StartDashboard(a);
   auto transport = OpenTransportOrFail(a.transport, "scan");
   drivers::RigOptions ro;
   ro.watchdog_ms = a.watchdog_ms;
@@ -488,16 +531,23 @@ void Run(const ScanArgs& a) {
   nlohmann::json meta = StartMetadata(a, rig, transport->name(), plan, files.store);
   SetMeasurement(&options, a, rig);
 
+  if (dash) BeginDashboard(dash.get(), a, plan, grid, fitter.get(), meta, *store, colour, model.get());
+
   std::mutex print_mutex;  // the scan's table and the on-line fit's lines share stdout
   std::unique_ptr<OnlineFit> online =
-      StartOnlineFit(std::move(fitter), a, fit_paths, *store, plan.geometries.size(), &print_mutex);
+      StartOnlineFit(std::move(fitter), a, fit_paths, *store, plan.geometries.size(), &print_mutex, dash.get());
   LiveTable table(colour, model.get(), files.compare, a.resume);
   CsvExport csv(*store, a.out, files.store);
   const StatusOr<scan::ScanSummary> summary =
-      Acquire(rig, *store, std::move(options), online.get(), &print_mutex, &csv, &table);
+      Acquire(rig, *store, std::move(options), online.get(), &print_mutex, &csv, &table, dash.get());
   const Status exported = store->ExportCsv(a.out);
+  if (dash && online) dash->Phase("finishing the on-line fit");
   const FitTally fit = EndOnlineFit(std::move(online), summary.ok(), a, fit_paths, &meta);
+  if (dash)
+    dash->End(summary.ok(), summary.ok() ? "" : summary.status().message(),
+              summary.ok() ? ScanSummaryJson(*summary) : nlohmann::json(nullptr));
   WriteSidecar(files.sidecar, std::move(meta), summary, rig);
+  const LingerOnExit linger{dash.get(), a.dashboard_linger_s};  // also when ReportEnd throws
   ReportEnd(a, files, summary, exported, model != nullptr, fit_paths, fit);
 }
 
@@ -544,6 +594,13 @@ void Setup(CLI::App& app) {
                                               "rewritten after each refit");
   sub->add_option("--fit-log", args->fit_log, "On-line fit: one CSV row per refit (default: SAMPLES-fit.csv)");
   sub->add_option("--fit-report", args->fit_report, "On-line fit: the last refit's report (JSON, as nacre fit --report)");
+  sub->add_option("--dashboard", args->dashboard,
+                  "[HOST:]PORT: serve a live web page of the scan (host default 127.0.0.1; port 0: any free one; "
+                  "docs/dashboard.md)");
+  sub->add_option("--dashboard-linger", args->dashboard_linger_s,
+                  "Seconds the dashboard keeps serving the final state after the scan (Ctrl-C ends it sooner)")
+      ->check(NumberIn(0, 86400))
+      ->capture_default_str();
   sub->callback([args] { Run(*args); });
 }
 

@@ -27,8 +27,13 @@ std::string FormatValue(double v) {
 
 }  // namespace
 
-OnlineFit::OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, size_t min_samples, std::mutex* print_mutex)
-    : fitter_(std::move(fitter)), paths_(std::move(paths)), min_samples_(min_samples), print_(print_mutex) {
+OnlineFit::OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, size_t min_samples, std::mutex* print_mutex,
+                     Observer observer)
+    : fitter_(std::move(fitter)),
+      paths_(std::move(paths)),
+      min_samples_(min_samples),
+      print_(print_mutex),
+      observer_(std::move(observer)) {
   log_.open(paths_.log, std::ios::trunc);
   if (!log_) throw BadInput(paths_.log + ": cannot open for writing");
   log_ << "n";
@@ -169,6 +174,7 @@ void OnlineFit::Log(size_t done, const FitReport* r, std::string status) {
     log_ << ",,,,,,";
   }
   log_ << "," << status << std::endl;
+  if (observer_) observer_(done, r, status);
 }
 
 void OnlineFit::WriteAtomically(const std::string& path, const std::string& text) {

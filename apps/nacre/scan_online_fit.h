@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <deque>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -28,10 +29,14 @@ class OnlineFit {
   struct Paths {
     std::string out, log, report;  // fitted composition, one CSV row per sample, last report ("": none)
   };
+  // Told of each refit on the worker thread, as it is logged: the samples so far, the report (null when
+  // the refit did not run or failed) and the log's status ("converged", "waiting", "failed: ...").
+  using Observer = std::function<void(size_t done, const FitReport* report, const std::string& status)>;
   // Opens the log (BadInput if it cannot), prints the header line and starts the worker. The first refit
   // waits for min_samples samples. Lines go to stdout under *print_mutex, which the caller's own output
-  // to stdout shares and which must outlive this.
-  OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, size_t min_samples, std::mutex* print_mutex);
+  // to stdout shares and which must outlive this. `observer` may be empty (the live dashboard's).
+  OnlineFit(std::unique_ptr<Fitter> fitter, Paths paths, size_t min_samples, std::mutex* print_mutex,
+            Observer observer = nullptr);
   ~OnlineFit() { Stop(); }
   OnlineFit(const OnlineFit&) = delete;
   OnlineFit& operator=(const OnlineFit&) = delete;
@@ -59,6 +64,7 @@ class OnlineFit {
   Paths paths_;
   size_t min_samples_ = 1;
   std::mutex* print_;
+  Observer observer_;
   std::ofstream log_;
   std::thread worker_;
   std::mutex mutex_;

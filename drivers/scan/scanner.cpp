@@ -311,6 +311,13 @@ StatusOr<ScanSummary> Scanner::Run() {
     summary_.travel_ratio = po.Ratio();
   }
   NACRE_RETURN_IF_ERROR(Prepare());
+  const auto progress = [&] {
+    if (!options_.on_progress) return;
+    summary_.link = rig_.client().stats();
+    summary_.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    options_.on_progress(summary_);
+  };
+  progress();
 
   for (size_t n = 0; n < order.size(); ++n) {
     const size_t index = todo_index[order[n]];
@@ -352,6 +359,7 @@ StatusOr<ScanSummary> Scanner::Run() {
       summary_.failed.push_back(f);
       Log("geometry " + std::to_string(index) + " failed: " + f.reason);
     }
+    progress();
   }
   summary_.link = rig_.client().stats();
   summary_.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

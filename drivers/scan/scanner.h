@@ -26,6 +26,8 @@
 
 namespace nacre::scan {
 
+struct ScanSummary;
+
 struct ScanOptions {
   drivers::MeasureSettings settings{50, 4, true};  // first exposure; averages per exposure
   double target_peak_fraction = 0.7;  // auto exposure aims the brightest pixel here (of full scale)
@@ -47,6 +49,9 @@ struct ScanOptions {
   std::function<Status(bool white)> mount_reference;
   // Called after each sample is stored (live comparison, on-line fit). May be empty.
   std::function<void(const SampleRecord&, size_t done, size_t total)> on_sample;
+  // Called on the scan's thread with the summary so far (its link counters current): once the references
+  // are taken, then after each geometry, stored or failed (the live dashboard). May be empty.
+  std::function<void(const ScanSummary&)> on_progress;
   // Progress and recovery messages. May be empty.
   std::function<void(const std::string&)> log;
 };

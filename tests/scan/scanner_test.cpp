@@ -130,9 +130,24 @@ TEST_F(ScannerTest, ResilienceRunCompletesWithoutAcceptingCorruptData) {
   ScanOptions o = Options(rig);
   auto store = SampleStore::Create((dir_ / "s.db").string(), plan, OutputGrid(o));
   ASSERT_TRUE(store.ok());
+  // The progress hook (the live dashboard's): once after the references, then after every geometry,
+  // failed ones included, with the recovery counters as they stand.
+  std::vector<ScanSummary> progress;
+  o.on_progress = [&](const ScanSummary& s) { progress.push_back(s); };
   Scanner scanner(host, **store, o);
   auto summary = scanner.Run();
   ASSERT_TRUE(summary.ok()) << summary.status().message();
+  ASSERT_EQ(progress.size(), plan.geometries.size() + 1);
+  EXPECT_EQ(progress.front().measured, 0u);
+  EXPECT_EQ(progress.back().measured, summary->measured);
+  EXPECT_EQ(progress.back().failed.size(), summary->failed.size());
+  EXPECT_EQ(progress.back().rehomes, summary->rehomes);
+  EXPECT_EQ(progress.back().faults_cleared, summary->faults_cleared);
+  EXPECT_EQ(progress.back().link.retries, summary->link.retries);
+  for (size_t k = 1; k < progress.size(); ++k) {
+    EXPECT_EQ(progress[k].measured + progress[k].failed.size(), k);
+    EXPECT_GE(progress[k].elapsed_s, progress[k - 1].elapsed_s);
+  }
   // Every planned geometry exactly once: measured, or failed with a reason.
   std::map<size_t, int> seen;
   for (const auto& r : (*store)->Samples()) seen[r.plan_index]++;

@@ -1,0 +1,88 @@
+// The live dashboard of `nacre scan --dashboard [HOST:]PORT` (docs/dashboard.md): what the scan and its
+// on-line fit publish for the page, as JSON events of the dashboard's server (apps/nacre/dashboard/).
+// Every call only formats JSON and hands it to the server's event log (a short mutex): none waits on a
+// browser. The scan's calls (Begin, Progress, Sample, End) come from the scan's thread, Refit from the
+// on-line fit's worker.
+//
+// Events (docs/dashboard.md lists their fields): appended, so that a page opened mid-scan gets them
+// all: `scan` (plan, wavelengths, the fit's parameters), `sample` (one per sample: the measured
+// spectrum and u, the nominal's, CIELAB and ΔE00), `refit` (one per refit: values and u); replaced, only
+// the latest counts: `status` (phase, rig, the summary so far with the recovery counters, progress, time
+// left), `fit_model` (the current fit at every sample so far), `end`.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "apps/nacre/dashboard/server.h"
+#include "drivers/scan/sample_store.h"
+#include "drivers/scan/scanner.h"
+#include "firmware-host/protocol/messages.h"
+#include "model/fit/fitter.h"
+#include "model/spectra/color_space.h"
+
+namespace nacre::cli {
+
+// A sample's colour as the scan's live table computes it: measured CIELAB and, with a nominal model,
+// the model's spectrum, its CIELAB and their ΔE00.
+struct SampleColour {
+  Lab measured;
+  std::optional<Lab> model;
+  double delta_e00 = 0;
+  std::vector<double> f_model;
+};
+
+class ScanDashboard {
+ public:
+  // Starts serving at `listen` ("[HOST:]PORT"); BadInput when it is malformed or cannot be bound.
+  explicit ScanDashboard(const std::string& listen);
+  ~ScanDashboard();
+  ScanDashboard(const ScanDashboard&) = delete;
+  ScanDashboard& operator=(const ScanDashboard&) = delete;
+
+  std::string Url() const { return server_->Url(); }
+  // The scan's fixed facts: call once, before any sample.
+  void Begin(const scan::ScanPlan& plan, const std::vector<double>& nm, const std::string& nominal,
+             const std::vector<std::string>& fit_parameters, const nlohmann::json& instrument);
+  // The phase ("connecting", "ordering and references", "measuring", "finishing the fit"), kept until the
+  // next.
+  void Phase(const std::string& phase);
+  // After the references and after each geometry: the rig's status (or why it gave none) and the counters.
+  void Progress(const scan::ScanSummary& so_far, const StatusOr<proto::StatusResponse>& rig);
+  void Sample(const scan::SampleRecord& rec, size_t done, size_t total, const SampleColour& colour);
+  // From the on-line fit's observer: the report (null when the refit did not run or failed) and its status.
+  void Refit(size_t done, const FitReport* report, const std::string& status);
+  // The scan's end: whether it completed, the message, the sidecar's summary.
+  void End(bool ok, const std::string& message, const nlohmann::json& summary);
+  // Keeps serving the final state for `seconds` (SIGINT or SIGTERM end it sooner), then stops the server.
+  void Linger(double seconds);
+
+ private:
+  void PublishStatus();
+
+  std::shared_ptr<dashboard::EventLog> log_;
+  std::unique_ptr<dashboard::Server> server_;
+  // The scan thread's status, merged into each `status` event.
+  nlohmann::json status_ = nlohmann::json::object();
+  double measuring_since_s_ = -1;  // the scan's elapsed time at its first progress call
+  // The measured spectra in the fit's order (the report's geometries), for the fit's model spectra.
+  std::mutex samples_mutex_;
+  struct Measured {
+    size_t n;
+    std::vector<double> f, u;
+  };
+  std::vector<Measured> samples_;
+};
+
+// The scan's summary as the sidecar records it (SAMPLES.json "summary"); also the dashboard's counters.
+nlohmann::json ScanSummaryJson(const scan::ScanSummary& s);
+
+// The aspecular angle of a geometry (docs/conventions.md): the angle of the viewing direction from the
+// mirror direction, negative on the side away from the light.
+double AspecularDeg(const Geometry& g);
+
+}  // namespace nacre::cli
