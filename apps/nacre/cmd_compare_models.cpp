@@ -58,7 +58,35 @@ struct ModelValues {
   bool vs_independent = false;
 };
 
-void Run(const CompareArgs& a) {
+// The options, checked and parsed: what the models and the output are computed from.
+struct CompareInputs {
+  FlakePlacementMode placement;
+  Illuminant illuminant;
+  Observer observer;
+  WavelengthGrid grid;
+  std::vector<Geometry> geoms;
+  Paint paint;
+  std::vector<SpectralBrdf::Query> queries;
+  size_t nw() const { return grid.size(); }
+  size_t nq() const { return queries.size(); }
+};
+
+// The models' values: models[0] is the default fast model, then the Monte Carlo models in order.
+struct ComparedModels {
+  std::vector<ModelValues> models;
+  std::optional<ModelValues> fast_independent;
+  // The fast model Monte Carlo model k is compared with.
+  const ModelValues& FastFor(size_t k) const {
+    return models[k].vs_independent && fast_independent ? *fast_independent : models[0];
+  }
+};
+
+struct Colour {
+  double Y = 0, uY = 0;
+  Lab lab;
+};
+
+CompareInputs ParseInputs(const CompareArgs& a) {
   if (a.astm == !a.geometry.empty()) throw BadInput("give exactly one of --geometry and --astm-e2194");
   if (!(a.target_rel_error >= 0)) throw BadInput("--target-rel-error: expected a value >= 0");
   if (!(a.time_budget_s >= 0)) throw BadInput("--time-budget-s: expected a value >= 0");
@@ -73,159 +101,183 @@ void Run(const CompareArgs& a) {
   if (!observer.ok()) throw BadInput("--observer: " + observer.status().message());
   auto grid = WavelengthGrid::FromStepName(a.grid);
   if (!grid.ok()) throw BadInput("--grid: " + grid.status().message());
-  const std::vector<Geometry> geoms = ReadGeometries(a.astm, a.geometry);
-  const Paint paint = ValueOrFail(LoadPaint(a.paint));
-  const std::vector<SpectralBrdf::Query> queries = QueriesFor(geoms);
-  const size_t nw = grid->size(), nq = queries.size();
+  std::vector<Geometry> geoms = ReadGeometries(a.astm, a.geometry);
+  Paint paint = ValueOrFail(LoadPaint(a.paint));
+  std::vector<SpectralBrdf::Query> queries = QueriesFor(geoms);
+  return CompareInputs{*placement, *illuminant, *observer, std::move(grid).value(), std::move(geoms),
+                       std::move(paint), std::move(queries)};
+}
 
-  std::vector<ModelValues> models;
-  // The fast model over the Monte Carlo's detector cone; correlated: with its correlated paths in flake
-  // layers (the default), compared with the full model; without, with the implicit Monte Carlo.
-  auto fast_over_cone = [&](bool correlated, const std::string& name) {
-    fast::FastModelOptions fo;
-    fo.wavelengths = *grid;
-    fo.threads = a.threads;
-    fo.correlated_paths = correlated;
-    auto fm = fast::MakeFastModel(paint, fo);
-    if (!fm.ok()) throw BadInput(a.paint + ": " + fm.status().message());
-    ApertureOptions ao;
-    ao.source_half_angle_deg = 0;
-    ao.detector_half_angle_deg = a.cone_deg;
-    ao.rings = 4;
-    const ApertureAveragedBrdf cone(std::shared_ptr<const SpectralBrdf>(std::move(fm).value()), ao);
-    ModelValues v{name, std::vector<double>(nq * nw), std::vector<double>(nq * nw, 0.0), 0};
-    const auto t0 = std::chrono::steady_clock::now();
-    cone.EvalBatch(queries, v.f, {});
-    v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return v;
-  };
-  models.push_back(fast_over_cone(true, "fast"));
-  std::optional<ModelValues> fast_independent;
-  if (!a.no_implicit) fast_independent = fast_over_cone(false, "fast-independent");
-  for (FlakeTreatment mode : {FlakeTreatment::kExplicit, FlakeTreatment::kImplicit}) {
-    if (mode == FlakeTreatment::kExplicit && a.no_full) continue;
-    if (mode == FlakeTreatment::kImplicit && a.no_implicit) continue;
-    MonteCarloOptions mo;
-    mo.flakes = mode;
-    mo.wavelengths_nm = grid->nm();
-    mo.cone_half_angle_deg = a.cone_deg;
-    mo.target_rel_error = a.target_rel_error;
-    mo.time_budget_s = a.time_budget_s;
-    mo.seed = a.seed;
-    mo.placement = *placement;
-    mo.max_paths = std::max(a.max_paths, mo.min_paths);
-    mo.threads = a.threads;
-    mo.progress = isatty(STDERR_FILENO) != 0;
-    auto mc = MonteCarloBrdf::Create(paint, mo);
-    if (!mc.ok()) throw BadInput(a.paint + ": " + mc.status().message());
-    const MonteCarloResult r = (*mc)->Run(queries);
-    ModelValues v{(*mc)->Name(), r.f, r.u, 0};
-    v.vs_independent = mode == FlakeTreatment::kImplicit;
-    for (const auto& s : r.stats) v.seconds += s.seconds;
-    models.push_back(std::move(v));
+// The fast model over the Monte Carlo's detector cone; correlated: with its correlated paths in flake
+// layers (the default), compared with the full model; without, with the implicit Monte Carlo.
+ModelValues FastOverCone(const CompareArgs& a, const CompareInputs& in, bool correlated,
+                         const std::string& name) {
+  fast::FastModelOptions fo;
+  fo.wavelengths = in.grid;
+  fo.threads = a.threads;
+  fo.correlated_paths = correlated;
+  auto fm = fast::MakeFastModel(in.paint, fo);
+  if (!fm.ok()) throw BadInput(a.paint + ": " + fm.status().message());
+  ApertureOptions ao;
+  ao.source_half_angle_deg = 0;
+  ao.detector_half_angle_deg = a.cone_deg;
+  ao.rings = 4;
+  const ApertureAveragedBrdf cone(std::shared_ptr<const SpectralBrdf>(std::move(fm).value()), ao);
+  const size_t n = in.nq() * in.nw();
+  ModelValues v{name, std::vector<double>(n), std::vector<double>(n, 0.0), 0};
+  const auto t0 = std::chrono::steady_clock::now();
+  cone.EvalBatch(in.queries, v.f, {});
+  v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return v;
+}
+
+ModelValues MonteCarlo(const CompareArgs& a, const CompareInputs& in, FlakeTreatment mode) {
+  MonteCarloOptions mo;
+  mo.flakes = mode;
+  mo.wavelengths_nm = in.grid.nm();
+  mo.cone_half_angle_deg = a.cone_deg;
+  mo.target_rel_error = a.target_rel_error;
+  mo.time_budget_s = a.time_budget_s;
+  mo.seed = a.seed;
+  mo.placement = in.placement;
+  mo.max_paths = std::max(a.max_paths, mo.min_paths);
+  mo.threads = a.threads;
+  mo.progress = isatty(STDERR_FILENO) != 0;
+  auto mc = MonteCarloBrdf::Create(in.paint, mo);
+  if (!mc.ok()) throw BadInput(a.paint + ": " + mc.status().message());
+  const MonteCarloResult r = (*mc)->Run(in.queries);
+  ModelValues v{(*mc)->Name(), r.f, r.u, 0};
+  v.vs_independent = mode == FlakeTreatment::kImplicit;
+  for (const auto& s : r.stats) v.seconds += s.seconds;
+  return v;
+}
+
+ComparedModels RunModels(const CompareArgs& a, const CompareInputs& in) {
+  ComparedModels cm;
+  cm.models.push_back(FastOverCone(a, in, true, "fast"));
+  if (!a.no_implicit) cm.fast_independent = FastOverCone(a, in, false, "fast-independent");
+  if (!a.no_full) cm.models.push_back(MonteCarlo(a, in, FlakeTreatment::kExplicit));
+  if (!a.no_implicit) cm.models.push_back(MonteCarlo(a, in, FlakeTreatment::kImplicit));
+  return cm;
+}
+
+// Y of R = pi f with its standard uncertainty from u, and CIELAB, at geometry q.
+Colour ColourOf(const Colorimetry& col, const ModelValues& m, size_t q, size_t nw) {
+  std::vector<double> r(nw);
+  double s = 0;
+  for (size_t l = 0; l < nw; ++l) {
+    r[l] = kPi * m.f[q * nw + l];
+    s += std::pow(col.weights(1)[l] * kPi * m.u[q * nw + l], 2);
   }
+  const Xyz xyz = col.ToXyz(r);
+  return Colour{xyz.Y, std::sqrt(s), XyzToLab(xyz, col.white())};
+}
 
-  const Colorimetry col = ValueOrFail(Colorimetry::Create(*grid, *illuminant, *observer));
-  struct Colour {
-    double Y = 0, uY = 0;
-    Lab lab;
-  };
-  auto colour = [&](const ModelValues& m, size_t q) {
-    std::vector<double> r(nw);
-    double s = 0;
-    for (size_t l = 0; l < nw; ++l) {
-      r[l] = kPi * m.f[q * nw + l];
-      s += std::pow(col.weights(1)[l] * kPi * m.u[q * nw + l], 2);
-    }
-    const Xyz xyz = col.ToXyz(r);
-    return Colour{xyz.Y, std::sqrt(s), XyzToLab(xyz, col.white())};
-  };
-  // Largest relative spectral difference of model b from model a, over wavelengths where a is not tiny.
-  auto max_rel = [&](const ModelValues& ref, const ModelValues& b, size_t q) {
-    double peak = 0, mx = 0;
-    for (size_t l = 0; l < nw; ++l) peak = std::max(peak, std::abs(ref.f[q * nw + l]));
-    for (size_t l = 0; l < nw; ++l) {
-      const double fr = ref.f[q * nw + l];
-      if (std::abs(fr) < 1e-3 * peak) continue;
-      mx = std::max(mx, std::abs(b.f[q * nw + l] - fr) / std::abs(fr));
-    }
-    return mx;
-  };
+// Largest relative spectral difference of model b from model a, over wavelengths where a is not tiny.
+double MaxRel(const ModelValues& ref, const ModelValues& b, size_t q, size_t nw) {
+  double peak = 0, mx = 0;
+  for (size_t l = 0; l < nw; ++l) peak = std::max(peak, std::abs(ref.f[q * nw + l]));
+  for (size_t l = 0; l < nw; ++l) {
+    const double fr = ref.f[q * nw + l];
+    if (std::abs(fr) < 1e-3 * peak) continue;
+    mx = std::max(mx, std::abs(b.f[q * nw + l] - fr) / std::abs(fr));
+  }
+  return mx;
+}
 
-  // The fast model each Monte Carlo model is compared with.
-  auto fast_for = [&](size_t k) -> const ModelValues& {
-    return models[k].vs_independent && fast_independent ? *fast_independent : models[0];
-  };
-  std::ostringstream out;
-  if (a.csv) {
-    std::vector<std::string> header{"theta_i", "phi_i", "theta_o", "phi_o"};
+void WriteCsv(std::ostream& out, const CompareInputs& in, const ComparedModels& cm, const Colorimetry& col) {
+  const std::vector<ModelValues>& models = cm.models;
+  std::vector<std::string> header{"theta_i", "phi_i", "theta_o", "phi_o"};
+  for (const auto& m : models) {
+    for (const char* c : {"Y_", "uY_", "L_", "a_", "b_"}) header.push_back(c + m.name);
+  }
+  for (size_t k = 1; k < models.size(); ++k) {
+    const std::string vs = cm.FastFor(k).name + "_vs_" + models[k].name;
+    header.push_back("dY_" + vs);
+    header.push_back("maxrel_" + vs);
+    header.push_back("dE00_" + vs);
+  }
+  WriteCsvHeader(out, header);
+  for (size_t q = 0; q < in.nq(); ++q) {
+    const Geometry& g = in.geoms[q];
+    std::vector<double> row{g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg};
+    std::vector<Colour> cs;
     for (const auto& m : models) {
-      for (const char* c : {"Y_", "uY_", "L_", "a_", "b_"}) header.push_back(c + m.name);
+      cs.push_back(ColourOf(col, m, q, in.nw()));
+      row.insert(row.end(), {cs.back().Y, cs.back().uY, cs.back().lab.L, cs.back().lab.a, cs.back().lab.b});
     }
     for (size_t k = 1; k < models.size(); ++k) {
-      const std::string vs = fast_for(k).name + "_vs_" + models[k].name;
-      header.push_back("dY_" + vs);
-      header.push_back("maxrel_" + vs);
-      header.push_back("dE00_" + vs);
+      const Colour f = ColourOf(col, cm.FastFor(k), q, in.nw());
+      row.push_back((f.Y - cs[k].Y) / cs[k].Y);
+      row.push_back(MaxRel(models[k], cm.FastFor(k), q, in.nw()));
+      row.push_back(DeltaE2000(cs[k].lab, f.lab));
     }
-    WriteCsvHeader(out, header);
-    for (size_t q = 0; q < nq; ++q) {
-      std::vector<double> row{geoms[q].in.theta_deg, geoms[q].in.phi_deg, geoms[q].out.theta_deg,
-                              geoms[q].out.phi_deg};
-      std::vector<Colour> cs;
-      for (const auto& m : models) {
-        cs.push_back(colour(m, q));
-        row.insert(row.end(), {cs.back().Y, cs.back().uY, cs.back().lab.L, cs.back().lab.a, cs.back().lab.b});
-      }
-      for (size_t k = 1; k < models.size(); ++k) {
-        const Colour f = colour(fast_for(k), q);
-        row.push_back((f.Y - cs[k].Y) / cs[k].Y);
-        row.push_back(max_rel(models[k], fast_for(k), q));
-        row.push_back(DeltaE2000(cs[k].lab, f.lab));
-      }
-      WriteCsvRow(out, row);
-    }
-  } else {
-    char buf[512];
-    out << "# " << paint.name << " (" << a.paint << "); cone half-angle " << FormatDouble(a.cone_deg)
-        << " deg; Y of R = pi f, " << a.illuminant << " / " << a.observer << " deg\n";
-    for (const auto& m : models) {
-      std::snprintf(buf, sizeof(buf), "# %-12s %8.2f s\n", m.name.c_str(), m.seconds);
-      out << buf;
-    }
-    if (fast_independent) {
-      std::snprintf(buf, sizeof(buf), "# %-12s %8.2f s\n", fast_independent->name.c_str(), fast_independent->seconds);
-      out << buf;
-    }
-    std::snprintf(buf, sizeof(buf), "%-22s %8s", "geometry (ti,pi,to,po)", "Y_fast");
+    WriteCsvRow(out, row);
+  }
+}
+
+// The table's header lines: the paint, the cone, each model's run time, then the column names.
+void WriteTableHead(std::ostream& out, const CompareArgs& a, const CompareInputs& in,
+                    const ComparedModels& cm) {
+  char buf[512];
+  out << "# " << in.paint.name << " (" << a.paint << "); cone half-angle " << FormatDouble(a.cone_deg)
+      << " deg; Y of R = pi f, " << a.illuminant << " / " << a.observer << " deg\n";
+  for (const auto& m : cm.models) {
+    std::snprintf(buf, sizeof(buf), "# %-12s %8.2f s\n", m.name.c_str(), m.seconds);
+    out << buf;
+  }
+  if (cm.fast_independent) {
+    std::snprintf(buf, sizeof(buf), "# %-12s %8.2f s\n", cm.fast_independent->name.c_str(),
+                  cm.fast_independent->seconds);
+    out << buf;
+  }
+  std::snprintf(buf, sizeof(buf), "%-22s %8s", "geometry (ti,pi,to,po)", "Y_fast");
+  out << buf;
+  for (size_t k = 1; k < cm.models.size(); ++k) {
+    std::snprintf(buf, sizeof(buf), " %17s %8s %8s %7s", ("Y_" + cm.models[k].name + " +- u").c_str(), "dY%",
+                  "maxrel%", "dE00");
+    out << buf;
+  }
+  out << "\n";
+}
+
+void WriteTable(std::ostream& out, const CompareArgs& a, const CompareInputs& in, const ComparedModels& cm,
+                const Colorimetry& col) {
+  const std::vector<ModelValues>& models = cm.models;
+  WriteTableHead(out, a, in, cm);
+  char buf[512];
+  for (size_t q = 0; q < in.nq(); ++q) {
+    const Geometry& g = in.geoms[q];
+    std::snprintf(buf, sizeof(buf), "%5.1f,%5.1f,%5.1f,%5.1f %8.3f", g.in.theta_deg, g.in.phi_deg,
+                  g.out.theta_deg, g.out.phi_deg, ColourOf(col, models[0], q, in.nw()).Y);
     out << buf;
     for (size_t k = 1; k < models.size(); ++k) {
-      std::snprintf(buf, sizeof(buf), " %17s %8s %8s %7s", ("Y_" + models[k].name + " +- u").c_str(), "dY%",
-                    "maxrel%", "dE00");
+      const Colour c0 = ColourOf(col, cm.FastFor(k), q, in.nw());
+      const Colour ck = ColourOf(col, models[k], q, in.nw());
+      std::snprintf(buf, sizeof(buf), " %8.3f +- %6.3f %+8.2f %8.2f %7.2f", ck.Y, ck.uY,
+                    100 * (c0.Y - ck.Y) / ck.Y, 100 * MaxRel(models[k], cm.FastFor(k), q, in.nw()),
+                    DeltaE2000(ck.lab, c0.lab));
       out << buf;
     }
     out << "\n";
-    for (size_t q = 0; q < nq; ++q) {
-      const Geometry& g = geoms[q];
-      std::snprintf(buf, sizeof(buf), "%5.1f,%5.1f,%5.1f,%5.1f %8.3f", g.in.theta_deg, g.in.phi_deg,
-                    g.out.theta_deg, g.out.phi_deg, colour(models[0], q).Y);
-      out << buf;
-      for (size_t k = 1; k < models.size(); ++k) {
-        const Colour c0 = colour(fast_for(k), q);
-        const Colour ck = colour(models[k], q);
-        std::snprintf(buf, sizeof(buf), " %8.3f +- %6.3f %+8.2f %8.2f %7.2f", ck.Y, ck.uY,
-                      100 * (c0.Y - ck.Y) / ck.Y, 100 * max_rel(models[k], fast_for(k), q),
-                      DeltaE2000(ck.lab, c0.lab));
-        out << buf;
-      }
-      out << "\n";
-    }
-    out << "# dY%: (fast - model) / model of Y; maxrel%: largest |f_fast - f| / f over wavelengths; "
-           "dE00: CIEDE2000 between fast and the model\n";
-    if (fast_independent) {
-      out << "# mc-implicit is compared with the fast model with every path independent (its physics; "
-             "Y_fast is the default model, with correlated paths in flake layers)\n";
-    }
+  }
+  out << "# dY%: (fast - model) / model of Y; maxrel%: largest |f_fast - f| / f over wavelengths; "
+         "dE00: CIEDE2000 between fast and the model\n";
+  if (cm.fast_independent) {
+    out << "# mc-implicit is compared with the fast model with every path independent (its physics; "
+           "Y_fast is the default model, with correlated paths in flake layers)\n";
+  }
+}
+
+void Run(const CompareArgs& a) {
+  const CompareInputs in = ParseInputs(a);
+  const ComparedModels cm = RunModels(a, in);
+  const Colorimetry col = ValueOrFail(Colorimetry::Create(in.grid, in.illuminant, in.observer));
+  std::ostringstream out;
+  if (a.csv) {
+    WriteCsv(out, in, cm, col);
+  } else {
+    WriteTable(out, a, in, cm, col);
   }
   WriteStdoutOrFail(out.str());
 }

@@ -50,11 +50,7 @@ void Firmware::Start(uint64_t now_us) {
   hal_.SetLampPower(false);
   hal_.SetShutter(false);
   lamp_on_ = shutter_open_ = false;
-  for (int k = 0; k < kAxisCount; ++k) {
-    const Axis a = static_cast<Axis>(k);
-    setpoint_raw_[Idx(a)] = hal_.ReadAxisEncoder(a);
-    hal_.SetAxisSetpoint(a, setpoint_raw_[Idx(a)]);
-  }
+  HoldAtEncoders();
 }
 
 // ---- Links and dispatch ------------------------------------------------------------------------------
@@ -130,148 +126,41 @@ void Firmware::SendEvent(const M& m) {
   if (n > 0) hal_.Transmit(event_link_, std::span<const uint8_t>(out.data(), n));
 }
 
-size_t Firmware::Execute(const FrameView& f) {
-  const auto type = static_cast<MessageType>(f.header.type);
+template <typename Req>
+size_t Firmware::DecodeAndRun(const FrameView& f,
+                              size_t (Firmware::*handler)(const FrameView&, const Req&)) {
+  Req req;
   uint32_t bad = 0;
-  // Decodes the payload into `req` or returns the payload error.
-#define NACRE_DECODE_OR_ANSWER(T, req)                                 \
-  T req;                                                               \
-  if (const ErrorCode pe = proto::DecodePayload(f.payload, &req, &bad); \
-      pe != ErrorCode::kOk) {                                          \
-    ++rx_errors_;                                                      \
-    return Error(f, pe, bad);                                          \
+  if (const ErrorCode pe = proto::DecodePayload(f.payload, &req, &bad); pe != ErrorCode::kOk) {
+    ++rx_errors_;
+    return Error(f, pe, bad);
   }
-  switch (type) {
-    case MessageType::kIdentify: {
-      NACRE_DECODE_OR_ANSWER(proto::IdentifyRequest, req)
-      return OnIdentify(f);
-    }
-    case MessageType::kPing: {
-      NACRE_DECODE_OR_ANSWER(proto::PingRequest, req)
-      return Respond(f, proto::PingResponse{req.nonce, now_us_ - start_us_});
-    }
-    case MessageType::kGetStatus: {
-      NACRE_DECODE_OR_ANSWER(proto::GetStatusRequest, req)
-      return Respond(f, Status());
-    }
-    case MessageType::kGetConfig: {
-      NACRE_DECODE_OR_ANSWER(proto::GetConfigRequest, req)
-      return Respond(f, Config());
-    }
-    case MessageType::kGetWavelengths: {
-      NACRE_DECODE_OR_ANSWER(proto::GetWavelengthsRequest, req)
-      return OnGetWavelengths(f, req);
-    }
-    case MessageType::kHome: {
-      NACRE_DECODE_OR_ANSWER(proto::HomeRequest, req)
-      return OnHome(f, req);
-    }
-    case MessageType::kMoveTo: {
-      NACRE_DECODE_OR_ANSWER(proto::MoveToRequest, req)
-      return OnMoveTo(f, req);
-    }
-    case MessageType::kStop: {
-      NACRE_DECODE_OR_ANSWER(proto::StopRequest, req)
-      pending_park_ = false;
-      if (phase_ == Phase::kLegs) {
-        trajectory_.Stop(now_us_);
-        phase_ = Phase::kStopping;
-        stop_result_ = ErrorCode::kStopped;
-      } else if (phase_ == Phase::kHomingAxis) {
-        HaltMotion(ErrorCode::kStopped);
-      }
-      if (measuring_) FinishMeasurement(ErrorCode::kAborted);
-      return Respond(f, proto::AckResponse{});
-    }
-    case MessageType::kAbort: {
-      NACRE_DECODE_OR_ANSWER(proto::AbortRequest, req)
-      pending_park_ = false;
-      if (motion_active()) {
-        HaltMotion(ErrorCode::kAborted);
-      } else {
-        // Hold where the axes are, even if that is not where they were told to be (an arm pushed by hand):
-        // this is how a following error is acknowledged before ClearFaults.
-        for (int k = 0; k < kAxisCount; ++k) {
-          const Axis a = static_cast<Axis>(k);
-          setpoint_raw_[Idx(a)] = hal_.ReadAxisEncoder(a);
-          hal_.SetAxisSetpoint(a, setpoint_raw_[Idx(a)]);
-        }
-      }
-      if (measuring_) FinishMeasurement(ErrorCode::kAborted);
-      shutter_open_ = false;
-      hal_.SetShutter(false);
-      return Respond(f, proto::AckResponse{});
-    }
-    case MessageType::kSetShutter: {
-      NACRE_DECODE_OR_ANSWER(proto::SetShutterRequest, req)
-      if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
-      shutter_open_ = req.open;
-      hal_.SetShutter(req.open);
-      return Respond(f, proto::AckResponse{});
-    }
-    case MessageType::kSetLamp: {
-      NACRE_DECODE_OR_ANSWER(proto::SetLampRequest, req)
-      if (measuring_ && !measure_.dark) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
-      if (req.on) {
-        const uint32_t blocking = faults_ & (proto::fault::kOverTemperature | proto::fault::kLampFailure);
-        if (blocking != 0) return Error(f, ErrorCode::kFaultActive, blocking);
-        if (!lamp_on_) {
-          lamp_on_ = true;
-          lamp_bad_ = false;
-          lamp_on_since_us_ = now_us_;
-          hal_.SetLampPower(true);
-        }
-      } else {
-        lamp_on_ = false;
-        hal_.SetLampPower(false);
-      }
-      return Respond(f, proto::AckResponse{});
-    }
-    case MessageType::kMeasure: {
-      NACRE_DECODE_OR_ANSWER(proto::MeasureRequest, req)
-      return OnMeasure(f, req);
-    }
-    case MessageType::kSelectSlot: {
-      NACRE_DECODE_OR_ANSWER(proto::SelectSlotRequest, req)
-      if (!hal_.HasSampleChanger()) return Error(f, ErrorCode::kUnsupported, 0);
-      if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
-      if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
-      if (!hal_.SelectSlot(req.slot)) return Error(f, ErrorCode::kUnsupported, 1);
-      return Respond(f, proto::AckResponse{});
-    }
-    case MessageType::kReadSpectrum: {
-      NACRE_DECODE_OR_ANSWER(proto::ReadSpectrumRequest, req)
-      if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
-      // Only the last measurement, and only once it has finished normally, is held.
-      if (!last_measurement_ok_ || req.measurement_id != measurement_id_) return Error(f, ErrorCode::kPayloadValue, 0);
-      if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_) return Error(f, ErrorCode::kPayloadValue, 4);
-      proto::SpectrumChunkEvent chunk;
-      chunk.measurement_id = measurement_id_;
-      chunk.total_pixels = pixel_count_;
-      chunk.first_pixel = req.first_pixel;
-      chunk.count = req.count;
-      std::copy_n(sum_.begin() + req.first_pixel, req.count, chunk.counts.begin());
-      return Respond(f, chunk);
-    }
-    case MessageType::kClearFaults: {
-      NACRE_DECODE_OR_ANSWER(proto::ClearFaultsRequest, req)
-      return OnClearFaults(f, req);
-    }
-    case MessageType::kSetWatchdog: {
-      NACRE_DECODE_OR_ANSWER(proto::SetWatchdogRequest, req)
-      if (req.timeout_ms < config_.watchdog_min_ms || req.timeout_ms > config_.watchdog_max_ms) {
-        return Error(f, ErrorCode::kPayloadValue, 0);
-      }
-      watchdog_timeout_ms_ = req.timeout_ms;
-      return Respond(f, proto::AckResponse{});
-    }
-    default:
-      return Error(f, ErrorCode::kFrameUnknownType, f.header.type);
-  }
-#undef NACRE_DECODE_OR_ANSWER
+  return (this->*handler)(f, req);
 }
 
-size_t Firmware::OnIdentify(const FrameView& f) {
+size_t Firmware::Execute(const FrameView& f) {
+  switch (static_cast<MessageType>(f.header.type)) {
+    case MessageType::kIdentify: return DecodeAndRun(f, &Firmware::OnIdentify);
+    case MessageType::kPing: return DecodeAndRun(f, &Firmware::OnPing);
+    case MessageType::kGetStatus: return DecodeAndRun(f, &Firmware::OnGetStatus);
+    case MessageType::kGetConfig: return DecodeAndRun(f, &Firmware::OnGetConfig);
+    case MessageType::kGetWavelengths: return DecodeAndRun(f, &Firmware::OnGetWavelengths);
+    case MessageType::kHome: return DecodeAndRun(f, &Firmware::OnHome);
+    case MessageType::kMoveTo: return DecodeAndRun(f, &Firmware::OnMoveTo);
+    case MessageType::kStop: return DecodeAndRun(f, &Firmware::OnStop);
+    case MessageType::kAbort: return DecodeAndRun(f, &Firmware::OnAbort);
+    case MessageType::kSetShutter: return DecodeAndRun(f, &Firmware::OnSetShutter);
+    case MessageType::kSetLamp: return DecodeAndRun(f, &Firmware::OnSetLamp);
+    case MessageType::kMeasure: return DecodeAndRun(f, &Firmware::OnMeasure);
+    case MessageType::kSelectSlot: return DecodeAndRun(f, &Firmware::OnSelectSlot);
+    case MessageType::kReadSpectrum: return DecodeAndRun(f, &Firmware::OnReadSpectrum);
+    case MessageType::kClearFaults: return DecodeAndRun(f, &Firmware::OnClearFaults);
+    case MessageType::kSetWatchdog: return DecodeAndRun(f, &Firmware::OnSetWatchdog);
+    default: return Error(f, ErrorCode::kFrameUnknownType, f.header.type);
+  }
+}
+
+size_t Firmware::OnIdentify(const FrameView& f, const proto::IdentifyRequest&) {
   proto::IdentifyResponse m;
   m.fw_major = config_.fw_major;
   m.fw_minor = config_.fw_minor;
@@ -285,6 +174,18 @@ size_t Firmware::OnIdentify(const FrameView& f) {
                    (hal_.HasSampleChanger() ? proto::kCapSampleChanger : 0u);
   m.pixel_count = pixel_count_;
   return Respond(f, m);
+}
+
+size_t Firmware::OnPing(const FrameView& f, const proto::PingRequest& req) {
+  return Respond(f, proto::PingResponse{req.nonce, now_us_ - start_us_});
+}
+
+size_t Firmware::OnGetStatus(const FrameView& f, const proto::GetStatusRequest&) {
+  return Respond(f, Status());
+}
+
+size_t Firmware::OnGetConfig(const FrameView& f, const proto::GetConfigRequest&) {
+  return Respond(f, Config());
 }
 
 size_t Firmware::OnGetWavelengths(const FrameView& f, const proto::GetWavelengthsRequest& req) {
@@ -345,6 +246,53 @@ size_t Firmware::OnMoveTo(const FrameView& f, const proto::MoveToRequest& req) {
   return Respond(f, proto::MotionAccepted{motion_id_, SaturatingU32(trajectory_.duration_us())});
 }
 
+size_t Firmware::OnStop(const FrameView& f, const proto::StopRequest&) {
+  pending_park_ = false;
+  StopMotion(ErrorCode::kStopped);
+  if (measuring_) FinishMeasurement(ErrorCode::kAborted);
+  return Respond(f, proto::AckResponse{});
+}
+
+size_t Firmware::OnAbort(const FrameView& f, const proto::AbortRequest&) {
+  pending_park_ = false;
+  if (motion_active()) {
+    HaltMotion(ErrorCode::kAborted);
+  } else {
+    // Hold where the axes are, even if that is not where they were told to be (an arm pushed by hand):
+    // this is how a following error is acknowledged before ClearFaults.
+    HoldAtEncoders();
+  }
+  if (measuring_) FinishMeasurement(ErrorCode::kAborted);
+  shutter_open_ = false;
+  hal_.SetShutter(false);
+  return Respond(f, proto::AckResponse{});
+}
+
+size_t Firmware::OnSetShutter(const FrameView& f, const proto::SetShutterRequest& req) {
+  if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
+  shutter_open_ = req.open;
+  hal_.SetShutter(req.open);
+  return Respond(f, proto::AckResponse{});
+}
+
+size_t Firmware::OnSetLamp(const FrameView& f, const proto::SetLampRequest& req) {
+  if (measuring_ && !measure_.dark) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
+  if (req.on) {
+    const uint32_t blocking = faults_ & (proto::fault::kOverTemperature | proto::fault::kLampFailure);
+    if (blocking != 0) return Error(f, ErrorCode::kFaultActive, blocking);
+    if (!lamp_on_) {
+      lamp_on_ = true;
+      lamp_bad_ = false;
+      lamp_on_since_us_ = now_us_;
+      hal_.SetLampPower(true);
+    }
+  } else {
+    lamp_on_ = false;
+    hal_.SetLampPower(false);
+  }
+  return Respond(f, proto::AckResponse{});
+}
+
 size_t Firmware::OnMeasure(const FrameView& f, const proto::MeasureRequest& req) {
   if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
   if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
@@ -383,6 +331,28 @@ size_t Firmware::OnMeasure(const FrameView& f, const proto::MeasureRequest& req)
   return Respond(f, proto::MeasureAccepted{measurement_id_, SaturatingU32(expected)});
 }
 
+size_t Firmware::OnSelectSlot(const FrameView& f, const proto::SelectSlotRequest& req) {
+  if (!hal_.HasSampleChanger()) return Error(f, ErrorCode::kUnsupported, 0);
+  if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
+  if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
+  if (!hal_.SelectSlot(req.slot)) return Error(f, ErrorCode::kUnsupported, 1);
+  return Respond(f, proto::AckResponse{});
+}
+
+size_t Firmware::OnReadSpectrum(const FrameView& f, const proto::ReadSpectrumRequest& req) {
+  if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
+  // Only the last measurement, and only once it has finished normally, is held.
+  if (!last_measurement_ok_ || req.measurement_id != measurement_id_) return Error(f, ErrorCode::kPayloadValue, 0);
+  if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_) return Error(f, ErrorCode::kPayloadValue, 4);
+  proto::SpectrumChunkEvent chunk;
+  chunk.measurement_id = measurement_id_;
+  chunk.total_pixels = pixel_count_;
+  chunk.first_pixel = req.first_pixel;
+  chunk.count = req.count;
+  std::copy_n(sum_.begin() + req.first_pixel, req.count, chunk.counts.begin());
+  return Respond(f, chunk);
+}
+
 size_t Firmware::OnClearFaults(const FrameView& f, const proto::ClearFaultsRequest& req) {
   uint32_t clear = req.mask & faults_;
   for (int k = 0; k < kAxisCount; ++k) {
@@ -402,6 +372,14 @@ size_t Firmware::OnClearFaults(const FrameView& f, const proto::ClearFaultsReque
   faults_ &= ~clear;
   if (clear & proto::fault::kLampFailure) lamp_failed_ = false;
   return Respond(f, proto::ClearFaultsResponse{faults_ & req.mask});
+}
+
+size_t Firmware::OnSetWatchdog(const FrameView& f, const proto::SetWatchdogRequest& req) {
+  if (req.timeout_ms < config_.watchdog_min_ms || req.timeout_ms > config_.watchdog_max_ms) {
+    return Error(f, ErrorCode::kPayloadValue, 0);
+  }
+  watchdog_timeout_ms_ = req.timeout_ms;
+  return Respond(f, proto::AckResponse{});
 }
 
 // ---- Status and configuration ------------------------------------------------------------------------
@@ -557,13 +535,7 @@ void Firmware::StepWatchdog() {
   hal_.SetShutter(false);
   if (measuring_) FinishMeasurement(ErrorCode::kWatchdog);
   RaiseFault(proto::fault::kWatchdog, ErrorCode::kWatchdog, proto::kNoAxis, /*always_report=*/true);
-  if (phase_ == Phase::kLegs) {
-    trajectory_.Stop(now_us_);
-    phase_ = Phase::kStopping;
-    stop_result_ = ErrorCode::kWatchdog;
-  } else if (phase_ == Phase::kHomingAxis) {
-    HaltMotion(ErrorCode::kWatchdog);
-  }
+  StopMotion(ErrorCode::kWatchdog);
   pending_park_ = true;  // once the axes are at rest
 }
 
@@ -795,12 +767,26 @@ void Firmware::FinishMotion(ErrorCode result) {
 }
 
 void Firmware::HaltMotion(ErrorCode result) {
+  HoldAtEncoders();
+  FinishMotion(result);
+}
+
+void Firmware::StopMotion(ErrorCode result) {
+  if (phase_ == Phase::kLegs) {
+    trajectory_.Stop(now_us_);
+    phase_ = Phase::kStopping;
+    stop_result_ = result;
+  } else if (phase_ == Phase::kHomingAxis) {
+    HaltMotion(result);
+  }
+}
+
+void Firmware::HoldAtEncoders() {
   for (int k = 0; k < kAxisCount; ++k) {
     const Axis a = static_cast<Axis>(k);
     setpoint_raw_[Idx(a)] = hal_.ReadAxisEncoder(a);
     hal_.SetAxisSetpoint(a, setpoint_raw_[Idx(a)]);
   }
-  FinishMotion(result);
 }
 
 // ---- Measurement -----------------------------------------------------------------------------------------

@@ -60,12 +60,27 @@ class Firmware {
   size_t Respond(const proto::FrameView& frame, const M& m);
   template <typename M>
   void SendEvent(const M& m);
-  size_t OnIdentify(const proto::FrameView& f);
+  // Decodes the frame's payload and runs `handler` on it, or answers the payload error.
+  template <typename Req>
+  size_t DecodeAndRun(const proto::FrameView& f,
+                      size_t (Firmware::*handler)(const proto::FrameView&, const Req&));
+  // One handler per request type (Execute's table); each answers into tx_ and returns the size.
+  size_t OnIdentify(const proto::FrameView& f, const proto::IdentifyRequest& req);
+  size_t OnPing(const proto::FrameView& f, const proto::PingRequest& req);
+  size_t OnGetStatus(const proto::FrameView& f, const proto::GetStatusRequest& req);
+  size_t OnGetConfig(const proto::FrameView& f, const proto::GetConfigRequest& req);
+  size_t OnGetWavelengths(const proto::FrameView& f, const proto::GetWavelengthsRequest& req);
   size_t OnHome(const proto::FrameView& f, const proto::HomeRequest& req);
   size_t OnMoveTo(const proto::FrameView& f, const proto::MoveToRequest& req);
+  size_t OnStop(const proto::FrameView& f, const proto::StopRequest& req);
+  size_t OnAbort(const proto::FrameView& f, const proto::AbortRequest& req);
+  size_t OnSetShutter(const proto::FrameView& f, const proto::SetShutterRequest& req);
+  size_t OnSetLamp(const proto::FrameView& f, const proto::SetLampRequest& req);
   size_t OnMeasure(const proto::FrameView& f, const proto::MeasureRequest& req);
-  size_t OnGetWavelengths(const proto::FrameView& f, const proto::GetWavelengthsRequest& req);
+  size_t OnSelectSlot(const proto::FrameView& f, const proto::SelectSlotRequest& req);
+  size_t OnReadSpectrum(const proto::FrameView& f, const proto::ReadSpectrumRequest& req);
   size_t OnClearFaults(const proto::FrameView& f, const proto::ClearFaultsRequest& req);
+  size_t OnSetWatchdog(const proto::FrameView& f, const proto::SetWatchdogRequest& req);
 
   // ---- Motion ----
   enum class Phase : uint8_t { kIdle, kLegs, kStopping, kHomingAxis };
@@ -79,6 +94,10 @@ class Firmware {
   void StepHoming();
   void FinishMotion(proto::ErrorCode result);
   void HaltMotion(proto::ErrorCode result);  // hold at the encoder positions at once
+  void HoldAtEncoders();  // setpoints := encoder positions on every axis
+  // A move decelerates to rest (MotionDone when there); homing halts at once; idle: nothing. `result` goes
+  // in the MotionDone.
+  void StopMotion(proto::ErrorCode result);
   // Plans legs_ from `from` to `goal` through safe via-points; false when no candidate is clear.
   bool PlanSafeLegs(const proto::Pose& from, const proto::Pose& goal);
   bool LegsClear(const proto::Pose& from, const proto::Pose* legs, int count) const;

@@ -199,6 +199,15 @@ struct Fitter::Impl {
     for (int k = 0; k < 3; ++k) r[k] = w[k];
   }
 
+  // |r_s|^2, what the robust loss acts on.
+  double SquaredNorm(const Prediction& pred, size_t s) const {
+    std::vector<double> r(static_cast<size_t>(ResidualsPerSample()));
+    SampleResiduals(pred, s, r.data());
+    double sq = 0;
+    for (double v : r) sq += v * v;
+    return sq;
+  }
+
   Lab ModelLab(const double* f) const {
     std::vector<double> R(f, f + nw());
     for (double& v : R) v *= kPi;
@@ -288,14 +297,8 @@ struct Fitter::Impl {
   double Cost(const double* y) {
     auto pred = Predict(y);
     if (!pred->status.ok()) return kInf;
-    std::vector<double> r(static_cast<size_t>(ResidualsPerSample()));
     double c = 0;
-    for (size_t s = 0; s < set.samples.size(); ++s) {
-      SampleResiduals(*pred, s, r.data());
-      double sq = 0;
-      for (double v : r) sq += v * v;
-      c += 0.5 * Rho(sq).first;
-    }
+    for (size_t s = 0; s < set.samples.size(); ++s) c += 0.5 * Rho(SquaredNorm(*pred, s)).first;
     return c;
   }
 
@@ -307,6 +310,16 @@ struct Fitter::Impl {
   Status PrepareExtra(size_t s);
   StatusOr<FitReport> Report(const std::vector<StartResult>& starts, int best, int screen_points,
                              std::chrono::steady_clock::time_point t0, long evaluations_before);
+  // Report's stages, in order.
+  FitReport ReportSolves(const std::vector<StartResult>& starts, int best, int screen_points) const;
+  void ReportResiduals(const Prediction& pred, FitReport* rep) const;
+  GeometryResidual ReportGeometry(const Prediction& pred, size_t s) const;
+  Eigen::MatrixXd ScaledJacobian(ceres::Problem* problem);
+  std::vector<double> NullSpaceShares(const Eigen::MatrixXd& J, FitReport* rep) const;
+  Eigen::MatrixXd ParameterCovariance(ceres::Problem* problem, double* y, FitReport* rep);
+  std::vector<std::vector<double>> Correlation(const Eigen::MatrixXd& cov, bool covariance_ok) const;
+  FittedParameter ReportParameter(size_t i, const Eigen::MatrixXd& cov, bool covariance_ok, double birge,
+                                  double null_part) const;
 };
 
 class Fitter::Impl::SampleCost final : public ceres::CostFunction {
@@ -411,8 +424,35 @@ Status Fitter::Impl::PrepareExtra(size_t s) {
   return Status::Ok();
 }
 
+// ---- The report: what the solves did, the residuals, then the Jacobian's rank and the covariance ----
+
 StatusOr<FitReport> Fitter::Impl::Report(const std::vector<StartResult>& starts, int best, int screen_points,
                                          std::chrono::steady_clock::time_point t0, long evaluations_before) {
+  FitReport rep = ReportSolves(starts, best, screen_points);
+  std::vector<double> y = ToY(values);
+  auto pred = Predict(y.data());
+  if (!pred->status.ok()) return pred->status.WithContext("at the solution");
+  ReportResiduals(*pred, &rep);
+  const double birge = rep.fit_dof > 0 ? std::max(1.0, std::sqrt(rep.fit_chi2 / rep.fit_dof)) : kNaN;
+
+  // The Jacobian and the covariance both come from one problem at the solution, with the loss's
+  // reweighting, in scaled parameters.
+  ceres::Problem problem;
+  AddBlocks(&problem, y.data());
+  const std::vector<double> null_part = NullSpaceShares(ScaledJacobian(&problem), &rep);
+  const Eigen::MatrixXd cov = ParameterCovariance(&problem, y.data(), &rep);
+  rep.correlation = Correlation(cov, rep.covariance_ok);
+  for (size_t i = 0; i < p(); ++i) {
+    rep.parameters.push_back(ReportParameter(i, cov, rep.covariance_ok, birge, null_part[i]));
+  }
+  rep.model_evaluations = evaluations - evaluations_before;
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+// The options, what each local solve did, and the best one's termination.
+FitReport Fitter::Impl::ReportSolves(const std::vector<StartResult>& starts, int best,
+                                     int screen_points) const {
   FitReport rep;
   rep.space = options.space;
   rep.loss = options.loss;
@@ -428,82 +468,90 @@ StatusOr<FitReport> Fitter::Impl::Report(const std::vector<StartResult>& starts,
   rep.model_refreshes = refreshes;
   rep.discretisation_settled = settled;
   rep.refresh_message = refresh_message;
-  const std::vector<double>& x = values;
-  std::vector<double> y = ToY(x);
-  auto pred = Predict(y.data());
-  if (!pred->status.ok()) return pred->status.WithContext("at the solution");
+  return rep;
+}
 
-  // Residuals per geometry.
-  const int n = ResidualsPerSample();
-  std::vector<double> r(static_cast<size_t>(n));
+// Residuals per geometry and their sums: the spectral chi2 (no loss) and the fitting space's (for the
+// Birge ratio).
+void Fitter::Impl::ReportResiduals(const Prediction& pred, FitReport* rep) const {
   double sum_de = 0;
-  rep.max_delta_e00 = 0;
+  rep->max_delta_e00 = 0;
   for (size_t s = 0; s < set.samples.size(); ++s) {
-    const BrdfSample& m = set.samples[s];
-    GeometryResidual g;
-    g.geometry = m.geometry;
-    const double* f = pred->f.data() + s * nw();
-    for (size_t l = 0; l < nw(); ++l) {
-      const double z = (f[l] - m.f[l]) / m.u[l];
-      g.normalized.push_back(z);
-      g.chi2 += z * z;
-      g.max_abs_normalized = std::max(g.max_abs_normalized, std::abs(z));
-    }
-    g.rms_normalized = std::sqrt(g.chi2 / static_cast<double>(nw()));
-    if (colorimetry) {
-      g.measured = extra[s].lab;
-      g.model = ModelLab(f);
-      g.delta_e00 = DeltaE2000(g.measured, g.model);
-    } else {
-      g.measured = g.model = {kNaN, kNaN, kNaN};
-      g.delta_e00 = kNaN;
-    }
-    SampleResiduals(*pred, s, r.data());
-    double sq = 0;
-    for (double v : r) sq += v * v;
-    rep.fit_chi2 += sq;
+    GeometryResidual g = ReportGeometry(pred, s);
+    const double sq = SquaredNorm(pred, s);
+    rep->fit_chi2 += sq;
     g.robust_weight = Rho(sq).second;
-    rep.chi2 += g.chi2;
+    rep->chi2 += g.chi2;
     sum_de += g.delta_e00;
-    rep.max_delta_e00 = std::max(rep.max_delta_e00, g.delta_e00);
-    rep.geometries.push_back(std::move(g));
+    rep->max_delta_e00 = std::max(rep->max_delta_e00, g.delta_e00);
+    rep->geometries.push_back(std::move(g));
   }
   const size_t ns = set.samples.size();
-  rep.mean_delta_e00 = colorimetry ? sum_de / static_cast<double>(ns) : kNaN;
-  if (!colorimetry) rep.max_delta_e00 = kNaN;
-  rep.dof = static_cast<int>(ns * nw()) - static_cast<int>(p());
-  rep.reduced_chi2 = rep.dof > 0 ? rep.chi2 / rep.dof : kNaN;
-  rep.rms_normalized = std::sqrt(rep.chi2 / static_cast<double>(ns * nw()));
-  rep.fit_dof = static_cast<int>(ns) * n - static_cast<int>(p());
-  const double birge = rep.fit_dof > 0 ? std::max(1.0, std::sqrt(rep.fit_chi2 / rep.fit_dof)) : kNaN;
+  rep->mean_delta_e00 = colorimetry ? sum_de / static_cast<double>(ns) : kNaN;
+  if (!colorimetry) rep->max_delta_e00 = kNaN;
+  rep->dof = static_cast<int>(ns * nw()) - static_cast<int>(p());
+  rep->reduced_chi2 = rep->dof > 0 ? rep->chi2 / rep->dof : kNaN;
+  rep->rms_normalized = std::sqrt(rep->chi2 / static_cast<double>(ns * nw()));
+  rep->fit_dof = static_cast<int>(ns) * ResidualsPerSample() - static_cast<int>(p());
+}
 
-  // Jacobian (with the loss's reweighting, as the covariance uses it) in scaled parameters.
-  ceres::Problem problem;
-  AddBlocks(&problem, y.data());
-  const size_t np = p();
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(static_cast<long>(ns) * n, static_cast<long>(np));
-  {
-    ceres::CRSMatrix crs;
-    double cost = 0;
-    ceres::Problem::EvaluateOptions eo;
-    eo.apply_loss_function = true;
-    if (problem.Evaluate(eo, &cost, nullptr, nullptr, &crs)) {
-      for (int row = 0; row < crs.num_rows; ++row) {
-        for (int k = crs.rows[static_cast<size_t>(row)]; k < crs.rows[static_cast<size_t>(row) + 1]; ++k) {
-          J(row, crs.cols[static_cast<size_t>(k)]) = crs.values[static_cast<size_t>(k)];
-        }
+// Sample s's spectral residuals and colours; its robust weight is left to the caller, which has the
+// fitting space's residuals.
+GeometryResidual Fitter::Impl::ReportGeometry(const Prediction& pred, size_t s) const {
+  const BrdfSample& m = set.samples[s];
+  GeometryResidual g;
+  g.geometry = m.geometry;
+  const double* f = pred.f.data() + s * nw();
+  for (size_t l = 0; l < nw(); ++l) {
+    const double z = (f[l] - m.f[l]) / m.u[l];
+    g.normalized.push_back(z);
+    g.chi2 += z * z;
+    g.max_abs_normalized = std::max(g.max_abs_normalized, std::abs(z));
+  }
+  g.rms_normalized = std::sqrt(g.chi2 / static_cast<double>(nw()));
+  if (colorimetry) {
+    g.measured = extra[s].lab;
+    g.model = ModelLab(f);
+    g.delta_e00 = DeltaE2000(g.measured, g.model);
+  } else {
+    g.measured = g.model = {kNaN, kNaN, kNaN};
+    g.delta_e00 = kNaN;
+  }
+  return g;
+}
+
+// The problem's Jacobian, loss applied, as a dense matrix in scaled parameters (zero when it cannot be
+// evaluated).
+Eigen::MatrixXd Fitter::Impl::ScaledJacobian(ceres::Problem* problem) {
+  const long rows = static_cast<long>(set.samples.size()) * ResidualsPerSample();
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rows, static_cast<long>(p()));
+  ceres::CRSMatrix crs;
+  double cost = 0;
+  ceres::Problem::EvaluateOptions eo;
+  eo.apply_loss_function = true;
+  if (problem->Evaluate(eo, &cost, nullptr, nullptr, &crs)) {
+    for (int row = 0; row < crs.num_rows; ++row) {
+      for (int k = crs.rows[static_cast<size_t>(row)]; k < crs.rows[static_cast<size_t>(row) + 1]; ++k) {
+        J(row, crs.cols[static_cast<size_t>(k)]) = crs.values[static_cast<size_t>(k)];
       }
     }
   }
+  return J;
+}
+
+// Fills the report's singular values and rank, and returns each parameter's share of the null space: the
+// sum of its squared components over the right singular vectors below rank_tolerance of the largest.
+std::vector<double> Fitter::Impl::NullSpaceShares(const Eigen::MatrixXd& J, FitReport* rep) const {
+  const size_t np = p();
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
   const Eigen::VectorXd sv = svd.singularValues();
   const double smax = sv.size() > 0 ? sv[0] : 0;
   std::vector<double> null_part(np, 0);
   for (long k = 0; k < static_cast<long>(np); ++k) {
     const double sk = k < sv.size() ? sv[k] : 0;
-    rep.singular_values.push_back(sk);
+    rep->singular_values.push_back(sk);
     if (sk > options.rank_tolerance * smax && smax > 0) {
-      ++rep.jacobian_rank;
+      ++rep->jacobian_rank;
     } else {
       for (size_t j = 0; j < np; ++j) {
         const double v = k < svd.matrixV().cols() ? svd.matrixV()(static_cast<long>(j), k) : (j == static_cast<size_t>(k) ? 1 : 0);
@@ -511,75 +559,89 @@ StatusOr<FitReport> Fitter::Impl::Report(const std::vector<StartResult>& starts,
       }
     }
   }
+  return null_part;
+}
 
-  // Covariance by Ceres: a pseudo-inverse (DENSE_SVD, null_space_rank = -1) that drops the directions
-  // whose eigenvalue of J^T J is below rank_tolerance^2 of the largest; those parameters are then flagged.
+// Covariance by Ceres: a pseudo-inverse (DENSE_SVD, null_space_rank = -1) that drops the directions
+// whose eigenvalue of J^T J is below rank_tolerance^2 of the largest; those parameters are then flagged.
+// In the parameters' units; NaN when Ceres cannot compute it. Needs the report's rank for its message.
+Eigen::MatrixXd Fitter::Impl::ParameterCovariance(ceres::Problem* problem, double* y, FitReport* rep) {
+  const size_t np = p();
   Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(static_cast<long>(np), static_cast<long>(np), kNaN);
-  {
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.null_space_rank = -1;
-    co.min_reciprocal_condition_number = options.rank_tolerance * options.rank_tolerance;
-    co.apply_loss_function = true;
-    co.num_threads = 1;
-    ceres::Covariance covariance(co);
-    std::vector<std::pair<const double*, const double*>> blocks = {{y.data(), y.data()}};
-    if (ns * static_cast<size_t>(n) >= 1 && covariance.Compute(blocks, &problem)) {
-      std::vector<double> c(np * np);
-      if (covariance.GetCovarianceBlock(y.data(), y.data(), c.data())) {
-        rep.covariance_ok = true;
-        for (size_t i = 0; i < np; ++i)
-          for (size_t j = 0; j < np; ++j) cov(static_cast<long>(i), static_cast<long>(j)) = c[i * np + j] * scale[i] * scale[j];
-      }
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
+  co.min_reciprocal_condition_number = options.rank_tolerance * options.rank_tolerance;
+  co.apply_loss_function = true;
+  co.num_threads = 1;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> blocks = {{y, y}};
+  const size_t residuals = set.samples.size() * static_cast<size_t>(ResidualsPerSample());
+  if (residuals >= 1 && covariance.Compute(blocks, problem)) {
+    std::vector<double> c(np * np);
+    if (covariance.GetCovarianceBlock(y, y, c.data())) {
+      rep->covariance_ok = true;
+      for (size_t i = 0; i < np; ++i)
+        for (size_t j = 0; j < np; ++j) cov(static_cast<long>(i), static_cast<long>(j)) = c[i * np + j] * scale[i] * scale[j];
     }
-    rep.covariance_message = rep.covariance_ok
-                                 ? (rep.jacobian_rank < static_cast<int>(np)
-                                        ? "pseudo-inverse: the Jacobian has rank " + std::to_string(rep.jacobian_rank) +
-                                              " of " + std::to_string(np)
-                                        : "full rank")
-                                 : "ceres::Covariance failed (Jacobian unavailable or rank deficient)";
   }
-  rep.correlation.assign(np, std::vector<double>(np, kNaN));
+  rep->covariance_message = rep->covariance_ok
+                                ? (rep->jacobian_rank < static_cast<int>(np)
+                                       ? "pseudo-inverse: the Jacobian has rank " + std::to_string(rep->jacobian_rank) +
+                                             " of " + std::to_string(np)
+                                       : "full rank")
+                                : "ceres::Covariance failed (Jacobian unavailable or rank deficient)";
+  return cov;
+}
+
+std::vector<std::vector<double>> Fitter::Impl::Correlation(const Eigen::MatrixXd& cov,
+                                                           bool covariance_ok) const {
+  const size_t np = p();
+  std::vector<std::vector<double>> correlation(np, std::vector<double>(np, kNaN));
   for (size_t i = 0; i < np; ++i) {
-    FittedParameter fp;
-    const FreeParameter& fr = params[i];
-    fp.path = fr.path;
-    fp.start = fr.start;
-    fp.value = x[i];
-    fp.lower = fr.lower;
-    fp.upper = fr.upper;
-    const double var = cov(static_cast<long>(i), static_cast<long>(i));
-    fp.uncertainty = rep.covariance_ok && var >= 0 ? std::sqrt(var) : kNaN;
-    fp.scaled_uncertainty = fp.uncertainty * birge;
     for (size_t j = 0; j < np; ++j) {
       const double d = std::sqrt(cov(static_cast<long>(i), static_cast<long>(i)) * cov(static_cast<long>(j), static_cast<long>(j)));
-      rep.correlation[i][j] = rep.covariance_ok && d > 0 ? cov(static_cast<long>(i), static_cast<long>(j)) / d : kNaN;
+      correlation[i][j] = covariance_ok && d > 0 ? cov(static_cast<long>(i), static_cast<long>(j)) / d : kNaN;
     }
-    const double tol = 1e-9 * std::max(1.0, std::abs(x[i]));
-    const bool at_lower = std::abs(x[i] - fr.lower) <= tol, at_upper = std::abs(x[i] - fr.upper) <= tol;
-    fp.at_bound = at_lower || at_upper;
-    const double typical = std::max({std::abs(x[i]), std::abs(fr.start), std::abs(scale[i])});
-    if (null_part[i] > 0.1) {
-      fp.identifiable = false;
-      fp.note = "in the Jacobian's null space (" + std::to_string(static_cast<int>(std::lround(100 * null_part[i]))) +
-                "% of it): the data do not constrain it";
-    } else if (!rep.covariance_ok) {
-      fp.identifiable = false;
-      fp.note = "no covariance";
-    } else if (fp.uncertainty > options.unidentifiable_relative_u * typical) {
-      fp.identifiable = false;
-      fp.note = "uncertainty larger than " + std::to_string(static_cast<int>(100 * options.unidentifiable_relative_u)) +
-                "% of its size";
-    }
-    if (fp.at_bound) {
-      fp.note += std::string(fp.note.empty() ? "" : "; ") + "at its " + (at_lower ? "lower" : "upper") +
-                 " bound (the uncertainty is a linearisation there)";
-    }
-    rep.parameters.push_back(fp);
   }
-  rep.model_evaluations = evaluations - evaluations_before;
-  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return rep;
+  return correlation;
+}
+
+// Parameter i's value, uncertainties, bounds and identifiability (docs/fit.md gives the criterion).
+FittedParameter Fitter::Impl::ReportParameter(size_t i, const Eigen::MatrixXd& cov, bool covariance_ok,
+                                              double birge, double null_part) const {
+  const std::vector<double>& x = values;
+  FittedParameter fp;
+  const FreeParameter& fr = params[i];
+  fp.path = fr.path;
+  fp.start = fr.start;
+  fp.value = x[i];
+  fp.lower = fr.lower;
+  fp.upper = fr.upper;
+  const double var = cov(static_cast<long>(i), static_cast<long>(i));
+  fp.uncertainty = covariance_ok && var >= 0 ? std::sqrt(var) : kNaN;
+  fp.scaled_uncertainty = fp.uncertainty * birge;
+  const double tol = 1e-9 * std::max(1.0, std::abs(x[i]));
+  const bool at_lower = std::abs(x[i] - fr.lower) <= tol, at_upper = std::abs(x[i] - fr.upper) <= tol;
+  fp.at_bound = at_lower || at_upper;
+  const double typical = std::max({std::abs(x[i]), std::abs(fr.start), std::abs(scale[i])});
+  if (null_part > 0.1) {
+    fp.identifiable = false;
+    fp.note = "in the Jacobian's null space (" + std::to_string(static_cast<int>(std::lround(100 * null_part))) +
+              "% of it): the data do not constrain it";
+  } else if (!covariance_ok) {
+    fp.identifiable = false;
+    fp.note = "no covariance";
+  } else if (fp.uncertainty > options.unidentifiable_relative_u * typical) {
+    fp.identifiable = false;
+    fp.note = "uncertainty larger than " + std::to_string(static_cast<int>(100 * options.unidentifiable_relative_u)) +
+              "% of its size";
+  }
+  if (fp.at_bound) {
+    fp.note += std::string(fp.note.empty() ? "" : "; ") + "at its " + (at_lower ? "lower" : "upper") +
+               " bound (the uncertainty is a linearisation there)";
+  }
+  return fp;
 }
 
 Fitter::Fitter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
