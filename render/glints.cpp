@@ -6,6 +6,7 @@
 #include <cmath>
 #include <thread>
 
+#include "model/core/threads.h"
 #include "render/environment.h"
 
 namespace nacre::render {
@@ -187,7 +188,7 @@ StatusOr<GlintImage> ComputeGlints(const RayMap& map, std::span<const sparkle::F
     out.stats.median_flakes_per_footprint = counts[counts.size() / 2];
   }
   const size_t groups = begin.size() - 1;
-  const int threads = options.threads > 0 ? options.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = ThreadCount(options.threads);
   std::vector<GlintStats> part(static_cast<size_t>(threads));
   std::atomic<size_t> next{0};
   constexpr size_t kChunk = 64;

@@ -36,8 +36,9 @@
 namespace nacre::render {
 
 struct GlintOptions {
-  double max_flakes_per_pixel = 4096;
-  // Beyond max_flakes_per_pixel, still the sun's glints (ForEachFlakeFacing), less their expectation.
+  double max_flakes_per_pixel = 1024;
+  // Beyond max_flakes_per_pixel (which bounds the cost: about 5 µs a flake), still the sun's glints
+  // (ForEachFlakeFacing), less their expectation.
   bool sun_glints_beyond = true;
   int threads = 0;  // 0: all hardware threads
 };

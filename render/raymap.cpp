@@ -12,6 +12,7 @@
 #include "model/core/geometry.h"
 #include "model/core/hash.h"
 #include "model/core/text_file.h"
+#include "model/core/threads.h"
 
 namespace nacre::render {
 namespace {
@@ -321,7 +322,7 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
       sp.sun_radiance.assign(l.begin(), l.begin() + long(env.channels()));
     }
   }
-  const int threads = options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  const int threads = ThreadCount(options.threads);
   const size_t n_pixels = size_t(cam.width) * cam.height;
   map.light = env.basis();
   const size_t nk = env.channels();

@@ -17,6 +17,7 @@
 #include <map>
 #include <thread>
 
+#include "model/core/threads.h"
 #include "model/spectra/color_space.h"
 
 namespace nacre::render {
@@ -56,7 +57,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   ShadeStats st;
   st.samples = map.sample_entry.size();
   const size_t nk = map.light.channels(), nt = 3 * nk;  // the light's coefficients, a table's numbers
-  const int n_threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+  const int n_threads = ThreadCount(threads);
   // Entries grouped by model, so that each model sees one batch.
   std::map<const SpectralBrdf*, std::vector<uint32_t>> brdf_of, mirror_of;
   for (uint32_t e = 0; e < map.entries.size(); ++e) {
@@ -134,19 +135,29 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       if (field != field_of.end()) {
         // f - f_S: the light the glints do not carry, cut at 0 (f_S may exceed the model's f where the
         // fast model's correlated paths or multiple scattering differ from the glints' direct ways).
-        std::vector<double> fs(nw);
-        for (size_t i = 0; i < ids.size(); ++i) {
-          field->second->ExpectedBrdf(queries[i].wi, queries[i].wo, fs);
-          bool clamped = false;
-          for (size_t l = 0; l < nw; ++l) {
-            f[i * nw + l] -= fs[l];
-            if (f[i * nw + l] < 0) {
-              f[i * nw + l] = 0;
-              clamped = true;
+        const auto t1 = std::chrono::steady_clock::now();
+        std::vector<uint8_t> clamped(ids.size(), 0);
+        const auto subtract = [&](size_t begin, size_t end) {
+          std::vector<double> fs(nw);
+          for (size_t i = begin; i < end; ++i) {
+            field->second->ExpectedBrdf(queries[i].wi, queries[i].wo, fs);
+            for (size_t l = 0; l < nw; ++l) {
+              f[i * nw + l] -= fs[l];
+              if (f[i * nw + l] < 0) {
+                f[i * nw + l] = 0;
+                clamped[i] = 1;
+              }
             }
           }
-          st.clamped_entries += clamped;
-        }
+        };
+        std::vector<std::thread> pool;
+        const size_t part = (ids.size() + size_t(n_threads) - 1) / size_t(n_threads);
+        for (int k = 1; k < n_threads; ++k)
+          pool.emplace_back(subtract, std::min(ids.size(), k * part), std::min(ids.size(), (k + 1) * part));
+        subtract(0, std::min(ids.size(), part));
+        for (auto& th : pool) th.join();
+        st.clamped_entries += size_t(std::count(clamped.begin(), clamped.end(), 1));
+        st.eval_ms += Ms(t1);
         fold(ids, f, Into::kSmooth);
       }
     }

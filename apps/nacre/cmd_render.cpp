@@ -35,7 +35,7 @@ struct RenderArgs {
   double resolution_deg = 0.5;
   bool sparkle = false;
   uint64_t flake_seed = 1;
-  double max_flakes_per_pixel = 4096;
+  double max_flakes_per_pixel = 1024;
 };
 
 void Run(const RenderArgs& a) {
@@ -101,7 +101,7 @@ void Run(const RenderArgs& a) {
     s << "glints: " << g.explicit_pixels << " pixels show their flakes (median " << g.median_flakes_per_footprint
       << " a footprint), " << g.glints << " of " << g.flakes << " flakes mirror light";
     if (g.smooth_pixels > 0)
-      s << "; " << g.smooth_pixels << " pixels shaded smoothly, their footprints holding more than "
+      s << "; " << g.smooth_pixels << " pixels shaded smoothly with the sun's glints alone, their footprints holding more than "
         << a.max_flakes_per_pixel << " flakes (--max-flakes-per-pixel)";
     if (stats.clamped_entries > 0) s << "; f - f_S cut at 0 at " << stats.clamped_entries << " entries";
     s << "\n";
@@ -142,8 +142,9 @@ void Setup(CLI::App& app) {
   sub->add_option("--flake-seed", args->flake_seed, "with --sparkle: seed of the flakes' places (per surface cell)")
       ->default_val(1);
   sub->add_option("--max-flakes-per-pixel", args->max_flakes_per_pixel,
-                  "with --sparkle: a pixel whose footprint would hold more flakes is shaded smoothly")
-      ->default_val(4096)
+                  "with --sparkle: a pixel whose footprint would hold more flakes is shaded smoothly, with the sun's glints "
+                  "alone (the cost of a pixel grows with its flakes: about 5 µs each)")
+      ->default_val(1024)
       ->check(NumberIn(1, 1e7));
   sub->callback([args] { Run(*args); });
 }

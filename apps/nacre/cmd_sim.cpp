@@ -18,6 +18,7 @@
 #include "drivers/socket_transport.h"
 #include "model/core/brdf_cache.h"
 #include "model/core/text_file.h"
+#include "model/core/threads.h"
 #include "model/fast/fast_model.h"
 #include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
@@ -177,7 +178,7 @@ void Run(const SimArgs& a) {
       if (a.no_cache && (a.prefill_astm || !a.prefill_plan.empty())) {
         throw BadInput("--prefill-astm and --prefill-plan keep their values in the cache; drop --no-cache");
       }
-      const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+      const int hw = ThreadCount(0);
       FullModelSample full(a, paint, options.aperture);
       std::shared_ptr<const SpectralBrdf> prefill = full.Make(a.threads);
       if (a.prefill_astm) Prefill(*prefill, scan::AstmE2194Plan(), a.quiet);

@@ -14,6 +14,7 @@
 
 #include "apps/nacre/cli.h"
 #include "model/core/csv.h"
+#include "model/core/threads.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "model/sparkle/texture_camera.h"
@@ -75,7 +76,7 @@ void Run(const SparkleArgs& a) {
                    " pixels across; expected 8 to " + std::to_string(sparkle::kMaxTextureSide));
   if (!a.images.empty()) PrepareImageFolder(a.images);
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
-  const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = ThreadCount(a.threads);
   fast::FastModelOptions opt;
   opt.wavelengths = SparkleGrid();
   opt.threads = threads;

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "model/core/check.h"
+#include "model/core/threads.h"
 #include "model/fast/adding.h"
 #include "model/fast/internal/doubling_start.h"
 #include "model/fast/internal/grid_single_scattering.h"
@@ -214,9 +215,7 @@ double SnellS(const Vector3& w) { return std::min(1.0, std::sqrt(w.x() * w.x() +
 
 // The worker count for `n` independent items: the option (0 = all hardware threads), at most n.
 int WorkersFor(int threads_option, size_t n) {
-  int threads = threads_option;
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  return static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(n, 1)));
+  return static_cast<int>(std::min<size_t>(static_cast<size_t>(ThreadCount(threads_option)), std::max<size_t>(n, 1)));
 }
 
 // fn(i) for every i in [0, n) on `workers` threads (on the calling thread alone if workers <= 1), each

@@ -13,6 +13,7 @@
 #include <memory>
 #include <thread>
 
+#include "model/core/threads.h"
 #include "model/full/flake_field.h"
 #include "model/full/flake_tables.h"
 #include "model/full/rng.h"
@@ -956,8 +957,7 @@ MonteCarloResult MonteCarloBrdf::Run(std::span<const Query> queries) const {
   result.reflected.assign(incidences.size() * nw, 0);
   result.u_reflected.assign(incidences.size() * nw, 0);
   result.transmitted.assign(incidences.size() * nw, 0);
-  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int n_threads = std::min(options_.threads > 0 ? options_.threads : hw, options_.batches_per_round);
+  const int n_threads = std::min(ThreadCount(options_.threads), options_.batches_per_round);
   const bool progress = options_.progress;
 
   for (size_t inc = 0; inc < incidences.size(); ++inc) {

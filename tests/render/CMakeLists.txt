@@ -10,7 +10,7 @@ if(TARGET nacre)  # also under the sanitizers: bad input must not crash there ei
   add_test(NAME render_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
   set_tests_properties(render_cli_test PROPERTIES TIMEOUT 300)
 endif()
-nacre_add_bench(bench_render SOURCES bench_render.cpp LIBS nacre_render nacre_fast nacre_paint)
+nacre_add_bench(bench_render SOURCES bench_render.cpp LIBS nacre_render nacre_fast nacre_paint nacre_sparkle)
 nacre_add_bench(bench_export SOURCES bench_export.cpp LIBS nacre_render nacre_fast nacre_paint)
 # Fuzz targets (clang, NACRE_FUZZ; scripts/fuzz scene_fuzzer|raymap_fuzzer SECONDS).
 nacre_add_fuzzer(scene_fuzzer SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/scene_fuzzer.cpp LIBS nacre_render)

@@ -1,6 +1,6 @@
 // Reshading (a program printing tables; not run by CTest). See docs/benchmarks/render.md.
 //   bench_render [--threads N] [--resolution-deg R] [--no-sweep] [--sweep-width W] [--no-scenes]
-//                [--factors FD FP]   (the theta_d and phi_d steps as multiples of R; default 2 4)
+//                [--factors FD FP]   (the theta_d and phi_d steps as multiples of R; default 2 4) [--sparkle]
 // 1. A 640 x 480 split sphere (Ershov pearl against a variant with 30 % fewer pearl flakes) in the booth:
 //    ray map build time and size; a cold reshade (new paint models, their solve and evaluation included);
 //    a warm one (the same models again); a new exposure (the tone map alone); time by stage.
@@ -8,6 +8,10 @@
 // 3. The error that merging directions costs: a W x (3/4 W) image (W = 80 by default) at several
 //    --resolution-deg against 0.01° (every light sample its own entry), relative error of the luminance
 //    over the sphere's pixels.
+// --sparkle: instead, the glints (render/glints.h) of silver_metallic in a close-up (a panel from 50 mm, the
+//    scene in mm: every pixel's flakes drawn) and on a sphere of radius 10 cm and 1 m under the sky and sun
+//    (most or all footprints over the limit: the sun's glints alone): the flakes met, and the reshade's
+//    time without and with --sparkle.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,8 +27,11 @@
 
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
+#include "model/sparkle/flake_field.h"
+#include "render/environment.h"
 #include "render/raymap.h"
 #include "render/shade.h"
+#include "render/tracer.h"
 
 namespace {
 
@@ -86,12 +93,64 @@ Models MakeModels(const RayMap& map, const Paint& a, const Paint& b, int threads
   return m;
 }
 
+// The glints' cost: see the file's comment.
+void GlintTable(const std::string& data, int threads) {
+  const Paint paint = Must(LoadPaint(data + "/paints/silver_metallic.json"));
+  fast::FastModelOptions fo;
+  fo.threads = threads;
+  const auto model = Must(fast::MakeFastModel(paint, fo));
+  const auto field_t0 = Clock::now();
+  const sparkle::FlakeField field = Must(sparkle::FlakeField::Create(paint, WavelengthGrid::Default(), {}));
+  const double field_ms = Ms(field_t0);
+  const std::string panel = R"({"schema": "nacre.scene/1", "unit_mm": 1,
+    "camera": {"position": [0, 30, 40], "target": [0, 0, 0], "fov_deg": 30, "width": 200, "height": 150},
+    "light": {"environment": {"builtin": "booth"}, "sun": {"direction": [0, 0.7, -0.71]}, "samples": 16},
+    "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [60, 60], "paint": "a.json"}]})";
+  const auto sphere = [](const char* unit_mm) {
+    return std::string(R"({"schema": "nacre.scene/1", "unit_mm": )") + unit_mm + R"(,
+    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 30, "width": 320, "height": 240},
+    "light": {"environment": {"builtin": "sky"}, "sun": {"direction": [-0.5, 0.6, 0.6]}, "samples": 16},
+    "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json"},
+                {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})";
+  };
+  std::printf("silver_metallic, %d threads; its flake field made in %.0f ms (%.0f flakes per mm^2)\n\n", threads,
+              field_ms, field.FlakesPerMm2());
+  std::printf("| scene | pixels | flakes drawn / sun only | median flakes a footprint | flakes met | glints | reshade (ms) | with --sparkle (ms) | of which glints |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [name, json] : {std::pair<const char*, std::string>{"panel from 50 mm", panel},
+                                   {"sphere, radius 10 cm", sphere("100")}, {"sphere, radius 1 m", sphere("1000")}}) {
+    const Scene scene = Must(ParseScene(json, ""));
+    const Environment env = Must(Environment::Create(scene.light));
+    const Tracer tracer = Must(Tracer::Create(scene));
+    RayMapOptions ro;
+    ro.threads = threads;
+    ro.sparkle = true;
+    const RayMap map = Must(BuildRayMap(scene, env, tracer, ro));
+    const SpectralBrdf* models[] = {model.get()};
+    SparkleShade sp;
+    sp.slot_fields = {&field};
+    sp.options.threads = threads;
+    auto t0 = Clock::now();
+    Must(Shade(map, models, threads));
+    const double plain_ms = Ms(t0);
+    ShadeStats st;
+    t0 = Clock::now();
+    Must(Shade(map, models, threads, &st, nullptr, false, &sp));
+    const double glint_ms = Ms(t0);
+    const GlintStats& g = st.glints;
+    std::printf("| %s | %u x %u | %zu / %zu | %.0f | %zu | %zu | %.0f | %.0f | %.0f |\n", name, map.width, map.height,
+                g.explicit_pixels, g.smooth_pixels, g.median_flakes_per_footprint, g.flakes, g.glints, plain_ms,
+                glint_ms, g.ms);
+    std::fflush(stdout);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int threads = 2;
   double resolution = 0.5;
-  bool sweep = true, scenes_table = true;
+  bool sweep = true, scenes_table = true, sparkle = false;
   int sweep_width = 80;
   double opt_factors[2] = {2, 4};
   for (int i = 1; i < argc; ++i) {
@@ -104,7 +163,12 @@ int main(int argc, char** argv) {
       opt_factors[1] = std::atof(argv[++i]);
     }
     else if (!std::strcmp(argv[i], "--sweep-width") && i + 1 < argc) sweep_width = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--sparkle")) sparkle = true;
     else Die(std::string("unknown argument ") + argv[i]);
+  }
+  if (sparkle) {
+    GlintTable(NACRE_DATA_DIR, threads);
+    return 0;
   }
   const std::string dir = std::filesystem::temp_directory_path() / ("bench_render." + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);

@@ -159,6 +159,7 @@ TEST(GlintsTest, AverageToTheSmoothImage) {
       const sparkle::FlakeField field = Field(paint, seed);
       SparkleShade sp;
       sp.slot_fields = {&field};
+      sp.options.max_flakes_per_pixel = 1e5;  // every flake placed
       ShadeStats st;
       auto glinting = Shade(map, models, 2, &st, nullptr, false, &sp);
       ASSERT_TRUE(glinting.ok()) << glinting.status().message();
@@ -210,7 +211,7 @@ TEST(GlintsTest, SunGlintsOfLargeFootprintsAreThoseOfTheFlakes) {
       const sparkle::FlakeField field = Field(paint, seed);
       SparkleShade sp;
       sp.slot_fields = {&field};
-      if (beyond) sp.options.max_flakes_per_pixel = 1;
+      sp.options.max_flakes_per_pixel = beyond ? 1 : 1e5;
       ShadeStats st;
       auto img = Shade(map, models, 2, &st, nullptr, false, &sp);
       ASSERT_TRUE(img.ok());
@@ -246,9 +247,13 @@ TEST(GlintsTest, StayOnTheSurface) {
   const sparkle::FlakeField* f1[] = {&field};
   const sparkle::FlakeField* f2[] = {&other};
   const std::vector<double> nm = WavelengthGrid::Default().nm();
-  auto gc = ComputeGlints(coarse, f1, nm, {});
-  auto gf = ComputeGlints(fine, f1, nm, {});
-  auto go = ComputeGlints(coarse, f2, nm, {});
+  GlintOptions every;  // every flake placed, at both sizes of the footprint
+  every.max_flakes_per_pixel = 1e5;
+  auto gc = ComputeGlints(coarse, f1, nm, every);
+  auto gf = ComputeGlints(fine, f1, nm, every);
+  auto go = ComputeGlints(coarse, f2, nm, every);
+  ASSERT_TRUE(gc.ok());
+  ASSERT_EQ(gc->stats.explicit_pixels, 24u * 18u);
   ASSERT_TRUE(gc.ok() && gf.ok() && go.ok());
   const std::vector<double> yc = GlintY(*gc, 24 * 18), yf = GlintY(*gf, 48 * 36), yo = GlintY(*go, 24 * 18);
   std::vector<double> block(24 * 18, 0.0);
@@ -271,9 +276,12 @@ TEST(GlintsTest, DoNotMoveWhenTheSubstrateChanges) {
   const RayMap map = Trace(Closeup(20, 15));
   const sparkle::FlakeField* fa[] = {&a};
   const sparkle::FlakeField* fb[] = {&b};
-  auto ga = ComputeGlints(map, fa, WavelengthGrid::Default().nm(), {});
-  auto gb = ComputeGlints(map, fb, WavelengthGrid::Default().nm(), {});
+  GlintOptions every;
+  every.max_flakes_per_pixel = 1e5;
+  auto ga = ComputeGlints(map, fa, WavelengthGrid::Default().nm(), every);
+  auto gb = ComputeGlints(map, fb, WavelengthGrid::Default().nm(), every);
   ASSERT_TRUE(ga.ok() && gb.ok());
+  EXPECT_EQ(ga->stats.explicit_pixels, 20u * 15u);
   EXPECT_EQ(ga->q, gb->q);
   EXPECT_GT(ga->stats.glints, 0u);
 }
