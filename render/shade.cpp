@@ -375,4 +375,23 @@ Status WritePng(int width, int height, const std::vector<unsigned char>& rgb8, c
   return Status::Ok();
 }
 
+StatusOr<std::string> EncodePng(int width, int height, const std::vector<unsigned char>& rgb8) {
+  png_image img{};
+  img.version = PNG_IMAGE_VERSION;
+  img.width = png_uint_32(width);
+  img.height = png_uint_32(height);
+  img.format = PNG_FORMAT_RGB;
+  png_alloc_size_t size = 0;  // first the size, then the bytes (libpng's simplified API)
+  if (png_image_write_to_memory(&img, nullptr, &size, 0, rgb8.data(), 0, nullptr) != 0) {
+    std::string out(size, '\0');
+    if (png_image_write_to_memory(&img, out.data(), &size, 0, rgb8.data(), 0, nullptr) != 0) {
+      out.resize(size);
+      return out;
+    }
+  }
+  const std::string what = img.message;
+  png_image_free(&img);
+  return Status::Error("cannot encode the PNG image: " + what);
+}
+
 }  // namespace nacre::render

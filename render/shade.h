@@ -80,5 +80,7 @@ Status WriteExr(const Image& image, const std::string& path, const SpectralImage
 // [0, 1] and sRGB-encoded (IEC 61966-2-1). Returns 8-bit RGB.
 std::vector<unsigned char> ToneMap(const Image& image, const double* ev, double* ev_used = nullptr);
 Status WritePng(int width, int height, const std::vector<unsigned char>& rgb8, const std::string& path);
+// The same PNG as bytes in memory (a web page's image).
+StatusOr<std::string> EncodePng(int width, int height, const std::vector<unsigned char>& rgb8);
 
 }  // namespace nacre::render

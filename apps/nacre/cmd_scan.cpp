@@ -24,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/nacre/cli.h"
+#include "model/core/text_file.h"
 #include "apps/nacre/fit_options.h"
 #include "apps/nacre/scan_dashboard.h"
 #include "apps/nacre/scan_online_fit.h"
@@ -284,7 +285,9 @@ std::unique_ptr<OnlineFit> StartOnlineFit(std::unique_ptr<Fitter> fitter, const 
       a.fit_min_samples > 0 ? static_cast<size_t>(a.fit_min_samples) : fitter->parameters().size();
   OnlineFit::Observer observer;
   if (dash)
-    observer = [dash](size_t done, const FitReport* r, const std::string& status) { dash->Refit(done, r, status); };
+    observer = [dash](size_t done, const FitReport* r, const std::string& status, const std::string& fitted) {
+      dash->Refit(done, r, status, fitted);
+    };
   auto online = std::make_unique<OnlineFit>(std::move(fitter), paths, min_samples, print_mutex, std::move(observer));
   std::vector<BrdfSample> earlier;
   for (const scan::SampleRecord& r : store.Samples()) earlier.push_back(ToBrdfSample(r));
@@ -485,6 +488,8 @@ void BeginDashboard(ScanDashboard* dash, const ScanArgs& a, const scan::ScanPlan
   if (fitter)
     for (const FreeParameter& p : fitter->parameters()) free.push_back(p.path);
   dash->Begin(plan, grid.nm(), a.compare_paint, free, meta["instrument"]);
+  // The split sphere: the nominal (the --compare paint, else the fit's start) against the current fit.
+  if (fitter) dash->EnableSphere(a.compare_paint.empty() ? fitter->FittedPaintJson() : ValueOrFail(ReadTextFile(a.compare_paint)));
   const std::vector<scan::SampleRecord> earlier = store.Samples();
   for (size_t i = 0; i < earlier.size(); ++i)
     dash->Sample(earlier[i], i + 1, plan.geometries.size(), ColourOf(colour, model, earlier[i]));

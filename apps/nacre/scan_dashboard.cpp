@@ -158,7 +158,34 @@ void ScanDashboard::Sample(const scan::SampleRecord& rec, size_t done, size_t to
   log_->Append("sample", j.dump());
 }
 
-void ScanDashboard::Refit(size_t done, const FitReport* r, const std::string& status) {
+void ScanDashboard::EnableSphere(const std::string& nominal_paint_json) {
+  auto view = SplitSphereView::Create(nominal_paint_json);
+  if (!view.ok()) {
+    std::cerr << "dashboard: no split sphere: " << view.status().message() << "\n";
+    return;
+  }
+  sphere_ = std::move(view).value();
+}
+
+namespace {
+
+// RFC 4648 base64, for an image inside a JSON event.
+std::string Base64(const std::string& bytes) {
+  static constexpr char kDigits[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const size_t n = std::min<size_t>(3, bytes.size() - i);
+    uint32_t v = 0;
+    for (size_t k = 0; k < 3; ++k) v = (v << 8) | (k < n ? static_cast<unsigned char>(bytes[i + k]) : 0u);
+    for (size_t k = 0; k < 4; ++k) out += k <= n ? kDigits[(v >> (18 - 6 * k)) & 63] : '=';
+  }
+  return out;
+}
+
+}  // namespace
+
+void ScanDashboard::Refit(size_t done, const FitReport* r, const std::string& status, const std::string& fitted_paint_json) {
   nlohmann::json j = {{"n", done}, {"status", status}};
   if (status.rfind("sample not used", 0) == 0) {  // the fit holds every sample but that one
     std::lock_guard<std::mutex> lock(samples_mutex_);
@@ -196,6 +223,13 @@ void ScanDashboard::Refit(size_t done, const FitReport* r, const std::string& st
     }
   }
   log_->Replace("fit_model", nlohmann::json{{"n", done}, {"samples", at}}.dump());
+  if (sphere_ && !fitted_paint_json.empty()) {
+    StatusOr<std::string> png = sphere_->Png(fitted_paint_json);
+    if (png.ok())
+      log_->Replace("sphere", nlohmann::json{{"n", done}, {"png", Base64(*png)}}.dump());
+    else
+      log_->Replace("sphere", nlohmann::json{{"n", done}, {"error", png.status().message()}}.dump());
+  }
 }
 
 void ScanDashboard::End(bool ok, const std::string& message, const nlohmann::json& summary) {

@@ -8,7 +8,8 @@
 // all: `scan` (plan, wavelengths, the fit's parameters), `sample` (one per sample: the measured
 // spectrum and u, the nominal's, CIELAB and ΔE00), `refit` (one per refit: values and u); replaced, only
 // the latest counts: `status` (phase, rig, the summary so far with the recovery counters, progress, time
-// left), `fit_model` (the current fit at every sample so far), `end`.
+// left), `fit_model` (the current fit at every sample so far), `sphere` (the split sphere of the nominal
+// against the current fit, a PNG), `end`.
 #pragma once
 
 #include <memory>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "apps/nacre/dashboard/server.h"
+#include "apps/nacre/split_sphere_view.h"
 #include "drivers/scan/sample_store.h"
 #include "drivers/scan/scanner.h"
 #include "firmware-host/protocol/messages.h"
@@ -54,8 +56,13 @@ class ScanDashboard {
   // After the references and after each geometry: the rig's status (or why it gave none) and the counters.
   void Progress(const scan::ScanSummary& so_far, const StatusOr<proto::StatusResponse>& rig);
   void Sample(const scan::SampleRecord& rec, size_t done, size_t total, const SampleColour& colour);
-  // From the on-line fit's observer: the report (null when the refit did not run or failed) and its status.
-  void Refit(size_t done, const FitReport* report, const std::string& status);
+  // The split sphere of `nominal_paint_json` (left) against the current fit (right), rendered again after
+  // each refit on the fit's worker (a `sphere` event: a PNG). Traces its small ray map now; a paint the
+  // fast model refuses leaves the dashboard without the sphere, with a note on stderr.
+  void EnableSphere(const std::string& nominal_paint_json);
+  // From the on-line fit's observer: the report (null when the refit did not run or failed), its status
+  // and the fitted composition.
+  void Refit(size_t done, const FitReport* report, const std::string& status, const std::string& fitted_paint_json);
   // The scan's end: whether it completed, the message, the sidecar's summary.
   void End(bool ok, const std::string& message, const nlohmann::json& summary);
   // Keeps serving the final state for `seconds` (SIGINT or SIGTERM end it sooner), then stops the server.
@@ -76,6 +83,7 @@ class ScanDashboard {
     std::vector<double> f, u;
   };
   std::vector<Measured> samples_;
+  std::unique_ptr<SplitSphereView> sphere_;  // used on the fit's worker only, after EnableSphere
 };
 
 // The scan's summary as the sidecar records it (SAMPLES.json "summary"); also the dashboard's counters.

@@ -146,12 +146,13 @@ void OnlineFit::RefitOne(const Item& item) {
   line << " mean dE00 " << std::fixed << std::setprecision(3) << r->mean_delta_e00 << " | " << r->iterations
        << " it, " << r->model_evaluations << " ev, " << std::setprecision(1) << r->seconds << " s";
   Print(line.str());
-  Log(item.done, &*r, r->converged ? "converged" : "not converged: " + r->termination);
-  WriteAtomically(paths_.out, fitter_->FittedPaintJson());
+  const std::string fitted = fitter_->FittedPaintJson();
+  Log(item.done, &*r, r->converged ? "converged" : "not converged: " + r->termination, fitted);
+  WriteAtomically(paths_.out, fitted);
   if (!paths_.report.empty()) WriteAtomically(paths_.report, FitReportJson(*r));
 }
 
-void OnlineFit::Log(size_t done, const FitReport* r, std::string status) {
+void OnlineFit::Log(size_t done, const FitReport* r, std::string status, const std::string& fitted_paint_json) {
   for (char& c : status)
     if (c == ',' || c == '\n' || c == '"') c = ';';
   log_ << done;
@@ -174,7 +175,7 @@ void OnlineFit::Log(size_t done, const FitReport* r, std::string status) {
     log_ << ",,,,,,";
   }
   log_ << "," << status << std::endl;
-  if (observer_) observer_(done, r, status);
+  if (observer_) observer_(done, r, status, fitted_paint_json);
 }
 
 void OnlineFit::WriteAtomically(const std::string& path, const std::string& text) {

@@ -30,8 +30,10 @@ class OnlineFit {
     std::string out, log, report;  // fitted composition, one CSV row per sample, last report ("": none)
   };
   // Told of each refit on the worker thread, as it is logged: the samples so far, the report (null when
-  // the refit did not run or failed) and the log's status ("converged", "waiting", "failed: ...").
-  using Observer = std::function<void(size_t done, const FitReport* report, const std::string& status)>;
+  // the refit did not run or failed), the log's status ("converged", "waiting", "failed: ...") and, with
+  // a report, the fitted composition (nacre.paint/1; else empty).
+  using Observer = std::function<void(size_t done, const FitReport* report, const std::string& status,
+                                      const std::string& fitted_paint_json)>;
   // Opens the log (BadInput if it cannot), prints the header line and starts the worker. The first refit
   // waits for min_samples samples. Lines go to stdout under *print_mutex, which the caller's own output
   // to stdout shares and which must outlive this. `observer` may be empty (the live dashboard's).
@@ -57,7 +59,7 @@ class OnlineFit {
   void Print(const std::string& line);
   void Loop();
   void RefitOne(const Item& item);
-  void Log(size_t done, const FitReport* r, std::string status);
+  void Log(size_t done, const FitReport* r, std::string status, const std::string& fitted_paint_json = "");
   void WriteAtomically(const std::string& path, const std::string& text);
 
   std::unique_ptr<Fitter> fitter_;

@@ -12,12 +12,14 @@ an attacker would see it:
   R = pi f from SAMPLES.csv, the nominal's CIELAB and dE00 with SAMPLES-compare.csv, the fit's with the
   last refit's report; the plots are drawn, the rig and recovery panels filled;
 - a screenshot, not blank (many distinct colours, none covering most of it);
-- a page opened after the scan ended shows the final state;
+- a page opened after the scan ended shows the final state, with the split sphere of the nominal against
+  the fit rendered after the last refit (a PNG whose two halves differ);
 - every planned sample is in SAMPLES.csv (the requests above harmed nothing).
 Then it ends the dashboard's linger with SIGTERM. Exit status 1 on any failure; a missing Chromium,
 chromedriver or selenium is a failure that says to run scripts/setup.
 """
 import argparse
+import base64
 import csv
 import json
 import math
@@ -284,6 +286,37 @@ def check_panels(driver):
     return info
 
 
+def check_sphere(driver, state):
+    """The split sphere: a PNG rendered after the last successful refit, its halves (nominal, fit) apart."""
+    src, shown = driver.execute_script(
+        "return [document.getElementById('sphere').src, document.body.dataset.sphere]")
+    refits = [e["data"]["n"] for e in state if e["type"] == "refit" and "parameters" in e["data"]]
+    if not src.startswith("data:image/png;base64,"):
+        fail(f"the split sphere is not shown (src {src[:40]!r})")
+        return
+    if not refits or shown != str(refits[-1]):
+        fail(f"the split sphere is that of sample {shown}, the last refit was after {refits[-1:]}")
+    width, height, channels, rows = decode_png(base64.b64decode(src.split(",", 1)[1]))
+    # The sphere's two halves in a band across its middle (the sphere spans about the middle half).
+    y0, y1 = height * 2 // 5, height * 3 // 5
+    def mean(x0, x1):
+        total, n = [0, 0, 0], 0
+        for row in rows[y0:y1]:
+            for x in range(x0, x1):
+                for c in range(3):
+                    total[c] += row[x * channels + c]
+                n += 1
+        return [t / n for t in total]
+    left, right = mean(width * 3 // 10, width * 9 // 20), mean(width * 11 // 20, width * 7 // 10)
+    colours = {row[i:i + 3] for row in rows for i in range(0, width * channels, channels)}
+    print(f"split sphere: {width}x{height}, after sample {shown}, {len(colours)} colours, "
+          f"left half mean RGB {[round(v) for v in left]}, right {[round(v) for v in right]}")
+    if len(colours) < 100:
+        fail(f"the split sphere looks blank: {len(colours)} colours")
+    if max(abs(a - b) for a, b in zip(left, right)) < 2:
+        fail("the split sphere's halves (nominal pvc 0.045, fit near 0.06) look the same")
+
+
 def browser():
     try:
         from selenium import webdriver
@@ -370,6 +403,7 @@ def main():
         state = json.loads(get(port, "/state.json", f"localhost:{port}")[2])
         if sum(e["type"] == "sample" for e in state) != planned:
             fail("/state.json does not hold every sample")
+        check_sphere(driver, state)
     finally:
         if driver is not None:
             driver.quit()

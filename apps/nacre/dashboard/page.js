@@ -10,7 +10,7 @@ let ended = false;
 const charts = {};
 
 function reset() {
-  state = { scan: null, samples: [], refits: [], fitModel: null, status: null, end: null, picked: null };
+  state = { scan: null, samples: [], refits: [], fitModel: null, status: null, end: null, picked: null, sphere: null };
   document.querySelector("#samples tbody").textContent = "";
   document.getElementById("fit-plots").textContent = "";
   for (const k of Object.keys(charts)) {
@@ -276,11 +276,28 @@ function drawFitPlots() {
 }
 
 // ---- drawing, at most once a frame --------------------------------------------------------------------
+// The split sphere of the nominal against the current fit: a PNG the server renders after each refit.
+let sphereShown = -1;
+function drawSphere() {
+  const d = state.sphere;
+  $("sphere-section").style.display = state.scan && state.scan.fit_parameters.length ? "" : "none";
+  if (!d || d.n === sphereShown) return;
+  sphereShown = d.n;
+  $("sphere-which").textContent = `\u2014 after sample ${d.n}`;
+  if (d.png) {
+    $("sphere").src = "data:image/png;base64," + d.png;
+    document.body.dataset.sphere = String(d.n);
+  } else {
+    $("sphere-note").textContent = "The sphere could not be rendered: " + d.error;
+  }
+}
+
 function redraw() {
   drawScan();
   drawStatus();
   fillFitCells();
   drawFit();
+  drawSphere();
   if (plots) {
     drawLabPlots();
     drawSpectrum();
@@ -308,7 +325,10 @@ function on(source, type, handle) {
 
 function connect() {
   const source = new EventSource("/events");
-  source.onopen = () => reset();
+  source.onopen = () => {
+    reset();
+    sphereShown = -1;
+  };
   on(source, "scan", (d) => { state.scan = d; });
   on(source, "sample", (d) => {
     const tbody = document.querySelector("#samples tbody");
@@ -317,6 +337,7 @@ function connect() {
   });
   on(source, "refit", (d) => { state.refits.push(d); });
   on(source, "fit_model", (d) => { state.fitModel = d; });
+  on(source, "sphere", (d) => { state.sphere = d; });
   on(source, "status", (d) => { state.status = d; });
   on(source, "end", (d) => { state.end = d; });
   source.onerror = () => {
