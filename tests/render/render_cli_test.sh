@@ -133,7 +133,9 @@ cat >"$tmp/close.json" <<JSON
 JSON
 cp "$paints/silver_metallic.json" "$tmp/a.json"
 expect_ok "; 192 glint records$" raymap --scene "$tmp/close.json" --out "$tmp/close.raymap" --sparkle --threads 2
-expect_ok "^glints: 192 pixels show their flakes (median " render --raymap "$tmp/close.raymap" --sparkle --out "$tmp/close.exr" --threads 2
+expect_ok "^glints: 0 pixels show their flakes (median [0-9.]* a footprint), .*; 192 pixels shaded smoothly with the sun.s glints alone, their footprints holding more than 1024 flakes" \
+  render --raymap "$tmp/close.raymap" --sparkle --out "$tmp/close.exr" --threads 2
+expect_ok "^glints: 192 pixels show their flakes (median " render --raymap "$tmp/close.raymap" --sparkle --max-flakes-per-pixel 4096 --out "$tmp/close.exr" --threads 2
 expect_ok "^glints: 0 pixels show their flakes .*; 192 pixels shaded smoothly with the sun.s glints alone, their footprints holding more than 1 flakes" \
   render --raymap "$tmp/close.raymap" --sparkle --max-flakes-per-pixel 1 --out "$tmp/close.exr" --threads 2
 expect_exit 0 "^render: note: $paints/solid_blue.json has no flakes: no glints on it$" \
