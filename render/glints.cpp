@@ -72,6 +72,14 @@ struct Light {
   }
 };
 
+// The cells of the sun's glints in a large footprint: the field's cell doubled until a searched box of this
+// area (µm²) spans about 4 x 4 of them, so that a pixel draws a few hundred streams whatever its size.
+double SunCellUm(double base_um, double footprint_um2) {
+  double cell = base_um;
+  while (cell * cell * 16 < footprint_um2) cell *= 2;
+  return cell;
+}
+
 // The flakes of one record, as they are met: each one's share of the footprint and its mirrored light.
 class RecordGlints {
  public:
@@ -93,7 +101,9 @@ class RecordGlints {
 
   // A footprint of too many flakes: only the sun's glints, from the flakes whose normals face it, less
   // what they carry on average (which the smooth image holds: f, not f - f_S, in such a pixel).
-  void SunOnly(double cell_um) {
+  void SunOnly(double base_cell_um) {
+    // Cells from the searched box, not the footprint's area: a thin footprint's box is the work.
+    const double cell_um = SunCellUm(base_cell_um, 4 * hu_ * hv_);
     const SparkleData& sp = light_.map.sparkle;
     if (!sp.sun || !(r_.flags & kSunVisible) || !(std::abs(g_.det) > 0)) return;
     const Vec3 s = light_.SunDir();
@@ -142,14 +152,6 @@ class RecordGlints {
   double hu_ = 0, hv_ = 0;
   std::vector<double> w_, l_;
 };
-
-// The cells of the sun's glints in a large footprint: the field's cell doubled until a footprint of this
-// area (µm²) spans about 4 x 4 of them, so that a pixel draws a few hundred streams whatever its size.
-double SunCellUm(double base_um, double footprint_um2) {
-  double cell = base_um;
-  while (cell * cell * 16 < footprint_um2) cell *= 2;
-  return cell;
-}
 
 }  // namespace
 
@@ -218,7 +220,7 @@ StatusOr<GlintImage> ComputeGlints(const RayMap& map, std::span<const sparkle::F
           if (small)
             glints.All();
           else if (options.sun_glints_beyond)
-            glints.SunOnly(SunCellUm(f->options().cell_um, std::abs(Geometry(records[i]).det)));
+            glints.SunOnly(f->options().cell_um);
         }
       }
     }

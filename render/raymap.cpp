@@ -128,6 +128,17 @@ void ToFloat3(const Vec3& v, float out[3]) {
   for (int i = 0; i < 3; ++i) out[i] = static_cast<float>(v[i]);
 }
 
+// A footprint the glints can afford: edges of at most kMaxFootprintEdgeUm, and not so thin that its
+// bounding box (which the glints search) exceeds kMaxFootprintSkew times its area. A traced ray map's
+// footprints reach the skew limit only at a silhouette seen within 0.006° of grazing.
+bool FootprintBounded(const SurfaceRecord& r) {
+  const double box = (std::abs(double(r.dx[0])) + std::abs(double(r.dy[0]))) * (std::abs(double(r.dx[1])) + std::abs(double(r.dy[1])));
+  const double area = std::abs(double(r.dx[0]) * r.dy[1] - double(r.dx[1]) * r.dy[0]);
+  for (const float e : {r.dx[0], r.dx[1], r.dy[0], r.dy[1]})
+    if (!(std::abs(e) <= kMaxFootprintEdgeUm)) return false;
+  return box <= kMaxFootprintSkew * area;
+}
+
 struct Builder {
   const Scene& scene;
   const Environment& env;
@@ -232,6 +243,8 @@ struct Builder {
           SurfaceRecord r = MakeRecord(d_raw, right * (2 * tan_half * aspect / cam.width),
                                        upv * (-2 * tan_half / cam.height), uc[0] - 0.5, uc[1] - 0.5, hit,
                                        scene.unit_mm * 1000);
+          // A footprint past the bounds the reader accepts (a silhouette seen at grazing) shows no flakes.
+          if (!FootprintBounded(r)) r.dx[0] = r.dx[1] = r.dy[0] = r.dy[1] = 0;
           r.pixel = uint32_t(y) * uint32_t(cam.width) + uint32_t(x);
           r.slot = slot;
           r.weight = float(inv_spp);
@@ -318,7 +331,10 @@ StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const T
       sp.sun = true;
       for (int i = 0; i < 3; ++i) sp.sun_dir[i] = scene.light.sun.direction.normalized()[i];
       sp.sun_cos_max = b.sun_cos_max;
-      const LightValues l = env.White(scene.light.sun.illuminance_lux / (2 * kPi * (1 - b.sun_cos_max)));
+      // The disc's solid angle 2 pi (1 - cos a) = 4 pi sin^2(a / 2): exact even for a disc so small that
+      // its cosine rounds to 1.
+      const double half = Radians(scene.light.sun.angular_diameter_deg) / 2, s2 = std::sin(half / 2);
+      const LightValues l = env.White(scene.light.sun.illuminance_lux / (4 * kPi * s2 * s2));
       sp.sun_radiance.assign(l.begin(), l.begin() + long(env.channels()));
     }
   }
@@ -431,7 +447,7 @@ struct Reader {
 };
 
 // The glints' data of a parsed ray map: sizes that match, finite numbers, unit vectors, records of
-// existing pixels and slots in pixel order.
+// existing pixels and slots in pixel order, footprints the glints can afford.
 bool SparkleConsistent(const RayMap& map, size_t nk) {
   const SparkleData& sp = map.sparkle;
   const auto finite = [](std::initializer_list<double> v) {
@@ -448,7 +464,7 @@ bool SparkleConsistent(const RayMap& map, size_t nk) {
             sp.env_texels.size() == size_t(sp.env_width) * sp.env_height * nk &&
             (!sp.sun || (sp.sun_radiance.size() == nk && finite({sp.sun_dir[0], sp.sun_dir[1], sp.sun_dir[2]}) &&
                          std::abs(sp.sun_dir[0] * sp.sun_dir[0] + sp.sun_dir[1] * sp.sun_dir[1] + sp.sun_dir[2] * sp.sun_dir[2] - 1) < 1e-6 &&
-                         sp.sun_cos_max > 0 && sp.sun_cos_max < 1));
+                         sp.sun_cos_max > 0 && sp.sun_cos_max <= 1));
   for (const float v : sp.env_texels) ok = ok && std::isfinite(v);
   for (const float v : sp.sun_radiance) ok = ok && std::isfinite(v);
   const size_t n_pixels = size_t(map.width) * map.height;
@@ -457,7 +473,8 @@ bool SparkleConsistent(const RayMap& map, size_t nk) {
     ok = r.pixel < n_pixels && (i == 0 || r.pixel >= sp.records[i - 1].pixel) && r.slot < map.slots.size() &&
          finite({r.u_um, r.v_um, r.dx[0], r.dx[1], r.dy[0], r.dy[1], r.weight, r.uv_per_area}) && unit(r.n) &&
          unit(r.t) && unit(r.wo) && r.wo[2] > 0 && r.weight > 0 && r.weight <= 1 && r.uv_per_area > 0.5 &&
-         r.uv_per_area <= 1.001f && std::abs(r.u_um) < 1e15 && std::abs(r.v_um) < 1e15 && r.flags <= 3;
+         r.uv_per_area <= 1.001f && std::abs(r.u_um) < 1e15 && std::abs(r.v_um) < 1e15 && r.flags <= 3 &&
+         FootprintBounded(r);
   }
   return ok;
 }

@@ -73,6 +73,9 @@ struct SurfaceRecord {
   bool operator==(const SurfaceRecord&) const = default;
 };
 inline constexpr uint32_t kSunVisible = 1, kMirrorOpen = 2;
+// The footprints a ray map may hold (the reader refuses others; the tracer gives a record past them a
+// footprint of no area, which shows no flakes): edges up to 1 km, a bounding box up to 1e4 x the area.
+inline constexpr double kMaxFootprintEdgeUm = 1e9, kMaxFootprintSkew = 1e4;
 
 // What the flakes reflect: the environment as traced (K numbers a texel) and the sun's disc.
 struct SparkleData {

@@ -53,7 +53,9 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     for (size_t s = 0; s < slot_models.size(); ++s)
       if (sparkle->slot_fields[s] != nullptr && !sparkle->slot_fields[s]->empty()) field_of[slot_models[s]] = sparkle->slot_fields[s];
   }
-  const bool sparkling = !glints.explicit_pixel.empty();
+  // sparkling: the glints' light is added; smoothing: some pixel shows its flakes, so its BRDF entries need
+  // f - f_S (not worth computing when every footprint is over the limit).
+  const bool sparkling = !glints.explicit_pixel.empty(), smoothing = glints.stats.explicit_pixels > 0;
   ShadeStats st;
   st.samples = map.sample_entry.size();
   const size_t nk = map.light.channels(), nt = 3 * nk;  // the light's coefficients, a table's numbers
@@ -74,7 +76,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   }
   std::vector<float> entry_values(nw_all * map.entries.size());  // --spectral: f or R_F of each entry
   // --sparkle: the same for the pixels that show their flakes (f - f_S where the paint has flakes).
-  std::vector<float> table_s(sparkling ? table.size() : 0), entry_values_s(sparkling ? entry_values.size() : 0);
+  std::vector<float> table_s(smoothing ? table.size() : 0), entry_values_s(smoothing ? entry_values.size() : 0);
   std::map<const SpectralBrdf*, bool> models;
   for (const auto& [m, v] : brdf_of) models[m] = true;
   for (const auto& [m, v] : mirror_of) models[m] = true;
@@ -97,7 +99,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       const Eigen::Map<const Eigen::MatrixXd> f(values.data(), Eigen::Index(nw), Eigen::Index(ids.size()));
       const Eigen::MatrixXd m = p * f;
       for (auto [tab, ev] : {std::pair{&table, &entry_values}, std::pair{&table_s, &entry_values_s}}) {
-        if ((tab == &table && into == Into::kSmooth) || (tab == &table_s && (into == Into::kPlain || !sparkling))) continue;
+        if ((tab == &table && into == Into::kSmooth) || (tab == &table_s && (into == Into::kPlain || !smoothing))) continue;
         for (size_t i = 0; i < ids.size(); ++i)
           for (size_t r = 0; r < nt; ++r) (*tab)[size_t(ids[i]) * nt + r] = static_cast<float>(m(Eigen::Index(r), Eigen::Index(i)));
         if (nw_all > 0)
@@ -130,7 +132,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       }
       st.eval_ms += Ms(t0);
       st.brdf_entries += ids.size();
-      const auto field = field_of.find(model);
+      const auto field = smoothing ? field_of.find(model) : field_of.end();
       fold(ids, f, field == field_of.end() ? Into::kBoth : Into::kPlain);
       if (field != field_of.end()) {
         // f - f_S: the light the glints do not carry, cut at 0 (f_S may exceed the model's f where the
@@ -199,7 +201,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   auto work = [&](size_t begin, size_t end) {
     for (size_t px = begin; px < end; ++px) {
       float r = 0, g = 0, b = 0;
-      const float* tab = sparkling && glints.explicit_pixel[px] ? table_s.data() : table.data();
+      const float* tab = smoothing && glints.explicit_pixel[px] ? table_s.data() : table.data();
       for (uint64_t s = map.pixel_begin[px]; s < map.pixel_begin[px + 1]; ++s) {
         const float* m = &tab[size_t(map.sample_entry[s]) * nt];
         const float* w = &map.sample_w[s * nk];
@@ -252,7 +254,7 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
       for (size_t px = begin; px < end; ++px) {
         float* q = &spectral->values[px * nw];
         const float* base = &map.base[nk * px];
-        const bool glinting = sparkling && glints.explicit_pixel[px];
+        const bool glinting = smoothing && glints.explicit_pixel[px];
         const std::vector<float>& ev = glinting ? entry_values_s : entry_values;
         if (nk == 3) {  // RGB light: written out, the same sums (and contractions) as before K was a variable
           for (size_t l = 0; l < nw; ++l) q[l] = base[0] * b[l] + base[1] * b[nw + l] + base[2] * b[2 * nw + l];

@@ -7,11 +7,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <memory>
 #include <numeric>
 #include <string>
 
+#include "model/core/hash.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "model/sparkle/flake_field.h"
@@ -284,6 +286,54 @@ TEST(GlintsTest, DoNotMoveWhenTheSubstrateChanges) {
   EXPECT_EQ(ga->stats.explicit_pixels, 20u * 15u);
   EXPECT_EQ(ga->q, gb->q);
   EXPECT_GT(ga->stats.glints, 0u);
+  // ... while the image does change, through its smooth part.
+  const auto ma = Model(paint), mb = Model(grey);
+  const SpectralBrdf* mod_a[] = {ma.get()};
+  const SpectralBrdf* mod_b[] = {mb.get()};
+  SparkleShade sa, sb;
+  sa.slot_fields = {&a};
+  sb.slot_fields = {&b};
+  sa.options = sb.options = every;
+  auto ia = Shade(map, mod_a, 2, nullptr, nullptr, false, &sa), ib = Shade(map, mod_b, 2, nullptr, nullptr, false, &sb);
+  ASSERT_TRUE(ia.ok() && ib.ok());
+  EXPECT_GT(Mean(Luminances(*ib)), 1.01 * Mean(Luminances(*ia)));
+}
+
+// A ray map whose glint data was tampered with (its checksum made to match) is refused, or shades without
+// harm; a footprint too thin to search is refused.
+TEST(GlintsTest, TamperedRecordsAreRefusedOrHarmless) {
+  const RayMap map = Trace(Closeup(8, 6));
+  const Paint paint = Example("silver_metallic");
+  const sparkle::FlakeField field = Field(paint);
+  const std::vector<double> nm = WavelengthGrid::Default().nm();
+  const std::string bytes = SerializeRayMap(map);
+  const size_t records = bytes.size() - map.sparkle.records.size() * sizeof(SurfaceRecord);
+  uint64_t state = 11;
+  int refused = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    std::string b = bytes;
+    for (int k = 0; k < 1 + trial % 3; ++k) {  // flip bits in the records
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      const size_t at = records + (state >> 33) % (b.size() - records);
+      b[at] = static_cast<char>(b[at] ^ (1 << ((state >> 20) % 8)));
+    }
+    const uint64_t sum = Fnv1a64(std::string_view(b).substr(32));
+    std::memcpy(b.data() + 24, &sum, sizeof sum);
+    auto parsed = ParseRayMap(b, "m");
+    if (!parsed.ok()) {
+      EXPECT_EQ(parsed.status().message(), "m: corrupt: the data is inconsistent");
+      ++refused;
+      continue;
+    }
+    const sparkle::FlakeField* f[] = {&field};
+    EXPECT_TRUE(ComputeGlints(*parsed, f, nm, {}).ok());
+  }
+  EXPECT_GT(refused, 0);
+  RayMap thin = map;
+  thin.sparkle.records[0].dx[0] = thin.sparkle.records[0].dx[1] = 1e6f;
+  thin.sparkle.records[0].dy[0] = 1e6f;
+  thin.sparkle.records[0].dy[1] = 1e6f + 0.0625f;
+  EXPECT_EQ(ParseRayMap(SerializeRayMap(thin), "m").status().message(), "m: corrupt: the data is inconsistent");
 }
 
 // Without flakes, or with every footprint over the limit and the sun's glints beyond it off, --sparkle
