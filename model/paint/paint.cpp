@@ -444,6 +444,11 @@ StatusOr<Paint> ParsePaint(std::string_view json_text) {
   }
 }
 
+StatusOr<std::vector<PaintNumberField>> PaintNumberFields(std::string_view json_text) {
+  NACRE_ASSIGN_OR_RETURN(auto doc, ParseJson(json_text));
+  return NumberFieldsOf(doc);
+}
+
 StatusOr<Paint> LoadPaint(const std::string& path) {
   NACRE_ASSIGN_OR_RETURN(std::string text, ReadTextFile(path));
   auto paint = ParsePaint(text);

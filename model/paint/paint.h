@@ -126,4 +126,17 @@ StatusOr<Paint> LoadPaint(const std::string& path);
 // The JSON Schema every document is validated against (data/schema/paint.schema.json, embedded).
 std::string_view PaintSchemaJson();
 
+// A number of a document that the schema types as a number, with the schema's bounds on it (the paint
+// studio's sliders, docs/studio.md).
+struct PaintNumberField {
+  std::string path;                 // as the validator names it: "layers[1].pigments[0].pvc"
+  std::vector<std::string> tokens;  // its keys and indices from the root
+  double value = 0;
+  std::optional<double> min, max;
+  bool min_exclusive = false, max_exclusive = false;
+};
+// Every such number of a JSON document, in document order (the document need not be valid: the numbers
+// the schema can place are listed). Fails when the text is not JSON.
+StatusOr<std::vector<PaintNumberField>> PaintNumberFields(std::string_view json_text);
+
 }  // namespace nacre

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/core/status.h"
+#include "model/paint/paint.h"
 
 namespace nacre::paint_internal {
 
@@ -61,5 +62,7 @@ inline std::string Show(const json& v) {
 // Validates a parsed document against data/schema/paint.schema.json (compiled in); the first finding,
 // as "path: what was expected".
 Status ValidatePaintSchema(const json& doc);
+// PaintNumberFields of a parsed document.
+std::vector<PaintNumberField> NumberFieldsOf(const json& doc);
 
 }  // namespace nacre::paint_internal

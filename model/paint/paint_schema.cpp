@@ -36,43 +36,12 @@ const CompiledSchema& PaintSchema() {
   return *compiled;
 }
 
-class SchemaExplainer {
+// Walks the schema beside a document: $ref resolved, a oneOf's branch picked by the value's type, an
+// object's property schemas.
+class SchemaNav {
  public:
-  explicit SchemaExplainer(const json& root) : root_(root) {}
+  explicit SchemaNav(const json& root) : root_(root) {}
 
-  // The message for a schema violation found by valijson at `tokens` (keys and indices) of `instance`.
-  std::string Explain(const json& instance, const std::vector<std::string>& tokens,
-                      const std::string& fallback) const {
-    const json* node = &root_;
-    const json* value = &instance;
-    std::string path;
-    for (const std::string& token : tokens) {
-      const json* branch = Branch(*node, *value);
-      if (branch == nullptr) break;
-      const json* child = nullptr;
-      if (value->is_object() && value->contains(token)) {
-        child = PropertySchema(*branch, token);
-        if (child == nullptr) break;
-        value = &(*value)[token];
-        path = Key(path, token);
-      } else if (value->is_array()) {
-        size_t i = 0;
-        const auto r = std::from_chars(token.data(), token.data() + token.size(), i);
-        if (r.ec != std::errc() || i >= value->size() || !branch->contains("items")) break;
-        child = &(*branch)["items"];
-        value = &(*value)[i];
-        path = Index(path, i);
-      } else {
-        break;
-      }
-      node = child;
-    }
-    std::string msg = ExplainNode(*node, *value, path);
-    if (msg.empty()) msg = Where(path) + ": " + fallback;
-    return msg;
-  }
-
- private:
   const json* Resolve(const json& node) const {
     const json* n = &node;
     for (int guard = 0; guard < 16 && n->is_object() && n->contains("$ref"); ++guard) {
@@ -121,6 +90,47 @@ class SchemaExplainer {
     return nullptr;
   }
 
+ protected:
+  const json& root_;
+};
+
+class SchemaExplainer : public SchemaNav {
+ public:
+  explicit SchemaExplainer(const json& root) : SchemaNav(root) {}
+
+  // The message for a schema violation found by valijson at `tokens` (keys and indices) of `instance`.
+  std::string Explain(const json& instance, const std::vector<std::string>& tokens,
+                      const std::string& fallback) const {
+    const json* node = &root_;
+    const json* value = &instance;
+    std::string path;
+    for (const std::string& token : tokens) {
+      const json* branch = Branch(*node, *value);
+      if (branch == nullptr) break;
+      const json* child = nullptr;
+      if (value->is_object() && value->contains(token)) {
+        child = PropertySchema(*branch, token);
+        if (child == nullptr) break;
+        value = &(*value)[token];
+        path = Key(path, token);
+      } else if (value->is_array()) {
+        size_t i = 0;
+        const auto r = std::from_chars(token.data(), token.data() + token.size(), i);
+        if (r.ec != std::errc() || i >= value->size() || !branch->contains("items")) break;
+        child = &(*branch)["items"];
+        value = &(*value)[i];
+        path = Index(path, i);
+      } else {
+        break;
+      }
+      node = child;
+    }
+    std::string msg = ExplainNode(*node, *value, path);
+    if (msg.empty()) msg = Where(path) + ": " + fallback;
+    return msg;
+  }
+
+ private:
   static std::string Range(const json& s) {
     std::string lo = "(-inf", hi = "inf)";
     if (s.contains("minimum")) lo = "[" + s["minimum"].dump();
@@ -207,11 +217,48 @@ class SchemaExplainer {
     }
     return "";
   }
-
-  const json& root_;
 };
 
+void WalkNumbers(const SchemaNav& nav, const json& node, const json& v, const std::string& path,
+                 std::vector<std::string>& tokens, std::vector<PaintNumberField>& out) {
+  const json* s = nav.Branch(node, v);
+  if (s == nullptr) return;
+  if (v.is_number() && s->value("type", "") == "number") {
+    PaintNumberField f;
+    f.path = path;
+    f.tokens = tokens;
+    f.value = v.get<double>();
+    if (s->contains("minimum")) f.min = (*s)["minimum"].get<double>();
+    if (s->contains("exclusiveMinimum")) f.min = (*s)["exclusiveMinimum"].get<double>(), f.min_exclusive = true;
+    if (s->contains("maximum")) f.max = (*s)["maximum"].get<double>();
+    if (s->contains("exclusiveMaximum")) f.max = (*s)["exclusiveMaximum"].get<double>(), f.max_exclusive = true;
+    out.push_back(std::move(f));
+  } else if (v.is_object()) {
+    for (const auto& [k, child] : v.items()) {
+      const json* cs = nav.PropertySchema(*s, k);
+      if (cs == nullptr) continue;
+      tokens.push_back(k);
+      WalkNumbers(nav, *cs, child, Key(path, k), tokens, out);
+      tokens.pop_back();
+    }
+  } else if (v.is_array() && s->contains("items")) {
+    for (size_t i = 0; i < v.size(); ++i) {
+      tokens.push_back(std::to_string(i));
+      WalkNumbers(nav, (*s)["items"], v[i], Index(path, i), tokens, out);
+      tokens.pop_back();
+    }
+  }
+}
+
 }  // namespace
+
+std::vector<PaintNumberField> NumberFieldsOf(const json& doc) {
+  const CompiledSchema& compiled = PaintSchema();
+  std::vector<PaintNumberField> out;
+  std::vector<std::string> tokens;
+  WalkNumbers(SchemaNav(compiled.doc), compiled.doc, doc, "", tokens, out);
+  return out;
+}
 
 Status ValidatePaintSchema(const json& doc) {
   const CompiledSchema& compiled = PaintSchema();

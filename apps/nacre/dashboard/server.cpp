@@ -41,8 +41,6 @@ std::string ReadFile(const std::string& path) {
   return s.str();
 }
 
-constexpr size_t kMaxBody = 1024;
-
 void PlainError(httplib::Response& res, int status, const std::string& why) {
   res.status = status;
   res.set_header("Connection", "close");
@@ -126,8 +124,8 @@ void EventLog::Wake() {
 
 const char* DebianChartJsPath() { return NACRE_CHART_JS; }
 
-StatusOr<ListenAddress> ParseListenAddress(const std::string& spec) {
-  const Status bad = Status::Error("--dashboard '" + spec +
+StatusOr<ListenAddress> ParseListenAddress(const std::string& spec, const std::string& option) {
+  const Status bad = Status::Error(option + " '" + spec +
                                    "': expected [HOST:]PORT with PORT in 0..65535 (0: any free "
                                    "port), e.g. 8080, 127.0.0.1:8080 or [::1]:8080");
   ListenAddress a;
@@ -190,7 +188,7 @@ StatusOr<std::unique_ptr<Server>> Server::Start(ServerOptions options, std::shar
   std::unique_ptr<Server> s(new Server(std::move(options), std::move(log)));
   s->Routes();
   const ListenAddress& a = s->options_.listen;
-  const std::string where = "--dashboard: cannot listen on " + a.host + " port " + std::to_string(a.port);
+  const std::string where = s->options_.listen_option + ": cannot listen on " + a.host + " port " + std::to_string(a.port);
   if (a.port == 0) {
     s->port_ = s->http_->bind_to_any_port(a.host);
     if (s->port_ <= 0) return Status::Error(where + " (is the host an address of this machine?)");
@@ -221,31 +219,53 @@ void Server::Routes() {
   h.set_read_timeout(5, 0);
   h.set_write_timeout(5, 0);
   h.set_keep_alive_timeout(5);
-  h.set_payload_max_length(kMaxBody);
-  h.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+  h.set_payload_max_length(options_.max_body);
+  bool posts = false;
+  for (const Route& r : options_.routes) posts = posts || r.method == "POST";
+  h.set_pre_routing_handler([this, posts](const httplib::Request& req, httplib::Response& res) {
+    const std::string& name = options_.name;
     if (req.get_header_value_count("Host") != 1) {
       PlainError(res, 400, "exactly one Host header expected");
       return httplib::Server::HandlerResponse::Handled;
     }
-    if (!HostHeaderAllowed(req.get_header_value("Host"), options_.listen.host, port_, machine_name_)) {
-      PlainError(res, 403, "Host header '" + req.get_header_value("Host") + "' does not name this dashboard");
+    const std::string host = req.get_header_value("Host");
+    if (!HostHeaderAllowed(host, options_.listen.host, port_, machine_name_)) {
+      PlainError(res, 403, "Host header '" + host + "' does not name this " + name);
       return httplib::Server::HandlerResponse::Handled;
     }
-    // No body is read (GET and HEAD take none, nothing else is served): a declared one over the limit is
-    // refused, a chunked one too.
+    // Bodies are read only by POST routes, up to max_body, and only when declared by Content-Length: a
+    // declared one over the limit is refused, a chunked one too.
     if (req.has_header("Transfer-Encoding")) {
-      PlainError(res, 400, "the dashboard takes no request body");
+      PlainError(res, 400, posts ? "the " + name + " takes no chunked request body" : "the " + name + " takes no request body");
       return httplib::Server::HandlerResponse::Handled;
     }
     if (req.has_header("Content-Length") &&
-        req.get_header_value<uint64_t>("Content-Length") > static_cast<uint64_t>(kMaxBody)) {
+        req.get_header_value<uint64_t>("Content-Length") > static_cast<uint64_t>(options_.max_body)) {
       PlainError(res, 413, "request body too large");
       return httplib::Server::HandlerResponse::Handled;
     }
-    if (req.method != "GET" && req.method != "HEAD") {
-      res.set_header("Allow", "GET, HEAD");
-      PlainError(res, 405, "the dashboard is read-only: " + req.method + " is not served");
+    const bool post = posts && req.method == "POST";
+    if (req.method != "GET" && req.method != "HEAD" && !post) {
+      res.set_header("Allow", posts ? "GET, HEAD, POST" : "GET, HEAD");
+      PlainError(res, 405, posts ? "the " + name + " does not serve " + req.method
+                                 : "the " + name + " is read-only: " + req.method + " is not served");
       return httplib::Server::HandlerResponse::Handled;
+    }
+    if (post) {
+      // Against cross-site requests: only this server's page may post, and only JSON.
+      const std::string type = req.get_header_value("Content-Type");
+      if (type.rfind("application/json", 0) != 0) {
+        PlainError(res, 415, "POST takes Content-Type: application/json");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      if (req.has_header("Origin") && req.get_header_value("Origin") != "http://" + host) {
+        PlainError(res, 403, "Origin '" + req.get_header_value("Origin") + "' is not this " + name);
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      if (!req.has_header("Content-Length")) {
+        PlainError(res, 411, "POST needs a Content-Length");
+        return httplib::Server::HandlerResponse::Handled;
+      }
     }
     // Every answer: not to be framed, sniffed or cached, and no script or connection from elsewhere.
     res.set_header("X-Content-Type-Options", "nosniff");
@@ -275,6 +295,19 @@ void Server::Routes() {
   h.Get("/state.json", [this](const httplib::Request&, httplib::Response& res) {
     res.set_content(log_->SnapshotJson(), "application/json");
   });
+  for (const Route& r : options_.routes) {
+    auto handler = [f = r.handler](const httplib::Request& req, httplib::Response& res) {
+      const Reply reply = f(req.body);
+      res.status = reply.status;
+      if (reply.status >= 400) res.set_header("Connection", "close");
+      res.set_content(reply.body, reply.content_type);
+    };
+    if (r.method == "POST") {
+      h.Post(r.path, handler);
+    } else {
+      h.Get(r.path, handler);
+    }
+  }
   h.Get("/events", [this](const httplib::Request&, httplib::Response& res) {
     if (streams_.fetch_add(1) >= options_.max_streams) {
       streams_--;

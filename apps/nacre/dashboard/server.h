@@ -5,8 +5,8 @@
 // nothing but its own stream (and is dropped when a write has waited 5 s).
 //
 // What the server enforces: it listens where it is told (the caller defaults to loopback); a request
-// whose Host header does not name this server gets 403 (DNS rebinding); only GET and HEAD are served
-// (any other method: 405); bodies over 1 KiB get 413, header lines over 8 KiB and malformed requests 400
+// whose Host header does not name this server gets 403 (DNS rebinding); only GET and HEAD are served,
+// and POST where an extra route takes it (any other method: 405); bodies over max_body (1 KiB) get 413, header lines over 8 KiB and malformed requests 400
 // (cpp-httplib's parser); at most 8 event streams at a time (the next gets 503), so that the page and
 // its script can always be served.
 #pragma once
@@ -16,6 +16,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <memory>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -77,8 +78,8 @@ struct ListenAddress {
   int port = 0;                    // 0: any free port
 };
 // Parses "[HOST:]PORT" ("8080", "0.0.0.0:8080", "localhost:0", "[::1]:8080"); the host defaults to
-// 127.0.0.1. The error names the value and what was expected.
-StatusOr<ListenAddress> ParseListenAddress(const std::string& spec);
+// 127.0.0.1. The error names the option, the value and what was expected.
+StatusOr<ListenAddress> ParseListenAddress(const std::string& spec, const std::string& option = "--dashboard");
 
 // Whether a request's Host header names this server: "name" or "name:port" with the port this server
 // listens on, the name being localhost, an IP address literal (a DNS rebinding attack needs a name of
@@ -90,12 +91,33 @@ bool HostHeaderAllowed(const std::string& header, const std::string& listen_host
 // Where Debian's libjs-chart.js installs Chart.js (its UMD build, which the page loads from /chart.js).
 const char* DebianChartJsPath();
 
+// An answer of an extra route.
+struct Reply {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+};
+// A route beyond the dashboard's own (the paint studio's, docs/studio.md). GET routes get an empty body;
+// POST routes get the request body, at most ServerOptions::max_body bytes, declared by Content-Length and
+// of type application/json (a cross-site form cannot send that without a CORS preflight, which gets
+// 405), from a page of this server (an Origin header, when there is one, must be this server's).
+struct Route {
+  std::string method;  // "GET" or "POST"
+  std::string path;
+  std::function<Reply(const std::string& body)> handler;
+};
+
 struct ServerOptions {
   ListenAddress listen;
+  std::string name = "dashboard";         // in the messages
+  std::string listen_option = "--dashboard";  // the option that gave the address, in the messages
   std::string page_html;      // the page at /
   std::string page_js;        // its script, at /page.js
   std::string chart_js_path;  // served at /chart.js when readable; empty: none
   int max_streams = 8;
+  // The largest request body: a declared larger one gets 413. Only POST routes read one.
+  size_t max_body = 1024;
+  std::vector<Route> routes;
 };
 
 class Server {
