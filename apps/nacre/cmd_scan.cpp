@@ -21,6 +21,7 @@
 #include <iomanip>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "apps/nacre/cli.h"
@@ -38,6 +39,7 @@
 #include "model/fit/fitter.h"
 #include "model/fit/samples.h"
 #include "model/paint/paint.h"
+#include "model/spectra/bands.h"
 #include "model/spectra/color_difference.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
@@ -169,6 +171,9 @@ std::shared_ptr<const SpectralBrdf> NominalModel(const ScanArgs& a, const Wavele
   return std::make_shared<ApertureAveragedBrdf>(inner, ap);
 }
 
+void SetInstrument(Fitter* fitter, const ScanArgs& a, const WavelengthGrid& grid,
+                   const std::optional<SpectralBands>& bands);
+
 // The on-line fit's fitter from its start and free parameters, holding no samples yet; null without
 // --fit-start. `grid` is the scan's output grid.
 std::unique_ptr<Fitter> MakeOnlineFitter(const ScanArgs& a, const scan::ScanPlan& plan, const scan::ScanOptions& options,
@@ -191,13 +196,31 @@ std::unique_ptr<Fitter> MakeOnlineFitter(const ScanArgs& a, const scan::ScanPlan
   auto f = Fitter::Create(start.paint_json, start.parameters, std::move(factory), fo);
   if (!f.ok()) throw BadInput(a.fit_start + ": " + f.status().message());
   std::unique_ptr<Fitter> fitter = std::move(f).value();
+  SetInstrument(fitter.get(), a, grid, std::nullopt);
+  return fitter;
+}
+
+// Tells the on-line fit how the rig measures: its aperture and, once the rig has said what its pixels
+// are, its spectral bands. The fitter holds no samples yet.
+void SetInstrument(Fitter* fitter, const ScanArgs& a, const WavelengthGrid& grid,
+                   const std::optional<SpectralBands>& bands) {
+  if (!fitter) return;
   SampleSet empty;
   empty.wavelengths_nm = grid.nm();
   empty.metadata.source_half_angle_deg = a.source_half_angle_deg;
   empty.metadata.detector_half_angle_deg = a.detector_half_angle_deg;
+  empty.metadata.bands = bands;
   const Status set = fitter->SetSamples(std::move(empty));
   if (!set.ok()) throw InternalError("scan: on-line fit: " + set.message());
-  return fitter;
+}
+
+// The rig's spectral bands: each value of the scan is the mean of the spectrometer's pixels within half
+// an output step of its wavelength (scan::Rebin).
+SpectralBands RigBands(const drivers::Rig& rig, const scan::ScanOptions& options, const WavelengthGrid& grid) {
+  SpectralBands bands{rig.info().wavelengths_nm, options.band_nm};
+  const Status ok = ValidateBands(bands, grid.nm());
+  if (!ok.ok()) throw InternalError("scan: the rig's spectrometer pixels: " + ok.message());
+  return bands;
 }
 
 OnlineFit::Paths OnlineFitPaths(const ScanArgs& a) {
@@ -517,7 +540,7 @@ void Run(const ScanArgs& a) {
   scan::ScanOptions options;
   const WavelengthGrid grid = WavelengthGrid::Uniform(options.first_nm, options.last_nm, options.band_nm);
   const Colorimetry colour = ValueOrFail(Colorimetry::Create(grid, illuminant, observer));
-  const std::shared_ptr<const SpectralBrdf> model = NominalModel(a, grid);
+  std::shared_ptr<const SpectralBrdf> model = NominalModel(a, grid);
   std::unique_ptr<Fitter> fitter = MakeOnlineFitter(a, plan, options, grid, illuminant, observer);
   const OnlineFit::Paths fit_paths = fitter ? OnlineFitPaths(a) : OnlineFit::Paths{};
 
@@ -535,6 +558,11 @@ void Run(const ScanArgs& a) {
   if (!store) store = ValueOrFail(scan::SampleStore::Create(files.store, plan, grid.nm()));
   nlohmann::json meta = StartMetadata(a, rig, transport->name(), plan, files.store);
   SetMeasurement(&options, a, rig);
+  // The nominal model and the fit see the rig's spectral bands, as its values do.
+  const SpectralBands bands = RigBands(rig, options, grid);
+  meta["spectral_bands"] = nlohmann::json::parse(SpectralBandsJson(bands));
+  if (model) model = std::make_shared<BandAveragedBrdf>(model, grid.nm(), bands);
+  SetInstrument(fitter.get(), a, grid, bands);
 
   if (dash) BeginDashboard(dash.get(), a, plan, grid, fitter.get(), meta, *store, colour, model.get());
 

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "model/spectra/bands.h"
 #include "model/spectra/spectrum.h"
 
 namespace nacre::scan {
@@ -37,8 +38,8 @@ Status Rebin(const std::vector<double>& nm, const std::vector<double>& f, const 
   for (size_t k = 0; k < centres.size(); ++k) {
     double sum = 0, var = 0;
     int n = 0;
-    for (size_t p = 0; p < nm.size(); ++p) {
-      if (std::abs(nm[p] - centres[k]) < band_nm / 2 + 1e-9 && std::isfinite(u[p])) {
+    for (size_t p : PixelsInBand(nm, centres[k], band_nm)) {  // the bands the sidecar declares
+      if (std::isfinite(u[p])) {
         sum += f[p];
         var += u[p] * u[p];
         ++n;

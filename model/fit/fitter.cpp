@@ -149,11 +149,16 @@ struct Fitter::Impl {
     NACRE_ASSIGN_OR_RETURN(auto paint, PaintAt(x));
     NACRE_ASSIGN_OR_RETURN(auto model, factory(paint));
     std::shared_ptr<const SpectralBrdf> inner(std::move(model));
-    const ApertureAveragedBrdf seen(inner, options.aperture);
-    const std::vector<double>& mw = seen.wavelengths_nm();
+    auto through_aperture = std::make_shared<const ApertureAveragedBrdf>(inner, options.aperture);
+    // The instrument's values are band means of its pixels when the samples say so: the model is
+    // averaged over the same bands (a pearl's minimum reads 5 % higher over 10 nm than at its centre).
+    std::shared_ptr<const SpectralBrdf> seen = through_aperture;
+    if (set.metadata.bands)
+      seen = std::make_shared<const BandAveragedBrdf>(through_aperture, set.wavelengths_nm, *set.metadata.bands);
+    const std::vector<double>& mw = seen->wavelengths_nm();
     const size_t nm = mw.size(), ns = queries.size();
     std::vector<double> fm(ns * nm);
-    if (ns > 0) seen.EvalBatch(queries, fm, {});
+    if (ns > 0) seen->EvalBatch(queries, fm, {});
     if (mw == set.wavelengths_nm) {
       *f = std::move(fm);
     } else {
@@ -695,6 +700,10 @@ Status Fitter::SetSamples(SampleSet samples) {
     if (b.f.size() != samples.wavelengths_nm.size() || b.u.size() != samples.wavelengths_nm.size()) {
       return Status::Error("sample " + std::to_string(s + 1) + ": expected one f and one u per wavelength");
     }
+  }
+  if (samples.metadata.bands) {
+    const Status ok = ValidateBands(*samples.metadata.bands, samples.wavelengths_nm);
+    if (!ok.ok()) return Status::Error("the samples' spectral bands: " + ok.message());
   }
   auto grid = WavelengthGrid::FromValues(samples.wavelengths_nm);
   m.colorimetry.reset();

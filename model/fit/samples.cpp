@@ -127,6 +127,29 @@ StatusOr<SampleSet> ParseSamplesCsv(const std::string& text, const std::string& 
   return set;
 }
 
+namespace {
+
+// The sidecar's "spectral_bands" object; `where` names it in errors.
+StatusOr<SpectralBands> ParseBands(const json& b, const std::string& where) {
+  if (!b.is_object()) return Status::Error(where + ": expected an object");
+  if (!b.contains("rule") || b["rule"] != "pixel_mean")
+    return Status::Error(where + ".rule: expected \"pixel_mean\" (the mean of the pixels within half a band)");
+  if (!b.contains("band_nm") || !b["band_nm"].is_number()) return Status::Error(where + ".band_nm: expected a number");
+  if (!b.contains("pixel_nm") || !b["pixel_nm"].is_array()) return Status::Error(where + ".pixel_nm: expected an array");
+  SpectralBands bands;
+  bands.band_nm = b["band_nm"].get<double>();
+  for (size_t p = 0; p < b["pixel_nm"].size(); ++p) {
+    const json& v = b["pixel_nm"][p];
+    if (!v.is_number()) return Status::Error(where + ".pixel_nm[" + std::to_string(p) + "]: expected a number");
+    bands.pixel_nm.push_back(v.get<double>());
+  }
+  const Status ok = ValidateBands(bands, {});
+  if (!ok.ok()) return Status::Error(where + "." + ok.message());
+  return bands;
+}
+
+}  // namespace
+
 StatusOr<SampleMetadata> ParseSampleSidecar(const std::string& json_text, const std::string& source) {
   json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return Status::Error(source + ": not valid JSON");
@@ -171,6 +194,9 @@ StatusOr<SampleMetadata> ParseSampleSidecar(const std::string& json_text, const 
       *out = v;
     }
   }
+  if (doc.contains("spectral_bands")) {
+    NACRE_ASSIGN_OR_RETURN(m.bands, ParseBands(doc["spectral_bands"], source + ": spectral_bands"));
+  }
   return m;
 }
 
@@ -191,6 +217,10 @@ StatusOr<SampleSet> ReadSamples(const std::string& csv_path) {
     NACRE_ASSIGN_OR_RETURN(auto stext, ReadTextFile(sidecar));
     NACRE_ASSIGN_OR_RETURN(auto meta, ParseSampleSidecar(stext, sidecar));
     set.metadata = std::move(meta);
+    if (set.metadata.bands) {
+      const Status ok = ValidateBands(*set.metadata.bands, set.wavelengths_nm);
+      if (!ok.ok()) return Status::Error(sidecar + ": spectral_bands: " + ok.message() + " (the CSV's wavelengths)");
+    }
   }
   return set;
 }
@@ -216,6 +246,11 @@ std::string SamplesCsvText(const SampleSet& set) {
   return os.str();
 }
 
+std::string SpectralBandsJson(const SpectralBands& bands) {
+  json b = {{"rule", "pixel_mean"}, {"band_nm", bands.band_nm}, {"pixel_nm", bands.pixel_nm}};
+  return b.dump();
+}
+
 std::string SampleSidecarText(const SampleMetadata& m) {
   json doc = json::object();
   if (!m.sidecar_json.empty()) {
@@ -228,6 +263,7 @@ std::string SampleSidecarText(const SampleMetadata& m) {
   if (!m.time.empty()) doc["time"] = m.time;
   if (m.source_half_angle_deg) doc["aperture"]["source_half_angle_deg"] = *m.source_half_angle_deg;
   if (m.detector_half_angle_deg) doc["aperture"]["detector_half_angle_deg"] = *m.detector_half_angle_deg;
+  if (m.bands) doc["spectral_bands"] = json::parse(SpectralBandsJson(*m.bands));
   return doc.dump(2) + "\n";
 }
 

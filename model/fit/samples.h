@@ -17,6 +17,7 @@
 #include "model/core/brdf.h"
 #include "model/core/geometry.h"
 #include "model/core/status.h"
+#include "model/spectra/bands.h"
 
 namespace nacre {
 
@@ -33,6 +34,9 @@ struct SampleMetadata {
   std::string time;
   std::optional<double> source_half_angle_deg;
   std::optional<double> detector_half_angle_deg;
+  // "spectral_bands": how each value came from the spectrometer's pixels (model/spectra/bands.h). A fit
+  // averages its model over the same bands; without it, values are taken at the band centres.
+  std::optional<SpectralBands> bands;
   std::string sidecar_json;  // the whole sidecar, kept for the report ("" when there is none)
 };
 
@@ -45,13 +49,17 @@ struct SampleSet {
 // Parses SAMPLES.csv text. Every f_<nm> needs its u_<nm>; f must be finite and u > 0; angles in range
 // (theta in [0, 90), both directions above the surface). Errors name the file, line and column.
 StatusOr<SampleSet> ParseSamplesCsv(const std::string& text, const std::string& source);
-// Parses a sidecar. Reads "instrument", "serial", "time" (strings) and
-// "aperture": {"source_half_angle_deg", "detector_half_angle_deg"} (numbers in [0, 10]).
+// Parses a sidecar. Reads "instrument", "serial", "time" (strings),
+// "aperture": {"source_half_angle_deg", "detector_half_angle_deg"} (numbers in [0, 10]) and
+// "spectral_bands": {"rule": "pixel_mean", "band_nm": W, "pixel_nm": [...]}.
 StatusOr<SampleMetadata> ParseSampleSidecar(const std::string& json_text, const std::string& source);
 // Reads csv_path and, when it exists, the sidecar beside it (same name with .json instead of .csv).
 StatusOr<SampleSet> ReadSamples(const std::string& csv_path);
 // The sidecar path for a CSV path: "scan.csv" -> "scan.json" (appends .json if there is no .csv).
 std::string SidecarPath(const std::string& csv_path);
+
+// The sidecar's "spectral_bands" object, as JSON text.
+std::string SpectralBandsJson(const SpectralBands& bands);
 
 // Writes the CSV (full precision) and the sidecar (aperture and the other metadata).
 std::string SamplesCsvText(const SampleSet& set);

@@ -10,6 +10,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "model/spectra/bands.h"
 #include "model/spectra/color_difference.h"
 #include "model/spectra/colorimetry.h"
 #include "tests/fit/stand_in_model.h"
@@ -98,6 +99,43 @@ void ExpectRecovered(const FitReport& r, const std::vector<double>& truth) {
     EXPECT_LE(std::abs(p.value - truth[i]), 3 * p.uncertainty)
         << p.path << ": " << p.value << " ± " << p.uncertainty << " vs truth " << truth[i];
   }
+}
+
+// Samples whose sidecar gives the spectrometer's bands are predicted as the instrument sees them: the
+// model through the aperture, then averaged over each band's pixels; bands the pixels do not cover are
+// refused.
+TEST(Fitter, PredictsThroughTheSamplesSpectralBands) {
+  SampleSet set = Synthesize(FourTruth(), AstmGeometries(), 0.01, 5);
+  SpectralBands bands;
+  for (double p = 392; p <= 708; p += 1) bands.pixel_nm.push_back(p);
+  bands.band_nm = 20;
+  std::unique_ptr<Fitter> plain = MakeFitter(kFour, FitOptions{});
+  ASSERT_TRUE(plain->SetSamples(set).ok());
+  set.metadata.bands = bands;
+  std::unique_ptr<Fitter> banded = MakeFitter(kFour, FitOptions{});
+  ASSERT_TRUE(banded->SetSamples(set).ok());
+  const auto at_centres = plain->Predict(kFourTruth), band_means = banded->Predict(kFourTruth);
+  ASSERT_TRUE(at_centres.ok() && band_means.ok());
+
+  auto truth = ParsePaint(FourTruth());
+  ASSERT_TRUE(truth.ok());
+  auto model = std::make_shared<const testing::StandInModel>(*truth, Grid());
+  const BandAveragedBrdf seen(std::make_shared<const ApertureAveragedBrdf>(model, SmallAperture()), Grid().nm(), bands);
+  std::vector<SpectralBrdf::Query> q;
+  for (const BrdfSample& b : set.samples) q.push_back({DirectionFromDeg(b.geometry.in), DirectionFromDeg(b.geometry.out)});
+  std::vector<double> want(q.size() * Grid().size());
+  seen.EvalBatch(q, want, {});
+  ASSERT_EQ(band_means->size(), want.size());
+  double moved = 0;
+  for (size_t k = 0; k < want.size(); ++k) {
+    EXPECT_NEAR((*band_means)[k], want[k], 1e-12 * std::abs(want[k]));
+    moved = std::max(moved, std::abs((*band_means)[k] - (*at_centres)[k]) / std::abs((*at_centres)[k]));
+  }
+  EXPECT_GT(moved, 1e-3) << "the bands should change the prediction";
+
+  set.metadata.bands->pixel_nm.resize(100);  // up to 491 nm
+  const Status refused = banded->SetSamples(set);
+  EXPECT_EQ(refused.message(), "the samples' spectral bands: no pixel within 10 nm of the band at 520 nm");
 }
 
 TEST(Fitter, RecoversAKnownCompositionSpectral) {

@@ -114,6 +114,47 @@ TEST(Samples, ReadsTheScanSidecar) {
   EXPECT_NE(bad.status().message().find("instrument.serial"), std::string::npos) << bad.status().message();
 }
 
+// The scan's spectral bands (each value the mean of the spectrometer's pixels within half a band) survive
+// the sidecar, and a band the pixels do not reach, or a malformed field, is refused by name.
+TEST(Samples, SidecarGivesTheSpectralBands) {
+  const std::string dir = ::testing::TempDir();
+  const std::string csv = dir + "/fit_samples_bands_test.csv";
+  SampleSet set = SynthesizeSamples(TestModel(), AstmGeometries(), SyntheticOptions{});
+  SpectralBands bands;
+  for (double p = set.wavelengths_nm.front() - 0.5; p <= set.wavelengths_nm.back() + 0.5; p += 0.5) bands.pixel_nm.push_back(p);
+  bands.band_nm = 7.5;
+  set.metadata.bands = bands;
+  ASSERT_TRUE(WriteSamples(csv, set).ok());
+  auto back = ReadSamples(csv);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  ASSERT_TRUE(back->metadata.bands.has_value());
+  EXPECT_EQ(back->metadata.bands->pixel_nm, bands.pixel_nm);
+  EXPECT_EQ(back->metadata.bands->band_nm, 7.5);
+  // Pixels that stop short of the CSV's last wavelength.
+  set.metadata.bands->pixel_nm.resize(10);
+  ASSERT_TRUE(WriteSamples(csv, set).ok());
+  auto short_pixels = ReadSamples(csv);
+  ASSERT_FALSE(short_pixels.ok());
+  EXPECT_NE(short_pixels.status().message().find("spectral_bands: no pixel within 3.75 nm of the band at"),
+            std::string::npos)
+      << short_pixels.status().message();
+  std::remove(csv.c_str());
+  std::remove(SidecarPath(csv).c_str());
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {R"({"spectral_bands": 3})", "spectral_bands: expected an object"},
+      {R"({"spectral_bands": {"rule": "gauss", "band_nm": 10, "pixel_nm": [500]}})", "spectral_bands.rule: expected \"pixel_mean\""},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "pixel_nm": [500]}})", "spectral_bands.band_nm: expected a number"},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": -1, "pixel_nm": [500]}})", "spectral_bands.band_nm: expected a width > 0 nm"},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": 10, "pixel_nm": [500, "x"]}})", "spectral_bands.pixel_nm[1]: expected a number"},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": 10, "pixel_nm": [500, 499]}})", "spectral_bands.pixel_nm[1]: expected finite wavelengths in increasing order"},
+  };
+  for (const auto& [text, expect] : bad) {
+    auto m = ParseSampleSidecar(text, "s.json");
+    ASSERT_FALSE(m.ok()) << text;
+    EXPECT_EQ(m.status().message().rfind("s.json: " + expect, 0), 0u) << m.status().message();
+  }
+}
+
 TEST(Samples, BadFilesNameTheProblem) {
   struct Case {
     std::string text, expect;

@@ -11,10 +11,14 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <map>
+#include <memory>
 
 #include "model/core/aperture.h"
+#include "model/spectra/bands.h"
+#include "model/spectra/spectrum.h"
 #include "sim/rig.h"
 #include "sim/sim_link.h"
 #include "tests/drivers/test_samples.h"
@@ -112,6 +116,62 @@ TEST_F(ScannerTest, CleanScanMatchesTheApertureAveragedSample) {
   // The geometry 15° from the mirror direction keeps below saturation by auto-exposure; the aspecular
   // -15° and 15° geometries are within hdr_aspecular_deg? (no: 15 > 10), so HDR is decided by range.
   EXPECT_GE(summary->hdr_samples, 0);
+}
+
+// A sample whose spectrum ripples (period 40 nm, like a pearl's interference colours): each value the scan
+// reports is the mean of the spectrometer's pixels within half a band, so it matches the model averaged
+// over those bands (BandAveragedBrdf, what the fit and the live comparison use) and not the model at the
+// band centres, which a 10 nm box moves by several percent at the ripple's extremes.
+class RippledLambert final : public SpectralBrdf {
+ public:
+  RippledLambert() {
+    for (double nm = 380; nm <= 780; nm += 5) nm_.push_back(nm);
+  }
+  const std::vector<double>& wavelengths_nm() const override { return nm_; }
+  void Eval(const Vector3& wi, const Vector3& wo, std::span<double> f) const override {
+    for (size_t l = 0; l < nm_.size(); ++l)
+      f[l] = (wi.z() > 0 && wo.z() > 0) ? 0.3 * kInvPi * (1 + 0.6 * std::cos(2 * kPi * nm_[l] / 40)) : 0;
+  }
+  void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
+  std::string Name() const override { return "rippled lambert"; }
+
+ private:
+  std::vector<double> nm_;
+};
+
+TEST_F(ScannerTest, ValuesAreBandMeansOfThePixels) {
+  sim::RigOptions ro = RigOpts();
+  auto rippled = std::make_shared<const RippledLambert>();
+  ro.sample = rippled;
+  sim::SimRig rig(ro);
+  sim::SimLinkTransport link(rig);
+  drivers::Rig host(link);
+  ASSERT_TRUE(host.Connect().ok());
+  ScanPlan plan = AstmE2194Plan();
+  plan.geometries.resize(3);
+  ScanOptions o = Options(rig);
+  auto store = SampleStore::Create((dir_ / "s.db").string(), plan, OutputGrid(o));
+  ASSERT_TRUE(store.ok()) << store.status().message();
+  Scanner scanner(host, **store, o);
+  auto summary = scanner.Run();
+  ASSERT_TRUE(summary.ok()) << summary.status().message();
+  auto through_aperture = std::make_shared<const ApertureAveragedBrdf>(rippled, ro.aperture);
+  const SpectralBands bands{host.info().wavelengths_nm, o.band_nm};
+  const BandAveragedBrdf seen(through_aperture, OutputGrid(o), bands);
+  double worst_bands = 0, worst_centres = 0;
+  for (const SampleRecord& r : (*store)->Samples()) {
+    const Vector3 wi = DirectionFromDeg(r.geometry.in), wo = DirectionFromDeg(r.geometry.out);
+    const std::vector<double> band_means = seen.EvalSpectrum(wi, wo);
+    const std::vector<double> centres = Resample(rippled->wavelengths_nm(), through_aperture->EvalSpectrum(wi, wo), OutputGrid(o));
+    for (size_t l = 0; l < r.f.size(); ++l) {
+      worst_bands = std::max(worst_bands, std::abs(r.f[l] - band_means[l]) / r.u[l]);
+      worst_centres = std::max(worst_centres, std::abs(r.f[l] - centres[l]) / r.u[l]);
+    }
+  }
+  std::printf("rippled sample: worst |f - model| / u %.2f over the bands, %.1f at the band centres\n", worst_bands,
+              worst_centres);
+  EXPECT_LT(worst_bands, 5.0);    // 3 x 41 Gaussian values
+  EXPECT_GT(worst_centres, 20.0);  // the box moves the ripple's extremes by ~6 % of 0.6
 }
 
 // At 1e-3 corrupted bytes a 1 kB chunk frame is lost two times in three: spectra arrive whole only
