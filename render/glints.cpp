@@ -21,23 +21,31 @@ struct RecordGeometry {
   double det = 0;      // the footprint's signed area in (u, v), µm²
 };
 
+// The footprint's signed area in (u, v), µm².
+double FootprintDet(const SurfaceRecord& r) { return double(r.dx[0]) * r.dy[1] - double(r.dx[1]) * r.dy[0]; }
+
 RecordGeometry Geometry(const SurfaceRecord& r) {
   RecordGeometry g;
   g.n = Vec3(r.n[0], r.n[1], r.n[2]).normalized();
   g.t = Vec3(r.t[0], r.t[1], r.t[2]).normalized();
   g.b = g.n.cross(g.t);
   g.wo = Vec3(r.wo[0], r.wo[1], r.wo[2]).normalized();
-  int a = 0;
-  for (int i = 1; i < 3; ++i)
-    if (std::abs(g.n[i]) > std::abs(g.n[a])) a = i;
+  // The tracer's axis; a record without it (an older file): the largest component of the float normal.
+  int a = RecordAxis(r);
+  if (a < 0) {
+    a = 0;
+    for (int i = 1; i < 3; ++i)
+      if (std::abs(g.n[i]) > std::abs(g.n[a])) a = i;
+  }
   g.iu = (a + 1) % 3;
   g.iv = (a + 2) % 3;
-  g.det = double(r.dx[0]) * r.dy[1] - double(r.dx[1]) * r.dy[0];
+  g.det = FootprintDet(r);
   return g;
 }
 
-double ExpectedFlakes(const sparkle::FlakeField& field, const RecordGeometry& g) {
-  return field.FlakesPerMm2() * std::abs(g.det) * 1e-6;
+// The flakes a record's footprint holds on average.
+double ExpectedFlakes(const sparkle::FlakeField& field, const SurfaceRecord& r) {
+  return field.FlakesPerMm2() * std::abs(FootprintDet(r)) * 1e-6;
 }
 
 struct Light {
@@ -177,12 +185,15 @@ StatusOr<GlintImage> ComputeGlints(const RayMap& map, std::span<const sparkle::F
     return f != nullptr && !f->empty() ? f : nullptr;
   };
   const std::vector<SurfaceRecord>& records = map.sparkle.records;
-  // Each pixel's records, and whether its footprints are small enough.
+  // Each pixel's records, and each record's expected flakes (for its pixel's limit and the median).
   std::vector<size_t> begin;  // the first record of each pixel that has records
-  std::vector<double> counts;
+  std::vector<double> expected(records.size(), 0.0), counts;  // expected: 0 for a record without flakes
   for (size_t i = 0; i < records.size(); ++i) {
     if (i == 0 || records[i].pixel != records[i - 1].pixel) begin.push_back(i);
-    if (const auto* f = field_of(records[i])) counts.push_back(ExpectedFlakes(*f, Geometry(records[i])));
+    if (const auto* f = field_of(records[i])) {
+      expected[i] = ExpectedFlakes(*f, records[i]);
+      counts.push_back(expected[i]);
+    }
   }
   begin.push_back(records.size());
   if (!counts.empty()) {
@@ -199,9 +210,9 @@ StatusOr<GlintImage> ComputeGlints(const RayMap& map, std::span<const sparkle::F
       for (size_t gi = c0; gi < std::min(groups, c0 + kChunk); ++gi) {
         bool flaky = false, small = true;
         for (size_t i = begin[gi]; i < begin[gi + 1]; ++i) {
-          if (const auto* f = field_of(records[i])) {
+          if (field_of(records[i]) != nullptr) {
             flaky = true;
-            small = small && ExpectedFlakes(*f, Geometry(records[i])) <= options.max_flakes_per_pixel;
+            small = small && expected[i] <= options.max_flakes_per_pixel;
           }
         }
         if (!flaky) continue;

@@ -121,11 +121,22 @@ SurfaceRecord MakeRecord(const Vec3& d_raw, const Vec3& d_dx, const Vec3& d_dy, 
   r.u_um -= jx * r.dx[0] + jy * r.dy[0];
   r.v_um -= jx * r.dx[1] + jy * r.dy[1];
   r.uv_per_area = float(std::abs(n[a]));
+  r.flags = AxisFlags(a);
   return r;
 }
 
 void ToFloat3(const Vec3& v, float out[3]) {
   for (int i = 0; i < 3; ++i) out[i] = static_cast<float>(v[i]);
+}
+
+// A record's projection axis, when it keeps one, is one of its normal's largest components: the tracer
+// chose it so on the double normal, and rounding to float keeps the order of the components' sizes.
+bool AxisConsistent(const SurfaceRecord& r) {
+  const int a = RecordAxis(r);
+  if (a < 0) return true;  // not kept (an older file): the glints take the largest component
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(r.n[i]) > std::abs(r.n[a])) return false;
+  return true;
 }
 
 // A footprint the glints can afford: edges of at most kMaxFootprintEdgeUm, and not so thin that its
@@ -473,8 +484,8 @@ bool SparkleConsistent(const RayMap& map, size_t nk) {
     ok = r.pixel < n_pixels && (i == 0 || r.pixel >= sp.records[i - 1].pixel) && r.slot < map.slots.size() &&
          finite({r.u_um, r.v_um, r.dx[0], r.dx[1], r.dy[0], r.dy[1], r.weight, r.uv_per_area}) && unit(r.n) &&
          unit(r.t) && unit(r.wo) && r.wo[2] > 0 && r.weight > 0 && r.weight <= 1 && r.uv_per_area > 0.5 &&
-         r.uv_per_area <= 1.001f && std::abs(r.u_um) < 1e15 && std::abs(r.v_um) < 1e15 && r.flags <= 3 &&
-         FootprintBounded(r);
+         r.uv_per_area <= 1.001f && std::abs(r.u_um) < 1e15 && std::abs(r.v_um) < 1e15 &&
+         r.flags <= (kSunVisible | kMirrorOpen | kAxisBits) && AxisConsistent(r) && FootprintBounded(r);
   }
   return ok;
 }

@@ -69,10 +69,20 @@ struct SurfaceRecord {
   float dx[2] = {0, 0}, dy[2] = {0, 0};
   float uv_per_area = 1;    // (u, v) area per surface area: |n . the projection axis|
   float weight = 1;         // 1 / the pixel's camera samples
-  uint32_t flags = 0;       // kSunVisible, kMirrorOpen
+  uint32_t flags = 0;       // kSunVisible, kMirrorOpen, the projection axis (kAxisBits)
   bool operator==(const SurfaceRecord&) const = default;
 };
 inline constexpr uint32_t kSunVisible = 1, kMirrorOpen = 2;
+// Bits 2 and 3 of flags: the projection axis (0 x, 1 y, 2 z) plus 1, as the tracer chose it from the hit's
+// double normal, so that the glints project on the same axis at a tie (a 45° face), where the float
+// normal n may pick another. 0: not kept (a version-3 file traced before the axis was; the glints then take
+// n's largest component). The reader refuses an axis that is not one of n's largest components.
+inline constexpr uint32_t kAxisShift = 2, kAxisBits = 3u << kAxisShift;
+inline constexpr uint32_t AxisFlags(int axis) { return static_cast<uint32_t>(axis + 1) << kAxisShift; }
+// The record's projection axis (0, 1, 2), or -1 when the record does not keep it.
+inline constexpr int RecordAxis(const SurfaceRecord& r) {
+  return static_cast<int>((r.flags & kAxisBits) >> kAxisShift) - 1;
+}
 // The footprints a ray map may hold (the reader refuses others; the tracer gives a record past them a
 // footprint of no area, which shows no flakes): edges up to 1 km, a bounding box up to 1e4 x the area.
 inline constexpr double kMaxFootprintEdgeUm = 1e9, kMaxFootprintSkew = 1e4;

@@ -1,9 +1,14 @@
 #include "apps/nacre/scan_dashboard.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <exception>
 #include <iostream>
 #include <thread>
 
@@ -102,6 +107,7 @@ ScanDashboard::ScanDashboard(const std::string& listen) : log_(std::make_shared<
 }
 
 ScanDashboard::~ScanDashboard() {
+  StopSphere(false);
   if (server_) server_->Stop();
 }
 
@@ -165,6 +171,21 @@ void ScanDashboard::EnableSphere(const std::string& nominal_paint_json) {
     return;
   }
   sphere_ = std::move(view).value();
+  sphere_thread_ = std::thread([this] {
+    // Below the scan's priority, as the on-line fit's worker (Linux: nice is per thread).
+    setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
+    SphereLoop();
+  });
+}
+
+void ScanDashboard::StopSphere(bool render_waiting) {
+  {
+    std::lock_guard<std::mutex> lock(sphere_mutex_);
+    sphere_stop_ = true;
+    sphere_render_waiting_ = render_waiting;
+  }
+  sphere_wake_.notify_one();
+  if (sphere_thread_.joinable()) sphere_thread_.join();
 }
 
 namespace {
@@ -224,15 +245,40 @@ void ScanDashboard::Refit(size_t done, const FitReport* r, const std::string& st
   }
   log_->Replace("fit_model", nlohmann::json{{"n", done}, {"samples", at}}.dump());
   if (sphere_ && !fitted_paint_json.empty()) {
-    StatusOr<std::string> png = sphere_->Png(fitted_paint_json);
-    if (png.ok())
-      log_->Replace("sphere", nlohmann::json{{"n", done}, {"png", Base64(*png)}}.dump());
-    else
-      log_->Replace("sphere", nlohmann::json{{"n", done}, {"error", png.status().message()}}.dump());
+    {
+      std::lock_guard<std::mutex> lock(sphere_mutex_);
+      sphere_waiting_ = SphereRequest{done, fitted_paint_json};  // replaces one not yet begun
+    }
+    sphere_wake_.notify_one();
+  }
+}
+
+void ScanDashboard::SphereLoop() {
+  for (;;) {
+    SphereRequest request;
+    {
+      std::unique_lock<std::mutex> lock(sphere_mutex_);
+      sphere_wake_.wait(lock, [this] { return sphere_stop_ || sphere_waiting_.has_value(); });
+      if (!sphere_waiting_ || (sphere_stop_ && !sphere_render_waiting_)) return;
+      request = std::move(*sphere_waiting_);
+      sphere_waiting_.reset();
+    }
+    nlohmann::json j = {{"n", request.n}};
+    try {
+      StatusOr<std::string> png = sphere_->Png(request.fitted_paint_json);
+      if (png.ok())
+        j["png"] = Base64(*png);
+      else
+        j["error"] = png.status().message();
+    } catch (const std::exception& e) {  // out of memory, say: this image fails, the next may not
+      j["error"] = e.what();
+    }
+    log_->Replace("sphere", j.dump());
   }
 }
 
 void ScanDashboard::End(bool ok, const std::string& message, const nlohmann::json& summary) {
+  StopSphere(true);
   status_["phase"] = ok ? "finished" : "stopped";
   PublishStatus();
   log_->Replace("end", nlohmann::json{{"ok", ok}, {"message", message}, {"summary", summary}}.dump());

@@ -12,17 +12,6 @@
 namespace nacre::cli {
 namespace {
 
-// The docs' example pictures' view (docs/render.md, "The example paints"): a unit sphere over a grey
-// panel in the booth; the paint files are never read (the models are passed in).
-std::string SceneJson(int width, int height) {
-  return R"({"schema": "nacre.scene/1",
-    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 32, "width": )" +
-         std::to_string(width) + R"(, "height": )" + std::to_string(height) + R"(},
-    "light": {"environment": {"builtin": "booth"}, "samples": 16},
-    "objects": [{"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"},
-                {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})";
-}
-
 StatusOr<std::unique_ptr<SpectralBrdf>> ModelOf(const std::string& paint_json) {
   NACRE_ASSIGN_OR_RETURN(const Paint paint, ParsePaint(paint_json));
   fast::FastModelOptions opt;
@@ -36,7 +25,12 @@ StatusOr<std::unique_ptr<SplitSphereView>> SplitSphereView::Create(const std::st
                                                                    int height) {
   std::unique_ptr<SplitSphereView> v(new SplitSphereView);
   NACRE_ASSIGN_OR_RETURN(v->left_, ModelOf(left_paint_json));
-  NACRE_ASSIGN_OR_RETURN(const render::Scene scene, render::ParseScene(SceneJson(width, height), ""));
+  SplitSphereFraming framing;
+  framing.width = width;
+  framing.height = height;
+  // The paint files are never read (the models are passed in).
+  NACRE_ASSIGN_OR_RETURN(const render::Scene scene,
+                         render::ParseScene(SplitSphereSceneJson("a.json", "b.json", framing), ""));
   NACRE_ASSIGN_OR_RETURN(const render::Environment env, render::Environment::Create(scene.light));
   NACRE_ASSIGN_OR_RETURN(const render::Tracer tracer, render::Tracer::Create(scene));
   render::RayMapOptions opt;

@@ -65,6 +65,65 @@ double DrawDiameter(const Kind& k, Rng& rng) {
   return d;
 }
 
+// A normal of the kind's orientation distribution: theta with density exp(-theta^2 / 2 sigma^2) sin(theta),
+// drawn from the Rayleigh density theta exp(-theta^2 / 2 sigma^2) and kept with probability
+// sin(theta) / theta; phi uniform.
+Vector3 DrawNormal(const FlakeField::Kind& k, Rng& rng) {
+  double th;
+  for (;;) {
+    th = k.sigma_rad * std::sqrt(2 * rng.Exponential());
+    if (th > k.theta_max) continue;
+    if (th > 1e-12 && rng.Uniform() * th > std::sin(th)) continue;
+    break;
+  }
+  const double ph = 2 * kPi * rng.Uniform();
+  return {std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)};
+}
+
+int64_t FloorIndex(double v, double step) { return static_cast<int64_t>(std::floor(v / step)); }
+
+// The region [x0, x1) x [y0, y1) asked of ForEachFlake(Facing) (µm), and the cells of side `cell` that
+// hold the centres of its flakes: [ix0, ix1] x [iy0, iy1].
+struct CellRegion {
+  CellRegion(double x0_um, double y0_um, double x1_um, double y1_um, double cell_um)
+      : x0(x0_um), y0(y0_um), x1(x1_um), y1(y1_um), cell(cell_um),
+        ix0(FloorIndex(x0, cell)), iy0(FloorIndex(y0, cell)),
+        ix1(FloorIndex(std::nextafter(x1, x0), cell)), iy1(FloorIndex(std::nextafter(y1, y0), cell)) {}
+  bool Holds(const FlakeInstance& f) const {
+    return f.x_um >= x0 && f.x_um < x1 && f.y_um >= y0 && f.y_um < y1;
+  }
+  double x0, y0, x1, y1, cell;
+  int64_t ix0, iy0, ix1, iy1;
+};
+
+// The flakes of one kind in every cell of the region, cell by cell (rows of iy, then ix), each cell its
+// own stream Rng(seed_of(ix, iy)): a Poisson process in optical depth (`rate` flakes per unit of it in a
+// cell) down to the kind's cut, and for each flake, in this order, its depth, its position in the cell,
+// its normal (draw_normal(rng, &normal); false: the flake is drawn but left out) and its diameter. That
+// order is the streams' contract: changing it changes every flake of a seed. visit gets the flakes kept
+// whose centre lies in the region.
+template <typename SeedOf, typename DrawNormalOf>
+void DrawCells(const CellRegion& region, const FlakeField::Kind& k, uint32_t kind,
+               const FlakeField::LayerData& ld, double rate, const SeedOf& seed_of,
+               const DrawNormalOf& draw_normal, const std::function<void(const FlakeInstance&)>& visit) {
+  for (int64_t iy = region.iy0; iy <= region.iy1; ++iy) {
+    for (int64_t ix = region.ix0; ix <= region.ix1; ++ix) {
+      Rng rng(seed_of(ix, iy));
+      for (double tau = rng.Exponential() / rate; tau <= k.tau_cut; tau += rng.Exponential() / rate) {
+        FlakeInstance f;
+        f.layer = k.layer;
+        f.kind = kind;
+        f.depth_um = ld.top_um + ld.DepthAt(tau);
+        f.x_um = (static_cast<double>(ix) + rng.Uniform()) * region.cell;
+        f.y_um = (static_cast<double>(iy) + rng.Uniform()) * region.cell;
+        const bool kept = draw_normal(rng, &f.normal);
+        f.diameter_um = DrawDiameter(k, rng);
+        if (kept && region.Holds(f)) visit(f);
+      }
+    }
+  }
+}
+
 // Direction inside a medium of index n of the way that has the air direction w (both unit; z kept >= 0).
 Vector3 Refracted(const Vector3& w, double n) {
   const double sx = w.x() / n, sy = w.y() / n;
@@ -218,52 +277,27 @@ double FlakeField::MaxDiameterUm() const {
 
 void FlakeField::ForEachFlake(double x0, double y0, double x1, double y1,
                               const std::function<void(const FlakeInstance&)>& visit) const {
-  const double cell = options_.cell_um;
-  const auto first = [&](double v) { return static_cast<int64_t>(std::floor(v / cell)); };
-  const int64_t ix0 = first(x0), iy0 = first(y0), ix1 = first(std::nextafter(x1, x0)), iy1 = first(std::nextafter(y1, y0));
+  const CellRegion region(x0, y0, x1, y1, options_.cell_um);
   for (uint32_t ki = 0; ki < kinds_.size(); ++ki) {
     const Kind& k = kinds_[ki];
-    const LayerData& ld = layers_[k.layer];
-    const double rate = k.per_um2_per_tau * cell * cell;  // flakes per unit optical depth in one cell
+    // Flakes per unit optical depth in one cell.
+    const double rate = k.per_um2_per_tau * region.cell * region.cell;
     if (!(rate > 0) || !(k.tau_cut > 0)) continue;
-    for (int64_t iy = iy0; iy <= iy1; ++iy) {
-      for (int64_t ix = ix0; ix <= ix1; ++ix) {
-        Rng rng(CellSeed(options_.seed, ki, ix, iy));
-        double tau = 0;
-        for (;;) {
-          tau += rng.Exponential() / rate;  // the next flake down: a Poisson process in optical depth
-          if (tau > k.tau_cut) break;
-          FlakeInstance f;
-          f.layer = k.layer;
-          f.kind = ki;
-          f.depth_um = ld.top_um + ld.DepthAt(tau);
-          f.x_um = (static_cast<double>(ix) + rng.Uniform()) * cell;
-          f.y_um = (static_cast<double>(iy) + rng.Uniform()) * cell;
-          // Normal: theta with density exp(-theta^2 / 2 sigma^2) sin(theta), drawn from the Rayleigh
-          // density theta exp(-theta^2 / 2 sigma^2) and kept with probability sin(theta) / theta.
-          double th;
-          for (;;) {
-            th = k.sigma_rad * std::sqrt(2 * rng.Exponential());
-            if (th > k.theta_max) continue;
-            if (th > 1e-12 && rng.Uniform() * th > std::sin(th)) continue;
-            break;
-          }
-          const double ph = 2 * kPi * rng.Uniform();
-          f.normal = {std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)};
-          f.diameter_um = DrawDiameter(k, rng);
-          if (f.x_um >= x0 && f.x_um < x1 && f.y_um >= y0 && f.y_um < y1) visit(f);
-        }
-      }
-    }
+    DrawCells(
+        region, k, ki, layers_[k.layer], rate,
+        [&](int64_t ix, int64_t iy) { return CellSeed(options_.seed, ki, ix, iy); },
+        [&](Rng& rng, Vector3* normal) {
+          *normal = DrawNormal(k, rng);
+          return true;
+        },
+        visit);
   }
 }
 
 void FlakeField::ForEachFlakeFacing(double x0, double y0, double x1, double y1, double cell, double bin,
                                     const Vector3& wl, double radius, const Vector3& wo,
                                     const std::function<void(const FlakeInstance&)>& visit) const {
-  const auto first = [](double v, double step) { return static_cast<int64_t>(std::floor(v / step)); };
-  const int64_t ix0 = first(x0, cell), iy0 = first(y0, cell);
-  const int64_t ix1 = first(std::nextafter(x1, x0), cell), iy1 = first(std::nextafter(y1, y0), cell);
+  const CellRegion region(x0, y0, x1, y1, cell);
   for (uint32_t ki = 0; ki < kinds_.size(); ++ki) {
     const Kind& k = kinds_[ki];
     const LayerData& ld = layers_[k.layer];
@@ -274,8 +308,8 @@ void FlakeField::ForEachFlakeFacing(double x0, double y0, double x1, double y1, 
     const double n = ld.n_geometry;
     const Vector3 h = (Refracted(wl, n) + Refracted(wo, n)).normalized();
     const double reach = 0.75 * radius / std::min(1.0, std::sqrt(std::max(n * n - 1, 1e-2)));
-    const int64_t bx0 = first(h.x() - reach, bin), bx1 = first(h.x() + reach, bin);
-    const int64_t by0 = first(h.y() - reach, bin), by1 = first(h.y() + reach, bin);
+    const int64_t bx0 = FloorIndex(h.x() - reach, bin), bx1 = FloorIndex(h.x() + reach, bin);
+    const int64_t by0 = FloorIndex(h.y() - reach, bin), by1 = FloorIndex(h.y() + reach, bin);
     for (int64_t by = by0; by <= by1; ++by) {
       for (int64_t bx = bx0; bx <= bx1; ++bx) {
         // The bin's share of the normals: D at its centre times its solid angle (dx dy / z).
@@ -285,25 +319,19 @@ void FlakeField::ForEachFlakeFacing(double x0, double y0, double x1, double y1, 
         const double share = k.D(std::sqrt(cz2)) * bin * bin / std::sqrt(cz2);
         const double rate = k.per_um2_per_tau * cell * cell * share;
         if (!(rate > 0)) continue;
-        for (int64_t iy = iy0; iy <= iy1; ++iy) {
-          for (int64_t ix = ix0; ix <= ix1; ++ix) {
-            Rng rng(BinSeed(options_.seed, ki, cell, bin, ix, iy, bx, by));
-            for (double tau = rng.Exponential() / rate; tau <= k.tau_cut; tau += rng.Exponential() / rate) {
-              FlakeInstance f;
-              f.layer = k.layer;
-              f.kind = ki;
-              f.depth_um = ld.top_um + ld.DepthAt(tau);
-              f.x_um = (static_cast<double>(ix) + rng.Uniform()) * cell;
-              f.y_um = (static_cast<double>(iy) + rng.Uniform()) * cell;
-              const double nx = (static_cast<double>(bx) + rng.Uniform()) * bin, ny = (static_cast<double>(by) + rng.Uniform()) * bin;
+        DrawCells(
+            region, k, ki, ld, rate,
+            [&](int64_t ix, int64_t iy) { return BinSeed(options_.seed, ki, cell, bin, ix, iy, bx, by); },
+            // A normal uniform in the bin's (x, y); outside D's support, the flake is drawn but not kept.
+            [&](Rng& rng, Vector3* normal) {
+              const double nx = (static_cast<double>(bx) + rng.Uniform()) * bin,
+                           ny = (static_cast<double>(by) + rng.Uniform()) * bin;
               const double nz2 = 1 - nx * nx - ny * ny;
-              f.diameter_um = DrawDiameter(k, rng);
-              if (nz2 <= 0 || std::sqrt(nz2) < k.cos_theta_max) continue;
-              f.normal = {nx, ny, std::sqrt(nz2)};
-              if (f.x_um >= x0 && f.x_um < x1 && f.y_um >= y0 && f.y_um < y1) visit(f);
-            }
-          }
-        }
+              if (nz2 <= 0 || std::sqrt(nz2) < k.cos_theta_max) return false;
+              *normal = {nx, ny, std::sqrt(nz2)};
+              return true;
+            },
+            visit);
       }
     }
   }

@@ -389,5 +389,47 @@ TEST(GlintsTest, RecordsAreDeterministicAndSurviveTheFile) {
             "the ray map has no glint records; trace it with nacre raymap --sparkle");
 }
 
+// A record keeps the projection axis the tracer chose on the double normal, and the glints use it: at a
+// 45° face whose float normal ties (y and z equal) where the double one does not (z larger), the axis is
+// z, as the tracer's (u, v). The reader refuses an axis that is not one of the normal's largest components
+// and reads a record without one (a file traced before the axis was kept) as before: the float normal's.
+TEST(GlintsTest, RecordsKeepTheTracersProjectionAxis) {
+  std::string json = Closeup(8, 6);
+  const std::string flat = R"("normal": [0, 1, 0])";
+  json.replace(json.find(flat), flat.size(), R"("normal": [0, 1, 1.000000001])");
+  const RayMap tie = Trace(json);
+  ASSERT_FALSE(tie.sparkle.records.empty());
+  for (const SurfaceRecord& r : tie.sparkle.records) {
+    ASSERT_EQ(r.n[1], r.n[2]) << "the float normal should tie: " << r.n[1] << " " << r.n[2];
+    EXPECT_EQ(RecordAxis(r), 2);
+  }
+  auto back = ParseRayMap(SerializeRayMap(tie), "m");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_TRUE(*back == tie);
+  RayMap other = tie;  // y is a largest component of the float normal too: accepted
+  other.sparkle.records[0].flags = (other.sparkle.records[0].flags & ~kAxisBits) | AxisFlags(1);
+  EXPECT_TRUE(ParseRayMap(SerializeRayMap(other), "m").ok());
+  other.sparkle.records[0].flags = (other.sparkle.records[0].flags & ~kAxisBits) | AxisFlags(0);  // n.x is 0
+  EXPECT_EQ(ParseRayMap(SerializeRayMap(other), "m").status().message(),
+            "m: corrupt: the data is inconsistent");
+
+  // Without the axis, a record of a face that does not tie gives the same glints.
+  const RayMap map = Trace(Closeup(20, 15));
+  RayMap legacy = map;
+  for (SurfaceRecord& r : legacy.sparkle.records) {
+    EXPECT_EQ(RecordAxis(r), 1);
+    r.flags &= ~kAxisBits;
+  }
+  auto read = ParseRayMap(SerializeRayMap(legacy), "m");
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  const sparkle::FlakeField field = Field(Example("silver_metallic"));
+  const sparkle::FlakeField* f[] = {&field};
+  auto g = ComputeGlints(map, f, WavelengthGrid::Default().nm(), {});
+  auto g_legacy = ComputeGlints(*read, f, WavelengthGrid::Default().nm(), {});
+  ASSERT_TRUE(g.ok() && g_legacy.ok());
+  EXPECT_GT(g->stats.glints, 0u);
+  EXPECT_EQ(g->q, g_legacy->q);
+}
+
 }  // namespace
 }  // namespace nacre::render

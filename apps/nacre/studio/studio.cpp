@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "apps/nacre/split_sphere_view.h"
 #include "model/core/text_file.h"
 #include "model/fast/fast_model.h"
 #include "model/fit/samples.h"
@@ -51,19 +52,6 @@ class ZeroBrdf : public SpectralBrdf {
  private:
   std::vector<double> nm_;
 };
-
-std::string DefaultSceneJson(const std::string& paint, const std::string& paint_b) {
-  json scene = {{"schema", "nacre.scene/1"},
-                {"camera",
-                 {{"position", {0, 0.6, 4}}, {"target", {0, -0.1, 0}}, {"up", {0, 1, 0}}, {"fov_deg", 34},
-                  {"width", 160}, {"height", 120}, {"samples_per_pixel", 1}}},
-                {"light", {{"environment", {{"builtin", "booth"}}}, {"samples", 16}}},
-                {"objects",
-                 {{{"shape", "split_sphere"}, {"center", {0, 0, 0}}, {"radius", 1}, {"paint", paint}, {"paint_b", paint_b}},
-                  {{"shape", "panel"}, {"center", {0, -1, 0}}, {"normal", {0, 1, 0}}, {"size", {8, 8}},
-                   {"material", "grey"}}}}};
-  return scene.dump();
-}
 
 void PngWrite(png_structp png, png_bytep data, png_size_t n) {
   static_cast<std::string*>(png_get_io_ptr(png))->append(reinterpret_cast<const char*>(data), n);
@@ -291,7 +279,8 @@ StatusOr<std::unique_ptr<Studio>> Studio::Create(const StudioOptions& options) {
   ro.seed = options.seed;
   if (options.scene_path.empty()) {
     const std::string paint_abs = std::filesystem::absolute(options.paint_path).string();
-    NACRE_ASSIGN_OR_RETURN(auto scene, render::ParseScene(DefaultSceneJson(paint_abs, paint_abs), "."));
+    NACRE_ASSIGN_OR_RETURN(
+        auto scene, render::ParseScene(cli::SplitSphereSceneJson(paint_abs, paint_abs, cli::kStudioFraming), "."));
     NACRE_ASSIGN_OR_RETURN(auto env, render::Environment::Create(scene.light));
     NACRE_ASSIGN_OR_RETURN(auto tracer, render::Tracer::Create(scene));
     NACRE_ASSIGN_OR_RETURN(m.map, render::BuildRayMap(scene, env, tracer, ro));
