@@ -1,6 +1,13 @@
 // One Henyey–Greenstein slab between air (optionally behind a non-absorbing glass slide on each face),
 // solved by the fast model's adding-doubling: the problem of van de Hulst's tables and of Prahl's
 // adding-doubling program, used to validate the solver and exposed as `nacre slab`.
+//
+// The four totals are azimuthal integrals, so only the Fourier order m = 0 is solved, on the fast model's
+// direction grid (quadrature.h) with the phase function's azimuthal mean in closed form
+// (internal/hg_order_zero.h), renormalised as the model's order 0 is, the slab exactly in depth from its
+// modes where they are usable (eigen_slab.h; else doubled), and the interfaces and slides added
+// (adding.h): the same discrete problem as a FastModel of the slab's paint gives, to 1e-9
+// (SlabTest.OrderZeroSolveAgreesWithTheWholeModel), without its azimuth samples and higher orders.
 #pragma once
 
 #include "model/core/status.h"

@@ -3,8 +3,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
+
+#include "model/core/geometry.h"
+#include "model/fast/fast_model.h"
+#include "model/fast/internal/hg_order_zero.h"
+#include "model/paint/paint.h"
 
 namespace nacre::fast {
 namespace {
@@ -133,7 +140,8 @@ TEST(SlabTest, ConservativeSlabConservesEnergy) {
 // A semi-infinite conservative medium reflects everything, at every quadrature (issue 18 row 5: UR1 was
 // 1.0118 at the default quadrature for n = 3, g = 0.9, and 1.0027 at 8 nodes in the portable build), to
 // rounding. What is left below 1 is the O(1e-12) of the zero-weight user nodes (adding.h). 128 and 256
-// nodes give the same (nacre slab --albedo 1 --optical-depth inf --quadrature 256) but cost seconds each.
+// nodes give the same (nacre slab --albedo 1 --optical-depth inf --g 0.9 --n 3 --quadrature 256: UR1
+// 1 - 1.9e-12, in 0.3 s).
 TEST(SlabTest, SemiInfiniteConservative) {
   const double inf = std::numeric_limits<double>::infinity();
   struct Case {
@@ -204,6 +212,105 @@ TEST(SlabTest, HugeOpticalDepthIsSemiInfinite) {
     EXPECT_NEAR(near.uru, want.uru, 1e-12) << c.albedo;
     EXPECT_LT(near.ut1, 1e-150) << c.albedo;
   }
+}
+
+// The same slab through the whole paint model: a Paint (the slab between its slides, over air), a FastModel
+// at one wavelength with the kernel sampled at 512 azimuths and Fourier-transformed, and its Totals.
+// SolveSlab solves order 0 alone on the same grid, with the kernel's azimuthal mean in closed form
+// (model/fast/internal/hg_order_zero.h).
+SlabResult SolveByFastModel(const SlabSpec& spec) {
+  const double depth =
+      spec.optical_depth >= 1e200 ? std::numeric_limits<double>::infinity() : spec.optical_depth;
+  Paint paint;
+  Layer slide;
+  slide.thickness_um = 1;
+  slide.binder.cauchy_a = spec.n_slide;
+  Layer slab;
+  slab.thickness_um = depth;
+  slab.binder.cauchy_a = spec.n;
+  Pigment p;
+  p.pvc = 1;
+  p.g = spec.g;
+  p.absorption_per_um = PiecewiseLinearSpectrum::Constant(1 - spec.albedo);
+  p.scattering_per_um = PiecewiseLinearSpectrum::Constant(spec.albedo);
+  slab.pigments.push_back(p);
+  if (spec.n_slide != 0) paint.layers.push_back(slide);
+  paint.layers.push_back(slab);
+  if (spec.n_slide != 0 && !std::isinf(depth)) paint.layers.push_back(slide);
+  paint.substrate.kind = SubstrateKind::kTransparent;
+  paint.substrate.n = 1;
+  FastModelOptions opt;
+  const bool mismatched = spec.n != 1 || (spec.n_slide != 0 && spec.n_slide != 1);
+  opt.escape_nodes = mismatched ? (spec.quadrature + 1) / 2 : spec.quadrature;
+  opt.trapped_nodes = std::max(1, spec.quadrature / 2);
+  opt.sublayer_optical_depth = 1.0 / 4096;
+  opt.azimuth_samples = 512;
+  opt.wavelengths = WavelengthGrid::Uniform(550, 550, 1);
+  auto model = FastModel::Create(paint, opt);
+  EXPECT_TRUE(model.ok()) << model.status().message();
+  if (!model.ok()) return {};
+  const FastTotals t = (*model)->Totals(std::acos(spec.mu0));
+  return {t.r_sci[0], t.t[0], t.rd_sci[0], t.td[0]};
+}
+
+// The order-0 solve agrees with the whole model on the same grid, within 1e-9 in every total (measured: up
+// to 4e-11, x86-64-v3 build). The two differ in the kernel's azimuthal mean (closed form against the
+// trapezoid rule on 512 samples) and, for slabs so thin that the model doubled them from its 1/4096 start
+// (1e-5, 1e-6), in the depth solve. Index-matched and mismatched, slides of a higher and a lower index than
+// the slab's, oblique incidence, semi-infinite (absorbing, and conservative: doubled to its diffusion
+// tail), finite conservative (by extrapolation in the absorption), not scattering at all; 4 and 16 nodes.
+TEST(SlabTest, OrderZeroSolveAgreesWithTheWholeModel) {
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    double albedo, depth, g, n, slide, mu0;
+  };
+  for (const Case& c :
+       {Case{0.9, 1, 0.8, 1, 0, 1}, Case{0.95, 2, 0.7, 1.5, 0, 0.5}, Case{0.9, 1, 0.8, 1.4, 1.5, 0.3},
+        Case{0.99, 10, 0.9, 1.5, 1.33, 0.7}, Case{0.8, inf, 0, 1.4, 0, 1}, Case{0.8, inf, 0.6, 1.4, 1.5, 0.2},
+        Case{1, inf, 0.9, 3, 0, 0.6}, Case{1, 2, 0.7, 1.33, 0, 0.4}, Case{0, 3, 0.5, 1.5, 1.5, 0.8},
+        Case{0.5, 1e-3, -0.4, 1.2, 1.6, 0.9}, Case{0.7, 1e-5, 0.3, 1.5, 0, 1},
+        Case{0.7, 1e-6, 0.3, 1, 0, 0.5}})
+    for (int k : {4, 16}) {
+      SlabSpec s;
+      s.albedo = c.albedo;
+      s.optical_depth = c.depth;
+      s.g = c.g;
+      s.n = c.n;
+      s.n_slide = c.slide;
+      s.mu0 = c.mu0;
+      s.quadrature = k;
+      const auto lean = SolveSlab(s);
+      ASSERT_TRUE(lean.ok()) << lean.status().message();
+      const SlabResult full = SolveByFastModel(s);
+      const std::string where = "albedo " + std::to_string(c.albedo) + " depth " + std::to_string(c.depth) +
+                                " g " + std::to_string(c.g) + " n " + std::to_string(c.n) + " slide " +
+                                std::to_string(c.slide) + " mu0 " + std::to_string(c.mu0) + " k " +
+                                std::to_string(k);
+      EXPECT_NEAR(lean->ur1, full.ur1, 1e-9) << where;
+      EXPECT_NEAR(lean->ut1, full.ut1, 1e-9) << where;
+      EXPECT_NEAR(lean->uru, full.uru, 1e-9) << where;
+      EXPECT_NEAR(lean->utu, full.utu, 1e-9) << where;
+    }
+}
+
+// The closed-form azimuthal mean of the phase function: E(m) as the standard library has it, and h0
+// normalised, 2 pi int_-1^1 h0(mu, mu') dmu' = 1 (the phase function integrates to 1 over the sphere),
+// by the midpoint rule in theta' (2e5 points; the forward peak of g = 0.95 is about 0.05 rad wide, and the
+// rule's error there, about (step / width)^2 / 24, is 4e-9).
+TEST(SlabTest, HenyeyGreensteinOrderZeroIsNormalised) {
+  for (double m : {0.0, 0.3, 0.9, 0.999, 1 - 1e-9})
+    EXPECT_NEAR(CompleteEllipticE(m, 1 - m), std::comp_ellint_2(std::sqrt(m)), 1e-12) << m;
+  for (double g : {-0.7, 0.0, 0.5, 0.95})
+    for (double mu : {0.05, 0.6, 1.0}) {
+      const int n = 200000;
+      double sum = 0;
+      for (int j = 0; j < n; ++j) {
+        const double theta = kPi * (j + 0.5) / n;
+        sum += HenyeyGreensteinOrderZero(g, mu * std::cos(theta), std::sqrt(1 - mu * mu) * std::sin(theta)) *
+               std::sin(theta);
+      }
+      EXPECT_NEAR(2 * kPi * sum * kPi / n, 1, 1e-7) << "g " << g << " mu " << mu;
+    }
 }
 
 TEST(SlabTest, RejectsBadInput) {
