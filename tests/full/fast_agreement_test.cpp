@@ -53,9 +53,23 @@ void ExpectAgreement(const std::string& name, const Paint& paint, const std::vec
   mo.target_rel_error = 0.01;
   mo.min_paths = 1 << 15;
   mo.max_paths = max_paths;
+#ifdef NACRE_SANITIZED
+  // Under the sanitizers the same code runs on 4096 paths (the agreement itself, at up to 1e6 paths, took
+  // 266 s of the CI's sanitizer pass): too few for the statistics, so only the values' sanity is judged.
+  mo.min_paths = mo.max_paths = 1 << 12;
+#endif
   auto mc = MonteCarloBrdf::Create(paint, mo);
   ASSERT_TRUE(mc.ok()) << mc.status().message();
   const MonteCarloResult r = (*mc)->Run(q);
+  ASSERT_EQ(r.f.size(), f_fast.size()) << name;
+#ifdef NACRE_SANITIZED
+  for (size_t k = 0; k < r.f.size(); ++k) {
+    EXPECT_TRUE(std::isfinite(r.f[k]) && r.f[k] >= 0 && std::isfinite(r.u[k]) && r.u[k] >= 0)
+        << name << " value " << k << ": mc " << r.f[k] << " +- " << r.u[k];
+    EXPECT_TRUE(std::isfinite(f_fast[k]) && f_fast[k] >= 0) << name << " value " << k << ": fast " << f_fast[k];
+  }
+  return;
+#endif
   double chi2 = 0;
   for (size_t i = 0; i < q.size(); ++i) {
     for (size_t l = 0; l < wl.size(); ++l) {

@@ -10,6 +10,8 @@
 #include <limits>
 #include <string>
 
+#include "tests/sanitized.h"
+
 namespace nacre::full {
 namespace {
 
@@ -160,7 +162,12 @@ TEST(FlakeFieldTest, DiscsIntersectWithGapAgreesWithSampling) {
   // sampled at 41 displacements. Nearly parallel discs, where the gap matters most.
   Rng rng(23);
   int gap_only = 0;
-  for (int i = 0; i < 300; ++i) {
+#ifdef NACRE_SANITIZED
+  const int cases = 50;  // the sampling costs 70 s for 300 cases under the sanitizers; 300 in the Release pass
+#else
+  const int cases = 300;
+#endif
+  for (int i = 0; i < cases; ++i) {
     const double r1 = 2 + 5 * rng.Uniform(), r2 = 2 + 5 * rng.Uniform(), gap = 0.1 + 0.5 * rng.Uniform();
     const Vector3 n1 = RandomUnit(rng, 0.3), n2 = RandomUnit(rng, 0.3);
     const Vector3 c2(10 * rng.Uniform() - 5, 10 * rng.Uniform() - 5, 2 * rng.Uniform() - 1);
@@ -179,7 +186,9 @@ TEST(FlakeFieldTest, DiscsIntersectWithGapAgreesWithSampling) {
     }
     if (got && !DiscsIntersect(Vector3::Zero(), n1, r1, c2, n2, r2, 0)) ++gap_only;
   }
-  EXPECT_GT(gap_only, 10);  // the gap does add collisions
+  if (cases == 300) {
+    EXPECT_GT(gap_only, 10);  // the gap does add collisions
+  }
   // Parallel discs: only within the gap, and only when the rims overlap.
   const Vector3 z(0, 0, 1);
   EXPECT_TRUE(DiscsIntersect(Vector3::Zero(), z, 5, Vector3(6, 0, 0.2), z, 5, 0.3));

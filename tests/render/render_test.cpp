@@ -11,6 +11,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "model/core/brdf.h"
 #include "model/core/hash.h"
@@ -21,6 +22,7 @@
 #include "model/spectra/colorimetry.h"
 #include "render/raymap.h"
 #include "render/shade.h"
+#include "tests/sanitized.h"
 
 namespace nacre::render {
 namespace {
@@ -126,7 +128,14 @@ TEST(RenderTest, LosslessPaintFurnace) {
     const fast::FastTotals totals = (*model)->Totals(theta);
     for (double r : totals.r_sci) ASSERT_NEAR(r, 1.0, 1e-4) << "the paint is not lossless at " << theta;
   }
-  for (const char* pos : {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"}) {
+#ifdef NACRE_SANITIZED
+  // Each view costs 30 s under the sanitizers (a 0.01° ray map of 1024 samples a pixel): one view there,
+  // the grazing one; all three in the Release pass.
+  const std::vector<const char*> positions = {"[0, 4, 0.01]"};
+#else
+  const std::vector<const char*> positions = {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"};
+#endif
+  for (const char* pos : positions) {
     const RayMap map =
         MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 1024})")), 2, 0.01);
     const SpectralBrdf* models[] = {model->get()};
