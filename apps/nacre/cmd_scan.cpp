@@ -269,24 +269,27 @@ nlohmann::json Temperatures(drivers::Rig& rig) {
 nlohmann::json StartMetadata(const ScanArgs& a, drivers::Rig& rig, const std::string& transport,
                              const scan::ScanPlan& plan, const std::string& store_path) {
   const drivers::RigInfo& info = rig.info();
-  return {
-      {"schema", "nacre.samples/1"},
-      {"instrument",
-       {{"model", info.model},
-        {"serial", info.serial},
-        {"firmware", std::to_string(info.fw_major) + "." + std::to_string(info.fw_minor) + "." + std::to_string(info.fw_patch)},
-        {"hardware_revision", info.hw_revision},
-        {"protocol_version", info.protocol_version},
-        {"capabilities", info.capabilities},
-        {"transport", transport}}},
-      {"aperture", {{"source_half_angle_deg", a.source_half_angle_deg}, {"detector_half_angle_deg", a.detector_half_angle_deg}}},
-      {"white_tile_reflectance", a.tile_reflectance},
-      {"plan", {{"name", plan.name}, {"geometries", plan.geometries.size()}}},
-      {"store", store_path},
-      {"started", IsoTime()},
-      {"resumed", a.resume},
-      {"temperatures_c_start", Temperatures(rig)},
-      {"units", {{"f", "sr^-1"}, {"u", "standard uncertainty, sr^-1"}, {"angles", "degrees"}}}};
+  // The fields every samples file has, from the one writer (model/fit/samples.h), then the scan's own.
+  SampleMetadata m;
+  m.instrument = info.model;
+  m.serial = info.serial;
+  m.time = IsoTime();
+  m.source_half_angle_deg = a.source_half_angle_deg;
+  m.detector_half_angle_deg = a.detector_half_angle_deg;
+  nlohmann::json doc = nlohmann::json::parse(SampleSidecarText(m));
+  nlohmann::json& instrument = doc["instrument"];
+  instrument["firmware"] = std::to_string(info.fw_major) + "." + std::to_string(info.fw_minor) + "." + std::to_string(info.fw_patch);
+  instrument["hardware_revision"] = info.hw_revision;
+  instrument["protocol_version"] = info.protocol_version;
+  instrument["capabilities"] = info.capabilities;
+  instrument["transport"] = transport;
+  doc["white_tile_reflectance"] = a.tile_reflectance;
+  doc["plan"] = {{"name", plan.name}, {"geometries", plan.geometries.size()}};
+  doc["store"] = store_path;
+  doc["resumed"] = a.resume;
+  doc["temperatures_c_start"] = Temperatures(rig);
+  doc["units"] = {{"f", "sr^-1"}, {"u", "standard uncertainty, sr^-1"}, {"angles", "degrees"}};
+  return doc;
 }
 
 void SetMeasurement(scan::ScanOptions* options, const ScanArgs& a, drivers::Rig& rig) {

@@ -156,8 +156,8 @@ StatusOr<SampleMetadata> ParseSampleSidecar(const std::string& json_text, const 
   if (!doc.is_object()) return Status::Error(source + ": expected a JSON object");
   SampleMetadata m;
   m.sidecar_json = json_text;
-  // `nacre scan` writes the instrument as an object (model, serial, firmware, ...) and the start time as
-  // "started"; fit-synth writes flat strings. Both are read.
+  // Every writer gives the instrument as an object (model, serial, firmware, ...) and the start time as
+  // "started" (SampleSidecarText); files of fit-synth before 2026-12-21 have flat strings, still read.
   if (doc.contains("instrument") && doc["instrument"].is_object()) {
     const json& inst = doc["instrument"];
     for (auto [key, out] : {std::pair{"model", &m.instrument}, {"serial", &m.serial}}) {
@@ -258,9 +258,15 @@ std::string SampleSidecarText(const SampleMetadata& m) {
     if (old.is_object()) doc = old;
   }
   doc["schema"] = "nacre.samples/1";
-  if (!m.instrument.empty()) doc["instrument"] = m.instrument;
-  if (!m.serial.empty()) doc["serial"] = m.serial;
-  if (!m.time.empty()) doc["time"] = m.time;
+  // One shape, the scan's: the instrument an object, the start time "started". An older file's flat
+  // "instrument", "serial" and "time" (read into m) move there.
+  if (!doc.contains("instrument") || !doc["instrument"].is_object()) doc["instrument"] = json::object();
+  if (!m.instrument.empty()) doc["instrument"]["model"] = m.instrument;
+  if (!m.serial.empty()) doc["instrument"]["serial"] = m.serial;
+  if (doc["instrument"].empty()) doc.erase("instrument");
+  doc.erase("serial");
+  if (!m.time.empty()) doc["started"] = m.time;
+  doc.erase("time");
   if (m.source_half_angle_deg) doc["aperture"]["source_half_angle_deg"] = *m.source_half_angle_deg;
   if (m.detector_half_angle_deg) doc["aperture"]["detector_half_angle_deg"] = *m.detector_half_angle_deg;
   if (m.bands) doc["spectral_bands"] = json::parse(SpectralBandsJson(*m.bands));

@@ -61,9 +61,12 @@ std::string SidecarPath(const std::string& csv_path);
 // The sidecar's "spectral_bands" object, as JSON text.
 std::string SpectralBandsJson(const SpectralBands& bands);
 
+// The sidecar's text, the one shape every writer uses (`nacre scan` adds its own fields to it):
+// {"schema": "nacre.samples/1", "instrument": {"model", "serial"}, "started", "aperture", "spectral_bands"},
+// over the fields of metadata.sidecar_json, which it keeps.
+std::string SampleSidecarText(const SampleMetadata& metadata);
 // Writes the CSV (full precision) and the sidecar (aperture and the other metadata).
 std::string SamplesCsvText(const SampleSet& set);
-std::string SampleSidecarText(const SampleMetadata& metadata);
 Status WriteSamples(const std::string& csv_path, const SampleSet& set);
 
 // Synthetic measurement: f = model through the aperture; u = relative_u * |f| + absolute_u_floor;

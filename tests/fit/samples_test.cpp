@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -153,6 +155,39 @@ TEST(Samples, SidecarGivesTheSpectralBands) {
     ASSERT_FALSE(m.ok()) << text;
     EXPECT_EQ(m.status().message().rfind("s.json: " + expect, 0), 0u) << m.status().message();
   }
+}
+
+// One sidecar shape: every writer gives the instrument as an object and the start as "started", as
+// `nacre scan` does; an older flat file still reads, keeps its other fields and is rewritten in that shape.
+TEST(Samples, OneSidecarShapeForEveryWriter) {
+  SampleMetadata m;
+  m.instrument = "synthetic";
+  m.serial = "SN-2";
+  m.time = "2026-12-21T10:00:00Z";
+  const std::string text = SampleSidecarText(m);
+  const auto doc = nlohmann::json::parse(text);
+  EXPECT_EQ(doc["instrument"]["model"], "synthetic");
+  EXPECT_EQ(doc["instrument"]["serial"], "SN-2");
+  EXPECT_EQ(doc["started"], "2026-12-21T10:00:00Z");
+  EXPECT_FALSE(doc.contains("serial") || doc.contains("time"));
+  auto back = ParseSampleSidecar(text, "s.json");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->instrument, "synthetic");
+  EXPECT_EQ(back->serial, "SN-2");
+  EXPECT_EQ(back->time, "2026-12-21T10:00:00Z");
+
+  const std::string flat = R"({"schema": "nacre.samples/1", "instrument": "old synth", "serial": "SN-3",
+    "time": "2026-12-14T09:00:00Z", "note": "kept"})";
+  auto old = ParseSampleSidecar(flat, "old.json");
+  ASSERT_TRUE(old.ok()) << old.status().message();
+  EXPECT_EQ(old->instrument, "old synth");
+  EXPECT_EQ(old->serial, "SN-3");
+  const auto rewritten = nlohmann::json::parse(SampleSidecarText(*old));
+  EXPECT_EQ(rewritten["instrument"]["model"], "old synth");
+  EXPECT_EQ(rewritten["instrument"]["serial"], "SN-3");
+  EXPECT_EQ(rewritten["started"], "2026-12-14T09:00:00Z");
+  EXPECT_EQ(rewritten["note"], "kept");
+  EXPECT_FALSE(rewritten.contains("serial") || rewritten.contains("time"));
 }
 
 TEST(Samples, BadFilesNameTheProblem) {
