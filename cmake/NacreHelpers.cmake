@@ -49,6 +49,43 @@ function(nacre_add_test name)
   endif()
   set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
                        ENVIRONMENT "${ARG_ENV}")
+  get_property(deferred DIRECTORY PROPERTY NACRE_TEST_KINDS_DEFERRED)
+  if(NOT deferred)
+    set_property(DIRECTORY PROPERTY NACRE_TEST_KINDS_DEFERRED ON)
+    cmake_language(DEFER CALL nacre_label_tests)
+  endif()
+endfunction()
+
+# Every test's kind, beside its part's label: unit (GoogleTest in one process), cli (runs the built `nacre`,
+# or a browser against it), devices (the transports and drivers against the simulated rig, umockdev
+# included), docs, fuzz (the fuzzers label themselves); and slow, over 30 s in the Release pass. So
+# `ctest -L unit -LE slow` is the quick loop and `ctest -L cli` the command line's. nacre_add_test defers
+# this to the end of its folder (CMake 3.25 sets a test's properties only there); a folder of scripts
+# alone calls it last.
+set(NACRE_SLOW_TESTS full_fast_agreement_test protocol_model_spin_check nacre_cli_test glints_test
+    scan_soak_cli_test dashboard_scan_test)
+function(nacre_label_tests)
+  get_property(names DIRECTORY PROPERTY TESTS)
+  foreach(t ${names})
+    get_test_property(${t} LABELS labels)
+    if(labels MATCHES "fuzz")
+      set(kind "")
+    elseif(labels MATCHES "cli" OR t MATCHES "_cli_test$|^paint_cli_|_browser_test$|^dashboard_scan_test$|^command_reference_in_step$|^nacre_version$")
+      set(kind cli)
+    elseif(t MATCHES "^transports_test$|^drivers_")
+      set(kind devices)
+    elseif(t MATCHES "^docs_")
+      set(kind docs)
+    else()
+      set(kind unit)
+    endif()
+    if(kind)
+      set_property(TEST ${t} APPEND PROPERTY LABELS ${kind})
+    endif()
+    if(t IN_LIST NACRE_SLOW_TESTS)
+      set_property(TEST ${t} APPEND PROPERTY LABELS slow)
+    endif()
+  endforeach()
 endfunction()
 
 # nacre_add_fuzzer(name SOURCES ... LIBS ... [SECONDS n] [CORPUS dir])

@@ -11,3 +11,4 @@ add_test(NAME docs_links COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_docs.
 add_test(NAME nacre_version COMMAND $<TARGET_FILE:nacre> --version)
 set_tests_properties(nacre_version PROPERTIES
                      PASS_REGULAR_EXPRESSION "^nacre ${PROJECT_VERSION} \\(built for [^)]+\\)")
+nacre_label_tests()
