@@ -11,7 +11,8 @@ namespace nacre::drivers {
 namespace {
 
 int64_t NowUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -30,8 +31,10 @@ std::string DescribeFaults(uint32_t faults) {
   std::string s;
   auto add = [&](const std::string& name) { s += (s.empty() ? "" : ", ") + name; };
   for (int a = 0; a < proto::kAxisCount; ++a) {
-    if (faults & proto::fault::StallAxis(a)) add("stall(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
-    if (faults & proto::fault::LimitAxis(a)) add("limit_switch(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
+    if (faults & proto::fault::StallAxis(a))
+      add("stall(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
+    if (faults & proto::fault::LimitAxis(a))
+      add("limit_switch(" + std::string(proto::ToString(static_cast<proto::Axis>(a))) + ")");
   }
   if (faults & proto::fault::kLampFailure) add("lamp_failure");
   if (faults & proto::fault::kOverTemperature) add("over_temperature");
@@ -45,8 +48,8 @@ std::string DescribeFaults(uint32_t faults) {
 }
 
 std::string DescribeError(proto::MessageType request, const proto::ErrorResponse& e) {
-  std::string s = std::string(proto::ToString(request)) + " refused by the rig: " +
-                  std::string(proto::ToString(e.code));
+  std::string s =
+      std::string(proto::ToString(request)) + " refused by the rig: " + std::string(proto::ToString(e.code));
   switch (e.code) {
     case proto::ErrorCode::kOutOfLimits:
       if (e.detail < static_cast<uint32_t>(proto::kAxisCount)) {
@@ -65,10 +68,10 @@ std::string DescribeError(proto::MessageType request, const proto::ErrorResponse
       s += " (field " + std::to_string(e.detail) + ")";
       break;
     case proto::ErrorCode::kBusy:
-      s += e.detail == proto::kBusyMotion         ? " (a motion is in progress)"
-           : e.detail == proto::kBusyMeasurement  ? " (a measurement is in progress)"
-           : e.detail == proto::kBusyLinkInUse    ? " (another host is connected to the rig; one host at a time)"
-                                                  : " (detail " + std::to_string(e.detail) + ")";
+      s += e.detail == proto::kBusyMotion        ? " (a motion is in progress)"
+           : e.detail == proto::kBusyMeasurement ? " (a measurement is in progress)"
+           : e.detail == proto::kBusyLinkInUse ? " (another host is connected to the rig; one host at a time)"
+                                               : " (detail " + std::to_string(e.detail) + ")";
       break;
     default:
       if (e.detail != 0) s += " (detail " + std::to_string(e.detail) + ")";
@@ -104,13 +107,16 @@ Status ProtocolClient::Reconnect() {
       ++stats_.reconnects;
       return last;
     }
-    elapsed_ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start).count();
+    elapsed_ms =
+        std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start)
+            .count();
     if (tries >= options_.reconnect_attempts && elapsed_ms >= options_.reconnect_window_ms) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
     delay_ms = std::min(2 * delay_ms, std::max(500, options_.reconnect_delay_ms));
   }
-  return Status::Error(transport_.name() + ": link lost and " + std::to_string(tries) + " reconnect attempts over " +
-                       std::to_string(elapsed_ms) + " ms failed (" + last.message() + ")");
+  return Status::Error(transport_.name() + ": link lost and " + std::to_string(tries) +
+                       " reconnect attempts over " + std::to_string(elapsed_ms) + " ms failed (" +
+                       last.message() + ")");
 }
 
 StatusOr<bool> ProtocolClient::Pump(int timeout_ms, std::optional<uint16_t> want_seq, uint8_t want_type,
@@ -145,8 +151,9 @@ StatusOr<bool> ProtocolClient::Pump(int timeout_ms, std::optional<uint16_t> want
         }
         last_event_seq_ = h.seq;
         ++stats_.events;
-        events_.push_back(Event{static_cast<proto::MessageType>(h.type), h.seq,
-                                std::vector<uint8_t>(result.frame.payload.begin(), result.frame.payload.end())});
+        events_.push_back(
+            Event{static_cast<proto::MessageType>(h.type), h.seq,
+                  std::vector<uint8_t>(result.frame.payload.begin(), result.frame.payload.end())});
         continue;
       }
       if (h.flags & proto::kFlagResponse) {
@@ -214,8 +221,9 @@ Status ProtocolClient::Transact(proto::MessageType type, std::span<const uint8_t
     }
     ++stats_.timeouts;
   }
-  return Status::Error(std::string(proto::ToString(type)) + " (seq " + std::to_string(seq) + "): no valid response from " +
-                       transport_.name() + " after " + std::to_string(options_.attempts) + " attempts (the last waited " +
+  return Status::Error(std::string(proto::ToString(type)) + " (seq " + std::to_string(seq) +
+                       "): no valid response from " + transport_.name() + " after " +
+                       std::to_string(options_.attempts) + " attempts (the last waited " +
                        std::to_string(timeout_ms) + " ms)");
 }
 
@@ -276,8 +284,8 @@ Status SpectrumAssembler::Add(const proto::SpectrumChunkEvent& chunk, bool* used
     counts_.assign(total_, 0);
     have_.assign(total_, false);
   } else if (chunk.total_pixels != total_) {
-    return Status::Error("spectrum chunk says " + std::to_string(chunk.total_pixels) + " pixels, earlier ones " +
-                         std::to_string(total_));
+    return Status::Error("spectrum chunk says " + std::to_string(chunk.total_pixels) +
+                         " pixels, earlier ones " + std::to_string(total_));
   }
   if (static_cast<size_t>(chunk.first_pixel) + chunk.count > total_) {
     return Status::Error("spectrum chunk pixels " + std::to_string(chunk.first_pixel) + "+" +

@@ -31,11 +31,11 @@ namespace nacre::drivers {
 // trip it is response_timeout_ms. A frame lost on a link that answers in 2 ms then costs tens of
 // milliseconds, not 200 (a 10,000-sample scan with 1 % of frames dropped: docs/benchmarks/rig.md, soak).
 struct ClientOptions {
-  int response_timeout_ms = 200;      // per attempt: the first, and the most an attempt ever waits
-  int min_response_timeout_ms = 10;   // the least (== response_timeout_ms: a fixed timeout)
-  int attempts = 6;                   // first try + retries
-  int reconnect_attempts = 3;     // per request, when the transport reports the link gone
-  int reconnect_delay_ms = 50;    // before the second try; doubles up to 500 ms
+  int response_timeout_ms = 200;     // per attempt: the first, and the most an attempt ever waits
+  int min_response_timeout_ms = 10;  // the least (== response_timeout_ms: a fixed timeout)
+  int attempts = 6;                  // first try + retries
+  int reconnect_attempts = 3;        // per request, when the transport reports the link gone
+  int reconnect_delay_ms = 50;       // before the second try; doubles up to 500 ms
   // A lost link is tried again for at least this long (and at least reconnect_attempts times) before the
   // request fails: a USB device or a USB serial adapter plugged back in takes about a second to enumerate
   // again, and a scan should ride over that instead of failing geometries.
@@ -107,7 +107,7 @@ class ProtocolClient {
     uint64_t stale_responses = 0;  // responses to an earlier sequence number
     uint64_t unexpected = 0;       // good frames of the wrong kind (ignored)
     uint64_t events = 0;
-    uint64_t lost_events = 0;      // gaps in the event counter
+    uint64_t lost_events = 0;  // gaps in the event counter
     uint64_t reconnects = 0;
     uint64_t bytes_in = 0, bytes_out = 0;
     double srtt_ms = 0, rttvar_ms = 0;  // the smoothed round trip and its variation (0: none measured yet)

@@ -33,8 +33,8 @@ Status Rig::Connect() {
   proto::IdentifyResponse id;
   NACRE_RETURN_IF_ERROR(client_.Call(proto::IdentifyRequest{}, &id));
   if (id.protocol_version != proto::kProtocolVersion) {
-    return Status::Error("rig speaks protocol version " + std::to_string(id.protocol_version) + ", this host " +
-                         std::to_string(proto::kProtocolVersion));
+    return Status::Error("rig speaks protocol version " + std::to_string(id.protocol_version) +
+                         ", this host " + std::to_string(proto::kProtocolVersion));
   }
   info_.serial = Trimmed(id.serial.data(), id.serial.size());
   info_.model = Trimmed(id.model.data(), id.model.size());
@@ -50,7 +50,8 @@ Status Rig::Connect() {
   for (uint16_t first = 0; first < id.pixel_count;) {
     proto::GetWavelengthsRequest req;
     req.first_pixel = first;
-    req.count = static_cast<uint16_t>(std::min<size_t>(proto::kMaxWavelengthsPerFrame, id.pixel_count - first));
+    req.count =
+        static_cast<uint16_t>(std::min<size_t>(proto::kMaxWavelengthsPerFrame, id.pixel_count - first));
     proto::WavelengthsResponse resp;
     NACRE_RETURN_IF_ERROR(client_.Call(req, &resp));
     if (resp.first_pixel != req.first_pixel || resp.count != req.count) {
@@ -58,7 +59,8 @@ Status Rig::Connect() {
                            std::to_string(req.count) + ", got " + std::to_string(resp.first_pixel) + "+" +
                            std::to_string(resp.count));
     }
-    for (size_t i = 0; i < resp.count; ++i) info_.wavelengths_nm[first + i] = proto::NmFromPm(resp.wavelength_pm[i]);
+    for (size_t i = 0; i < resp.count; ++i)
+      info_.wavelengths_nm[first + i] = proto::NmFromPm(resp.wavelength_pm[i]);
     first = static_cast<uint16_t>(first + resp.count);
   }
   if (options_.watchdog_ms > 0) NACRE_RETURN_IF_ERROR(SetWatchdog(options_.watchdog_ms));
@@ -201,7 +203,8 @@ Status Rig::CheckMeasure(double integration_ms, int averages) const {
 
 Status Rig::MoveTo(const Geometry& g) {
   NACRE_RETURN_IF_ERROR(CheckTarget(g));
-  const proto::Pose target = proto::Pose::FromDeg(g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg);
+  const proto::Pose target =
+      proto::Pose::FromDeg(g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg);
   Status direct = MoveDirect(target);
   if (!direct.ok() && client_.last_device_error().code == proto::ErrorCode::kForbiddenZone) {
     // The straight joint-space path crosses the source/detector collision zone: go round it with the
@@ -264,7 +267,8 @@ Status Rig::RecoverMissing(uint32_t measurement_id, SpectrumAssembler* assembler
     NACRE_RETURN_IF_ERROR(client_.Call(req, &chunk));
     bool used = false;
     NACRE_RETURN_IF_ERROR(assembler->Add(chunk, &used));
-    if (!used) return Status::Error("ReadSpectrum answered for measurement " + std::to_string(chunk.measurement_id));
+    if (!used)
+      return Status::Error("ReadSpectrum answered for measurement " + std::to_string(chunk.measurement_id));
   }
   return assembler->Complete() ? Status::Ok() : Status::Error(assembler->MissingDescription());
 }
@@ -337,7 +341,8 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
           const Status fetched = RecoverMissing(acc.measurement_id, &assembler);
           if (!fetched.ok()) {
             return Status::Error("measurement " + std::to_string(acc.measurement_id) +
-                                 ": the device finished but its result was lost on the link (" + fetched.message() + ")");
+                                 ": the device finished but its result was lost on the link (" +
+                                 fetched.message() + ")");
           }
           proto::MeasurementDoneEvent done;
           done.measurement_id = acc.measurement_id;
@@ -346,7 +351,8 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
           done.averages = req.averages;
           const double sat = static_cast<double>(info_.config.saturation_counts) * req.averages;
           for (uint32_t c : assembler.counts()) done.saturated_pixels += c >= 0.95 * sat ? 1 : 0;
-          done.spectrometer_temp_mc = s->temperature_mc[static_cast<size_t>(proto::TemperatureSensor::kSpectrometer)];
+          done.spectrometer_temp_mc =
+              s->temperature_mc[static_cast<size_t>(proto::TemperatureSensor::kSpectrometer)];
           return Finish(done);
         }
       }
@@ -356,7 +362,8 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
     Dispatch(ev);
     if (ev.type == proto::MessageType::kSpectrumChunk) {
       proto::SpectrumChunkEvent chunk;
-      if (proto::DecodePayload(std::span<const uint8_t>(ev.payload), &chunk) != proto::ErrorCode::kOk) continue;
+      if (proto::DecodePayload(std::span<const uint8_t>(ev.payload), &chunk) != proto::ErrorCode::kOk)
+        continue;
       bool used = false;
       NACRE_RETURN_IF_ERROR(assembler.Add(chunk, &used));
       continue;
@@ -386,10 +393,11 @@ StatusOr<Spectrum> Rig::MeasureOnce(double integration_ms, int averages, bool da
 }
 
 // The spectrum from a complete assembler and its MeasurementDone (see MeasureOnce).
-StatusOr<Spectrum> Rig::FinishSpectrum(const SpectrumAssembler& assembler, const proto::MeasurementDoneEvent& done) const {
+StatusOr<Spectrum> Rig::FinishSpectrum(const SpectrumAssembler& assembler,
+                                       const proto::MeasurementDoneEvent& done) const {
   if (assembler.counts().size() != info_.wavelengths_nm.size()) {
-    return Status::Error("spectrum has " + std::to_string(assembler.counts().size()) + " pixels, the rig reported " +
-                         std::to_string(info_.wavelengths_nm.size()));
+    return Status::Error("spectrum has " + std::to_string(assembler.counts().size()) +
+                         " pixels, the rig reported " + std::to_string(info_.wavelengths_nm.size()));
   }
   Spectrum sp;
   sp.wavelengths_nm = info_.wavelengths_nm;
@@ -415,12 +423,14 @@ StatusOr<Spectrum> Rig::Measure(double integration_ms, int averages, bool dark) 
     if (s.ok()) return s;
     last = s.status();
     // Only a result lost on the link is worth repeating; a device error or fault is final.
-    if (last.message().find("incomplete") == std::string::npos && last.message().find("lost") == std::string::npos &&
+    if (last.message().find("incomplete") == std::string::npos &&
+        last.message().find("lost") == std::string::npos &&
         last.message().find("no result") == std::string::npos) {
       return last;
     }
   }
-  return Status::Error(last.message() + " (after " + std::to_string(options_.measure_attempts) + " attempts)");
+  return Status::Error(last.message() + " (after " + std::to_string(options_.measure_attempts) +
+                       " attempts)");
 }
 
 StatusOr<Spectrum> Rig::DarkFor(double integration_ms, int averages) {
@@ -441,11 +451,13 @@ StatusOr<Spectrum> Rig::DarkFor(double integration_ms, int averages) {
 double Rig::CountsVariance(double mean_counts, int averages) const {
   const NoiseCalibration& c = options_.noise;
   const double e = std::max(0.0, (mean_counts - c.bias_counts) * c.gain_e_per_count);
-  const double per_scan = (e + c.read_noise_e * c.read_noise_e) / (c.gain_e_per_count * c.gain_e_per_count) + 1.0 / 12;
+  const double per_scan =
+      (e + c.read_noise_e * c.read_noise_e) / (c.gain_e_per_count * c.gain_e_per_count) + 1.0 / 12;
   return per_scan / std::max(1, averages);
 }
 
-StatusOr<std::pair<Spectrum, Spectrum>> Rig::MeasureWithDark(const MeasureSettings& settings, const std::string& what) {
+StatusOr<std::pair<Spectrum, Spectrum>> Rig::MeasureWithDark(const MeasureSettings& settings,
+                                                             const std::string& what) {
   double t = settings.integration_ms;
   for (int step = 0;; ++step) {
     NACRE_ASSIGN_OR_RETURN(Spectrum s, Measure(t, settings.averages));
@@ -483,7 +495,8 @@ StatusOr<WhiteReference> Rig::TakeWhiteReference(const Geometry& g, const Measur
 
 StatusOr<BrdfMeasurement> Rig::Correct(const Spectrum& s, const Spectrum& d, const WhiteReference& w) const {
   const size_t n = s.counts.size();
-  if (d.counts.size() != n || w.white.counts.size() != n || w.dark.counts.size() != n || w.tile_f.size() != n) {
+  if (d.counts.size() != n || w.white.counts.size() != n || w.dark.counts.size() != n ||
+      w.tile_f.size() != n) {
     return Status::Error("sample, dark and white spectra have different pixel counts");
   }
   if (std::abs(d.integration_ms - s.integration_ms) > 1e-6) {
@@ -492,7 +505,8 @@ StatusOr<BrdfMeasurement> Rig::Correct(const Spectrum& s, const Spectrum& d, con
   }
   const double cos_o = std::cos(Radians(s.geometry.out.theta_deg));
   const double cos_w = std::cos(Radians(w.white.geometry.out.theta_deg));
-  if (!(cos_o > 1e-3)) return Status::Error("detector at the horizon: cos(theta_o) = " + std::to_string(cos_o));
+  if (!(cos_o > 1e-3))
+    return Status::Error("detector at the horizon: cos(theta_o) = " + std::to_string(cos_o));
   const double scale = cos_w / cos_o * (w.white.integration_ms / s.integration_ms);
   BrdfMeasurement m;
   m.geometry = s.geometry;
@@ -505,7 +519,8 @@ StatusOr<BrdfMeasurement> Rig::Correct(const Spectrum& s, const Spectrum& d, con
     const double num = s.counts[p] - d.counts[p];
     const double den = w.white.counts[p] - w.dark.counts[p];
     const double var_num = CountsVariance(s.counts[p], s.averages) + CountsVariance(d.counts[p], d.averages);
-    const double var_den = CountsVariance(w.white.counts[p], w.white.averages) + CountsVariance(w.dark.counts[p], w.dark.averages);
+    const double var_den = CountsVariance(w.white.counts[p], w.white.averages) +
+                           CountsVariance(w.dark.counts[p], w.dark.averages);
     if (!(den > 0)) {
       m.f[p] = 0;
       m.u[p] = std::numeric_limits<double>::infinity();

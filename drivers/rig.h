@@ -6,9 +6,9 @@
 //   f(λ) = (S − D) / (W − D_w) · f_w(λ) · (cos θo,w / cos θo) · (t_w / t_s)
 //
 // S, W: mean counts per scan of the sample and of the white tile; D, D_w: dark spectra at the same
-// integration times t_s, t_w; f_w = ρ_w / π the tile's BRDF; θo, θo,w the detector zenith of sample and white.
-// u(f) comes from the noise model with the instrument's calibration (NoiseCalibration) and is the noise
-// only: the tile's own calibration uncertainty is not included.
+// integration times t_s, t_w; f_w = ρ_w / π the tile's BRDF; θo, θo,w the detector zenith of sample and
+// white. u(f) comes from the noise model with the instrument's calibration (NoiseCalibration) and is the
+// noise only: the tile's own calibration uncertainty is not included.
 //
 // Every wait is bounded; every failure is a Status naming what failed (a device error, a fault, a timeout).
 #pragma once
@@ -37,21 +37,21 @@ struct NoiseCalibration {
 struct RigOptions {
   ClientOptions client;
   NoiseCalibration noise;
-  int poll_ms = 20;                  // status poll / heartbeat period while waiting
-  double motion_margin_s = 5;        // on top of the device's expected duration
+  int poll_ms = 20;            // status poll / heartbeat period while waiting
+  double motion_margin_s = 5;  // on top of the device's expected duration
   double home_timeout_s = 600;
   double lamp_timeout_s = 900;
   // After the firmware reports the lamp ready (its warm-up time), wait this much longer so that the output
   // has settled for references (the simulated lamp is 0.25 % short at "ready"; docs/rig.md).
   double lamp_settle_s = 60;
-  int measure_attempts = 3;          // a measurement that lost chunks is repeated
+  int measure_attempts = 3;  // a measurement that lost chunks is repeated
   // A measurement is waited for 1.5 x its expected duration + 2 s; while the device still reports it
   // integrating (its heartbeat answers), up to this long. A real spectrometer's own deadline in the
   // firmware ends a stuck exposure sooner, as a fault; a simulated sample whose model is computed when
   // first asked (`nacre sim --model full`) can take minutes.
   double measure_busy_timeout_s = 900;
-  int autorange_steps = 8;           // halvings of the integration time on saturation
-  uint32_t watchdog_ms = 0;          // 0: leave the device's default
+  int autorange_steps = 8;   // halvings of the integration time on saturation
+  uint32_t watchdog_ms = 0;  // 0: leave the device's default
 };
 
 struct RigInfo {
@@ -140,7 +140,8 @@ class Rig {
   StatusOr<BrdfMeasurement> MeasureBrdf(const Geometry& g, const WhiteReference& white,
                                         const MeasureSettings& settings);
   // The equation itself, for spectra already taken.
-  StatusOr<BrdfMeasurement> Correct(const Spectrum& sample, const Spectrum& dark, const WhiteReference& white) const;
+  StatusOr<BrdfMeasurement> Correct(const Spectrum& sample, const Spectrum& dark,
+                                    const WhiteReference& white) const;
 
   // Fault events received so far (drained).
   std::vector<proto::FaultEvent> TakeFaultEvents();
@@ -152,11 +153,13 @@ class Rig {
   StatusOr<Spectrum> MeasureOnce(double integration_ms, int averages, bool dark);
   // One straight move (the firmware checks the path) and its wait.
   Status MoveDirect(const proto::Pose& target);
-  StatusOr<Spectrum> FinishSpectrum(const SpectrumAssembler& assembler, const proto::MeasurementDoneEvent& done) const;
+  StatusOr<Spectrum> FinishSpectrum(const SpectrumAssembler& assembler,
+                                    const proto::MeasurementDoneEvent& done) const;
   StatusOr<Spectrum> DarkFor(double integration_ms, int averages);
   // A spectrum at the current position, the integration time halved while pixels saturate (when
   // settings.autorange), and the dark at the final integration time. `what` names it in errors.
-  StatusOr<std::pair<Spectrum, Spectrum>> MeasureWithDark(const MeasureSettings& settings, const std::string& what);
+  StatusOr<std::pair<Spectrum, Spectrum>> MeasureWithDark(const MeasureSettings& settings,
+                                                          const std::string& what);
   // Re-reads the pixels the assembler is missing with ReadSpectrum (retried requests, short answers).
   Status RecoverMissing(uint32_t measurement_id, SpectrumAssembler* assembler);
   void Dispatch(const Event& e);

@@ -37,7 +37,8 @@ sockaddr_in Loopback(uint16_t port) {
 }
 
 int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -194,7 +195,8 @@ Status SocketListener::Listen(const SocketAddress& address) {
       }
       // A socket file: replace it only if nobody is listening (a leftover of a killed simulator).
       SocketTransport probe(address);
-      if (probe.Open().ok()) return Status::Error(address.ToString() + ": another process is listening there");
+      if (probe.Open().ok())
+        return Status::Error(address.ToString() + ": another process is listening there");
       ::unlink(address.path.c_str());
     }
     const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);

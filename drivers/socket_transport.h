@@ -14,8 +14,8 @@ namespace nacre::drivers {
 struct SocketAddress {
   enum class Kind { kUnix, kTcp };
   Kind kind = Kind::kUnix;
-  std::string path;   // kUnix
-  uint16_t port = 0;  // kTcp (host is always 127.0.0.1)
+  std::string path;              // kUnix
+  uint16_t port = 0;             // kTcp (host is always 127.0.0.1)
   std::string ToString() const;  // "unix:PATH" / "tcp:127.0.0.1:PORT"
 };
 
@@ -27,7 +27,8 @@ class SocketTransport final : public Transport {
  public:
   explicit SocketTransport(SocketAddress address) : address_(std::move(address)) {}
   // Wraps an already connected socket (from SocketListener::Accept); takes ownership of fd.
-  SocketTransport(SocketAddress address, int connected_fd) : address_(std::move(address)), fd_(connected_fd) {}
+  SocketTransport(SocketAddress address, int connected_fd)
+      : address_(std::move(address)), fd_(connected_fd) {}
   ~SocketTransport() override { Close(); }
   SocketTransport(const SocketTransport&) = delete;
   SocketTransport& operator=(const SocketTransport&) = delete;

@@ -49,9 +49,9 @@ class Hal {
   virtual bool LampOk() = 0;
 
   // ---- Spectrometer ----
-  virtual uint16_t PixelCount() = 0;                        // at most kMaxPixels
-  virtual uint32_t PixelWavelengthPm(uint16_t pixel) = 0;   // calibration, picometres
-  virtual uint32_t SaturationCounts() = 0;                  // full-scale ADC count
+  virtual uint16_t PixelCount() = 0;                       // at most kMaxPixels
+  virtual uint32_t PixelWavelengthPm(uint16_t pixel) = 0;  // calibration, picometres
+  virtual uint32_t SaturationCounts() = 0;                 // full-scale ADC count
   // Starts one exposure of `integration_us`; the previous one must be finished (IntegrationReady).
   virtual void StartIntegration(uint32_t integration_us) = 0;
   // True once the exposure started last has finished and its pixels can be read.

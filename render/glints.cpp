@@ -59,7 +59,9 @@ struct Light {
     std::fill(l.begin(), l.end(), 0.0);
     bool any = false;
     if (!sun_only && (r.flags & kMirrorOpen)) {
-      const float* texel = &sp.env_texels[size_t(LatLongPixel(wr, int(sp.env_width), int(sp.env_height), sp.env_rotation_rad)) * nk];
+      const float* texel = &sp.env_texels[size_t(LatLongPixel(wr, int(sp.env_width), int(sp.env_height),
+                                                              sp.env_rotation_rad)) *
+                                          nk];
       for (size_t k = 0; k < nk; ++k) l[k] = texel[k];
       any = true;
     }
@@ -91,10 +93,18 @@ double SunCellUm(double base_um, double footprint_um2) {
 // The flakes of one record, as they are met: each one's share of the footprint and its mirrored light.
 class RecordGlints {
  public:
-  RecordGlints(const SurfaceRecord& r, const sparkle::FlakeField& field, const Light& light, std::span<float> q,
-               GlintStats* stats)
-      : r_(r), g_(Geometry(r)), field_(field), light_(light), q_(q), stats_(stats),
-        wo_(g_.wo.x(), g_.wo.y(), g_.wo.z()), view_(field, wo_), w_(light.nw), l_(light.nk) {
+  RecordGlints(const SurfaceRecord& r, const sparkle::FlakeField& field, const Light& light,
+               std::span<float> q, GlintStats* stats)
+      : r_(r),
+        g_(Geometry(r)),
+        field_(field),
+        light_(light),
+        q_(q),
+        stats_(stats),
+        wo_(g_.wo.x(), g_.wo.y(), g_.wo.z()),
+        view_(field, wo_),
+        w_(light.nw),
+        l_(light.nk) {
     const double reach = field.MaxApparentShiftUm(wo_) + field.MaxDiameterUm();
     hu_ = 0.5 * (std::abs(r.dx[0]) + std::abs(r.dy[0])) + reach;
     hv_ = 0.5 * (std::abs(r.dx[1]) + std::abs(r.dy[1])) + reach;
@@ -136,7 +146,8 @@ class RecordGlints {
     const double ou = f.x_um - r_.u_um + su * g_.t[g_.iu] + sv * g_.b[g_.iu];
     const double ov = f.y_um - r_.v_um + su * g_.t[g_.iv] + sv * g_.b[g_.iv];
     // Footprint coordinates: the pixel is [-1/2, 1/2]^2 of its two edges.
-    const double alpha = (ou * r_.dy[1] - ov * r_.dy[0]) / g_.det, beta = (double(r_.dx[0]) * ov - double(r_.dx[1]) * ou) / g_.det;
+    const double alpha = (ou * r_.dy[1] - ov * r_.dy[0]) / g_.det,
+                 beta = (double(r_.dx[0]) * ov - double(r_.dx[1]) * ou) / g_.det;
     const double h = 0.5 * std::sqrt(field_.ProjectedAreaUm2(f, wo_) * r_.uv_per_area / std::abs(g_.det));
     const double cover = Overlap(alpha, h) * Overlap(beta, h);
     if (cover <= 0) return;

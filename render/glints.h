@@ -45,8 +45,9 @@ struct GlintOptions {
 
 struct GlintStats {
   size_t explicit_pixels = 0;  // pixels shaded with their flakes
-  size_t smooth_pixels = 0;    // painted pixels with flakes whose footprint held too many (smooth, and the sun's glints)
-  size_t flakes = 0, glints = 0;  // flakes met, and those that mirrored some light
+  size_t smooth_pixels =
+      0;  // painted pixels with flakes whose footprint held too many (smooth, and the sun's glints)
+  size_t flakes = 0, glints = 0;           // flakes met, and those that mirrored some light
   double median_flakes_per_footprint = 0;  // over the records of flaky paints
   double ms = 0;
 };

@@ -53,7 +53,7 @@ std::vector<double> RgbBasisSpectra(const std::vector<double>& nm) {
     phi(l, 1) = std::cos(kPi * x);
     phi(l, 2) = std::cos(2 * kPi * x);
   }
-  const Eigen::Matrix3d g = tw * phi;  // RGB of each basis function
+  const Eigen::Matrix3d g = tw * phi;           // RGB of each basis function
   const Eigen::MatrixXd b = phi * g.inverse();  // columns: b_r, b_g, b_b
   std::vector<double> out(3 * nm.size());
   for (int c = 0; c < 3; ++c)
@@ -98,7 +98,8 @@ std::string SpectralChannelName(double nm) {
 }
 
 std::optional<double> ParseSpectralChannelName(const std::string& name) {
-  if (name.size() < 6 || name.compare(0, 3, "S0.") != 0 || name.compare(name.size() - 2, 2, "nm") != 0) return {};
+  if (name.size() < 6 || name.compare(0, 3, "S0.") != 0 || name.compare(name.size() - 2, 2, "nm") != 0)
+    return {};
   std::string number = name.substr(3, name.size() - 5);
   // Digits with at most one separator, at least one digit: no sign, exponent, space or hex (strtod's).
   int digits = 0, separators = 0;

@@ -8,11 +8,10 @@
 // one 3 x K matrix (render/shade.h).
 #pragma once
 
+#include <Eigen/Dense>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Dense>
 
 namespace nacre::render {
 

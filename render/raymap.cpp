@@ -21,7 +21,9 @@ namespace {
 // so that no pixel depends on the order in which threads take them.
 struct Rng {
   uint64_t s;
-  Rng(uint64_t seed, uint64_t pixel) : s(seed * 0x9E3779B97F4A7C15ull ^ (pixel + 0x632BE59BD9B4E019ull)) { Next(); }
+  Rng(uint64_t seed, uint64_t pixel) : s(seed * 0x9E3779B97F4A7C15ull ^ (pixel + 0x632BE59BD9B4E019ull)) {
+    Next();
+  }
   uint64_t Next() {
     uint64_t z = (s += 0x9E3779B97F4A7C15ull);
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -41,7 +43,8 @@ std::vector<std::array<double, 2>> Stratified(int n, Rng& rng) {
   return u;
 }
 
-// An orthonormal frame (t, b, n) around a unit n (Duff et al. 2017, "Building an orthonormal basis, revisited").
+// An orthonormal frame (t, b, n) around a unit n (Duff et al. 2017, "Building an orthonormal basis,
+// revisited").
 void Frame(const Vec3& n, Vec3* t, Vec3* b) {
   const double sign = std::copysign(1.0, n.z());
   const double a = -1 / (sign + n.z()), c = n.x() * n.y() * a;
@@ -60,7 +63,8 @@ uint64_t BrdfKey(uint32_t slot, const Vec3& wi, const Vec3& wo, double step_rad,
   const double td = std::acos(std::clamp(dz, -1.0, 1.0));
   double pd = std::abs(std::atan2(dy, dx));  // [0, pi]: mirror symmetry
   if (pd > kPi / 2) pd = kPi - pd;           // phi_d and phi_d + pi alike (reciprocity)
-  const uint64_t ih = uint64_t(th / step_rad), id = uint64_t(td / (fd * step_rad)), ip = uint64_t(pd / (fp * step_rad));
+  const uint64_t ih = uint64_t(th / step_rad), id = uint64_t(td / (fd * step_rad)),
+                 ip = uint64_t(pd / (fp * step_rad));
   return (uint64_t(slot) << 49) | (ih << 32) | (id << 16) | ip;
 }
 uint64_t MirrorKey(uint32_t slot, const Vec3& wo, double step_rad) {
@@ -75,8 +79,8 @@ struct TmpSample {
   float wo[3];
 };
 struct RowOut {
-  std::vector<float> base;       // K per pixel
-  std::vector<uint32_t> count;   // samples per pixel
+  std::vector<float> base;      // K per pixel
+  std::vector<uint32_t> count;  // samples per pixel
   std::vector<TmpSample> samples;
   std::vector<SurfaceRecord> records;  // --sparkle
 };
@@ -88,8 +92,8 @@ static_assert(sizeof(SurfaceRecord) == 88, "SurfaceRecord is written as it lies 
 // s (dD - (dD . n) / (D . n) D) for s = t / |D| (Igehy 1999, "Tracing ray differentials"; pbrt-v4's
 // camera ray differentials). The ray passes (jx, jy) of a pixel from its centre; the footprint is the
 // pixel's, centred where the centre's ray would meet the tangent plane.
-SurfaceRecord MakeRecord(const Vec3& d_raw, const Vec3& d_dx, const Vec3& d_dy, double jx, double jy, const Hit& hit,
-                         double unit_um) {
+SurfaceRecord MakeRecord(const Vec3& d_raw, const Vec3& d_dx, const Vec3& d_dy, double jx, double jy,
+                         const Hit& hit, double unit_um) {
   SurfaceRecord r;
   const Vec3& n = hit.normal;
   int a = 0;
@@ -143,7 +147,8 @@ bool AxisConsistent(const SurfaceRecord& r) {
 // bounding box (which the glints search) exceeds kMaxFootprintSkew times its area. A traced ray map's
 // footprints reach the skew limit only at a silhouette seen within 0.006° of grazing.
 bool FootprintBounded(const SurfaceRecord& r) {
-  const double box = (std::abs(double(r.dx[0])) + std::abs(double(r.dy[0]))) * (std::abs(double(r.dx[1])) + std::abs(double(r.dy[1])));
+  const double box = (std::abs(double(r.dx[0])) + std::abs(double(r.dy[0]))) *
+                     (std::abs(double(r.dx[1])) + std::abs(double(r.dy[1])));
   const double area = std::abs(double(r.dx[0]) * r.dy[1] - double(r.dx[1]) * r.dy[0]);
   for (const float e : {r.dx[0], r.dx[1], r.dy[0], r.dy[1]})
     if (!(std::abs(e) <= kMaxFootprintEdgeUm)) return false;
@@ -178,7 +183,8 @@ struct Builder {
     for (int x = 0; x < cam.width; ++x) {
       Rng rng(opt.seed, uint64_t(y) * uint64_t(cam.width) + uint64_t(x));
       // The pixel's light numbers, shared by its camera samples (so that their samples merge).
-      const auto u_cos = Stratified(n_cos, rng), u_env = Stratified(n_env, rng), u_sun = Stratified(n_sun, rng);
+      const auto u_cos = Stratified(n_cos, rng), u_env = Stratified(n_env, rng),
+                 u_sun = Stratified(n_sun, rng);
       const auto u_cam = Stratified(cam.samples_per_pixel, rng);
       const double inv_spp = 1.0 / cam.samples_per_pixel;
       float* base = &out->base[size_t(x) * nk];
@@ -200,10 +206,13 @@ struct Builder {
         Frame(n, &t, &b);
         const Vec3 origin = hit.point + n * (1e-7 * (1 + hit.point.norm()));
         lights.clear();
-        const auto visible = [&](const Vec3& l) { return !tracer.Occluded(origin, l, std::numeric_limits<double>::infinity()); };
+        const auto visible = [&](const Vec3& l) {
+          return !tracer.Occluded(origin, l, std::numeric_limits<double>::infinity());
+        };
         for (const auto& u : u_cos) {
           const double r = std::sqrt(u[0]), phi = 2 * kPi * u[1];
-          const Vec3 l = t * (r * std::cos(phi)) + b * (r * std::sin(phi)) + n * std::sqrt(std::max(0.0, 1 - u[0]));
+          const Vec3 l =
+              t * (r * std::cos(phi)) + b * (r * std::sin(phi)) + n * std::sqrt(std::max(0.0, 1 - u[0]));
           if (l.dot(n) <= 1e-6 || !visible(l)) continue;
           const LightValues& c = env.constant();
           Light light{l, {}};
@@ -226,7 +235,8 @@ struct Builder {
           for (const auto& u : u_sun) {
             const double ca = 1 - u[0] * (1 - sun_cos_max), sa = std::sqrt(std::max(0.0, 1 - ca * ca));
             const double phi = 2 * kPi * u[1];
-            const Vec3 l = (st * (sa * std::cos(phi)) + sb * (sa * std::sin(phi)) + sun.direction * ca).normalized();
+            const Vec3 l =
+                (st * (sa * std::cos(phi)) + sb * (sa * std::sin(phi)) + sun.direction * ca).normalized();
             const double cos = l.dot(n);
             if (cos <= 1e-6 || !visible(l)) continue;
             lights.push_back({l, env.White(sun.illuminance_lux * cos / n_sun)});
@@ -234,7 +244,8 @@ struct Builder {
         }
         if (ob.material == Material::kGrey) {
           for (const Light& l : lights)
-            for (size_t c = 0; c < nk; ++c) base[c] += static_cast<float>(kGreyAlbedo / kPi * l.w[c] * inv_spp);
+            for (size_t c = 0; c < nk; ++c)
+              base[c] += static_cast<float>(kGreyAlbedo / kPi * l.w[c] * inv_spp);
           continue;
         }
         const bool side_b = ob.shape == Shape::kSplitSphere && (hit.point - ob.center).dot(right) > 0;
@@ -273,7 +284,8 @@ struct Builder {
         }
       }
       // Merge the pixel's samples of one cell (the first one's directions stand for them).
-      std::stable_sort(pixel.begin(), pixel.end(), [](const TmpSample& a, const TmpSample& b) { return a.key < b.key; });
+      std::stable_sort(pixel.begin(), pixel.end(),
+                       [](const TmpSample& a, const TmpSample& b) { return a.key < b.key; });
       uint32_t count = 0;
       for (size_t i = 0; i < pixel.size(); ++i) {
         if (count > 0 && out->samples.back().key == pixel[i].key) {
@@ -293,7 +305,8 @@ struct Builder {
 StatusOr<RayMap> BuildRayMap(const Scene& scene, const Environment& env, const Tracer& tracer,
                              const RayMapOptions& options) {
   if (!(options.resolution_deg >= 0.01 && options.resolution_deg <= 10))
-    return Status::Error("resolution: " + std::to_string(options.resolution_deg) + " is outside [0.01, 10] degrees");
+    return Status::Error("resolution: " + std::to_string(options.resolution_deg) +
+                         " is outside [0.01, 10] degrees");
   const Camera& cam = scene.camera;
   RayMap map;
   map.width = uint32_t(cam.width);
@@ -451,7 +464,8 @@ struct Reader {
       return {};
     }
     std::vector<T> v(n);
-    if (n > 0) std::memcpy(v.data(), in.data() + pos, n * sizeof(T));  // no null pointer to memcpy (raymap_fuzzer)
+    if (n > 0)
+      std::memcpy(v.data(), in.data() + pos, n * sizeof(T));  // no null pointer to memcpy (raymap_fuzzer)
     pos += n * sizeof(T);
     return v;
   }
@@ -470,12 +484,14 @@ bool SparkleConsistent(const RayMap& map, size_t nk) {
     const double n2 = double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2];
     return std::isfinite(n2) && std::abs(n2 - 1) < 1e-3;
   };
-  bool ok = sp.unit_mm >= 1e-3 && sp.unit_mm <= 1e7 && sp.env_width >= 1 && sp.env_height >= 1 &&
-            sp.env_width <= 1u << 16 && sp.env_height <= 1u << 16 && std::isfinite(sp.env_rotation_rad) &&
-            sp.env_texels.size() == size_t(sp.env_width) * sp.env_height * nk &&
-            (!sp.sun || (sp.sun_radiance.size() == nk && finite({sp.sun_dir[0], sp.sun_dir[1], sp.sun_dir[2]}) &&
-                         std::abs(sp.sun_dir[0] * sp.sun_dir[0] + sp.sun_dir[1] * sp.sun_dir[1] + sp.sun_dir[2] * sp.sun_dir[2] - 1) < 1e-6 &&
-                         sp.sun_cos_max > 0 && sp.sun_cos_max <= 1));
+  bool ok =
+      sp.unit_mm >= 1e-3 && sp.unit_mm <= 1e7 && sp.env_width >= 1 && sp.env_height >= 1 &&
+      sp.env_width <= 1u << 16 && sp.env_height <= 1u << 16 && std::isfinite(sp.env_rotation_rad) &&
+      sp.env_texels.size() == size_t(sp.env_width) * sp.env_height * nk &&
+      (!sp.sun || (sp.sun_radiance.size() == nk && finite({sp.sun_dir[0], sp.sun_dir[1], sp.sun_dir[2]}) &&
+                   std::abs(sp.sun_dir[0] * sp.sun_dir[0] + sp.sun_dir[1] * sp.sun_dir[1] +
+                            sp.sun_dir[2] * sp.sun_dir[2] - 1) < 1e-6 &&
+                   sp.sun_cos_max > 0 && sp.sun_cos_max <= 1));
   for (const float v : sp.env_texels) ok = ok && std::isfinite(v);
   for (const float v : sp.sun_radiance) ok = ok && std::isfinite(v);
   const size_t n_pixels = size_t(map.width) * map.height;
@@ -551,8 +567,10 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
                  std::to_string(kRayMapVersion) + " (rebuild it with nacre raymap)");
   const std::string_view payload = bytes.substr(kHeaderBytes);
   if (payload.size() != size)
-    return error(payload.size() < size ? "truncated: " + std::to_string(payload.size()) + " bytes of data, the header announces " + std::to_string(size)
-                                       : "corrupt: " + std::to_string(payload.size()) + " bytes of data, the header announces " + std::to_string(size));
+    return error(payload.size() < size ? "truncated: " + std::to_string(payload.size()) +
+                                             " bytes of data, the header announces " + std::to_string(size)
+                                       : "corrupt: " + std::to_string(payload.size()) +
+                                             " bytes of data, the header announces " + std::to_string(size));
   if (Fnv1a64(payload) != checksum) return error("corrupt: the checksum does not match the data");
   Reader r{payload};
   RayMap map;
@@ -599,15 +617,19 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
   // The basis: RGB (no spectra), or 1 to kMaxLightChannels finite spectra at at least 2 increasing
   // wavelengths.
   const LightBasis& lb = map.light;
-  bool consistent = r.ok && (lb.rgb() ? lb.nm.empty() : lb.nm.size() >= 2 && lb.spectra.size() % lb.nm.size() == 0 &&
-                                                            lb.channels() <= kMaxLightChannels);
-  for (size_t i = 0; consistent && i < lb.nm.size(); ++i) consistent = std::isfinite(lb.nm[i]) && (i == 0 || lb.nm[i] > lb.nm[i - 1]);
+  bool consistent = r.ok && (lb.rgb() ? lb.nm.empty()
+                                      : lb.nm.size() >= 2 && lb.spectra.size() % lb.nm.size() == 0 &&
+                                            lb.channels() <= kMaxLightChannels);
+  for (size_t i = 0; consistent && i < lb.nm.size(); ++i)
+    consistent = std::isfinite(lb.nm[i]) && (i == 0 || lb.nm[i] > lb.nm[i - 1]);
   for (const double v : lb.spectra) consistent = consistent && std::isfinite(v);
   const size_t nk = consistent ? lb.channels() : 0;
-  consistent = consistent && std::isfinite(lb.residual) && r.pos == payload.size() && map.base.size() == nk * n_pixels &&
-               map.pixel_begin.size() == n_pixels + 1 && map.pixel_begin.front() == 0 &&
-               map.pixel_begin.back() == map.sample_entry.size() && map.sample_w.size() == nk * map.sample_entry.size();
-  for (size_t i = 0; consistent && i < n_pixels; ++i) consistent = map.pixel_begin[i] <= map.pixel_begin[i + 1];
+  consistent = consistent && std::isfinite(lb.residual) && r.pos == payload.size() &&
+               map.base.size() == nk * n_pixels && map.pixel_begin.size() == n_pixels + 1 &&
+               map.pixel_begin.front() == 0 && map.pixel_begin.back() == map.sample_entry.size() &&
+               map.sample_w.size() == nk * map.sample_entry.size();
+  for (size_t i = 0; consistent && i < n_pixels; ++i)
+    consistent = map.pixel_begin[i] <= map.pixel_begin[i + 1];
   // Directions the models can take (finite, in the upper hemisphere) and finite weights: a file whose
   // checksum was made to match bad data must not reach a model with them.
   const auto upper = [](const float w[3]) {
@@ -624,7 +646,9 @@ StatusOr<RayMap> ParseRayMap(std::string_view bytes, const std::string& name) {
   return map;
 }
 
-Status WriteRayMap(const RayMap& map, const std::string& path) { return WriteWholeFile(path, SerializeRayMap(map)); }
+Status WriteRayMap(const RayMap& map, const std::string& path) {
+  return WriteWholeFile(path, SerializeRayMap(map));
+}
 
 StatusOr<RayMap> ReadRayMap(const std::string& path) {
   NACRE_ASSIGN_OR_RETURN(auto bytes, ReadTextFile(path));

@@ -1,9 +1,10 @@
 // The ray map (docs/render.md): a scene traced once. Per pixel, the light reaching the painted surfaces it
 // sees, as a list of (direction entry, light weight) pairs, and the light that needs no paint (the background
 // and unpainted objects) as one light value. A light value is K coefficients over the environment's K basis
-// spectra, which the ray map holds (render/light_spectra.h; RGB for an RGB environment, K = 3). A direction entry is one paint and one pair of directions in the
-// local frame of the surface (z the normal, docs/conventions.md), or one mirror-reflection direction of a
-// painted surface; reshading a ray map with a new paint evaluates the paint at its entries only, then sums.
+// spectra, which the ray map holds (render/light_spectra.h; RGB for an RGB environment, K = 3). A direction
+// entry is one paint and one pair of directions in the local frame of the surface (z the normal,
+// docs/conventions.md), or one mirror-reflection direction of a painted surface; reshading a ray map with a
+// new paint evaluates the paint at its entries only, then sums.
 //
 // Entries are merged on a grid of Rusinkiewicz's (1998) half/difference angles (theta_h, theta_d, phi_d)
 // with steps (r, 2 r, 4 r), r = resolution_deg: two light samples whose directions fall in one cell of the
@@ -67,9 +68,9 @@ struct SurfaceRecord {
   // The pixel's footprint in (u, v), µm: its two edges (the hit's change over one pixel in x and y, ray
   // differentials on the tangent plane).
   float dx[2] = {0, 0}, dy[2] = {0, 0};
-  float uv_per_area = 1;    // (u, v) area per surface area: |n . the projection axis|
-  float weight = 1;         // 1 / the pixel's camera samples
-  uint32_t flags = 0;       // kSunVisible, kMirrorOpen, the projection axis (kAxisBits)
+  float uv_per_area = 1;  // (u, v) area per surface area: |n . the projection axis|
+  float weight = 1;       // 1 / the pixel's camera samples
+  uint32_t flags = 0;     // kSunVisible, kMirrorOpen, the projection axis (kAxisBits)
   bool operator==(const SurfaceRecord&) const = default;
 };
 inline constexpr uint32_t kSunVisible = 1, kMirrorOpen = 2;
@@ -94,9 +95,9 @@ struct SparkleData {
   double env_rotation_rad = 0;
   std::vector<float> env_texels;  // K per texel
   bool sun = false;
-  double sun_dir[3] = {0, 1, 0};  // world, unit, toward the sun
-  double sun_cos_max = 1;         // cosine of the disc's angular radius
-  std::vector<float> sun_radiance;  // K numbers: the disc's radiance (illuminance / solid angle)
+  double sun_dir[3] = {0, 1, 0};       // world, unit, toward the sun
+  double sun_cos_max = 1;              // cosine of the disc's angular radius
+  std::vector<float> sun_radiance;     // K numbers: the disc's radiance (illuminance / solid angle)
   std::vector<SurfaceRecord> records;  // in pixel order
   bool operator==(const SparkleData&) const = default;
 };
@@ -108,9 +109,9 @@ struct RayMap {
   double resolution_deg = 0.5;
   std::vector<PaintSlot> slots;
   std::vector<DirectionEntry> entries;
-  LightBasis light;                    // what the light values mean; K = light.channels()
-  std::vector<float> base;             // K per pixel, rows from the top
-  std::vector<uint64_t> pixel_begin;   // width * height + 1 offsets into the samples
+  LightBasis light;                   // what the light values mean; K = light.channels()
+  std::vector<float> base;            // K per pixel, rows from the top
+  std::vector<uint64_t> pixel_begin;  // width * height + 1 offsets into the samples
   // Per light sample: its entry, and K numbers: radiance x cos(theta_i) / pdf / count, already divided by
   // the pixel's camera samples (cd/m^2 x sr, as D65-relative light); kMirror: the mirrored radiance (cd/m^2)
   // over the camera samples.

@@ -89,7 +89,8 @@ Status CheckOptions(const CoatSpec& coat, const RglOptions& o, size_t wavelength
 }  // namespace
 
 uint64_t RglTableBytes(const RglOptions& o, size_t wavelengths) {
-  const uint64_t n2 = uint64_t{o.resolution} * o.resolution, g2 = uint64_t{o.warp_resolution} * o.warp_resolution;
+  const uint64_t n2 = uint64_t{o.resolution} * o.resolution,
+                 g2 = uint64_t{o.warp_resolution} * o.warp_resolution;
   const uint64_t nt = o.theta_count;
   return 4 * (nt * wavelengths * n2 + nt * n2 + nt * g2 + 2 * g2 + nt + wavelengths + 1);
 }
@@ -119,8 +120,8 @@ namespace {
 // 1. The warping density D over theta_h: Dupuy & Jakob's estimate from retro-reflection, D(h) ~
 // Y(f(h, h)) cos^2 theta_h, of the total BRDF (body and coat lobe), normalised so that int D cos dw = 1
 // with D linear in u_theta between g nodes, plus a uniform floor.
-ThetaProfile WarpingProfile(const SpectralBrdf& body, const CoatSpec& coat, const std::vector<double>& y_weight,
-                            size_t g) {
+ThetaProfile WarpingProfile(const SpectralBrdf& body, const CoatSpec& coat,
+                            const std::vector<double>& y_weight, size_t g) {
   const size_t nw = y_weight.size();
   const double gm1 = static_cast<double>(g - 1);
   ThetaProfile profile;
@@ -214,7 +215,8 @@ StatusOr<MicrosurfaceWarps> MakeMicrosurfaceWarps(std::span<const float> ndf, st
   if (!sigma_warp.ok()) return sigma_warp.status().WithContext("sigma");
   auto vndf_warp = Warp2D::Create(Warp2D::Kind::kDensity, vndf, vndf_h, vndf_w, {phi, theta});
   if (!vndf_warp.ok()) return vndf_warp.status().WithContext("vndf");
-  return MicrosurfaceWarps{std::move(ndf_warp).value(), std::move(sigma_warp).value(), std::move(vndf_warp).value()};
+  return MicrosurfaceWarps{std::move(ndf_warp).value(), std::move(sigma_warp).value(),
+                           std::move(vndf_warp).value()};
 }
 
 // 5. spectra [1, nt, nw, n, n] and luminance [1, nt, n, n] at the nodes s of the vndf warp's input: the
@@ -241,7 +243,8 @@ void SpectraAtNodes(const SpectralBrdf& body, const CoatSpec& coat, const Micros
     queries.reserve(n * n);
     for (size_t j = 0; j < n; ++j)
       for (size_t i = 0; i < n; ++i) {
-        const Warp2DSample wm_u = w.vndf.Sample({static_cast<double>(i) / nm1, static_cast<double>(j) / nm1}, params);
+        const Warp2DSample wm_u =
+            w.vndf.Sample({static_cast<double>(i) / nm1, static_cast<double>(j) / nm1}, params);
         const Vector3 wm = DirectionFromAngles(UToTheta(wm_u.point[0]), UToPhi(wm_u.point[1]));
         const Vector3 wi = 2 * wo.dot(wm) * wm - wo;
         if (wi.z() <= 1e-6) continue;  // below the horizon: the value stays 0
@@ -269,7 +272,8 @@ void SpectraAtNodes(const SpectralBrdf& body, const CoatSpec& coat, const Micros
     }
     // A slice without light (a black paint seen past the horizon) is sampled uniformly.
     float* slice = luminance->data() + k * n * n;
-    if (std::all_of(slice, slice + n * n, [](float v) { return !(v > 0); })) std::fill(slice, slice + n * n, 1.0f);
+    if (std::all_of(slice, slice + n * n, [](float v) { return !(v > 0); }))
+      std::fill(slice, slice + n * n, 1.0f);
   }
 }
 
@@ -292,7 +296,8 @@ StatusOr<TensorFile> MakeRglBsdf(const SpectralBrdf& body, const CoatSpec& coat,
   MicrosurfaceTables(profile, &ndf, &sigma);
   const std::vector<float> theta = ThetaGrid(nt), phi{0.0f};  // phi_o: one value (isotropic)
   const std::vector<float> vndf = VndfTable(profile, theta);
-  NACRE_ASSIGN_OR_RETURN(const MicrosurfaceWarps warps, MakeMicrosurfaceWarps(ndf, sigma, g, g, vndf, g, g, phi, theta));
+  NACRE_ASSIGN_OR_RETURN(const MicrosurfaceWarps warps,
+                         MakeMicrosurfaceWarps(ndf, sigma, g, g, vndf, g, g, phi, theta));
   std::vector<float> spectra, luminance;
   SpectraAtNodes(body, coat, warps, theta, y_weight, n, &spectra, &luminance);
 
@@ -319,8 +324,8 @@ StatusOr<std::vector<float>> FloatField(const TensorFile& file, const std::strin
   if (f->dtype != TensorDtype::kFloat32)
     return Status::Error("field '" + name + "' is " + std::string(ToString(f->dtype)) + "; expected float32");
   if (f->shape.size() != ndim)
-    return Status::Error("field '" + name + "' has " + std::to_string(f->shape.size()) + " dimensions; expected " +
-                         std::to_string(ndim));
+    return Status::Error("field '" + name + "' has " + std::to_string(f->shape.size()) +
+                         " dimensions; expected " + std::to_string(ndim));
   return f->Values<float>();
 }
 
@@ -332,7 +337,9 @@ std::string ShapeText(const std::vector<uint64_t>& s) {
 
 Status CheckShape(const TensorFile& file, const std::string& name, const std::vector<uint64_t>& want) {
   const std::vector<uint64_t>& got = file.Find(name)->shape;
-  if (got != want) return Status::Error("field '" + name + "' has shape " + ShapeText(got) + "; expected " + ShapeText(want));
+  if (got != want)
+    return Status::Error("field '" + name + "' has shape " + ShapeText(got) + "; expected " +
+                         ShapeText(want));
   return Status::Ok();
 }
 

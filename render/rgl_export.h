@@ -95,7 +95,10 @@ class RglBsdf {
 
  private:
   RglBsdf(Warp2D ndf, Warp2D sigma, Warp2D vndf, Warp2D luminance, Warp2D spectra)
-      : ndf_(std::move(ndf)), sigma_(std::move(sigma)), vndf_(std::move(vndf)), luminance_(std::move(luminance)),
+      : ndf_(std::move(ndf)),
+        sigma_(std::move(sigma)),
+        vndf_(std::move(vndf)),
+        luminance_(std::move(luminance)),
         spectra_(std::move(spectra)) {}
   Warp2D ndf_, sigma_, vndf_, luminance_, spectra_;
   std::vector<float> wavelengths_, theta_;

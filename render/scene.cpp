@@ -21,7 +21,9 @@ struct SceneError {
   throw SceneError{(path.empty() ? std::string("(document)") : path) + ": " + what};
 }
 
-std::string Join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+std::string Join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
 
 std::string TypeName(const json& v) {
   if (v.is_number()) return "a number";
@@ -80,7 +82,8 @@ double Number(const json& obj, const std::string& path, const char* key, Range r
 
 int Integer(const json& obj, const std::string& path, const char* key, int lo, int hi, int fallback) {
   const double x = Number(obj, path, key, {double(lo), double(hi)}, fallback);
-  if (x != std::floor(x)) Fail(Join(path, key), Show(x) + " is not an integer in [" + Show(lo) + ", " + Show(hi) + "]");
+  if (x != std::floor(x))
+    Fail(Join(path, key), Show(x) + " is not an integer in [" + Show(lo) + ", " + Show(hi) + "]");
   return static_cast<int>(x);
 }
 
@@ -112,12 +115,13 @@ std::string String(const json& obj, const std::string& path, const char* key, bo
     return "";
   }
   const json& v = obj[key];
-  if (!v.is_string() || v.get<std::string>().empty()) Fail(p, "expected a non-empty string, got " + TypeName(v));
+  if (!v.is_string() || v.get<std::string>().empty())
+    Fail(p, "expected a non-empty string, got " + TypeName(v));
   return v.get<std::string>();
 }
 
-std::string OneOf(const json& obj, const std::string& path, const char* key, std::initializer_list<const char*> options,
-                  const char* fallback) {
+std::string OneOf(const json& obj, const std::string& path, const char* key,
+                  std::initializer_list<const char*> options, const char* fallback) {
   std::string list;
   for (const char* o : options) list += (list.empty() ? "" : ", ") + std::string(o);
   if (!obj.contains(key)) {
@@ -215,7 +219,8 @@ Object ParseObject(const json& v, const std::string& path, const std::string& ba
     o.normal = Vector(v, path, "normal", o.normal, false, true).normalized();
     if (v.contains("size")) {
       const json& s = v["size"];
-      if (!s.is_array() || s.size() != 2) Fail(path + ".size", "expected an array of 2 numbers in (0, 1e6], got " + TypeName(s));
+      if (!s.is_array() || s.size() != 2)
+        Fail(path + ".size", "expected an array of 2 numbers in (0, 1e6], got " + TypeName(s));
       for (size_t i = 0; i < 2; ++i) {
         const json wrap = {{"v", s[i]}};
         o.size[i] = Number(wrap, path + ".size[" + std::to_string(i) + "]", "v", {0, 1e6, true, false}, 1);
@@ -230,9 +235,11 @@ Object ParseObject(const json& v, const std::string& path, const std::string& ba
     if (v.contains("material")) Fail(path + ".material", "not with a paint; give one of paint and material");
     o.paint = Resolve(base_dir, String(v, path, "paint", true));
   } else {
-    if (o.shape == Shape::kSplitSphere) Fail(path + ".paint", "missing; expected a paint file (nacre.paint/1)");
-    o.material = OneOf(v, path, "material", {"grey", "black"}, "grey") == std::string("black") ? Material::kBlack
-                                                                                              : Material::kGrey;
+    if (o.shape == Shape::kSplitSphere)
+      Fail(path + ".paint", "missing; expected a paint file (nacre.paint/1)");
+    o.material = OneOf(v, path, "material", {"grey", "black"}, "grey") == std::string("black")
+                     ? Material::kBlack
+                     : Material::kGrey;
   }
   if (o.shape == Shape::kSplitSphere) o.paint_b = Resolve(base_dir, String(v, path, "paint_b", true));
   return o;
@@ -254,7 +261,8 @@ StatusOr<Scene> ParseScene(std::string_view text, const std::string& base_dir) {
   try {
     CheckFields(doc, "", {"schema", "unit_mm", "camera", "light", "objects"});
     if (!doc.contains("schema")) Fail("schema", "missing; expected \"nacre.scene/1\"");
-    if (doc["schema"] != "nacre.scene/1") Fail("schema", doc["schema"].dump() + " is not the expected \"nacre.scene/1\"");
+    if (doc["schema"] != "nacre.scene/1")
+      Fail("schema", doc["schema"].dump() + " is not the expected \"nacre.scene/1\"");
     Scene scene;
     scene.unit_mm = Number(doc, "", "unit_mm", {1e-3, 1e7}, scene.unit_mm);
     scene.camera = doc.contains("camera") ? ParseCamera(doc["camera"]) : Camera{};

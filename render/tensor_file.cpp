@@ -16,11 +16,13 @@ constexpr uint64_t kDataAlignment = 8;
 // Little-endian integers appended to the output.
 template <typename T>
 void PutLe(std::string* out, T value) {
-  for (size_t i = 0; i < sizeof(T); ++i) out->push_back(static_cast<char>((uint64_t(value) >> (8 * i)) & 0xff));
+  for (size_t i = 0; i < sizeof(T); ++i)
+    out->push_back(static_cast<char>((uint64_t(value) >> (8 * i)) & 0xff));
 }
 template <typename T>
 void PatchLe(std::string* out, size_t at, T value) {
-  for (size_t i = 0; i < sizeof(T); ++i) (*out)[at + i] = static_cast<char>((uint64_t(value) >> (8 * i)) & 0xff);
+  for (size_t i = 0; i < sizeof(T); ++i)
+    (*out)[at + i] = static_cast<char>((uint64_t(value) >> (8 * i)) & 0xff);
 }
 
 // A bounds-checked reader over the file's bytes: each Read names what it was reading, so that a truncated
@@ -53,8 +55,8 @@ class Cursor {
  private:
   Status Need(size_t count, const std::string& what) const {
     if (bytes_.size() - at_ >= count) return Status::Ok();
-    return Error(at_, "truncated header: expected " + what + " (" + std::to_string(count) + " bytes), the file has " +
-                          std::to_string(bytes_.size() - at_) + " left");
+    return Error(at_, "truncated header: expected " + what + " (" + std::to_string(count) +
+                          " bytes), the file has " + std::to_string(bytes_.size() - at_) + " left");
   }
   std::string_view bytes_;
   const std::string& name_;
@@ -84,21 +86,24 @@ std::string ShapeString(const std::vector<uint64_t>& shape) {
 Status CheckMagicAndVersion(std::string_view bytes, const std::string& name) {
   if (bytes.size() < kPreambleBytes && bytes.substr(0, kMagicBytes) == std::string_view(kMagic, kMagicBytes))
     return Status::Error(name + ": byte " + std::to_string(bytes.size()) + ": truncated header: expected " +
-                         std::to_string(kPreambleBytes) + " bytes of magic, version and field count, the file has " +
+                         std::to_string(kPreambleBytes) +
+                         " bytes of magic, version and field count, the file has " +
                          std::to_string(bytes.size()));
   if (bytes.size() < kMagicBytes || bytes.substr(0, kMagicBytes) != std::string_view(kMagic, kMagicBytes))
     return Status::Error(name + ": byte 0: not a tensor file: expected the 12 bytes \"tensor_file\\0\"");
-  const uint8_t major = static_cast<uint8_t>(bytes[kMagicBytes]), minor = static_cast<uint8_t>(bytes[kMagicBytes + 1]);
+  const uint8_t major = static_cast<uint8_t>(bytes[kMagicBytes]),
+                minor = static_cast<uint8_t>(bytes[kMagicBytes + 1]);
   if (major != kVersionMajor || minor != kVersionMinor)
-    return Status::Error(name + ": byte 12: tensor file version " + std::to_string(major) + "." + std::to_string(minor) +
-                         "; expected 1.0");
+    return Status::Error(name + ": byte 12: tensor file version " + std::to_string(major) + "." +
+                         std::to_string(minor) + "; expected 1.0");
   return Status::Ok();
 }
 
 // One field header and its data; `index` and the field's name go into the messages. `data_left` is what
 // the fields' data may still take: writers do not overlap fields, and a file whose fields all point at one
 // large block would otherwise make the reader copy it once per field.
-StatusOr<TensorField> ParseField(Cursor& cursor, std::string_view bytes, uint32_t index, uint64_t* data_left) {
+StatusOr<TensorField> ParseField(Cursor& cursor, std::string_view bytes, uint32_t index,
+                                 uint64_t* data_left) {
   const std::string which = "field " + std::to_string(index);
   uint16_t name_length = 0, ndim = 0;
   uint8_t dtype_code = 0;
@@ -111,26 +116,30 @@ StatusOr<TensorField> ParseField(Cursor& cursor, std::string_view bytes, uint32_
   const size_t dtype_at = cursor.offset();
   NACRE_RETURN_IF_ERROR(cursor.Read(&dtype_code, "the dtype of " + named));
   if (dtype_code < kMinTensorDtype || dtype_code > kMaxTensorDtype)
-    return cursor.Error(dtype_at, named + ": unknown dtype " + std::to_string(dtype_code) + "; expected 1 (uint8) to 11 (float64)");
+    return cursor.Error(dtype_at, named + ": unknown dtype " + std::to_string(dtype_code) +
+                                      "; expected 1 (uint8) to 11 (float64)");
   field.dtype = static_cast<TensorDtype>(dtype_code);
   NACRE_RETURN_IF_ERROR(cursor.Read(&data_offset, "the data offset of " + named));
   const size_t shape_at = cursor.offset();
   field.shape.resize(ndim);
   for (uint16_t d = 0; d < ndim; ++d)
-    NACRE_RETURN_IF_ERROR(cursor.Read(&field.shape[d], "extent " + std::to_string(d) + " of the shape of " + named));
+    NACRE_RETURN_IF_ERROR(
+        cursor.Read(&field.shape[d], "extent " + std::to_string(d) + " of the shape of " + named));
 
   uint64_t data_bytes = 0;
   if (!DataBytes(field.shape, DtypeSize(field.dtype), &data_bytes))
     return cursor.Error(shape_at, named + ": shape " + ShapeString(field.shape) + " of " +
                                       std::string(ToString(field.dtype)) + " holds more than 2^64 bytes");
   if (data_offset > bytes.size() || data_bytes > bytes.size() - data_offset)
-    return cursor.Error(shape_at - 8, named + ": its data (" + std::to_string(data_bytes) + " bytes of shape " +
-                                          ShapeString(field.shape) + " at offset " + std::to_string(data_offset) +
-                                          ") runs past the end of the file (" + std::to_string(bytes.size()) + " bytes)");
-  if (data_bytes > *data_left)
     return cursor.Error(shape_at - 8, named + ": its data (" + std::to_string(data_bytes) +
-                                          " bytes) overlaps other fields': the fields' data add up to more than the file's " +
-                                          std::to_string(bytes.size()) + " bytes");
+                                          " bytes of shape " + ShapeString(field.shape) + " at offset " +
+                                          std::to_string(data_offset) + ") runs past the end of the file (" +
+                                          std::to_string(bytes.size()) + " bytes)");
+  if (data_bytes > *data_left)
+    return cursor.Error(
+        shape_at - 8, named + ": its data (" + std::to_string(data_bytes) +
+                          " bytes) overlaps other fields': the fields' data add up to more than the file's " +
+                          std::to_string(bytes.size()) + " bytes");
   *data_left -= data_bytes;
   const auto* begin = reinterpret_cast<const uint8_t*>(bytes.data()) + data_offset;
   field.data.assign(begin, begin + data_bytes);
@@ -140,9 +149,11 @@ StatusOr<TensorField> ParseField(Cursor& cursor, std::string_view bytes, uint32_
 Status CheckWritable(const TensorField& field) {
   const std::string named = "field '" + field.name + "'";
   if (field.name.size() > std::numeric_limits<uint16_t>::max())
-    return Status::Error(named + ": the name is " + std::to_string(field.name.size()) + " bytes; at most 65535 fit");
+    return Status::Error(named + ": the name is " + std::to_string(field.name.size()) +
+                         " bytes; at most 65535 fit");
   if (field.shape.size() > std::numeric_limits<uint16_t>::max())
-    return Status::Error(named + ": " + std::to_string(field.shape.size()) + " dimensions; at most 65535 fit");
+    return Status::Error(named + ": " + std::to_string(field.shape.size()) +
+                         " dimensions; at most 65535 fit");
   const auto code = static_cast<uint8_t>(field.dtype);
   if (code < kMinTensorDtype || code > kMaxTensorDtype)
     return Status::Error(named + ": dtype code " + std::to_string(code) + " is not one of 1 to 11");
@@ -160,33 +171,48 @@ Status CheckWritable(const TensorField& field) {
 size_t DtypeSize(TensorDtype dtype) {
   switch (dtype) {
     case TensorDtype::kUInt8:
-    case TensorDtype::kInt8: return 1;
+    case TensorDtype::kInt8:
+      return 1;
     case TensorDtype::kUInt16:
     case TensorDtype::kInt16:
-    case TensorDtype::kFloat16: return 2;
+    case TensorDtype::kFloat16:
+      return 2;
     case TensorDtype::kUInt32:
     case TensorDtype::kInt32:
-    case TensorDtype::kFloat32: return 4;
+    case TensorDtype::kFloat32:
+      return 4;
     case TensorDtype::kUInt64:
     case TensorDtype::kInt64:
-    case TensorDtype::kFloat64: return 8;
+    case TensorDtype::kFloat64:
+      return 8;
   }
   return 0;  // not a dtype (only a cast of a bad code gets here)
 }
 
 std::string_view ToString(TensorDtype dtype) {
   switch (dtype) {
-    case TensorDtype::kUInt8: return "uint8";
-    case TensorDtype::kInt8: return "int8";
-    case TensorDtype::kUInt16: return "uint16";
-    case TensorDtype::kInt16: return "int16";
-    case TensorDtype::kUInt32: return "uint32";
-    case TensorDtype::kInt32: return "int32";
-    case TensorDtype::kUInt64: return "uint64";
-    case TensorDtype::kInt64: return "int64";
-    case TensorDtype::kFloat16: return "float16";
-    case TensorDtype::kFloat32: return "float32";
-    case TensorDtype::kFloat64: return "float64";
+    case TensorDtype::kUInt8:
+      return "uint8";
+    case TensorDtype::kInt8:
+      return "int8";
+    case TensorDtype::kUInt16:
+      return "uint16";
+    case TensorDtype::kInt16:
+      return "int16";
+    case TensorDtype::kUInt32:
+      return "uint32";
+    case TensorDtype::kInt32:
+      return "int32";
+    case TensorDtype::kUInt64:
+      return "uint64";
+    case TensorDtype::kInt64:
+      return "int64";
+    case TensorDtype::kFloat16:
+      return "float16";
+    case TensorDtype::kFloat32:
+      return "float32";
+    case TensorDtype::kFloat64:
+      return "float64";
   }
   return "invalid";
 }
@@ -253,7 +279,8 @@ StatusOr<TensorFile> ParseTensorFile(std::string_view bytes, const std::string& 
     const size_t field_at = cursor.offset();
     NACRE_ASSIGN_OR_RETURN(auto field, ParseField(cursor, bytes, i, &data_left));
     if (!names.insert(field.name).second)
-      return cursor.Error(field_at, "field " + std::to_string(i) + " '" + field.name + "': the name appears twice");
+      return cursor.Error(field_at,
+                          "field " + std::to_string(i) + " '" + field.name + "': the name appears twice");
     file.fields.push_back(std::move(field));
   }
   return file;

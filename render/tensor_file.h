@@ -57,16 +57,46 @@ std::string_view ToString(TensorDtype dtype);
 // The C++ type of each dtype's elements (float16 has none).
 template <typename T>
 struct TensorDtypeOf;
-template <> struct TensorDtypeOf<uint8_t> { static constexpr TensorDtype value = TensorDtype::kUInt8; };
-template <> struct TensorDtypeOf<int8_t> { static constexpr TensorDtype value = TensorDtype::kInt8; };
-template <> struct TensorDtypeOf<uint16_t> { static constexpr TensorDtype value = TensorDtype::kUInt16; };
-template <> struct TensorDtypeOf<int16_t> { static constexpr TensorDtype value = TensorDtype::kInt16; };
-template <> struct TensorDtypeOf<uint32_t> { static constexpr TensorDtype value = TensorDtype::kUInt32; };
-template <> struct TensorDtypeOf<int32_t> { static constexpr TensorDtype value = TensorDtype::kInt32; };
-template <> struct TensorDtypeOf<uint64_t> { static constexpr TensorDtype value = TensorDtype::kUInt64; };
-template <> struct TensorDtypeOf<int64_t> { static constexpr TensorDtype value = TensorDtype::kInt64; };
-template <> struct TensorDtypeOf<float> { static constexpr TensorDtype value = TensorDtype::kFloat32; };
-template <> struct TensorDtypeOf<double> { static constexpr TensorDtype value = TensorDtype::kFloat64; };
+template <>
+struct TensorDtypeOf<uint8_t> {
+  static constexpr TensorDtype value = TensorDtype::kUInt8;
+};
+template <>
+struct TensorDtypeOf<int8_t> {
+  static constexpr TensorDtype value = TensorDtype::kInt8;
+};
+template <>
+struct TensorDtypeOf<uint16_t> {
+  static constexpr TensorDtype value = TensorDtype::kUInt16;
+};
+template <>
+struct TensorDtypeOf<int16_t> {
+  static constexpr TensorDtype value = TensorDtype::kInt16;
+};
+template <>
+struct TensorDtypeOf<uint32_t> {
+  static constexpr TensorDtype value = TensorDtype::kUInt32;
+};
+template <>
+struct TensorDtypeOf<int32_t> {
+  static constexpr TensorDtype value = TensorDtype::kInt32;
+};
+template <>
+struct TensorDtypeOf<uint64_t> {
+  static constexpr TensorDtype value = TensorDtype::kUInt64;
+};
+template <>
+struct TensorDtypeOf<int64_t> {
+  static constexpr TensorDtype value = TensorDtype::kInt64;
+};
+template <>
+struct TensorDtypeOf<float> {
+  static constexpr TensorDtype value = TensorDtype::kFloat32;
+};
+template <>
+struct TensorDtypeOf<double> {
+  static constexpr TensorDtype value = TensorDtype::kFloat64;
+};
 
 // The elements are copied to and from the file's bytes as they lie in memory.
 static_assert(std::endian::native == std::endian::little, "tensor files are little-endian");
@@ -83,8 +113,8 @@ struct TensorField {
   // The elements as T, which must be the dtype's type (a check failure otherwise: a bug of the caller).
   template <typename T>
   std::vector<T> Values() const {
-    NACRE_CHECK(dtype == TensorDtypeOf<T>::value)
-        << "field '" << name << "' is " << ToString(dtype) << ", read as " << ToString(TensorDtypeOf<T>::value);
+    NACRE_CHECK(dtype == TensorDtypeOf<T>::value) << "field '" << name << "' is " << ToString(dtype)
+                                                  << ", read as " << ToString(TensorDtypeOf<T>::value);
     std::vector<T> out(data.size() / sizeof(T));
     if (!out.empty()) std::memcpy(out.data(), data.data(), out.size() * sizeof(T));
     return out;
@@ -98,7 +128,8 @@ template <typename T>
 TensorField MakeTensorField(std::string name, std::vector<uint64_t> shape, const std::vector<T>& values) {
   TensorField field{std::move(name), TensorDtypeOf<T>::value, std::move(shape), {}};
   NACRE_CHECK(field.ElementCount() == values.size())
-      << "field '" << field.name << "': shape holds " << field.ElementCount() << " elements, given " << values.size();
+      << "field '" << field.name << "': shape holds " << field.ElementCount() << " elements, given "
+      << values.size();
   field.data.resize(values.size() * sizeof(T));
   if (!values.empty()) std::memcpy(field.data.data(), values.data(), field.data.size());
   return field;

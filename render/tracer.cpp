@@ -174,7 +174,8 @@ struct Tracer::Impl {
       const double t = (ob.center - o).dot(ob.normal) / dn;
       if (!(t > 1e-9 && t < t_max)) return false;
       const Vec3 p = o + t * d, r = p - ob.center;
-      if (std::abs(r.dot(panel_u[k])) > ob.size[0] / 2 || std::abs(r.dot(panel_v[k])) > ob.size[1] / 2) return false;
+      if (std::abs(r.dot(panel_u[k])) > ob.size[0] / 2 || std::abs(r.dot(panel_v[k])) > ob.size[1] / 2)
+        return false;
       hit->t = t;
       hit->point = p;
       hit->normal = ob.normal;
@@ -200,7 +201,8 @@ Tracer::~Tracer() = default;
 
 StatusOr<TriangleMesh> LoadObj(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) return Status::Error(path + ": is a directory; expected a file");
+  if (std::filesystem::is_directory(path, ec))
+    return Status::Error(path + ": is a directory; expected a file");
   if (!std::filesystem::exists(path, ec)) return Status::Error(path + ": cannot open the file");
   tinyobj::ObjReaderConfig config;
   config.triangulate = true;
@@ -227,13 +229,16 @@ StatusOr<TriangleMesh> LoadObj(const std::string& path) {
     size_t offset = 0;
     for (const unsigned char fv : shape.mesh.num_face_vertices) {
       ++face;
-      if (fv != 3) return Status::Error(path + ": face " + std::to_string(face) + " is not a triangle after triangulation");
+      if (fv != 3)
+        return Status::Error(path + ": face " + std::to_string(face) +
+                             " is not a triangle after triangulation");
       std::array<int, 3> tri{};
       for (size_t k = 0; k < 3; ++k) {
         const int idx = shape.mesh.indices[offset + k].vertex_index;
         if (idx < 0 || idx >= nv)
-          return Status::Error(path + ": face " + std::to_string(face) + " uses vertex " + std::to_string(idx + 1) +
-                               "; expected an index in [1, " + std::to_string(nv) + "]");
+          return Status::Error(path + ": face " + std::to_string(face) + " uses vertex " +
+                               std::to_string(idx + 1) + "; expected an index in [1, " + std::to_string(nv) +
+                               "]");
         tri[k] = idx;
       }
       offset += 3;

@@ -20,7 +20,10 @@ size_t FindInterval(size_t n, const Pred& pred) {
   size_t lo = 0, hi = n - 1;  // pred holds at lo (or lo = 0), fails from hi on (or hi = n - 1)
   while (hi - lo > 1) {
     const size_t mid = lo + (hi - lo) / 2;
-    if (pred(mid)) lo = mid; else hi = mid;
+    if (pred(mid))
+      lo = mid;
+    else
+      hi = mid;
   }
   return lo;
 }
@@ -48,7 +51,8 @@ std::string IndexString(const std::vector<size_t>& index) {
 
 Status CheckGrids(const std::vector<std::vector<float>>& grids) {
   if (grids.size() > kMaxWarpParameters)
-    return Status::Error(std::to_string(grids.size()) + " parameters; at most " + std::to_string(kMaxWarpParameters));
+    return Status::Error(std::to_string(grids.size()) + " parameters; at most " +
+                         std::to_string(kMaxWarpParameters));
   for (size_t d = 0; d < grids.size(); ++d) {
     const std::string where = "parameter " + std::to_string(d);
     if (grids[d].empty()) return Status::Error(where + ": no grid values; expected at least one");
@@ -85,8 +89,8 @@ StatusOr<Warp2D> Warp2D::Create(Kind kind, std::span<const float> values, size_t
   warp.grids_ = std::move(grids);
   const size_t slice_size = height * width;
   if (values.size() / slice_size != slices || values.size() % slice_size != 0)
-    return Status::Error(std::to_string(values.size()) + " values; " + std::to_string(slices) + " slices of " +
-                         std::to_string(height) + " x " + std::to_string(width) + " need " +
+    return Status::Error(std::to_string(values.size()) + " values; " + std::to_string(slices) +
+                         " slices of " + std::to_string(height) + " x " + std::to_string(width) + " need " +
                          std::to_string(slices * slice_size));
   for (size_t i = 0; i < values.size(); ++i) {
     if (!std::isfinite(values[i])) return Status::Error("value " + std::to_string(i) + " is not finite");
@@ -132,7 +136,8 @@ size_t Warp2D::BuildCdfs(std::span<const float> values, size_t slices) {
     double sum = 0;
     marginal[0] = 0;
     for (size_t r = 0; r + 1 < height_; ++r) {
-      sum += 0.5 * (double(conditional[r * width_ + width_ - 1]) + double(conditional[(r + 1) * width_ + width_ - 1]));
+      sum += 0.5 * (double(conditional[r * width_ + width_ - 1]) +
+                    double(conditional[(r + 1) * width_ + width_ - 1]));
       marginal[r + 1] = float(sum);
     }
     const float total = marginal[height_ - 1];

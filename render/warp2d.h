@@ -75,7 +75,9 @@ class Warp2D {
   Blend BlendFor(std::span<const double> params) const;
   // The blend of table[slice * stride + index] over the blended slices.
   static double Lookup(const std::vector<float>& table, size_t stride, size_t index, const Blend& blend);
-  double Value(size_t row, size_t col, const Blend& b) const { return Lookup(data_, height_ * width_, row * width_ + col, b); }
+  double Value(size_t row, size_t col, const Blend& b) const {
+    return Lookup(data_, height_ * width_, row * width_ + col, b);
+  }
   double Conditional(size_t row, size_t col, const Blend& b) const {
     return Lookup(conditional_cdf_, height_ * width_, row * width_ + col, b);
   }
@@ -84,10 +86,10 @@ class Warp2D {
   Kind kind_ = Kind::kDensity;
   size_t height_ = 0, width_ = 0;
   std::vector<std::vector<float>> grids_;
-  std::vector<size_t> slice_stride_;  // slice index = sum of index_d x slice_stride_[d]
-  std::vector<float> data_;            // per slice H x W: normalised (kDensity) or as given
-  std::vector<float> conditional_cdf_; // per slice H x W: along each row, the integral from column 0
-  std::vector<float> marginal_cdf_;    // per slice H: the integral over the rows above
+  std::vector<size_t> slice_stride_;    // slice index = sum of index_d x slice_stride_[d]
+  std::vector<float> data_;             // per slice H x W: normalised (kDensity) or as given
+  std::vector<float> conditional_cdf_;  // per slice H x W: along each row, the integral from column 0
+  std::vector<float> marginal_cdf_;     // per slice H: the integral over the rows above
 };
 
 }  // namespace nacre::render

@@ -27,11 +27,11 @@ struct MotorParams {
   double encoder_deg = 0.001;      // one encoder count (360000 counts per turn, the protocol's mdeg)
   double min_deg = -185;           // mechanical end stops (rig frame)
   double max_deg = 185;
-  double limit_min_deg = -184;     // hardware end-of-travel switches (rig frame)
+  double limit_min_deg = -184;  // hardware end-of-travel switches (rig frame)
   double limit_max_deg = 184;
-  double power_on_deg = 7.3;       // where the load is at power-on (rig frame), unknown to the firmware
-  double home_switch_deg = 0;      // switch edge (rig frame)
-  int home_direction = -1;         // the switch is active at and beyond the edge in this direction
+  double power_on_deg = 7.3;   // where the load is at power-on (rig frame), unknown to the firmware
+  double home_switch_deg = 0;  // switch edge (rig frame)
+  int home_direction = -1;     // the switch is active at and beyond the edge in this direction
 };
 
 class SimMotor {
@@ -86,7 +86,7 @@ class SimMotor {
 struct LampParams {
   double cct_k = 3000;
   double cct_cold_k = 2700;
-  double warmup_tau_s = 10;  // 0.25 % short of full output at the firmware's 60 s "ready"
+  double warmup_tau_s = 10;        // 0.25 % short of full output at the firmware's 60 s "ready"
   double drift_per_hour = -0.002;  // -0.2 %/h, as a QTH lamp ages
   double fail_at_s = kNever;       // fault injection: simulated time of a filament failure
 };

@@ -70,7 +70,8 @@ StatusOr<FaultSpec> ParseFaultSpec(const std::string& spec) {
     } else if (key == "disconnect_every_s") {
       NACRE_RETURN_IF_ERROR(time(&f.disconnect_every_s));
       // A period of zero would disconnect at every tick: the host could never send a request.
-      if (f.disconnect_every_s < 0.1) return TokenError(token, "disconnect_every_s must be a period >= 0.1 s");
+      if (f.disconnect_every_s < 0.1)
+        return TokenError(token, "disconnect_every_s must be a period >= 0.1 s");
     } else if (key == "lamp_fail_at_s") {
       NACRE_RETURN_IF_ERROR(time(&f.lamp_fail_at_s));
     } else if (key == "overtemp_at_s") {
@@ -100,7 +101,8 @@ StatusOr<FaultSpec> ParseFaultSpec(const std::string& spec) {
     } else {
       std::string what = "unknown key '";
       what.append(key).append(
-          "' (expected corrupt, drop, dup, latency_ms, disconnect_at_s, disconnect_every_s, stall, lamp_fail_at_s, overtemp_at_s)");
+          "' (expected corrupt, drop, dup, latency_ms, disconnect_at_s, disconnect_every_s, stall, "
+          "lamp_fail_at_s, overtemp_at_s)");
       return TokenError(token, what);
     }
   }

@@ -10,7 +10,8 @@
 //   disconnect_at_s=T    the device drops the connection at simulated time T (once); the host may reconnect
 //   disconnect_every_s=T the device drops the connection at T, 2T, 3T, ... (simulated; a soak's reconnects)
 //   stall=AXIS:DEG       the axis stalls when its arm reaches DEG degrees; may repeat. AXIS: 0-3, theta_i,
-//                        phi_i, theta_o, phi_o, or the protocol's names (source_zenith, ..., detector_azimuth)
+//                        phi_i, theta_o, phi_o, or the protocol's names (source_zenith, ...,
+//                        detector_azimuth)
 //   lamp_fail_at_s=T     the lamp's filament fails at simulated time T
 //   overtemp_at_s=T      the housing fan fails at T, so the housing overheats soon after
 // An empty SPEC or "none" means no faults.

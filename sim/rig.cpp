@@ -112,7 +112,8 @@ SimHal::SimHal(const RigOptions& options, const fw::RigConfig& config)
   for (const StallFault& s : options.faults.stalls) motors_[static_cast<size_t>(s.axis)].InjectStallAt(s.deg);
   NACRE_CHECK_LE(spectrometer_.pixel_nm().size(), fw::kMaxPixels);
   // The tile and (when none is given) the sample are defined on the spectrometer's own grid.
-  white_ = std::make_shared<WhiteTile>(WhiteTile::Flat(spectrometer_.pixel_nm(), options.white_tile_reflectance));
+  white_ =
+      std::make_shared<WhiteTile>(WhiteTile::Flat(spectrometer_.pixel_nm(), options.white_tile_reflectance));
   sample_ = options.sample ? options.sample : white_;
   frame_.assign(spectrometer_.pixel_nm().size(), 0);
 }
@@ -131,8 +132,8 @@ void SimHal::Step(double dt_s) {
     const std::vector<double> rate = spectrometer_.PhotoRate(lamp, signal);
     const double t_ms = std::clamp(exposure_s_ * 1e3, spectrometer_.params().min_integration_ms,
                                    spectrometer_.params().max_integration_ms);
-    const Scan scan = spectrometer_.Acquire(rate, t_ms, 1, temperature_c(proto::TemperatureSensor::kSpectrometer),
-                                            rng_);
+    const Scan scan =
+        spectrometer_.Acquire(rate, t_ms, 1, temperature_c(proto::TemperatureSensor::kSpectrometer), rng_);
     frame_ = scan.sum_counts;
     integrating_ = false;
     ++exposures_;
@@ -144,7 +145,8 @@ double SimHal::temperature_c(fw::TemperatureSensor s) const {
 }
 
 Geometry SimHal::TrueGeometry() const {
-  return Geometry{{motors_[0].load_deg(), motors_[1].load_deg()}, {motors_[2].load_deg(), motors_[3].load_deg()}};
+  return Geometry{{motors_[0].load_deg(), motors_[1].load_deg()},
+                  {motors_[2].load_deg(), motors_[3].load_deg()}};
 }
 
 std::array<int64_t, 5> SimHal::SignalKey(const Geometry& g) const {
@@ -198,7 +200,9 @@ std::vector<double> SimHal::RenderSignal(const SpectralBrdf& brdf, const Geometr
 void SimHal::SetAxisSetpoint(fw::Axis axis, int32_t raw_mdeg) {
   motors_[static_cast<size_t>(axis)].SetSetpoint(proto::DegFromMdeg(raw_mdeg));
 }
-int32_t SimHal::ReadAxisEncoder(fw::Axis axis) { return motors_[static_cast<size_t>(axis)].encoder_raw_mdeg(); }
+int32_t SimHal::ReadAxisEncoder(fw::Axis axis) {
+  return motors_[static_cast<size_t>(axis)].encoder_raw_mdeg();
+}
 bool SimHal::HomeSwitch(fw::Axis axis) { return motors_[static_cast<size_t>(axis)].home_switch(); }
 bool SimHal::LimitSwitch(fw::Axis axis) { return motors_[static_cast<size_t>(axis)].limit_switch(); }
 bool SimHal::AxisStalled(fw::Axis axis) { return motors_[static_cast<size_t>(axis)].ReadStallFlag(); }

@@ -71,7 +71,8 @@ Status RunServer(SimRig& rig, drivers::SocketListener& listener, const ServerOpt
         proto::FrameDecoder::Result r;
         if (!it->decoder.Push(buffer[i], &r) || r.error != proto::ErrorCode::kOk) continue;
         std::array<uint8_t, proto::kMaxEncodedFrame> tx;
-        const size_t len = proto::EncodeError(r.frame.header, proto::ErrorCode::kBusy, proto::kBusyLinkInUse, tx);
+        const size_t len =
+            proto::EncodeError(r.frame.header, proto::ErrorCode::kBusy, proto::kBusyLinkInUse, tx);
         (void)it->conn->Write(std::span<const uint8_t>(tx.data(), len), 100);
         done = true;
       }

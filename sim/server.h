@@ -16,8 +16,8 @@
 namespace nacre::sim {
 
 struct ServerOptions {
-  double speedup = 1;                   // simulated seconds per wall-clock second
-  double max_step_s = 1.0;              // at most this much simulated time per loop pass (bounds jitter)
+  double speedup = 1;       // simulated seconds per wall-clock second
+  double max_step_s = 1.0;  // at most this much simulated time per loop pass (bounds jitter)
   std::function<void(const std::string&)> log;  // one line per event (connections, faults); may be empty
   // Polled once per loop pass with the rig; lets the caller act on out-of-band requests (sample swap).
   std::function<void(SimRig&)> on_tick;

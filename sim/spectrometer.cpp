@@ -13,9 +13,11 @@ SimSpectrometer::SimSpectrometer(SpectrometerParams params) : params_(params) {
   NACRE_CHECK(params_.step_nm > 0 && params_.stop_nm >= params_.start_nm);
   NACRE_CHECK(params_.adc_bits >= 8 && params_.adc_bits <= 24);
   const long n = std::lround(std::floor((params_.stop_nm - params_.start_nm) / params_.step_nm + 1e-9)) + 1;
-  for (long i = 0; i < n; ++i) pixel_nm_.push_back(params_.start_nm + static_cast<double>(i) * params_.step_nm);
+  for (long i = 0; i < n; ++i)
+    pixel_nm_.push_back(params_.start_nm + static_cast<double>(i) * params_.step_nm);
   // K such that a perfect diffuser (F = (1/pi) at normal viewing; the detector cone's (1 + cos a)/2 factor
-  // is below 1e-4 and ignored here) under the warm 3000 K lamp gives white_peak_e_per_s in its brightest pixel.
+  // is below 1e-4 and ignored here) under the warm 3000 K lamp gives white_peak_e_per_s in its brightest
+  // pixel.
   double peak = 0;
   for (double nm : pixel_nm_) peak = std::max(peak, SimLamp::WarmShape(nm, 3000) * Responsivity(nm));
   k_scale_ = params_.white_peak_e_per_s / (peak * kInvPi);
@@ -82,8 +84,8 @@ Scan SimSpectrometer::Acquire(const std::vector<double>& photo_rate, double inte
         scan.saturated = true;
       }
       e = std::max(0.0, e);
-      double c = std::round(params_.bias_counts + (e + params_.read_noise_e * unit_normal(rng)) /
-                                                      params_.gain_e_per_count);
+      double c = std::round(params_.bias_counts +
+                            (e + params_.read_noise_e * unit_normal(rng)) / params_.gain_e_per_count);
       if (c >= top) {
         c = top;
         scan.saturated = true;

@@ -3,7 +3,8 @@
 //
 //   electrons  N_p ~ Poisson(t (r_p + d(T)))   (photo-electrons plus dark current; shot noise)
 //              clipped at the full well (saturation)
-//   counts     c_p = clamp(round(bias + (N_p + n_read) / gain), 0, 2^adc_bits - 1),  n_read ~ N(0, sigma_read^2)
+//   counts     c_p = clamp(round(bias + (N_p + n_read) / gain), 0, 2^adc_bits - 1),  n_read ~ N(0,
+//   sigma_read^2)
 //
 // where r_p = K lamp(lambda_p) eta(lambda_p) F(lambda_p) is the photo-electron rate for the detected signal
 // F of optics.h, eta the relative responsivity and K the scale set by white_peak_e_per_s; the dark rate
@@ -13,7 +14,6 @@
 #pragma once
 
 #include <algorithm>
-
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -57,7 +57,8 @@ class SimSpectrometer {
   // less four standard deviations of read noise, so that a pixel clipped at the full well is always at or
   // above it. This, not the ADC's top, is the saturation level the controller reports and flags.
   uint32_t saturation_counts() const {
-    const double full_well = params_.bias_counts + (params_.full_well_e - 4 * params_.read_noise_e) / params_.gain_e_per_count;
+    const double full_well =
+        params_.bias_counts + (params_.full_well_e - 4 * params_.read_noise_e) / params_.gain_e_per_count;
     return static_cast<uint32_t>(std::min<double>(max_count(), full_well));
   }
 

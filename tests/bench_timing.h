@@ -21,7 +21,8 @@ double MedianNsPerCall(F&& f, long calls_per_repeat, int repeats = 15) {
     const auto t0 = std::chrono::steady_clock::now();
     f();
     const auto t1 = std::chrono::steady_clock::now();
-    t.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / static_cast<double>(calls_per_repeat));
+    t.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() /
+                static_cast<double>(calls_per_repeat));
   }
   return Median(std::move(t));
 }

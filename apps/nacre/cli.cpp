@@ -109,7 +109,9 @@ void WarnDeprecated(const std::string& old_name, const std::string& new_name) {
 }
 
 CLI::Option* AddResolutionDegOption(CLI::App* sub, double* resolution_deg, const std::string& help) {
-  return sub->add_option("--resolution-deg", *resolution_deg, help)->check(NumberIn(0.01, 10))->default_val(0.5);
+  return sub->add_option("--resolution-deg", *resolution_deg, help)
+      ->check(NumberIn(0.01, 10))
+      ->default_val(0.5);
 }
 
 std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv) {
@@ -119,7 +121,8 @@ std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv)
     return out;
   }
   const CsvTable t = ValueOrFail(ReadCsvFile(geometry_csv, {"theta_i", "phi_i", "theta_o", "phi_o"}));
-  const int ti = t.Column("theta_i"), pi = t.Column("phi_i"), to = t.Column("theta_o"), po = t.Column("phi_o");
+  const int ti = t.Column("theta_i"), pi = t.Column("phi_i"), to = t.Column("theta_o"),
+            po = t.Column("phi_o");
   for (size_t r = 0; r < t.rows.size(); ++r) {
     const auto& row = t.rows[r];
     Geometry g{{row[ti], row[pi]}, {row[to], row[po]}};
@@ -129,11 +132,13 @@ std::vector<Geometry> ReadGeometries(bool astm, const std::string& geometry_csv)
                        FormatDouble(v) + "; expected a polar angle in [0, 90) degrees");
     out.push_back(g);
   }
-  if (out.empty()) throw BadInput(geometry_csv + ": no geometries; expected rows of theta_i,phi_i,theta_o,phi_o");
+  if (out.empty())
+    throw BadInput(geometry_csv + ": no geometries; expected rows of theta_i,phi_i,theta_o,phi_o");
   return out;
 }
 
-Progress::Progress(std::string prefix) : prefix_(std::move(prefix)), start_(std::chrono::steady_clock::now()) {
+Progress::Progress(std::string prefix)
+    : prefix_(std::move(prefix)), start_(std::chrono::steady_clock::now()) {
   if (const char* env = std::getenv("NACRE_PROGRESS_SECONDS")) {
     char* end = nullptr;
     errno = 0;
@@ -145,7 +150,8 @@ Progress::Progress(std::string prefix) : prefix_(std::move(prefix)), start_(std:
 }
 
 Progress::~Progress() {
-  if (printed_) std::cerr << prefix_ << ": done in " << static_cast<long>(std::lround(Seconds())) << " s" << std::endl;
+  if (printed_)
+    std::cerr << prefix_ << ": done in " << static_cast<long>(std::lround(Seconds())) << " s" << std::endl;
 }
 
 double Progress::Seconds() const {
@@ -158,8 +164,8 @@ void Progress::Update(const std::string& what, size_t done, size_t total) {
   if (t < quiet_s_ || (printed_ && t - last_s_ < quiet_s_)) return;
   last_s_ = t;
   printed_ = true;
-  std::cerr << prefix_ << ": " << what << ": " << done << " of " << total << ", " << static_cast<long>(std::lround(t))
-            << " s" << std::endl;
+  std::cerr << prefix_ << ": " << what << ": " << done << " of " << total << ", "
+            << static_cast<long>(std::lround(t)) << " s" << std::endl;
 }
 
 }  // namespace nacre::cli

@@ -83,12 +83,12 @@ CLI::Option* AddDetectorConeOption(CLI::App* sub, double* half_angle_deg, const 
 
 // One name per concept across the commands (docs/commands/README.md, "Option names"): a former spelling of
 // `current` (an option already added, writing to `target`) that is still accepted for now, listed under
-// "Deprecated" in --help, with `check` (pass the current option's; CLI11 2.1 cannot copy them), and a warning on stderr
-// when used ("nacre: --step is deprecated; use --grid"). Giving both spellings is an error.
+// "Deprecated" in --help, with `check` (pass the current option's; CLI11 2.1 cannot copy them), and a warning
+// on stderr when used ("nacre: --step is deprecated; use --grid"). Giving both spellings is an error.
 void WarnDeprecated(const std::string& old_name, const std::string& new_name);
 template <typename T>
-CLI::Option* AddDeprecatedSpelling(CLI::App* sub, const std::string& old_name, CLI::Option* current, T* target,
-                                   const CLI::Validator& check = CLI::Validator()) {
+CLI::Option* AddDeprecatedSpelling(CLI::App* sub, const std::string& old_name, CLI::Option* current,
+                                   T* target, const CLI::Validator& check = CLI::Validator()) {
   const std::string new_name = current->get_name();
   // In a "Deprecated" group of --help: CLI11 gives a hidden option (group "") no name in its messages.
   CLI::Option* old = sub->add_option(old_name, *target, "use " + new_name)->group("Deprecated");

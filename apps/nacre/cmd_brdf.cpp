@@ -54,7 +54,8 @@ struct BrdfArgs {
   std::string flake_placement = "independent";
 };
 
-const char* const kModelNames = "fast, full (Monte Carlo, explicit flakes), mc-implicit (Monte Carlo, fast-model physics)";
+const char* const kModelNames =
+    "fast, full (Monte Carlo, explicit flakes), mc-implicit (Monte Carlo, fast-model physics)";
 
 FlakePlacementMode ParsePlacement(const std::string& s) {
   auto m = FlakePlacementModeFromString(s);
@@ -74,7 +75,9 @@ std::unique_ptr<SpectralBrdf> MakeModel(const BrdfArgs& a, const Paint& paint, c
     opt.SetQuadrature(a.quadrature);
     opt.fourier_tolerance = a.fourier_tolerance;
     opt.correlated_paths = !a.independent_paths;
-    opt.solve_progress = [progress](size_t done, size_t total) { progress->Update("wavelengths solved", done, total); };
+    opt.solve_progress = [progress](size_t done, size_t total) {
+      progress->Update("wavelengths solved", done, total);
+    };
     auto m = fast::MakeFastModel(paint, opt);
     if (!m.ok()) throw BadInput(a.paint + ": " + m.status().message());
     return std::move(m).value();
@@ -131,7 +134,8 @@ void AppendRow(const BrdfArgs& a, const Geometry& g, std::span<const double> fq,
         for (size_t l = 0; l < nw; ++l) {
           const double var = std::pow(kPi * uq[l], 2);
           for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) cov[i][j] += colorimetry->weights(i)[l] * colorimetry->weights(j)[l] * var;
+            for (int j = 0; j < 3; ++j)
+              cov[i][j] += colorimetry->weights(i)[l] * colorimetry->weights(j)[l] * var;
         }
         double jac[3][3];
         for (int j = 0; j < 3; ++j) {
@@ -189,9 +193,9 @@ void Run(const BrdfArgs& a) {
       const bool by_paths = st.paths >= mc->options().max_paths * static_cast<uint64_t>(st.wavelength_groups);
       std::cerr << "nacre: brdf: warning: at incidence theta_i = " << FormatDouble(in.theta_deg)
                 << ", phi_i = " << FormatDouble(in.phi_deg) << " the target relative error "
-                << FormatDouble(a.target_rel_error) << " was not reached: " << std::setprecision(3) << st.max_rel_error
-                << " after " << st.paths << " paths in " << st.seconds << " s (stopped by "
-                << (by_paths ? "the path limit" : "--time-budget-s") << ")" << std::endl;
+                << FormatDouble(a.target_rel_error) << " was not reached: " << std::setprecision(3)
+                << st.max_rel_error << " after " << st.paths << " paths in " << st.seconds
+                << " s (stopped by " << (by_paths ? "the path limit" : "--time-budget-s") << ")" << std::endl;
     }
   }
 
@@ -240,7 +244,8 @@ void Setup(CLI::App& app) {
   auto args = std::make_shared<BrdfArgs>();
   CLI::App* sub = app.add_subcommand(
       "brdf",
-      "Spectral BRDF (sr^-1, top-surface mirror reflection excluded) of a paint at given geometries, or XYZ / "
+      "Spectral BRDF (sr^-1, top-surface mirror reflection excluded) of a paint at given geometries, or XYZ "
+      "/ "
       "CIELAB of the reflectance factor pi f; prints theta_i,phi_i,theta_o,phi_o then the values");
   sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
   sub->add_option("--geometry", args->geometry,
@@ -260,16 +265,19 @@ void Setup(CLI::App& app) {
       ->default_val(8);
   AddFourierToleranceOption(sub, &args->fourier_tolerance, "fast model: Fourier series tolerance")
       ->default_val(1e-4);
-  sub->add_flag("--independent-paths", args->independent_paths,
-                "fast model: every path independent, without the correlated paths in flake layers (the physics "
-                "of mc-implicit; docs/model.md section 1)");
+  sub->add_flag(
+      "--independent-paths", args->independent_paths,
+      "fast model: every path independent, without the correlated paths in flake layers (the physics "
+      "of mc-implicit; docs/model.md section 1)");
   sub->add_option("--target-rel-error", args->target_rel_error,
                   "full, mc-implicit: stop when every value's relative standard error is below this")
       ->default_val(0.01);
-  sub->add_option("--time-budget-s", args->time_budget_s,
-                  "full, mc-implicit: stop after this many seconds per incidence (0: none; not deterministic)")
+  sub->add_option(
+         "--time-budget-s", args->time_budget_s,
+         "full, mc-implicit: stop after this many seconds per incidence (0: none; not deterministic)")
       ->default_val(0);
-  sub->add_option("--seed", args->seed, "full, mc-implicit: random seed (same seed, same result on any thread count)")
+  sub->add_option("--seed", args->seed,
+                  "full, mc-implicit: random seed (same seed, same result on any thread count)")
       ->default_val(1);
   AddDetectorConeOption(sub, &args->cone_deg, "full, mc-implicit: half-angle of the detector cone (degrees)")
       ->default_val(2.0);

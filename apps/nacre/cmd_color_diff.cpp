@@ -84,9 +84,15 @@ void Run(const ColorDiffArgs& args) {
     const Lab lab2{row[c[3]], row[c[4]], row[c[5]]};
     double dE = 0;
     switch (formula) {
-      case DeltaEFormula::kCie76: dE = DeltaE76(lab1, lab2); break;
-      case DeltaEFormula::kCie94: dE = DeltaE94(lab1, lab2, p94); break;
-      case DeltaEFormula::kCie2000: dE = DeltaE2000(lab1, lab2, p00); break;
+      case DeltaEFormula::kCie76:
+        dE = DeltaE76(lab1, lab2);
+        break;
+      case DeltaEFormula::kCie94:
+        dE = DeltaE94(lab1, lab2, p94);
+        break;
+      case DeltaEFormula::kCie2000:
+        dE = DeltaE2000(lab1, lab2, p00);
+        break;
     }
     for (double v : row) out << ShortestDouble(v) << ',';
     out << FormatDouble(dE) << '\n';
@@ -97,19 +103,20 @@ void Run(const ColorDiffArgs& args) {
 void Setup(CLI::App& app) {
   auto args = std::make_shared<ColorDiffArgs>();
   CLI::App* sub = app.add_subcommand(
-      "color-diff", "Colour difference of each Lab pair in a CSV file (columns L1,a1,b1,L2,a2,b2); prints the "
-                    "rows with a dE column added");
-  sub->add_option("--formula", args->formula, "cie76, cie94 or cie2000 (CIEDE2000)")
-      ->capture_default_str();
+      "color-diff",
+      "Colour difference of each Lab pair in a CSV file (columns L1,a1,b1,L2,a2,b2); prints the "
+      "rows with a dE column added");
+  sub->add_option("--formula", args->formula, "cie76, cie94 or cie2000 (CIEDE2000)")->capture_default_str();
   sub->add_option("--input", args->input, "CSV file of Lab pairs with header L1,a1,b1,L2,a2,b2 ('-': stdin)")
       ->required();
   args->kL_opt = sub->add_option("--kL", args->kL, "Lightness parametric factor (default 1; 2 for textiles)");
   args->kC_opt = sub->add_option("--kC", args->kC, "Chroma parametric factor (default 1)");
   args->kH_opt = sub->add_option("--kH", args->kH, "Hue parametric factor (default 1)");
-  args->cie94_opt = sub->add_option("--cie94-constants", args->cie94_constants,
-                                    "CIE94 application constants: graphic-arts (K1 0.045, K2 0.015) or textiles "
-                                    "(kL 2, K1 0.048, K2 0.014)")
-                        ->capture_default_str();
+  args->cie94_opt =
+      sub->add_option("--cie94-constants", args->cie94_constants,
+                      "CIE94 application constants: graphic-arts (K1 0.045, K2 0.015) or textiles "
+                      "(kL 2, K1 0.048, K2 0.014)")
+          ->capture_default_str();
   sub->callback([args] { Run(*args); });
 }
 

@@ -104,8 +104,8 @@ CompareInputs ParseInputs(const CompareArgs& a) {
   std::vector<Geometry> geoms = ReadGeometries(a.astm, a.geometry);
   Paint paint = ValueOrFail(LoadPaint(a.paint));
   std::vector<SpectralBrdf::Query> queries = QueriesFor(geoms);
-  return CompareInputs{*placement, *illuminant, *observer, std::move(grid).value(), std::move(geoms),
-                       std::move(paint), std::move(queries)};
+  return CompareInputs{*placement,       *illuminant,      *observer,         std::move(grid).value(),
+                       std::move(geoms), std::move(paint), std::move(queries)};
 }
 
 // The fast model over the Monte Carlo's detector cone; correlated: with its correlated paths in flake
@@ -284,10 +284,10 @@ void Run(const CompareArgs& a) {
 
 void Setup(CLI::App& app) {
   auto args = std::make_shared<CompareArgs>();
-  CLI::App* sub = app.add_subcommand(
-      "compare-models",
-      "The fast model, the full Monte Carlo model (explicit flakes) and the implicit-flake Monte Carlo side by "
-      "side: Y, CIELAB, relative differences and CIEDE2000 per geometry");
+  CLI::App* sub = app.add_subcommand("compare-models",
+                                     "The fast model, the full Monte Carlo model (explicit flakes) and the "
+                                     "implicit-flake Monte Carlo side by "
+                                     "side: Y, CIELAB, relative differences and CIEDE2000 per geometry");
   sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
   sub->add_option("--geometry", args->geometry, "CSV with header theta_i,phi_i,theta_o,phi_o in degrees");
   sub->add_flag("--astm-e2194", args->astm, "the six ASTM E2194 multi-angle geometries (45° incidence)");

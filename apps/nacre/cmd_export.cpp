@@ -43,8 +43,10 @@ void CheckWritable(const std::string& path) {
   if (fs::is_directory(path, ec)) throw BadInput("--out: " + path + ": is a directory; expected a file");
   fs::path dir = fs::path(path).parent_path();
   if (dir.empty()) dir = ".";
-  if (!fs::is_directory(dir, ec)) throw BadInput("--out: " + path + ": cannot write: no folder " + dir.string());
-  if (::access(dir.c_str(), W_OK) != 0) throw BadInput("--out: " + path + ": cannot write: the folder is not writable");
+  if (!fs::is_directory(dir, ec))
+    throw BadInput("--out: " + path + ": cannot write: no folder " + dir.string());
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw BadInput("--out: " + path + ": cannot write: the folder is not writable");
   if (fs::exists(path, ec) && ::access(path.c_str(), W_OK) != 0)
     throw BadInput("--out: " + path + ": cannot write: the file is not writable");
 }
@@ -58,8 +60,8 @@ void Run(const ExportArgs& a) {
   const uint64_t bytes = render::RglTableBytes(o, grid->size());
   if (bytes > render::kMaxRglBytes)
     throw BadInput("--resolution: " + std::to_string(a.resolution) + " needs tables of " +
-                   std::to_string(bytes >> 20) + " MiB; at most " + std::to_string(render::kMaxRglBytes >> 20) +
-                   " MiB");
+                   std::to_string(bytes >> 20) + " MiB; at most " +
+                   std::to_string(render::kMaxRglBytes >> 20) + " MiB");
   CheckWritable(a.out);
   const Paint paint = ValueOrFail(LoadPaint(a.paint));
   o.description = "Nacre export of " + std::filesystem::path(a.paint).filename().string() +
@@ -72,7 +74,9 @@ void Run(const ExportArgs& a) {
   opt.threads = a.threads;
   opt.SetQuadrature(a.quadrature);
   opt.fourier_tolerance = a.fourier_tolerance;
-  opt.solve_progress = [&progress](size_t done, size_t total) { progress.Update("wavelengths solved", done, total); };
+  opt.solve_progress = [&progress](size_t done, size_t total) {
+    progress.Update("wavelengths solved", done, total);
+  };
   auto model = fast::MakeFastModel(paint, opt);
   if (!model.ok()) throw BadInput(a.paint + ": " + model.status().message());
   auto file = render::MakeRglBsdf(**model, render::CoatSpec{a.coat_roughness}, o);
@@ -99,11 +103,11 @@ void Setup(CLI::App& app) {
   sub->add_option("--out", args->out, "file to write (e.g. paint.bsdf)")->required();
   sub->add_option("--resolution", args->resolution,
                   "nodes per side of the spectra and luminance tables (file size grows as its square)")
-      ->check(NumberIn(static_cast<double>(render::kMinRglResolution), static_cast<double>(render::kMaxRglResolution)))
+      ->check(NumberIn(static_cast<double>(render::kMinRglResolution),
+                       static_cast<double>(render::kMaxRglResolution)))
       ->default_val(32);
   sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10 or 5")->default_val("10");
-  sub->add_option("--coat-roughness", args->coat_roughness,
-                  "GGX alpha of the baked clear-coat reflection")
+  sub->add_option("--coat-roughness", args->coat_roughness, "GGX alpha of the baked clear-coat reflection")
       ->check(NumberIn(render::kMinCoatRoughness, render::kMaxCoatRoughness))
       ->default_val(0.03);
   AddThreadsOption(sub, &args->threads, "worker threads (0: all cores)")->default_val(0);

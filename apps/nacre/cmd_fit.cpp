@@ -13,10 +13,10 @@
 #include "apps/nacre/cli.h"
 #include "apps/nacre/fit_options.h"
 #include "model/fast/fast_model.h"
-#include "model/full/monte_carlo.h"
 #include "model/fit/fitter.h"
 #include "model/fit/parameters.h"
 #include "model/fit/samples.h"
+#include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
 
 namespace nacre::cli {
@@ -24,19 +24,21 @@ namespace {
 
 struct ModelArgs {
   FitModelArgs fast;
-  double source_half_angle_deg = -1;    // < 0: from the sidecar, else the rig's default
+  double source_half_angle_deg = -1;  // < 0: from the sidecar, else the rig's default
   double detector_half_angle_deg = -1;
 };
 
 void AddModelOptions(CLI::App* sub, ModelArgs* m) {
   AddFitModelOptions(sub, &m->fast);
-  CLI::Option* source = sub->add_option("--source-half-angle-deg", m->source_half_angle_deg,
-                                        "Source divergence half-angle in degrees (default: the sidecar's, else 0.5)")
-                            ->check(NumberIn(0, 10));
+  CLI::Option* source =
+      sub->add_option("--source-half-angle-deg", m->source_half_angle_deg,
+                      "Source divergence half-angle in degrees (default: the sidecar's, else 0.5)")
+          ->check(NumberIn(0, 10));
   AddDeprecatedSpelling(sub, "--source-half-angle", source, &m->source_half_angle_deg, NumberIn(0, 10));
-  CLI::Option* detector = sub->add_option("--detector-half-angle-deg", m->detector_half_angle_deg,
-                                          "Detector acceptance half-angle in degrees (default: the sidecar's, else 1.0)")
-                              ->check(NumberIn(0, 10));
+  CLI::Option* detector =
+      sub->add_option("--detector-half-angle-deg", m->detector_half_angle_deg,
+                      "Detector acceptance half-angle in degrees (default: the sidecar's, else 1.0)")
+          ->check(NumberIn(0, 10));
   AddDeprecatedSpelling(sub, "--detector-half-angle", detector, &m->detector_half_angle_deg, NumberIn(0, 10));
 }
 
@@ -50,13 +52,18 @@ void RunFit(const FitArgs& a) {
   FitOptions o = MakeFitOptions(a.solver);
   SampleSet samples = ValueOrFail(ReadSamples(a.samples));
   o.aperture.rings = a.model.fast.aperture_rings;
-  o.aperture.source_half_angle_deg = a.model.source_half_angle_deg >= 0 ? a.model.source_half_angle_deg
-                                     : samples.metadata.source_half_angle_deg.value_or(o.aperture.source_half_angle_deg);
-  o.aperture.detector_half_angle_deg = a.model.detector_half_angle_deg >= 0 ? a.model.detector_half_angle_deg
-                                       : samples.metadata.detector_half_angle_deg.value_or(o.aperture.detector_half_angle_deg);
+  o.aperture.source_half_angle_deg =
+      a.model.source_half_angle_deg >= 0
+          ? a.model.source_half_angle_deg
+          : samples.metadata.source_half_angle_deg.value_or(o.aperture.source_half_angle_deg);
+  o.aperture.detector_half_angle_deg =
+      a.model.detector_half_angle_deg >= 0
+          ? a.model.detector_half_angle_deg
+          : samples.metadata.detector_half_angle_deg.value_or(o.aperture.detector_half_angle_deg);
   if (!samples.metadata.source_half_angle_deg && a.model.source_half_angle_deg < 0) {
     std::cerr << "nacre fit: note: " << SidecarPath(a.samples) << " gives no aperture; assuming source "
-              << o.aperture.source_half_angle_deg << "°, detector " << o.aperture.detector_half_angle_deg << "°\n";
+              << o.aperture.source_half_angle_deg << "°, detector " << o.aperture.detector_half_angle_deg
+              << "°\n";
   }
   const FitStart start = LoadFitStart(a.paint, a.solver);
   const WavelengthGrid grid = ValueOrFail(WavelengthGrid::FromValues(samples.wavelengths_nm));
@@ -132,8 +139,8 @@ void RunSynth(const SynthArgs& a) {
     char* end = nullptr;
     const long n = std::strtol(a.geometries.c_str() + prefix.size(), &end, 10);
     if (*end != '\0' || n < lo || n > hi) {
-      throw BadInput("--geometries: '" + a.geometries + "'; expected " + prefix + "N with N in [" + std::to_string(lo) +
-                     ", " + std::to_string(hi) + "]");
+      throw BadInput("--geometries: '" + a.geometries + "'; expected " + prefix + "N with N in [" +
+                     std::to_string(lo) + ", " + std::to_string(hi) + "]");
     }
     return static_cast<int>(n);
   };
@@ -160,36 +167,46 @@ void RunSynth(const SynthArgs& a) {
   so.absolute_u_floor = a.absolute_u;
   so.seed = a.seed;
   so.aperture.rings = a.model.fast.aperture_rings;
-  so.aperture.source_half_angle_deg = a.model.source_half_angle_deg >= 0 ? a.model.source_half_angle_deg : 0.5;
-  so.aperture.detector_half_angle_deg = a.model.detector_half_angle_deg >= 0 ? a.model.detector_half_angle_deg : 1.0;
+  so.aperture.source_half_angle_deg =
+      a.model.source_half_angle_deg >= 0 ? a.model.source_half_angle_deg : 0.5;
+  so.aperture.detector_half_angle_deg =
+      a.model.detector_half_angle_deg >= 0 ? a.model.detector_half_angle_deg : 1.0;
   so.instrument = "nacre fit-synth (" + paint.name + ")";
   auto model = FastFactory(a.model.fast, grid, paint)(paint);
   if (!model.ok()) throw BadInput(a.paint + ": " + model.status().message());
-  const SampleSet set = SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()), geos, so);
+  const SampleSet set =
+      SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()), geos, so);
   const Status st = WriteSamples(a.out, set);
   if (!st.ok()) throw BadInput(st.message());
-  std::cout << "wrote " << set.samples.size() << " samples to " << a.out << " and " << SidecarPath(a.out) << "\n";
+  std::cout << "wrote " << set.samples.size() << " samples to " << a.out << " and " << SidecarPath(a.out)
+            << "\n";
 }
 
 void Setup(CLI::App& app) {
-  auto* sub = app.add_subcommand("fit", "Fit a paint composition to measured BRDF samples (Ceres; docs/fit.md)");
+  auto* sub =
+      app.add_subcommand("fit", "Fit a paint composition to measured BRDF samples (Ceres; docs/fit.md)");
   auto a = std::make_shared<FitArgs>();
-  sub->add_option("--samples", a->samples,
-                  "SAMPLES.csv: theta_i,phi_i,theta_o,phi_o,f_<nm>...,u_<nm>... (sidecar SAMPLES.json beside it)")
+  sub->add_option(
+         "--samples", a->samples,
+         "SAMPLES.csv: theta_i,phi_i,theta_o,phi_o,f_<nm>...,u_<nm>... (sidecar SAMPLES.json beside it)")
       ->required();
   sub->add_option("--paint", a->paint, "Start composition (nacre.paint/1 JSON)")->required();
   AddFitSolverOptions(sub, &a->solver, "", /*required_free=*/true);
   sub->add_option("--out", a->out, "FITTED.json: the start composition with the fitted values")->required();
-  sub->add_option("--report", a->report, "REPORT.json: values, uncertainties, correlations, residuals per geometry");
+  sub->add_option("--report", a->report,
+                  "REPORT.json: values, uncertainties, correlations, residuals per geometry");
   AddModelOptions(sub, &a->model);
   sub->callback([a] { RunFit(*a); });
 
-  auto* syn = app.add_subcommand("fit-synth", "Synthetic SAMPLES.csv/.json from a composition (fast model with aperture and noise, or the full model)");
+  auto* syn = app.add_subcommand("fit-synth",
+                                 "Synthetic SAMPLES.csv/.json from a composition (fast model with aperture "
+                                 "and noise, or the full model)");
   auto s = std::make_shared<SynthArgs>();
   syn->add_option("--paint", s->paint, "Composition (nacre.paint/1 JSON)")->required();
-  syn->add_option("--geometries", s->geometries,
-                  "astm (the 6 ASTM E2194 geometries), scan:N (N-geometry hemisphere scan) or astm+plane:N (the "
-                  "ASTM geometries and N in their plane of incidence)");
+  syn->add_option(
+      "--geometries", s->geometries,
+      "astm (the 6 ASTM E2194 geometries), scan:N (N-geometry hemisphere scan) or astm+plane:N (the "
+      "ASTM geometries and N in their plane of incidence)");
   syn->add_option("--u", s->relative_u, "Relative standard uncertainty of f (default 0.01)")
       ->check(NumberIn(0, 1));
   syn->add_option("--u-floor", s->absolute_u, "Absolute floor of u in sr^-1 (default 1e-4)")
@@ -198,7 +215,8 @@ void Setup(CLI::App& app) {
   syn->add_option("--grid", s->grid, "Wavelength step over 380-780 nm: 10, 5 or 1 (default 10)");
   syn->add_option("--out", s->out, "SAMPLES.csv to write (the sidecar goes beside it)")->required();
   syn->add_option("--model", s->model_name,
-                  "fast (default) or full (Monte Carlo, explicit flakes; its detector cone = --detector-half-angle-deg, "
+                  "fast (default) or full (Monte Carlo, explicit flakes; its detector cone = "
+                  "--detector-half-angle-deg, "
                   "default 2, with a collimated source)")
       ->check(CLI::IsMember({"fast", "full"}));
   syn->add_option("--target-rel-error", s->target_rel_error,

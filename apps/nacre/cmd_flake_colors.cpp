@@ -43,7 +43,8 @@ void Run(const FlakeColorsArgs& args) {
                   "layer name", "flake", "kind", "L*", "a*", "b*", "C*ab", "h_ab", "R_max", "at_nm");
     out << line;
     for (const FlakeColor& c : *colors) {
-      std::snprintf(line, sizeof line, "%-5zu %-22.22s %-24.24s %-12s %8.2f %8.2f %8.2f %8.2f %7.1f %7.4f %6.0f\n",
+      std::snprintf(line, sizeof line,
+                    "%-5zu %-22.22s %-24.24s %-12s %8.2f %8.2f %8.2f %8.2f %7.1f %7.4f %6.0f\n",
                     c.layer_index + 1, c.layer_name.c_str(), c.flake_name.c_str(), ToString(c.kind), c.lab.L,
                     c.lab.a, c.lab.b, c.lch.C, c.lch.h_deg, c.r_max, c.lambda_max_nm);
       out << line;
@@ -75,13 +76,15 @@ void Run(const FlakeColorsArgs& args) {
 void Setup(CLI::App& app) {
   auto args = std::make_shared<FlakeColorsArgs>();
   CLI::App* sub = app.add_subcommand(
-      "flake-colors", "The interference colour of each flake of a paint: CIELAB of its reflectance at normal "
-                      "incidence inside its binder");
+      "flake-colors",
+      "The interference colour of each flake of a paint: CIELAB of its reflectance at normal "
+      "incidence inside its binder");
   sub->add_option("paint", args->paint, "Paint document (nacre.paint/1 JSON)")->required();
   sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
-  sub->add_option("--observer", args->observer, "2 (CIE 1931) or 10 (CIE 1964) degrees")->capture_default_str();
-  CLI::Option* grid =
-      sub->add_option("--grid", args->step, "Wavelength step over 380-780 nm: 10, 5 or 1")->capture_default_str();
+  sub->add_option("--observer", args->observer, "2 (CIE 1931) or 10 (CIE 1964) degrees")
+      ->capture_default_str();
+  CLI::Option* grid = sub->add_option("--grid", args->step, "Wavelength step over 380-780 nm: 10, 5 or 1")
+                          ->capture_default_str();
   AddDeprecatedSpelling(sub, "--step", grid, &args->step);
   sub->add_flag("--spectra", args->spectra, "Also print every flake's R(lambda) as CSV after the table");
   sub->callback([args] { Run(*args); });

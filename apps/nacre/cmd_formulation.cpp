@@ -25,9 +25,10 @@ void Run(const FormulationArgs& args) {
 
 void Setup(CLI::App& app) {
   auto args = std::make_shared<FormulationArgs>();
-  CLI::App* sub = app.add_subcommand(
-      "formulation", "Print a paint as a formulation sheet: per layer, each component's volume fraction, "
-                     "volume and mass per litre, and the wet film thickness for the volume solids");
+  CLI::App* sub =
+      app.add_subcommand("formulation",
+                         "Print a paint as a formulation sheet: per layer, each component's volume fraction, "
+                         "volume and mass per litre, and the wet film thickness for the volume solids");
   sub->add_option("paint", args->paint, "Paint document (nacre.paint/1 JSON)")->required();
   sub->add_option("--solids-fraction", args->solids_fraction,
                   "Volume solids of the wet paint, in (0, 1]: wet thickness = dry thickness / F")

@@ -86,22 +86,26 @@ void Run(const RenderArgs& a) {
     slot_models.push_back(m.get());
     sparkle.slot_fields.push_back(field.get());
   }
-  if (progress) std::cerr << "render: evaluating " << models.size() << " paint(s) at " << map.entries.size() << " direction entries\n";
+  if (progress)
+    std::cerr << "render: evaluating " << models.size() << " paint(s) at " << map.entries.size()
+              << " direction entries\n";
   render::ShadeStats stats;
   render::SpectralImage spectral;
   const render::Image image =
-      ValueOrFail(render::Shade(map, slot_models, a.threads, &stats, a.spectral ? &spectral : nullptr, progress,
-                                a.sparkle ? &sparkle : nullptr));
+      ValueOrFail(render::Shade(map, slot_models, a.threads, &stats, a.spectral ? &spectral : nullptr,
+                                progress, a.sparkle ? &sparkle : nullptr));
   FailIfError(render::WriteExr(image, a.out, a.spectral ? &spectral : nullptr));
   std::ostringstream s;
   s << a.out << ": " << image.width << " x " << image.height << ", " << stats.brdf_entries << " BRDF and "
     << stats.mirror_entries << " mirror entries evaluated, " << stats.samples << " light samples\n";
   if (a.sparkle) {
     const render::GlintStats& g = stats.glints;
-    s << "glints: " << g.explicit_pixels << " pixels show their flakes (median " << g.median_flakes_per_footprint
-      << " a footprint), " << g.glints << " of " << g.flakes << " flakes mirror light";
+    s << "glints: " << g.explicit_pixels << " pixels show their flakes (median "
+      << g.median_flakes_per_footprint << " a footprint), " << g.glints << " of " << g.flakes
+      << " flakes mirror light";
     if (g.smooth_pixels > 0)
-      s << "; " << g.smooth_pixels << " pixels shaded smoothly with the sun's glints alone, their footprints holding more than "
+      s << "; " << g.smooth_pixels
+        << " pixels shaded smoothly with the sun's glints alone, their footprints holding more than "
         << a.max_flakes_per_pixel << " flakes (--max-flakes-per-pixel)";
     if (stats.clamped_entries > 0) s << "; f - f_S cut at 0 at " << stats.clamped_entries << " entries";
     s << "\n";
@@ -118,31 +122,37 @@ void Run(const RenderArgs& a) {
 void Setup(CLI::App& app) {
   auto args = std::make_shared<RenderArgs>();
   CLI::App* sub = app.add_subcommand(
-      "render", "Reshade a ray map (or a scene) with paints by the fast model, evaluated only at the ray map's "
-                "directions; write linear Rec.709 RGB OpenEXR (a white diffuser under uniform radiance 1 reads "
-                "1) and an optional sRGB PNG preview");
+      "render",
+      "Reshade a ray map (or a scene) with paints by the fast model, evaluated only at the ray map's "
+      "directions; write linear Rec.709 RGB OpenEXR (a white diffuser under uniform radiance 1 reads "
+      "1) and an optional sRGB PNG preview");
   sub->add_option("--raymap", args->raymap, "ray map written by nacre raymap");
   sub->add_option("--scene", args->scene, "scene file (nacre.scene/1), traced first");
   sub->add_option("--paint", args->paint, "paint for every painted object (the left half of a split sphere)");
   sub->add_option("--paint-b", args->paint_b, "paint for the right half of every split sphere");
   sub->add_option("--out", args->out, "OpenEXR image to write")->required();
   sub->add_option("--png", args->png, "also write an sRGB PNG preview (tone map: docs/render.md)");
-  sub->add_option("--exposure", args->exposure,
-                  "PNG preview: scale by 2^EV before the tone map (default: the log-average luminance to 0.18)")
+  sub->add_option(
+         "--exposure", args->exposure,
+         "PNG preview: scale by 2^EV before the tone map (default: the log-average luminance to 0.18)")
       ->check(NumberIn(-40, 40));
-  sub->add_flag("--spectral", args->spectral,
-                "also write the spectral radiance (W m^-2 sr^-1 nm^-1) at the model's wavelengths, in the Spectral "
-                "OpenEXR layout (S0.<nm>nm channels)");
+  sub->add_flag(
+      "--spectral", args->spectral,
+      "also write the spectral radiance (W m^-2 sr^-1 nm^-1) at the model's wavelengths, in the Spectral "
+      "OpenEXR layout (S0.<nm>nm channels)");
   sub->add_option("--seed", args->seed, "with --scene: random seed of the tracing")->default_val(1);
   AddThreadsOption(sub, &args->threads, "worker threads (0: all cores)")->default_val(0);
   AddResolutionDegOption(sub, &args->resolution_deg, "with --scene: as nacre raymap --resolution-deg");
-  sub->add_flag("--sparkle", args->sparkle,
-                "draw the flakes' glints where a pixel's footprint holds few enough flakes (the ray map must be traced "
-                "with --sparkle; docs/render.md \"Sparkle\")");
-  sub->add_option("--flake-seed", args->flake_seed, "with --sparkle: seed of the flakes' places (per surface cell)")
+  sub->add_flag(
+      "--sparkle", args->sparkle,
+      "draw the flakes' glints where a pixel's footprint holds few enough flakes (the ray map must be traced "
+      "with --sparkle; docs/render.md \"Sparkle\")");
+  sub->add_option("--flake-seed", args->flake_seed,
+                  "with --sparkle: seed of the flakes' places (per surface cell)")
       ->default_val(1);
   sub->add_option("--max-flakes-per-pixel", args->max_flakes_per_pixel,
-                  "with --sparkle: a pixel whose footprint would hold more flakes is shaded smoothly, with the sun's glints "
+                  "with --sparkle: a pixel whose footprint would hold more flakes is shaded smoothly, with "
+                  "the sun's glints "
                   "alone (the cost of a pixel grows with its flakes: about 5 µs each)")
       ->default_val(1024)
       ->check(NumberIn(1, 1e7));

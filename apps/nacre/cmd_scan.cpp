@@ -21,11 +21,10 @@
 #include <iomanip>
 #include <iostream>
 #include <mutex>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "apps/nacre/cli.h"
-#include "model/core/text_file.h"
 #include "apps/nacre/fit_options.h"
 #include "apps/nacre/scan_dashboard.h"
 #include "apps/nacre/scan_online_fit.h"
@@ -35,6 +34,7 @@
 #include "firmware-host/protocol/units.h"
 #include "model/core/aperture.h"
 #include "model/core/csv.h"
+#include "model/core/text_file.h"
 #include "model/fast/fast_model.h"
 #include "model/fit/fitter.h"
 #include "model/fit/samples.h"
@@ -73,7 +73,7 @@ struct ScanArgs {
   std::string fit_out, fit_log, fit_report;
   FitSolverArgs fit;
   FitModelArgs fit_model;
-  double fit_grid_nm = 0;  // 0: the scan's wavelengths
+  double fit_grid_nm = 0;   // 0: the scan's wavelengths
   int fit_min_samples = 0;  // 0: as many as free parameters
   // The live dashboard.
   std::string dashboard;  // [HOST:]PORT, "": none
@@ -95,16 +95,19 @@ std::string IsoTime() {
 
 scan::ScanPlan PlanFrom(const ScanArgs& a) {
   const int given = !a.geometry_csv.empty() + a.astm + !a.plan_file.empty();
-  if (given != 1) throw BadInput("scan: give exactly one of --geometry G.csv, --astm-e2194 or --plan PLAN.json");
+  if (given != 1)
+    throw BadInput("scan: give exactly one of --geometry G.csv, --astm-e2194 or --plan PLAN.json");
   if (a.astm) return scan::AstmE2194Plan();
   if (!a.plan_file.empty()) return ValueOrFail(scan::LoadPlanFile(a.plan_file));
   const CsvTable t = ValueOrFail(ReadCsvFile(a.geometry_csv, {"theta_i", "phi_i", "theta_o", "phi_o"}));
   scan::ScanPlan p{"geometry-file", {}};
   for (size_t r = 0; r < t.rows.size(); ++r) {
     const auto& row = t.rows[r];
-    const Geometry g{{row[t.Column("theta_i")], row[t.Column("phi_i")]}, {row[t.Column("theta_o")], row[t.Column("phi_o")]}};
+    const Geometry g{{row[t.Column("theta_i")], row[t.Column("phi_i")]},
+                     {row[t.Column("theta_o")], row[t.Column("phi_o")]}};
     if (g.in.theta_deg < 0 || g.in.theta_deg >= 90 || g.out.theta_deg < 0 || g.out.theta_deg >= 90)
-      throw BadInput(a.geometry_csv + ": row " + std::to_string(r + 1) + ": zenith angles must lie in [0, 90) degrees");
+      throw BadInput(a.geometry_csv + ": row " + std::to_string(r + 1) +
+                     ": zenith angles must lie in [0, 90) degrees");
     p.geometries.push_back(g);
   }
   if (p.geometries.empty()) throw BadInput(a.geometry_csv + ": no geometries");
@@ -120,10 +123,12 @@ std::function<Status(bool)> ReferenceMount(drivers::Rig& rig, const std::string&
       return rig.SelectSlot(white ? proto::SampleSlot::kWhiteTile : proto::SampleSlot::kSample);
     };
   }
-  if (mode != "prompt" && mode != "auto") throw BadInput("scan: --reference '" + mode + "': expected auto, changer or prompt");
+  if (mode != "prompt" && mode != "auto")
+    throw BadInput("scan: --reference '" + mode + "': expected auto, changer or prompt");
   if (!::isatty(STDIN_FILENO))
-    throw BadInput("scan: the rig has no sample changer and standard input is not a terminal to ask the operator; "
-                   "run it interactively or use --reference changer on a rig that has one");
+    throw BadInput(
+        "scan: the rig has no sample changer and standard input is not a terminal to ask the operator; "
+        "run it interactively or use --reference changer on a rig that has one");
   return [](bool white) {
     std::cerr << (white ? "Put the white reference tile on the sample holder, then press Enter: "
                         : "Put the sample back on the holder, then press Enter: ")
@@ -140,7 +145,8 @@ void CheckMeasurementArgs(const ScanArgs& a) {
   if (a.out.empty()) throw BadInput("scan: --out SAMPLES.csv is required");
   if (a.integration_ms <= 0) throw BadInput("scan: --integration-ms must be > 0");
   if (a.averages < 1 || a.averages > 1000) throw BadInput("scan: --averages must be in [1, 1000]");
-  if (!(a.tile_reflectance > 0 && a.tile_reflectance <= 1)) throw BadInput("scan: --tile-reflectance must be in (0, 1]");
+  if (!(a.tile_reflectance > 0 && a.tile_reflectance <= 1))
+    throw BadInput("scan: --tile-reflectance must be in (0, 1]");
 }
 
 // The files beside SAMPLES.csv (--out), named after it unless their options say otherwise.
@@ -153,8 +159,8 @@ ScanFiles FilesFrom(const ScanArgs& a) {
   ScanFiles f;
   f.store = a.store.empty() ? (out.parent_path() / (out.stem().string() + ".db")).string() : a.store;
   f.sidecar = (out.parent_path() / (out.stem().string() + ".json")).string();
-  f.compare =
-      a.compare_out.empty() ? (out.parent_path() / (out.stem().string() + "-compare.csv")).string() : a.compare_out;
+  f.compare = a.compare_out.empty() ? (out.parent_path() / (out.stem().string() + "-compare.csv")).string()
+                                    : a.compare_out;
   return f;
 }
 
@@ -176,13 +182,15 @@ void SetInstrument(Fitter* fitter, const ScanArgs& a, const WavelengthGrid& grid
 
 // The on-line fit's fitter from its start and free parameters, holding no samples yet; null without
 // --fit-start. `grid` is the scan's output grid.
-std::unique_ptr<Fitter> MakeOnlineFitter(const ScanArgs& a, const scan::ScanPlan& plan, const scan::ScanOptions& options,
-                                         const WavelengthGrid& grid, Illuminant illuminant, Observer observer) {
+std::unique_ptr<Fitter> MakeOnlineFitter(const ScanArgs& a, const scan::ScanPlan& plan,
+                                         const scan::ScanOptions& options, const WavelengthGrid& grid,
+                                         Illuminant illuminant, Observer observer) {
   if (a.fit_start.empty() != a.fit.free.empty())
     throw BadInput("scan: the on-line fit needs both --fit-start START.json and --fit-free PATHS");
   if (a.fit_start.empty()) return nullptr;
   if (!(a.fit_grid_nm == 0 || (a.fit_grid_nm >= 1 && a.fit_grid_nm <= 100)))
-    throw BadInput("scan: --fit-grid " + FormatDouble(a.fit_grid_nm) + ": expected 0 (the scan's) or a step in [1, 100] nm");
+    throw BadInput("scan: --fit-grid " + FormatDouble(a.fit_grid_nm) +
+                   ": expected 0 (the scan's) or a step in [1, 100] nm");
   const FitStart start = LoadFitStart(a.fit_start, a.fit);
   FitOptions fo = MakeFitOptions(a.fit);
   fo.illuminant = illuminant;
@@ -192,7 +200,8 @@ std::unique_ptr<Fitter> MakeOnlineFitter(const ScanArgs& a, const scan::ScanPlan
   fo.aperture.detector_half_angle_deg = a.detector_half_angle_deg;
   const WavelengthGrid model_grid =
       a.fit_grid_nm > 0 ? WavelengthGrid::Uniform(options.first_nm, options.last_nm, a.fit_grid_nm) : grid;
-  ModelFactory factory = FastFitFactory(a.fit_model, model_grid, start.paint, plan.geometries, &fo);  // sets fo.refresh
+  ModelFactory factory =
+      FastFitFactory(a.fit_model, model_grid, start.paint, plan.geometries, &fo);  // sets fo.refresh
   auto f = Fitter::Create(start.paint_json, start.parameters, std::move(factory), fo);
   if (!f.ok()) throw BadInput(a.fit_start + ": " + f.status().message());
   std::unique_ptr<Fitter> fitter = std::move(f).value();
@@ -216,7 +225,8 @@ void SetInstrument(Fitter* fitter, const ScanArgs& a, const WavelengthGrid& grid
 
 // The rig's spectral bands: each value of the scan is the mean of the spectrometer's pixels within half
 // an output step of its wavelength (scan::Rebin).
-SpectralBands RigBands(const drivers::Rig& rig, const scan::ScanOptions& options, const WavelengthGrid& grid) {
+SpectralBands RigBands(const drivers::Rig& rig, const scan::ScanOptions& options,
+                       const WavelengthGrid& grid) {
   SpectralBands bands{rig.info().wavelengths_nm, options.band_nm};
   const Status ok = ValidateBands(bands, grid.nm());
   if (!ok.ok()) throw InternalError("scan: the rig's spectrometer pixels: " + ok.message());
@@ -278,7 +288,8 @@ nlohmann::json StartMetadata(const ScanArgs& a, drivers::Rig& rig, const std::st
   m.detector_half_angle_deg = a.detector_half_angle_deg;
   nlohmann::json doc = nlohmann::json::parse(SampleSidecarText(m));
   nlohmann::json& instrument = doc["instrument"];
-  instrument["firmware"] = std::to_string(info.fw_major) + "." + std::to_string(info.fw_minor) + "." + std::to_string(info.fw_patch);
+  instrument["firmware"] = std::to_string(info.fw_major) + "." + std::to_string(info.fw_minor) + "." +
+                           std::to_string(info.fw_patch);
   instrument["hardware_revision"] = info.hw_revision;
   instrument["protocol_version"] = info.protocol_version;
   instrument["capabilities"] = info.capabilities;
@@ -314,7 +325,8 @@ std::unique_ptr<OnlineFit> StartOnlineFit(std::unique_ptr<Fitter> fitter, const 
     observer = [dash](size_t done, const FitReport* r, const std::string& status, const std::string& fitted) {
       dash->Refit(done, r, status, fitted);
     };
-  auto online = std::make_unique<OnlineFit>(std::move(fitter), paths, min_samples, print_mutex, std::move(observer));
+  auto online =
+      std::make_unique<OnlineFit>(std::move(fitter), paths, min_samples, print_mutex, std::move(observer));
   std::vector<BrdfSample> earlier;
   for (const scan::SampleRecord& r : store.Samples()) earlier.push_back(ToBrdfSample(r));
   if (!earlier.empty()) {
@@ -339,7 +351,8 @@ class CsvExport {
         std::chrono::duration<double>(now - last_export_).count() < std::max(2.0, 20 * last_export_s_))
       return;
     const Status exported = store_.ExportCsv(csv_);
-    if (!exported.ok()) std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path_ << ")\n";
+    if (!exported.ok())
+      std::cerr << "scan: " << exported.message() << " (the samples are safe in " << store_path_ << ")\n";
     last_export_ = Clock::now();
     last_export_s_ = std::chrono::duration<double>(last_export_ - now).count();
   }
@@ -381,7 +394,8 @@ class LiveTable {
       compare_.open(compare_csv, resume ? std::ios::app : std::ios::trunc);
       if (!compare_) throw BadInput(compare_csv + ": cannot open for writing");
       if (!resume) compare_ << "theta_i,phi_i,theta_o,phi_o,L,a,b,L_model,a_model,b_model,dE00\n";
-      std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L* meas   a*     b*   |  L* model  a*     b*   |  dE00\n";
+      std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L* meas   a*     b*   |  L* model  a*     b*   |  "
+                   "dE00\n";
     } else {
       std::cout << "   n  theta_i  phi_i theta_o  phi_o |  L*       a*     b*\n";
     }
@@ -392,9 +406,10 @@ class LiveTable {
   void Row(const scan::SampleRecord& rec, const SampleColour& c, size_t done, size_t total) {
     const Lab& m = c.measured;
     const Geometry& g = rec.geometry;
-    std::cout << std::fixed << std::setprecision(1) << std::setw(4) << done << " " << std::setw(8) << g.in.theta_deg
-              << std::setw(7) << g.in.phi_deg << std::setw(8) << g.out.theta_deg << std::setw(7) << g.out.phi_deg
-              << " | " << std::setprecision(2) << std::setw(7) << m.L << std::setw(7) << m.a << std::setw(7) << m.b;
+    std::cout << std::fixed << std::setprecision(1) << std::setw(4) << done << " " << std::setw(8)
+              << g.in.theta_deg << std::setw(7) << g.in.phi_deg << std::setw(8) << g.out.theta_deg
+              << std::setw(7) << g.out.phi_deg << " | " << std::setprecision(2) << std::setw(7) << m.L
+              << std::setw(7) << m.a << std::setw(7) << m.b;
     if (c.model) Compare(g, m, *c.model, c.delta_e00);
     std::cout << "   (" << done << "/" << total << ")" << std::endl;
   }
@@ -403,10 +418,11 @@ class LiveTable {
   void Compare(const Geometry& g, const Lab& m, const Lab& l, double de) {
     std::cout << "   | " << std::setw(7) << l.L << std::setw(7) << l.a << std::setw(7) << l.b << "   | "
               << std::setw(6) << de;
-    compare_ << FormatDouble(g.in.theta_deg) << "," << FormatDouble(g.in.phi_deg) << "," << FormatDouble(g.out.theta_deg)
-             << "," << FormatDouble(g.out.phi_deg) << "," << FormatDouble(m.L) << "," << FormatDouble(m.a) << ","
-             << FormatDouble(m.b) << "," << FormatDouble(l.L) << "," << FormatDouble(l.a) << "," << FormatDouble(l.b)
-             << "," << FormatDouble(de) << "\n";
+    compare_ << FormatDouble(g.in.theta_deg) << "," << FormatDouble(g.in.phi_deg) << ","
+             << FormatDouble(g.out.theta_deg) << "," << FormatDouble(g.out.phi_deg) << ","
+             << FormatDouble(m.L) << "," << FormatDouble(m.a) << "," << FormatDouble(m.b) << ","
+             << FormatDouble(l.L) << "," << FormatDouble(l.a) << "," << FormatDouble(l.b) << ","
+             << FormatDouble(de) << "\n";
     compare_.flush();
   }
 
@@ -420,8 +436,8 @@ class LiveTable {
 // dashboard (with the rig's status after each geometry). Returns the scan's summary, or why it could not
 // go on.
 StatusOr<scan::ScanSummary> Acquire(drivers::Rig& rig, scan::SampleStore& store, scan::ScanOptions options,
-                                    OnlineFit* online, std::mutex* print_mutex, CsvExport* csv, LiveTable* table,
-                                    ScanDashboard* dash) {
+                                    OnlineFit* online, std::mutex* print_mutex, CsvExport* csv,
+                                    LiveTable* table, ScanDashboard* dash) {
   options.on_sample = [&](const scan::SampleRecord& rec, size_t done, size_t total) {
     // The store has made the sample durable before this call; the refit only gets a copy, queued (after
     // the dashboard has it, which shows the refit's model at each sample).
@@ -477,19 +493,23 @@ void WriteSidecar(const std::string& path, nlohmann::json meta, const StatusOr<s
 // The scan's exit (1 when it stopped, its last export failed or its on-line fit never succeeded) and, on
 // success, its report and the files it wrote, on stderr.
 void ReportEnd(const ScanArgs& a, const ScanFiles& files, const StatusOr<scan::ScanSummary>& summary,
-               const Status& exported, bool compared, const OnlineFit::Paths& fit_paths, const FitTally& fit) {
+               const Status& exported, bool compared, const OnlineFit::Paths& fit_paths,
+               const FitTally& fit) {
   if (!summary.ok())
-    throw InternalError("scan stopped: " + summary.status().message() + "; the samples so far are in " + files.store +
-                        "; continue with --resume");
+    throw InternalError("scan stopped: " + summary.status().message() + "; the samples so far are in " +
+                        files.store + "; continue with --resume");
   if (!exported.ok()) throw InternalError(exported.message());
   std::cerr << summary->Report() << std::endl;
   std::cerr << "samples: " << a.out << ", store: " << files.store << ", metadata: " << files.sidecar
             << (compared ? ", comparison: " + files.compare : "")
-            << (!a.fit_start.empty() ? ", fitted composition: " + fit_paths.out + ", fit log: " + fit_paths.log : "")
+            << (!a.fit_start.empty()
+                    ? ", fitted composition: " + fit_paths.out + ", fit log: " + fit_paths.log
+                    : "")
             << std::endl;
   if (!a.fit_start.empty()) {
     std::cerr << "on-line fit: " << fit.refits << " refits, " << fit.failures << " failed" << std::endl;
-    if (fit.refits == 0) throw InternalError("scan: the on-line fit never succeeded (see " + fit_paths.log + ")");
+    if (fit.refits == 0)
+      throw InternalError("scan: the on-line fit never succeeded (see " + fit_paths.log + ")");
   }
 }
 
@@ -507,15 +527,17 @@ std::unique_ptr<ScanDashboard> StartDashboard(const ScanArgs& a) {
 
 // The scan's facts for the dashboard, and the samples a resumed store already holds (in the order the
 // on-line fit gets them).
-void BeginDashboard(ScanDashboard* dash, const ScanArgs& a, const scan::ScanPlan& plan, const WavelengthGrid& grid,
-                    const Fitter* fitter, const nlohmann::json& meta, const scan::SampleStore& store,
-                    const Colorimetry& colour, const SpectralBrdf* model) {
+void BeginDashboard(ScanDashboard* dash, const ScanArgs& a, const scan::ScanPlan& plan,
+                    const WavelengthGrid& grid, const Fitter* fitter, const nlohmann::json& meta,
+                    const scan::SampleStore& store, const Colorimetry& colour, const SpectralBrdf* model) {
   std::vector<std::string> free;
   if (fitter)
     for (const FreeParameter& p : fitter->parameters()) free.push_back(p.path);
   dash->Begin(plan, grid.nm(), a.compare_paint, free, meta["instrument"]);
   // The split sphere: the nominal (the --compare paint, else the fit's start) against the current fit.
-  if (fitter) dash->EnableSphere(a.compare_paint.empty() ? fitter->FittedPaintJson() : ValueOrFail(ReadTextFile(a.compare_paint)));
+  if (fitter)
+    dash->EnableSphere(a.compare_paint.empty() ? fitter->FittedPaintJson()
+                                               : ValueOrFail(ReadTextFile(a.compare_paint)));
   const std::vector<scan::SampleRecord> earlier = store.Samples();
   for (size_t i = 0; i < earlier.size(); ++i)
     dash->Sample(earlier[i], i + 1, plan.geometries.size(), ColourOf(colour, model, earlier[i]));
@@ -570,8 +592,8 @@ void Run(const ScanArgs& a) {
   if (dash) BeginDashboard(dash.get(), a, plan, grid, fitter.get(), meta, *store, colour, model.get());
 
   std::mutex print_mutex;  // the scan's table and the on-line fit's lines share stdout
-  std::unique_ptr<OnlineFit> online =
-      StartOnlineFit(std::move(fitter), a, fit_paths, *store, plan.geometries.size(), &print_mutex, dash.get());
+  std::unique_ptr<OnlineFit> online = StartOnlineFit(std::move(fitter), a, fit_paths, *store,
+                                                     plan.geometries.size(), &print_mutex, dash.get());
   LiveTable table(colour, model.get(), files.compare, a.resume);
   CsvExport csv(*store, a.out, files.store);
   const StatusOr<scan::ScanSummary> summary =
@@ -589,52 +611,71 @@ void Run(const ScanArgs& a) {
 
 void Setup(CLI::App& app) {
   auto args = std::make_shared<ScanArgs>();
-  CLI::App* sub = app.add_subcommand("scan", "Measure a sample's BRDF at planned geometries, durably and resumably");
+  CLI::App* sub =
+      app.add_subcommand("scan", "Measure a sample's BRDF at planned geometries, durably and resumably");
   AddTransportOptions(sub, &args->transport);
-  sub->add_option("--geometry", args->geometry_csv, "CSV of geometries: theta_i,phi_i,theta_o,phi_o (degrees)");
+  sub->add_option("--geometry", args->geometry_csv,
+                  "CSV of geometries: theta_i,phi_i,theta_o,phi_o (degrees)");
   sub->add_flag("--astm-e2194", args->astm, "The ASTM E2194 multi-angle geometries");
-  sub->add_option("--plan", args->plan_file, "A plan file (nacre.plan/1: astm-e2194, in-plane, hemisphere, list)");
-  sub->add_option("--out", args->out, "SAMPLES.csv: theta_i,phi_i,theta_o,phi_o,f_380..f_780,u_380..u_780 (sr^-1)");
+  sub->add_option("--plan", args->plan_file,
+                  "A plan file (nacre.plan/1: astm-e2194, in-plane, hemisphere, list)");
+  sub->add_option("--out", args->out,
+                  "SAMPLES.csv: theta_i,phi_i,theta_o,phi_o,f_380..f_780,u_380..u_780 (sr^-1)");
   sub->add_option("--store", args->store, "The durable sample store (default: SAMPLES.db beside --out)");
   sub->add_flag("--resume", args->resume, "Continue an interrupted scan from its store");
-  sub->add_flag("--no-order", args->no_order, "Measure in the plan's order instead of the shortest-travel order");
-  sub->add_option("--integration-ms", args->integration_ms, "First exposure's integration time")->capture_default_str();
+  sub->add_flag("--no-order", args->no_order,
+                "Measure in the plan's order instead of the shortest-travel order");
+  sub->add_option("--integration-ms", args->integration_ms, "First exposure's integration time")
+      ->capture_default_str();
   sub->add_option("--averages", args->averages, "Spectra averaged per exposure")->capture_default_str();
-  sub->add_option("--tile-reflectance", args->tile_reflectance, "The white tile's reflectance factor")->capture_default_str();
-  sub->add_option("--reference", args->reference, "How the white tile is put in the beam: auto, changer or prompt")
+  sub->add_option("--tile-reflectance", args->tile_reflectance, "The white tile's reflectance factor")
       ->capture_default_str();
-  sub->add_option("--compare", args->compare_paint, "Compare each sample live with the fast model of this paint");
+  sub->add_option("--reference", args->reference,
+                  "How the white tile is put in the beam: auto, changer or prompt")
+      ->capture_default_str();
+  sub->add_option("--compare", args->compare_paint,
+                  "Compare each sample live with the fast model of this paint");
   sub->add_option("--compare-out", args->compare_out, "Comparison CSV (default: SAMPLES-compare.csv)");
-  sub->add_option("--source-half-angle-deg", args->source_half_angle_deg, "Source divergence, for the comparison")
+  sub->add_option("--source-half-angle-deg", args->source_half_angle_deg,
+                  "Source divergence, for the comparison")
       ->capture_default_str();
-  sub->add_option("--detector-half-angle-deg", args->detector_half_angle_deg, "Detector aperture, for the comparison")
+  sub->add_option("--detector-half-angle-deg", args->detector_half_angle_deg,
+                  "Detector aperture, for the comparison")
       ->capture_default_str();
   sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
   sub->add_option("--observer", args->observer, "2 or 10 (degrees)")->capture_default_str();
   sub->add_flag("--quiet", args->quiet, "No progress messages on stderr");
-  sub->add_option("--watchdog-ms", args->watchdog_ms,
-                  "Host watchdog to set on the rig (0: the rig's default, scaled by its measured clock rate when it "
-                  "runs faster than real time, as a simulated rig does)");
-  sub->add_option("--fit-start", args->fit_start,
-                  "On-line fit: the start composition; with --fit-free, refit after each sample (docs/fit.md)");
+  sub->add_option(
+      "--watchdog-ms", args->watchdog_ms,
+      "Host watchdog to set on the rig (0: the rig's default, scaled by its measured clock rate when it "
+      "runs faster than real time, as a simulated rig does)");
+  sub->add_option(
+      "--fit-start", args->fit_start,
+      "On-line fit: the start composition; with --fit-free, refit after each sample (docs/fit.md)");
   AddFitSolverOptions(sub, &args->fit, "fit-", /*required_free=*/false);
   AddFitModelOptions(sub, &args->fit_model, "fit-");
-  sub->add_option("--fit-grid", args->fit_grid_nm,
-                  "On-line fit: wavelength step of the model in nm (0: the scan's; the prediction is resampled)")
+  sub->add_option(
+         "--fit-grid", args->fit_grid_nm,
+         "On-line fit: wavelength step of the model in nm (0: the scan's; the prediction is resampled)")
       ->capture_default_str();
   sub->add_option("--fit-min-samples", args->fit_min_samples,
                   "On-line fit: samples before the first refit (0: as many as free parameters)")
       ->check(NumberIn(0, kInf))
       ->capture_default_str();
-  sub->add_option("--fit-out", args->fit_out, "On-line fit: the fitted composition (default: SAMPLES-fitted.json), "
-                                              "rewritten after each refit");
-  sub->add_option("--fit-log", args->fit_log, "On-line fit: one CSV row per refit (default: SAMPLES-fit.csv)");
-  sub->add_option("--fit-report", args->fit_report, "On-line fit: the last refit's report (JSON, as nacre fit --report)");
-  sub->add_option("--dashboard", args->dashboard,
-                  "[HOST:]PORT: serve a live web page of the scan (host default 127.0.0.1; port 0: any free one; "
-                  "docs/dashboard.md)");
-  sub->add_option("--dashboard-linger", args->dashboard_linger_s,
-                  "Seconds the dashboard keeps serving the final state after the scan (Ctrl-C ends it sooner)")
+  sub->add_option("--fit-out", args->fit_out,
+                  "On-line fit: the fitted composition (default: SAMPLES-fitted.json), "
+                  "rewritten after each refit");
+  sub->add_option("--fit-log", args->fit_log,
+                  "On-line fit: one CSV row per refit (default: SAMPLES-fit.csv)");
+  sub->add_option("--fit-report", args->fit_report,
+                  "On-line fit: the last refit's report (JSON, as nacre fit --report)");
+  sub->add_option(
+      "--dashboard", args->dashboard,
+      "[HOST:]PORT: serve a live web page of the scan (host default 127.0.0.1; port 0: any free one; "
+      "docs/dashboard.md)");
+  sub->add_option(
+         "--dashboard-linger", args->dashboard_linger_s,
+         "Seconds the dashboard keeps serving the final state after the scan (Ctrl-C ends it sooner)")
       ->check(NumberIn(0, 86400))
       ->capture_default_str();
   sub->callback([args] { Run(*args); });

@@ -7,11 +7,10 @@
 #include <cstring>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "apps/nacre/cli.h"
 #include "drivers/scan/plan.h"
@@ -66,7 +65,8 @@ std::string DefaultCacheDir() {
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x != nullptr && *x != '\0') {
     return std::string(x) + "/nacre/full-model";
   }
-  if (const char* h = std::getenv("HOME"); h != nullptr && *h != '\0') return std::string(h) + "/.cache/nacre/full-model";
+  if (const char* h = std::getenv("HOME"); h != nullptr && *h != '\0')
+    return std::string(h) + "/.cache/nacre/full-model";
   return ".nacre-cache/full-model";
 }
 
@@ -77,7 +77,8 @@ std::string DefaultCacheDir() {
 // (its JSON re-serialised, so that spacing and key order do not matter).
 class FullModelSample {
  public:
-  FullModelSample(const SimArgs& a, const Paint& paint, const ApertureOptions& aperture) : a_(a), paint_(paint) {
+  FullModelSample(const SimArgs& a, const Paint& paint, const ApertureOptions& aperture)
+      : a_(a), paint_(paint) {
     mc_.cone_half_angle_deg = aperture.detector_half_angle_deg;
     mc_.source_half_angle_deg = aperture.source_half_angle_deg;
     mc_.target_rel_error = a.target_rel_error;
@@ -141,14 +142,16 @@ void Prefill(const SpectralBrdf& sample, const scan::ScanPlan& plan, bool quiet)
   sample.EvalBatch(queries, f, {});
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!quiet) {
-    std::cerr << "\nnacre sim: " << plan.name << ": the full model at " << queries.size() << " geometries in " << s
-              << " s" << std::endl;
+    std::cerr << "\nnacre sim: " << plan.name << ": the full model at " << queries.size() << " geometries in "
+              << s << " s" << std::endl;
   }
 }
 
 void Run(const SimArgs& a) {
-  if (a.socket.empty() == a.tcp.empty()) throw BadInput("sim: give exactly one of --socket PATH or --tcp 127.0.0.1:PORT");
-  if (!(a.speedup > 0) || a.speedup > 1e5) throw BadInput("--speedup: " + std::to_string(a.speedup) + " is outside (0, 100000]");
+  if (a.socket.empty() == a.tcp.empty())
+    throw BadInput("sim: give exactly one of --socket PATH or --tcp 127.0.0.1:PORT");
+  if (!(a.speedup > 0) || a.speedup > 1e5)
+    throw BadInput("--speedup: " + std::to_string(a.speedup) + " is outside (0, 100000]");
   if (a.paint.empty() == !a.white_sample) {
     throw BadInput("sim: give --paint P.json, or --white to put a second white tile on the holder");
   }
@@ -164,7 +167,8 @@ void Run(const SimArgs& a) {
   options.seed = a.seed;
   std::string sample_name = "white tile";
   if (!a.paint.empty()) {
-    if (a.model != "full" && (a.prefill_astm || !a.prefill_plan.empty() || !a.cache_dir.empty() || a.no_cache)) {
+    if (a.model != "full" &&
+        (a.prefill_astm || !a.prefill_plan.empty() || !a.cache_dir.empty() || a.no_cache)) {
       throw BadInput("--prefill-astm, --prefill-plan, --cache and --no-cache go with --model full");
     }
     const Paint paint = ValueOrFail(LoadPaint(a.paint));
@@ -189,7 +193,8 @@ void Run(const SimArgs& a) {
       }
       if (!a.quiet && !a.no_cache) {
         const auto c = static_cast<const DiskCachedBrdf&>(*prefill).counters();
-        std::cerr << "nacre sim: full-model cache: " << c.hits << " read, " << c.misses << " computed" << std::endl;
+        std::cerr << "nacre sim: full-model cache: " << c.hits << " read, " << c.misses << " computed"
+                  << std::endl;
       }
       options.sample = full.Make(a.threads > 0 ? a.threads : std::max(1, hw - 1));
       options.sample_includes_aperture = true;
@@ -223,7 +228,8 @@ void Run(const SimArgs& a) {
     const int slot = g_mount.exchange(-1);
     if (slot < 0) return;
     r.hal().MountSlot(slot == 1 ? sim::HolderSlot::kWhiteTile : sim::HolderSlot::kSample);
-    if (!a.quiet) std::cerr << "nacre sim: mounted the " << (slot == 1 ? "white tile" : "sample") << std::endl;
+    if (!a.quiet)
+      std::cerr << "nacre sim: mounted the " << (slot == 1 ? "white tile" : "sample") << std::endl;
   };
   const Status s = sim::RunServer(rig, listener, server, g_stop);
   listener.Close();
@@ -233,17 +239,20 @@ void Run(const SimArgs& a) {
 
 void Setup(CLI::App& app) {
   auto args = std::make_shared<SimArgs>();
-  CLI::App* sub = app.add_subcommand("sim", "Run the simulated rig (firmware, devices, sample) over a socket");
+  CLI::App* sub =
+      app.add_subcommand("sim", "Run the simulated rig (firmware, devices, sample) over a socket");
   sub->add_option("--paint", args->paint, "Paint composition (nacre.paint/1 JSON) to mount as the sample");
   sub->add_flag("--white", args->white_sample, "Mount a white tile as the sample (no paint)");
-  sub->add_option("--model", args->model,
-                  "Paint model for the sample: fast (default) or full (Monte Carlo with explicit flakes, through "
-                  "the rig's aperture, kept in a cache on disk)");
+  sub->add_option(
+      "--model", args->model,
+      "Paint model for the sample: fast (default) or full (Monte Carlo with explicit flakes, through "
+      "the rig's aperture, kept in a cache on disk)");
   sub->add_option("--target-rel-error", args->target_rel_error,
                   "--model full: relative standard error of each geometry's value (default 0.01)")
       ->check(NumberIn(0, 0.5, Ends::kOpenBelow));
   sub->add_option("--cache", args->cache_dir,
-                  "--model full: cache directory (default $XDG_CACHE_HOME/nacre/full-model or ~/.cache/nacre/full-model)");
+                  "--model full: cache directory (default $XDG_CACHE_HOME/nacre/full-model or "
+                  "~/.cache/nacre/full-model)");
   sub->add_flag("--no-cache", args->no_cache, "--model full: keep nothing on disk");
   sub->add_flag("--prefill-astm", args->prefill_astm,
                 "--model full: compute the ASTM E2194 geometries before listening (one run for all six)");
@@ -254,7 +263,8 @@ void Setup(CLI::App& app) {
   sub->add_option("--tcp", args->tcp, "Listen on 127.0.0.1:PORT (loopback only)");
   sub->add_option("--speedup", args->speedup, "Simulated seconds per wall-clock second (default 1)");
   sub->add_option("--faults", args->faults, "Fault injection, e.g. corrupt=1e-3,drop=0.01,stall=theta_o:40");
-  sub->add_option("--link", args->link, "Link byte-rate limit: usb-fs (default), uart-1m, uart-921600, unlimited");
+  sub->add_option("--link", args->link,
+                  "Link byte-rate limit: usb-fs (default), uart-1m, uart-921600, unlimited");
   sub->add_option("--seed", args->seed, "Seed of the noise and fault generators (default 1)");
   sub->add_flag("--quiet", args->quiet, "Log nothing on stderr");
   sub->callback([args] { Run(*args); });

@@ -41,19 +41,22 @@ WavelengthGrid SparkleGrid() { return WavelengthGrid::Uniform(380, 780, 20); }
 void PrepareImageFolder(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw BadInput("--images: " + dir + ": not a folder");
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw BadInput("--images: " + dir + ": not a folder");
   if (!fs::exists(dir, ec) && !fs::create_directories(dir, ec))
     throw BadInput("--images: " + dir + ": cannot create the folder: " + ec.message());
   if (::access(dir.c_str(), W_OK) != 0) throw BadInput("--images: " + dir + ": the folder is not writable");
 }
 
-void WriteImages(const sparkle::TextureImage& t, const Colorimetry& c, const std::string& dir, const std::string& name) {
+void WriteImages(const sparkle::TextureImage& t, const Colorimetry& c, const std::string& dir,
+                 const std::string& name) {
   render::Image img;
   img.width = t.width;
   img.height = t.height;
   img.rgb.resize(3 * static_cast<size_t>(t.width) * t.height);
   for (size_t p = 0; p < img.rgb.size(); p += 3) {
-    const Rgb rgb = XyzToLinearSrgb({100.0 * t.xyz[p], 100.0 * t.xyz[p + 1], 100.0 * t.xyz[p + 2]}, c.white());
+    const Rgb rgb =
+        XyzToLinearSrgb({100.0 * t.xyz[p], 100.0 * t.xyz[p + 1], 100.0 * t.xyz[p + 2]}, c.white());
     img.rgb[p] = static_cast<float>(rgb.r);
     img.rgb[p + 1] = static_cast<float>(rgb.g);
     img.rgb[p + 2] = static_cast<float>(rgb.b);
@@ -86,8 +89,10 @@ void Run(const SparkleArgs& a) {
   fo.seed = a.seed;
   auto field = sparkle::FlakeField::Create(paint, SparkleGrid(), fo);
   if (!field.ok()) throw BadInput(a.paint + ": " + field.status().message());
-  if (field->empty()) std::cerr << "nacre: sparkle: " << a.paint << " has no flakes: no glints, every figure is 0\n";
-  const Colorimetry colorimetry = ValueOrFail(Colorimetry::Create(SparkleGrid(), Illuminant::kD65, Observer::k10Deg));
+  if (field->empty())
+    std::cerr << "nacre: sparkle: " << a.paint << " has no flakes: no glints, every figure is 0\n";
+  const Colorimetry colorimetry =
+      ValueOrFail(Colorimetry::Create(SparkleGrid(), Illuminant::kD65, Observer::k10Deg));
 
   std::ostringstream csv;
   csv << "illumination,sparkle_area,sparkle_intensity,sparkle_grade,graininess\n";
@@ -96,7 +101,8 @@ void Run(const SparkleArgs& a) {
               << " flakes; mean Y " << FormatDouble(t.mean_y) << " (model " << FormatDouble(t.model_y)
               << ", smooth part " << FormatDouble(t.smooth_y) << ")\n";
     if (t.smooth_clamped)
-      std::cerr << "nacre: sparkle: " << name << ": the glints' mean exceeds the paint model at some wavelength; "
+      std::cerr << "nacre: sparkle: " << name
+                << ": the glints' mean exceeds the paint model at some wavelength; "
                 << "the smooth part is 0 there\n";
     if (!a.images.empty()) WriteImages(t, colorimetry, a.images, name);
   };
@@ -104,7 +110,8 @@ void Run(const SparkleArgs& a) {
     sparkle::Illumination light;
     light.incidence_deg = inc;
     light.half_angle_deg = a.source_half_angle_deg;
-    const auto t = ValueOrFail(sparkle::SimulateTexture(*field, **model, colorimetry, camera, light, threads));
+    const auto t =
+        ValueOrFail(sparkle::SimulateTexture(*field, **model, colorimetry, camera, light, threads));
     const sparkle::SparkleFigures f = sparkle::MeasureSparkle(t);
     const std::string name = "sparkle_" + FormatDouble(inc);
     report(name, t);
@@ -113,7 +120,8 @@ void Run(const SparkleArgs& a) {
   }
   sparkle::Illumination diffuse;
   diffuse.diffuse = true;
-  const auto t = ValueOrFail(sparkle::SimulateTexture(*field, **model, colorimetry, camera, diffuse, threads));
+  const auto t =
+      ValueOrFail(sparkle::SimulateTexture(*field, **model, colorimetry, camera, diffuse, threads));
   report("graininess_diffuse", t);
   csv << "diffuse,,,," << FormatDouble(sparkle::MeasureGraininess(t, a.grain_cell_um)) << '\n';
   WriteStdoutOrFail(csv.str());
@@ -133,9 +141,11 @@ void Setup(CLI::App& app) {
   sub->add_option("--field-mm", args->field_mm, "side of the square field of view, millimetres")
       ->check(NumberIn(0.01, 100))
       ->default_val(10);
-  sub->add_option("--seed", args->seed, "seed of the flakes' placement (the same seed, the same flakes)")->default_val(1);
-  sub->add_option("--images", args->images,
-                  "folder to write the four images to (OpenEXR, linear sRGB, white diffuser = 1; and a PNG preview)");
+  sub->add_option("--seed", args->seed, "seed of the flakes' placement (the same seed, the same flakes)")
+      ->default_val(1);
+  sub->add_option(
+      "--images", args->images,
+      "folder to write the four images to (OpenEXR, linear sRGB, white diffuser = 1; and a PNG preview)");
   sub->add_option("--source-half-angle-deg", args->source_half_angle_deg,
                   "angular radius of the directional source, degrees")
       ->check(NumberIn(0.05, 10))

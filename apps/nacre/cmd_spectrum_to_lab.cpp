@@ -113,8 +113,10 @@ void Setup(CLI::App& app) {
                   "between them, held constant beyond the ends ('-': stdin)")
       ->required();
   sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
-  sub->add_option("--observer", args->observer, "2 (CIE 1931) or 10 (CIE 1964), degrees")->capture_default_str();
-  sub->add_option("--grid", args->grid, "Wavelength step over 380-780 nm: 10, 5 or 1 (nm)")->capture_default_str();
+  sub->add_option("--observer", args->observer, "2 (CIE 1931) or 10 (CIE 1964), degrees")
+      ->capture_default_str();
+  sub->add_option("--grid", args->grid, "Wavelength step over 380-780 nm: 10, 5 or 1 (nm)")
+      ->capture_default_str();
   sub->callback([args] { Run(*args); });
 }
 

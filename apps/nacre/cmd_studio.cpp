@@ -61,34 +61,44 @@ void Run(const StudioArgs& a) {
 void Setup(CLI::App& app) {
   auto args = std::make_shared<StudioArgs>();
   CLI::App* sub = app.add_subcommand(
-      "studio", "Edit a paint's composition live in a browser: a slider per numeric field, the scene reshaded on "
-                "each change, multi-angle CIELAB and dE00 against a reference, spectra; save as nacre.paint/1 or "
-                "as the formulation sheet (docs/studio.md). Runs until Ctrl-C or SIGTERM");
+      "studio",
+      "Edit a paint's composition live in a browser: a slider per numeric field, the scene reshaded on "
+      "each change, multi-angle CIELAB and dE00 against a reference, spectra; save as nacre.paint/1 or "
+      "as the formulation sheet (docs/studio.md). Runs until Ctrl-C or SIGTERM");
   sub->add_option("--paint", args->studio.paint_path, "paint to edit (nacre.paint/1 JSON)")->required();
-  sub->add_option("--scene", args->studio.scene_path,
-                  "scene (nacre.scene/1); its left halves and whole objects show the edited paint, right halves the "
-                  "reference paint (or the start paint). Default: a split sphere in the booth, 160 x 120");
-  sub->add_option("--reference", args->studio.reference_path,
-                  "reference: a paint (.json; compared at the ASTM E2194 geometries) or measured samples (.csv, as "
-                  "nacre scan writes; compared at their geometries). Default: the start paint");
-  sub->add_option("--port", args->port, "[HOST:]PORT to listen on; the host defaults to 127.0.0.1, port 0 takes any free one")
+  sub->add_option(
+      "--scene", args->studio.scene_path,
+      "scene (nacre.scene/1); its left halves and whole objects show the edited paint, right halves the "
+      "reference paint (or the start paint). Default: a split sphere in the booth, 160 x 120");
+  sub->add_option(
+      "--reference", args->studio.reference_path,
+      "reference: a paint (.json; compared at the ASTM E2194 geometries) or measured samples (.csv, as "
+      "nacre scan writes; compared at their geometries). Default: the start paint");
+  sub->add_option("--port", args->port,
+                  "[HOST:]PORT to listen on; the host defaults to 127.0.0.1, port 0 takes any free one")
       ->capture_default_str();
-  sub->add_option("--dir", args->studio.dir, "the folder the studio saves into (nothing is written elsewhere)")
+  sub->add_option("--dir", args->studio.dir,
+                  "the folder the studio saves into (nothing is written elsewhere)")
       ->capture_default_str();
-  AddThreadsOption(sub, &args->studio.threads, "worker threads of the tracing, the model and the shading (0: all cores)")
+  AddThreadsOption(sub, &args->studio.threads,
+                   "worker threads of the tracing, the model and the shading (0: all cores)")
       ->default_val(2);
-  AddResolutionDegOption(sub, &args->studio.resolution_deg, "as nacre raymap --resolution-deg")->default_val(4);
-  AddQuadratureOption(sub, &args->studio.quadrature,
-                      "the fast model's nodes (escape = trapped = N) for every model of the studio (the model's "
-                      "own defaults are 8 + 8, refined for narrow lobes)")
+  AddResolutionDegOption(sub, &args->studio.resolution_deg, "as nacre raymap --resolution-deg")
+      ->default_val(4);
+  AddQuadratureOption(
+      sub, &args->studio.quadrature,
+      "the fast model's nodes (escape = trapped = N) for every model of the studio (the model's "
+      "own defaults are 8 + 8, refined for narrow lobes)")
       ->default_val(4);
   sub->add_option("--wavelength-step", args->studio.wavelength_step_nm,
                   "the models' wavelength step over 380-780 nm (nm)")
       ->default_val(20)
       ->check(NumberIn(1, 100));
-  sub->add_option("--polar-nodes", args->studio.polar_nodes,
-                  "the polar angles (0, or 4 to 128) of the fast model's one solve per change, shared by the image and the CIELAB "
-                  "geometries; 0: as the model chooses (16 for the image, the CIELAB geometries solved at their own)")
+  sub->add_option(
+         "--polar-nodes", args->studio.polar_nodes,
+         "the polar angles (0, or 4 to 128) of the fast model's one solve per change, shared by the image "
+         "and the CIELAB "
+         "geometries; 0: as the model chooses (16 for the image, the CIELAB geometries solved at their own)")
       ->default_val(8)
       ->check(NumberIn(0, 128));
   sub->add_option("--seed", args->studio.seed, "random seed of the tracing")->default_val(1);

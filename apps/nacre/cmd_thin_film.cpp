@@ -113,8 +113,8 @@ void Run(const ThinFilmArgs& args) {
   }
   if (!extrapolated.empty()) {
     std::cerr << "nacre: warning: a material of the stack is used outside the range of its data at "
-              << extrapolated.size() << " of " << nm.size() << " wavelengths (" << FormatDouble(extrapolated.front())
-              << " nm ...); see `docs/optics.md` for the ranges\n";
+              << extrapolated.size() << " of " << nm.size() << " wavelengths ("
+              << FormatDouble(extrapolated.front()) << " nm ...); see `docs/optics.md` for the ranges\n";
   }
 
   const double cos_theta = std::cos(args.theta_deg * std::numbers::pi / 180);
@@ -149,9 +149,10 @@ void Setup(CLI::App& app) {
   sub->add_option("--nm", args->nm,
                   "Wavelengths in nm: comma-separated values and/or ranges START:STOP:STEP (STOP included)")
       ->capture_default_str();
-  CLI::Option* theta = sub->add_option("--theta-i", args->theta_deg,
-                                       "Angle of incidence in degrees from the normal, in the incident medium, 0-90")
-                           ->capture_default_str();
+  CLI::Option* theta =
+      sub->add_option("--theta-i", args->theta_deg,
+                      "Angle of incidence in degrees from the normal, in the incident medium, 0-90")
+          ->capture_default_str();
   AddDeprecatedSpelling(sub, "--theta-deg", theta, &args->theta_deg);
   sub->add_option("--side", args->side,
                   "front: light arrives through the first medium of --stack; back: through the last")

@@ -49,8 +49,9 @@ void Run(const std::vector<std::string>& paths) {
 void Setup(CLI::App& app) {
   auto paths = std::make_shared<std::vector<std::string>>();
   CLI::App* sub = app.add_subcommand(
-      "validate", "Check paint documents (nacre.paint/1 JSON) against the schema and physical ranges; prints "
-                  "'PAINT.json: ok (...)' for each, or the error (path: what was expected) and exits 2");
+      "validate",
+      "Check paint documents (nacre.paint/1 JSON) against the schema and physical ranges; prints "
+      "'PAINT.json: ok (...)' for each, or the error (path: what was expected) and exits 2");
   sub->add_option("paints", *paths, "Paint documents (JSON)")->required();
   sub->callback([paths] { Run(*paths); });
 }

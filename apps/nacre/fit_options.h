@@ -92,19 +92,22 @@ struct FitSolverArgs {
 // With `prefix` "fit-" (on-line refit) there is no --starts: each refit is one warm-started local solve.
 // `required_free`: whether --free is required (it is for `nacre fit`; for `nacre scan` it turns the refit
 // on). The help shows the defaults `a` holds.
-inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::string& prefix, bool required_free) {
+inline void AddFitSolverOptions(CLI::App* sub, FitSolverArgs* a, const std::string& prefix,
+                                bool required_free) {
   const std::string on = prefix.empty() ? "" : "On-line fit: ";
   a->prefix = prefix;
-  auto* free = sub->add_option("--" + prefix + "free", a->free,
-                               on + "Comma-separated JSON paths of the free parameters, e.g. layers[1].flakes[0].pvc,"
-                                    "layers[1].flakes[0].stack[0].thickness_nm");
+  auto* free =
+      sub->add_option("--" + prefix + "free", a->free,
+                      on + "Comma-separated JSON paths of the free parameters, e.g. layers[1].flakes[0].pvc,"
+                           "layers[1].flakes[0].stack[0].thickness_nm");
   if (required_free) free->required();
   sub->add_option("--" + prefix + "bounds", a->bounds,
                   on + "Bounds overriding the defaults: PATH=LO:HI,... (either side may be empty)");
   sub->add_option("--" + prefix + "space", a->space,
                   on + "Residuals: spectral ((f - f_meas)/u) or lab (whitened ΔL, Δa, Δb of R = pi f)")
       ->check(CLI::IsMember({"spectral", "lab"}));
-  sub->add_option("--" + prefix + "loss", a->loss, on + "Robust loss per geometry: huber, cauchy or none (default huber)")
+  sub->add_option("--" + prefix + "loss", a->loss,
+                  on + "Robust loss per geometry: huber, cauchy or none (default huber)")
       ->check(CLI::IsMember({"huber", "cauchy", "none"}));
   sub->add_option(
          "--" + prefix + "loss-scale", a->loss_scale,

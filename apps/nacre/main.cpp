@@ -7,7 +7,8 @@
 int main(int argc, char** argv) {
   CLI::App app{"Nacre: appearance of automotive effect paints (spectral BRDF models, the rig, fitting)",
                "nacre"};
-  app.set_version_flag("--version", std::string("nacre ") + NACRE_VERSION + " (built for " + NACRE_ARCH_NOTE + ")");
+  app.set_version_flag("--version",
+                       std::string("nacre ") + NACRE_VERSION + " (built for " + NACRE_ARCH_NOTE + ")");
   app.set_help_all_flag("--help-all", "Print the help of every subcommand (docs/commands/reference.md)");
   app.require_subcommand(1);
   nacre::cli::SetupAll(app);

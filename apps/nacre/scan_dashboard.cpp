@@ -206,7 +206,8 @@ std::string Base64(const std::string& bytes) {
 
 }  // namespace
 
-void ScanDashboard::Refit(size_t done, const FitReport* r, const std::string& status, const std::string& fitted_paint_json) {
+void ScanDashboard::Refit(size_t done, const FitReport* r, const std::string& status,
+                          const std::string& fitted_paint_json) {
   nlohmann::json j = {{"n", done}, {"status", status}};
   if (status.rfind("sample not used", 0) == 0) {  // the fit holds every sample but that one
     std::lock_guard<std::mutex> lock(samples_mutex_);

@@ -67,7 +67,8 @@ class ScanDashboard {
   void EnableSphere(const std::string& nominal_paint_json);
   // From the on-line fit's observer: the report (null when the refit did not run or failed), its status
   // and the fitted composition.
-  void Refit(size_t done, const FitReport* report, const std::string& status, const std::string& fitted_paint_json);
+  void Refit(size_t done, const FitReport* report, const std::string& status,
+             const std::string& fitted_paint_json);
   // The scan's end: whether it completed, the message, the sidecar's summary. First renders the sphere of
   // the last refit if it still waits and stops the sphere's thread, so that the final state shows it
   // (call it after the on-line fit has finished).

@@ -131,7 +131,8 @@ void OnlineFit::RefitOne(const Item& item) {
   StatusOr<FitReport> r = fitter_->Refit();
   if (!r.ok()) {
     failures_++;
-    Print("fit " + n + ": refit failed (" + r.status().message() + "); the next sample refits from the last solution");
+    Print("fit " + n + ": refit failed (" + r.status().message() +
+          "); the next sample refits from the last solution");
     Log(item.done, nullptr, "failed: " + r.status().message());
     return;
   }
@@ -152,7 +153,8 @@ void OnlineFit::RefitOne(const Item& item) {
   if (!paths_.report.empty()) WriteAtomically(paths_.report, FitReportJson(*r));
 }
 
-void OnlineFit::Log(size_t done, const FitReport* r, std::string status, const std::string& fitted_paint_json) {
+void OnlineFit::Log(size_t done, const FitReport* r, std::string status,
+                    const std::string& fitted_paint_json) {
   for (char& c : status)
     if (c == ',' || c == '\n' || c == '"') c = ';';
   log_ << done;
@@ -160,17 +162,20 @@ void OnlineFit::Log(size_t done, const FitReport* r, std::string status, const s
   for (size_t j = 0; j < np; ++j) {
     if (r) {
       log_ << "," << FormatDouble(r->parameters[j].value) << ","
-           << (std::isfinite(r->parameters[j].uncertainty) ? FormatDouble(r->parameters[j].uncertainty) : "nan") << ","
-           << (std::isfinite(r->parameters[j].scaled_uncertainty) ? FormatDouble(r->parameters[j].scaled_uncertainty)
-                                                                   : "nan");
+           << (std::isfinite(r->parameters[j].uncertainty) ? FormatDouble(r->parameters[j].uncertainty)
+                                                           : "nan")
+           << ","
+           << (std::isfinite(r->parameters[j].scaled_uncertainty)
+                   ? FormatDouble(r->parameters[j].scaled_uncertainty)
+                   : "nan");
     } else {
       log_ << ",,,";
     }
   }
   if (r) {
     log_ << "," << FormatDouble(r->mean_delta_e00) << "," << FormatDouble(r->max_delta_e00) << ","
-         << (std::isfinite(r->reduced_chi2) ? FormatDouble(r->reduced_chi2) : "nan") << "," << r->iterations << ","
-         << r->model_evaluations << "," << FormatDouble(r->seconds);
+         << (std::isfinite(r->reduced_chi2) ? FormatDouble(r->reduced_chi2) : "nan") << "," << r->iterations
+         << "," << r->model_evaluations << "," << FormatDouble(r->seconds);
   } else {
     log_ << ",,,,,,";
   }

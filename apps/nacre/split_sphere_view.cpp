@@ -21,8 +21,8 @@ StatusOr<std::unique_ptr<SpectralBrdf>> ModelOf(const std::string& paint_json) {
 
 }  // namespace
 
-StatusOr<std::unique_ptr<SplitSphereView>> SplitSphereView::Create(const std::string& left_paint_json, int width,
-                                                                   int height) {
+StatusOr<std::unique_ptr<SplitSphereView>> SplitSphereView::Create(const std::string& left_paint_json,
+                                                                   int width, int height) {
   std::unique_ptr<SplitSphereView> v(new SplitSphereView);
   NACRE_ASSIGN_OR_RETURN(v->left_, ModelOf(left_paint_json));
   SplitSphereFraming framing;

@@ -30,18 +30,27 @@ inline constexpr SplitSphereFraming kStudioFraming{160, 120, -0.1, 34, 8};
 inline std::string SplitSphereSceneJson(const std::string& paint, const std::string& paint_b,
                                         const SplitSphereFraming& framing = {}) {
   using nlohmann::json;
-  const json scene = {
-      {"schema", "nacre.scene/1"},
-      {"camera",
-       {{"position", {0, 0.6, 4}}, {"target", {0, framing.target_y, 0}}, {"up", {0, 1, 0}},
-        {"fov_deg", framing.fov_deg}, {"width", framing.width}, {"height", framing.height},
-        {"samples_per_pixel", 1}}},
-      {"light", {{"environment", {{"builtin", "booth"}}}, {"samples", 16}}},
-      {"objects",
-       {{{"shape", "split_sphere"}, {"center", {0, 0, 0}}, {"radius", 1}, {"paint", paint},
-         {"paint_b", paint_b}},
-        {{"shape", "panel"}, {"center", {0, -1, 0}}, {"normal", {0, 1, 0}},
-         {"size", {framing.panel_side, framing.panel_side}}, {"material", "grey"}}}}};
+  const json scene = {{"schema", "nacre.scene/1"},
+                      {"camera",
+                       {{"position", {0, 0.6, 4}},
+                        {"target", {0, framing.target_y, 0}},
+                        {"up", {0, 1, 0}},
+                        {"fov_deg", framing.fov_deg},
+                        {"width", framing.width},
+                        {"height", framing.height},
+                        {"samples_per_pixel", 1}}},
+                      {"light", {{"environment", {{"builtin", "booth"}}}, {"samples", 16}}},
+                      {"objects",
+                       {{{"shape", "split_sphere"},
+                         {"center", {0, 0, 0}},
+                         {"radius", 1},
+                         {"paint", paint},
+                         {"paint_b", paint_b}},
+                        {{"shape", "panel"},
+                         {"center", {0, -1, 0}},
+                         {"normal", {0, 1, 0}},
+                         {"size", {framing.panel_side, framing.panel_side}},
+                         {"material", "grey"}}}}};
   return scene.dump();
 }
 
@@ -49,8 +58,8 @@ class SplitSphereView {
  public:
   // Traces the sphere (SplitSphereSceneJson at the default framing, width x height pixels) and builds the
   // left half's model from a nacre.paint/1 document. Errors: a paint the fast model refuses.
-  static StatusOr<std::unique_ptr<SplitSphereView>> Create(const std::string& left_paint_json, int width = 200,
-                                                           int height = 150);
+  static StatusOr<std::unique_ptr<SplitSphereView>> Create(const std::string& left_paint_json,
+                                                           int width = 200, int height = 150);
   // PNG bytes of the sphere with `right_paint_json` on its right half. The first image fixes the exposure
   // (the log-average luminance to 0.18, docs/render.md); later ones keep it. One thread.
   StatusOr<std::string> Png(const std::string& right_paint_json);

@@ -19,16 +19,18 @@ void AddTransportOptions(CLI::App* sub, TransportArgs* a) {
 std::unique_ptr<drivers::Transport> OpenTransportOrFail(const TransportArgs& a, const std::string& command) {
   const int given = !a.sim_socket.empty() + !a.tcp.empty() + !a.port.empty() + !a.usb.empty();
   if (given != 1)
-    throw BadInput(command + ": give exactly one of --sim-socket PATH, --tcp 127.0.0.1:PORT, --port NAME or "
+    throw BadInput(command +
+                   ": give exactly one of --sim-socket PATH, --tcp 127.0.0.1:PORT, --port NAME or "
                    "--usb VID:PID[:SERIAL]");
   std::unique_ptr<drivers::Transport> t;
   if (!a.usb.empty()) {
     t = std::make_unique<drivers::UsbTransport>(ValueOrFail(drivers::ParseUsbDeviceId(a.usb)));
   } else if (!a.port.empty()) {
-    t = std::make_unique<drivers::SerialTransport>(a.port, ValueOrFail(drivers::ParseSerialOptions(a.serial_settings)));
+    t = std::make_unique<drivers::SerialTransport>(
+        a.port, ValueOrFail(drivers::ParseSerialOptions(a.serial_settings)));
   } else {
-    t = std::make_unique<drivers::SocketTransport>(
-        ValueOrFail(drivers::ParseSocketAddress(a.sim_socket.empty() ? "tcp:" + a.tcp : "unix:" + a.sim_socket)));
+    t = std::make_unique<drivers::SocketTransport>(ValueOrFail(
+        drivers::ParseSocketAddress(a.sim_socket.empty() ? "tcp:" + a.tcp : "unix:" + a.sim_socket)));
   }
   // Nothing listening, no such device: the address given is wrong (or the rig is off), which is bad input,
   // not an internal failure of the tool.

@@ -26,6 +26,7 @@ struct TransportArgs {
 void AddTransportOptions(CLI::App* sub, TransportArgs* args);
 // Opens the chosen transport; bad option values and an unreachable rig ("cannot reach the rig at ADDRESS")
 // are BadInput (exit 2).
-std::unique_ptr<drivers::Transport> OpenTransportOrFail(const TransportArgs& args, const std::string& command);
+std::unique_ptr<drivers::Transport> OpenTransportOrFail(const TransportArgs& args,
+                                                        const std::string& command);
 
 }  // namespace nacre::cli

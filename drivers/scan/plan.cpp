@@ -1,11 +1,11 @@
 #include "drivers/scan/plan.h"
 
 #include <algorithm>
-#include <tuple>
 #include <cmath>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
+#include <tuple>
 
 #include "model/core/csv.h"
 #include "model/core/text_file.h"
@@ -29,10 +29,14 @@ double Separation(const std::array<double, 4>& j) {
 
 const AxisKinematics& Axis(const RigKinematics& k, int i) {
   switch (i) {
-    case 0: return k.source_zenith;
-    case 1: return k.source_azimuth;
-    case 2: return k.detector_zenith;
-    default: return k.detector_azimuth;
+    case 0:
+      return k.source_zenith;
+    case 1:
+      return k.source_azimuth;
+    case 2:
+      return k.detector_zenith;
+    default:
+      return k.detector_azimuth;
   }
 }
 
@@ -104,12 +108,14 @@ ScanPlan HemisphericalGrid(const std::vector<double>& theta_i_deg, double theta_
   for (double ti : theta_i_deg) {
     const Vector3 wi = DirectionFromDeg({ti, 0});
     p.geometries.push_back({{ti, 0}, {0, 0}});
-    if (Degrees(std::acos(std::clamp(wi.z(), -1.0, 1.0))) < min_separation_deg + kPlanMarginDeg) p.geometries.pop_back();
+    if (Degrees(std::acos(std::clamp(wi.z(), -1.0, 1.0))) < min_separation_deg + kPlanMarginDeg)
+      p.geometries.pop_back();
     for (double to = theta_o_step_deg; to <= theta_o_max_deg + 1e-9; to += theta_o_step_deg) {
       for (double po = 0; po < 360 - 1e-9; po += phi_o_step_deg) {
         const Geometry g{{ti, 0}, {to, po}};
         const Vector3 wo = DirectionFromDeg(g.out);
-        if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg + kPlanMarginDeg) continue;
+        if (Degrees(std::acos(std::clamp(wi.dot(wo), -1.0, 1.0))) < min_separation_deg + kPlanMarginDeg)
+          continue;
         p.geometries.push_back(g);
       }
     }
@@ -154,7 +160,8 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
   if (kind == "astm-e2194") {
     plan = AstmE2194Plan();
   } else if (kind == "in-plane") {
-    auto ti = num("theta_i_deg"), lo = num("theta_o_min_deg"), hi = num("theta_o_max_deg"), st = num("step_deg");
+    auto ti = num("theta_i_deg"), lo = num("theta_o_min_deg"), hi = num("theta_o_max_deg"),
+         st = num("step_deg");
     for (auto* v : {&ti, &lo, &hi, &st})
       if (!v->ok()) return v->status().WithContext(source);
     if (!(*st > 0)) return Status::Error(where + "plan.step_deg: expected a number > 0");
@@ -187,7 +194,8 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
     for (size_t i = 0; i < j["geometries"].size(); ++i) {
       const auto& g = j["geometries"][i];
       const std::string at = where + "plan.geometries[" + std::to_string(i) + "]";
-      if (!g.is_array() || g.size() != 4) return Status::Error(at + ": expected [theta_i, phi_i, theta_o, phi_o]");
+      if (!g.is_array() || g.size() != 4)
+        return Status::Error(at + ": expected [theta_i, phi_i, theta_o, phi_o]");
       for (const auto& v : g)
         if (!v.is_number()) return Status::Error(at + ": expected 4 numbers (degrees)");
       const Geometry geo{{g[0].get<double>(), g[1].get<double>()}, {g[2].get<double>(), g[3].get<double>()}};
@@ -196,7 +204,8 @@ StatusOr<ScanPlan> ParsePlan(const std::string& json_text, const std::string& so
       plan.geometries.push_back(geo);
     }
   } else {
-    return Status::Error(where + "kind: '" + kind + "'; expected one of astm-e2194, in-plane, hemisphere, list");
+    return Status::Error(where + "kind: '" + kind +
+                         "'; expected one of astm-e2194, in-plane, hemisphere, list");
   }
   if (j.contains("name") && j["name"].is_string()) plan.name = j["name"];
   if (plan.geometries.empty()) return Status::Error(where + "the plan has no geometries");
@@ -254,7 +263,8 @@ namespace {
 
 // Nearest neighbour from `start`, then 2-opt on the open path, over a full travel-time matrix: O(n^2)
 // memory and about O(n^2) time a pass. Returns indices into `points` in visiting order.
-std::vector<size_t> OrderExactly(const std::vector<Geometry>& points, const RigKinematics& k, const Geometry& start) {
+std::vector<size_t> OrderExactly(const std::vector<Geometry>& points, const RigKinematics& k,
+                                 const Geometry& start) {
   const size_t n = points.size();
   // Travel-time matrix; row n is the start position.
   std::vector<double> t((n + 1) * n);
@@ -307,7 +317,8 @@ std::vector<size_t> OrderExactly(const std::vector<Geometry>& points, const RigK
 }
 
 // Travel time of visiting `order` from `start`.
-double PathTime(const ScanPlan& plan, const std::vector<size_t>& order, const RigKinematics& k, const Geometry& start) {
+double PathTime(const ScanPlan& plan, const std::vector<size_t>& order, const RigKinematics& k,
+                const Geometry& start) {
   double c = 0;
   const Geometry* at = &start;
   for (size_t i : order) {

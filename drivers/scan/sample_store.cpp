@@ -20,7 +20,9 @@ namespace {
 // RAII prepared statement.
 class Statement {
  public:
-  Statement(sqlite3* db, const char* sql) { ok_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) == SQLITE_OK; }
+  Statement(sqlite3* db, const char* sql) {
+    ok_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) == SQLITE_OK;
+  }
   ~Statement() { sqlite3_finalize(stmt_); }
   Statement(const Statement&) = delete;
   Statement& operator=(const Statement&) = delete;
@@ -68,8 +70,9 @@ Status SampleStore::LockForWriting(const std::string& path) {
   if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
     const int e = errno;
     if (e == EWOULDBLOCK)
-      return Status::Error(path + ": another nacre scan is writing this sample store; wait for it to end, or "
-                                  "choose another --out");
+      return Status::Error(path +
+                           ": another nacre scan is writing this sample store; wait for it to end, or "
+                           "choose another --out");
     return Status::Error(path + ": cannot lock the sample store: " + std::strerror(e));
   }
   return Status::Ok();
@@ -160,7 +163,8 @@ Status SampleStore::LoadPlanAndGrid() {
   return Status::Ok();
 }
 
-StatusOr<std::unique_ptr<SampleStore>> SampleStore::OpenForResume(const std::string& path, const ScanPlan& plan,
+StatusOr<std::unique_ptr<SampleStore>> SampleStore::OpenForResume(const std::string& path,
+                                                                  const ScanPlan& plan,
                                                                   const std::vector<double>& wavelengths_nm) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0) return Status::Error(path + ": no sample store to resume");
@@ -176,8 +180,8 @@ StatusOr<std::unique_ptr<SampleStore>> SampleStore::OpenForResume(const std::str
                          " geometries; this plan has " + std::to_string(plan.geometries.size()));
   for (size_t i = 0; i < plan.geometries.size(); ++i) {
     const Geometry &a = s.plan_.geometries[i], &b = plan.geometries[i];
-    if (a.in.theta_deg != b.in.theta_deg || a.in.phi_deg != b.in.phi_deg || a.out.theta_deg != b.out.theta_deg ||
-        a.out.phi_deg != b.out.phi_deg)
+    if (a.in.theta_deg != b.in.theta_deg || a.in.phi_deg != b.in.phi_deg ||
+        a.out.theta_deg != b.out.theta_deg || a.out.phi_deg != b.out.phi_deg)
       return Status::Error(path + ": plan geometry " + std::to_string(i) + " differs from the recorded plan");
   }
   return store;
@@ -231,7 +235,8 @@ Status SampleStore::AddReference(const std::string& kind, const std::vector<doub
 }
 
 Status SampleStore::SetMeta(const std::string& key, const std::string& value) {
-  Statement st(db_, "INSERT INTO meta(key, value) VALUES(?, ?) ON CONFLICT(key) DO UPDATE SET value=excluded.value");
+  Statement st(
+      db_, "INSERT INTO meta(key, value) VALUES(?, ?) ON CONFLICT(key) DO UPDATE SET value=excluded.value");
   sqlite3_bind_text(st.get(), 1, key.c_str(), -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(st.get(), 2, value.c_str(), -1, SQLITE_TRANSIENT);
   if (sqlite3_step(st.get()) != SQLITE_DONE) return SqlError(db_, "sample store: writing metadata");
@@ -311,7 +316,8 @@ Status SampleStore::ExportCsv(const std::string& path) const {
     WriteCsvHeader(out, SamplesCsvHeader(wavelengths_nm_));
     std::vector<double> row;
     ForEachSample([&](const SampleRecord& r) {
-      row = {r.geometry.in.theta_deg, r.geometry.in.phi_deg, r.geometry.out.theta_deg, r.geometry.out.phi_deg};
+      row = {r.geometry.in.theta_deg, r.geometry.in.phi_deg, r.geometry.out.theta_deg,
+             r.geometry.out.phi_deg};
       row.insert(row.end(), r.f.begin(), r.f.end());
       row.insert(row.end(), r.u.begin(), r.u.end());
       WriteCsvRow(out, row);

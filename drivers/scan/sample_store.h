@@ -62,7 +62,8 @@ class SampleStore {
   // Durable on return (committed and synced). Refuses a second sample for the same plan index.
   Status AddSample(const SampleRecord& sample);
   Status AddFailure(const FailureRecord& failure);
-  Status AddReference(const std::string& kind, const std::vector<double>& values, const std::string& info_json);
+  Status AddReference(const std::string& kind, const std::vector<double>& values,
+                      const std::string& info_json);
   Status SetMeta(const std::string& key, const std::string& value);
   StatusOr<std::string> GetMeta(const std::string& key) const;  // empty string when absent
 

@@ -61,13 +61,13 @@ std::string ScanSummary::Report() const {
   os << "scan: " << planned << " planned, " << measured << " measured now, " << already_done
      << " already recorded, " << failed.size() << " failed\n";
   for (const auto& f : failed) os << "  failed: geometry " << f.plan_index << ": " << f.reason << "\n";
-  os << "recovered: " << retried_geometries << " geometries retried, " << faults_cleared << " faults cleared, "
-     << rehomes << " re-homings, " << link.reconnects << " reconnects, " << link.retries
-     << " request retries, " << link.bad_frames << " corrupted frames rejected, " << link.lost_events
-     << " lost events noticed\n";
+  os << "recovered: " << retried_geometries << " geometries retried, " << faults_cleared
+     << " faults cleared, " << rehomes << " re-homings, " << link.reconnects << " reconnects, "
+     << link.retries << " request retries, " << link.bad_frames << " corrupted frames rejected, "
+     << link.lost_events << " lost events noticed\n";
   if (link.srtt_ms > 0) {
-    os << "link: round trip " << link.srtt_ms << " ms (variation " << link.rttvar_ms << " ms), an answer awaited "
-       << link.timeout_ms << " ms before a retry\n";
+    os << "link: round trip " << link.srtt_ms << " ms (variation " << link.rttvar_ms
+       << " ms), an answer awaited " << link.timeout_ms << " ms before a retry\n";
   }
   os << "HDR at " << hdr_samples << " geometries; travel " << travel_ratio << " x the plan's own order; "
      << elapsed_s << " s";
@@ -105,11 +105,13 @@ Status Scanner::Prepare() {
   } else if (options_.tile_reflectance.size() == grid_.size()) {
     tile = Resample(grid_, options_.tile_reflectance, px);
   } else {
-    return Status::Error("scan: the tile reflectance has " + std::to_string(options_.tile_reflectance.size()) +
-                         " values; expected 1 or one per output wavelength (" + std::to_string(grid_.size()) + ")");
+    return Status::Error(
+        "scan: the tile reflectance has " + std::to_string(options_.tile_reflectance.size()) +
+        " values; expected 1 or one per output wavelength (" + std::to_string(grid_.size()) + ")");
   }
   Log("white reference");
-  StatusOr<drivers::WhiteReference> w = rig_.TakeWhiteReference(options_.white_geometry, options_.settings, tile);
+  StatusOr<drivers::WhiteReference> w =
+      rig_.TakeWhiteReference(options_.white_geometry, options_.settings, tile);
   const Status back = options_.mount_reference(false);
   if (!w.ok()) return w.status().WithContext("white reference");
   NACRE_RETURN_IF_ERROR(back);
@@ -127,7 +129,8 @@ Status Scanner::Prepare() {
 StatusOr<drivers::BrdfMeasurement> Scanner::Exposure(const Geometry& g, double integration_ms,
                                                      drivers::Spectrum* raw) {
   NACRE_ASSIGN_OR_RETURN(drivers::Spectrum s, rig_.Measure(integration_ms, options_.settings.averages));
-  NACRE_ASSIGN_OR_RETURN(drivers::Spectrum d, rig_.Measure(integration_ms, options_.settings.averages, /*dark=*/true));
+  NACRE_ASSIGN_OR_RETURN(drivers::Spectrum d,
+                         rig_.Measure(integration_ms, options_.settings.averages, /*dark=*/true));
   s.geometry = g;
   *raw = s;
   return rig_.Correct(s, d, white_);
@@ -216,8 +219,10 @@ StatusOr<SampleRecord> Scanner::MeasureGeometry(size_t index, const Geometry& g,
   rec.t_unix = NowUnix();
   nlohmann::json exp = nlohmann::json::array();
   for (const auto& r : raws)
-    exp.push_back({{"integration_ms", r.integration_ms}, {"averages", r.averages},
-                   {"peak_fraction", peak_fraction(r)}, {"saturated_pixels", r.saturated_pixels}});
+    exp.push_back({{"integration_ms", r.integration_ms},
+                   {"averages", r.averages},
+                   {"peak_fraction", peak_fraction(r)},
+                   {"saturated_pixels", r.saturated_pixels}});
   rec.info_json = nlohmann::json{{"exposures", exp}, {"spectrometer_temp_c", raw.spectrometer_temp_c}}.dump();
   return rec;
 }
@@ -231,7 +236,8 @@ Status Scanner::Recover(const Status& failure, bool* fatal) {
     // The host gave up on an operation the rig may still be doing (a request that went unanswered through
     // all its attempts while a measurement ran): stop it, or the next attempt is refused as busy, and so is
     // every geometry after it until the measurement ends on its own.
-    if (st->measurement_state != proto::MeasurementState::kIdle || st->motion_state != proto::MotionState::kIdle) {
+    if (st->measurement_state != proto::MeasurementState::kIdle ||
+        st->motion_state != proto::MotionState::kIdle) {
       Log("stopping what the rig was still doing");
       NACRE_RETURN_IF_ERROR(rig_.Abort());
     }
@@ -239,7 +245,8 @@ Status Scanner::Recover(const Status& failure, bool* fatal) {
   }
   const uint32_t faults = st->faults;
   Log("clearing the rig's faults: " + drivers::DescribeFaults(faults));
-  constexpr uint32_t kFatal = proto::fault::kLampFailure | proto::fault::kOverTemperature | proto::fault::kSpectrometer;
+  constexpr uint32_t kFatal =
+      proto::fault::kLampFailure | proto::fault::kOverTemperature | proto::fault::kSpectrometer;
   // Hold where the arms are (re-syncing the setpoints to the encoders after a stall), then clear. A
   // driver's stall flag drops on the controller's next tick, so the clear is retried for a short while.
   NACRE_RETURN_IF_ERROR(rig_.Abort());
@@ -257,7 +264,8 @@ Status Scanner::Recover(const Status& failure, bool* fatal) {
     return Status::Error("cannot continue: " + drivers::DescribeFaults(remaining) +
                          " is still active; fix it and resume the scan with --resume");
   }
-  if (remaining != 0) return Status::Error("faults still active after clearing: " + drivers::DescribeFaults(remaining));
+  if (remaining != 0)
+    return Status::Error("faults still active after clearing: " + drivers::DescribeFaults(remaining));
   if (faults & (0xFFu | proto::fault::kHomingFailed | proto::fault::kFollowingError)) {
     Log("re-homing after " + drivers::DescribeFaults(faults));
     summary_.rehomes++;
@@ -335,7 +343,8 @@ StatusOr<ScanSummary> Scanner::Run() {
         summary_.measured++;
         if (hdr) summary_.hdr_samples++;
         if (attempt > 1) summary_.retried_geometries++;
-        if (options_.on_sample) options_.on_sample(*rec, summary_.already_done + summary_.measured, summary_.planned);
+        if (options_.on_sample)
+          options_.on_sample(*rec, summary_.already_done + summary_.measured, summary_.planned);
         break;
       }
       last = rec.status();
@@ -347,15 +356,18 @@ StatusOr<ScanSummary> Scanner::Run() {
       }
       if (!recovered.ok()) {
         // The rig cannot go on (lamp dead, over-temperature): record and stop; the scan can be resumed.
-        NACRE_RETURN_IF_ERROR(store_.AddFailure({index, last.message() + "; " + recovered.message(), NowUnix()}));
+        NACRE_RETURN_IF_ERROR(
+            store_.AddFailure({index, last.message() + "; " + recovered.message(), NowUnix()}));
         summary_.failed.push_back({index, last.message() + "; " + recovered.message(), NowUnix()});
         summary_.link = rig_.client().stats();
-        return Status::Error(recovered.message() + " (" + std::to_string(summary_.already_done + summary_.measured) +
-                             " of " + std::to_string(summary_.planned) + " geometries recorded)");
+        return Status::Error(recovered.message() + " (" +
+                             std::to_string(summary_.already_done + summary_.measured) + " of " +
+                             std::to_string(summary_.planned) + " geometries recorded)");
       }
     }
     if (!stored) {
-      const FailureRecord f{index, last.message() + " (after " + std::to_string(options_.attempts) + " attempts)", NowUnix()};
+      const FailureRecord f{
+          index, last.message() + " (after " + std::to_string(options_.attempts) + " attempts)", NowUnix()};
       NACRE_RETURN_IF_ERROR(store_.AddFailure(f));
       summary_.failed.push_back(f);
       Log("geometry " + std::to_string(index) + " failed: " + f.reason);

@@ -38,9 +38,9 @@ struct ScanOptions {
   double hdr_aspecular_deg = 10;
   double hdr_factor = 8;
   int hdr_max_exposures = 3;
-  int attempts = 3;  // per geometry
+  int attempts = 3;                          // per geometry
   Geometry white_geometry{{45, 0}, {0, 0}};  // 45°:0° reference geometry
-  std::vector<double> tile_reflectance;       // per output wavelength or a single flat value
+  std::vector<double> tile_reflectance;      // per output wavelength or a single flat value
   bool order_for_travel = true;
   // Output grid: pixels are averaged into bands of this width centred on 380, 390, ... 780 nm.
   double band_nm = 10;
@@ -58,8 +58,8 @@ struct ScanOptions {
 
 struct ScanSummary {
   size_t planned = 0;
-  size_t measured = 0;        // this run
-  size_t already_done = 0;    // found in the store (resume)
+  size_t measured = 0;      // this run
+  size_t already_done = 0;  // found in the store (resume)
   std::vector<FailureRecord> failed;
   int retried_geometries = 0;  // geometries that needed more than one attempt and then succeeded
   int faults_cleared = 0;
@@ -88,7 +88,8 @@ class Scanner {
  private:
   Status Prepare();
   StatusOr<SampleRecord> MeasureGeometry(size_t index, const Geometry& g, bool* used_hdr);
-  StatusOr<drivers::BrdfMeasurement> Exposure(const Geometry& g, double integration_ms, drivers::Spectrum* raw);
+  StatusOr<drivers::BrdfMeasurement> Exposure(const Geometry& g, double integration_ms,
+                                              drivers::Spectrum* raw);
   // Clears faults and re-homes after a failed attempt. *fatal: the rig cannot go on (lamp, temperature,
   // spectrometer), so the scan must stop.
   Status Recover(const Status& failure, bool* fatal);

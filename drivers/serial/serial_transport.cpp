@@ -20,11 +20,16 @@ std::string LastError() {
 
 std::string Describe(sp_return rc) {
   switch (rc) {
-    case SP_ERR_ARG: return "invalid argument (SP_ERR_ARG)";
-    case SP_ERR_FAIL: return LastError() + " (SP_ERR_FAIL)";
-    case SP_ERR_SUPP: return "not supported (SP_ERR_SUPP)";
-    case SP_ERR_MEM: return "out of memory (SP_ERR_MEM)";
-    default: return "ok";
+    case SP_ERR_ARG:
+      return "invalid argument (SP_ERR_ARG)";
+    case SP_ERR_FAIL:
+      return LastError() + " (SP_ERR_FAIL)";
+    case SP_ERR_SUPP:
+      return "not supported (SP_ERR_SUPP)";
+    case SP_ERR_MEM:
+      return "out of memory (SP_ERR_MEM)";
+    default:
+      return "ok";
   }
 }
 
@@ -62,9 +67,12 @@ bool HungUp(sp_port* port) {
 
 std::string ToString(FlowControl f) {
   switch (f) {
-    case FlowControl::kNone: return "none";
-    case FlowControl::kRtsCts: return "rtscts";
-    case FlowControl::kXonXoff: return "xonxoff";
+    case FlowControl::kNone:
+      return "none";
+    case FlowControl::kRtsCts:
+      return "rtscts";
+    case FlowControl::kXonXoff:
+      return "xonxoff";
   }
   return "none";
 }
@@ -82,20 +90,24 @@ StatusOr<SerialOptions> ParseSerialOptions(const std::string& text) {
   int field = 0;
   while (start <= text.size()) {
     const size_t comma = text.find(',', start);
-    const std::string tok = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    const std::string where = "serial settings '" + text + "': field " + std::to_string(field + 1) + " '" + tok + "'";
+    const std::string tok =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const std::string where =
+        "serial settings '" + text + "': field " + std::to_string(field + 1) + " '" + tok + "'";
     if (field == 0) {
       if (tok.empty() || tok.find_first_not_of("0123456789") != std::string::npos || tok.size() > 8)
         return Status::Error(where + ": expected a baud rate (a whole number)");
       o.baud = std::stoi(tok);
       if (o.baud < 50) return Status::Error(where + ": expected a baud rate of at least 50");
-    } else if (tok.size() == 3 && tok[0] >= '5' && tok[0] <= '8' && std::strchr("NEO", tok[1]) && (tok[2] == '1' || tok[2] == '2')) {
+    } else if (tok.size() == 3 && tok[0] >= '5' && tok[0] <= '8' && std::strchr("NEO", tok[1]) &&
+               (tok[2] == '1' || tok[2] == '2')) {
       o.data_bits = tok[0] - '0';
       o.parity = tok[1];
       o.stop_bits = tok[2] - '0';
     } else {
       auto f = FlowControlFromString(tok);
-      if (!f.ok()) return Status::Error(where + ": expected framing like 8N1 or flow control none|rtscts|xonxoff");
+      if (!f.ok())
+        return Status::Error(where + ": expected framing like 8N1 or flow control none|rtscts|xonxoff");
       o.flow = *f;
     }
     ++field;
@@ -124,7 +136,8 @@ struct SerialTransport::Impl {
 
   Status Fail(const std::string& what, sp_return rc) {
     if (rc == SP_ERR_FAIL) connected = false;
-    return Status::Error("serial " + (resolved.empty() ? requested : resolved) + ": " + what + ": " + Describe(rc));
+    return Status::Error("serial " + (resolved.empty() ? requested : resolved) + ": " + what + ": " +
+                         Describe(rc));
   }
 
   Status Resolve() {
@@ -185,11 +198,14 @@ Status SerialTransport::Open() {
   if (sp_get_port_handle(m.port, &fd) == SP_OK && fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     const int err = errno;
     m.ClosePort();
-    return Status::Error("serial " + m.resolved + ": in use by another program (" +
-                         (err == EWOULDBLOCK ? std::string("another nacre scan or rig?") : std::strerror(err)) +
-                         "); one host at a time");
+    return Status::Error(
+        "serial " + m.resolved + ": in use by another program (" +
+        (err == EWOULDBLOCK ? std::string("another nacre scan or rig?") : std::strerror(err)) +
+        "); one host at a time");
   }
-  sp_parity parity = m.options.parity == 'E' ? SP_PARITY_EVEN : m.options.parity == 'O' ? SP_PARITY_ODD : SP_PARITY_NONE;
+  sp_parity parity = m.options.parity == 'E'   ? SP_PARITY_EVEN
+                     : m.options.parity == 'O' ? SP_PARITY_ODD
+                                               : SP_PARITY_NONE;
   sp_flowcontrol flow = m.options.flow == FlowControl::kRtsCts    ? SP_FLOWCONTROL_RTSCTS
                         : m.options.flow == FlowControl::kXonXoff ? SP_FLOWCONTROL_XONXOFF
                                                                   : SP_FLOWCONTROL_NONE;
@@ -240,10 +256,12 @@ StatusOr<size_t> SerialTransport::Read(std::span<uint8_t> buffer, int timeout_ms
   // count in it is not a valid enumerator).
   auto hung_up = [&m]() -> Status {
     m.connected = false;
-    return Status::Error("serial " + m.resolved + ": reading: the port hung up (its device was unplugged or reset)");
+    return Status::Error("serial " + m.resolved +
+                         ": reading: the port hung up (its device was unplugged or reset)");
   };
   if (HungUp(m.port)) return hung_up();
-  const int n = sp_blocking_read_next(m.port, buffer.data(), buffer.size(), static_cast<unsigned>(std::max(1, timeout_ms)));
+  const int n = sp_blocking_read_next(m.port, buffer.data(), buffer.size(),
+                                      static_cast<unsigned>(std::max(1, timeout_ms)));
   if (n < 0) return m.Fail("reading", static_cast<sp_return>(n));
   if (n == 0 && HungUp(m.port)) return hung_up();
   return static_cast<size_t>(n);
@@ -252,7 +270,8 @@ StatusOr<size_t> SerialTransport::Read(std::span<uint8_t> buffer, int timeout_ms
 Status SerialTransport::Write(std::span<const uint8_t> bytes, int timeout_ms) {
   Impl& m = *impl_;
   if (!is_connected()) return Status::Error("serial " + m.resolved + ": not connected");
-  const int n = sp_blocking_write(m.port, bytes.data(), bytes.size(), static_cast<unsigned>(std::max(1, timeout_ms)));
+  const int n =
+      sp_blocking_write(m.port, bytes.data(), bytes.size(), static_cast<unsigned>(std::max(1, timeout_ms)));
   if (n < 0) return m.Fail("writing " + std::to_string(bytes.size()) + " bytes", static_cast<sp_return>(n));
   if (static_cast<size_t>(n) != bytes.size())
     return Status::Error("serial " + m.resolved + ": writing: timed out after " + std::to_string(n) + " of " +

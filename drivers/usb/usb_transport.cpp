@@ -46,11 +46,12 @@ StatusOr<UsbDeviceId> ParseUsbDeviceId(const std::string& text) {
     return Status::Ok();
   };
   NACRE_RETURN_IF_ERROR(hex(text.substr(0, c1), "VID", &id.vid));
-  NACRE_RETURN_IF_ERROR(hex(text.substr(c1 + 1, c2 == std::string::npos ? std::string::npos : c2 - c1 - 1), "PID",
-                            &id.pid));
+  NACRE_RETURN_IF_ERROR(
+      hex(text.substr(c1 + 1, c2 == std::string::npos ? std::string::npos : c2 - c1 - 1), "PID", &id.pid));
   if (c2 != std::string::npos) {
     id.serial = text.substr(c2 + 1);
-    if (id.serial.empty()) return Status::Error("--usb '" + text + "': empty serial number after the second ':'");
+    if (id.serial.empty())
+      return Status::Error("--usb '" + text + "': empty serial number after the second ':'");
   }
   return id;
 }
@@ -126,8 +127,11 @@ struct UsbTransport::Impl {
     }
     if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG)) {
       const int hp = libusb_hotplug_register_callback(
-          ctx, static_cast<libusb_hotplug_event>(LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED | LIBUSB_HOTPLUG_EVENT_DEVICE_LEFT),
-          LIBUSB_HOTPLUG_NO_FLAGS, id.vid, id.pid, LIBUSB_HOTPLUG_MATCH_ANY, &Impl::OnHotplug, this, &hotplug);
+          ctx,
+          static_cast<libusb_hotplug_event>(LIBUSB_HOTPLUG_EVENT_DEVICE_ARRIVED |
+                                            LIBUSB_HOTPLUG_EVENT_DEVICE_LEFT),
+          LIBUSB_HOTPLUG_NO_FLAGS, id.vid, id.pid, LIBUSB_HOTPLUG_MATCH_ANY, &Impl::OnHotplug, this,
+          &hotplug);
       hotplug_registered = hp == 0;
     }
     return Status::Ok();
@@ -160,8 +164,8 @@ struct UsbTransport::Impl {
     libusb_free_device_list(list, 1);
     if (!found)
       *why = candidates == 0 ? "no device with this VID:PID is connected"
-                             : std::to_string(candidates) + " device(s) with this VID:PID, none with serial '" +
-                                   id.serial + "'";
+                             : std::to_string(candidates) +
+                                   " device(s) with this VID:PID, none with serial '" + id.serial + "'";
     return found;
   }
 
@@ -240,7 +244,8 @@ Status UsbTransport::Open() {
     m.CloseHandle();
     return ep;
   }
-  libusb_set_auto_detach_kernel_driver(m.handle, 1);  // LIBUSB_ERROR_NOT_SUPPORTED is fine: no driver to detach
+  libusb_set_auto_detach_kernel_driver(m.handle,
+                                       1);  // LIBUSB_ERROR_NOT_SUPPORTED is fine: no driver to detach
   rc = libusb_claim_interface(m.handle, m.options.interface_number);
   if (rc != 0) {
     Status s = m.Fail("claiming interface " + std::to_string(m.options.interface_number) +
@@ -267,10 +272,11 @@ StatusOr<size_t> UsbTransport::Read(std::span<uint8_t> buffer, int timeout_ms) {
     return n;
   }
   // Ask for whole packets (a smaller request could overflow on a full packet).
-  std::vector<uint8_t> chunk(std::max<size_t>(m.in_packet, (buffer.size() + m.in_packet - 1) / m.in_packet * m.in_packet));
+  std::vector<uint8_t> chunk(
+      std::max<size_t>(m.in_packet, (buffer.size() + m.in_packet - 1) / m.in_packet * m.in_packet));
   int transferred = 0;
-  const int rc = libusb_bulk_transfer(m.handle, m.ep_in, chunk.data(), static_cast<int>(chunk.size()), &transferred,
-                                      static_cast<unsigned>(std::max(1, timeout_ms)));
+  const int rc = libusb_bulk_transfer(m.handle, m.ep_in, chunk.data(), static_cast<int>(chunk.size()),
+                                      &transferred, static_cast<unsigned>(std::max(1, timeout_ms)));
   if (rc != 0 && rc != LIBUSB_ERROR_TIMEOUT) {
     return m.Fail("bulk IN (endpoint 0x" + Hex4(m.ep_in).substr(2) + ")", rc);
   }
@@ -290,7 +296,8 @@ Status UsbTransport::Write(std::span<const uint8_t> bytes, int timeout_ms) {
   size_t sent = 0;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(std::max(1, timeout_ms));
   while (sent < bytes.size()) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0)
       return Status::Error(m.Label() + ": bulk OUT: timed out after " + std::to_string(sent) + " of " +
                            std::to_string(bytes.size()) + " bytes");
@@ -299,7 +306,8 @@ Status UsbTransport::Write(std::span<const uint8_t> bytes, int timeout_ms) {
                                         static_cast<int>(bytes.size() - sent), &transferred,
                                         static_cast<unsigned>(left.count()));
     if (transferred < 0 || static_cast<size_t>(transferred) > bytes.size() - sent)
-      return Status::Error(m.Label() + ": bulk OUT reported " + std::to_string(transferred) + " bytes transferred");
+      return Status::Error(m.Label() + ": bulk OUT reported " + std::to_string(transferred) +
+                           " bytes transferred");
     sent += static_cast<size_t>(transferred);
     if (rc == LIBUSB_ERROR_TIMEOUT) continue;
     if (rc != 0) return m.Fail("bulk OUT of " + std::to_string(bytes.size()) + " bytes", rc);

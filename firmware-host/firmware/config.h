@@ -11,11 +11,11 @@
 namespace nacre::fw {
 
 struct HomingConfig {
-  int32_t seek_speed_mdeg_s = 5000;     // fast approach to the switch
-  int32_t slow_speed_mdeg_s = 500;      // slow re-approach that latches the edge
-  int32_t backoff_mdeg = 2000;          // back off this far after the first hit
-  int32_t max_travel_mdeg = 370000;     // a seek longer than this fails (switch broken)
-  int32_t post_home_offset_mdeg = 3000; // after latching, move this far into the soft range
+  int32_t seek_speed_mdeg_s = 5000;      // fast approach to the switch
+  int32_t slow_speed_mdeg_s = 500;       // slow re-approach that latches the edge
+  int32_t backoff_mdeg = 2000;           // back off this far after the first hit
+  int32_t max_travel_mdeg = 370000;      // a seek longer than this fails (switch broken)
+  int32_t post_home_offset_mdeg = 3000;  // after latching, move this far into the soft range
 };
 
 struct RigConfig {
@@ -23,7 +23,7 @@ struct RigConfig {
   int32_t min_separation_mdeg = 5000;  // forbidden: source/detector directions closer than this
   proto::Pose park;                    // where the watchdog parks the arms (and Home starts from)
   HomingConfig homing;
-  int32_t following_error_mdeg = 1000; // encoder vs setpoint deviation that raises kFollowingError
+  int32_t following_error_mdeg = 1000;  // encoder vs setpoint deviation that raises kFollowingError
   uint32_t watchdog_timeout_ms = 5000;
   uint32_t watchdog_min_ms = proto::kWatchdogMinMs;
   uint32_t watchdog_max_ms = proto::kWatchdogMaxMs;

@@ -127,8 +127,7 @@ void Firmware::SendEvent(const M& m) {
 }
 
 template <typename Req>
-size_t Firmware::DecodeAndRun(const FrameView& f,
-                              size_t (Firmware::*handler)(const FrameView&, const Req&)) {
+size_t Firmware::DecodeAndRun(const FrameView& f, size_t (Firmware::*handler)(const FrameView&, const Req&)) {
   Req req;
   uint32_t bad = 0;
   if (const ErrorCode pe = proto::DecodePayload(f.payload, &req, &bad); pe != ErrorCode::kOk) {
@@ -140,23 +139,40 @@ size_t Firmware::DecodeAndRun(const FrameView& f,
 
 size_t Firmware::Execute(const FrameView& f) {
   switch (static_cast<MessageType>(f.header.type)) {
-    case MessageType::kIdentify: return DecodeAndRun(f, &Firmware::OnIdentify);
-    case MessageType::kPing: return DecodeAndRun(f, &Firmware::OnPing);
-    case MessageType::kGetStatus: return DecodeAndRun(f, &Firmware::OnGetStatus);
-    case MessageType::kGetConfig: return DecodeAndRun(f, &Firmware::OnGetConfig);
-    case MessageType::kGetWavelengths: return DecodeAndRun(f, &Firmware::OnGetWavelengths);
-    case MessageType::kHome: return DecodeAndRun(f, &Firmware::OnHome);
-    case MessageType::kMoveTo: return DecodeAndRun(f, &Firmware::OnMoveTo);
-    case MessageType::kStop: return DecodeAndRun(f, &Firmware::OnStop);
-    case MessageType::kAbort: return DecodeAndRun(f, &Firmware::OnAbort);
-    case MessageType::kSetShutter: return DecodeAndRun(f, &Firmware::OnSetShutter);
-    case MessageType::kSetLamp: return DecodeAndRun(f, &Firmware::OnSetLamp);
-    case MessageType::kMeasure: return DecodeAndRun(f, &Firmware::OnMeasure);
-    case MessageType::kSelectSlot: return DecodeAndRun(f, &Firmware::OnSelectSlot);
-    case MessageType::kReadSpectrum: return DecodeAndRun(f, &Firmware::OnReadSpectrum);
-    case MessageType::kClearFaults: return DecodeAndRun(f, &Firmware::OnClearFaults);
-    case MessageType::kSetWatchdog: return DecodeAndRun(f, &Firmware::OnSetWatchdog);
-    default: return Error(f, ErrorCode::kFrameUnknownType, f.header.type);
+    case MessageType::kIdentify:
+      return DecodeAndRun(f, &Firmware::OnIdentify);
+    case MessageType::kPing:
+      return DecodeAndRun(f, &Firmware::OnPing);
+    case MessageType::kGetStatus:
+      return DecodeAndRun(f, &Firmware::OnGetStatus);
+    case MessageType::kGetConfig:
+      return DecodeAndRun(f, &Firmware::OnGetConfig);
+    case MessageType::kGetWavelengths:
+      return DecodeAndRun(f, &Firmware::OnGetWavelengths);
+    case MessageType::kHome:
+      return DecodeAndRun(f, &Firmware::OnHome);
+    case MessageType::kMoveTo:
+      return DecodeAndRun(f, &Firmware::OnMoveTo);
+    case MessageType::kStop:
+      return DecodeAndRun(f, &Firmware::OnStop);
+    case MessageType::kAbort:
+      return DecodeAndRun(f, &Firmware::OnAbort);
+    case MessageType::kSetShutter:
+      return DecodeAndRun(f, &Firmware::OnSetShutter);
+    case MessageType::kSetLamp:
+      return DecodeAndRun(f, &Firmware::OnSetLamp);
+    case MessageType::kMeasure:
+      return DecodeAndRun(f, &Firmware::OnMeasure);
+    case MessageType::kSelectSlot:
+      return DecodeAndRun(f, &Firmware::OnSelectSlot);
+    case MessageType::kReadSpectrum:
+      return DecodeAndRun(f, &Firmware::OnReadSpectrum);
+    case MessageType::kClearFaults:
+      return DecodeAndRun(f, &Firmware::OnClearFaults);
+    case MessageType::kSetWatchdog:
+      return DecodeAndRun(f, &Firmware::OnSetWatchdog);
+    default:
+      return Error(f, ErrorCode::kFrameUnknownType, f.header.type);
   }
 }
 
@@ -189,7 +205,8 @@ size_t Firmware::OnGetConfig(const FrameView& f, const proto::GetConfigRequest&)
 }
 
 size_t Firmware::OnGetWavelengths(const FrameView& f, const proto::GetWavelengthsRequest& req) {
-  if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_) return Error(f, ErrorCode::kPayloadValue, 0);
+  if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_)
+    return Error(f, ErrorCode::kPayloadValue, 0);
   proto::WavelengthsResponse m;
   m.first_pixel = req.first_pixel;
   m.count = req.count;
@@ -200,7 +217,8 @@ size_t Firmware::OnGetWavelengths(const FrameView& f, const proto::GetWavelength
 }
 
 size_t Firmware::OnHome(const FrameView& f, const proto::HomeRequest& req) {
-  if (req.axis_mask != 0 && req.axis_mask != proto::kAllAxesMask) return Error(f, ErrorCode::kUnsupported, req.axis_mask);
+  if (req.axis_mask != 0 && req.axis_mask != proto::kAllAxesMask)
+    return Error(f, ErrorCode::kUnsupported, req.axis_mask);
   if (motion_active()) return Error(f, ErrorCode::kBusy, proto::kBusyMotion);
   if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
   const uint32_t blocking = faults_ & proto::fault::kMotionBlocking;
@@ -211,7 +229,9 @@ size_t Firmware::OnHome(const FrameView& f, const proto::HomeRequest& req) {
   if (all_homed()) {
     // Positions are known: first go to the park pose on a checked path, where homing is safe.
     Pose from;
-    for (int k = 0; k < kAxisCount; ++k) from.mdeg[static_cast<size_t>(k)] = setpoint_raw_[static_cast<size_t>(k)] + offset_mdeg_[static_cast<size_t>(k)];
+    for (int k = 0; k < kAxisCount; ++k)
+      from.mdeg[static_cast<size_t>(k)] =
+          setpoint_raw_[static_cast<size_t>(k)] + offset_mdeg_[static_cast<size_t>(k)];
     if (!PlanSafeLegs(from, config_.park)) return Error(f, ErrorCode::kForbiddenZone, 0);
     home_stage_ = 0;
     StartLegs(kind_, motion_id_);
@@ -342,8 +362,10 @@ size_t Firmware::OnSelectSlot(const FrameView& f, const proto::SelectSlotRequest
 size_t Firmware::OnReadSpectrum(const FrameView& f, const proto::ReadSpectrumRequest& req) {
   if (measuring_) return Error(f, ErrorCode::kBusy, proto::kBusyMeasurement);
   // Only the last measurement, and only once it has finished normally, is held.
-  if (!last_measurement_ok_ || req.measurement_id != measurement_id_) return Error(f, ErrorCode::kPayloadValue, 0);
-  if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_) return Error(f, ErrorCode::kPayloadValue, 4);
+  if (!last_measurement_ok_ || req.measurement_id != measurement_id_)
+    return Error(f, ErrorCode::kPayloadValue, 0);
+  if (static_cast<uint32_t>(req.first_pixel) + req.count > pixel_count_)
+    return Error(f, ErrorCode::kPayloadValue, 4);
   proto::SpectrumChunkEvent chunk;
   chunk.measurement_id = measurement_id_;
   chunk.total_pixels = pixel_count_;
@@ -400,7 +422,8 @@ proto::StatusResponse Firmware::Status() const {
   s.target = target_;
   if (phase_ == Phase::kLegs || phase_ == Phase::kStopping) {
     for (size_t k = 0; k < kAxisCount; ++k) {
-      if (trajectory_.from().mdeg[k] != trajectory_.to().mdeg[k]) s.moving_mask |= static_cast<uint8_t>(1u << k);
+      if (trajectory_.from().mdeg[k] != trajectory_.to().mdeg[k])
+        s.moving_mask |= static_cast<uint8_t>(1u << k);
     }
   } else if (phase_ == Phase::kHomingAxis) {
     s.moving_mask = static_cast<uint8_t>(1u << Idx(kHomingOrder[home_axis_index_]));
@@ -544,7 +567,8 @@ void Firmware::StepWatchdog() {
 Pose Firmware::EncoderPose() const {
   Pose p;
   for (int k = 0; k < kAxisCount; ++k) {
-    p.mdeg[static_cast<size_t>(k)] = hal_.ReadAxisEncoder(static_cast<Axis>(k)) + offset_mdeg_[static_cast<size_t>(k)];
+    p.mdeg[static_cast<size_t>(k)] =
+        hal_.ReadAxisEncoder(static_cast<Axis>(k)) + offset_mdeg_[static_cast<size_t>(k)];
   }
   return p;
 }
@@ -714,8 +738,8 @@ void Firmware::StepHoming() {
       const bool fast = home_step_ == HomeStep::kSeekFast;
       const int32_t limit = fast ? h.max_travel_mdeg : 2 * h.backoff_mdeg;
       const int32_t far = home_step_start_raw_ + dir * limit;
-      const int32_t raw = MoveToward(home_step_start_raw_, far, fast ? h.seek_speed_mdeg_s : h.slow_speed_mdeg_s,
-                                     elapsed, &reached);
+      const int32_t raw = MoveToward(home_step_start_raw_, far,
+                                     fast ? h.seek_speed_mdeg_s : h.slow_speed_mdeg_s, elapsed, &reached);
       if (reached) {
         fail();  // no switch within the allowed travel
         return;
@@ -725,7 +749,8 @@ void Firmware::StepHoming() {
     }
     case HomeStep::kBackoff:
     case HomeStep::kPostMove: {
-      command(MoveToward(home_step_start_raw_, home_step_target_raw_, h.seek_speed_mdeg_s, elapsed, &reached));
+      command(
+          MoveToward(home_step_start_raw_, home_step_target_raw_, h.seek_speed_mdeg_s, elapsed, &reached));
       if (!reached) return;
       if (home_step_ == HomeStep::kBackoff) {
         if (hal_.HomeSwitch(a)) {

@@ -85,7 +85,7 @@ class Firmware {
   // ---- Motion ----
   enum class Phase : uint8_t { kIdle, kLegs, kStopping, kHomingAxis };
   enum class HomeStep : uint8_t { kSeekFast, kBackoff, kSeekSlow, kPostMove };
-  proto::Pose EncoderPose() const;   // logical positions from the encoders
+  proto::Pose EncoderPose() const;  // logical positions from the encoders
   void CommandSetpoints(const proto::Pose& logical);
   void StartLegs(proto::MotionKind kind, uint32_t motion_id);
   void StartNextLeg();
@@ -94,7 +94,7 @@ class Firmware {
   void StepHoming();
   void FinishMotion(proto::ErrorCode result);
   void HaltMotion(proto::ErrorCode result);  // hold at the encoder positions at once
-  void HoldAtEncoders();  // setpoints := encoder positions on every axis
+  void HoldAtEncoders();                     // setpoints := encoder positions on every axis
   // A move decelerates to rest (MotionDone when there); homing halts at once; idle: nothing. `result` goes
   // in the MotionDone.
   void StopMotion(proto::ErrorCode result);
@@ -143,7 +143,7 @@ class Firmware {
   int replay_next_ = 0;
 
   // Axes.
-  std::array<int32_t, kAxisCount> offset_mdeg_{};    // logical = raw + offset
+  std::array<int32_t, kAxisCount> offset_mdeg_{};   // logical = raw + offset
   std::array<int32_t, kAxisCount> setpoint_raw_{};  // last commanded
   uint8_t homed_mask_ = 0;
   Phase phase_ = Phase::kIdle;

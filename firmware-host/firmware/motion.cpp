@@ -51,7 +51,8 @@ bool PathClear(const Pose& from, const Pose& to, int32_t min_separation_mdeg, do
   double lipschitz = 0;  // bound on |d separation / ds|
   for (int k = 0; k < proto::kAxisCount; ++k) {
     a0[k] = from.mdeg[static_cast<size_t>(k)] * kRadPerMdeg;
-    d[k] = (to.mdeg[static_cast<size_t>(k)] - static_cast<double>(from.mdeg[static_cast<size_t>(k)])) * kRadPerMdeg;
+    d[k] = (to.mdeg[static_cast<size_t>(k)] - static_cast<double>(from.mdeg[static_cast<size_t>(k)])) *
+           kRadPerMdeg;
     lipschitz += std::fabs(d[k]);
   }
   auto sep_at = [&](double s) {
@@ -106,8 +107,8 @@ void Trajectory::Plan(const Pose& from, const Pose& to, const std::array<AxisCon
   double v_max = 0, a = 0;
   bool any = false;
   for (int k = 0; k < proto::kAxisCount; ++k) {
-    const double dist = std::fabs(static_cast<double>(to.mdeg[static_cast<size_t>(k)]) -
-                                  from.mdeg[static_cast<size_t>(k)]);
+    const double dist =
+        std::fabs(static_cast<double>(to.mdeg[static_cast<size_t>(k)]) - from.mdeg[static_cast<size_t>(k)]);
     if (dist <= 0) continue;
     const double vk = axes[static_cast<size_t>(k)].max_speed_mdeg_s / dist;
     const double ak = axes[static_cast<size_t>(k)].accel_mdeg_s2 / dist;

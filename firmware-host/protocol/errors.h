@@ -73,8 +73,7 @@ inline constexpr uint32_t kParkBlocked = 1u << 13;
 inline constexpr uint32_t kFollowingError = 1u << 14;
 inline constexpr uint32_t kAll = (1u << 15) - 1;
 // Faults that stop all motion and refuse new moves until cleared.
-inline constexpr uint32_t kMotionBlocking =
-    0xFFu | kHomingFailed | kFollowingError | kOverTemperature;
+inline constexpr uint32_t kMotionBlocking = 0xFFu | kHomingFailed | kFollowingError | kOverTemperature;
 constexpr uint32_t StallAxis(int axis) { return kStallAxis0 << axis; }
 constexpr uint32_t LimitAxis(int axis) { return kLimitAxis0 << axis; }
 }  // namespace fault

@@ -95,7 +95,8 @@ ErrorCode ParseRawFrame(std::span<const uint8_t> raw, FrameView* frame) {
   ReadU16Le(raw, kOffsetSeq, &frame->header.seq);
   frame->payload = raw.subspan(kHeaderSize, length);
   const uint8_t flags = frame->header.flags;
-  if ((flags & kFlagsReserved) != 0 || (flags & (kFlagResponse | kFlagEvent)) == (kFlagResponse | kFlagEvent)) {
+  if ((flags & kFlagsReserved) != 0 ||
+      (flags & (kFlagResponse | kFlagEvent)) == (kFlagResponse | kFlagEvent)) {
     return ErrorCode::kFrameFlags;
   }
   if (!IsKnownMessageType(frame->header.type)) return ErrorCode::kFrameUnknownType;

@@ -17,7 +17,8 @@
 //
 // Decoder rules (FrameDecoder::Push), each reported with an ErrorCode and followed by a clean restart at the
 // byte after the next 0x00:
-//   - more than kMaxEncodedFrame - 1 bytes without a delimiter: kFrameOversized (bytes are skipped, not stored)
+//   - more than kMaxEncodedFrame - 1 bytes without a delimiter: kFrameOversized (bytes are skipped, not
+//   stored)
 //   - a COBS code byte pointing past the delimiter: kFrameCobs
 //   - fewer than kHeaderSize + kCrcSize raw bytes: kFrameTooShort
 //   - length field != raw size - kHeaderSize - kCrcSize: kFrameLength

@@ -8,11 +8,11 @@ namespace {
 
 // Payload sizes of the fixed layouts (messages.h, docs/protocol.md).
 constexpr size_t kPoseSize = 16;
-constexpr size_t kIdentifyResponseSize = 2 + 4 + kSerialSize + kModelSize + 4 + 2 + 2;  // 46
+constexpr size_t kIdentifyResponseSize = 2 + 4 + kSerialSize + kModelSize + 4 + 2 + 2;                  // 46
 constexpr size_t kStatusResponseSize = 8 + 2 * kPoseSize + 4 + 4 + 4 + 4 + 4 * kTemperatureCount + 16;  // 88
 constexpr size_t kAxisConfigSize = 24;
 constexpr size_t kConfigResponseSize = kAxisCount * kAxisConfigSize + 4 + kPoseSize + 4 + 4 + 4 * 7;  // 152
-constexpr size_t kMotionDoneSize = 8 + kPoseSize;                                                   // 24
+constexpr size_t kMotionDoneSize = 8 + kPoseSize;                                                     // 24
 constexpr size_t kFaultSize = 20;
 constexpr size_t kMeasurementDoneSize = 40;
 static_assert(kIdentifyResponseSize == 46 && kStatusResponseSize == 88 && kConfigResponseSize == 152);
@@ -57,40 +57,61 @@ ErrorCode DecodeEmpty(std::span<const uint8_t> in, M*, uint32_t* bad_offset) {
 
 std::string_view ToString(MessageType type) {
   switch (type) {
-    case MessageType::kIdentify: return "identify";
-    case MessageType::kPing: return "ping";
-    case MessageType::kGetStatus: return "get_status";
-    case MessageType::kGetConfig: return "get_config";
-    case MessageType::kGetWavelengths: return "get_wavelengths";
-    case MessageType::kHome: return "home";
-    case MessageType::kMoveTo: return "move_to";
-    case MessageType::kStop: return "stop";
-    case MessageType::kAbort: return "abort";
-    case MessageType::kSetShutter: return "set_shutter";
-    case MessageType::kSetLamp: return "set_lamp";
-    case MessageType::kMeasure: return "measure";
-    case MessageType::kSelectSlot: return "select_slot";
-    case MessageType::kReadSpectrum: return "read_spectrum";
-    case MessageType::kClearFaults: return "clear_faults";
-    case MessageType::kSetWatchdog: return "set_watchdog";
-    case MessageType::kMotionDone: return "motion_done";
-    case MessageType::kFault: return "fault";
-    case MessageType::kSpectrumChunk: return "spectrum_chunk";
-    case MessageType::kMeasurementDone: return "measurement_done";
-    case MessageType::kError: return "error";
+    case MessageType::kIdentify:
+      return "identify";
+    case MessageType::kPing:
+      return "ping";
+    case MessageType::kGetStatus:
+      return "get_status";
+    case MessageType::kGetConfig:
+      return "get_config";
+    case MessageType::kGetWavelengths:
+      return "get_wavelengths";
+    case MessageType::kHome:
+      return "home";
+    case MessageType::kMoveTo:
+      return "move_to";
+    case MessageType::kStop:
+      return "stop";
+    case MessageType::kAbort:
+      return "abort";
+    case MessageType::kSetShutter:
+      return "set_shutter";
+    case MessageType::kSetLamp:
+      return "set_lamp";
+    case MessageType::kMeasure:
+      return "measure";
+    case MessageType::kSelectSlot:
+      return "select_slot";
+    case MessageType::kReadSpectrum:
+      return "read_spectrum";
+    case MessageType::kClearFaults:
+      return "clear_faults";
+    case MessageType::kSetWatchdog:
+      return "set_watchdog";
+    case MessageType::kMotionDone:
+      return "motion_done";
+    case MessageType::kFault:
+      return "fault";
+    case MessageType::kSpectrumChunk:
+      return "spectrum_chunk";
+    case MessageType::kMeasurementDone:
+      return "measurement_done";
+    case MessageType::kError:
+      return "error";
   }
   return "unknown";
 }
 
 namespace {
 constexpr MessageType kAllTypes[] = {
-    MessageType::kIdentify,    MessageType::kPing,          MessageType::kGetStatus,
+    MessageType::kIdentify,    MessageType::kPing,           MessageType::kGetStatus,
     MessageType::kGetConfig,   MessageType::kGetWavelengths, MessageType::kHome,
-    MessageType::kMoveTo,      MessageType::kStop,          MessageType::kAbort,
-    MessageType::kSetShutter,  MessageType::kSetLamp,       MessageType::kMeasure,
-    MessageType::kClearFaults, MessageType::kSetWatchdog,   MessageType::kMotionDone,
-    MessageType::kFault,       MessageType::kSpectrumChunk, MessageType::kMeasurementDone,
-    MessageType::kError,       MessageType::kSelectSlot,    MessageType::kReadSpectrum};
+    MessageType::kMoveTo,      MessageType::kStop,           MessageType::kAbort,
+    MessageType::kSetShutter,  MessageType::kSetLamp,        MessageType::kMeasure,
+    MessageType::kClearFaults, MessageType::kSetWatchdog,    MessageType::kMotionDone,
+    MessageType::kFault,       MessageType::kSpectrumChunk,  MessageType::kMeasurementDone,
+    MessageType::kError,       MessageType::kSelectSlot,     MessageType::kReadSpectrum};
 }  // namespace
 
 std::optional<MessageType> MessageTypeFromString(std::string_view name) {
@@ -121,71 +142,104 @@ std::optional<size_t> RequestPayloadSize(MessageType type) {
     case MessageType::kGetStatus:
     case MessageType::kGetConfig:
     case MessageType::kStop:
-    case MessageType::kAbort: return 0;
-    case MessageType::kPing: return 4;
-    case MessageType::kGetWavelengths: return 4;
-    case MessageType::kHome: return 1;
-    case MessageType::kMoveTo: return kPoseSize;
+    case MessageType::kAbort:
+      return 0;
+    case MessageType::kPing:
+      return 4;
+    case MessageType::kGetWavelengths:
+      return 4;
+    case MessageType::kHome:
+      return 1;
+    case MessageType::kMoveTo:
+      return kPoseSize;
     case MessageType::kSetShutter:
-    case MessageType::kSetLamp: return 1;
-    case MessageType::kMeasure: return 8;
-    case MessageType::kSelectSlot: return 1;
-    case MessageType::kReadSpectrum: return 8;
+    case MessageType::kSetLamp:
+      return 1;
+    case MessageType::kMeasure:
+      return 8;
+    case MessageType::kSelectSlot:
+      return 1;
+    case MessageType::kReadSpectrum:
+      return 8;
     case MessageType::kClearFaults:
-    case MessageType::kSetWatchdog: return 4;
-    default: return std::nullopt;
+    case MessageType::kSetWatchdog:
+      return 4;
+    default:
+      return std::nullopt;
   }
 }
 
 std::string_view ToString(Axis axis) {
   switch (axis) {
-    case Axis::kSourceZenith: return "source_zenith";
-    case Axis::kSourceAzimuth: return "source_azimuth";
-    case Axis::kDetectorZenith: return "detector_zenith";
-    case Axis::kDetectorAzimuth: return "detector_azimuth";
+    case Axis::kSourceZenith:
+      return "source_zenith";
+    case Axis::kSourceAzimuth:
+      return "source_azimuth";
+    case Axis::kDetectorZenith:
+      return "detector_zenith";
+    case Axis::kDetectorAzimuth:
+      return "detector_azimuth";
   }
   return "unknown";
 }
 std::string_view ToString(MotionState s) {
   switch (s) {
-    case MotionState::kIdle: return "idle";
-    case MotionState::kMoving: return "moving";
-    case MotionState::kHoming: return "homing";
-    case MotionState::kStopping: return "stopping";
-    case MotionState::kParking: return "parking";
+    case MotionState::kIdle:
+      return "idle";
+    case MotionState::kMoving:
+      return "moving";
+    case MotionState::kHoming:
+      return "homing";
+    case MotionState::kStopping:
+      return "stopping";
+    case MotionState::kParking:
+      return "parking";
   }
   return "unknown";
 }
 std::string_view ToString(MeasurementState s) {
   switch (s) {
-    case MeasurementState::kIdle: return "idle";
-    case MeasurementState::kIntegrating: return "integrating";
+    case MeasurementState::kIdle:
+      return "idle";
+    case MeasurementState::kIntegrating:
+      return "integrating";
   }
   return "unknown";
 }
 std::string_view ToString(LampState s) {
   switch (s) {
-    case LampState::kOff: return "off";
-    case LampState::kWarmingUp: return "warming_up";
-    case LampState::kReady: return "ready";
-    case LampState::kFailed: return "failed";
+    case LampState::kOff:
+      return "off";
+    case LampState::kWarmingUp:
+      return "warming_up";
+    case LampState::kReady:
+      return "ready";
+    case LampState::kFailed:
+      return "failed";
   }
   return "unknown";
 }
 std::string_view ToString(TemperatureSensor s) {
   switch (s) {
-    case TemperatureSensor::kLampHousing: return "lamp_housing";
-    case TemperatureSensor::kSpectrometer: return "spectrometer";
-    case TemperatureSensor::kController: return "controller";
-    case TemperatureSensor::kMotorDrivers: return "motor_drivers";
+    case TemperatureSensor::kLampHousing:
+      return "lamp_housing";
+    case TemperatureSensor::kSpectrometer:
+      return "spectrometer";
+    case TemperatureSensor::kController:
+      return "controller";
+    case TemperatureSensor::kMotorDrivers:
+      return "motor_drivers";
   }
   return "unknown";
 }
 std::string_view ToString(MotionKind k) {
   switch (k) {
-    case MotionKind::kMove: return "move";
-    case MotionKind::kHome: return "home";
-    case MotionKind::kPark: return "park";
+    case MotionKind::kMove:
+      return "move";
+    case MotionKind::kHome:
+      return "home";
+    case MotionKind::kPark:
+      return "park";
   }
   return "unknown";
 }
@@ -214,7 +268,8 @@ bool SpectrumChunkEvent::operator==(const SpectrumChunkEvent& o) const {
   return true;
 }
 
-size_t EncodeResponse(MessageType request_type, uint16_t seq, const ErrorResponse& m, std::span<uint8_t> out) {
+size_t EncodeResponse(MessageType request_type, uint16_t seq, const ErrorResponse& m,
+                      std::span<uint8_t> out) {
   (void)request_type;  // carried in the payload (m.request_type)
   return EncodeMessageFrame(static_cast<uint8_t>(MessageType::kError), kFlagResponse, seq, m, out);
 }
@@ -228,10 +283,10 @@ size_t EncodeError(const FrameHeader& request, ErrorCode code, uint32_t detail, 
 }
 
 // ---- Empty payloads ----
-#define NACRE_EMPTY_CODEC(T)                                                                   \
-  size_t EncodePayload(const T&, std::span<uint8_t>) { return 0; }                             \
-  ErrorCode DecodePayload(std::span<const uint8_t> in, T* m, uint32_t* bad_offset) {           \
-    return DecodeEmpty(in, m, bad_offset);                                                     \
+#define NACRE_EMPTY_CODEC(T)                                                         \
+  size_t EncodePayload(const T&, std::span<uint8_t>) { return 0; }                   \
+  ErrorCode DecodePayload(std::span<const uint8_t> in, T* m, uint32_t* bad_offset) { \
+    return DecodeEmpty(in, m, bad_offset);                                           \
   }
 NACRE_EMPTY_CODEC(IdentifyRequest)
 NACRE_EMPTY_CODEC(GetStatusRequest)
@@ -361,8 +416,10 @@ ErrorCode DecodePayload(std::span<const uint8_t> in, SetWatchdogRequest* m, uint
 
 std::string_view ToString(SampleSlot s) {
   switch (s) {
-    case SampleSlot::kSample: return "sample";
-    case SampleSlot::kWhiteTile: return "white_tile";
+    case SampleSlot::kSample:
+      return "sample";
+    case SampleSlot::kWhiteTile:
+      return "white_tile";
   }
   return "unknown";
 }
@@ -485,7 +542,8 @@ ErrorCode DecodePayload(std::span<const uint8_t> in, StatusResponse* m, uint32_t
   if ((m->moving_mask & ~kAllAxesMask) != 0) return ValueError(40, bad_offset);
   if ((m->homed_mask & ~kAllAxesMask) != 0) return ValueError(41, bad_offset);
   if (motion_state > static_cast<uint8_t>(MotionState::kParking)) return ValueError(42, bad_offset);
-  if (measurement_state > static_cast<uint8_t>(MeasurementState::kIntegrating)) return ValueError(43, bad_offset);
+  if (measurement_state > static_cast<uint8_t>(MeasurementState::kIntegrating))
+    return ValueError(43, bad_offset);
   if (lamp_state > static_cast<uint8_t>(LampState::kFailed)) return ValueError(48, bad_offset);
   if (!shutter_valid) return ValueError(49, bad_offset);
   if (reserved != 0) return ValueError(50, bad_offset);
@@ -534,7 +592,8 @@ ErrorCode DecodePayload(std::span<const uint8_t> in, ConfigResponse* m, uint32_t
     a.home_direction = static_cast<int8_t>(r.U8());
     const uint8_t r0 = r.U8();
     const uint16_t r1 = r.U16();
-    if (bad_axis < 0 && ((a.home_direction != 1 && a.home_direction != -1) || r0 != 0 || r1 != 0)) bad_axis = i;
+    if (bad_axis < 0 && ((a.home_direction != 1 && a.home_direction != -1) || r0 != 0 || r1 != 0))
+      bad_axis = i;
   }
   m->min_separation_mdeg = r.I32();
   ReadPose(r, &m->park);

@@ -71,7 +71,12 @@ bool IsRequestType(MessageType type);  // 0x01..0x3F
 bool IsEventType(MessageType type);    // 0x40..0x5F
 
 // The four axes, in wire order everywhere a Pose or per-axis array appears.
-enum class Axis : uint8_t { kSourceZenith = 0, kSourceAzimuth = 1, kDetectorZenith = 2, kDetectorAzimuth = 3 };
+enum class Axis : uint8_t {
+  kSourceZenith = 0,
+  kSourceAzimuth = 1,
+  kDetectorZenith = 2,
+  kDetectorAzimuth = 3
+};
 inline constexpr int kAxisCount = 4;
 inline constexpr uint8_t kAllAxesMask = 0x0F;
 std::string_view ToString(Axis axis);
@@ -158,7 +163,8 @@ struct SelectSlotRequest {  // payload: u8 slot (0 sample, 1 white tile). Refuse
 // firmware keeps until the next Measure. The answer has the SpectrumChunk payload layout. As a request
 // it is retried like any other, so the host recovers chunks lost on a noisy link piece by piece
 // (a small count keeps each answer short, hence likely to arrive whole).
-struct ReadSpectrumRequest {  // payload: u32 measurement_id, u16 first_pixel, u16 count (1..kMaxPixelsPerChunk)
+struct ReadSpectrumRequest {  // payload: u32 measurement_id, u16 first_pixel, u16 count
+                              // (1..kMaxPixelsPerChunk)
   static constexpr MessageType kType = MessageType::kReadSpectrum;
   uint32_t measurement_id = 0;
   uint16_t first_pixel = 0;
@@ -220,14 +226,19 @@ std::string_view ToString(MeasurementState s);
 std::string_view ToString(LampState s);
 
 inline constexpr int kTemperatureCount = 4;
-enum class TemperatureSensor : uint8_t { kLampHousing = 0, kSpectrometer = 1, kController = 2, kMotorDrivers = 3 };
+enum class TemperatureSensor : uint8_t {
+  kLampHousing = 0,
+  kSpectrometer = 1,
+  kController = 2,
+  kMotorDrivers = 3
+};
 std::string_view ToString(TemperatureSensor s);
 
 struct StatusResponse {
   // payload: u64 uptime_us, Pose position, Pose target, u8 moving_mask, u8 homed_mask, u8 motion_state,
-  //          u8 measurement_state, u32 faults, u8 lamp_state, u8 shutter_open, u16 reserved 0, u32 lamp_on_ms,
-  //          i32 temperature_mc[4], u32 watchdog_timeout_ms, u32 rx_frames, u32 rx_errors,
-  //          u32 duplicates                                                                     (88 bytes)
+  //          u8 measurement_state, u32 faults, u8 lamp_state, u8 shutter_open, u16 reserved 0, u32
+  //          lamp_on_ms, i32 temperature_mc[4], u32 watchdog_timeout_ms, u32 rx_frames, u32 rx_errors, u32
+  //          duplicates                                                                     (88 bytes)
   uint64_t uptime_us = 0;
   Pose position;  // encoder positions; meaningful per axis only when its homed bit is set
   Pose target;
@@ -313,7 +324,8 @@ struct ErrorResponse {  // type kError. payload: u16 code, u8 request_type, u8 r
 enum class MotionKind : uint8_t { kMove = 0, kHome = 1, kPark = 2 };
 std::string_view ToString(MotionKind k);
 
-struct MotionDoneEvent {  // payload: u32 motion_id, u8 kind, u8 reserved 0, u16 result (ErrorCode), Pose position
+struct MotionDoneEvent {  // payload: u32 motion_id, u8 kind, u8 reserved 0, u16 result (ErrorCode), Pose
+                          // position
   static constexpr MessageType kType = MessageType::kMotionDone;
   uint32_t motion_id = 0;
   MotionKind kind = MotionKind::kMove;
@@ -322,7 +334,8 @@ struct MotionDoneEvent {  // payload: u32 motion_id, u8 kind, u8 reserved 0, u16
   bool operator==(const MotionDoneEvent&) const = default;
 };
 inline constexpr uint8_t kNoAxis = 0xFF;
-struct FaultEvent {  // payload: u32 raised, u32 active, u16 code, u8 axis (0xFF: none), u8 reserved 0, u64 time_us
+struct FaultEvent {  // payload: u32 raised, u32 active, u16 code, u8 axis (0xFF: none), u8 reserved 0, u64
+                     // time_us
   static constexpr MessageType kType = MessageType::kFault;
   uint32_t raised = 0;  // bits newly latched by this event
   uint32_t active = 0;  // all latched bits after it
@@ -346,7 +359,8 @@ struct SpectrumChunkEvent {
 };
 struct MeasurementDoneEvent {
   // payload: u32 measurement_id, u16 result, u8 dark, u8 reserved 0, u32 integration_us, u16 averages,
-  //          u16 saturated_pixels, u64 start_us, u64 end_us, u32 peak_counts, i32 spectrometer_temp_mc (40 bytes)
+  //          u16 saturated_pixels, u64 start_us, u64 end_us, u32 peak_counts, i32 spectrometer_temp_mc (40
+  //          bytes)
   static constexpr MessageType kType = MessageType::kMeasurementDone;
   uint32_t measurement_id = 0;
   ErrorCode result = ErrorCode::kOk;  // kOk: all chunks were sent before this event
@@ -367,8 +381,8 @@ struct MeasurementDoneEvent {
 // kPayloadLength or kPayloadValue; *m is only valid on kOk. On kPayloadValue, *bad_offset (if given) is the
 // byte offset of the offending field; on kPayloadLength it is the expected size (for variable payloads, the
 // size implied by the count field).
-#define NACRE_PROTO_CODEC(T)                                      \
-  size_t EncodePayload(const T& m, std::span<uint8_t> out);       \
+#define NACRE_PROTO_CODEC(T)                                \
+  size_t EncodePayload(const T& m, std::span<uint8_t> out); \
   ErrorCode DecodePayload(std::span<const uint8_t> in, T* m, uint32_t* bad_offset = nullptr);
 NACRE_PROTO_CODEC(IdentifyRequest)
 NACRE_PROTO_CODEC(PingRequest)
@@ -435,7 +449,8 @@ size_t EncodeResponse(MessageType request_type, uint16_t seq, const M& m, std::s
   return EncodeMessageFrame(static_cast<uint8_t>(request_type), kFlagResponse, seq, m, out);
 }
 size_t EncodeResponse(MessageType request_type, uint16_t seq, const ErrorResponse& m, std::span<uint8_t> out);
-// The Error frame that refuses the request with header `request`: code, detail, and the request's type and seq.
+// The Error frame that refuses the request with header `request`: code, detail, and the request's type and
+// seq.
 size_t EncodeError(const FrameHeader& request, ErrorCode code, uint32_t detail, std::span<uint8_t> out);
 // An event: type M::kType, flags kFlagEvent, seq = the device's event counter.
 template <typename M>

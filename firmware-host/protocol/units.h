@@ -40,15 +40,21 @@ inline constexpr int32_t kMilliCelsiusPerCelsius = 1000;
 inline constexpr uint32_t kPmPerNm = 1000;
 inline constexpr uint32_t kUsPerSecond = 1000000;
 
-constexpr int32_t MdegFromDeg(double deg) { return units_internal::RoundSaturate<int32_t>(deg * kMdegPerDeg); }
+constexpr int32_t MdegFromDeg(double deg) {
+  return units_internal::RoundSaturate<int32_t>(deg * kMdegPerDeg);
+}
 constexpr double DegFromMdeg(int32_t mdeg) { return static_cast<double>(mdeg) / kMdegPerDeg; }
 constexpr int32_t MilliCelsiusFromCelsius(double c) {
   return units_internal::RoundSaturate<int32_t>(c * kMilliCelsiusPerCelsius);
 }
-constexpr double CelsiusFromMilliCelsius(int32_t mc) { return static_cast<double>(mc) / kMilliCelsiusPerCelsius; }
+constexpr double CelsiusFromMilliCelsius(int32_t mc) {
+  return static_cast<double>(mc) / kMilliCelsiusPerCelsius;
+}
 constexpr uint32_t PmFromNm(double nm) { return units_internal::RoundSaturate<uint32_t>(nm * kPmPerNm); }
 constexpr double NmFromPm(uint32_t pm) { return static_cast<double>(pm) / kPmPerNm; }
-constexpr uint32_t UsFromSeconds(double s) { return units_internal::RoundSaturate<uint32_t>(s * kUsPerSecond); }
+constexpr uint32_t UsFromSeconds(double s) {
+  return units_internal::RoundSaturate<uint32_t>(s * kUsPerSecond);
+}
 constexpr double SecondsFromUs(uint64_t us) { return static_cast<double>(us) / kUsPerSecond; }
 
 }  // namespace nacre::proto

@@ -54,11 +54,12 @@ ApertureAveragedBrdf::ApertureAveragedBrdf(std::shared_ptr<const SpectralBrdf> i
   NACRE_CHECK(inner_ != nullptr);
 }
 
-void ApertureAveragedBrdf::Expand(const Query& q, std::vector<Query>* sub, std::vector<double>* weights) const {
+void ApertureAveragedBrdf::Expand(const Query& q, std::vector<Query>* sub,
+                                  std::vector<double>* weights) const {
   const ConeQuadrature src = MakeConeQuadrature(q.wi, Radians(options_.source_half_angle_deg), options_.rings,
                                                 options_.nodes_per_ring);
-  const ConeQuadrature det = MakeConeQuadrature(q.wo, Radians(options_.detector_half_angle_deg), options_.rings,
-                                                options_.nodes_per_ring);
+  const ConeQuadrature det = MakeConeQuadrature(q.wo, Radians(options_.detector_half_angle_deg),
+                                                options_.rings, options_.nodes_per_ring);
   double total = 0;
   for (size_t i = 0; i < src.directions.size(); ++i) {
     if (src.directions[i].z() <= 0) continue;
@@ -104,7 +105,8 @@ void ApertureAveragedBrdf::EvalBatch(std::span<const Query> queries, std::span<d
       // Standard errors of the sub-queries are combined as if independent (variances add with squared
       // weights). Tallies of one Monte Carlo run into neighbouring cones are in fact correlated, so for
       // such models this is an approximation; deterministic models have u = 0 anyway.
-      if (!u_out.empty()) u_out[q * nw + l] += weights[s] * weights[s] * u_sub[s * nw + l] * u_sub[s * nw + l];
+      if (!u_out.empty())
+        u_out[q * nw + l] += weights[s] * weights[s] * u_sub[s * nw + l] * u_sub[s * nw + l];
     }
   }
   if (!u_out.empty())

@@ -36,7 +36,8 @@ StatusOr<std::unique_ptr<DiskCachedBrdf>> DiskCachedBrdf::Create(std::shared_ptr
   }
   std::error_code ec;
   std::filesystem::create_directories(options.dir, ec);
-  if (ec) return Status::Error("cache directory " + options.dir + ": cannot be created (" + ec.message() + ")");
+  if (ec)
+    return Status::Error("cache directory " + options.dir + ": cannot be created (" + ec.message() + ")");
   if (access(options.dir.c_str(), W_OK | X_OK) != 0) {
     return Status::Error("cache directory " + options.dir + ": not writable (" + std::strerror(errno) + ")");
   }
@@ -93,8 +94,8 @@ std::string DiskCachedBrdf::EntryPath(const Vector3& wi, const Vector3& wo) cons
   return PathOf(Key(Query{wi, wo}));
 }
 
-DiskCachedBrdf::Found DiskCachedBrdf::Load(const std::string& key, const std::string& path, std::span<double> f,
-                                           std::span<double> u) const {
+DiskCachedBrdf::Found DiskCachedBrdf::Load(const std::string& key, const std::string& path,
+                                           std::span<double> f, std::span<double> u) const {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Found::kNone;
   std::stringstream buf;
@@ -105,7 +106,8 @@ DiskCachedBrdf::Found DiskCachedBrdf::Load(const std::string& key, const std::st
   std::string line;
   if (!std::getline(s, line) || line != kHeader) return Found::kOther;
   size_t key_bytes = 0;
-  if (!std::getline(s, line) || std::sscanf(line.c_str(), "key %zu", &key_bytes) != 1 || key_bytes != key.size()) {
+  if (!std::getline(s, line) || std::sscanf(line.c_str(), "key %zu", &key_bytes) != 1 ||
+      key_bytes != key.size()) {
     return Found::kOther;
   }
   std::string stored(key_bytes, '\0');
@@ -113,7 +115,8 @@ DiskCachedBrdf::Found DiskCachedBrdf::Load(const std::string& key, const std::st
     return Found::kOther;
   }
   size_t n = 0;
-  if (!std::getline(s, line) || std::sscanf(line.c_str(), "values %zu", &n) != 1 || n != f.size()) return Found::kOther;
+  if (!std::getline(s, line) || std::sscanf(line.c_str(), "values %zu", &n) != 1 || n != f.size())
+    return Found::kOther;
   for (size_t l = 0; l < n; ++l) {
     double fv = 0, uv = 0;
     if (!(s >> fv >> uv) || !std::isfinite(fv) || !std::isfinite(uv) || uv < 0) return Found::kOther;

@@ -57,7 +57,8 @@ StatusOr<CsvTable> ParseCsv(const std::string& text, const std::string& source,
         if (table.Column(r) < 0) {
           std::string expected;
           for (size_t i = 0; i < required.size(); ++i) expected += (i ? "," : "") + required[i];
-          return Status::Error(where + ": header lacks column '" + r + "'; expected a header with " + expected);
+          return Status::Error(where + ": header lacks column '" + r + "'; expected a header with " +
+                               expected);
         }
       }
       continue;

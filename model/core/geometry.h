@@ -1,7 +1,8 @@
 // Directions and measurement geometries, in the conventions of docs/conventions.md:
 // z is the surface normal pointing out of the paint into air; theta is the polar angle from z,
 // phi the azimuth from x toward y. wi points toward the light, wo toward the detector; both are unit
-// vectors in the upper hemisphere for reflection. The mirror direction of (theta, phi) is (theta, phi + 180°).
+// vectors in the upper hemisphere for reflection. The mirror direction of (theta, phi) is (theta, phi +
+// 180°).
 #pragma once
 
 #include <Eigen/Core>

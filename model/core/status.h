@@ -24,9 +24,7 @@ class Status {
 
   // Prefixes the message with a location, e.g. Status::Error("1.7 is outside").WithContext("pvc")
   // gives "pvc: 1.7 is outside".
-  Status WithContext(const std::string& where) const {
-    return ok() ? *this : Error(where + ": " + message_);
-  }
+  Status WithContext(const std::string& where) const { return ok() ? *this : Error(where + ": " + message_); }
 
  private:
   Status(std::string message, bool error) : message_(std::move(message)), error_(error) {}
@@ -37,7 +35,7 @@ class Status {
 template <typename T>
 class StatusOr {
  public:
-  StatusOr(T value) : value_(std::move(value)) {}        // NOLINT: implicit by design
+  StatusOr(T value) : value_(std::move(value)) {}         // NOLINT: implicit by design
   StatusOr(Status status) : status_(std::move(status)) {  // NOLINT
     NACRE_CHECK(!status_.ok()) << "StatusOr built from an OK status without a value";
   }
@@ -69,9 +67,9 @@ class StatusOr {
 }  // namespace nacre
 
 // Returns early from a function returning Status or StatusOr when `expr` (a Status) is not OK.
-#define NACRE_RETURN_IF_ERROR(expr)            \
-  do {                                         \
-    ::nacre::Status nacre_status_ = (expr);    \
+#define NACRE_RETURN_IF_ERROR(expr)                \
+  do {                                             \
+    ::nacre::Status nacre_status_ = (expr);        \
     if (!nacre_status_.ok()) return nacre_status_; \
   } while (0)
 

@@ -75,9 +75,12 @@ StatusOr<FitSpace> FitSpaceFromString(const std::string& text) {
 }
 const char* ToString(RobustLoss loss) {
   switch (loss) {
-    case RobustLoss::kNone: return "none";
-    case RobustLoss::kHuber: return "huber";
-    case RobustLoss::kCauchy: return "cauchy";
+    case RobustLoss::kNone:
+      return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
   }
   return "?";
 }
@@ -154,7 +157,8 @@ struct Fitter::Impl {
     // averaged over the same bands (a pearl's minimum reads 5 % higher over 10 nm than at its centre).
     std::shared_ptr<const SpectralBrdf> seen = through_aperture;
     if (set.metadata.bands)
-      seen = std::make_shared<const BandAveragedBrdf>(through_aperture, set.wavelengths_nm, *set.metadata.bands);
+      seen =
+          std::make_shared<const BandAveragedBrdf>(through_aperture, set.wavelengths_nm, *set.metadata.bands);
     const std::vector<double>& mw = seen->wavelengths_nm();
     const size_t nm = mw.size(), ns = queries.size();
     std::vector<double> fm(ns * nm);
@@ -222,9 +226,12 @@ struct Fitter::Impl {
   double LossA() const { return options.loss_scale * std::sqrt(static_cast<double>(ResidualsPerSample())); }
   ceres::LossFunction* MakeLoss() const {
     switch (options.loss) {
-      case RobustLoss::kNone: return nullptr;
-      case RobustLoss::kHuber: return new ceres::HuberLoss(LossA());
-      case RobustLoss::kCauchy: return new ceres::CauchyLoss(LossA());
+      case RobustLoss::kNone:
+        return nullptr;
+      case RobustLoss::kHuber:
+        return new ceres::HuberLoss(LossA());
+      case RobustLoss::kCauchy:
+        return new ceres::CauchyLoss(LossA());
     }
     return nullptr;
   }
@@ -279,7 +286,8 @@ struct Fitter::Impl {
       // An infeasible neighbour (a composition that does not validate): fall back to the other side —
       // for a forward difference, a backward one (else the column would be zero and the parameter look
       // unconstrained).
-      if (ok_a && !ok_b && options.differences == Differences::kForward && a == y[j] && y[j] - h >= ylower[j]) {
+      if (ok_a && !ok_b && options.differences == Differences::kForward && a == y[j] &&
+          y[j] - h >= ylower[j]) {
         b = y[j];
         std::copy(r, r + n, rb.begin());
         ok_b = true;
@@ -293,7 +301,9 @@ struct Fitter::Impl {
         for (int i = 0; i < n; ++i) jac[static_cast<size_t>(i) * np + j] = 0;
         continue;
       }
-      for (int i = 0; i < n; ++i) jac[static_cast<size_t>(i) * np + j] = (rb[static_cast<size_t>(i)] - ra[static_cast<size_t>(i)]) / (b - a);
+      for (int i = 0; i < n; ++i)
+        jac[static_cast<size_t>(i) * np + j] =
+            (rb[static_cast<size_t>(i)] - ra[static_cast<size_t>(i)]) / (b - a);
     }
     return true;
   }
@@ -344,7 +354,8 @@ class Fitter::Impl::SampleCost final : public ceres::CostFunction {
 
 void Fitter::Impl::AddBlocks(ceres::Problem* problem, double* y) {
   for (size_t s = 0; s < set.samples.size(); ++s) {
-    problem->AddResidualBlock(new SampleCost(this, s, ResidualsPerSample(), static_cast<int>(p())), MakeLoss(), y);
+    problem->AddResidualBlock(new SampleCost(this, s, ResidualsPerSample(), static_cast<int>(p())),
+                              MakeLoss(), y);
   }
   for (size_t j = 0; j < p(); ++j) {
     if (std::isfinite(ylower[j])) problem->SetParameterLowerBound(y, static_cast<int>(j), ylower[j]);
@@ -400,7 +411,8 @@ Status Fitter::Impl::PrepareExtra(size_t s) {
     // Sigma_XYZ = sum_l w_l w_l^T (pi u_l)^2, Sigma_Lab = J Sigma_XYZ J^T.
     Eigen::Matrix3d sxyz = Eigen::Matrix3d::Zero();
     for (size_t l = 0; l < nw(); ++l) {
-      const Eigen::Vector3d w(colorimetry->weights(0)[l], colorimetry->weights(1)[l], colorimetry->weights(2)[l]);
+      const Eigen::Vector3d w(colorimetry->weights(0)[l], colorimetry->weights(1)[l],
+                              colorimetry->weights(2)[l]);
       const double ur = kPi * m.u[l];
       sxyz += w * w.transpose() * (ur * ur);
     }
@@ -411,14 +423,15 @@ Status Fitter::Impl::PrepareExtra(size_t s) {
     const double fx = LabFPrime(xyz.X / n.X) / n.X, fy = LabFPrime(xyz.Y / n.Y) / n.Y,
                  fz = LabFPrime(xyz.Z / n.Z) / n.Z;
     Eigen::Matrix3d J;
-    J << 0, 116 * fy, 0,  //
+    J << 0, 116 * fy, 0,         //
         500 * fx, -500 * fy, 0,  //
         0, 200 * fy, -200 * fz;
     Eigen::Matrix3d slab = J * sxyz * J.transpose();
     slab += Eigen::Matrix3d::Identity() * (1e-12 * std::max(slab.trace(), 1e-300));
     Eigen::LLT<Eigen::Matrix3d> llt(slab);
     if (llt.info() != Eigen::Success) {
-      return Status::Error("sample " + std::to_string(s + 1) + ": the CIELAB covariance from u is not positive definite");
+      return Status::Error("sample " + std::to_string(s + 1) +
+                           ": the CIELAB covariance from u is not positive definite");
     }
     e.whiten = llt.matrixL().solve(Eigen::Matrix3d::Identity());
   } else if (options.space == FitSpace::kLab) {
@@ -559,7 +572,8 @@ std::vector<double> Fitter::Impl::NullSpaceShares(const Eigen::MatrixXd& J, FitR
       ++rep->jacobian_rank;
     } else {
       for (size_t j = 0; j < np; ++j) {
-        const double v = k < svd.matrixV().cols() ? svd.matrixV()(static_cast<long>(j), k) : (j == static_cast<size_t>(k) ? 1 : 0);
+        const double v = k < svd.matrixV().cols() ? svd.matrixV()(static_cast<long>(j), k)
+                                                  : (j == static_cast<size_t>(k) ? 1 : 0);
         null_part[j] += v * v;
       }
     }
@@ -587,13 +601,14 @@ Eigen::MatrixXd Fitter::Impl::ParameterCovariance(ceres::Problem* problem, doubl
     if (covariance.GetCovarianceBlock(y, y, c.data())) {
       rep->covariance_ok = true;
       for (size_t i = 0; i < np; ++i)
-        for (size_t j = 0; j < np; ++j) cov(static_cast<long>(i), static_cast<long>(j)) = c[i * np + j] * scale[i] * scale[j];
+        for (size_t j = 0; j < np; ++j)
+          cov(static_cast<long>(i), static_cast<long>(j)) = c[i * np + j] * scale[i] * scale[j];
     }
   }
   rep->covariance_message = rep->covariance_ok
                                 ? (rep->jacobian_rank < static_cast<int>(np)
-                                       ? "pseudo-inverse: the Jacobian has rank " + std::to_string(rep->jacobian_rank) +
-                                             " of " + std::to_string(np)
+                                       ? "pseudo-inverse: the Jacobian has rank " +
+                                             std::to_string(rep->jacobian_rank) + " of " + std::to_string(np)
                                        : "full rank")
                                 : "ceres::Covariance failed (Jacobian unavailable or rank deficient)";
   return cov;
@@ -605,7 +620,8 @@ std::vector<std::vector<double>> Fitter::Impl::Correlation(const Eigen::MatrixXd
   std::vector<std::vector<double>> correlation(np, std::vector<double>(np, kNaN));
   for (size_t i = 0; i < np; ++i) {
     for (size_t j = 0; j < np; ++j) {
-      const double d = std::sqrt(cov(static_cast<long>(i), static_cast<long>(i)) * cov(static_cast<long>(j), static_cast<long>(j)));
+      const double d = std::sqrt(cov(static_cast<long>(i), static_cast<long>(i)) *
+                                 cov(static_cast<long>(j), static_cast<long>(j)));
       correlation[i][j] = covariance_ok && d > 0 ? cov(static_cast<long>(i), static_cast<long>(j)) / d : kNaN;
     }
   }
@@ -632,15 +648,16 @@ FittedParameter Fitter::Impl::ReportParameter(size_t i, const Eigen::MatrixXd& c
   const double typical = std::max({std::abs(x[i]), std::abs(fr.start), std::abs(scale[i])});
   if (null_part > 0.1) {
     fp.identifiable = false;
-    fp.note = "in the Jacobian's null space (" + std::to_string(static_cast<int>(std::lround(100 * null_part))) +
+    fp.note = "in the Jacobian's null space (" +
+              std::to_string(static_cast<int>(std::lround(100 * null_part))) +
               "% of it): the data do not constrain it";
   } else if (!covariance_ok) {
     fp.identifiable = false;
     fp.note = "no covariance";
   } else if (fp.uncertainty > options.unidentifiable_relative_u * typical) {
     fp.identifiable = false;
-    fp.note = "uncertainty larger than " + std::to_string(static_cast<int>(100 * options.unidentifiable_relative_u)) +
-              "% of its size";
+    fp.note = "uncertainty larger than " +
+              std::to_string(static_cast<int>(100 * options.unidentifiable_relative_u)) + "% of its size";
   }
   if (fp.at_bound) {
     fp.note += std::string(fp.note.empty() ? "" : "; ") + "at its " + (at_lower ? "lower" : "upper") +
@@ -652,8 +669,9 @@ FittedParameter Fitter::Impl::ReportParameter(size_t i, const Eigen::MatrixXd& c
 Fitter::Fitter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Fitter::~Fitter() = default;
 
-StatusOr<std::unique_ptr<Fitter>> Fitter::Create(std::string paint_json, std::vector<FreeParameter> parameters,
-                                                 ModelFactory factory, FitOptions options) {
+StatusOr<std::unique_ptr<Fitter>> Fitter::Create(std::string paint_json,
+                                                 std::vector<FreeParameter> parameters, ModelFactory factory,
+                                                 FitOptions options) {
   auto impl = std::make_unique<Impl>();
   impl->doc = json::parse(paint_json, nullptr, /*allow_exceptions=*/false);
   if (impl->doc.is_discarded()) return Status::Error("the start composition is not valid JSON");
@@ -732,8 +750,8 @@ Status Fitter::AddSample(BrdfSample sample) {
   }
   for (size_t l = 0; l < m.nw(); ++l) {
     if (!std::isfinite(sample.f[l]) || !(sample.u[l] > 0) || !std::isfinite(sample.u[l])) {
-      return Status::Error("sample " + std::to_string(s + 1) + " at " + std::to_string(m.set.wavelengths_nm[l]) +
-                           " nm: expected finite f and u > 0");
+      return Status::Error("sample " + std::to_string(s + 1) + " at " +
+                           std::to_string(m.set.wavelengths_nm[l]) + " nm: expected finite f and u > 0");
     }
   }
   const Vector3 wi = DirectionFromDeg(sample.geometry.in), wo = DirectionFromDeg(sample.geometry.out);
@@ -767,9 +785,7 @@ Status Fitter::SetValues(const std::vector<double>& values) {
   return Status::Ok();
 }
 
-std::string Fitter::FittedPaintJson() const {
-  return impl_->DocAt(impl_->values).dump(2) + "\n";
-}
+std::string Fitter::FittedPaintJson() const { return impl_->DocAt(impl_->values).dump(2) + "\n"; }
 
 void Fitter::Impl::SetSolution(const std::vector<double>& x) {
   values = x;
@@ -800,15 +816,16 @@ void Fitter::Impl::FollowDiscretisation(std::vector<StartResult>* results, int* 
     if (refreshes == options.max_refreshes) {
       settled = false;
       refresh_message = "the model's discretisation still changed at the solution after " +
-                        std::to_string(refreshes) + " refreshes (the report uses the model rebuilt there; no solve did)";
+                        std::to_string(refreshes) +
+                        " refreshes (the report uses the model rebuilt there; no solve did)";
       return;
     }
     StartResult r = Solve(ToY(values), false);
     r.after_refresh = true;
     if (!std::isfinite(r.final_cost)) {
       settled = false;
-      refresh_message = "the solve with the model rebuilt at the solution failed (" + terminations.back().first +
-                        "); the solution before it is kept";
+      refresh_message = "the solve with the model rebuilt at the solution failed (" +
+                        terminations.back().first + "); the solution before it is kept";
       terminations.pop_back();
       return;
     }
@@ -832,7 +849,8 @@ StatusOr<FitReport> Fitter::Fit() {
   for (size_t j = 0; j < np; ++j) {
     lo[j] = std::isfinite(m.ylower[j]) ? m.ylower[j] : y_start[j] - 4 * std::max(std::abs(y_start[j]), 1.0);
     hi[j] = std::isfinite(m.yupper[j]) ? m.yupper[j] : std::max(4 * y_start[j], y_start[j] + 1);
-    if (!std::isfinite(m.yupper[j]) && y_start[j] > 0 && std::isfinite(m.ylower[j])) lo[j] = std::max(lo[j], y_start[j] / 4);
+    if (!std::isfinite(m.yupper[j]) && y_start[j] > 0 && std::isfinite(m.ylower[j]))
+      lo[j] = std::max(lo[j], y_start[j] / 4);
   }
   std::vector<std::vector<double>> chosen = {y_start};
   int screen = 0;
@@ -886,7 +904,8 @@ StatusOr<FitReport> Fitter::Refit() {
   const long ev0 = m.evaluations;
   m.terminations.clear();
   std::vector<StartResult> results = {m.Solve(m.ToY(m.values), false)};
-  if (!std::isfinite(results[0].final_cost)) return Status::Error("the refit failed: " + m.terminations[0].first);
+  if (!std::isfinite(results[0].final_cost))
+    return Status::Error("the refit failed: " + m.terminations[0].first);
   m.SetSolution(results[0].solution);
   int best = 0;
   m.FollowDiscretisation(&results, &best);

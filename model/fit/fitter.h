@@ -8,12 +8,12 @@
 // The least-squares problem is solved with Ceres (hidden in fitter.cpp): one residual block per sample
 // geometry, residuals (f_model - f_meas) / u per wavelength (FitSpace::kSpectral) or the whitened CIELAB
 // difference of R = pi f (FitSpace::kLab), a robust loss per geometry, Ceres bounds, Levenberg–Marquardt,
-// derivatives by finite differences (forward by default) that stay inside the bounds. Fit() first screens a deterministic
-// Halton set of points in the bounds box and refines the best `starts` of them (the start composition is
-// always one): interference colour is periodic in film thickness, so one local solve can stop in the wrong
-// order. Refit() is the warm start for on-line fitting during a scan: AddSample(), then Refit() from the
-// previous solution. docs/fit.md gives the weighting, the loss scale, the identifiability criterion and
-// the measured speed.
+// derivatives by finite differences (forward by default) that stay inside the bounds. Fit() first screens a
+// deterministic Halton set of points in the bounds box and refines the best `starts` of them (the start
+// composition is always one): interference colour is periodic in film thickness, so one local solve can stop
+// in the wrong order. Refit() is the warm start for on-line fitting during a scan: AddSample(), then Refit()
+// from the previous solution. docs/fit.md gives the weighting, the loss scale, the identifiability criterion
+// and the measured speed.
 //
 // A Fitter is not thread-safe; use one per thread.
 #pragma once
@@ -62,8 +62,8 @@ struct FitOptions {
   // A geometry is an outlier when its RMS normalised residual sqrt(|r|^2 / n) exceeds loss_scale: the
   // loss acts on each geometry's |r|^2 with the Ceres scale a = loss_scale * sqrt(n) (n residuals).
   double loss_scale = 2.0;
-  int starts = 8;          // local solves in Fit(); 1 = only from the start composition
-  int screen_points = 0;   // points screened before the starts are chosen; 0 = max(16 p, 8 starts)
+  int starts = 8;         // local solves in Fit(); 1 = only from the start composition
+  int screen_points = 0;  // points screened before the starts are chosen; 0 = max(16 p, 8 starts)
   ApertureOptions aperture;
   // Forward differences with a 1e-6 step: p model evaluations per Jacobian (central: 2p), and on the
   // fast model the same final cost as central 1e-4 in less time (the figures: docs/benchmarks/fit.md,
@@ -111,10 +111,10 @@ struct GeometryResidual {
   Geometry geometry;
   Lab measured, model;
   double delta_e00 = 0;
-  double chi2 = 0;               // sum over wavelengths of ((f_model - f_meas) / u)^2
-  double rms_normalized = 0;     // sqrt(chi2 / wavelengths)
+  double chi2 = 0;            // sum over wavelengths of ((f_model - f_meas) / u)^2
+  double rms_normalized = 0;  // sqrt(chi2 / wavelengths)
   double max_abs_normalized = 0;
-  double robust_weight = 1;      // rho'(|r|^2) of the loss: 1 = full weight
+  double robust_weight = 1;        // rho'(|r|^2) of the loss: 1 = full weight
   std::vector<double> normalized;  // (f_model - f_meas) / u per wavelength
 };
 
@@ -148,16 +148,16 @@ struct FitReport {
   int dof = 0;              // residuals - parameters (spectral)
   double reduced_chi2 = 0;  // chi2 / dof (NaN when dof <= 0)
   double rms_normalized = 0;
-  double fit_chi2 = 0;      // sum of squared residuals in the fitting space (spectral or whitened Lab)
+  double fit_chi2 = 0;  // sum of squared residuals in the fitting space (spectral or whitened Lab)
   int fit_dof = 0;
-  double cost = 0;          // the objective Ceres minimised (1/2 sum of the robust loss)
+  double cost = 0;  // the objective Ceres minimised (1/2 sum of the robust loss)
   FitSpace space = FitSpace::kSpectral;
   RobustLoss loss = RobustLoss::kHuber;
   double loss_scale = 0;
   int screen_points = 0;
   std::vector<StartResult> starts;
   int best_start = 0;
-  int iterations = 0;       // sum over the local solves
+  int iterations = 0;  // sum over the local solves
   long model_evaluations = 0;
   double seconds = 0;
   bool converged = false;
@@ -176,8 +176,9 @@ class Fitter {
  public:
   // `paint_json`: the start composition (its text); `parameters`: from ResolveFreeParameters.
   // Fails if the start does not parse or its model cannot be built.
-  static StatusOr<std::unique_ptr<Fitter>> Create(std::string paint_json, std::vector<FreeParameter> parameters,
-                                                  ModelFactory factory, FitOptions options = {});
+  static StatusOr<std::unique_ptr<Fitter>> Create(std::string paint_json,
+                                                  std::vector<FreeParameter> parameters, ModelFactory factory,
+                                                  FitOptions options = {});
   ~Fitter();
   Fitter(const Fitter&) = delete;
   Fitter& operator=(const Fitter&) = delete;

@@ -95,7 +95,8 @@ std::string ToJsonPointer(const std::vector<PathStep>& steps) {
     if (s.key.empty()) {
       p += std::to_string(s.index);
     } else {
-      for (char c : s.key) p += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
+      for (char c : s.key)
+        p += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
     }
   }
   return p;

@@ -13,10 +13,10 @@
 namespace nacre {
 
 struct FreeParameter {
-  std::string path;    // as the user wrote it, e.g. "layers[1].flakes[0].stack[0].thickness_nm"
-  double start = 0;    // the value in the start composition
-  double lower = 0;    // bounds the fit keeps the value inside (inclusive; open physical bounds
-  double upper = 0;    // are closed a small step inside, e.g. thickness_um >= 1e-3)
+  std::string path;  // as the user wrote it, e.g. "layers[1].flakes[0].stack[0].thickness_nm"
+  double start = 0;  // the value in the start composition
+  double lower = 0;  // bounds the fit keeps the value inside (inclusive; open physical bounds
+  double upper = 0;  // are closed a small step inside, e.g. thickness_um >= 1e-3)
   bool bounds_from_user = false;
 };
 

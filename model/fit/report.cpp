@@ -113,8 +113,8 @@ std::string FitReportJson(const FitReport& r) {
 
 std::string FitReportText(const FitReport& r) {
   std::ostringstream os;
-  os << "fit (" << ToString(r.space) << ", loss " << ToString(r.loss) << " scale " << r.loss_scale << "): "
-     << r.geometries.size() << " samples, " << r.parameters.size() << " free parameters\n";
+  os << "fit (" << ToString(r.space) << ", loss " << ToString(r.loss) << " scale " << r.loss_scale
+     << "): " << r.geometries.size() << " samples, " << r.parameters.size() << " free parameters\n";
   size_t width = 4;
   for (const FittedParameter& p : r.parameters) width = std::max(width, p.path.size());
   // Both uncertainties, labelled: from the samples' stated u alone, and that times the Birge ratio
@@ -142,21 +142,22 @@ std::string FitReportText(const FitReport& r) {
   for (size_t i = 0; i < np; ++i) {
     for (size_t j = i + 1; j < np; ++j) {
       if (std::abs(r.correlation[i][j]) > 0.95) {
-        os << "  strongly correlated: " << r.parameters[i].path << " / " << r.parameters[j].path << " r = "
-           << Fmt("%.3f", r.correlation[i][j]) << "\n";
+        os << "  strongly correlated: " << r.parameters[i].path << " / " << r.parameters[j].path
+           << " r = " << Fmt("%.3f", r.correlation[i][j]) << "\n";
       }
     }
   }
   os << "  covariance: " << r.covariance_message << "\n";
-  os << "  per geometry (theta_i phi_i theta_o phi_o): measured L* a* b* | fitted L* a* b* | ΔE00 | RMS (f - f_meas)/u"
+  os << "  per geometry (theta_i phi_i theta_o phi_o): measured L* a* b* | fitted L* a* b* | ΔE00 | RMS (f - "
+        "f_meas)/u"
         " | loss weight\n";
   for (const GeometryResidual& g : r.geometries) {
     os << "   " << Fmt("%5.1f", g.geometry.in.theta_deg) << " " << Fmt("%5.1f", g.geometry.in.phi_deg) << " "
        << Fmt("%5.1f", g.geometry.out.theta_deg) << " " << Fmt("%5.1f", g.geometry.out.phi_deg) << " | "
-       << Fmt("%7.2f", g.measured.L) << " " << Fmt("%6.2f", g.measured.a) << " " << Fmt("%6.2f", g.measured.b) << " | "
-       << Fmt("%7.2f", g.model.L) << " " << Fmt("%6.2f", g.model.a) << " " << Fmt("%6.2f", g.model.b) << " | "
-       << Fmt("%5.2f", g.delta_e00) << " | " << Fmt("%7.2f", g.rms_normalized) << " | " << Fmt("%.2f", g.robust_weight)
-       << "\n";
+       << Fmt("%7.2f", g.measured.L) << " " << Fmt("%6.2f", g.measured.a) << " " << Fmt("%6.2f", g.measured.b)
+       << " | " << Fmt("%7.2f", g.model.L) << " " << Fmt("%6.2f", g.model.a) << " " << Fmt("%6.2f", g.model.b)
+       << " | " << Fmt("%5.2f", g.delta_e00) << " | " << Fmt("%7.2f", g.rms_normalized) << " | "
+       << Fmt("%.2f", g.robust_weight) << "\n";
   }
   os << "  mean ΔE00 " << Fmt("%.3f", r.mean_delta_e00) << ", max ΔE00 " << Fmt("%.3f", r.max_delta_e00)
      << "; chi2 " << Fmt("%.4g", r.chi2) << " / dof " << r.dof << " = " << Fmt("%.3f", r.reduced_chi2)
@@ -166,10 +167,11 @@ std::string FitReportText(const FitReport& r) {
   if (down > 0) os << "  " << down << " geometries downweighted by the robust loss\n";
   os << "  " << r.starts.size() << " local solve(s) after screening " << r.screen_points << " points; "
      << r.iterations << " iterations, " << r.model_evaluations << " model evaluations, "
-     << Fmt("%.3f", r.seconds) << " s; " << (r.converged ? "converged" : "NOT converged") << ": " << r.termination
-     << "\n";
+     << Fmt("%.3f", r.seconds) << " s; " << (r.converged ? "converged" : "NOT converged") << ": "
+     << r.termination << "\n";
   if (r.model_refreshes > 0) {
-    os << "  model rebuilt at the solution " << r.model_refreshes << " time(s) (its grid or Fourier orders had "
+    os << "  model rebuilt at the solution " << r.model_refreshes
+       << " time(s) (its grid or Fourier orders had "
        << "changed there) and solved again from it\n";
   }
   if (!r.discretisation_settled) os << "  WARNING: " << r.refresh_message << "\n";

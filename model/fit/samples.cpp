@@ -82,7 +82,8 @@ StatusOr<SampleSet> ParseSamplesCsv(const std::string& text, const std::string& 
     }
   }
   if (set.wavelengths_nm.empty()) {
-    return Status::Error(source + ": header: no f_<nm> columns; expected theta_i,phi_i,theta_o,phi_o,f_380,...,u_380,...");
+    return Status::Error(
+        source + ": header: no f_<nm> columns; expected theta_i,phi_i,theta_o,phi_o,f_380,...,u_380,...");
   }
   const int ti = table.Column("theta_i"), pi = table.Column("phi_i");
   const int to = table.Column("theta_o"), po = table.Column("phi_o");
@@ -94,7 +95,8 @@ StatusOr<SampleSet> ParseSamplesCsv(const std::string& text, const std::string& 
     BrdfSample s;
     s.geometry.in = {row[static_cast<size_t>(ti)], row[static_cast<size_t>(pi)]};
     s.geometry.out = {row[static_cast<size_t>(to)], row[static_cast<size_t>(po)]};
-    for (auto [name, v] : {std::pair{"theta_i", s.geometry.in.theta_deg}, {"theta_o", s.geometry.out.theta_deg}}) {
+    for (auto [name, v] :
+         {std::pair{"theta_i", s.geometry.in.theta_deg}, {"theta_o", s.geometry.out.theta_deg}}) {
       if (!(v >= 0 && v < 90)) {
         return Status::Error(where + ", " + name + ": " + Num(v) + " is outside [0, 90) (reflection only)");
       }
@@ -133,14 +135,18 @@ namespace {
 StatusOr<SpectralBands> ParseBands(const json& b, const std::string& where) {
   if (!b.is_object()) return Status::Error(where + ": expected an object");
   if (!b.contains("rule") || b["rule"] != "pixel_mean")
-    return Status::Error(where + ".rule: expected \"pixel_mean\" (the mean of the pixels within half a band)");
-  if (!b.contains("band_nm") || !b["band_nm"].is_number()) return Status::Error(where + ".band_nm: expected a number");
-  if (!b.contains("pixel_nm") || !b["pixel_nm"].is_array()) return Status::Error(where + ".pixel_nm: expected an array");
+    return Status::Error(where +
+                         ".rule: expected \"pixel_mean\" (the mean of the pixels within half a band)");
+  if (!b.contains("band_nm") || !b["band_nm"].is_number())
+    return Status::Error(where + ".band_nm: expected a number");
+  if (!b.contains("pixel_nm") || !b["pixel_nm"].is_array())
+    return Status::Error(where + ".pixel_nm: expected an array");
   SpectralBands bands;
   bands.band_nm = b["band_nm"].get<double>();
   for (size_t p = 0; p < b["pixel_nm"].size(); ++p) {
     const json& v = b["pixel_nm"][p];
-    if (!v.is_number()) return Status::Error(where + ".pixel_nm[" + std::to_string(p) + "]: expected a number");
+    if (!v.is_number())
+      return Status::Error(where + ".pixel_nm[" + std::to_string(p) + "]: expected a number");
     bands.pixel_nm.push_back(v.get<double>());
   }
   const Status ok = ValidateBands(bands, {});
@@ -162,7 +168,8 @@ StatusOr<SampleMetadata> ParseSampleSidecar(const std::string& json_text, const 
     const json& inst = doc["instrument"];
     for (auto [key, out] : {std::pair{"model", &m.instrument}, {"serial", &m.serial}}) {
       if (!inst.contains(key)) continue;
-      if (!inst[key].is_string()) return Status::Error(source + ": instrument." + key + ": expected a string");
+      if (!inst[key].is_string())
+        return Status::Error(source + ": instrument." + key + ": expected a string");
       *out = inst[key].get<std::string>();
     }
   }
@@ -219,7 +226,8 @@ StatusOr<SampleSet> ReadSamples(const std::string& csv_path) {
     set.metadata = std::move(meta);
     if (set.metadata.bands) {
       const Status ok = ValidateBands(*set.metadata.bands, set.wavelengths_nm);
-      if (!ok.ok()) return Status::Error(sidecar + ": spectral_bands: " + ok.message() + " (the CSV's wavelengths)");
+      if (!ok.ok())
+        return Status::Error(sidecar + ": spectral_bands: " + ok.message() + " (the CSV's wavelengths)");
     }
   }
   return set;
@@ -274,8 +282,8 @@ std::string SampleSidecarText(const SampleMetadata& m) {
 }
 
 Status WriteSamples(const std::string& csv_path, const SampleSet& set) {
-  for (auto [path, text] : {std::pair{csv_path, SamplesCsvText(set)},
-                            {SidecarPath(csv_path), SampleSidecarText(set.metadata)}}) {
+  for (auto [path, text] :
+       {std::pair{csv_path, SamplesCsvText(set)}, {SidecarPath(csv_path), SampleSidecarText(set.metadata)}}) {
     std::ofstream out(path, std::ios::binary);
     out << text;
     out.close();
@@ -284,8 +292,8 @@ Status WriteSamples(const std::string& csv_path, const SampleSet& set) {
   return Status::Ok();
 }
 
-SampleSet SynthesizeSamples(std::shared_ptr<const SpectralBrdf> model, const std::vector<Geometry>& geometries,
-                            const SyntheticOptions& options) {
+SampleSet SynthesizeSamples(std::shared_ptr<const SpectralBrdf> model,
+                            const std::vector<Geometry>& geometries, const SyntheticOptions& options) {
   const ApertureAveragedBrdf seen(std::move(model), options.aperture);
   SampleSet set;
   set.wavelengths_nm = seen.wavelengths_nm();
@@ -295,10 +303,10 @@ SampleSet SynthesizeSamples(std::shared_ptr<const SpectralBrdf> model, const std
   seen.EvalBatch(queries, f, {});
   std::mt19937_64 rng(options.seed);
   // Box–Muller from the raw 64-bit output: std::normal_distribution is not the same on every library.
-  const auto uniform = [&rng] { return (static_cast<double>(rng() >> 11) + 0.5) * (1.0 / 9007199254740992.0); };
-  const auto normal = [&] {
-    return std::sqrt(-2.0 * std::log(uniform())) * std::cos(2 * kPi * uniform());
+  const auto uniform = [&rng] {
+    return (static_cast<double>(rng() >> 11) + 0.5) * (1.0 / 9007199254740992.0);
   };
+  const auto normal = [&] { return std::sqrt(-2.0 * std::log(uniform())) * std::cos(2 * kPi * uniform()); };
   for (size_t q = 0; q < geometries.size(); ++q) {
     BrdfSample s;
     s.geometry = geometries[q];
@@ -357,8 +365,9 @@ std::vector<Geometry> AstmWithPlaneSweep(int count) {
     bool repeats = false;  // an ASTM geometry itself (a fit takes each geometry once)
     for (size_t i = 0; i < astm; ++i) {
       const bool normal = out[i].out.theta_deg < 1e-9 && g.out.theta_deg < 1e-9;  // any azimuth
-      repeats = repeats || normal ||
-                (out[i].out.phi_deg == g.out.phi_deg && std::abs(out[i].out.theta_deg - g.out.theta_deg) < 1e-9);
+      repeats =
+          repeats || normal ||
+          (out[i].out.phi_deg == g.out.phi_deg && std::abs(out[i].out.theta_deg - g.out.theta_deg) < 1e-9);
     }
     if (!repeats) out.push_back(g);
   }

@@ -80,8 +80,8 @@ struct SyntheticOptions {
   ApertureOptions aperture;
   std::string instrument = "synthetic";
 };
-SampleSet SynthesizeSamples(std::shared_ptr<const SpectralBrdf> model, const std::vector<Geometry>& geometries,
-                            const SyntheticOptions& options);
+SampleSet SynthesizeSamples(std::shared_ptr<const SpectralBrdf> model,
+                            const std::vector<Geometry>& geometries, const SyntheticOptions& options);
 
 // The six ASTM E2194 geometries (45° incidence, aspecular -15°...110°).
 std::vector<Geometry> AstmGeometries();

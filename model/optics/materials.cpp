@@ -170,7 +170,8 @@ const Library& GetLibrary() {
         "(rutile, D(meas.) 4.23)"));
     add(std::make_unique<FormulaMaterial>(
         "TiO2_rutile_e", 4230, 430, 1530, &RutileExtraordinary,
-        "TiO2 rutile, extraordinary ray: n^2 = 7.197 + 0.3322/(l^2 - 0.0843), l in um; J. R. Devore, JOSA 41, "
+        "TiO2 rutile, extraordinary ray: n^2 = 7.197 + 0.3322/(l^2 - 0.0843), l in um; J. R. Devore, JOSA "
+        "41, "
         "416 (1951), valid 430-1530 nm (extrapolated below 430 nm); density 4230 kg/m^3, Handbook of "
         "Mineralogy (rutile, D(meas.) 4.23)"));
     add(std::make_unique<FormulaMaterial>(

@@ -83,7 +83,8 @@ StatusOr<ComplexIndex> ParseComplexIndex(std::string_view text) {
   // values overflow the transfer-matrix arithmetic (n^4 and more appear), so they are refused here.
   constexpr double kMaxIndex = 1000;
   if (n > kMaxIndex || k > kMaxIndex) {
-    return Status::Error(quoted + ": n and k must be at most " + Shortest(kMaxIndex) + " (no physical medium is near it)");
+    return Status::Error(quoted + ": n and k must be at most " + Shortest(kMaxIndex) +
+                         " (no physical medium is near it)");
   }
   // Nor near 0: the transfer matrices divide by N (and by its powers), and a modulus of 1e-126 overflowed
   // them (found by optics_stack_parse_fuzzer). Real media have |N| of order 1 (silver: 0.05 + 3.4i).

@@ -63,7 +63,7 @@ ThinFilmResult ThinFilmRT(C n_front, std::span<const FilmLayer> layers, C n_back
   }
   const double n0 = n_in.real();
   const C beta2 = n0 * n0 * (1 - cos_theta_i * cos_theta_i);  // (n0 sin theta0)^2, conserved (Snell)
-  const double k0 = 2 * std::numbers::pi / lambda_nm;          // per nm
+  const double k0 = 2 * std::numbers::pi / lambda_nm;         // per nm
 
   Mat2 ms{1, 0, 0, 1};
   Mat2 mp{1, 0, 0, 1};
@@ -80,9 +80,9 @@ ThinFilmResult ThinFilmRT(C n_front, std::span<const FilmLayer> layers, C n_back
     // exp(+i delta - b) = exp(i a - 2b) and exp(-i delta - b) = exp(-i a): both bounded by 1.
     const C ep = std::polar(std::exp(-2 * b), a);
     const C em = std::polar(1.0, -a);
-    const C cos_d = 0.5 * (ep + em);           // cos(delta) exp(-b)
-    const C sin_d = C(0, -0.5) * (ep - em);    // sin(delta) exp(-b)
-    C sin_over_q;                              // sin(delta) / q exp(-b) = k d sinc(delta) exp(-b)
+    const C cos_d = 0.5 * (ep + em);         // cos(delta) exp(-b)
+    const C sin_d = C(0, -0.5) * (ep - em);  // sin(delta) exp(-b)
+    C sin_over_q;                            // sin(delta) / q exp(-b) = k d sinc(delta) exp(-b)
     if (std::abs(delta) < 1e-4) {
       const C d2 = delta * delta;
       sin_over_q = kd * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0)) * std::exp(-b);
@@ -182,7 +182,8 @@ StatusOr<ThinFilmStack> ThinFilmStack::Parse(std::string_view text) {
   if (parts.size() < 2) {
     return Status::Error("stack '" + std::string(text) +
                          "': expected the incident and exit media and the layers between them, separated by "
-                         "'|', " + example);
+                         "'|', " +
+                         example);
   }
   auto where = [&](size_t i) {
     return "stack element " + std::to_string(i + 1) + " '" + std::string(parts[i]) + "' (character " +

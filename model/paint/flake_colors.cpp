@@ -34,8 +34,8 @@ StatusOr<std::vector<FlakeColor>> ComputeFlakeColors(const Paint& paint, const C
         if (m == nullptr) continue;
         const bool extrapolated =
             std::any_of(grid.nm().begin(), grid.nm().end(), [m](double nm) { return m->IsExtrapolated(nm); });
-        if (extrapolated && std::find(c.extrapolated_materials.begin(), c.extrapolated_materials.end(), name) ==
-                                c.extrapolated_materials.end()) {
+        if (extrapolated && std::find(c.extrapolated_materials.begin(), c.extrapolated_materials.end(),
+                                      name) == c.extrapolated_materials.end()) {
           c.extrapolated_materials.push_back(name);
         }
       }

@@ -24,7 +24,7 @@ struct FlakeColor {
   LCh lch;
   std::vector<double> reflectance;  // R(λ) on the colorimetry's grid
   double r_max = 0;
-  double lambda_max_nm = 0;         // where R peaks on the grid
+  double lambda_max_nm = 0;  // where R peaks on the grid
   // Materials of the flake used outside their data's wavelength range on the grid (may be empty).
   std::vector<std::string> extrapolated_materials;
 };

@@ -27,7 +27,8 @@ StatusOr<FlakeOptics> FlakeOptics::Create(const Flake& flake, const Binder& bind
     }
     return o;
   }
-  if (flake.stack.empty()) return Status::Error("flake \"" + flake.name + "\": an interference flake needs films");
+  if (flake.stack.empty())
+    return Status::Error("flake \"" + flake.name + "\": an interference flake needs films");
   for (const Film& film : flake.stack) {
     const Material* m = FindMaterial(film.material);
     if (m == nullptr) {
@@ -81,7 +82,8 @@ FlakeRT FlakeOptics::Evaluate(double lambda_nm, double cos_theta) const {
   return rt;
 }
 
-FlakeOpticsTable FlakeOpticsTable::Build(const FlakeOptics& optics, const WavelengthGrid& grid, int cos_count) {
+FlakeOpticsTable FlakeOpticsTable::Build(const FlakeOptics& optics, const WavelengthGrid& grid,
+                                         int cos_count) {
   NACRE_CHECK_GE(cos_count, 2);
   FlakeOpticsTable table(grid, static_cast<size_t>(cos_count));
   const size_t nc = table.cos_count_;

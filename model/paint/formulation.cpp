@@ -2,18 +2,21 @@
 
 #include <cmath>
 #include <cstdio>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 namespace nacre {
 
 const char* ToString(ComponentKind kind) {
   switch (kind) {
-    case ComponentKind::kBinder: return "binder";
-    case ComponentKind::kPigment: return "pigment";
-    case ComponentKind::kMirrorFlake: return "mirror flake";
-    case ComponentKind::kInterferenceFlake: return "interference flake";
+    case ComponentKind::kBinder:
+      return "binder";
+    case ComponentKind::kPigment:
+      return "pigment";
+    case ComponentKind::kMirrorFlake:
+      return "mirror flake";
+    case ComponentKind::kInterferenceFlake:
+      return "interference flake";
   }
   return "?";
 }
@@ -49,7 +52,8 @@ StatusOr<Formulation> ComputeFormulation(const Paint& paint, double solids_fract
     for (const Flake& fl : layer.flakes) {
       FormulationComponent c;
       c.name = fl.name;
-      c.kind = fl.kind == FlakeKind::kMirror ? ComponentKind::kMirrorFlake : ComponentKind::kInterferenceFlake;
+      c.kind =
+          fl.kind == FlakeKind::kMirror ? ComponentKind::kMirrorFlake : ComponentKind::kInterferenceFlake;
       c.volume_fraction = fl.pvc * lf.mean_pvc_scale;
       c.density_kg_m3 = fl.density_kg_m3;
       c.density_is_default = fl.density_is_default;

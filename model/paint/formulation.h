@@ -38,8 +38,8 @@ struct LayerFormulation {
   std::string name;
   double dry_thickness_um = 0;
   double wet_thickness_um = 0;
-  double mean_pvc_scale = 1;       // depth-profile mean applied to every pvc
-  double dry_density_kg_m3 = 0;    // of the dry film (= g per litre of dry film)
+  double mean_pvc_scale = 1;     // depth-profile mean applied to every pvc
+  double dry_density_kg_m3 = 0;  // of the dry film (= g per litre of dry film)
   double solvent_ml_per_l_wet = 0;
   std::vector<FormulationComponent> components;  // binder first, then pigments, then flakes
 };

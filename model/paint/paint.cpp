@@ -21,18 +21,24 @@ namespace nacre {
 
 const char* ToString(FlakeKind kind) {
   switch (kind) {
-    case FlakeKind::kMirror: return "mirror";
-    case FlakeKind::kInterference: return "interference";
+    case FlakeKind::kMirror:
+      return "mirror";
+    case FlakeKind::kInterference:
+      return "interference";
   }
   return "?";
 }
 
 const char* ToString(SubstrateKind kind) {
   switch (kind) {
-    case SubstrateKind::kLambertian: return "lambertian";
-    case SubstrateKind::kBlack: return "black";
-    case SubstrateKind::kConductor: return "conductor";
-    case SubstrateKind::kTransparent: return "transparent";
+    case SubstrateKind::kLambertian:
+      return "lambertian";
+    case SubstrateKind::kBlack:
+      return "black";
+    case SubstrateKind::kConductor:
+      return "conductor";
+    case SubstrateKind::kTransparent:
+      return "transparent";
   }
   return "?";
 }
@@ -114,10 +120,9 @@ class DuplicateKeyGuard {
 StatusOr<json> ParseJson(std::string_view text) {
   DuplicateKeyGuard guard;
   try {
-    json doc = json::parse(text.begin(), text.end(),
-                           [&guard](int depth, json::parse_event_t event, json& parsed) {
-                             return guard(depth, event, parsed);
-                           });
+    json doc = json::parse(
+        text.begin(), text.end(),
+        [&guard](int depth, json::parse_event_t event, json& parsed) { return guard(depth, event, parsed); });
     return doc;
   } catch (const ParseRefusal& r) {
     return Status::Error(r.message);
@@ -134,7 +139,9 @@ StatusOr<json> ParseJson(std::string_view text) {
 // Semantic checks and conversion to the C++ structs. The schema has already fixed every type and range
 // it can express; what follows checks the rest and resolves spectra.
 
-Status Err(const std::string& path, const std::string& what) { return Status::Error(Where(path) + ": " + what); }
+Status Err(const std::string& path, const std::string& what) {
+  return Status::Error(Where(path) + ": " + what);
+}
 
 std::string LibraryNames() {
   std::string s;
@@ -162,7 +169,7 @@ StatusOr<PiecewiseLinearSpectrum> ReadSpectrum(const json& v, const std::string&
     for (size_t i = 1; i < nm.size(); ++i) {
       if (!(nm[i] > nm[i - 1])) {
         return Err(Index(Key(path, "nm"), i), Num(nm[i]) + " is not greater than the previous " +
-                                                 Num(nm[i - 1]) + "; expected increasing wavelengths");
+                                                  Num(nm[i - 1]) + "; expected increasing wavelengths");
       }
     }
     auto created = PiecewiseLinearSpectrum::Create(nm, values);
@@ -202,8 +209,10 @@ StatusOr<Binder> ReadBinder(const json& v, const std::string& path) {
   Binder b;
   const bool has_n = v.contains("n"), has_cauchy = v.contains("cauchy");
   if (has_n == has_cauchy) {
-    return Err(path, has_n ? "give either \"n\" or \"cauchy\", not both"
-                           : "missing the index; expected \"n\" (a number) or \"cauchy\" ({\"a\", \"b_um2\", \"c_um4\"})");
+    return Err(
+        path,
+        has_n ? "give either \"n\" or \"cauchy\", not both"
+              : "missing the index; expected \"n\" (a number) or \"cauchy\" ({\"a\", \"b_um2\", \"c_um4\"})");
   }
   if (has_n) {
     b.cauchy_a = v["n"].get<double>();
@@ -259,11 +268,13 @@ StatusOr<Pigment> ReadPigment(const json& v, const std::string& path) {
     p.absorption_per_um = PiecewiseLinearSpectrum::Constant(0);
     p.scattering_per_um = PiecewiseLinearSpectrum::Constant(0);
     if (v.contains("absorption_per_um")) {
-      NACRE_ASSIGN_OR_RETURN(auto a, ReadSpectrum(v["absorption_per_um"], Key(path, "absorption_per_um"), kUnbounded));
+      NACRE_ASSIGN_OR_RETURN(
+          auto a, ReadSpectrum(v["absorption_per_um"], Key(path, "absorption_per_um"), kUnbounded));
       p.absorption_per_um = std::move(a);
     }
     if (v.contains("scattering_per_um")) {
-      NACRE_ASSIGN_OR_RETURN(auto s, ReadSpectrum(v["scattering_per_um"], Key(path, "scattering_per_um"), kUnbounded));
+      NACRE_ASSIGN_OR_RETURN(
+          auto s, ReadSpectrum(v["scattering_per_um"], Key(path, "scattering_per_um"), kUnbounded));
       p.scattering_per_um = std::move(s);
     }
   }
@@ -286,8 +297,8 @@ StatusOr<Flake> ReadFlake(const json& v, const std::string& path, const Layer& l
                                               Num(f.diameter_um) + "; expected a platelet");
   }
   if (!(f.thickness_um < layer.thickness_um)) {
-    return Err(Key(path, "thickness_um"), Num(f.thickness_um) + " is not less than the layer's thickness_um " +
-                                              Num(layer.thickness_um));
+    return Err(Key(path, "thickness_um"),
+               Num(f.thickness_um) + " is not less than the layer's thickness_um " + Num(layer.thickness_um));
   }
   const char* kind = ToString(f.kind);
   if (f.kind == FlakeKind::kMirror) {
@@ -300,7 +311,8 @@ StatusOr<Flake> ReadFlake(const json& v, const std::string& path, const Layer& l
                                     : "missing the optics; expected material (a conductor) or reflectance");
     }
     if (has_material) {
-      NACRE_ASSIGN_OR_RETURN(auto m, ReadMaterial(v["material"], Key(path, "material"), /*conductor_only=*/true));
+      NACRE_ASSIGN_OR_RETURN(auto m,
+                             ReadMaterial(v["material"], Key(path, "material"), /*conductor_only=*/true));
       f.material = (m)->name();
       f.density_kg_m3 = (m)->density_kg_m3();
     } else {
@@ -312,8 +324,8 @@ StatusOr<Flake> ReadFlake(const json& v, const std::string& path, const Layer& l
   } else {
     for (const char* k : {"material", "reflectance"}) {
       if (v.contains(k)) {
-        return Err(Key(path, k), std::string("not used by an ") + kind +
-                                     " flake; give its films in \"stack\"");
+        return Err(Key(path, k),
+                   std::string("not used by an ") + kind + " flake; give its films in \"stack\"");
       }
     }
     if (!v.contains("stack")) return Err(Key(path, "stack"), "missing; expected the films of the flake");
@@ -321,7 +333,8 @@ StatusOr<Flake> ReadFlake(const json& v, const std::string& path, const Layer& l
     double mass_per_area = 0;  // kg/m³ · nm
     for (size_t i = 0; i < stack.size(); ++i) {
       const std::string fp = Index(Key(path, "stack"), i);
-      NACRE_ASSIGN_OR_RETURN(auto m, ReadMaterial(stack[i]["material"], Key(fp, "material"), /*conductor_only=*/false));
+      NACRE_ASSIGN_OR_RETURN(
+          auto m, ReadMaterial(stack[i]["material"], Key(fp, "material"), /*conductor_only=*/false));
       Film film{(m)->name(), stack[i]["thickness_nm"].get<double>()};
       mass_per_area += (m)->density_kg_m3() * film.thickness_nm;
       f.stack.push_back(std::move(film));
@@ -330,7 +343,8 @@ StatusOr<Flake> ReadFlake(const json& v, const std::string& path, const Layer& l
     const double flake_nm = f.thickness_um * 1000;
     if (stack_nm > flake_nm * (1 + 1e-6)) {
       return Err(Key(path, "thickness_um"), Num(f.thickness_um) + " is less than its stack's total " +
-                                                Short(stack_nm / 1000) + " um; expected at least the films' sum");
+                                                Short(stack_nm / 1000) +
+                                                " um; expected at least the films' sum");
     }
     mass_per_area += layer.binder.density_kg_m3 * (flake_nm - stack_nm);
     f.density_kg_m3 = mass_per_area / flake_nm;
@@ -372,8 +386,8 @@ StatusOr<Layer> ReadLayer(const json& v, const std::string& path) {
     std::string what = "total pvc of pigments and flakes " + Short(at_top ? top : bottom);
     if (!layer.depth_profile.IsUniform() || layer.depth_profile.pvc_scale_top != 1) {
       what += " at the layer's " + std::string(at_top ? "top" : "bottom") + " (" + Short(total) +
-              " scaled by the depth profile's " + Num(at_top ? layer.depth_profile.pvc_scale_top
-                                                            : layer.depth_profile.pvc_scale_bottom) + ")";
+              " scaled by the depth profile's " +
+              Num(at_top ? layer.depth_profile.pvc_scale_top : layer.depth_profile.pvc_scale_bottom) + ")";
     }
     return Err(path, what + " is outside [0, 1)");
   }
@@ -399,10 +413,11 @@ StatusOr<Substrate> ReadSubstrate(const json& v, const std::string& path) {
   for (const char* k : {"albedo", "material", "n"}) {
     const bool needed = needs != nullptr && std::string(k) == needs;
     if (needed && !v.contains(k)) {
-      return Err(Key(path, k), "missing; a \"" + kind + "\" substrate needs " +
-                                   (s.kind == SubstrateKind::kLambertian ? "an albedo spectrum in [0, 1]"
-                                    : s.kind == SubstrateKind::kConductor ? "a conductor material"
-                                                                          : "the index n >= 1 of the medium below"));
+      return Err(Key(path, k),
+                 "missing; a \"" + kind + "\" substrate needs " +
+                     (s.kind == SubstrateKind::kLambertian  ? "an albedo spectrum in [0, 1]"
+                      : s.kind == SubstrateKind::kConductor ? "a conductor material"
+                                                            : "the index n >= 1 of the medium below"));
     }
     if (!needed && v.contains(k)) return Err(Key(path, k), "not used by a \"" + kind + "\" substrate");
   }
@@ -410,7 +425,8 @@ StatusOr<Substrate> ReadSubstrate(const json& v, const std::string& path) {
     NACRE_ASSIGN_OR_RETURN(auto a, ReadSpectrum(v["albedo"], Key(path, "albedo"), 1.0));
     s.albedo = std::move(a);
   } else if (s.kind == SubstrateKind::kConductor) {
-    NACRE_ASSIGN_OR_RETURN(auto m, ReadMaterial(v["material"], Key(path, "material"), /*conductor_only=*/true));
+    NACRE_ASSIGN_OR_RETURN(auto m,
+                           ReadMaterial(v["material"], Key(path, "material"), /*conductor_only=*/true));
     s.material = (m)->name();
   } else if (s.kind == SubstrateKind::kTransparent) {
     s.n = v["n"].get<double>();

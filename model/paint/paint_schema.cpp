@@ -1,17 +1,15 @@
-#include "model/paint/paint_internal.h"
-
 #include <algorithm>
 #include <charconv>
 #include <string>
-#include <vector>
-
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
 #include <valijson/schema.hpp>
 #include <valijson/schema_parser.hpp>
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
+#include <vector>
 
 #include "model/paint/paint.h"
+#include "model/paint/paint_internal.h"
 
 namespace nacre::paint_internal {
 namespace {
@@ -229,9 +227,11 @@ void WalkNumbers(const SchemaNav& nav, const json& node, const json& v, const st
     f.tokens = tokens;
     f.value = v.get<double>();
     if (s->contains("minimum")) f.min = (*s)["minimum"].get<double>();
-    if (s->contains("exclusiveMinimum")) f.min = (*s)["exclusiveMinimum"].get<double>(), f.min_exclusive = true;
+    if (s->contains("exclusiveMinimum"))
+      f.min = (*s)["exclusiveMinimum"].get<double>(), f.min_exclusive = true;
     if (s->contains("maximum")) f.max = (*s)["maximum"].get<double>();
-    if (s->contains("exclusiveMaximum")) f.max = (*s)["exclusiveMaximum"].get<double>(), f.max_exclusive = true;
+    if (s->contains("exclusiveMaximum"))
+      f.max = (*s)["exclusiveMaximum"].get<double>(), f.max_exclusive = true;
     out.push_back(std::move(f));
   } else if (v.is_object()) {
     for (const auto& [k, child] : v.items()) {
@@ -294,6 +294,5 @@ Status ValidatePaintSchema(const json& doc) {
   const SchemaExplainer explainer(compiled.doc);
   return Status::Error(explainer.Explain(doc, tokens(errors[best]), errors[best].description));
 }
-
 
 }  // namespace nacre::paint_internal

@@ -37,12 +37,10 @@ std::vector<LibrarySpectrum> Build() {
                       "scattering per um at pvc = 1 of a rutile TiO2 white pigment; " + synthetic, nm,
                       {110, 104, 96, 88, 80, 73, 67, 62, 58}));
   // Kubelka-Munk coefficients of a blue, used by the two-layer pearl example (data/paints).
-  lib.push_back(Entry("example_blue_K",
-                      "Kubelka-Munk K per um at pvc = 1 of a blue pigment; " + synthetic, nm,
-                      {30, 8, 5, 16, 52, 84, 96, 72, 40}));
-  lib.push_back(Entry("example_blue_S",
-                      "Kubelka-Munk S per um at pvc = 1 of a blue pigment; " + synthetic, nm,
-                      {9, 8.5, 8, 7.4, 6.9, 6.4, 6.0, 5.6, 5.3}));
+  lib.push_back(Entry("example_blue_K", "Kubelka-Munk K per um at pvc = 1 of a blue pigment; " + synthetic,
+                      nm, {30, 8, 5, 16, 52, 84, 96, 72, 40}));
+  lib.push_back(Entry("example_blue_S", "Kubelka-Munk S per um at pvc = 1 of a blue pigment; " + synthetic,
+                      nm, {9, 8.5, 8, 7.4, 6.9, 6.4, 6.0, 5.6, 5.3}));
   return lib;
 }
 

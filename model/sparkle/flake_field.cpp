@@ -23,7 +23,7 @@ class Rng {
     return z ^ (z >> 31);
   }
   double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }  // [0, 1)
-  double Normal() {  // Box-Muller, one of the pair
+  double Normal() {                                                           // Box-Muller, one of the pair
     const double u1 = 1 - Uniform(), u2 = Uniform();
     return std::sqrt(-2 * std::log(u1)) * std::cos(2 * kPi * u2);
   }
@@ -46,10 +46,11 @@ uint64_t CellSeed(uint64_t seed, uint32_t kind, int64_t ix, int64_t iy) {
 }
 
 // The stream of one cell and one bin of normals (ForEachFlakeFacing): another population than CellSeed's.
-uint64_t BinSeed(uint64_t seed, uint32_t kind, double cell_um, double bin, int64_t ix, int64_t iy, int64_t bx, int64_t by) {
+uint64_t BinSeed(uint64_t seed, uint32_t kind, double cell_um, double bin, int64_t ix, int64_t iy, int64_t bx,
+                 int64_t by) {
   uint64_t h = Mix(0x6e616372652d6269ull, seed);
-  for (const uint64_t v : {uint64_t(kind), std::bit_cast<uint64_t>(cell_um), std::bit_cast<uint64_t>(bin), uint64_t(ix),
-                           uint64_t(iy), uint64_t(bx), uint64_t(by)})
+  for (const uint64_t v : {uint64_t(kind), std::bit_cast<uint64_t>(cell_um), std::bit_cast<uint64_t>(bin),
+                           uint64_t(ix), uint64_t(iy), uint64_t(bx), uint64_t(by)})
     h = Mix(h, v);
   return h;
 }
@@ -86,9 +87,15 @@ int64_t FloorIndex(double v, double step) { return static_cast<int64_t>(std::flo
 // hold the centres of its flakes: [ix0, ix1] x [iy0, iy1].
 struct CellRegion {
   CellRegion(double x0_um, double y0_um, double x1_um, double y1_um, double cell_um)
-      : x0(x0_um), y0(y0_um), x1(x1_um), y1(y1_um), cell(cell_um),
-        ix0(FloorIndex(x0, cell)), iy0(FloorIndex(y0, cell)),
-        ix1(FloorIndex(std::nextafter(x1, x0), cell)), iy1(FloorIndex(std::nextafter(y1, y0), cell)) {}
+      : x0(x0_um),
+        y0(y0_um),
+        x1(x1_um),
+        y1(y1_um),
+        cell(cell_um),
+        ix0(FloorIndex(x0, cell)),
+        iy0(FloorIndex(y0, cell)),
+        ix1(FloorIndex(std::nextafter(x1, x0), cell)),
+        iy1(FloorIndex(std::nextafter(y1, y0), cell)) {}
   bool Holds(const FlakeInstance& f) const {
     return f.x_um >= x0 && f.x_um < x1 && f.y_um >= y0 && f.y_um < y1;
   }
@@ -158,7 +165,8 @@ double FlakeField::Kind::D(double cos_h) const {
   return d_norm * std::exp(-th * th / (2 * sigma_rad * sigma_rad));
 }
 
-StatusOr<FlakeField> FlakeField::Create(const Paint& paint, const WavelengthGrid& grid, const FieldOptions& options) {
+StatusOr<FlakeField> FlakeField::Create(const Paint& paint, const WavelengthGrid& grid,
+                                        const FieldOptions& options) {
   if (!(options.cell_um > 0) || !(options.min_weight > 0 && options.min_weight < 1))
     return Status::Error("sparkle field: cell_um must be > 0 and min_weight in (0, 1)");
   FlakeField field;
@@ -184,13 +192,16 @@ StatusOr<FlakeField> FlakeField::Create(const Paint& paint, const WavelengthGrid
     for (size_t l = 0; l < nw; ++l) {
       ld.n[l] = layer.binder.n(grid[l]);
       double pig = 0;
-      for (const Pigment& p : layer.pigments) pig += p.pvc * (p.absorption_per_um(grid[l]) + p.scattering_per_um(grid[l]));
+      for (const Pigment& p : layer.pigments)
+        pig += p.pvc * (p.absorption_per_um(grid[l]) + p.scattering_per_um(grid[l]));
       for (int j = 0; j < kMuNodes; ++j) ld.sigma_t[l * kMuNodes + static_cast<size_t>(j)] = pig;
     }
     for (const Flake& flake : layer.flakes) {
       if (!(flake.pvc > 0)) continue;
       auto optics = FlakeOptics::Create(flake, layer.binder);
-      if (!optics.ok()) return Status::Error("layers[" + std::to_string(L) + "].flakes " + flake.name + ": " + optics.status().message());
+      if (!optics.ok())
+        return Status::Error("layers[" + std::to_string(L) + "].flakes " + flake.name + ": " +
+                             optics.status().message());
       Kind k;
       k.layer = static_cast<uint32_t>(L);
       k.c = flake.AreaConcentrationPerUm();
@@ -224,7 +235,8 @@ StatusOr<FlakeField> FlakeField::Create(const Paint& paint, const WavelengthGrid
       double z_norm = 0;
       for (int i = 0; i < kTheta; ++i) {
         th[i] = k.theta_max * (i + 0.5) / kTheta;
-        wth[i] = std::exp(-th[i] * th[i] / (2 * k.sigma_rad * k.sigma_rad)) * std::sin(th[i]) * (k.theta_max / kTheta);
+        wth[i] = std::exp(-th[i] * th[i] / (2 * k.sigma_rad * k.sigma_rad)) * std::sin(th[i]) *
+                 (k.theta_max / kTheta);
         z_norm += 2 * kPi * wth[i];
       }
       k.d_norm = 1 / z_norm;
@@ -252,7 +264,8 @@ StatusOr<FlakeField> FlakeField::Create(const Paint& paint, const WavelengthGrid
     double best = 0;
     for (size_t l = 0; l < nw; ++l) {
       double above = 0;
-      for (uint32_t L = 0; L < k.layer; ++L) above += 2 * field.layers_[L].tau_total * field.layers_[L].SigmaT(l, 1);
+      for (uint32_t L = 0; L < k.layer; ++L)
+        above += 2 * field.layers_[L].tau_total * field.layers_[L].SigmaT(l, 1);
       const double K = 2 * field.layers_[k.layer].SigmaT(l, 1);
       const double room = budget - above;
       if (room <= 0) continue;
@@ -378,11 +391,13 @@ FlakeField::ViewWay::ViewWay(const FlakeField& field, const Vector3& wo) : wo_(w
   }
 }
 
-void FlakeField::GlintWeight(const FlakeInstance& f, const Vector3& wo, const Vector3& wr, std::span<double> weight) const {
+void FlakeField::GlintWeight(const FlakeInstance& f, const Vector3& wo, const Vector3& wr,
+                             std::span<double> weight) const {
   GlintWeight(ViewWay(*this, wo), f, wr, weight);
 }
 
-void FlakeField::GlintWeight(const ViewWay& view, const FlakeInstance& f, const Vector3& wr, std::span<double> weight) const {
+void FlakeField::GlintWeight(const ViewWay& view, const FlakeInstance& f, const Vector3& wr,
+                             std::span<double> weight) const {
   const Kind& k = kinds_[f.kind];
   const LayerData& ld = layers_[k.layer];
   const double tau = ld.TauAt(f.depth_um - ld.top_um);
@@ -398,7 +413,8 @@ void FlakeField::GlintWeight(const ViewWay& view, const FlakeInstance& f, const 
 
 double FlakeField::ProjectedAreaUm2(const FlakeInstance& f, const Vector3& wo) const {
   const Vector3 up_o = Refracted(wo, layers_[f.layer].n_geometry);
-  return 0.25 * kPi * f.diameter_um * f.diameter_um * std::abs(up_o.dot(f.normal)) / std::max(up_o.z(), 1e-12);
+  return 0.25 * kPi * f.diameter_um * f.diameter_um * std::abs(up_o.dot(f.normal)) /
+         std::max(up_o.z(), 1e-12);
 }
 
 void FlakeField::ApparentPosition(const FlakeInstance& f, const Vector3& wo, double* x, double* y) const {

@@ -55,15 +55,16 @@ struct FlakeInstance {
   double depth_um = 0;        // below the top of the paint
   Vector3 normal;             // unit, z > 0
   double diameter_um = 0;
-  uint32_t layer = 0;         // index into Paint::layers
-  uint32_t kind = 0;          // index into FlakeField::kinds()
+  uint32_t layer = 0;  // index into Paint::layers
+  uint32_t kind = 0;   // index into FlakeField::kinds()
 };
 
 class FlakeField {
  public:
   // Every layer's flakes; a paint without flakes gives an empty field (no error). Errors: a flake's
   // optics that cannot be made (unknown material).
-  static StatusOr<FlakeField> Create(const Paint& paint, const WavelengthGrid& grid, const FieldOptions& options);
+  static StatusOr<FlakeField> Create(const Paint& paint, const WavelengthGrid& grid,
+                                     const FieldOptions& options);
 
   bool empty() const { return kinds_.empty(); }
   const WavelengthGrid& grid() const { return grid_; }
@@ -105,14 +106,16 @@ class FlakeField {
     friend class FlakeField;
     Vector3 wo_;
     size_t nw_ = 0;
-    std::vector<double> top_, k_;    // [L * nw + l]
-    std::vector<Vector3> inside_;    // the way's direction in layer L (pointing up)
+    std::vector<double> top_, k_;  // [L * nw + l]
+    std::vector<Vector3> inside_;  // the way's direction in layer L (pointing up)
   };
 
   // weight[l] such that the radiance reaching the viewer along wo from the flake is weight[l] x the
   // radiance arriving along wr (as Reflect gave it): the two ways' transmission and the flake's R.
-  void GlintWeight(const FlakeInstance& flake, const Vector3& wo, const Vector3& wr, std::span<double> weight) const;
-  void GlintWeight(const ViewWay& view, const FlakeInstance& flake, const Vector3& wr, std::span<double> weight) const;
+  void GlintWeight(const FlakeInstance& flake, const Vector3& wo, const Vector3& wr,
+                   std::span<double> weight) const;
+  void GlintWeight(const ViewWay& view, const FlakeInstance& flake, const Vector3& wr,
+                   std::span<double> weight) const;
   // The flake's area as the viewer along wo sees it, projected on the surface plane (µm²).
   double ProjectedAreaUm2(const FlakeInstance& flake, const Vector3& wo) const;
   // Where the viewer along wo sees the flake's centre on the surface plane (µm): shifted by refraction
@@ -130,24 +133,26 @@ class FlakeField {
   // One layer as the glints see it.
   struct LayerData {
     double top_um = 0, thickness_um = 0;
-    double n_geometry = 1.5;           // binder index at kGeometryNm
-    std::vector<double> n;             // binder index per wavelength
+    double n_geometry = 1.5;                 // binder index at kGeometryNm
+    std::vector<double> n;                   // binder index per wavelength
     double scale_top = 1, scale_bottom = 1;  // the depth profile
-    double tau_total = 0;              // optical depth at scale 1: thickness x mean scale (µm)
-    std::vector<double> sigma_t;       // extinction at scale 1 (µm⁻¹): [l * kMuNodes + j], mu_j = j / (kMuNodes - 1)
+    double tau_total = 0;                    // optical depth at scale 1: thickness x mean scale (µm)
+    std::vector<double>
+        sigma_t;  // extinction at scale 1 (µm⁻¹): [l * kMuNodes + j], mu_j = j / (kMuNodes - 1)
     double SigmaT(size_t l, double mu) const;
-    double TauAt(double z_in_layer_um) const;    // optical depth from the layer's top
-    double DepthAt(double tau) const;            // its inverse
+    double TauAt(double z_in_layer_um) const;  // optical depth from the layer's top
+    double DepthAt(double tau) const;          // its inverse
   };
   static constexpr int kMuNodes = 65;
   // One flake of one layer.
   struct Kind {
     uint32_t layer = 0;
-    double c = 0;                      // area concentration at scale 1 (µm⁻¹)
-    double per_um2_per_tau = 0;        // flakes per µm² of surface per µm of optical depth: c / E[A]
+    double c = 0;                // area concentration at scale 1 (µm⁻¹)
+    double per_um2_per_tau = 0;  // flakes per µm² of surface per µm of optical depth: c / E[A]
     double diameter_um = 0, diameter_sigma_um = 0, diameter_min_um = 0, diameter_max_um = 0;
-    double sigma_rad = 0, theta_max = 0, cos_theta_max = 1, d_norm = 0;  // D(h) = d_norm exp(-theta^2 / 2 sigma^2)
-    double tau_cut = 0;                // flakes are drawn above this optical depth of their layer
+    double sigma_rad = 0, theta_max = 0, cos_theta_max = 1,
+           d_norm = 0;                    // D(h) = d_norm exp(-theta^2 / 2 sigma^2)
+    double tau_cut = 0;                   // flakes are drawn above this optical depth of their layer
     std::vector<FlakeOpticsTable> table;  // one
     double D(double cos_h) const;
   };

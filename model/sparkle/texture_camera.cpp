@@ -1,8 +1,8 @@
 #include "model/sparkle/texture_camera.h"
 
 #include <algorithm>
-#include <cmath>
 #include <atomic>
+#include <cmath>
 #include <thread>
 
 namespace nacre::sparkle {
@@ -15,10 +15,11 @@ constexpr int kHemisphereNodes = 256;
 // The source's disc as directions with weights: the integral over the disc of g(w) cos(theta_w) dw,
 // divided by Omega cos(theta_l), is sum_k weight_k g(w_k). Rings of equal solid angle (a midpoint rule in
 // the cosine of the angle to the centre), 16 azimuths each.
-void DiscNodes(const Vector3& centre, double half_angle, std::vector<Vector3>* dirs, std::vector<double>* weights) {
+void DiscNodes(const Vector3& centre, double half_angle, std::vector<Vector3>* dirs,
+               std::vector<double>* weights) {
   constexpr int kRings = 6, kAz = 16;
   const Vector3 a = std::abs(centre.z()) < 0.9 ? centre.cross(Vector3(0, 0, 1)).normalized()
-                                                : centre.cross(Vector3(1, 0, 0)).normalized();
+                                               : centre.cross(Vector3(1, 0, 0)).normalized();
   const Vector3 b = centre.cross(a);
   const double cmin = std::cos(half_angle);
   for (int r = 0; r < kRings; ++r) {
@@ -35,11 +36,14 @@ void DiscNodes(const Vector3& centre, double half_angle, std::vector<Vector3>* d
 
 // Adds `value` x the overlap of a square of side `side` centred at (cx, cy) (µm) with each pixel, as a
 // fraction of the pixel.
-void Splat(std::vector<float>* xyz, int w, int h, double pixel, double cx, double cy, double side, const Xyz& v) {
+void Splat(std::vector<float>* xyz, int w, int h, double pixel, double cx, double cy, double side,
+           const Xyz& v) {
   const double x0 = (cx - side / 2) / pixel, x1 = (cx + side / 2) / pixel;
   const double y0 = (cy - side / 2) / pixel, y1 = (cy + side / 2) / pixel;
-  const int i0 = std::max(0, static_cast<int>(std::floor(x0))), i1 = std::min(w - 1, static_cast<int>(std::floor(x1)));
-  const int j0 = std::max(0, static_cast<int>(std::floor(y0))), j1 = std::min(h - 1, static_cast<int>(std::floor(y1)));
+  const int i0 = std::max(0, static_cast<int>(std::floor(x0))),
+            i1 = std::min(w - 1, static_cast<int>(std::floor(x1)));
+  const int j0 = std::max(0, static_cast<int>(std::floor(y0))),
+            j1 = std::min(h - 1, static_cast<int>(std::floor(y1)));
   for (int j = j0; j <= j1; ++j) {
     const double oy = std::min(y1, j + 1.0) - std::max(y0, static_cast<double>(j));
     if (oy <= 0) continue;
@@ -67,11 +71,13 @@ Xyz Scaled(const Colorimetry& c, std::span<const double> beta) {
 
 int TextureCamera::Side() const { return static_cast<int>(std::lround(field_mm * 1000 / pixel_um)); }
 
-StatusOr<TextureImage> SimulateTexture(const FlakeField& field, const SpectralBrdf& model, const Colorimetry& colorimetry,
-                                       const TextureCamera& camera, const Illumination& light, int threads) {
+StatusOr<TextureImage> SimulateTexture(const FlakeField& field, const SpectralBrdf& model,
+                                       const Colorimetry& colorimetry, const TextureCamera& camera,
+                                       const Illumination& light, int threads) {
   const size_t nw = field.grid().size();
   if (model.wavelengths_nm().size() != nw || !(colorimetry.grid() == field.grid()))
-    return Status::Error("sparkle: the paint model, the colorimetry and the flake field need one wavelength grid");
+    return Status::Error(
+        "sparkle: the paint model, the colorimetry and the flake field need one wavelength grid");
   if (!(camera.pixel_um > 0) || !(camera.field_mm > 0))
     return Status::Error("sparkle: pixel and field sizes must be > 0");
   const int side = camera.Side();
@@ -170,7 +176,8 @@ StatusOr<TextureImage> SimulateTexture(const FlakeField& field, const SpectralBr
         const Xyz g = Scaled(colorimetry, w);
         double x, y;
         field.ApparentPosition(f, wo, &x, &y);
-        Splat(&band.xyz, side, band.rows, camera.pixel_um, x, y - band.row0 * camera.pixel_um, std::sqrt(area), g);
+        Splat(&band.xyz, side, band.rows, camera.pixel_um, x, y - band.row0 * camera.pixel_um,
+              std::sqrt(area), g);
         ++band.glints;
         band.sum += g.Y * area;
         band.sum_sq += (g.Y * area) * (g.Y * area);

@@ -8,7 +8,8 @@
 // A pixel is the paint's smooth part, the same everywhere, plus the glints of the flakes it shows:
 //   directional: beta = pi (f - f_S)(wl, wo) + sum_flakes pi w(λ) a / (Omega cos theta_l), for the flakes
 //                whose mirror sends the view ray into the source's disc (solid angle Omega);
-//   diffuse:     beta = (R - R_S)(wo) + sum_flakes w(λ) a, for every flake whose reflected ray leaves the paint,
+//   diffuse:     beta = (R - R_S)(wo) + sum_flakes w(λ) a, for every flake whose reflected ray leaves the
+//   paint,
 // f the paint model's BRDF, f_S the glints' expected BRDF (FlakeField::ExpectedBrdf), R and R_S their
 // directional-hemispherical integrals, w the flake's FlakeField::Reflect weight and a the fraction of the
 // pixel it covers (its projected area as a square of the same area centred where the camera sees it).
@@ -38,8 +39,8 @@ struct TextureCamera {
 
 struct Illumination {
   bool diffuse = false;
-  double incidence_deg = 45;   // directional: the source's polar angle, azimuth 0
-  double half_angle_deg = 0.5; // directional: the source's angular radius
+  double incidence_deg = 45;    // directional: the source's polar angle, azimuth 0
+  double half_angle_deg = 0.5;  // directional: the source's angular radius
 };
 
 struct TextureImage {
@@ -66,12 +67,12 @@ StatusOr<TextureImage> SimulateTexture(const FlakeField& field, const SpectralBr
 double MedianY(const TextureImage& image);
 
 struct SparkleFigures {
-  double background_y = 0;      // the image's median Y
-  size_t points = 0;            // sparkle points: 8-connected sets of sparkle pixels
-  double area_pct = 0;          // sparkle_area: % of the image's pixels that sparkle
-  double intensity = 0;         // sparkle_intensity: mean over points of log10(sum (Y - Y_bg) a_pixel / µm²)
+  double background_y = 0;  // the image's median Y
+  size_t points = 0;        // sparkle points: 8-connected sets of sparkle pixels
+  double area_pct = 0;      // sparkle_area: % of the image's pixels that sparkle
+  double intensity = 0;     // sparkle_intensity: mean over points of log10(sum (Y - Y_bg) a_pixel / µm²)
   double points_per_mm2 = 0;
-  double grade = 0;             // sparkle_grade: points_per_mm2 x intensity
+  double grade = 0;  // sparkle_grade: points_per_mm2 x intensity
 };
 // A pixel sparkles when Y >= 10 Y_bg and Y >= 1 (brighter than the white diffuser).
 inline constexpr double kSparkleContrast = 10;

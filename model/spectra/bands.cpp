@@ -17,7 +17,8 @@ std::vector<size_t> PixelsInBand(const std::vector<double>& pixel_nm, double cen
 }
 
 Status ValidateBands(const SpectralBands& bands, const std::vector<double>& centres_nm) {
-  if (!(std::isfinite(bands.band_nm) && bands.band_nm > 0)) return Status::Error("band_nm: expected a width > 0 nm");
+  if (!(std::isfinite(bands.band_nm) && bands.band_nm > 0))
+    return Status::Error("band_nm: expected a width > 0 nm");
   if (bands.pixel_nm.empty()) return Status::Error("pixel_nm: expected at least one pixel wavelength");
   for (size_t p = 0; p < bands.pixel_nm.size(); ++p) {
     if (!std::isfinite(bands.pixel_nm[p]) || (p > 0 && !(bands.pixel_nm[p] > bands.pixel_nm[p - 1]))) {
@@ -53,7 +54,8 @@ std::vector<double> BandWeights(const std::vector<double>& model_nm, const std::
       } else if (x >= model_nm.back()) {
         row[nm - 1] += share;
       } else {
-        const size_t j = static_cast<size_t>(std::upper_bound(model_nm.begin(), model_nm.end(), x) - model_nm.begin()) - 1;
+        const size_t j =
+            static_cast<size_t>(std::upper_bound(model_nm.begin(), model_nm.end(), x) - model_nm.begin()) - 1;
         const double t = (x - model_nm[j]) / (model_nm[j + 1] - model_nm[j]);
         row[j] += share * (1 - t);
         row[j + 1] += share * t;

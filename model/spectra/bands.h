@@ -41,11 +41,13 @@ std::vector<double> BandWeights(const std::vector<double>& model_nm, const std::
 class BandAveragedBrdf : public SpectralBrdf {
  public:
   // `bands` must pass ValidateBands for `centres_nm`.
-  BandAveragedBrdf(std::shared_ptr<const SpectralBrdf> inner, std::vector<double> centres_nm, SpectralBands bands);
+  BandAveragedBrdf(std::shared_ptr<const SpectralBrdf> inner, std::vector<double> centres_nm,
+                   SpectralBands bands);
 
   const std::vector<double>& wavelengths_nm() const override { return centres_nm_; }
   void Eval(const Vector3& wi, const Vector3& wo, std::span<double> f_out) const override;
-  void EvalBatch(std::span<const Query> queries, std::span<double> f_out, std::span<double> u_out) const override;
+  void EvalBatch(std::span<const Query> queries, std::span<double> f_out,
+                 std::span<double> u_out) const override;
   void SurfaceReflectance(double cos_theta, std::span<double> r_out) const override;
   std::string Name() const override { return "bands(" + inner_->Name() + ")"; }
 

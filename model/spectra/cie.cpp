@@ -40,7 +40,8 @@ CmfTable ParseCmf(const char* text, const std::string& name) {
   }
   // The integration in colorimetry.cpp relies on a 1 nm table covering 360–830 nm.
   NACRE_CHECK_EQ(cmf.nm.size(), 471u) << name;
-  for (size_t i = 0; i < cmf.nm.size(); ++i) NACRE_CHECK_EQ(cmf.nm[i], 360.0 + static_cast<double>(i)) << name;
+  for (size_t i = 0; i < cmf.nm.size(); ++i)
+    NACRE_CHECK_EQ(cmf.nm[i], 360.0 + static_cast<double>(i)) << name;
   return cmf;
 }
 
@@ -77,8 +78,10 @@ const Illuminants& IlluminantTables() {
 
 std::string ToString(Observer observer) {
   switch (observer) {
-    case Observer::k2Deg: return "2";
-    case Observer::k10Deg: return "10";
+    case Observer::k2Deg:
+      return "2";
+    case Observer::k10Deg:
+      return "10";
   }
   NACRE_CHECK(false) << "unknown Observer " << static_cast<int>(observer);
   return "";
@@ -93,9 +96,12 @@ StatusOr<Observer> ObserverFromString(const std::string& text) {
 
 std::string ToString(Illuminant illuminant) {
   switch (illuminant) {
-    case Illuminant::kD65: return "D65";
-    case Illuminant::kD50: return "D50";
-    case Illuminant::kA: return "A";
+    case Illuminant::kD65:
+      return "D65";
+    case Illuminant::kD50:
+      return "D50";
+    case Illuminant::kA:
+      return "A";
   }
   NACRE_CHECK(false) << "unknown Illuminant " << static_cast<int>(illuminant);
   return "";
@@ -120,9 +126,12 @@ const CmfTable& StandardObserverTable(Observer observer) {
 const PiecewiseLinearSpectrum& IlluminantTable(Illuminant illuminant) {
   const Illuminants& t = IlluminantTables();
   switch (illuminant) {
-    case Illuminant::kD65: return t.d65;
-    case Illuminant::kD50: return t.d50;
-    case Illuminant::kA: return t.a;
+    case Illuminant::kD65:
+      return t.d65;
+    case Illuminant::kD50:
+      return t.d50;
+    case Illuminant::kA:
+      return t.a;
   }
   NACRE_CHECK(false) << "unknown Illuminant " << static_cast<int>(illuminant);
   return t.d65;

@@ -14,7 +14,7 @@
 
 namespace nacre {
 
-enum class Observer { k2Deg, k10Deg };        // CIE 1931 2°, CIE 1964 10°
+enum class Observer { k2Deg, k10Deg };  // CIE 1931 2°, CIE 1964 10°
 enum class Illuminant { kD65, kD50, kA };
 
 // "2" / "10".

@@ -46,9 +46,12 @@ std::string Lower(std::string s) {
 
 std::string ToString(DeltaEFormula formula) {
   switch (formula) {
-    case DeltaEFormula::kCie76: return "cie76";
-    case DeltaEFormula::kCie94: return "cie94";
-    case DeltaEFormula::kCie2000: return "cie2000";
+    case DeltaEFormula::kCie76:
+      return "cie76";
+    case DeltaEFormula::kCie94:
+      return "cie94";
+    case DeltaEFormula::kCie2000:
+      return "cie2000";
   }
   NACRE_CHECK(false) << "unknown DeltaEFormula " << static_cast<int>(formula);
   return "";

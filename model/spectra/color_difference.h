@@ -53,7 +53,7 @@ struct DeltaE2000Terms {
   double dhp_deg;           // Δh' in [−180, 180]
   double h_bar_p_deg;       // mean hue h̄'
   double G, T, SL, SC, SH, RT;
-  double dLp, dCp, dHp;     // ΔL', ΔC', ΔH'
+  double dLp, dCp, dHp;  // ΔL', ΔC', ΔH'
   double dE;
 };
 DeltaE2000Terms DeltaE2000Detail(const Lab& lab1, const Lab& lab2, const DeltaE2000Params& params = {});

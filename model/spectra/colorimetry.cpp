@@ -34,7 +34,8 @@ const Products& GetProducts(Illuminant illuminant, Observer observer) {
     auto* a = new std::array<Products, 6>;
     for (int i = 0; i < 3; ++i)
       for (int o = 0; o < 2; ++o)
-        (*a)[static_cast<size_t>(i * 2 + o)] = MakeProducts(static_cast<Illuminant>(i), static_cast<Observer>(o));
+        (*a)[static_cast<size_t>(i * 2 + o)] =
+            MakeProducts(static_cast<Illuminant>(i), static_cast<Observer>(o));
     return a;
   }();
   return (*all)[static_cast<size_t>(static_cast<int>(illuminant) * 2 + static_cast<int>(observer))];

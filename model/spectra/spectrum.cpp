@@ -40,7 +40,7 @@ StatusOr<WavelengthGrid> WavelengthGrid::FromStepName(const std::string& step) {
 }
 
 StatusOr<PiecewiseLinearSpectrum> PiecewiseLinearSpectrum::Create(std::vector<double> nm,
-                                                                   std::vector<double> values) {
+                                                                  std::vector<double> values) {
   if (nm.empty()) return Status::Error("nm: expected at least one wavelength");
   if (nm.size() != values.size()) {
     std::ostringstream os;

@@ -18,7 +18,8 @@ class CountingBrdf : public SpectralBrdf {
   const std::vector<double>& wavelengths_nm() const override { return nm_; }
   void Eval(const Vector3& wi, const Vector3& wo, std::span<double> f) const override {
     ++evaluated;
-    for (size_t l = 0; l < nm_.size(); ++l) f[l] = (0.1 + 0.3 * wi.z() * wo.z() + 0.01 * wo.x()) * (1 + 0.1 * l);
+    for (size_t l = 0; l < nm_.size(); ++l)
+      f[l] = (0.1 + 0.3 * wi.z() * wo.z() + 0.01 * wo.x()) * (1 + 0.1 * l);
   }
   void EvalBatch(std::span<const Query> queries, std::span<double> f, std::span<double> u) const override {
     ++batches;
@@ -94,7 +95,8 @@ TEST_F(BrdfCacheTest, MissesGoToTheModelInOneBatch) {
   auto cache = Cache(model, "p");
   std::vector<double> f(3);
   cache->Eval(kWi, kWo, f);
-  std::vector<SpectralBrdf::Query> q = {{kWi, kWo}, {kWi, DirectionFromDeg({10, 180})}, {kWi, DirectionFromDeg({60, 0})}};
+  std::vector<SpectralBrdf::Query> q = {
+      {kWi, kWo}, {kWi, DirectionFromDeg({10, 180})}, {kWi, DirectionFromDeg({60, 0})}};
   std::vector<double> fb(9), ub(9);
   model->batches = 0;
   model->evaluated = 0;
@@ -116,8 +118,9 @@ TEST_F(BrdfCacheTest, DamagedEntriesAreRecomputed) {
     std::ifstream in(path);
     text.assign(std::istreambuf_iterator<char>(in), {});
   }
-  for (const std::string& damaged : {text.substr(0, text.size() - 8), std::string("garbage\n"),
-                                     text.substr(0, text.find("values")) + "values 3\n1 0\n2 0\nnan 0\nend\n"}) {
+  for (const std::string& damaged :
+       {text.substr(0, text.size() - 8), std::string("garbage\n"),
+        text.substr(0, text.find("values")) + "values 3\n1 0\n2 0\nnan 0\nend\n"}) {
     std::ofstream(path, std::ios::trunc) << damaged;
     model->evaluated = 0;
     auto fresh = Cache(model, "p");
@@ -138,7 +141,8 @@ TEST_F(BrdfCacheTest, SnappedDirectionsShareAnEntry) {
   auto cache = Cache(model, "p", 0.02);
   std::vector<double> a(3), b(3), c(3), at_grid(3);
   cache->Eval(DirectionFromDeg({45.004, -0.003}), DirectionFromDeg({29.996, 180.004}), a);
-  cache->Eval(DirectionFromDeg({44.996, 0.002}), DirectionFromDeg({-30.003, 0.0}), b);  // -30° at 0 is 30° at 180
+  cache->Eval(DirectionFromDeg({44.996, 0.002}), DirectionFromDeg({-30.003, 0.0}),
+              b);  // -30° at 0 is 30° at 180
   EXPECT_EQ(model->evaluated.load(), 1);
   EXPECT_EQ(a, b);
   model->Eval(kWi, kWo, at_grid);

@@ -73,9 +73,7 @@ bool Measure(drivers::Transport& transport, testing::SimEndpoint& device, int n,
   device.set_speedup(1);
   const double min_ms = rig.info().config.min_integration_us * 1e-3;
   for (int i = 0; i < 5; ++i) (void)rig.Measure(min_ms, 1);  // warm
-  auto stats = [&device] {
-    return device.WithRig([](sim::SimRig& r) { return r.link_stats(); });
-  };
+  auto stats = [&device] { return device.WithRig([](sim::SimRig& r) { return r.link_stats(); }); };
   const sim::SimRig::LinkStats before = stats();
   for (int r = 0; r < runs; ++r) {
     const auto t0 = Clock::now();
@@ -92,12 +90,14 @@ bool Measure(drivers::Transport& transport, testing::SimEndpoint& device, int n,
   const double total = static_cast<double>(n) * runs;
   row->bytes_to_host = static_cast<double>(after.to_host_bytes - before.to_host_bytes) / total;
   row->bytes_to_device = static_cast<double>(after.to_device_bytes - before.to_device_bytes) / total;
-  const double per_spectrum = row->shared_bus ? row->bytes_to_host + row->bytes_to_device : row->bytes_to_host;
+  const double per_spectrum =
+      row->shared_bus ? row->bytes_to_host + row->bytes_to_device : row->bytes_to_host;
   row->limit = row->line_bytes_per_s / per_spectrum;
   const auto& cs = rig.client().stats();
   if (cs.retries || cs.bad_frames || cs.reconnects)
-    std::fprintf(stderr, "%s: %llu retries, %llu bad frames, %llu reconnects (expected none)\n", row->transport.c_str(),
-                 static_cast<unsigned long long>(cs.retries), static_cast<unsigned long long>(cs.bad_frames),
+    std::fprintf(stderr, "%s: %llu retries, %llu bad frames, %llu reconnects (expected none)\n",
+                 row->transport.c_str(), static_cast<unsigned long long>(cs.retries),
+                 static_cast<unsigned long long>(cs.bad_frames),
                  static_cast<unsigned long long>(cs.reconnects));
   return true;
 }
@@ -134,16 +134,19 @@ int Run(int n, int runs) {
     if (!Measure(t, *device, n, runs, &row)) return 1;
     rows.push_back(row);
   }
-  std::printf("%d runs of %d spectra each (shortest integration, 1 scan, shutter held open, no motion)\n\n", runs, n);
-  std::printf("| transport | line | line rate (B/s) | bytes per spectrum (to host + to device) | link limit (spectra/s) | "
-              "measured (spectra/s, median [min, max]) | ratio to limit |\n");
+  std::printf("%d runs of %d spectra each (shortest integration, 1 scan, shutter held open, no motion)\n\n",
+              runs, n);
+  std::printf(
+      "| transport | line | line rate (B/s) | bytes per spectrum (to host + to device) | link limit "
+      "(spectra/s) | "
+      "measured (spectra/s, median [min, max]) | ratio to limit |\n");
   std::printf("|---|---|---:|---:|---:|---:|---:|\n");
   for (const Row& r : rows) {
     const double med = Median(r.rates);
-    std::printf("| %s | %s | %.0f | %.0f + %.0f | %.1f | %.1f [%.1f, %.1f] | %.2f |\n", r.transport.c_str(), r.line.c_str(),
-                r.line_bytes_per_s, r.bytes_to_host, r.bytes_to_device, r.limit, med,
-                *std::min_element(r.rates.begin(), r.rates.end()), *std::max_element(r.rates.begin(), r.rates.end()),
-                med / r.limit);
+    std::printf("| %s | %s | %.0f | %.0f + %.0f | %.1f | %.1f [%.1f, %.1f] | %.2f |\n", r.transport.c_str(),
+                r.line.c_str(), r.line_bytes_per_s, r.bytes_to_host, r.bytes_to_device, r.limit, med,
+                *std::min_element(r.rates.begin(), r.rates.end()),
+                *std::max_element(r.rates.begin(), r.rates.end()), med / r.limit);
   }
   return 0;
 }

@@ -1,9 +1,9 @@
 #include "tests/devices/fake_serial_rig.h"
 
 #include <poll.h>
-#include <sys/stat.h>
 #include <pty.h>
 #include <sys/ioctl.h>
+#include <sys/stat.h>
 #include <termios.h>
 #include <umockdev.h>
 #include <unistd.h>
@@ -95,7 +95,8 @@ void FakeSerialRig::Add() {
       "A: idProduct=0001\\n\n"
       "A: manufacturer=Nacre\\n\n"
       "A: product=Nacre gonioreflectometer\\n\n"
-      "A: serial=" + serial_ + "\\n\n";
+      "A: serial=" +
+      serial_ + "\\n\n";
   GError* error = nullptr;
   if (!umockdev_testbed_add_from_string(impl_->testbed, record.c_str(), &error)) {
     std::fprintf(stderr, "FakeSerialRig: %s\n", error ? error->message : "add_from_string failed");
@@ -137,8 +138,8 @@ void FakeSerialRig::Unplug() {
   plugged_ = false;
   umockdev_testbed_uevent(impl_->testbed, "/sys/devices/pci0000:00/usb1/1-3", "remove");
   // Child first: removing a parent leaves the children's /sys/class links behind.
-  for (const char* path : {"/sys/devices/pci0000:00/usb1/1-3/1-3:1.0/tty/ttyACM0", "/sys/devices/pci0000:00/usb1/1-3/1-3:1.0",
-                           "/sys/devices/pci0000:00/usb1/1-3"})
+  for (const char* path : {"/sys/devices/pci0000:00/usb1/1-3/1-3:1.0/tty/ttyACM0",
+                           "/sys/devices/pci0000:00/usb1/1-3/1-3:1.0", "/sys/devices/pci0000:00/usb1/1-3"})
     umockdev_testbed_remove_device(impl_->testbed, path);
   // A real system keeps /sys/class/tty when its last USB port leaves (the console and built-in UARTs).
   const std::string root = umockdev_testbed_get_root_dir(impl_->testbed);
@@ -188,9 +189,12 @@ void FakeSerialRig::Pump() {
     size_t off = 0;
     while (off < out.size() && !stop_) {
       const ssize_t w = ::write(impl_->master_fd, out.data() + off, out.size() - off);
-      if (w > 0) off += static_cast<size_t>(w);
-      else if (errno == EAGAIN) ::usleep(500);
-      else break;  // EIO: the port is not open on the host side; what a device sends then is lost
+      if (w > 0)
+        off += static_cast<size_t>(w);
+      else if (errno == EAGAIN)
+        ::usleep(500);
+      else
+        break;  // EIO: the port is not open on the host side; what a device sends then is lost
     }
   }
 }

@@ -1,8 +1,8 @@
 #include "tests/devices/fake_usb_rig.h"
 
 // <sys/ioctl.h> before <linux/usbdevice_fs.h>, or the USBDEVFS_* request macros do not compile.
-#include <sys/ioctl.h>
 #include <linux/usbdevice_fs.h>
+#include <sys/ioctl.h>
 #include <umockdev.h>
 
 #include <algorithm>
@@ -17,7 +17,8 @@ namespace {
 // Device (18) + configuration (9) + interface (9) + two bulk endpoints (7 + 7), as a real device returns
 // them; USB 2.0 spec tables 9-8, 9-10, 9-12, 9-13.
 constexpr const char* kDescriptorsHex =
-    "120100020000004009120100000101020301"  // bcdUSB 2.00, ep0 64, VID 1209 PID 0001, bcdDevice 1.00, strings 1,2,3
+    "120100020000004009120100000101020301"  // bcdUSB 2.00, ep0 64, VID 1209 PID 0001, bcdDevice 1.00, strings
+                                            // 1,2,3
     "090220000101008032"                    // wTotalLength 32, 1 interface, config 1, bus powered 100 mA
     "0904000002ff000000"                    // interface 0, 2 endpoints, vendor class 0xff
     "07050102400000"                        // EP 0x01 OUT bulk 64
@@ -42,8 +43,8 @@ struct FakeUsbRig::Impl {
   UMockdevIoctlBase* handler = nullptr;
   std::string devnode, syspath;
   mutable std::mutex mu;
-  std::list<UMockdevIoctlData*> pending_in;    // submitted IN URBs, oldest first (we hold a ref)
-  std::list<UMockdevIoctlData*> completed;     // URBs ready to be reaped (we hold a ref)
+  std::list<UMockdevIoctlData*> pending_in;  // submitted IN URBs, oldest first (we hold a ref)
+  std::list<UMockdevIoctlData*> completed;   // URBs ready to be reaped (we hold a ref)
   size_t out_bytes = 0, in_bytes = 0, discarded = 0;
   bool gone = false;
   bool attached = false;
@@ -61,10 +62,14 @@ struct FakeUsbRig::Impl {
     std::vector<uint8_t> reply;
     if (request_type == 0x80 && request == 6 && (value >> 8) == 3) {
       const int index = value & 0xff;
-      if (index == 0) reply = {4, 3, 0x09, 0x04};  // LANGID en-US
-      else if (index == 1) reply = StringDescriptor("Nacre");
-      else if (index == 2) reply = StringDescriptor("Nacre gonioreflectometer");
-      else if (index == 3) reply = StringDescriptor(serial);
+      if (index == 0)
+        reply = {4, 3, 0x09, 0x04};  // LANGID en-US
+      else if (index == 1)
+        reply = StringDescriptor("Nacre");
+      else if (index == 2)
+        reply = StringDescriptor("Nacre gonioreflectometer");
+      else if (index == 3)
+        reply = StringDescriptor(serial);
     }
     if (reply.empty()) {
       urb->status = -EPIPE;
@@ -102,14 +107,16 @@ struct FakeUsbRig::Impl {
     const unsigned long request = umockdev_ioctl_client_get_request(client);
     UMockdevIoctlData* arg = umockdev_ioctl_client_get_arg(client);
     std::lock_guard<std::mutex> lock(mu);
-    if (gone && request != USBDEVFS_REAPURBNDELAY && request != USBDEVFS_REAPURB && request != USBDEVFS_DISCARDURB) {
+    if (gone && request != USBDEVFS_REAPURBNDELAY && request != USBDEVFS_REAPURB &&
+        request != USBDEVFS_DISCARDURB) {
       umockdev_ioctl_client_complete(client, -1, ENODEV);
       return TRUE;
     }
     switch (request) {
       case USBDEVFS_GET_CAPABILITIES: {
         UMockdevIoctlData* d = umockdev_ioctl_data_resolve(arg, 0, sizeof(guint32), nullptr);
-        *reinterpret_cast<guint32*>(d->data) = USBDEVFS_CAP_BULK_CONTINUATION | USBDEVFS_CAP_NO_PACKET_SIZE_LIM |
+        *reinterpret_cast<guint32*>(d->data) = USBDEVFS_CAP_BULK_CONTINUATION |
+                                               USBDEVFS_CAP_NO_PACKET_SIZE_LIM |
                                                USBDEVFS_CAP_REAP_AFTER_DISCONNECT | USBDEVFS_CAP_ZERO_PACKET;
         umockdev_ioctl_data_unref(d);
         umockdev_ioctl_client_complete(client, 0, 0);
@@ -136,12 +143,13 @@ struct FakeUsbRig::Impl {
       case USBDEVFS_SUBMITURB: {
         UMockdevIoctlData* urb_data = umockdev_ioctl_data_resolve(arg, 0, sizeof(usbdevfs_urb), nullptr);
         usbdevfs_urb* urb = Urb(urb_data);
-        UMockdevIoctlData* buffer =
-            umockdev_ioctl_data_resolve(urb_data, offsetof(usbdevfs_urb, buffer), static_cast<gsize>(urb->buffer_length), nullptr);
+        UMockdevIoctlData* buffer = umockdev_ioctl_data_resolve(
+            urb_data, offsetof(usbdevfs_urb, buffer), static_cast<gsize>(urb->buffer_length), nullptr);
         if (urb->type == USBDEVFS_URB_TYPE_CONTROL) {
           CompleteControl(urb_data);
         } else if (urb->type == USBDEVFS_URB_TYPE_BULK && urb->endpoint == 0x01) {
-          endpoint->FromHost({static_cast<const uint8_t*>(urb->buffer), static_cast<size_t>(urb->buffer_length)});
+          endpoint->FromHost(
+              {static_cast<const uint8_t*>(urb->buffer), static_cast<size_t>(urb->buffer_length)});
           out_bytes += static_cast<size_t>(urb->buffer_length);
           urb->actual_length = urb->buffer_length;
           urb->status = 0;
@@ -223,22 +231,35 @@ struct FakeUsbRig::Impl {
     }
     const std::string record = std::string("P: /devices/pci0000:00/usb1/1-") + addr +
                                "\n"
-                               "N: bus/usb/001/" + num + "\n"
+                               "N: bus/usb/001/" +
+                               num +
+                               "\n"
                                "E: SUBSYSTEM=usb\n"
                                "E: DEVTYPE=usb_device\n"
                                "E: DRIVER=usb\n"
                                "E: BUSNUM=001\n"
-                               "E: DEVNUM=" + num + "\n"
-                               "E: DEVNAME=" + devnode + "\n"
-                               "E: ID_SERIAL_SHORT=" + serial + "\n"
+                               "E: DEVNUM=" +
+                               num +
+                               "\n"
+                               "E: DEVNAME=" +
+                               devnode +
+                               "\n"
+                               "E: ID_SERIAL_SHORT=" +
+                               serial +
+                               "\n"
                                "A: busnum=1\\n\n"
-                               "A: devnum=" + addr + "\\n\n"
+                               "A: devnum=" +
+                               addr +
+                               "\\n\n"
                                "A: speed=12\\n\n"
                                "A: bConfigurationValue=1\\n\n"
                                "A: idVendor=1209\\n\n"
                                "A: idProduct=0001\\n\n"
-                               "A: serial=" + serial + "\\n\n"
-                               "H: descriptors=" + kDescriptorsHex + "\n";
+                               "A: serial=" +
+                               serial +
+                               "\\n\n"
+                               "H: descriptors=" +
+                               kDescriptorsHex + "\n";
     GError* error = nullptr;
     if (!umockdev_testbed_add_from_string(testbed, record.c_str(), &error)) {
       std::fprintf(stderr, "FakeUsbRig: %s\n", error ? error->message : "add_from_string failed");

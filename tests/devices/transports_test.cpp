@@ -229,7 +229,8 @@ TEST(SerialTransportTest, UnplugGivesAnErrorAndReconnects) {
   EXPECT_FALSE(t.is_connected());
   const Status gone = t.Open();
   EXPECT_FALSE(gone.ok());
-  EXPECT_NE(gone.message().find("no USB serial port with serial number 'SIM-00007'"), std::string::npos) << gone.message();
+  EXPECT_NE(gone.message().find("no USB serial port with serial number 'SIM-00007'"), std::string::npos)
+      << gone.message();
 
   rig.Plug();
   const Status back = t.Open();
@@ -267,7 +268,8 @@ void RunScan(Transport& transport, const sim::RigOptions& o, ScanResult* out,
     if (on_sample) on_sample(r);
   };
   options.log = [out](const std::string& line) { out->log.push_back(line); };
-  const std::string path = ::testing::TempDir() + "nacre_transport_scan_" + std::to_string(::getpid()) + ".db";
+  const std::string path =
+      ::testing::TempDir() + "nacre_transport_scan_" + std::to_string(::getpid()) + ".db";
   std::remove(path.c_str());
   auto store = scan::SampleStore::Create(path, out->plan, scan::OutputGrid(options));
   ASSERT_TRUE(store.ok()) << store.status().message();
@@ -281,15 +283,17 @@ void RunScan(Transport& transport, const sim::RigOptions& o, ScanResult* out,
 
 // Largest |f - model| / sqrt(u^2 + (rel f)^2) over the samples against the aperture-averaged sample;
 // each band above 5 is reported.
-double WorstZ(const ScanResult& res, const std::shared_ptr<const SpectralBrdf>& sample, const sim::RigOptions& o,
-              double rel) {
+double WorstZ(const ScanResult& res, const std::shared_ptr<const SpectralBrdf>& sample,
+              const sim::RigOptions& o, double rel) {
   ApertureAveragedBrdf model(sample, o.aperture);
   double worst = 0;
   for (const auto& r : res.samples) {
     const auto f = model.EvalSpectrum(DirectionFromDeg(r.geometry.in), DirectionFromDeg(r.geometry.out));
     for (size_t l = 0; l < r.f.size(); ++l) {
       const double z = std::abs(r.f[l] - f[l]) / std::hypot(r.u[l], rel * f[l]);
-      if (z > 5) ADD_FAILURE() << "geometry " << r.plan_index << " band " << l << " f " << r.f[l] << " model " << f[l] << " u " << r.u[l] << " " << r.info_json;
+      if (z > 5)
+        ADD_FAILURE() << "geometry " << r.plan_index << " band " << l << " f " << r.f[l] << " model " << f[l]
+                      << " u " << r.u[l] << " " << r.info_json;
       worst = std::max(worst, z);
     }
   }
@@ -298,7 +302,8 @@ double WorstZ(const ScanResult& res, const std::shared_ptr<const SpectralBrdf>& 
 
 // Link faults only: every geometry is measured once, and the calibrated BRDF agrees with the
 // aperture-averaged sample within its noise.
-void ScanThrough(Transport& transport, const std::shared_ptr<const SpectralBrdf>& sample, const sim::RigOptions& o) {
+void ScanThrough(Transport& transport, const std::shared_ptr<const SpectralBrdf>& sample,
+                 const sim::RigOptions& o) {
   ScanResult res;
   ASSERT_NO_FATAL_FAILURE(RunScan(transport, o, &res));
   EXPECT_EQ(res.summary.measured, res.plan.geometries.size()) << res.summary.Report();
@@ -342,8 +347,8 @@ TEST(ScanThroughTransportTest, SerialAgainstTheSimulatedRigWithLinkFaults) {
 // what was in flight on the link is lost.
 class Replugger {
  public:
-  Replugger(std::shared_ptr<testing::SimEndpoint> device, std::function<void()> unplug, std::function<void()> plug,
-            int off_ms)
+  Replugger(std::shared_ptr<testing::SimEndpoint> device, std::function<void()> unplug,
+            std::function<void()> plug, int off_ms)
       : device_(std::move(device)), unplug_(std::move(unplug)), plug_(std::move(plug)), off_ms_(off_ms) {
     thread_ = std::thread([this] {
       while (!stop_) {
@@ -404,7 +409,9 @@ void ScanThroughFaults(Transport& transport, const std::shared_ptr<const Spectra
   std::printf("%s\n  unplugged at %.1f s simulated for %d ms, after %zu samples\n", report.c_str(),
               replugger.unplugged_at_s(), kOffMs, before_unplug);
   ASSERT_EQ(replugger.unplugs(), 1) << report;
-  EXPECT_LT(before_unplug, res.summary.measured) << "the unplug came after the last sample\n" << report << "\n" << log;
+  EXPECT_LT(before_unplug, res.summary.measured) << "the unplug came after the last sample\n"
+                                                 << report << "\n"
+                                                 << log;
 
   std::map<size_t, int> seen;
   for (const auto& r : res.samples) seen[r.plan_index]++;
@@ -447,7 +454,8 @@ TEST(ScanThroughTransportTest, UsbWithUnplugAndStall) {
   const sim::RigOptions o = FaultyRigWithStall(sample);
   auto device = std::make_shared<testing::SimEndpoint>(o, 400);
   FakeUsbRig usb(device, "SIM-00001");
-  Replugger replug(device, [&] { usb.Unplug(); }, [&] { usb.Plug(); }, kOffMs);
+  Replugger replug(
+      device, [&] { usb.Unplug(); }, [&] { usb.Plug(); }, kOffMs);
   UsbTransport t({kRigUsbVid, kRigUsbPid, "SIM-00001"});
   ScanThroughFaults(t, sample, o, replug);
 }
@@ -457,7 +465,8 @@ TEST(ScanThroughTransportTest, SerialWithUnplugAndStall) {
   const sim::RigOptions o = FaultyRigWithStall(sample);
   auto device = std::make_shared<testing::SimEndpoint>(o, 400);
   FakeSerialRig serial(device, "SIM-00002");
-  Replugger replug(device, [&] { serial.Unplug(); }, [&] { serial.Plug(); }, kOffMs);
+  Replugger replug(
+      device, [&] { serial.Unplug(); }, [&] { serial.Plug(); }, kOffMs);
   SerialTransport t("serial:SIM-00002", {1000000, 8, 'N', 1, FlowControl::kNone});
   ScanThroughFaults(t, sample, o, replug);
 }

@@ -4,10 +4,11 @@
 // umockdev_in_mock_environment(), which stays false until a testbed exists).
 #pragma once
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <cstring>
 #include <string>
-#include <unistd.h>
 
 namespace nacre::testing {
 

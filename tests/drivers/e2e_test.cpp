@@ -3,14 +3,13 @@
 // aperture (model/core/aperture.h) within the uncertainty it reports. Run three ways: over the in-process
 // link (deterministic, single thread), over a Unix socket to a SimRig served on a thread, and over a socket
 // to a `nacre sim` child process, which must also stop cleanly on SIGTERM and unlink its socket.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <fcntl.h>
 
 #include <atomic>
 #include <chrono>
@@ -39,12 +38,12 @@ using drivers::Rig;
 using drivers::WhiteReference;
 
 const Geometry kWhiteGeometry{{45, 0}, {0, 0}};
-const std::vector<Geometry> kGeometries = {
-    {{45, 0}, {0, 0}},     {{45, 0}, {30, 180}}, {{45, 0}, {45, 180}}, {{45, 0}, {60, 180}},
-    {{45, 0}, {20, 180}},  {{45, 0}, {30, 0}},   {{20, 30}, {25, -150}}, {{60, 0}, {50, 180}}};
+const std::vector<Geometry> kGeometries = {{{45, 0}, {0, 0}},      {{45, 0}, {30, 180}}, {{45, 0}, {45, 180}},
+                                           {{45, 0}, {60, 180}},   {{45, 0}, {20, 180}}, {{45, 0}, {30, 0}},
+                                           {{20, 30}, {25, -150}}, {{60, 0}, {50, 180}}};
 
 struct Comparison {
-  double max_abs_z = 0;   // largest |measured - model| / u
+  double max_abs_z = 0;  // largest |measured - model| / u
   double rms_z = 0;
   size_t values = 0;
 };
@@ -56,7 +55,8 @@ Comparison MeasureAndCompare(Rig& rig, const SpectralBrdf& sample, const sim::Ri
   MeasureSettings settings;
   settings.integration_ms = 100;
   settings.averages = 4;
-  StatusOr<WhiteReference> white = rig.TakeWhiteReference(kWhiteGeometry, settings, {o.white_tile_reflectance});
+  StatusOr<WhiteReference> white =
+      rig.TakeWhiteReference(kWhiteGeometry, settings, {o.white_tile_reflectance});
   EXPECT_TRUE(white.ok()) << white.status().message();
   if (!white.ok()) return {};
   mount(sim::HolderSlot::kSample);
@@ -114,7 +114,8 @@ TEST(EndToEndTest, InProcessLinkMeasuresTheAperturedBrdfWithinTheNoise) {
   sim::SimLinkTransport link(sim_rig);
   Rig rig(link);
   testing::BringUp(rig);
-  const Comparison c = MeasureAndCompare(rig, *sample, o, [&](sim::HolderSlot s) { sim_rig.hal().MountSlot(s); });
+  const Comparison c =
+      MeasureAndCompare(rig, *sample, o, [&](sim::HolderSlot s) { sim_rig.hal().MountSlot(s); });
   ExpectWithinNoise(c);
   EXPECT_EQ(rig.client().stats().bad_frames, 0u);
   EXPECT_EQ(rig.client().stats().retries, 0u);
@@ -184,7 +185,8 @@ pid_t Spawn(const std::vector<std::string>& args, const std::string& out, const 
 int WaitExit(pid_t pid, int timeout_ms) {
   for (int i = 0; i < timeout_ms; ++i) {
     int status = 0;
-    if (::waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    if (::waitpid(pid, &status, WNOHANG) == pid)
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   ::kill(pid, SIGKILL);
@@ -200,8 +202,9 @@ std::string ReadFile(const std::string& path) {
 TEST(EndToEndTest, NacreSimProcessServesAHostAndStopsOnSigterm) {
   const std::string dir = ::testing::TempDir();
   const std::string path = dir + "nacre_sim_cli_" + std::to_string(::getpid()) + ".sock";
-  const pid_t pid = Spawn({NACRE_BINARY, "sim", "--white", "--socket", path, "--speedup", "1000", "--seed", "3"},
-                          dir + "sim.out", dir + "sim.err");
+  const pid_t pid =
+      Spawn({NACRE_BINARY, "sim", "--white", "--socket", path, "--speedup", "1000", "--seed", "3"},
+            dir + "sim.out", dir + "sim.err");
   ASSERT_GT(pid, 0);
   drivers::SocketTransport transport(*drivers::ParseSocketAddress(path));
   bool connected = false;
@@ -237,8 +240,9 @@ TEST(EndToEndTest, NacreSimProcessServesAHostAndStopsOnSigterm) {
 
 TEST(EndToEndTest, NacreSimRejectsABadFaultSpecNamingTheToken) {
   const std::string dir = ::testing::TempDir();
-  const pid_t pid = Spawn({NACRE_BINARY, "sim", "--white", "--socket", dir + "never.sock", "--faults", "drop=0.1,dup=7"},
-                          dir + "bad.out", dir + "bad.err");
+  const pid_t pid =
+      Spawn({NACRE_BINARY, "sim", "--white", "--socket", dir + "never.sock", "--faults", "drop=0.1,dup=7"},
+            dir + "bad.out", dir + "bad.err");
   ASSERT_GT(pid, 0);
   EXPECT_EQ(WaitExit(pid, 5000), 2);
   EXPECT_NE(ReadFile(dir + "bad.err").find("'dup=7'"), std::string::npos) << ReadFile(dir + "bad.err");
@@ -246,7 +250,8 @@ TEST(EndToEndTest, NacreSimRejectsABadFaultSpecNamingTheToken) {
 
 TEST(EndToEndTest, NacreSimRefusesNonLoopbackAddresses) {
   const std::string dir = ::testing::TempDir();
-  const pid_t pid = Spawn({NACRE_BINARY, "sim", "--white", "--tcp", "0.0.0.0:5025"}, dir + "tcp.out", dir + "tcp.err");
+  const pid_t pid =
+      Spawn({NACRE_BINARY, "sim", "--white", "--tcp", "0.0.0.0:5025"}, dir + "tcp.out", dir + "tcp.err");
   ASSERT_GT(pid, 0);
   EXPECT_EQ(WaitExit(pid, 5000), 2);
   EXPECT_NE(ReadFile(dir + "tcp.err").find("loopback"), std::string::npos) << ReadFile(dir + "tcp.err");

@@ -248,7 +248,8 @@ TEST(FaultsTest, OverTemperatureIsLatchedAndReported) {
   }
   EXPECT_TRUE(faults & proto::fault::kOverTemperature) << drivers::DescribeFaults(faults);
   bool event = false;
-  for (const proto::FaultEvent& e : r.TakeFaultEvents()) event |= (e.raised & proto::fault::kOverTemperature) != 0;
+  for (const proto::FaultEvent& e : r.TakeFaultEvents())
+    event |= (e.raised & proto::fault::kOverTemperature) != 0;
   (void)event;  // the event may have been consumed by the waits above; the status is authoritative
   EXPECT_EQ(drivers::DescribeFaults(proto::fault::kOverTemperature), "over_temperature");
 }

@@ -61,7 +61,9 @@ TEST(SocketTransportTest, UnixRoundTrip) {
   EXPECT_NE(::stat(path.c_str(), &st), 0);  // the listener unlinked it
 }
 
-TEST(SocketTransportTest, TcpRoundTripOnAKernelChosenPort) { RoundTrip(*ParseSocketAddress("tcp:127.0.0.1:0")); }
+TEST(SocketTransportTest, TcpRoundTripOnAKernelChosenPort) {
+  RoundTrip(*ParseSocketAddress("tcp:127.0.0.1:0"));
+}
 
 TEST(SocketListenerTest, ReplacesAStaleSocketButNotAFile) {
   const std::string path = ::testing::TempDir() + "nacre_stale_" + std::to_string(::getpid()) + ".sock";

@@ -189,8 +189,9 @@ TEST(Memory, NoHeapAfterStartUp) {
   EXPECT_EQ(c->rig().fw().Status().position, c->rig().config().park);
 
   EXPECT_EQ(g_allocations.load(), 0) << "the firmware allocated after start-up"
-                                     << (kMallocCounted ? " (operator new and malloc counted)"
-                                                        : " (operator new counted; malloc owned by the sanitizer)");
+                                     << (kMallocCounted
+                                             ? " (operator new and malloc counted)"
+                                             : " (operator new counted; malloc owned by the sanitizer)");
   std::printf("sizeof(Firmware) = %zu bytes, all of the firmware's memory; malloc counted: %s\n",
               sizeof(Firmware), kMallocCounted ? "yes" : "no");
 }

@@ -38,8 +38,10 @@ RigConfig FastHomingConfig() {
 }
 
 struct Stats {
-  int sequences = 0, actions = 0, commands = 0, moves_accepted = 0, moves_refused_zone = 0, moves_refused_limits = 0;
-  int watchdog_firings = 0, parks = 0, park_blocked = 0, measurements = 0, duplicates = 0, faults_injected = 0;
+  int sequences = 0, actions = 0, commands = 0, moves_accepted = 0, moves_refused_zone = 0,
+      moves_refused_limits = 0;
+  int watchdog_firings = 0, parks = 0, park_blocked = 0, measurements = 0, duplicates = 0,
+      faults_injected = 0;
   uint64_t steps = 0;
 };
 
@@ -89,7 +91,8 @@ class Sequence {
     Pose p;
     if (rng_() % 2 == 0) {
       for (size_t k = 0; k < 4; ++k) {
-        p.mdeg[k] = static_cast<int32_t>(Uniform(cfg_.axes[k].min_mdeg - 3000.0, cfg_.axes[k].max_mdeg + 3000.0));
+        p.mdeg[k] =
+            static_cast<int32_t>(Uniform(cfg_.axes[k].min_mdeg - 3000.0, cfg_.axes[k].max_mdeg + 3000.0));
       }
       return p;
     }
@@ -108,7 +111,11 @@ class Sequence {
   void RandomAction() {
     ++stats_->actions;
     switch (rng_() % 16) {
-      case 0: case 1: case 2: case 3: case 4: {
+      case 0:
+      case 1:
+      case 2:
+      case 3:
+      case 4: {
         proto::MoveToRequest mv;
         mv.target = RandomTarget();
         auto r = Send(mv);
@@ -121,9 +128,15 @@ class Sequence {
         }
         break;
       }
-      case 5: Send(proto::StopRequest{}); break;
-      case 6: Send(proto::AbortRequest{}); break;
-      case 7: Send(proto::HomeRequest{}); break;
+      case 5:
+        Send(proto::StopRequest{});
+        break;
+      case 6:
+        Send(proto::AbortRequest{});
+        break;
+      case 7:
+        Send(proto::HomeRequest{});
+        break;
       case 8: {
         proto::MeasureRequest m;
         m.integration_us = 100 + rng_() % 50000;
@@ -133,9 +146,15 @@ class Sequence {
         if (r && !r->is(MessageType::kError)) ++stats_->measurements;
         break;
       }
-      case 9: Send(proto::SetLampRequest{rng_() % 3 != 0}); break;
-      case 10: Send(proto::SetShutterRequest{rng_() % 2 == 0}); break;
-      case 11: Send(proto::ClearFaultsRequest{}); break;
+      case 9:
+        Send(proto::SetLampRequest{rng_() % 3 != 0});
+        break;
+      case 10:
+        Send(proto::SetShutterRequest{rng_() % 2 == 0});
+        break;
+      case 11:
+        Send(proto::ClearFaultsRequest{});
+        break;
       case 12: {
         // Garbage on the wire, then the host's flush byte.
         std::vector<uint8_t> junk(1 + rng_() % 200);
@@ -158,8 +177,12 @@ class Sequence {
         ++stats_->duplicates;
         break;
       }
-      case 14: Silence(); break;
-      case 15: InjectFault(); break;
+      case 14:
+        Silence();
+        break;
+      case 15:
+        InjectFault();
+        break;
     }
   }
 
@@ -296,11 +319,12 @@ TEST(Randomised, SafetyInvariantsHoldOverThousandsOfCommandSequences) {
   EXPECT_GT(stats.parks, n / 4);
   EXPECT_GT(stats.measurements, n / 10);
   EXPECT_GT(stats.duplicates, n / 3);
-  std::printf("sequences %d, actions %d, commands %d, steps %llu, moves accepted %d, refused zone %d / limits %d, "
-              "watchdog %d (parked %d, park blocked %d), measurements %d, duplicates %d, faults injected %d\n",
-              stats.sequences, stats.actions, stats.commands, static_cast<unsigned long long>(stats.steps), stats.moves_accepted,
-              stats.moves_refused_zone, stats.moves_refused_limits, stats.watchdog_firings, stats.parks,
-              stats.park_blocked, stats.measurements, stats.duplicates, stats.faults_injected);
+  std::printf(
+      "sequences %d, actions %d, commands %d, steps %llu, moves accepted %d, refused zone %d / limits %d, "
+      "watchdog %d (parked %d, park blocked %d), measurements %d, duplicates %d, faults injected %d\n",
+      stats.sequences, stats.actions, stats.commands, static_cast<unsigned long long>(stats.steps),
+      stats.moves_accepted, stats.moves_refused_zone, stats.moves_refused_limits, stats.watchdog_firings,
+      stats.parks, stats.park_blocked, stats.measurements, stats.duplicates, stats.faults_injected);
 }
 
 }  // namespace

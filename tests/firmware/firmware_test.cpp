@@ -48,7 +48,8 @@ ErrorCode MoveAndWait(TestRig& rig, const Pose& target, std::optional<HostFrame>
 
 void LampReady(TestRig& rig) {
   ASSERT_EQ(ErrorOf(rig.Request(proto::SetLampRequest{true})), ErrorCode::kOk);
-  rig.KeepAliveUntil([&] { return rig.fw().Status().lamp_state == proto::LampState::kReady; }, 70000000, 10000);
+  rig.KeepAliveUntil([&] { return rig.fw().Status().lamp_state == proto::LampState::kReady; }, 70000000,
+                     10000);
   ASSERT_EQ(rig.fw().Status().lamp_state, proto::LampState::kReady);
 }
 
@@ -80,7 +81,8 @@ TEST(Config, MatchesTheRigAndPagesWavelengths) {
   EXPECT_EQ(cfg.wavelength_first_pm, 380000u);
   EXPECT_EQ(cfg.wavelength_last_pm, 780000u);
   EXPECT_EQ(cfg.saturation_counts, 65535u);
-  const auto page = DecodeOrFail<proto::WavelengthsResponse>(*rig.Request(proto::GetWavelengthsRequest{253, 148}));
+  const auto page =
+      DecodeOrFail<proto::WavelengthsResponse>(*rig.Request(proto::GetWavelengthsRequest{253, 148}));
   EXPECT_EQ(page.count, 148);
   EXPECT_EQ(page.wavelength_pm[0], 633000u);
   EXPECT_EQ(page.wavelength_pm[147], 780000u);
@@ -230,7 +232,8 @@ TEST_F(HomedRig, APoseInsideTheZoneMayOnlyMoveOut) {
   rig.Advance(1000);
   EXPECT_TRUE(rig.fw().faults() & proto::fault::kFollowingError);
   ASSERT_EQ(ErrorOf(rig.Request(proto::AbortRequest{})), ErrorCode::kOk);
-  EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining, 0u);
+  EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining,
+            0u);
   EXPECT_LT(SeparationRad(rig.fw().Status().position), 5.0 * M_PI / 180);
   // Deeper in: refused. Out: allowed.
   proto::MoveToRequest mv;
@@ -250,7 +253,8 @@ TEST(PathClear, BoundIsNeverFooledByCoarseSampling) {
   for (int i = 0; i <= 200000; ++i) {
     const double s = i / 200000.0;
     Pose p;
-    for (size_t k = 0; k < 4; ++k) p.mdeg[k] = static_cast<int32_t>(std::lround(from.mdeg[k] + s * (to.mdeg[k] - from.mdeg[k])));
+    for (size_t k = 0; k < 4; ++k)
+      p.mdeg[k] = static_cast<int32_t>(std::lround(from.mdeg[k] + s * (to.mdeg[k] - from.mdeg[k])));
     min_sep = std::min(min_sep, SeparationRad(p));
   }
   EXPECT_EQ(clear, min_sep >= 5.0 * M_PI / 180);
@@ -321,10 +325,13 @@ Spectrum MeasureAndWait(TestRig& rig, const proto::MeasureRequest& req, ErrorCod
   if (error) *error = ErrorOf(r);
   if (ErrorOf(r) != ErrorCode::kOk) return s;
   const auto acc = DecodeOrFail<proto::MeasureAccepted>(*r);
-  rig.KeepAliveUntil([&] { return CountEvents(rig, MessageType::kMeasurementDone) > 0 &&
-                                  DecodeOrFail<proto::MeasurementDoneEvent>(rig.Events(MessageType::kMeasurementDone).back())
-                                          .measurement_id == acc.measurement_id; },
-                     uint64_t(req.averages) * req.integration_us + 5000000, 500);
+  rig.KeepAliveUntil(
+      [&] {
+        return CountEvents(rig, MessageType::kMeasurementDone) > 0 &&
+               DecodeOrFail<proto::MeasurementDoneEvent>(rig.Events(MessageType::kMeasurementDone).back())
+                       .measurement_id == acc.measurement_id;
+      },
+      uint64_t(req.averages) * req.integration_us + 5000000, 500);
   for (size_t i = frames_before; i < rig.frames().size(); ++i) {
     const HostFrame& f = rig.frames()[i];
     if (!f.is_event()) continue;
@@ -376,9 +383,12 @@ TEST_F(HomedRig, ReadSpectrumReturnsTheStreamedCountsOfTheLastMeasurement) {
     ASSERT_EQ(c.count, 32);
     for (size_t p = 0; p < 32; ++p) EXPECT_EQ(c.counts[p], s.counts[first + p]) << first + p;
   }
-  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id + 1, 0, 8})), ErrorCode::kPayloadValue);
-  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 390, 32})), ErrorCode::kPayloadValue);
-  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 0})), ErrorCode::kPayloadValue);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id + 1, 0, 8})),
+            ErrorCode::kPayloadValue);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 390, 32})),
+            ErrorCode::kPayloadValue);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 0})),
+            ErrorCode::kPayloadValue);
   // While a measurement runs nothing is held: busy, with the measurement as the detail.
   ASSERT_EQ(ErrorOf(rig.Request(proto::MeasureRequest{10000, 1, true})), ErrorCode::kOk);
   auto busy = rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 8});
@@ -387,12 +397,14 @@ TEST_F(HomedRig, ReadSpectrumReturnsTheStreamedCountsOfTheLastMeasurement) {
   rig.Advance(1000000);
   // A new measurement replaces the held one.
   const Spectrum s2 = MeasureAndWait(rig, proto::MeasureRequest{10000, 1, true});
-  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 8})), ErrorCode::kPayloadValue);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s.done.measurement_id, 0, 8})),
+            ErrorCode::kPayloadValue);
   EXPECT_EQ(ErrorOf(rig.Request(proto::ReadSpectrumRequest{s2.done.measurement_id, 0, 8})), ErrorCode::kOk);
 }
 
 TEST_F(HomedRig, SelectSlotIsUnsupportedWithoutASampleChanger) {
-  EXPECT_EQ(ErrorOf(rig.Request(proto::SelectSlotRequest{proto::SampleSlot::kWhiteTile})), ErrorCode::kUnsupported);
+  EXPECT_EQ(ErrorOf(rig.Request(proto::SelectSlotRequest{proto::SampleSlot::kWhiteTile})),
+            ErrorCode::kUnsupported);
 }
 
 TEST_F(HomedRig, DarkMeasurementKeepsTheShutterClosed) {
@@ -549,7 +561,8 @@ TEST_F(HomedRig, StallStopsMotionAndReachesTheHost) {
   EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining,
             proto::fault::StallAxis(1));
   rig.hal().stall_[1] = false;
-  EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining, 0u);
+  EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining,
+            0u);
   EXPECT_EQ(MoveAndWait(rig, mv.target), ErrorCode::kOk);
 }
 
@@ -606,9 +619,11 @@ TEST_F(HomedRig, OverTemperatureSwitchesTheLampOffAndBlocksMotion) {
   mv.target = Pose::FromDeg(20, 90, 60, 120);
   EXPECT_EQ(ErrorOf(rig.Request(mv)), ErrorCode::kFaultActive);
   rig.hal().temperature_mc[0] = 67000;  // within the 5 °C hysteresis: stays latched
-  EXPECT_NE(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining, 0u);
+  EXPECT_NE(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining,
+            0u);
   rig.hal().temperature_mc[0] = 60000;
-  EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining, 0u);
+  EXPECT_EQ(DecodeOrFail<proto::ClearFaultsResponse>(*rig.Request(proto::ClearFaultsRequest{})).remaining,
+            0u);
 }
 
 TEST_F(HomedRig, HungSpectrometerTimesOut) {

@@ -115,8 +115,8 @@ TEST(GoldenFrames, PingRequest) {
   // zlib.crc32(bytes.fromhex("02000100040044332211")) and stored little-endian.
   // COBS: zeros at raw offsets 1, 3, 5 split it into blocks [02] [01] [04] [44 33 22 11 b2 08 1d 4f], coded
   // 02 02 | 02 01 | 02 04 | 09 44 .. 4f, then the 00 delimiter.
-  const auto expected = Bytes({0x02, 0x02, 0x02, 0x01, 0x02, 0x04, 0x09, 0x44, 0x33, 0x22, 0x11, 0xb2, 0x08, 0x1d,
-                               0x4f, 0x00});
+  const auto expected =
+      Bytes({0x02, 0x02, 0x02, 0x01, 0x02, 0x04, 0x09, 0x44, 0x33, 0x22, 0x11, 0xb2, 0x08, 0x1d, 0x4f, 0x00});
   std::vector<uint8_t> out(kMaxEncodedFrame);
   out.resize(EncodeRequest(PingRequest{0x11223344}, 1, out));
   EXPECT_EQ(out, expected);
@@ -146,9 +146,9 @@ TEST(GoldenFrames, MoveTo) {
   // 180000 (20 bf 02 00); raw 11 00 07 00 10 00 <payload> + crc 62 37 96 12 (zlib.crc32 = 0x12963762).
   // COBS: [11] [07] [10] [c8 af] [] [] [] [] [] [d0 8a ff ff 20 bf 02] [62 37 96 12].
   // (-30° is outside the soft limits: the codec does not judge values, the firmware does.)
-  const auto expected = Bytes({0x02, 0x11, 0x02, 0x07, 0x02, 0x10, 0x03, 0xc8, 0xaf, 0x01, 0x01, 0x01, 0x01,
-                               0x01, 0x08, 0xd0, 0x8a, 0xff, 0xff, 0x20, 0xbf, 0x02, 0x05, 0x62, 0x37, 0x96,
-                               0x12, 0x00});
+  const auto expected =
+      Bytes({0x02, 0x11, 0x02, 0x07, 0x02, 0x10, 0x03, 0xc8, 0xaf, 0x01, 0x01, 0x01, 0x01, 0x01,
+             0x08, 0xd0, 0x8a, 0xff, 0xff, 0x20, 0xbf, 0x02, 0x05, 0x62, 0x37, 0x96, 0x12, 0x00});
   MoveToRequest m;
   m.target = Pose::FromDeg(45, 0, -30, 180);
   std::vector<uint8_t> out(kMaxEncodedFrame);
@@ -161,10 +161,11 @@ TEST(GoldenFrames, ErrorResponse) {
   // payload 04 03 | 11 | 00 | 40 e2 01 00; raw 7f 01 09 00 08 00 <payload> + crc 7f 75 e9 6b
   // (zlib.crc32 of 7f010900080004031100 40e20100 = 0x6BE9757F).
   // COBS: [7f 01 09] [08] [04 03 11] [40 e2 01] [7f 75 e9 6b].
-  const auto expected = Bytes({0x04, 0x7f, 0x01, 0x09, 0x02, 0x08, 0x04, 0x04, 0x03, 0x11, 0x04, 0x40, 0xe2, 0x01,
-                               0x05, 0x7f, 0x75, 0xe9, 0x6b, 0x00});
+  const auto expected = Bytes({0x04, 0x7f, 0x01, 0x09, 0x02, 0x08, 0x04, 0x04, 0x03, 0x11,
+                               0x04, 0x40, 0xe2, 0x01, 0x05, 0x7f, 0x75, 0xe9, 0x6b, 0x00});
   std::vector<uint8_t> out(kMaxEncodedFrame);
-  out.resize(EncodeResponse(MessageType::kMoveTo, 9, ErrorResponse{ErrorCode::kForbiddenZone, 0x11, 123456}, out));
+  out.resize(
+      EncodeResponse(MessageType::kMoveTo, 9, ErrorResponse{ErrorCode::kForbiddenZone, 0x11, 123456}, out));
   EXPECT_EQ(out, expected);
 }
 
@@ -267,7 +268,8 @@ TEST(RoundTrip, EveryResponse) {
 
   ConfigResponse cfg;
   for (int k = 0; k < kAxisCount; ++k) {
-    cfg.axes[static_cast<size_t>(k)] = AxisConfig{-1000 * k, 85000, 30000, 60000, -1000, static_cast<int8_t>(k % 2 ? 1 : -1)};
+    cfg.axes[static_cast<size_t>(k)] =
+        AxisConfig{-1000 * k, 85000, 30000, 60000, -1000, static_cast<int8_t>(k % 2 ? 1 : -1)};
   }
   cfg.min_separation_mdeg = 5000;
   cfg.park = Pose::FromDeg(80, 0, 0, 0);
@@ -295,14 +297,14 @@ TEST(RoundTrip, EveryResponse) {
   ExpectResponseRoundTrip(MessageType::kMeasure, MeasureAccepted{3, 160000});
   ExpectResponseRoundTrip(MessageType::kStop, AckResponse{});
   ExpectResponseRoundTrip(MessageType::kClearFaults, ClearFaultsResponse{fault::LimitAxis(1)});
-  ExpectRoundTrip(ErrorResponse{ErrorCode::kForbiddenZone, 0x11, 420000}, static_cast<uint8_t>(MessageType::kError),
-                  kFlagResponse);
+  ExpectRoundTrip(ErrorResponse{ErrorCode::kForbiddenZone, 0x11, 420000},
+                  static_cast<uint8_t>(MessageType::kError), kFlagResponse);
 }
 
 TEST(RoundTrip, EveryEvent) {
   ExpectEventRoundTrip(MotionDoneEvent{12, MotionKind::kHome, ErrorCode::kStall, Pose::FromDeg(1, 2, 3, 4)});
-  ExpectEventRoundTrip(FaultEvent{fault::StallAxis(3), fault::StallAxis(3) | fault::kWatchdog, ErrorCode::kStall, 3,
-                                  987654321ull});
+  ExpectEventRoundTrip(FaultEvent{fault::StallAxis(3), fault::StallAxis(3) | fault::kWatchdog,
+                                  ErrorCode::kStall, 3, 987654321ull});
   SpectrumChunkEvent chunk;
   chunk.measurement_id = 5;
   chunk.total_pixels = 401;
@@ -330,7 +332,8 @@ TEST(RoundTrip, EveryEvent) {
 TEST(RoundTrip, MaximumPayloadFitsMaximumFrame) {
   std::vector<uint8_t> payload(kMaxPayload, 0xAB);
   std::vector<uint8_t> out(kMaxEncodedFrame);
-  EXPECT_EQ(EncodeFrame(FrameHeader{0x42, kFlagEvent, 1}, payload, out), kMaxRawFrame + kMaxRawFrame / 254 + 2);
+  EXPECT_EQ(EncodeFrame(FrameHeader{0x42, kFlagEvent, 1}, payload, out),
+            kMaxRawFrame + kMaxRawFrame / 254 + 2);
   payload.push_back(0);
   EXPECT_EQ(EncodeFrame(FrameHeader{0x42, kFlagEvent, 1}, payload, out), 0u);  // too long: refused
 }
@@ -356,11 +359,13 @@ TEST(Payload, RejectsBadValuesWithTheFieldOffset) {
   EXPECT_EQ(DecodePayload(Bytes({0x34, 0x12, 0, 0, 0, 0, 0, 0}), &er, &offset), ErrorCode::kPayloadValue);
   SpectrumChunkEvent ch;
   // count 2 but first 400 of 401 pixels: beyond the spectrum.
-  EXPECT_EQ(DecodePayload(Bytes({1, 0, 0, 0, 0x91, 1, 0x90, 1, 2, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0}), &ch, &offset),
-            ErrorCode::kPayloadValue);
+  EXPECT_EQ(
+      DecodePayload(Bytes({1, 0, 0, 0, 0x91, 1, 0x90, 1, 2, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0}), &ch, &offset),
+      ErrorCode::kPayloadValue);
   // count 1 but two pixels of data.
-  EXPECT_EQ(DecodePayload(Bytes({1, 0, 0, 0, 0x91, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0}), &ch, &offset),
-            ErrorCode::kPayloadLength);
+  EXPECT_EQ(
+      DecodePayload(Bytes({1, 0, 0, 0, 0x91, 1, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0}), &ch, &offset),
+      ErrorCode::kPayloadLength);
   EXPECT_EQ(offset, 16u);
 }
 

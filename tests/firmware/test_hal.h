@@ -25,8 +25,8 @@ inline constexpr int32_t kHardLimitMarginMdeg = 3000;
 
 class TestHal : public Hal {
  public:
-  // `power_on` is the true (logical) pose at power-on; raw encoder zero sits at `raw_zero` (arbitrary, so that
-  // homing has something to find).
+  // `power_on` is the true (logical) pose at power-on; raw encoder zero sits at `raw_zero` (arbitrary, so
+  // that homing has something to find).
   TestHal(const RigConfig& config, const Pose& power_on, const Pose& raw_zero)
       : config_(config), pos_(power_on), raw_zero_(raw_zero) {
     out_[0].reserve(1 << 22);
@@ -72,7 +72,9 @@ class TestHal : public Hal {
     exposure_shutter_open_ = shutter_open_;
     ++exposures_;
   }
-  bool IntegrationReady() override { return !spectrometer_hung_ && now_us >= exposure_start_us_ + exposure_us_; }
+  bool IntegrationReady() override {
+    return !spectrometer_hung_ && now_us >= exposure_start_us_ + exposure_us_;
+  }
   void ReadPixels(std::span<uint32_t> counts) override {
     // Dark level 500 counts; light: a smooth spectrum of up to 4 counts per µs of integration.
     for (size_t p = 0; p < 401; ++p) {
@@ -104,7 +106,7 @@ class TestHal : public Hal {
 
   uint64_t now_us = 0;
   std::array<bool, kAxisCount> stall_{};
-  std::array<bool, kAxisCount> frozen_{};  // axis ignores setpoints (following error)
+  std::array<bool, kAxisCount> frozen_{};         // axis ignores setpoints (following error)
   std::array<bool, kAxisCount> switch_broken_{};  // home switch never closes
   bool limits_disconnected_ = false;
   bool lamp_broken_ = false;
@@ -198,7 +200,8 @@ class TestRig {
     last_request_.assign(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
     return SendAndAwait(last_request_, seq, link);
   }
-  std::optional<HostFrame> SendAndAwait(const std::vector<uint8_t>& wire, uint16_t seq, Link link = Link::kUsb) {
+  std::optional<HostFrame> SendAndAwait(const std::vector<uint8_t>& wire, uint16_t seq,
+                                        Link link = Link::kUsb) {
     const size_t before = frames_.size();
     SendBytes(wire, link);
     for (size_t i = before; i < frames_.size(); ++i) {

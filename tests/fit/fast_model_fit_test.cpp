@@ -71,8 +71,8 @@ TEST_P(FastModelFit, RecoversTheComposition) {
   so.relative_u = 0.01;
   so.seed = 21;
   so.aperture = aperture;
-  const SampleSet data = SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()),
-                                           AstmGeometries(), so);
+  const SampleSet data =
+      SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(model).value()), AstmGeometries(), so);
   auto params = ResolveFreeParameters(start, c.paths);
   ASSERT_TRUE(params.ok()) << params.status().message();
   FitOptions o;
@@ -98,7 +98,8 @@ TEST_P(FastModelFit, RecoversTheComposition) {
       b[l] = kPi * (*ideal)[s * nw + l];
     }
     mean_de += DeltaE2000(XyzToLab(colorimetry->ToXyz(a), colorimetry->white()),
-                          XyzToLab(colorimetry->ToXyz(b), colorimetry->white())) / static_cast<double>(data.samples.size());
+                          XyzToLab(colorimetry->ToXyz(b), colorimetry->white())) /
+               static_cast<double>(data.samples.size());
   }
   EXPECT_LE(mean_de, 0.3) << FitReportText(*r);
   EXPECT_LE(r->reduced_chi2, 2.0) << FitReportText(*r);
@@ -106,7 +107,8 @@ TEST_P(FastModelFit, RecoversTheComposition) {
     const FittedParameter& p = r->parameters[i];
     EXPECT_TRUE(p.identifiable) << p.path << ": " << p.note;
     EXPECT_LE(std::abs(p.value - truth_values[i]), 3 * p.uncertainty)
-        << p.path << " " << p.value << " ± " << p.uncertainty << " vs " << truth_values[i] << "\n" << FitReportText(*r);
+        << p.path << " " << p.value << " ± " << p.uncertainty << " vs " << truth_values[i] << "\n"
+        << FitReportText(*r);
   }
 }
 
@@ -119,7 +121,8 @@ TEST_P(FastModelFit, RecoversTheComposition) {
 TEST(FastModelFitRefresh, FollowsTheSolutionsDiscretisation) {
   json doc = json::parse(ReadPaint("ershov_pearl_over_blue.json"));
   const std::vector<std::string> paths = {"layers[1].flakes[0].orientation_sigma_deg",
-                                          "layers[2].flakes[0].orientation_sigma_deg", "layers[1].flakes[0].pvc"};
+                                          "layers[2].flakes[0].orientation_sigma_deg",
+                                          "layers[1].flakes[0].pvc"};
   for (int L : {1, 2}) doc["layers"][L]["flakes"][0]["orientation_sigma_deg"] = 2.5;
   const std::string truth = doc.dump();
   for (int L : {1, 2}) doc["layers"][L]["flakes"][0]["orientation_sigma_deg"] = 5.0;
@@ -134,8 +137,8 @@ TEST(FastModelFitRefresh, FollowsTheSolutionsDiscretisation) {
   SyntheticOptions so;
   so.add_noise = false;
   so.aperture = aperture;
-  const SampleSet data = SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(truth_model).value()),
-                                           geometries, so);
+  const SampleSet data =
+      SynthesizeSamples(std::shared_ptr<const SpectralBrdf>(std::move(truth_model).value()), geometries, so);
   const std::vector<double> truth_values = {2.5, 2.5, 0.0012};
   auto fit = [&](bool refresh) {
     auto params = ResolveFreeParameters(start, paths);
@@ -170,14 +173,16 @@ TEST(FastModelFitRefresh, FollowsTheSolutionsDiscretisation) {
   EXPECT_TRUE(followed.discretisation_settled) << followed.refresh_message;
   EXPECT_LT(worst(followed), 1e-3) << FitReportText(followed);
   EXPECT_LT(followed.max_delta_e00, 0.01) << FitReportText(followed);
-  std::printf("worst relative error: fixed at the start %.3g (max ΔE00 %.3f), following the solution %.3g "
-              "(max ΔE00 %.3f, %d refreshes)\n",
-              worst(fixed), fixed.max_delta_e00, worst(followed), followed.max_delta_e00, followed.model_refreshes);
+  std::printf(
+      "worst relative error: fixed at the start %.3g (max ΔE00 %.3f), following the solution %.3g "
+      "(max ΔE00 %.3f, %d refreshes)\n",
+      worst(fixed), fixed.max_delta_e00, worst(followed), followed.max_delta_e00, followed.model_refreshes);
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Paints, FastModelFit,
-    ::testing::Values(Case{"silver_metallic.json", {"layers[1].flakes[0].pvc", "layers[1].flakes[0].orientation_sigma_deg"}},
+    ::testing::Values(Case{"silver_metallic.json",
+                           {"layers[1].flakes[0].pvc", "layers[1].flakes[0].orientation_sigma_deg"}},
                       Case{"solid_blue.json", {"layers[1].pigments[0].pvc"}},
                       Case{"red_pearl_over_black.json",
                            {"layers[1].flakes[0].pvc", "layers[1].flakes[0].stack[0].thickness_nm"}}),

@@ -1,6 +1,8 @@
 // Benchmark of the fit with the fast model (a bench program printing tables; not run by CTest).
-//   fit_bench [eval|derivatives|fit|fit-differences|refresh] [--paint FILE] [--grid STEP] [--rings N] [--quadrature N]
-//             [--starts N] [--scan N] [--max-iterations N] [--cases SAMPLES:FREE,...] [--differences central|forward]
+//   fit_bench [eval|derivatives|fit|fit-differences|refresh] [--paint FILE] [--grid STEP] [--rings N]
+//   [--quadrature N]
+//             [--starts N] [--scan N] [--max-iterations N] [--cases SAMPLES:FREE,...] [--differences
+//             central|forward]
 //             [--cubic-line-search] [--line-search-steps N] [--no-refresh]
 // eval:        seconds per model evaluation (build + predict all samples through the aperture), by
 //              aperture rings, on the 6 ASTM geometries and a 200-geometry scan.
@@ -10,10 +12,12 @@
 //              synthetic data of the same paint with perturbed values (--cases picks some, e.g. 6:4,200:8;
 //              --max-iterations caps each local solve, for a reduced measurement of the slow cases).
 // fit-differences: the same fit with forward and with central differences (relative steps 1e-6..1e-4):
-//              model evaluations, time, final cost and ΔE00 — what "fastest at equal accuracy" means for a fit.
+//              model evaluations, time, final cost and ΔE00 — what "fastest at equal accuracy" means for a
+//              fit.
 // refresh:     fits whose solution lies where the model discretises differently from the start (narrower or
 //              wider flake lobes, more flakes), with the model fixed at the start and with it following the
-//              solution (FitOptions::refresh, as `nacre fit` does); --no-refresh makes the other modes fix it.
+//              solution (FitOptions::refresh, as `nacre fit` does); --no-refresh makes the other modes fix
+//              it.
 // Medians of repeated runs where a run is short; single runs (stated) where a fit takes seconds.
 #include <algorithm>
 #include <chrono>
@@ -77,11 +81,14 @@ ModelFactory Factory(const Args& a, const Paint& grid_paint) {
   return FastFactoryFixedAt(BaseOptions(a), grid_paint);
 }
 
-const std::vector<std::string> kPaths8 = {
-    "layers[2].flakes[0].pvc", "layers[2].flakes[0].orientation_sigma_deg",
-    "layers[2].flakes[0].stack[1].thickness_nm", "layers[2].pigments[0].pvc",
-    "layers[1].flakes[0].pvc", "layers[2].thickness_um",
-    "layers[1].flakes[0].orientation_sigma_deg", "layers[0].binder.n"};
+const std::vector<std::string> kPaths8 = {"layers[2].flakes[0].pvc",
+                                          "layers[2].flakes[0].orientation_sigma_deg",
+                                          "layers[2].flakes[0].stack[1].thickness_nm",
+                                          "layers[2].pigments[0].pvc",
+                                          "layers[1].flakes[0].pvc",
+                                          "layers[2].thickness_um",
+                                          "layers[1].flakes[0].orientation_sigma_deg",
+                                          "layers[0].binder.n"};
 
 std::string Perturbed(const std::string& text, const std::vector<std::string>& paths, double factor) {
   json doc = json::parse(text);
@@ -109,9 +116,9 @@ SampleSet Synthesize(const Args& a, const std::string& truth, const std::vector<
 
 // A fitter of `paths` from `start` for data at `geometries` (they fix the model's Fourier orders), with
 // the model fixed at `fixed_at` (null: at the start).
-std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start, const std::vector<std::string>& paths,
-                                   FitOptions o, const std::vector<Geometry>& geometries,
-                                   const Paint* fixed_at = nullptr) {
+std::unique_ptr<Fitter> MakeFitter(const Args& a, const std::string& start,
+                                   const std::vector<std::string>& paths, FitOptions o,
+                                   const std::vector<Geometry>& geometries, const Paint* fixed_at = nullptr) {
   auto params = ResolveFreeParameters(start, paths);
   NACRE_CHECK(params.ok()) << params.status().message();
   o.aperture.rings = a.rings;
@@ -131,9 +138,12 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 }
 
 void BenchEval(const Args& a, const std::string& paint) {
-  std::printf("\nModel evaluation (build + all samples through the aperture), %g nm grid, quadrature %d, 1 thread\n",
-              a.grid_step, a.quadrature);
-  std::printf("| geometries | aperture rings | nodes per cone | s per evaluation (median of 3) |\n|---|---|---|---|\n");
+  std::printf(
+      "\nModel evaluation (build + all samples through the aperture), %g nm grid, quadrature %d, 1 thread\n",
+      a.grid_step, a.quadrature);
+  std::printf(
+      "| geometries | aperture rings | nodes per cone | s per evaluation (median of 3) "
+      "|\n|---|---|---|---|\n");
   for (int n : {6, a.scan}) {
     const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
     for (int rings : {0, 1, 2}) {
@@ -157,9 +167,12 @@ void BenchEval(const Args& a, const std::string& paint) {
 }
 
 void BenchDerivatives(const Args& a, const std::string& paint) {
-  std::printf("\nFinite-difference Jacobian vs Richardson reference (6 ASTM geometries, %zu parameters)\n", kPaths8.size());
-  std::printf("| scheme | relative step | evaluations per Jacobian | max column error (relative) | worst column | max two-sided column error | median column error |\n"
-              "|---|---|---|---|---|---|---|\n");
+  std::printf("\nFinite-difference Jacobian vs Richardson reference (6 ASTM geometries, %zu parameters)\n",
+              kPaths8.size());
+  std::printf(
+      "| scheme | relative step | evaluations per Jacobian | max column error (relative) | worst column | "
+      "max two-sided column error | median column error |\n"
+      "|---|---|---|---|---|---|---|\n");
   const std::vector<Geometry> geos = AstmGeometries();
   const SampleSet data = Synthesize(a, paint, geos);
   FitOptions o;
@@ -200,7 +213,8 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
     ref[j].resize(d1.size());
     for (size_t i = 0; i < d1.size(); ++i) ref[j][i] = w * d2[i] - v * d1[i];
     two_sided[j] = plus_ok && minus_ok;
-    if (!(plus_ok && minus_ok)) std::printf("(reference for %s: one-sided, a neighbour is not valid)\n", kPaths8[j].c_str());
+    if (!(plus_ok && minus_ok))
+      std::printf("(reference for %s: one-sided, a neighbour is not valid)\n", kPaths8[j].c_str());
   }
   for (Differences d : {Differences::kForward, Differences::kCentral}) {
     for (double step : {1e-7, 1e-6, 1e-5, 1e-4, 1e-3}) {
@@ -228,8 +242,8 @@ void BenchDerivatives(const Args& a, const std::string& paint) {
         errors.push_back(e);
       }
       std::sort(errors.begin(), errors.end());
-      std::printf("| %s | %.0e | %ld | %.2e | %s | %.2e | %.2e |\n", ToString(d), step, evals, worst, kPaths8[worst_j].c_str(),
-                  worst_two_sided, errors[errors.size() / 2]);
+      std::printf("| %s | %.0e | %ld | %.2e | %s | %.2e | %.2e |\n", ToString(d), step, evals, worst,
+                  kPaths8[worst_j].c_str(), worst_two_sided, errors[errors.size() / 2]);
     }
   }
 }
@@ -255,21 +269,23 @@ void PrintFitRow(int n, size_t np, const FitReport& r, const char* extra) {
     jac += s.jacobian_evaluations;
     ls += s.line_search_steps;
   }
-  std::printf("| %d | %zu | %zu | %d | %d / %d / %d | %ld | %.1f | %.1f | %.3f | %.4g | %.3f | %s%s |\n", n, np,
-              r.starts.size(), r.iterations, res, jac, ls, r.model_evaluations, per_it, r.seconds,
+  std::printf("| %d | %zu | %zu | %d | %d / %d / %d | %ld | %.1f | %.1f | %.3f | %.4g | %.3f | %s%s |\n", n,
+              np, r.starts.size(), r.iterations, res, jac, ls, r.model_evaluations, per_it, r.seconds,
               r.model_evaluations ? r.seconds / r.model_evaluations : 0.0, r.cost, r.mean_delta_e00,
               r.converged ? "yes" : "no", extra);
   std::fflush(stdout);
 }
 
 void BenchFit(const Args& a, const std::string& paint) {
-  std::printf("\nFits from a start with every free value x 0.85 (n: 1 + 0.85 (n - 1)); synthetic data, 1%% noise;"
-              " starts = %d; max %d iterations per solve; %s differences; %s line search, %s trials; one run each\n",
-              a.starts, a.max_iterations, ToString(a.differences), a.cubic_line_search ? "cubic" : "quadratic",
-              a.line_search_steps >= 0 ? std::to_string(a.line_search_steps).c_str() : "default");
-  std::printf("| samples | free | starts | iterations | Ceres cost / Jacobian evaluations / line-search steps |"
-              " model evaluations | evaluations per iteration | seconds | s per evaluation | final cost | mean ΔE00 |"
-              " converged |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\nFits from a start with every free value x 0.85 (n: 1 + 0.85 (n - 1)); synthetic data, 1%% noise;"
+      " starts = %d; max %d iterations per solve; %s differences; %s line search, %s trials; one run each\n",
+      a.starts, a.max_iterations, ToString(a.differences), a.cubic_line_search ? "cubic" : "quadratic",
+      a.line_search_steps >= 0 ? std::to_string(a.line_search_steps).c_str() : "default");
+  std::printf(
+      "| samples | free | starts | iterations | Ceres cost / Jacobian evaluations / line-search steps |"
+      " model evaluations | evaluations per iteration | seconds | s per evaluation | final cost | mean ΔE00 |"
+      " converged |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [n, np] : Cases(a)) {
     const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
     const SampleSet data = Synthesize(a, paint, geos);
@@ -285,25 +301,31 @@ void BenchFit(const Args& a, const std::string& paint) {
     NACRE_CHECK(fitter->SetSamples(data).ok());
     auto r = fitter->Fit();
     NACRE_CHECK(r.ok()) << r.status().message();
-    PrintFitRow(n, np, *r, r->iterations >= a.max_iterations * static_cast<int>(r->starts.size()) ? " (iteration cap)" : "");
+    PrintFitRow(
+        n, np, *r,
+        r->iterations >= a.max_iterations * static_cast<int>(r->starts.size()) ? " (iteration cap)" : "");
   }
 }
 
 // Forward vs central differences in a whole fit: the cheaper Jacobian (p instead of 2p evaluations) only
 // wins if it does not cost iterations or accuracy.
 void BenchFitDifferences(const Args& a, const std::string& paint) {
-  std::printf("\nForward vs central differences in a fit (start: free values x 0.85; 1 start; max %d iterations)\n",
-              a.max_iterations);
-  std::printf("| samples | free | scheme | relative step | iterations | model evaluations | evaluations per iteration |"
-              " seconds | s per evaluation | final cost | mean ΔE00 | converged |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\nForward vs central differences in a fit (start: free values x 0.85; 1 start; max %d iterations)\n",
+      a.max_iterations);
+  std::printf(
+      "| samples | free | scheme | relative step | iterations | model evaluations | evaluations per "
+      "iteration |"
+      " seconds | s per evaluation | final cost | mean ΔE00 | converged |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [n, np] : Cases(a)) {
     const std::vector<Geometry> geos = n == 6 ? AstmGeometries() : HemisphereScan(n);
     const SampleSet data = Synthesize(a, paint, geos);
     const std::vector<std::string> paths(kPaths8.begin(), kPaths8.begin() + static_cast<long>(np));
     const std::string start = Perturbed(paint, paths, 0.85);
-    for (const auto& [d, step] : {std::pair{Differences::kCentral, 1e-4}, std::pair{Differences::kForward, 1e-4},
-                                  std::pair{Differences::kForward, 1e-6}}) {
+    for (const auto& [d, step] :
+         {std::pair{Differences::kCentral, 1e-4}, std::pair{Differences::kForward, 1e-4},
+          std::pair{Differences::kForward, 1e-6}}) {
       FitOptions o;
       o.starts = 1;
       o.max_iterations = a.max_iterations;
@@ -313,8 +335,8 @@ void BenchFitDifferences(const Args& a, const std::string& paint) {
       NACRE_CHECK(fitter->SetSamples(data).ok());
       auto r = fitter->Fit();
       NACRE_CHECK(r.ok()) << r.status().message();
-      std::printf("| %d | %zu | %s | %.0e | %d | %ld | %.1f | %.1f | %.3f | %.6g | %.4f | %s |\n", n, np, ToString(d), step,
-                  r->iterations, r->model_evaluations,
+      std::printf("| %d | %zu | %s | %.0e | %d | %ld | %.1f | %.1f | %.3f | %.6g | %.4f | %s |\n", n, np,
+                  ToString(d), step, r->iterations, r->model_evaluations,
                   r->iterations > 0 ? double(r->model_evaluations) / r->iterations : 0.0, r->seconds,
                   r->model_evaluations ? r->seconds / r->model_evaluations : 0.0, r->cost, r->mean_delta_e00,
                   r->converged ? "yes" : "no");
@@ -331,13 +353,16 @@ void BenchFitDifferences(const Args& a, const std::string& paint) {
 // no user has: it shows what the discretisation alone costs, apart from the problem's own minima).
 void BenchRefresh(const Args& a, const std::string& paint) {
   const std::vector<std::string> paths = {"layers[1].flakes[0].orientation_sigma_deg",
-                                          "layers[2].flakes[0].orientation_sigma_deg", "layers[1].flakes[0].pvc"};
-  std::printf("\nModel fixed at the start, following the solution, fixed at the truth (%g nm grid, quadrature %d, "
-              "%d aperture ring(s), 6 ASTM geometries, 1 %% noise, 1 start, 1 thread; one run each)\n",
-              a.grid_step, a.quadrature, a.rings);
-  std::printf("| truth | model | refreshes | escape nodes at the end | sigma 1 | sigma 2 | pvc 1 |"
-              " worst abs(value - truth) / u | mean ΔE00 | model evaluations | seconds |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+                                          "layers[2].flakes[0].orientation_sigma_deg",
+                                          "layers[1].flakes[0].pvc"};
+  std::printf(
+      "\nModel fixed at the start, following the solution, fixed at the truth (%g nm grid, quadrature %d, "
+      "%d aperture ring(s), 6 ASTM geometries, 1 %% noise, 1 start, 1 thread; one run each)\n",
+      a.grid_step, a.quadrature, a.rings);
+  std::printf(
+      "| truth | model | refreshes | escape nodes at the end | sigma 1 | sigma 2 | pvc 1 |"
+      " worst abs(value - truth) / u | mean ΔE00 | model evaluations | seconds |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n");
   struct Truth {
     const char* name;
     double sigma_factor, pvc_factor;
@@ -349,7 +374,8 @@ void BenchRefresh(const Args& a, const std::string& paint) {
     std::vector<double> truth;
     for (const std::string& p : paths) {
       json::json_pointer ptr(ToJsonPointer(*ParseParameterPath(p)));
-      doc[ptr] = doc[ptr].get<double>() * (p.find("sigma") != std::string::npos ? t.sigma_factor : t.pvc_factor);
+      doc[ptr] =
+          doc[ptr].get<double>() * (p.find("sigma") != std::string::npos ? t.sigma_factor : t.pvc_factor);
       truth.push_back(doc[ptr].get<double>());
     }
     const std::string truth_json = doc.dump();
@@ -368,16 +394,19 @@ void BenchRefresh(const Args& a, const std::string& paint) {
       NACRE_CHECK(r.ok()) << r.status().message();
       double worst_z = 0;
       for (size_t i = 0; i < paths.size(); ++i)
-        worst_z = std::max(worst_z, std::abs(r->parameters[i].value - truth[i]) / r->parameters[i].uncertainty);
+        worst_z =
+            std::max(worst_z, std::abs(r->parameters[i].value - truth[i]) / r->parameters[i].uncertainty);
       auto at = ParsePaint(fitter->FittedPaintJson());
       NACRE_CHECK(at.ok());
       const Paint& grid_at = mode == 0 ? *start_paint : mode == 2 ? *truth_paint : *at;
       std::printf("| %s | %s | %d%s | %d | %.4g | %.4g | %.4g | %.1f | %.3f | %ld | %.1f |\n", t.name,
-                  mode == 0 ? "fixed at the start" : mode == 1 ? "following the solution" : "fixed at the truth",
+                  mode == 0   ? "fixed at the start"
+                  : mode == 1 ? "following the solution"
+                              : "fixed at the truth",
                   r->model_refreshes, r->discretisation_settled ? "" : " (not settled)",
                   fast::FixedGridFor(grid_at, BaseOptions(a)).escape_nodes, r->parameters[0].value,
-                  r->parameters[1].value, r->parameters[2].value, worst_z, r->mean_delta_e00, r->model_evaluations,
-                  r->seconds);
+                  r->parameters[1].value, r->parameters[2].value, worst_z, r->mean_delta_e00,
+                  r->model_evaluations, r->seconds);
       std::fflush(stdout);
     }
   }
@@ -394,23 +423,34 @@ int main(int argc, char** argv) {
       NACRE_CHECK(i + 1 < argc) << s << " needs a value";
       return std::string(argv[++i]);
     };
-    if (s == "--paint") a.paint = next();
-    else if (s == "--grid") a.grid_step = std::stod(next());
-    else if (s == "--rings") a.rings = std::stoi(next());
-    else if (s == "--quadrature") a.quadrature = std::stoi(next());
-    else if (s == "--starts") a.starts = std::stoi(next());
-    else if (s == "--scan") a.scan = std::stoi(next());
-    else if (s == "--max-iterations") a.max_iterations = std::stoi(next());
-    else if (s == "--cases") a.cases = next();
-    else if (s == "--cubic-line-search") a.cubic_line_search = true;
-    else if (s == "--no-refresh") a.refresh = false;
-    else if (s == "--line-search-steps") a.line_search_steps = std::stoi(next());
+    if (s == "--paint")
+      a.paint = next();
+    else if (s == "--grid")
+      a.grid_step = std::stod(next());
+    else if (s == "--rings")
+      a.rings = std::stoi(next());
+    else if (s == "--quadrature")
+      a.quadrature = std::stoi(next());
+    else if (s == "--starts")
+      a.starts = std::stoi(next());
+    else if (s == "--scan")
+      a.scan = std::stoi(next());
+    else if (s == "--max-iterations")
+      a.max_iterations = std::stoi(next());
+    else if (s == "--cases")
+      a.cases = next();
+    else if (s == "--cubic-line-search")
+      a.cubic_line_search = true;
+    else if (s == "--no-refresh")
+      a.refresh = false;
+    else if (s == "--line-search-steps")
+      a.line_search_steps = std::stoi(next());
     else if (s == "--differences") {
       auto d = nacre::DifferencesFromString(next());
       NACRE_CHECK(d.ok()) << d.status().message();
       a.differences = *d;
-    }
-    else a.what = s;
+    } else
+      a.what = s;
   }
   const std::string paint = nacre::ReadText(a.paint);
   std::printf("fit_bench %s: paint %s\n", a.what.c_str(), a.paint.c_str());

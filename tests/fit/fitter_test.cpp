@@ -61,8 +61,9 @@ std::unique_ptr<Fitter> MakeFitter(const std::vector<std::string>& paths, FitOpt
   return std::move(fitter).value();
 }
 
-const std::vector<std::string> kFour = {"layers[1].flakes[0].pvc", "layers[1].flakes[0].orientation_sigma_deg",
-                                        "layers[1].flakes[1].stack[0].thickness_nm", "layers[1].pigments[0].pvc"};
+const std::vector<std::string> kFour = {
+    "layers[1].flakes[0].pvc", "layers[1].flakes[0].orientation_sigma_deg",
+    "layers[1].flakes[1].stack[0].thickness_nm", "layers[1].pigments[0].pvc"};
 const std::vector<double> kFourTruth = {0.045, 10.5, 140, 0.03};
 
 std::string FourTruth() {
@@ -73,15 +74,18 @@ std::string FourTruth() {
 
 // Mean ΔE00 (D65, 10°) between the model at the fitted values and at the truth, over the samples'
 // geometries: how well the fitted composition reproduces the true colour, free of the data's noise.
-double MeanDeltaE00VsTruth(Fitter& fitter, const std::vector<double>& fitted, const std::vector<double>& truth) {
+double MeanDeltaE00VsTruth(Fitter& fitter, const std::vector<double>& fitted,
+                           const std::vector<double>& truth) {
   const auto a = fitter.Predict(fitted), b = fitter.Predict(truth);
   NACRE_CHECK(a.ok() && b.ok());
   const auto c = Colorimetry::Create(Grid());
   const size_t nw = Grid().size(), ns = a->size() / nw;
   double sum = 0;
   for (size_t s = 0; s < ns; ++s) {
-    std::vector<double> ra(a->begin() + static_cast<long>(s * nw), a->begin() + static_cast<long>((s + 1) * nw));
-    std::vector<double> rb(b->begin() + static_cast<long>(s * nw), b->begin() + static_cast<long>((s + 1) * nw));
+    std::vector<double> ra(a->begin() + static_cast<long>(s * nw),
+                           a->begin() + static_cast<long>((s + 1) * nw));
+    std::vector<double> rb(b->begin() + static_cast<long>(s * nw),
+                           b->begin() + static_cast<long>((s + 1) * nw));
     for (double& v : ra) v *= kPi;
     for (double& v : rb) v *= kPi;
     sum += DeltaE2000(XyzToLab(c->ToXyz(ra), c->white()), XyzToLab(c->ToXyz(rb), c->white()));
@@ -120,9 +124,11 @@ TEST(Fitter, PredictsThroughTheSamplesSpectralBands) {
   auto truth = ParsePaint(FourTruth());
   ASSERT_TRUE(truth.ok());
   auto model = std::make_shared<const testing::StandInModel>(*truth, Grid());
-  const BandAveragedBrdf seen(std::make_shared<const ApertureAveragedBrdf>(model, SmallAperture()), Grid().nm(), bands);
+  const BandAveragedBrdf seen(std::make_shared<const ApertureAveragedBrdf>(model, SmallAperture()),
+                              Grid().nm(), bands);
   std::vector<SpectralBrdf::Query> q;
-  for (const BrdfSample& b : set.samples) q.push_back({DirectionFromDeg(b.geometry.in), DirectionFromDeg(b.geometry.out)});
+  for (const BrdfSample& b : set.samples)
+    q.push_back({DirectionFromDeg(b.geometry.in), DirectionFromDeg(b.geometry.out)});
   std::vector<double> want(q.size() * Grid().size());
   seen.EvalBatch(q, want, {});
   ASSERT_EQ(band_means->size(), want.size());
@@ -222,7 +228,8 @@ TEST(Fitter, StaysInsideTheBounds) {
   const SampleSet data = Synthesize(FourTruth(), HemisphereScan(16), 0.01, 14);
   FitOptions o;
   o.starts = 3;
-  auto fitter = MakeFitter(kFour, o, "layers[1].flakes[0].pvc=0.02:0.035,layers[1].flakes[1].stack[0].thickness_nm=100:200");
+  auto fitter = MakeFitter(
+      kFour, o, "layers[1].flakes[0].pvc=0.02:0.035,layers[1].flakes[1].stack[0].thickness_nm=100:200");
   ASSERT_TRUE(fitter->SetSamples(data).ok());
   auto r = fitter->Fit();
   ASSERT_TRUE(r.ok()) << r.status().message();
@@ -255,7 +262,8 @@ TEST(Fitter, RobustLossDownweightsAnOutlierGeometry) {
     auto r = fitter->Fit();
     ASSERT_TRUE(r.ok()) << r.status().message();
     double e = 0;
-    for (size_t i = 0; i < kFourTruth.size(); ++i) e += std::pow((r->parameters[i].value - kFourTruth[i]) / kFourTruth[i], 2);
+    for (size_t i = 0; i < kFourTruth.size(); ++i)
+      e += std::pow((r->parameters[i].value - kFourTruth[i]) / kFourTruth[i], 2);
     err[k++] = std::sqrt(e);
     if (loss == RobustLoss::kHuber) {
       EXPECT_LT(r->geometries[bad].robust_weight, 0.2);
@@ -289,7 +297,8 @@ TEST(Fitter, MultiStartFindsTheInterferenceOrderASingleStartMisses) {
   ASSERT_TRUE(f6->SetSamples(data).ok());
   auto r6 = f6->Fit();
   ASSERT_TRUE(r6.ok());
-  EXPECT_LE(std::abs(r6->parameters[0].value - 240), 3 * r6->parameters[0].uncertainty) << r6->parameters[0].value;
+  EXPECT_LE(std::abs(r6->parameters[0].value - 240), 3 * r6->parameters[0].uncertainty)
+      << r6->parameters[0].value;
   EXPECT_LT(r6->cost, 0.25 * r1->cost) << FitReportText(*r1) << FitReportText(*r6);
   EXPECT_LE(r6->mean_delta_e00, 0.3);
   EXPECT_GT(r1->mean_delta_e00, 1.0);
@@ -329,12 +338,16 @@ TEST(Fitter, CovarianceIsTheInverseOfJtJ) {
   auto J = fitter->Jacobian(r->values());
   ASSERT_TRUE(J.ok());
   const long np = 4, nr = static_cast<long>(J->size()) / np;
-  const Eigen::MatrixXd Jm = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(J->data(), nr, np);
+  const Eigen::MatrixXd Jm =
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(J->data(), nr,
+                                                                                               np);
   const Eigen::MatrixXd C = (Jm.transpose() * Jm).inverse();
   for (long i = 0; i < np; ++i) {
-    EXPECT_NEAR(r->parameters[static_cast<size_t>(i)].uncertainty, std::sqrt(C(i, i)), 1e-6 * std::sqrt(C(i, i)));
+    EXPECT_NEAR(r->parameters[static_cast<size_t>(i)].uncertainty, std::sqrt(C(i, i)),
+                1e-6 * std::sqrt(C(i, i)));
     for (long j = 0; j < np; ++j) {
-      EXPECT_NEAR(r->correlation[static_cast<size_t>(i)][static_cast<size_t>(j)], C(i, j) / std::sqrt(C(i, i) * C(j, j)), 1e-6);
+      EXPECT_NEAR(r->correlation[static_cast<size_t>(i)][static_cast<size_t>(j)],
+                  C(i, j) / std::sqrt(C(i, i) * C(j, j)), 1e-6);
     }
   }
 }
@@ -416,7 +429,8 @@ TEST(Fitter, RefreshRebuildsTheModelAtTheSolution) {
   EXPECT_GE(r->model_refreshes, 2);
   EXPECT_LE(r->model_refreshes, o.max_refreshes);
   EXPECT_TRUE(r->discretisation_settled) << r->refresh_message;
-  ASSERT_EQ(seen.size(), static_cast<size_t>(r->model_refreshes) + 1);  // the last call found nothing to change
+  ASSERT_EQ(seen.size(),
+            static_cast<size_t>(r->model_refreshes) + 1);   // the last call found nothing to change
   EXPECT_DOUBLE_EQ(seen.front(), r0->parameters[1].value);  // first called at the fixed model's solution
   ASSERT_EQ(r->starts.size(), 1u + static_cast<size_t>(r->model_refreshes));
   EXPECT_FALSE(r->starts[0].after_refresh);
@@ -494,7 +508,8 @@ TEST(Fitter, ReportTextLabelsBothUncertaintiesWhenChi2Exceeds1) {
   r.reduced_chi2 = 53;
   const std::string text = FitReportText(r);
   EXPECT_NE(text.find("value ± u from the samples' stated u [± u × Birge ratio 7.28 = sqrt(chi2/dof 53)"),
-            std::string::npos) << text;
+            std::string::npos)
+      << text;
   EXPECT_NE(text.find("0.02 ± 0.0001 [± 0.00073]"), std::string::npos) << text;
   r.reduced_chi2 = 0.8;
   r.parameters[0].scaled_uncertainty = 1e-4;

@@ -16,8 +16,8 @@ TEST(ParameterPath, ParsesKeysAndIndices) {
 }
 
 TEST(ParameterPath, RejectsBadSyntax) {
-  for (const char* bad : {"", ".pvc", "layers[", "layers[x].pvc", "layers[-1]", "layers..pvc", "layers.", "[0]",
-                          "layers[0]pvc", "layers[0].p vc"}) {
+  for (const char* bad : {"", ".pvc", "layers[", "layers[x].pvc", "layers[-1]", "layers..pvc", "layers.",
+                          "[0]", "layers[0]pvc", "layers[0].p vc"}) {
     EXPECT_FALSE(ParseParameterPath(bad).ok()) << bad;
   }
 }
@@ -51,7 +51,8 @@ TEST(ResolveFreeParameters, ResolvesAndOverridesBounds) {
   EXPECT_EQ((*p)[1].upper, 400);
   EXPECT_TRUE((*p)[1].bounds_from_user);
   // One side only keeps the other default.
-  auto q = ResolveFreeParameters(testing::kTestPaintJson, {"layers[1].flakes[1].pvc"}, "layers[1].flakes[1].pvc=:0.2");
+  auto q = ResolveFreeParameters(testing::kTestPaintJson, {"layers[1].flakes[1].pvc"},
+                                 "layers[1].flakes[1].pvc=:0.2");
   ASSERT_TRUE(q.ok());
   EXPECT_EQ((*q)[0].lower, 0);
   EXPECT_EQ((*q)[0].upper, 0.2);

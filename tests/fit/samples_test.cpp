@@ -2,11 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "model/paint/paint.h"
 #include "tests/fit/stand_in_model.h"
@@ -123,7 +122,8 @@ TEST(Samples, SidecarGivesTheSpectralBands) {
   const std::string csv = dir + "/fit_samples_bands_test.csv";
   SampleSet set = SynthesizeSamples(TestModel(), AstmGeometries(), SyntheticOptions{});
   SpectralBands bands;
-  for (double p = set.wavelengths_nm.front() - 0.5; p <= set.wavelengths_nm.back() + 0.5; p += 0.5) bands.pixel_nm.push_back(p);
+  for (double p = set.wavelengths_nm.front() - 0.5; p <= set.wavelengths_nm.back() + 0.5; p += 0.5)
+    bands.pixel_nm.push_back(p);
   bands.band_nm = 7.5;
   set.metadata.bands = bands;
   ASSERT_TRUE(WriteSamples(csv, set).ok());
@@ -144,11 +144,16 @@ TEST(Samples, SidecarGivesTheSpectralBands) {
   std::remove(SidecarPath(csv).c_str());
   const std::vector<std::pair<std::string, std::string>> bad = {
       {R"({"spectral_bands": 3})", "spectral_bands: expected an object"},
-      {R"({"spectral_bands": {"rule": "gauss", "band_nm": 10, "pixel_nm": [500]}})", "spectral_bands.rule: expected \"pixel_mean\""},
-      {R"({"spectral_bands": {"rule": "pixel_mean", "pixel_nm": [500]}})", "spectral_bands.band_nm: expected a number"},
-      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": -1, "pixel_nm": [500]}})", "spectral_bands.band_nm: expected a width > 0 nm"},
-      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": 10, "pixel_nm": [500, "x"]}})", "spectral_bands.pixel_nm[1]: expected a number"},
-      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": 10, "pixel_nm": [500, 499]}})", "spectral_bands.pixel_nm[1]: expected finite wavelengths in increasing order"},
+      {R"({"spectral_bands": {"rule": "gauss", "band_nm": 10, "pixel_nm": [500]}})",
+       "spectral_bands.rule: expected \"pixel_mean\""},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "pixel_nm": [500]}})",
+       "spectral_bands.band_nm: expected a number"},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": -1, "pixel_nm": [500]}})",
+       "spectral_bands.band_nm: expected a width > 0 nm"},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": 10, "pixel_nm": [500, "x"]}})",
+       "spectral_bands.pixel_nm[1]: expected a number"},
+      {R"({"spectral_bands": {"rule": "pixel_mean", "band_nm": 10, "pixel_nm": [500, 499]}})",
+       "spectral_bands.pixel_nm[1]: expected finite wavelengths in increasing order"},
   };
   for (const auto& [text, expect] : bad) {
     auto m = ParseSampleSidecar(text, "s.json");
@@ -197,10 +202,12 @@ TEST(Samples, BadFilesNameTheProblem) {
   const std::vector<Case> cases = {
       {"theta_i,phi_i,theta_o,phi_o\n45,0,45,180\n", "no f_<nm> columns"},
       {"theta_i,phi_i,theta_o,phi_o,f_500\n45,0,45,180,0.1\n", "no matching \"u_500\""},
-      {"theta_i,phi_i,theta_o,phi_o,f_500,u_500,u_600\n45,0,45,180,0.1,0.01,0.1\n", "\"u_600\" has no matching"},
+      {"theta_i,phi_i,theta_o,phi_o,f_500,u_500,u_600\n45,0,45,180,0.1,0.01,0.1\n",
+       "\"u_600\" has no matching"},
       {"theta_i,phi_i,theta_o,phi_o,f_500,u_500\n45,0,45,180,0.1,0\n", "u_500: 0 is not > 0"},
       {"theta_i,phi_i,theta_o,phi_o,f_500,u_500\n45,0,95,180,0.1,0.01\n", "theta_o: 95 is outside"},
-      {"theta_i,phi_i,theta_o,phi_o,f_600,u_600,f_500,u_500\n45,0,45,180,0.1,0.01,0.1,0.01\n", "must increase"},
+      {"theta_i,phi_i,theta_o,phi_o,f_600,u_600,f_500,u_500\n45,0,45,180,0.1,0.01,0.1,0.01\n",
+       "must increase"},
       {"theta_i,phi_i,theta_o,f_500,u_500\n45,0,45,0.1,0.01\n", "phi_o"},
       {"theta_i,phi_i,theta_o,phi_o,f_500,u_500\n", "no data rows"},
   };

@@ -33,7 +33,8 @@ class StandInModel final : public SpectralBrdf {
         const double opacity = 1 - std::exp(-2 * (K + S) * layer.thickness_um);
         rd_[l] = std::max(rd_[l], 0.9 * S / (S + K) * opacity);
       }
-      const double depth_scale = 0.5 * (layer.depth_profile.pvc_scale_top + layer.depth_profile.pvc_scale_bottom);
+      const double depth_scale =
+          0.5 * (layer.depth_profile.pvc_scale_top + layer.depth_profile.pvc_scale_bottom);
       for (const Flake& f : layer.flakes) {
         Lobe lobe;
         lobe.amplitude = f.pvc * depth_scale;

@@ -18,8 +18,8 @@ namespace {
 
 using namespace nacre;
 
-#define FUZZ_ASSERT(c) \
-  do {                 \
+#define FUZZ_ASSERT(c)          \
+  do {                          \
     if (!(c)) __builtin_trap(); \
   } while (0)
 
@@ -65,7 +65,9 @@ class FuzzHal : public fw::Hal {
  public:
   void SetAxisSetpoint(fw::Axis a, int32_t raw) override { pos_[static_cast<size_t>(a)] = raw; }
   int32_t ReadAxisEncoder(fw::Axis a) override { return pos_[static_cast<size_t>(a)]; }
-  bool HomeSwitch(fw::Axis a) override { return pos_[static_cast<size_t>(a)] * (a == fw::Axis::kSourceZenith ? 1 : -1) >= 0; }
+  bool HomeSwitch(fw::Axis a) override {
+    return pos_[static_cast<size_t>(a)] * (a == fw::Axis::kSourceZenith ? 1 : -1) >= 0;
+  }
   bool LimitSwitch(fw::Axis) override { return false; }
   bool AxisStalled(fw::Axis) override { return false; }
   void SetLampPower(bool) override {}

@@ -20,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (const nacre::Geometry& g : plan->geometries) {
     for (double v : {g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg})
       if (!std::isfinite(v)) std::abort();
-    if (!(nacre::DirectionFromDeg(g.in).z() > 0) || !(nacre::DirectionFromDeg(g.out).z() > -1e-12)) std::abort();
+    if (!(nacre::DirectionFromDeg(g.in).z() > 0) || !(nacre::DirectionFromDeg(g.out).z() > -1e-12))
+      std::abort();
   }
   return 0;
 }

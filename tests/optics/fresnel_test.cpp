@@ -35,7 +35,8 @@ TEST(FresnelTest, BrewsterAngleZeroP) {
 }
 
 TEST(FresnelTest, AbelesRelationAt45Degrees) {
-  // At 45 degrees, R_p = R_s^2 for any interface (F. Abeles, 1950), a check independent of the formula's form.
+  // At 45 degrees, R_p = R_s^2 for any interface (F. Abeles, 1950), a check independent of the formula's
+  // form.
   for (double eta : {1.2, 1.5, 2.0, 3.0}) {
     const Polarized r = FresnelDielectricSP(std::cos(Rad(45)), eta);
     EXPECT_NEAR(r.p, r.s * r.s, 1e-15) << "eta = " << eta;

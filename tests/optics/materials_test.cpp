@@ -65,7 +65,8 @@ TEST(MaterialsTest, ExtrapolationFlags) {
 
 // Reads an n,k table from the data folder (the copy the binary embeds) to check the embedding.
 CsvTable ReadTable(const std::string& file) {
-  StatusOr<CsvTable> t = ReadCsvFile(std::string(NACRE_DATA_DIR) + "/optical_constants/" + file, {"nm", "n", "k"});
+  StatusOr<CsvTable> t =
+      ReadCsvFile(std::string(NACRE_DATA_DIR) + "/optical_constants/" + file, {"nm", "n", "k"});
   EXPECT_TRUE(t.ok()) << t.status().message();
   return t.ok() ? *t : CsvTable{};
 }

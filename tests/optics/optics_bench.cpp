@@ -2,9 +2,9 @@
 // Prints a table of medians over repeats of the process CPU time (CLOCK_PROCESS_CPUTIME_ID), so that a
 // shared, loaded machine's preemption does not enter the figures. Run: build/bin/optics_bench
 #include <algorithm>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <numbers>
 #include <vector>
 
@@ -40,14 +40,16 @@ int main() {
   using nacre::FilmLayer;
   constexpr int kAngles = 100, kWavelengths = 41;
   std::vector<double> cosines(kAngles);
-  for (int i = 0; i < kAngles; ++i) cosines[static_cast<size_t>(i)] = std::cos((i + 0.5) * (std::numbers::pi / 2) / kAngles);
+  for (int i = 0; i < kAngles; ++i)
+    cosines[static_cast<size_t>(i)] = std::cos((i + 0.5) * (std::numbers::pi / 2) / kAngles);
 
   std::printf("%-58s %12s\n", "operation", "ns/call");
   const long n_fresnel = 1000000;
   double ns = MedianNsPerCall(
       [&] {
         double s = 0;
-        for (long i = 0; i < n_fresnel; ++i) s += nacre::FresnelDielectric(cosines[static_cast<size_t>(i % kAngles)], 1.5);
+        for (long i = 0; i < n_fresnel; ++i)
+          s += nacre::FresnelDielectric(cosines[static_cast<size_t>(i % kAngles)], 1.5);
         g_sink = s;
       },
       n_fresnel);
@@ -70,8 +72,8 @@ int main() {
   const Case cases[] = {
       {"ThinFilmRT, 1 layer (TiO2 on nothing)", {{2.65, 60}}},
       {"ThinFilmRT, 3 layers (TiO2|mica|TiO2 flake)", {{2.65, 60}, {1.58, 300}, {2.65, 60}}},
-      {"ThinFilmRT, 7 layers incl. absorbing", {{2.65, 60}, {1.58, 300}, {2.65, 60}, {{2.9, 0.3}, 40},
-                                                {1.46, 100}, {{0.96, 6.69}, 10}, {2.65, 60}}},
+      {"ThinFilmRT, 7 layers incl. absorbing",
+       {{2.65, 60}, {1.58, 300}, {2.65, 60}, {{2.9, 0.3}, 40}, {1.46, 100}, {{0.96, 6.69}, 10}, {2.65, 60}}},
   };
   for (const Case& c : cases) {
     const long calls = kAngles * kWavelengths;

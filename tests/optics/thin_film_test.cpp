@@ -31,7 +31,8 @@ TEST(ThinFilmTest, QuarterWaveClosedForm) {
   struct Case {
     double n0, n1, ns;
   };
-  for (const Case& c : {Case{1.0, 1.38, 1.52}, Case{1.5, 2.6, 1.58}, Case{1.0, 2.3, 1.5}, Case{1.33, 1.2, 1.7}}) {
+  for (const Case& c :
+       {Case{1.0, 1.38, 1.52}, Case{1.5, 2.6, 1.58}, Case{1.0, 2.3, 1.5}, Case{1.33, 1.2, 1.7}}) {
     const double lambda = 550;
     const std::vector<FilmLayer> layers = {{c.n1, lambda / (4 * c.n1)}};
     const ThinFilmResult r = ThinFilmRT(c.n0, layers, c.ns, lambda, 1.0);

@@ -54,14 +54,16 @@ int main() {
   constexpr int kDirect = 100000;
   const double t_direct = MedianSeconds([&] {
     double s = 0;
-    for (int k = 0; k < kDirect; ++k) s += optics.Evaluate(grid[static_cast<size_t>(k % 41)], (k % 1000) * 1e-3).R;
+    for (int k = 0; k < kDirect; ++k)
+      s += optics.Evaluate(grid[static_cast<size_t>(k % 41)], (k % 1000) * 1e-3).R;
     sink = sink + s;
   });
   std::printf("%-52s %12s\n", "operation (white_pearl.json, TiO2/mica/TiO2 flake)", "median");
   std::printf("%-52s %9.3f ms\n", "ParsePaint (schema + semantic checks)", t_parse * 1e3);
   std::printf("%-52s %9.3f ms\n", "FlakeOpticsTable::Build (41 wavelengths x 256 cos)", t_build * 1e3);
   std::printf("%-52s %9.2f ns\n", "FlakeOpticsTable::At, per lookup", t_lookup / kLookups * 1e9);
-  std::printf("%-52s %9.2f ns\n", "FlakeOptics::Evaluate (direct thin film), per call", t_direct / kDirect * 1e9);
+  std::printf("%-52s %9.2f ns\n", "FlakeOptics::Evaluate (direct thin film), per call",
+              t_direct / kDirect * 1e9);
   std::printf("%-52s %9.1f x\n", "direct / table", (t_direct / kDirect) / (t_lookup / kLookups));
   return sink == -1 ? 1 : 0;
 }

@@ -1,9 +1,10 @@
 // ComputeFlakeColors: each flake's normal-incidence reflectance in its binder and its CIELAB.
+#include "model/paint/flake_colors.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "model/paint/flake_colors.h"
 #include "model/paint/flake_optics.h"
 #include "model/paint/paint.h"
 

@@ -1,5 +1,7 @@
 // FlakeOptics / FlakeOpticsTable: agreement with direct thin-film and Fresnel values, energy bounds,
 // the two-sided average for asymmetric stacks, and the table's interpolation error.
+#include "model/paint/flake_optics.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 #include "model/optics/fresnel.h"
 #include "model/optics/materials.h"
 #include "model/optics/thin_film.h"
-#include "model/paint/flake_optics.h"
 
 namespace nacre {
 namespace {

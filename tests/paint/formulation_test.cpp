@@ -1,13 +1,13 @@
 // ComputeFormulation: fractions sum to 1 per layer, the numbers match a hand computation, the depth
 // profile's mean is applied, and every example paint gives a consistent sheet.
+#include "model/paint/formulation.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
-
 #include <nlohmann/json.hpp>
 
 #include "model/optics/materials.h"
-#include "model/paint/formulation.h"
 #include "model/paint/paint.h"
 
 namespace nacre {

@@ -5,10 +5,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "model/optics/materials.h"
 #include "model/paint/paint.h"
@@ -147,8 +146,8 @@ TEST(PaintParse, InterferenceFlakeDensityIsThicknessWeighted) {
 
 struct BadCase {
   const char* name;
-  const char* pointer;  // JSON pointer into BasePaint() to replace ("" = whole document given by value)
-  const char* value;    // JSON text of the replacement; "DELETE" removes the member
+  const char* pointer;   // JSON pointer into BasePaint() to replace ("" = whole document given by value)
+  const char* value;     // JSON text of the replacement; "DELETE" removes the member
   const char* expected;  // substring of the error message
 };
 
@@ -288,7 +287,8 @@ TEST(PaintParse, DuplicateFieldsAndDeepNestingAreRefused) {
   std::string deep(10000, '[');
   auto nested = ParsePaint(deep);
   ASSERT_FALSE(nested.ok());
-  EXPECT_NE(nested.status().message().find("nested deeper than"), std::string::npos) << nested.status().message();
+  EXPECT_NE(nested.status().message().find("nested deeper than"), std::string::npos)
+      << nested.status().message();
 }
 
 TEST(PaintParse, HugeNumbersAreRefused) {
@@ -300,8 +300,9 @@ TEST(PaintParse, HugeNumbersAreRefused) {
   auto paint = ParsePaint(doc);
   ASSERT_FALSE(paint.ok());
   const std::string column = std::to_string(at + std::string("\"thickness_um\":").size() + 1);
-  EXPECT_NE(paint.status().message().find("line 1, column " + column + ": JSON number '1e999' is out of range"),
-            std::string::npos)
+  EXPECT_NE(
+      paint.status().message().find("line 1, column " + column + ": JSON number '1e999' is out of range"),
+      std::string::npos)
       << paint.status().message();
 }
 

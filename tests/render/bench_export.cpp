@@ -83,13 +83,15 @@ int main(int argc, char** argv) {
     } else if (std::strcmp(argv[i], "--min-aspecular-deg") == 0 && i + 1 < argc) {
       min_aspecular_deg = std::atof(argv[++i]);
     } else if (std::strcmp(argv[i], "--resolutions") == 0) {
-      while (i + 1 < argc && argv[i + 1][0] != '-') resolutions.push_back(std::strtoul(argv[++i], nullptr, 10));
+      while (i + 1 < argc && argv[i + 1][0] != '-')
+        resolutions.push_back(std::strtoul(argv[++i], nullptr, 10));
     } else {
       Die(std::string("unknown argument ") + argv[i]);
     }
   }
   if (resolutions.empty()) resolutions = {32, 64};
-  std::printf("paint,resolution,theta_count,warp_resolution,model_s,export_s,bytes,median_rel_error,p95_rel_error\n");
+  std::printf(
+      "paint,resolution,theta_count,warp_resolution,model_s,export_s,bytes,median_rel_error,p95_rel_error\n");
   for (const char* name : {"silver_metallic", "ershov_pearl_over_blue"}) {
     auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/" + name + ".json");
     if (!paint.ok()) Die(paint.status().message());
@@ -112,7 +114,8 @@ int main(int argc, char** argv) {
       auto bsdf = RglBsdf::Create(*file);
       if (!bsdf.ok()) Die(bsdf.status().message());
       const auto e = Errors(**model, coat, *bsdf, min_aspecular_deg);
-      std::printf("%s,%zu,%zu,%zu,%.2f,%.2f,%zu,%.4f,%.4f\n", name, n, o.theta_count, o.warp_resolution, model_s, export_s, bytes->size(), e[0], e[1]);
+      std::printf("%s,%zu,%zu,%zu,%.2f,%.2f,%zu,%.4f,%.4f\n", name, n, o.theta_count, o.warp_resolution,
+                  model_s, export_s, bytes->size(), e[0], e[1]);
       std::fflush(stdout);
     }
   }

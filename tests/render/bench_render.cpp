@@ -12,6 +12,8 @@
 //    scene in mm: every pixel's flakes drawn) and on a sphere of radius 10 cm and 1 m under the sky and sun
 //    (most or all footprints over the limit: the sun's glints alone): the flakes met, and the reshade's
 //    time without and with --sparkle.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -22,7 +24,6 @@
 #include <fstream>
 #include <memory>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include "model/fast/fast_model.h"
@@ -39,7 +40,9 @@ using namespace nacre;
 using namespace nacre::render;
 using Clock = std::chrono::steady_clock;
 
-double Ms(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double Ms(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 [[noreturn]] void Die(const std::string& what) {
   std::fprintf(stderr, "bench_render: %s\n", what.c_str());
@@ -53,10 +56,11 @@ T Must(StatusOr<T> s) {
 
 std::string SceneJson(int w, int h, const std::string& object) {
   return R"({"schema": "nacre.scene/1",
-    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 32, "width": )" + std::to_string(w) +
-         R"(, "height": )" + std::to_string(h) + R"(, "samples_per_pixel": 1},
+    "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 32, "width": )" +
+         std::to_string(w) + R"(, "height": )" + std::to_string(h) + R"(, "samples_per_pixel": 1},
     "light": {"environment": {"builtin": "booth"}, "samples": 16},
-    "objects": [)" + object + "]}";
+    "objects": [)" +
+         object + "]}";
 }
 
 // A UV sphere of radius 1 at the origin with n_lat x n_lon quads (two triangles each, one at the poles).
@@ -66,7 +70,8 @@ void WriteSphereObj(const std::string& path, int n_lat, int n_lon) {
   for (int i = 1; i < n_lat; ++i)
     for (int j = 0; j < n_lon; ++j) {
       const double t = kPi * i / n_lat, p = 2 * kPi * j / n_lon;
-      out << "v " << std::sin(t) * std::cos(p) << ' ' << std::cos(t) << ' ' << std::sin(t) * std::sin(p) << '\n';
+      out << "v " << std::sin(t) * std::cos(p) << ' ' << std::cos(t) << ' ' << std::sin(t) * std::sin(p)
+          << '\n';
     }
   out << "v 0 -1 0\n";
   const auto v = [&](int i, int j) { return 2 + (i - 1) * n_lon + (j % n_lon); };
@@ -76,7 +81,8 @@ void WriteSphereObj(const std::string& path, int n_lat, int n_lon) {
       out << "f " << v(i, j) << ' ' << v(i, j + 1) << ' ' << v(i + 1, j + 1) << "\nf " << v(i, j) << ' '
           << v(i + 1, j + 1) << ' ' << v(i + 1, j) << '\n';
   const int south = 2 + (n_lat - 1) * n_lon;
-  for (int j = 0; j < n_lon; ++j) out << "f " << south << ' ' << v(n_lat - 1, j) << ' ' << v(n_lat - 1, j + 1) << '\n';
+  for (int j = 0; j < n_lon; ++j)
+    out << "f " << south << ' ' << v(n_lat - 1, j) << ' ' << v(n_lat - 1, j + 1) << '\n';
 }
 
 struct Models {
@@ -113,12 +119,15 @@ void GlintTable(const std::string& data, int threads) {
     "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json"},
                 {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})";
   };
-  std::printf("silver_metallic, %d threads; its flake field made in %.0f ms (%.0f flakes per mm^2)\n\n", threads,
-              field_ms, field.FlakesPerMm2());
-  std::printf("| scene | pixels | flakes drawn / sun only | median flakes a footprint | flakes met | glints | reshade (ms) | with --sparkle (ms) | of which glints |\n");
+  std::printf("silver_metallic, %d threads; its flake field made in %.0f ms (%.0f flakes per mm^2)\n\n",
+              threads, field_ms, field.FlakesPerMm2());
+  std::printf(
+      "| scene | pixels | flakes drawn / sun only | median flakes a footprint | flakes met | glints | "
+      "reshade (ms) | with --sparkle (ms) | of which glints |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [name, json] : {std::pair<const char*, std::string>{"panel from 50 mm", panel},
-                                   {"sphere, radius 10 cm", sphere("100")}, {"sphere, radius 1 m", sphere("1000")}}) {
+                                   {"sphere, radius 10 cm", sphere("100")},
+                                   {"sphere, radius 1 m", sphere("1000")}}) {
     const Scene scene = Must(ParseScene(json, ""));
     const Environment env = Must(Environment::Create(scene.light));
     const Tracer tracer = Must(Tracer::Create(scene));
@@ -138,9 +147,9 @@ void GlintTable(const std::string& data, int threads) {
     Must(Shade(map, models, threads, &st, nullptr, false, &sp));
     const double glint_ms = Ms(t0);
     const GlintStats& g = st.glints;
-    std::printf("| %s | %u x %u | %zu / %zu | %.0f | %zu | %zu | %.0f | %.0f | %.0f |\n", name, map.width, map.height,
-                g.explicit_pixels, g.smooth_pixels, g.median_flakes_per_footprint, g.flakes, g.glints, plain_ms,
-                glint_ms, g.ms);
+    std::printf("| %s | %u x %u | %zu / %zu | %.0f | %zu | %zu | %.0f | %.0f | %.0f |\n", name, map.width,
+                map.height, g.explicit_pixels, g.smooth_pixels, g.median_flakes_per_footprint, g.flakes,
+                g.glints, plain_ms, glint_ms, g.ms);
     std::fflush(stdout);
   }
 }
@@ -154,23 +163,30 @@ int main(int argc, char** argv) {
   int sweep_width = 80;
   double opt_factors[2] = {2, 4};
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--resolution-deg") && i + 1 < argc) resolution = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "--no-sweep")) sweep = false;
-    else if (!std::strcmp(argv[i], "--no-scenes")) scenes_table = false;
+    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      threads = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--resolution-deg") && i + 1 < argc)
+      resolution = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--no-sweep"))
+      sweep = false;
+    else if (!std::strcmp(argv[i], "--no-scenes"))
+      scenes_table = false;
     else if (!std::strcmp(argv[i], "--factors") && i + 2 < argc) {
       opt_factors[0] = std::atof(argv[++i]);
       opt_factors[1] = std::atof(argv[++i]);
-    }
-    else if (!std::strcmp(argv[i], "--sweep-width") && i + 1 < argc) sweep_width = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--sparkle")) sparkle = true;
-    else Die(std::string("unknown argument ") + argv[i]);
+    } else if (!std::strcmp(argv[i], "--sweep-width") && i + 1 < argc)
+      sweep_width = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--sparkle"))
+      sparkle = true;
+    else
+      Die(std::string("unknown argument ") + argv[i]);
   }
   if (sparkle) {
     GlintTable(NACRE_DATA_DIR, threads);
     return 0;
   }
-  const std::string dir = std::filesystem::temp_directory_path() / ("bench_render." + std::to_string(::getpid()));
+  const std::string dir =
+      std::filesystem::temp_directory_path() / ("bench_render." + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string data = NACRE_DATA_DIR;
   const Paint pearl = Must(LoadPaint(data + "/paints/ershov_pearl_over_blue.json"));
@@ -184,16 +200,20 @@ int main(int argc, char** argv) {
   opt.theta_d_factor = opt_factors[0];
   opt.phi_d_factor = opt_factors[1];
 
-  std::printf("threads %d, resolution %.3g deg, theta_d x %.3g, phi_d x %.3g\n\n", threads, resolution, opt_factors[0],
-              opt_factors[1]);
-  if (scenes_table) std::printf("| scene | ray map build (ms) | light samples | entries | file (MB) | cold reshade (ms) | of which eval | tables | sums | warm reshade (ms) | new exposure (ms) |\n");
+  std::printf("threads %d, resolution %.3g deg, theta_d x %.3g, phi_d x %.3g\n\n", threads, resolution,
+              opt_factors[0], opt_factors[1]);
+  if (scenes_table)
+    std::printf(
+        "| scene | ray map build (ms) | light samples | entries | file (MB) | cold reshade (ms) | of which "
+        "eval | tables | sums | warm reshade (ms) | new exposure (ms) |\n");
   if (scenes_table) std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   WriteSphereObj(dir + "/sphere.obj", 224, 224);
   const struct {
     const char* name;
     std::string object;
   } scenes[] = {
-      {"split sphere", R"({"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"})"},
+      {"split sphere",
+       R"({"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"})"},
       {"sphere", R"({"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json"})"},
       {"mesh (sphere, 99,904 triangles)", R"({"shape": "mesh", "file": "sphere.obj", "paint": "a.json"})"},
   };
@@ -219,19 +239,23 @@ int main(int argc, char** argv) {
     const double ev = 1.5;
     const auto rgb8 = ToneMap(img, &ev);
     const double exposure_ms = Ms(t0);
-    std::printf("| %s | %.0f | %zu | %zu | %.1f | %.0f | %.0f | %.1f | %.1f | %.1f | %.1f |\n", sc.name, build_ms,
-                map.sample_entry.size(), map.entries.size(), mb, cold_ms, cold.eval_ms, cold.tables_ms, cold.accumulate_ms,
-                warm_ms, exposure_ms);
+    std::printf("| %s | %.0f | %zu | %zu | %.1f | %.0f | %.0f | %.1f | %.1f | %.1f | %.1f |\n", sc.name,
+                build_ms, map.sample_entry.size(), map.entries.size(), mb, cold_ms, cold.eval_ms,
+                cold.tables_ms, cold.accumulate_ms, warm_ms, exposure_ms);
     if (std::strcmp(sc.name, "split sphere") == 0) {
-      if (!WriteExr(img, dir + "/split.exr").ok() || !WritePng(img.width, img.height, ToneMap(img, nullptr), dir + "/split.png").ok())
+      if (!WriteExr(img, dir + "/split.exr").ok() ||
+          !WritePng(img.width, img.height, ToneMap(img, nullptr), dir + "/split.png").ok())
         Die("cannot write the images");
     }
     (void)rgb8;
   }
   if (sweep) {
-    std::printf("\nMerging directions: %d x %d, against --resolution-deg 0.01 (each sample its own entry)\n\n", sweep_width,
-                sweep_width * 3 / 4);
-    std::printf("| resolution (deg) | entries | reshade (ms) | mean rel. error | 99th percentile | max |\n|---|---|---|---|---|---|\n");
+    std::printf(
+        "\nMerging directions: %d x %d, against --resolution-deg 0.01 (each sample its own entry)\n\n",
+        sweep_width, sweep_width * 3 / 4);
+    std::printf(
+        "| resolution (deg) | entries | reshade (ms) | mean rel. error | 99th percentile | max "
+        "|\n|---|---|---|---|---|---|\n");
     const Scene scene = Must(ParseScene(SceneJson(sweep_width, sweep_width * 3 / 4, scenes[0].object), dir));
     const Environment env = Must(Environment::Create(scene.light));
     const Tracer tracer = Must(Tracer::Create(scene));

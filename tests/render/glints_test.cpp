@@ -3,6 +3,8 @@
 // the surface (the same under a finer camera, unchanged by a change below the flakes, another pattern for
 // another flake seed); a paint without flakes and footprints over the limit are shaded as without
 // --sparkle; the records survive the ray map's file and do not depend on the thread count.
+#include "render/glints.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -18,7 +20,6 @@
 #include "model/paint/paint.h"
 #include "model/sparkle/flake_field.h"
 #include "render/environment.h"
-#include "render/glints.h"
 #include "render/light_spectra.h"
 #include "render/raymap.h"
 #include "render/shade.h"
@@ -64,13 +65,16 @@ sparkle::FlakeField Field(const Paint& paint, uint64_t seed = 1) {
 // mirror direction of the view: a pixel's footprint is about 0.02 mm² at 40 x 30 pixels.
 constexpr char kSun[] = R"("sun": {"direction": [0, 0.7, -0.71], "illuminance_lux": 1e5}, )";
 // A larger sun, whose glints are many and each less bright: the mean test's power.
-constexpr char kWideSun[] = R"("sun": {"direction": [0, 0.7, -0.71], "angular_diameter_deg": 5, "illuminance_lux": 1e5}, )";
-std::string Closeup(int width, int height, const std::string& environment = R"({"builtin": "uniform", "radiance": 100})",
+constexpr char kWideSun[] =
+    R"("sun": {"direction": [0, 0.7, -0.71], "angular_diameter_deg": 5, "illuminance_lux": 1e5}, )";
+std::string Closeup(int width, int height,
+                    const std::string& environment = R"({"builtin": "uniform", "radiance": 100})",
                     const std::string& sun = kSun) {
   return R"({"schema": "nacre.scene/1", "unit_mm": 1,
-    "camera": {"position": [0, 30, 40], "target": [0, 0, 0], "fov_deg": 5, "width": )" + std::to_string(width) +
-         R"(, "height": )" + std::to_string(height) + R"(},
-    "light": {"environment": )" + environment + ", " + sun + R"("samples": 16},
+    "camera": {"position": [0, 30, 40], "target": [0, 0, 0], "fov_deg": 5, "width": )" +
+         std::to_string(width) + R"(, "height": )" + std::to_string(height) + R"(},
+    "light": {"environment": )" +
+         environment + ", " + sun + R"("samples": 16},
     "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [60, 60], "paint": "p.json"}]})";
 }
 
@@ -90,11 +94,14 @@ RayMap Trace(const std::string& json, int threads = 2) {
 
 std::vector<double> Luminances(const Image& img) {
   std::vector<double> y;
-  for (size_t p = 0; p < img.rgb.size(); p += 3) y.push_back(Luminance({img.rgb[p], img.rgb[p + 1], img.rgb[p + 2]}));
+  for (size_t p = 0; p < img.rgb.size(); p += 3)
+    y.push_back(Luminance({img.rgb[p], img.rgb[p + 1], img.rgb[p + 2]}));
   return y;
 }
 
-double Mean(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size()); }
+double Mean(const std::vector<double>& v) {
+  return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
+}
 
 double Correlation(const std::vector<double>& a, const std::vector<double>& b) {
   const double ma = Mean(a), mb = Mean(b);
@@ -150,7 +157,8 @@ TEST(GlintsTest, AverageToTheSmoothImage) {
   const auto model = Model(paint);
   const SpectralBrdf* models[] = {model.get()};
   for (const bool sun : {false, true}) {
-    const RayMap map = Trace(Closeup(kW, kH, R"({"builtin": "uniform", "radiance": 100})", sun ? kWideSun : ""));
+    const RayMap map =
+        Trace(Closeup(kW, kH, R"({"builtin": "uniform", "radiance": 100})", sun ? kWideSun : ""));
     ASSERT_EQ(map.sparkle.records.size(), size_t(kW * kH));
     auto plain = Shade(map, models, 2);
     ASSERT_TRUE(plain.ok());
@@ -180,8 +188,9 @@ TEST(GlintsTest, AverageToTheSmoothImage) {
     double var = 0;
     for (const double d : diff) var += (d - md) * (d - md);
     const double stderr_mean = std::sqrt(var / double(diff.size() - 1) / double(diff.size()));
-    std::cout << (sun ? "with the sun" : "environment alone") << ": mean Y with glints / smooth = "
-              << 1 + md / Mean(a) << " +- " << stderr_mean / Mean(a) << "\n";
+    std::cout << (sun ? "with the sun" : "environment alone")
+              << ": mean Y with glints / smooth = " << 1 + md / Mean(a) << " +- " << stderr_mean / Mean(a)
+              << "\n";
     if (!kStatistics) continue;
     EXPECT_LT(std::abs(md), 4 * stderr_mean + 1e-3 * Mean(a));
     EXPECT_LT(stderr_mean, 0.02 * Mean(a));  // the test has the power to see an 8 % error
@@ -226,8 +235,8 @@ TEST(GlintsTest, SunGlintsOfLargeFootprintsAreThoseOfTheFlakes) {
     }
     const double md = Mean(diff), se = Spread(diff) / std::sqrt(double(diff.size()));
     share[beyond] = double(bright) / double(diff.size());
-    std::cout << (beyond ? "facing flakes only" : "every flake") << ": mean Y / smooth = " << 1 + md / Mean(a) << " +- "
-              << se / Mean(a) << ", pixels at 3x the smooth one " << share[beyond] << "\n";
+    std::cout << (beyond ? "facing flakes only" : "every flake") << ": mean Y / smooth = " << 1 + md / Mean(a)
+              << " +- " << se / Mean(a) << ", pixels at 3x the smooth one " << share[beyond] << "\n";
     if (!kStatistics) continue;
     EXPECT_LT(std::abs(md), 4 * se + 1e-3 * Mean(a));
     EXPECT_LT(se, 0.03 * Mean(a));
@@ -260,10 +269,12 @@ TEST(GlintsTest, StayOnTheSurface) {
   const std::vector<double> yc = GlintY(*gc, 24 * 18), yf = GlintY(*gf, 48 * 36), yo = GlintY(*go, 24 * 18);
   std::vector<double> block(24 * 18, 0.0);
   for (int y = 0; y < 36; ++y)
-    for (int x = 0; x < 48; ++x) block[size_t(y / 2) * 24 + size_t(x / 2)] += yf[size_t(y) * 48 + size_t(x)] / 4;
+    for (int x = 0; x < 48; ++x)
+      block[size_t(y / 2) * 24 + size_t(x / 2)] += yf[size_t(y) * 48 + size_t(x)] / 4;
   const double same = Correlation(Detrend(yc, 24, 18), Detrend(block, 24, 18));
   const double seeds = Correlation(Detrend(yc, 24, 18), Detrend(yo, 24, 18));
-  std::cout << "coarse against 2x2 fine: correlation " << same << "; against another flake seed " << seeds << "\n";
+  std::cout << "coarse against 2x2 fine: correlation " << same << "; against another flake seed " << seeds
+            << "\n";
   EXPECT_GT(same, 0.9);
   EXPECT_LT(std::abs(seeds), 0.3);
 }
@@ -294,7 +305,8 @@ TEST(GlintsTest, DoNotMoveWhenTheSubstrateChanges) {
   sa.slot_fields = {&a};
   sb.slot_fields = {&b};
   sa.options = sb.options = every;
-  auto ia = Shade(map, mod_a, 2, nullptr, nullptr, false, &sa), ib = Shade(map, mod_b, 2, nullptr, nullptr, false, &sb);
+  auto ia = Shade(map, mod_a, 2, nullptr, nullptr, false, &sa),
+       ib = Shade(map, mod_b, 2, nullptr, nullptr, false, &sb);
   ASSERT_TRUE(ia.ok() && ib.ok());
   EXPECT_GT(Mean(Luminances(*ib)), 1.01 * Mean(Luminances(*ia)));
 }
@@ -333,7 +345,8 @@ TEST(GlintsTest, TamperedRecordsAreRefusedOrHarmless) {
   thin.sparkle.records[0].dx[0] = thin.sparkle.records[0].dx[1] = 1e6f;
   thin.sparkle.records[0].dy[0] = 1e6f;
   thin.sparkle.records[0].dy[1] = 1e6f + 0.0625f;
-  EXPECT_EQ(ParseRayMap(SerializeRayMap(thin), "m").status().message(), "m: corrupt: the data is inconsistent");
+  EXPECT_EQ(ParseRayMap(SerializeRayMap(thin), "m").status().message(),
+            "m: corrupt: the data is inconsistent");
 }
 
 // Without flakes, or with every footprint over the limit and the sun's glints beyond it off, --sparkle

@@ -73,11 +73,15 @@ RayMap MustTrace(const Scene& scene, int threads = 2, double resolution = 0.5) {
   return std::move(map).value();
 }
 
-std::string SphereScene(const std::string& camera_position, const std::string& light, int samples_per_pixel = 1) {
+std::string SphereScene(const std::string& camera_position, const std::string& light,
+                        int samples_per_pixel = 1) {
   return R"({"schema": "nacre.scene/1",
-    "camera": {"position": )" + camera_position + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 40, "height": 30,
-               "samples_per_pixel": )" + std::to_string(samples_per_pixel) + R"(},
-    "light": )" + light + R"(,
+    "camera": {"position": )" +
+         camera_position + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 40, "height": 30,
+               "samples_per_pixel": )" +
+         std::to_string(samples_per_pixel) + R"(},
+    "light": )" +
+         light + R"(,
     "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "p.json"}]})";
 }
 
@@ -88,7 +92,8 @@ std::string SphereScene(const std::string& camera_position, const std::string& l
 TEST(RenderTest, WhiteFurnaceReadsOneEverywhere) {
   const WhiteDiffuser white;
   for (const char* pos : {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"}) {
-    const RayMap map = MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 8})")));
+    const RayMap map =
+        MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 8})")));
     const SpectralBrdf* models[] = {&white};
     SpectralImage spectral;
     auto img = Shade(map, models, 2, nullptr, &spectral);
@@ -97,9 +102,11 @@ TEST(RenderTest, WhiteFurnaceReadsOneEverywhere) {
     const size_t nw = spectral.nm.size();
     ASSERT_EQ(spectral.values.size(), img->rgb.size() / 3 * nw);
     for (size_t i = 0; i < spectral.values.size(); ++i)
-      ASSERT_NEAR(spectral.values[i] / D65RadiancePerCandela(spectral.nm[i % nw]), 1.0, 1e-3) << pos << " value " << i;
+      ASSERT_NEAR(spectral.values[i] / D65RadiancePerCandela(spectral.nm[i % nw]), 1.0, 1e-3)
+          << pos << " value " << i;
     int hits = 0;
-    for (size_t p = 0; p < map.pixel_begin.size() - 1; ++p) hits += map.pixel_begin[p + 1] > map.pixel_begin[p];
+    for (size_t p = 0; p < map.pixel_begin.size() - 1; ++p)
+      hits += map.pixel_begin[p + 1] > map.pixel_begin[p];
     EXPECT_GT(hits, 200) << pos;  // the sphere covers part of the image
     for (size_t i = 0; i < img->rgb.size(); ++i) ASSERT_NEAR(img->rgb[i], 1.0, 1e-3) << pos << " value " << i;
   }
@@ -136,8 +143,8 @@ TEST(RenderTest, LosslessPaintFurnace) {
   const std::vector<const char*> positions = {"[0, 0.6, 4]", "[3, -2, 1]", "[0, 4, 0.01]"};
 #endif
   for (const char* pos : positions) {
-    const RayMap map =
-        MustTrace(MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 1024})")), 2, 0.01);
+    const RayMap map = MustTrace(
+        MustParse(SphereScene(pos, R"({"environment": {"builtin": "uniform"}, "samples": 1024})")), 2, 0.01);
     const SpectralBrdf* models[] = {model->get()};
     auto img = Shade(map, models, 2);
     ASSERT_TRUE(img.ok());
@@ -170,10 +177,13 @@ TEST(RenderTest, PanelUnderTheSunFollowsTheBrdf) {
   const Camera& cam = scene.camera;
   const Vec3 f = (cam.target - cam.position).normalized(), r = f.cross(cam.up).normalized(), u = r.cross(f);
   const double th = std::tan(Radians(cam.fov_deg) / 2), aspect = double(cam.width) / cam.height;
-  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  const Colorimetry col =
+      Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
   std::vector<double> pixel_y, model_y;
   for (auto [x, y] : {std::pair{3, 4}, {16, 12}, {28, 20}, {5, 21}, {26, 2}}) {
-    const Vec3 d = (f + (2 * (x + 0.5) / cam.width - 1) * th * aspect * r + (1 - 2 * (y + 0.5) / cam.height) * th * u).normalized();
+    const Vec3 d =
+        (f + (2 * (x + 0.5) / cam.width - 1) * th * aspect * r + (1 - 2 * (y + 0.5) / cam.height) * th * u)
+            .normalized();
     ASSERT_LT(d.y(), 0);
     const SpectralBrdf::Query q{local(scene.light.sun.direction).normalized(), local(-d)};
     std::vector<double> fv(41);
@@ -190,7 +200,8 @@ TEST(RenderTest, PanelUnderTheSunFollowsTheBrdf) {
 Scene SplitSphereOnPanel(const std::string& environment) {
   return MustParse(R"({"schema": "nacre.scene/1",
     "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 35, "width": 48, "height": 36, "samples_per_pixel": 2},
-    "light": {"environment": )" + environment + R"(, "sun": {"direction": [0.3, 0.8, 0.5]}, "samples": 8},
+    "light": {"environment": )" +
+                   environment + R"(, "sun": {"direction": [0.3, 0.8, 0.5]}, "samples": 8},
     "objects": [{"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"},
                 {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})");
 }
@@ -216,7 +227,8 @@ TEST(RenderTest, RayMapIsTheSameOnAnyThreadCountAndSurvivesItsFile) {
   other = bytes;
   other[bytes.size() / 2] ^= 0x10;
   EXPECT_EQ(ParseRayMap(other, "m").status().message(), "m: corrupt: the checksum does not match the data");
-  EXPECT_NE(ParseRayMap(bytes.substr(0, bytes.size() - 7), "m").status().message().find("m: truncated: "), std::string::npos);
+  EXPECT_NE(ParseRayMap(bytes.substr(0, bytes.size() - 7), "m").status().message().find("m: truncated: "),
+            std::string::npos);
   EXPECT_NE(ParseRayMap("GIF89a", "m").status().message().find("m: not a Nacre ray map"), std::string::npos);
 }
 
@@ -232,7 +244,8 @@ TEST(RenderTest, ObjectsShadowEachOther) {
   const RayMap map = MustTrace(scene);
   const auto y_at = [&](int x, int y) { return map.base[(size_t(y) * 41 + size_t(x)) * 3 + 1]; };
   const float lit = y_at(2, 2), shadow = y_at(14, 20);
-  // One sun sample lies anywhere in the 0.53° disc: cos(theta_i) = cos 45° within +-0.46 % (tan 45° x 0.265°).
+  // One sun sample lies anywhere in the 0.53° disc: cos(theta_i) = cos 45° within +-0.46 % (tan 45° x
+  // 0.265°).
   EXPECT_NEAR(lit, kGreyAlbedo / kPi * 1e5 * std::cos(kPi / 4), 4.7e-3 * lit);
   EXPECT_EQ(shadow, 0.0f);
 }
@@ -242,21 +255,28 @@ TEST(RenderTest, SceneErrorsNameTheJsonPath) {
     auto s = ParseScene(json, "");
     return s.ok() ? std::string("ok") : s.status().message();
   };
-  const std::string head = R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, )";
+  const std::string head =
+      R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, )";
   EXPECT_EQ(error(head + R"("camera": {"width": 1e6}, "objects": [{"shape": "sphere"}]})"),
             "camera.width: 1e+06 is outside [1, 16384]");
   EXPECT_EQ(error(head + R"("objects": [{"shape": "sphere", "colour": 1}]})"),
             "objects[0].colour: unknown field; expected one of: shape, center, radius, paint, material");
   EXPECT_EQ(error(head + R"("objects": [{"shape": "cube"}]})"),
             "objects[0].shape: 'cube' is not one of the expected sphere, split_sphere, panel, mesh");
-  EXPECT_EQ(error(head + R"("objects": [{"shape": "sphere", "radius": -1}]})"), "objects[0].radius: -1 is outside (0, 1e+06]");
+  EXPECT_EQ(error(head + R"("objects": [{"shape": "sphere", "radius": -1}]})"),
+            "objects[0].radius: -1 is outside (0, 1e+06]");
   EXPECT_EQ(error(head + R"("objects": [{"shape": "split_sphere", "paint": "a.json"}]})"),
             "objects[0].paint_b: missing; expected a non-empty string");
-  EXPECT_EQ(error(R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "sky", "radiance": 2}}, "objects": [{"shape": "sphere"}]})"),
-            "light.environment.radiance: only for the builtin uniform environment");
-  EXPECT_EQ(error(head + R"("camera": {"width": 16384, "height": 16384, "samples_per_pixel": 64}, "objects": [{"shape": "sphere"}]})")
-                .rfind("camera: width x height x samples_per_pixel x (light.samples + 2) = ", 0),
-            0u);
+  EXPECT_EQ(
+      error(
+          R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "sky", "radiance": 2}}, "objects": [{"shape": "sphere"}]})"),
+      "light.environment.radiance: only for the builtin uniform environment");
+  EXPECT_EQ(
+      error(
+          head +
+          R"("camera": {"width": 16384, "height": 16384, "samples_per_pixel": 64}, "objects": [{"shape": "sphere"}]})")
+          .rfind("camera: width x height x samples_per_pixel x (light.samples + 2) = ", 0),
+      0u);
 }
 
 // D65 of 1 cd/m^2 in W m^-2 sr^-1 nm^-1: 683 lm/W x sum L ybar = 1 at 1 nm (CIE 15:2004's photometric
@@ -266,7 +286,8 @@ TEST(RenderTest, SceneErrorsNameTheJsonPath) {
 TEST(RenderTest, FuzzerFindingsAreRefusedOrRoundTrip) {
   auto s = ParseScene("\n8E8888\n", "");
   ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.status().message(), "line 2, column 1: JSON number '8E8888' is out of range; expected a finite number");
+  EXPECT_EQ(s.status().message(),
+            "line 2, column 1: JSON number '8E8888' is out of range; expected a finite number");
   RayMap empty;  // one pixel that sees no painted surface: no slots, entries or light samples
   empty.width = empty.height = 1;
   empty.base = {0, 0, 0};
@@ -299,10 +320,13 @@ TEST(RenderTest, ObjIndicesOutOfRangeAreRefused) {
 TEST(RenderTest, RgbUpsamplingRoundTrips) {
   const std::vector<double> nm = WavelengthGrid::Default().nm();
   const std::vector<double> b = RgbBasisSpectra(nm);
-  for (size_t l = 0; l < nm.size(); ++l) EXPECT_NEAR(b[l] + b[nm.size() + l] + b[2 * nm.size() + l], 1.0, 1e-12);
-  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  for (size_t l = 0; l < nm.size(); ++l)
+    EXPECT_NEAR(b[l] + b[nm.size() + l] + b[2 * nm.size() + l], 1.0, 1e-12);
+  const Colorimetry col =
+      Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
   for (int c = 0; c < 3; ++c) {
-    const Rgb rgb = XyzToLinearSrgb(col.ToXyz(std::span<const double>(b.data() + size_t(c) * nm.size(), nm.size())), col.white());
+    const Rgb rgb = XyzToLinearSrgb(
+        col.ToXyz(std::span<const double>(b.data() + size_t(c) * nm.size(), nm.size())), col.white());
     EXPECT_NEAR(rgb.r, c == 0, 1e-12);
     EXPECT_NEAR(rgb.g, c == 1, 1e-12);
     EXPECT_NEAR(rgb.b, c == 2, 1e-12);
@@ -355,12 +379,15 @@ TEST(RenderTest, EnvironmentSamplesCarryTheirExactPdf) {
   ASSERT_TRUE(env.has_residual());
   double total = 0;  // the residual's luminance integrated over the sphere, pixel by pixel
   for (int j = 0; j < env.height(); ++j) {
-    const double omega = (2 * kPi / env.width()) * (std::cos(j * kPi / env.height()) - std::cos((j + 1) * kPi / env.height()));
+    const double omega =
+        (2 * kPi / env.width()) * (std::cos(j * kPi / env.height()) - std::cos((j + 1) * kPi / env.height()));
     for (int i = 0; i < env.width(); ++i) {
-      const double theta = (j + 0.5) * kPi / env.height(), phi = ((i + 0.5) / env.width() - 0.5) * 2 * kPi + Radians(30);
+      const double theta = (j + 0.5) * kPi / env.height(),
+                   phi = ((i + 0.5) / env.width() - 0.5) * 2 * kPi + Radians(30);
       const Vec3 d(std::sin(theta) * std::sin(phi), std::cos(theta), -std::sin(theta) * std::cos(phi));
       const LightValues l = env.Radiance(d);
-      total += Luminance({l[0] - env.constant()[0], l[1] - env.constant()[1], l[2] - env.constant()[2]}) * omega;
+      total +=
+          Luminance({l[0] - env.constant()[0], l[1] - env.constant()[1], l[2] - env.constant()[2]}) * omega;
     }
   }
   for (int k = 0; k < 1000; ++k) {
@@ -369,7 +396,8 @@ TEST(RenderTest, EnvironmentSamplesCarryTheirExactPdf) {
     EXPECT_NEAR(Luminance({s.residual[0], s.residual[1], s.residual[2]}) / s.pdf, total, 1e-6 * total) << k;
     EXPECT_NEAR(s.luminance / s.pdf, total, 1e-6 * total) << k;
     const LightValues l = env.Radiance(s.dir);
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(l[size_t(c)] - env.constant()[size_t(c)], s.residual[size_t(c)], 1e-3) << k;
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(l[size_t(c)] - env.constant()[size_t(c)], s.residual[size_t(c)], 1e-3) << k;
   }
 }
 
@@ -382,13 +410,15 @@ TEST(RenderTest, EnvironmentWithoutRgbIsRefused) {
     Imf::OutputFile file(path.c_str(), header);
     std::vector<float> y(32, 1.0f);
     Imf::FrameBuffer fb;
-    fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(y.data()), sizeof(float), 8 * sizeof(float)));
+    fb.insert("Y",
+              Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(y.data()), sizeof(float), 8 * sizeof(float)));
     file.setFrameBuffer(fb);
     file.writePixels(4);
   }
   EXPECT_EQ(LoadEnvironmentExr(path, 1, 0).status().message(),
-            path + ": no R channel and no spectral channels; expected an RGB OpenEXR image or a spectral one "
-                   "(S0.<wavelength>nm channels, Spectral OpenEXR)");
+            path +
+                ": no R channel and no spectral channels; expected an RGB OpenEXR image or a spectral one "
+                "(S0.<wavelength>nm channels, Spectral OpenEXR)");
 }
 
 // A panel and the same panel as an OBJ mesh of 20,000 triangles in the BVH: every ray hits both at the same
@@ -406,9 +436,15 @@ TEST(RenderTest, MeshBvhHitsWhatThePanelHits) {
         obj << "f " << a << ' ' << b << ' ' << b + 1 << "\nf " << a << ' ' << b + 1 << ' ' << a + 1 << "\n";
       }
   }
-  const std::string head = R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, "objects": [)";
-  const Tracer panel = Tracer::Create(MustParse(head + R"({"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [2, 2]}]})")).value();
-  const Tracer mesh = Tracer::Create(MustParse(head + R"({"shape": "mesh", "file": ")" + path + R"("}]})")).value();
+  const std::string head =
+      R"({"schema": "nacre.scene/1", "light": {"environment": {"builtin": "uniform"}}, "objects": [)";
+  const Tracer panel =
+      Tracer::Create(
+          MustParse(head +
+                    R"({"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [2, 2]}]})"))
+          .value();
+  const Tracer mesh =
+      Tracer::Create(MustParse(head + R"({"shape": "mesh", "file": ")" + path + R"("}]})")).value();
   ASSERT_EQ(mesh.triangle_count(), 20000u);
   int hits = 0;
   for (int k = 0; k < 2000; ++k) {
@@ -436,7 +472,9 @@ namespace {
 class BlackBrdf final : public SpectralBrdf {
  public:
   const std::vector<double>& wavelengths_nm() const override { return nm_; }
-  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override { std::fill(f.begin(), f.end(), 0.0); }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override {
+    std::fill(f.begin(), f.end(), 0.0);
+  }
   void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
   std::string Name() const override { return "black"; }
 
@@ -450,14 +488,16 @@ class BlackBrdf final : public SpectralBrdf {
 TEST(RenderTest, SplitSphereHalvesAreAsTheCameraSeesThem) {
   for (const char* pos : {"[0, 0.6, 4]", "[3, 1, -3]"}) {
     const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
-      "camera": {"position": )" + std::string(pos) + R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 41, "height": 31},
+      "camera": {"position": )" + std::string(pos) +
+                                  R"(, "target": [0, 0, 0], "fov_deg": 40, "width": 41, "height": 31},
       "light": {"environment": {"builtin": "uniform"}, "samples": 4},
       "objects": [{"shape": "split_sphere", "center": [0, 0, 0], "radius": 1, "paint": "a.json", "paint_b": "b.json"}]})");
     const RayMap map = MustTrace(scene);
     const WhiteDiffuser white;
     const BlackBrdf black;
     std::vector<const SpectralBrdf*> models;
-    for (const PaintSlot& s : map.slots) models.push_back(s.is_b ? static_cast<const SpectralBrdf*>(&black) : &white);
+    for (const PaintSlot& s : map.slots)
+      models.push_back(s.is_b ? static_cast<const SpectralBrdf*>(&black) : &white);
     const Image img = Shade(map, models, 1).value();
     EXPECT_NEAR(img.rgb[(15 * 41 + 15) * 3 + 1], 1.0, 1e-3) << pos;
     EXPECT_NEAR(img.rgb[(15 * 41 + 25) * 3 + 1], 0.0, 1e-6) << pos;
@@ -484,7 +524,8 @@ TEST(RenderTest, BoothLightsAHorizontalSurfaceAtItsIlluminance) {
   int n = 0;
   for (int y = 5; y <= 15; ++y)
     for (int x = 5; x <= 15; ++x, ++n) sum += map.base[(size_t(y) * 21 + size_t(x)) * 3 + 1];
-  EXPECT_NEAR(sum / n, kGreyAlbedo * kBoothIlluminanceLux / kPi, 0.01 * kGreyAlbedo * kBoothIlluminanceLux / kPi);
+  EXPECT_NEAR(sum / n, kGreyAlbedo * kBoothIlluminanceLux / kPi,
+              0.01 * kGreyAlbedo * kBoothIlluminanceLux / kPi);
 }
 
 }  // namespace
@@ -536,7 +577,8 @@ namespace {
 // (W m^-2 sr^-1 nm^-1) at column i, row j; `units` is the emissiveUnits attribute.
 template <typename F>
 void WriteSpectralExr(const std::string& path, int width, int height, const std::vector<double>& nm,
-                      const std::vector<std::string>& names, F&& radiance, const std::string& units = "W.m^-2.sr^-1") {
+                      const std::vector<std::string>& names, F&& radiance,
+                      const std::string& units = "W.m^-2.sr^-1") {
   Imf::Header header(width, height);
   for (const std::string& n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
   header.insert("spectralLayoutVersion", Imf::StringAttribute("1.0"));
@@ -545,7 +587,8 @@ void WriteSpectralExr(const std::string& path, int width, int height, const std:
   std::vector<float> v(size_t(width) * height * nc);
   for (int j = 0; j < height; ++j)
     for (int i = 0; i < width; ++i)
-      for (size_t c = 0; c < nc; ++c) v[(size_t(j) * width + i) * nc + c] = static_cast<float>(radiance(i, j, nm[c]));
+      for (size_t c = 0; c < nc; ++c)
+        v[(size_t(j) * width + i) * nc + c] = static_cast<float>(radiance(i, j, nm[c]));
   Imf::OutputFile file(path.c_str(), header);
   Imf::FrameBuffer fb;
   for (size_t c = 0; c < nc; ++c)
@@ -585,7 +628,8 @@ class RampDiffuser final : public SpectralBrdf {
 std::string FileScene(const std::string& exr, const std::string& sun, int samples) {
   return R"({"schema": "nacre.scene/1",
     "camera": {"position": [0, 0.6, 4], "target": [0, 0, 0], "fov_deg": 40, "width": 32, "height": 24, "samples_per_pixel": 2},
-    "light": {"environment": {"file": ")" + exr + R"("}, )" + sun + R"("samples": )" + std::to_string(samples) + R"(},
+    "light": {"environment": {"file": ")" +
+         exr + R"("}, )" + sun + R"("samples": )" + std::to_string(samples) + R"(},
     "objects": [{"shape": "sphere", "center": [0, 0, 0], "radius": 1, "paint": "p.json"},
                 {"shape": "panel", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [6, 6], "material": "grey"}]})";
 }
@@ -606,7 +650,8 @@ TEST(RenderTest, SpectralD65EnvironmentRendersAsRgbWhite) {
     Imf::OutputFile file((dir + "/render_test_white.exr").c_str(), header);
     Imf::FrameBuffer fb;
     for (const char* c : {"R", "G", "B"})
-      fb.insert(c, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(one.data()), sizeof(float), 16 * sizeof(float)));
+      fb.insert(
+          c, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(one.data()), sizeof(float), 16 * sizeof(float)));
     file.setFrameBuffer(fb);
     file.writePixels(8);
   }
@@ -620,14 +665,18 @@ TEST(RenderTest, SpectralD65EnvironmentRendersAsRgbWhite) {
   const std::unique_ptr<fast::FastModel> blue = ExampleModel("solid_blue");
   ASSERT_NE(blue, nullptr);
   const WhiteDiffuser white;
-  for (const SpectralBrdf* model : {static_cast<const SpectralBrdf*>(&white), static_cast<const SpectralBrdf*>(blue.get())}) {
+  for (const SpectralBrdf* model :
+       {static_cast<const SpectralBrdf*>(&white), static_cast<const SpectralBrdf*>(blue.get())}) {
     const SpectralBrdf* models[] = {model};
     SpectralImage sa, sb;
-    const Image a = Shade(spectral_map, models, 2, nullptr, &sa).value(), b = Shade(rgb_map, models, 2, nullptr, &sb).value();
+    const Image a = Shade(spectral_map, models, 2, nullptr, &sa).value(),
+                b = Shade(rgb_map, models, 2, nullptr, &sb).value();
     for (size_t i = 0; i < a.rgb.size(); ++i)
-      ASSERT_NEAR(a.rgb[i], b.rgb[i], 1e-3 * std::max(1.0f, std::abs(b.rgb[i]))) << model->Name() << " value " << i;
+      ASSERT_NEAR(a.rgb[i], b.rgb[i], 1e-3 * std::max(1.0f, std::abs(b.rgb[i])))
+          << model->Name() << " value " << i;
     for (size_t i = 0; i < sa.values.size(); ++i)
-      ASSERT_NEAR(sa.values[i], sb.values[i], 1e-3 * std::max(1e-3f, std::abs(sb.values[i]))) << model->Name() << " value " << i;
+      ASSERT_NEAR(sa.values[i], sb.values[i], 1e-3 * std::max(1e-3f, std::abs(sb.values[i])))
+          << model->Name() << " value " << i;
   }
 }
 
@@ -646,10 +695,12 @@ TEST(RenderTest, ColouredSpectralEnvironmentEqualsTheDirectIntegral) {
   const auto up = [](double l) { return 0.01 * std::exp(-0.5 * std::pow((l - 600) / 20, 2)) + 2e-5; };
   const auto down = [](double l) { return 0.02 * std::exp(-0.5 * std::pow((l - 450) / 12, 2)) + 1e-5; };
   const int w = 64, h = 32;
-  WriteSpectralExr(path, w, h, nm, Names(nm), [&](int, int j, double l) { return j < h / 2 ? up(l) : down(l); });
+  WriteSpectralExr(path, w, h, nm, Names(nm),
+                   [&](int, int j, double l) { return j < h / 2 ? up(l) : down(l); });
   const Scene scene = MustParse(R"({"schema": "nacre.scene/1",
     "camera": {"position": [0, 5, 0.001], "target": [0, 0, 0], "fov_deg": 20, "width": 21, "height": 21},
-    "light": {"environment": {"file": ")" + path + R"("}, "samples": 256},
+    "light": {"environment": {"file": ")" +
+                                path + R"("}, "samples": 256},
     "objects": [{"shape": "panel", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [100, 100], "paint": "p.json"}]})");
   const RayMap map = MustTrace(scene);
   std::cout << "two-colour image: " << map.light.channels() << " basis spectra, relative residual "
@@ -666,7 +717,8 @@ TEST(RenderTest, ColouredSpectralEnvironmentEqualsTheDirectIntegral) {
     const double lo = 377.5 + 5 * std::floor((grid[l] - 377.5) / 5), t = (grid[l] - lo) / 5;
     q[l] = RampDiffuser::Rho(grid[l]) * ((1 - t) * up(lo) + t * up(lo + 5)) / D65RadiancePerCandela(grid[l]);
   }
-  const Colorimetry col = Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
+  const Colorimetry col =
+      Colorimetry::Create(WavelengthGrid::Default(), Illuminant::kD65, Observer::k2Deg).value();
   const Rgb want = XyzToLinearSrgb(col.ToXyz(q), col.white());
   ASSERT_GT(want.r, 0.1);
   double worst = 0;
@@ -674,12 +726,15 @@ TEST(RenderTest, ColouredSpectralEnvironmentEqualsTheDirectIntegral) {
   const size_t n = img.rgb.size() / 3;
   for (size_t p = 0; p < n; ++p)
     for (int c = 0; c < 3; ++c) {
-      const double v = c == 0 ? want.r : c == 1 ? want.g : want.b, e = (img.rgb[3 * p + size_t(c)] - v) / want.r;
+      const double v = c == 0   ? want.r
+                       : c == 1 ? want.g
+                                : want.b,
+                   e = (img.rgb[3 * p + size_t(c)] - v) / want.r;
       worst = std::max(worst, std::abs(e));
       mean[size_t(c)] += e / double(n);
     }
-  std::cout << "worst pixel error relative to the red channel: " << worst << ", of the mean: " << mean[0] << " "
-            << mean[1] << " " << mean[2] << "\n";
+  std::cout << "worst pixel error relative to the red channel: " << worst << ", of the mean: " << mean[0]
+            << " " << mean[1] << " " << mean[2] << "\n";
   EXPECT_LT(worst, 2e-3);
   for (double m : mean) EXPECT_LT(std::abs(m), 2e-4);
 
@@ -702,7 +757,8 @@ TEST(RenderTest, SpectralBasisStopsAtItsLimitAndSaysHowFar) {
     return 0.01 * std::exp(-0.5 * std::pow((l - (380 + 400.0 * j / (h - 1))) / 10, 2));
   });
   const Environment env = LoadEnvironmentExr(path, 1, 0).value();
-  std::cout << "rainbow: " << env.channels() << " basis spectra, relative residual " << env.basis().residual << "\n";
+  std::cout << "rainbow: " << env.channels() << " basis spectra, relative residual " << env.basis().residual
+            << "\n";
   EXPECT_EQ(env.channels(), kMaxLightChannels);
   EXPECT_GT(env.basis().residual, kBasisResidual);
   EXPECT_LT(env.basis().residual, 0.6);
@@ -719,30 +775,39 @@ TEST(RenderTest, MalformedSpectralEnvironmentsAreRefused) {
   const std::string path = testing::TempDir() + "/render_test_bad_spectral.exr";
   const auto error = [&](const std::vector<double>& nm, const std::vector<std::string>& names,
                          const std::string& units = "W.m^-2.sr^-1") {
-    WriteSpectralExr(path, 8, 4, nm, names, [](int, int, double) { return 0.01; }, units);
+    WriteSpectralExr(
+        path, 8, 4, nm, names, [](int, int, double) { return 0.01; }, units);
     auto env = LoadEnvironmentExr(path, 1, 0);
     return env.ok() ? std::string("ok") : env.status().message();
   };
   std::vector<double> nm = Range(380, 780, 20);
   std::vector<std::string> names = Names(nm);
   EXPECT_EQ(error(nm, names), "ok");
-  for (const std::string bad : {"S0.5a0,000000nm", "S0.550,0,0nm", "S0.-550nm", "S0.nm", "S0.550,0um", "S0.550"}) {
+  for (const std::string bad :
+       {"S0.5a0,000000nm", "S0.550,0,0nm", "S0.-550nm", "S0.nm", "S0.550,0um", "S0.550"}) {
     std::vector<std::string> n = names;
     n[5] = bad;
-    EXPECT_EQ(error(nm, n), path + ": channel " + bad + " is not a Spectral OpenEXR emissive channel; expected "
-                                    "S0.<wavelength>nm with a decimal comma, such as S0.550,000000nm") << bad;
+    EXPECT_EQ(error(nm, n), path + ": channel " + bad +
+                                " is not a Spectral OpenEXR emissive channel; expected "
+                                "S0.<wavelength>nm with a decimal comma, such as S0.550,000000nm")
+        << bad;
   }
   std::vector<std::string> n = names;
   n.push_back("S0.480nm");  // 480 nm again
   std::vector<double> m = nm;
   m.push_back(480);
-  EXPECT_EQ(error(m, n), path + ": channels S0.480,000000nm and S0.480nm have the same wavelength; expected one channel per wavelength");
+  EXPECT_EQ(error(m, n), path +
+                             ": channels S0.480,000000nm and S0.480nm have the same wavelength; expected one "
+                             "channel per wavelength");
   const std::vector<double> visible = Range(400, 700, 10);
-  EXPECT_EQ(error(visible, Names(visible)),
-            path + ": the spectral channels cover 400-700 nm; expected at least 380-780 nm, the paint model's wavelengths");
-  EXPECT_EQ(error(nm, names, "W.m^-2.sr^-1.um^-1"),
-            path + ": emissiveUnits is 'W.m^-2.sr^-1.um^-1'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the "
-                   "Spectral OpenEXR layout's)");
+  EXPECT_EQ(error(visible, Names(visible)), path +
+                                                ": the spectral channels cover 400-700 nm; expected at least "
+                                                "380-780 nm, the paint model's wavelengths");
+  EXPECT_EQ(
+      error(nm, names, "W.m^-2.sr^-1.um^-1"),
+      path +
+          ": emissiveUnits is 'W.m^-2.sr^-1.um^-1'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the "
+          "Spectral OpenEXR layout's)");
 }
 
 }  // namespace

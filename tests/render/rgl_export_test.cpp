@@ -53,8 +53,9 @@ std::unique_ptr<SpectralBrdf> PaintModel(const std::string& name) {
 
 // Written, read back from disk and parsed as a renderer would.
 RglBsdf RoundTrip(const TensorFile& file, TensorFile* read_back = nullptr) {
-  const std::string path = (std::filesystem::temp_directory_path() /
-                            ("rgl_export_test_" + std::to_string(::getpid()) + ".bsdf")).string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("rgl_export_test_" + std::to_string(::getpid()) + ".bsdf"))
+          .string();
   EXPECT_TRUE(WriteTensorFile(path, file).ok());
   auto read = ReadTensorFile(path);
   std::remove(path.c_str());
@@ -169,9 +170,11 @@ std::vector<double> LambertErrors(const RglOptions& o) {
     EXPECT_DOUBLE_EQ(bsdf.Eval(-wi, -wo, 555), bsdf.Eval(wi, wo, 555));
     EXPECT_EQ(bsdf.Eval(wi, -wo, 555), 0.0);
   }
-  std::printf("Lambertian body, resolution %zu, warp %zu, %zu theta: relative error median %.2e, p95 %.2e, max %.2e\n",
-              o.resolution, o.warp_resolution, o.theta_count, Quantile(rel, 0.5), Quantile(rel, 0.95),
-              Quantile(rel, 1.0));
+  std::printf(
+      "Lambertian body, resolution %zu, warp %zu, %zu theta: relative error median %.2e, p95 %.2e, max "
+      "%.2e\n",
+      o.resolution, o.warp_resolution, o.theta_count, Quantile(rel, 0.5), Quantile(rel, 0.95),
+      Quantile(rel, 1.0));
   return rel;
 }
 
@@ -182,7 +185,8 @@ TEST(RglExport, LambertianBodyComesBackThroughTheRenderersFormula) {
   const std::vector<double> rel = LambertErrors(RglOptions{});
   EXPECT_LT(Quantile(rel, 0.5), 0.01);
   EXPECT_LT(Quantile(rel, 0.95), 0.08);
-#ifndef NACRE_SANITIZED  // the convergence at 64 nodes costs minutes under the sanitizers; the Release pass has it
+#ifndef NACRE_SANITIZED  // the convergence at 64 nodes costs minutes under the sanitizers; the Release pass
+                         // has it
   RglOptions fine;
   fine.resolution = 64;
   fine.warp_resolution = 128;
@@ -239,8 +243,9 @@ TEST(RglExport, ExamplePaintsMatchTheirModelAndConverge) {
     auto fine = MakeRglBsdf(*body, coat, o);
     ASSERT_TRUE(fine.ok()) << fine.status().message();
     const Errors e2 = FileError(*body, coat, RoundTrip(*fine), 300);
-    std::printf("%s: relative error at resolution %zu: median %.3f, p95 %.3f; at %zu: median %.3f, p95 %.3f\n",
-                name, o.resolution / 2, e.median, e.p95, o.resolution, e2.median, e2.p95);
+    std::printf(
+        "%s: relative error at resolution %zu: median %.3f, p95 %.3f; at %zu: median %.3f, p95 %.3f\n", name,
+        o.resolution / 2, e.median, e.p95, o.resolution, e2.median, e2.p95);
     // Measured (docs/export.md): silver 0.67 % / 14 %, pearl 1.0 % / 5.6 % at 32; 0.37 % / 10 % and
     // 0.43 % / 2.7 % at 64.
     EXPECT_LT(e2.median, e.median);
@@ -254,8 +259,12 @@ TEST(RglExport, CoatLobeHoldsTheSurfaceReflectance) {
   // R_F less the Smith shadowing (under 1% for alpha = 0.03).
   class Mirror : public LambertBody {
    public:
-    void Eval(const Vector3&, const Vector3&, std::span<double> f) const override { std::fill(f.begin(), f.end(), 0.0); }
-    void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.05); }
+    void Eval(const Vector3&, const Vector3&, std::span<double> f) const override {
+      std::fill(f.begin(), f.end(), 0.0);
+    }
+    void SurfaceReflectance(double, std::span<double> r) const override {
+      std::fill(r.begin(), r.end(), 0.05);
+    }
   };
   const Mirror body;
   const CoatSpec coat{0.03};
@@ -284,7 +293,8 @@ TEST(RglExport, BadOptionsNameWhatIsWrong) {
   EXPECT_EQ(MakeRglBsdf(body, CoatSpec{}, o).status().message(),
             "resolution: 4096 needs tables of 86016 MiB; at most 2048 MiB");
   o.resolution = 32;
-  EXPECT_EQ(MakeRglBsdf(body, CoatSpec{0.001}, o).status().message(), "coat roughness: 0.001 is not in [0.005, 1]");
+  EXPECT_EQ(MakeRglBsdf(body, CoatSpec{0.001}, o).status().message(),
+            "coat roughness: 0.001 is not in [0.005, 1]");
   // A file without its spectra is refused by name.
   auto file = MakeRglBsdf(body, CoatSpec{}, o);
   ASSERT_TRUE(file.ok());

@@ -3,6 +3,8 @@
 // truncation or corrupted byte); the warp's invariants (Sample and Invert are inverse, the density
 // integrates to 1, samples follow it), a 2 x 2 table against its closed-form marginal and conditional, and
 // the blending of parameter slices.
+#include "render/tensor_file.h"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -13,7 +15,6 @@
 #include <string>
 #include <vector>
 
-#include "render/tensor_file.h"
 #include "render/warp2d.h"
 
 namespace nacre::render {
@@ -49,13 +50,12 @@ std::string Serialized(const TensorFile& file) {
 TensorFile OneSmallField() { return TensorFile{{MakeTensorField<uint8_t>("a", {2}, {7, 9})}}; }
 
 TEST(TensorFile, WritesTheDocumentedBytes) {
-  const std::string expected = std::string("tensor_file\0", 12) +
-                               std::string("\x01\x00", 2) +                          // version 1.0
-                               std::string("\x01\x00\x00\x00", 4) +                  // one field
-                               std::string("\x01\x00", 2) + "a" +                    // name
+  const std::string expected = std::string("tensor_file\0", 12) + std::string("\x01\x00", 2) +  // version 1.0
+                               std::string("\x01\x00\x00\x00", 4) +                             // one field
+                               std::string("\x01\x00", 2) + "a" +                               // name
                                std::string("\x01\x00", 2) + std::string("\x01", 1) +  // ndim 1, uint8
-                               std::string("\x28\0\0\0\0\0\0\0", 8) +                // data at byte 40
-                               std::string("\x02\0\0\0\0\0\0\0", 8) +                // shape [2]
+                               std::string("\x28\0\0\0\0\0\0\0", 8) +                 // data at byte 40
+                               std::string("\x02\0\0\0\0\0\0\0", 8) +                 // shape [2]
                                std::string("\x07\x09", 2);
   EXPECT_EQ(Serialized(OneSmallField()), expected);
 }
@@ -90,15 +90,18 @@ TEST(TensorFile, RoundTripsEveryDtypeAndAFiveDimensionalField) {
   EXPECT_EQ(*back, file);
   const TensorField* s = back->Find("spectra");
   ASSERT_NE(s, nullptr);
-  EXPECT_EQ(s->Values<float>()[(((1 * 3 + 2) * 4 + 3) * 5 + 4) * 6 + 5], float(spectra.size() - 1) * 0.25f - 7);
+  EXPECT_EQ(s->Values<float>()[(((1 * 3 + 2) * 4 + 3) * 5 + 4) * 6 + 5],
+            float(spectra.size() - 1) * 0.25f - 7);
   EXPECT_EQ(back->Find("u64")->Values<uint64_t>()[0], 0xfedcba9876543210ull);
   EXPECT_EQ(back->Find("scalar")->ElementCount(), 1u);
   EXPECT_EQ(back->Find("nothing"), nullptr);
-  for (const TensorField& field : back->fields) EXPECT_EQ(field.data.size(), field.ElementCount() * DtypeSize(field.dtype)) << field.name;
+  for (const TensorField& field : back->fields)
+    EXPECT_EQ(field.data.size(), field.ElementCount() * DtypeSize(field.dtype)) << field.name;
 }
 
 TEST(TensorFile, AlignsEachFieldsDataOnEightBytes) {
-  TensorFile file{{MakeTensorField<uint8_t>("odd", {3}, {1, 2, 3}), MakeTensorField<double>("x", {1}, {2.5})}};
+  TensorFile file{
+      {MakeTensorField<uint8_t>("odd", {3}, {1, 2, 3}), MakeTensorField<double>("x", {1}, {2.5})}};
   const std::string bytes = Serialized(file);
   // Headers: 18 + (2 + 3 + 2 + 1 + 8 + 8) + (2 + 1 + 2 + 1 + 8 + 8) = 64; "odd" at 64, "x" at 72.
   ASSERT_EQ(bytes.size(), 80u);
@@ -117,22 +120,28 @@ TEST(TensorFile, RefusesABadMagicOrVersion) {
             "m: byte 0: not a tensor file: expected the 12 bytes \"tensor_file\\0\"");
   other = bytes;
   other[12] = 2;
-  EXPECT_EQ(ParseTensorFile(other, "m").status().message(), "m: byte 12: tensor file version 2.0; expected 1.0");
+  EXPECT_EQ(ParseTensorFile(other, "m").status().message(),
+            "m: byte 12: tensor file version 2.0; expected 1.0");
   other = bytes;
   other[13] = 1;
-  EXPECT_EQ(ParseTensorFile(other, "m").status().message(), "m: byte 12: tensor file version 1.1; expected 1.0");
+  EXPECT_EQ(ParseTensorFile(other, "m").status().message(),
+            "m: byte 12: tensor file version 1.1; expected 1.0");
 }
 
 TEST(TensorFile, RefusesATruncatedHeader) {
   const std::string bytes = Serialized(OneSmallField());
-  EXPECT_EQ(ParseTensorFile(bytes.substr(0, 15), "m").status().message(),
-            "m: byte 15: truncated header: expected 18 bytes of magic, version and field count, the file has 15");
-  EXPECT_EQ(ParseTensorFile(bytes.substr(0, 19), "m").status().message(),
-            "m: byte 18: truncated header: expected the name length of field 0 (2 bytes), the file has 1 left");
-  EXPECT_EQ(ParseTensorFile(bytes.substr(0, 30), "m").status().message(),
-            "m: byte 24: truncated header: expected the data offset of field 0 'a' (8 bytes), the file has 6 left");
+  EXPECT_EQ(
+      ParseTensorFile(bytes.substr(0, 15), "m").status().message(),
+      "m: byte 15: truncated header: expected 18 bytes of magic, version and field count, the file has 15");
+  EXPECT_EQ(
+      ParseTensorFile(bytes.substr(0, 19), "m").status().message(),
+      "m: byte 18: truncated header: expected the name length of field 0 (2 bytes), the file has 1 left");
+  EXPECT_EQ(
+      ParseTensorFile(bytes.substr(0, 30), "m").status().message(),
+      "m: byte 24: truncated header: expected the data offset of field 0 'a' (8 bytes), the file has 6 left");
   EXPECT_EQ(ParseTensorFile(bytes.substr(0, 39), "m").status().message(),
-            "m: byte 32: truncated header: expected extent 0 of the shape of field 0 'a' (8 bytes), the file has 7 left");
+            "m: byte 32: truncated header: expected extent 0 of the shape of field 0 'a' (8 bytes), the file "
+            "has 7 left");
   // A field count beyond the fields present: the data (07 09) reads as a name length of 0x0907.
   std::string more = bytes;
   more[14] = 2;
@@ -160,19 +169,23 @@ TEST(TensorFile, RefusesDataOutsideTheFile) {
   std::string bytes = Serialized(OneSmallField());
   PutU64(&bytes, 24, 41);  // 2 bytes at 41 of a 42-byte file
   EXPECT_EQ(ParseTensorFile(bytes, "m").status().message(),
-            "m: byte 24: field 0 'a': its data (2 bytes of shape [2] at offset 41) runs past the end of the file (42 bytes)");
+            "m: byte 24: field 0 'a': its data (2 bytes of shape [2] at offset 41) runs past the end of the "
+            "file (42 bytes)");
   PutU64(&bytes, 24, std::numeric_limits<uint64_t>::max());  // an offset whose sum with the size wraps
-  EXPECT_NE(ParseTensorFile(bytes, "m").status().message().find("runs past the end of the file"), std::string::npos);
+  EXPECT_NE(ParseTensorFile(bytes, "m").status().message().find("runs past the end of the file"),
+            std::string::npos);
   bytes = Serialized(OneSmallField());
   PutU64(&bytes, 32, 3);  // shape [3]: one byte more than the file has
   EXPECT_EQ(ParseTensorFile(bytes, "m").status().message(),
-            "m: byte 24: field 0 'a': its data (3 bytes of shape [3] at offset 40) runs past the end of the file (42 bytes)");
+            "m: byte 24: field 0 'a': its data (3 bytes of shape [3] at offset 40) runs past the end of the "
+            "file (42 bytes)");
 }
 
 TEST(TensorFile, RefusesFieldsThatShareTheirData) {
   // Six float32 [4] fields: headers of 18 + 6 x 22 = 150 bytes, padded to 152, then 6 x 16 bytes of data.
   std::vector<TensorField> fields;
-  for (const char* name : {"a", "b", "c", "d", "e", "f"}) fields.push_back(MakeTensorField<float>(name, {4}, {1, 2, 3, 4}));
+  for (const char* name : {"a", "b", "c", "d", "e", "f"})
+    fields.push_back(MakeTensorField<float>(name, {4}, {1, 2, 3, 4}));
   std::string bytes = Serialized(TensorFile{fields});
   ASSERT_EQ(bytes.size(), 152 + 6 * 16u);
   const auto offset_at = [](size_t i) { return 18 + 22 * i + 6; };
@@ -181,9 +194,10 @@ TEST(TensorFile, RefusesFieldsThatShareTheirData) {
   ASSERT_TRUE(ParseTensorFile(bytes, "m").ok());
   // Shape [11] (44 bytes) each: each lies inside the file, but together 264 bytes, more than it holds.
   for (size_t i = 0; i < 6; ++i) PutU64(&bytes, offset_at(i) + 8, 11);
-  EXPECT_EQ(ParseTensorFile(bytes, "m").status().message(),
-            "m: byte 134: field 5 'f': its data (44 bytes) overlaps other fields': the fields' data add up to more "
-            "than the file's 248 bytes");
+  EXPECT_EQ(
+      ParseTensorFile(bytes, "m").status().message(),
+      "m: byte 134: field 5 'f': its data (44 bytes) overlaps other fields': the fields' data add up to more "
+      "than the file's 248 bytes");
 }
 
 TEST(TensorFile, RefusesAShapeWhoseSizeOverflows) {
@@ -193,8 +207,9 @@ TEST(TensorFile, RefusesAShapeWhoseSizeOverflows) {
   PutU64(&bytes, shape_at, uint64_t(1) << 31);
   PutU64(&bytes, shape_at + 8, uint64_t(1) << 31);
   PutU64(&bytes, shape_at + 16, 2);
-  EXPECT_EQ(ParseTensorFile(bytes, "m").status().message(),
-            "m: byte 34: field 0 'big': shape [2147483648, 2147483648, 2] of float32 holds more than 2^64 bytes");
+  EXPECT_EQ(
+      ParseTensorFile(bytes, "m").status().message(),
+      "m: byte 34: field 0 'big': shape [2147483648, 2147483648, 2] of float32 holds more than 2^64 bytes");
   // An extent of 0 makes any product 0, even after a huge one.
   PutU64(&bytes, shape_at + 16, 0);
   auto parsed = ParseTensorFile(bytes, "m");
@@ -206,14 +221,16 @@ TEST(TensorFile, RefusesANameUsedTwice) {
   TensorFile file{{MakeTensorField<uint8_t>("a", {1}, {1}), MakeTensorField<uint8_t>("b", {1}, {2})}};
   std::string bytes = Serialized(file);
   bytes[18 + 22 + 2] = 'a';  // the second field's name (the first header is 22 bytes)
-  EXPECT_EQ(ParseTensorFile(bytes, "m").status().message(), "m: byte 40: field 1 'a': the name appears twice");
+  EXPECT_EQ(ParseTensorFile(bytes, "m").status().message(),
+            "m: byte 40: field 1 'a': the name appears twice");
   file.fields[1].name = "a";
   EXPECT_EQ(SerializeTensorFile(file).status().message(), "field 'a' appears twice");
 }
 
 TEST(TensorFile, RefusesToWriteInconsistentFields) {
   TensorFile file{{TensorField{"short", TensorDtype::kFloat32, {2, 2}, std::vector<uint8_t>(12)}}};
-  EXPECT_EQ(SerializeTensorFile(file).status().message(), "field 'short': 12 bytes of data; shape [2, 2] of float32 needs 16");
+  EXPECT_EQ(SerializeTensorFile(file).status().message(),
+            "field 'short': 12 bytes of data; shape [2, 2] of float32 needs 16");
   file.fields[0] = TensorField{"bad", static_cast<TensorDtype>(0), {}, {}};
   EXPECT_EQ(SerializeTensorFile(file).status().message(), "field 'bad': dtype code 0 is not one of 1 to 11");
   file.fields[0] = TensorField{std::string(70000, 'n'), TensorDtype::kUInt8, {}, {1}};
@@ -239,7 +256,8 @@ TEST(TensorFile, SurvivesCorruptedBytes) {
       ++refused;
       EXPECT_FALSE(parsed.status().message().empty());
     } else {
-      for (const TensorField& f : parsed->fields) EXPECT_EQ(f.data.size(), f.ElementCount() * DtypeSize(f.dtype));
+      for (const TensorField& f : parsed->fields)
+        EXPECT_EQ(f.data.size(), f.ElementCount() * DtypeSize(f.dtype));
     }
   }
   EXPECT_GT(refused, 0);
@@ -255,7 +273,8 @@ std::vector<float> RandomTable(size_t count, Rng& rng) {
   return v;
 }
 
-Warp2D MakeWarp(Warp2D::Kind kind, const std::vector<float>& v, size_t h, size_t w, std::vector<std::vector<float>> grids = {}) {
+Warp2D MakeWarp(Warp2D::Kind kind, const std::vector<float>& v, size_t h, size_t w,
+                std::vector<std::vector<float>> grids = {}) {
   auto warp = Warp2D::Create(kind, v, h, w, std::move(grids));
   NACRE_CHECK(warp.ok()) << warp.status().message();
   return std::move(warp).value();
@@ -287,14 +306,17 @@ size_t Slices(const Case& c) {
 TEST(Warp2D, InvertUndoesSample) {
   Rng rng(11);
   for (const Case& c : Cases()) {
-    const Warp2D warp = MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
+    const Warp2D warp =
+        MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
     for (int i = 0; i < 20000; ++i) {
       const std::array<double, 2> u = {rng.Uniform(), rng.Uniform()};
       const std::vector<double> p = RandomParams(c, rng);
       const Warp2DSample s = warp.Sample(u, p);
       const Warp2DSample back = warp.Invert(s.point, p);
-      ASSERT_NEAR(back.point[0], u[0], 1e-5) << "u = " << u[0] << ", " << u[1] << " params " << c.grids.size();
-      ASSERT_NEAR(back.point[1], u[1], 1e-5) << "u = " << u[0] << ", " << u[1] << " params " << c.grids.size();
+      ASSERT_NEAR(back.point[0], u[0], 1e-5)
+          << "u = " << u[0] << ", " << u[1] << " params " << c.grids.size();
+      ASSERT_NEAR(back.point[1], u[1], 1e-5)
+          << "u = " << u[0] << ", " << u[1] << " params " << c.grids.size();
       ASSERT_NEAR(back.pdf, s.pdf, 1e-9 + 1e-6 * s.pdf);
       ASSERT_GE(s.point[0], 0);
       ASSERT_LE(s.point[0], 1);
@@ -307,7 +329,8 @@ TEST(Warp2D, InvertUndoesSample) {
 TEST(Warp2D, DensityIntegratesToOne) {
   Rng rng(12);
   for (const Case& c : Cases()) {
-    const Warp2D warp = MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
+    const Warp2D warp =
+        MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
     for (int trial = 0; trial < 4; ++trial) {
       const std::vector<double> p = RandomParams(c, rng);
       // A midpoint rule on a grid not aligned with the table's cells: accurate to about 1e-5 here.
@@ -329,7 +352,8 @@ TEST(Warp2D, SamplePdfIsTheNormalisedDensity) {
   double integral = 0;
   for (size_t r = 0; r + 1 < h; ++r)
     for (size_t c = 0; c + 1 < w; ++c)
-      integral += 0.25 * (double(v[r * w + c]) + v[r * w + c + 1] + v[(r + 1) * w + c] + v[(r + 1) * w + c + 1]) /
+      integral += 0.25 *
+                  (double(v[r * w + c]) + v[r * w + c + 1] + v[(r + 1) * w + c] + v[(r + 1) * w + c + 1]) /
                   double((h - 1) * (w - 1));
   const Warp2D density = MakeWarp(Warp2D::Kind::kDensity, v, h, w);
   const Warp2D values = MakeWarp(Warp2D::Kind::kInterpolant, v, h, w);
@@ -343,7 +367,8 @@ TEST(Warp2D, SamplePdfIsTheNormalisedDensity) {
 
   // With parameters, the pdf that Sample reports is Evaluate's.
   for (const Case& c : Cases()) {
-    const Warp2D warp = MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
+    const Warp2D warp =
+        MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
     for (int i = 0; i < 5000; ++i) {
       const std::vector<double> p = RandomParams(c, rng);
       const Warp2DSample s = warp.Sample({rng.Uniform(), rng.Uniform()}, p);
@@ -355,7 +380,8 @@ TEST(Warp2D, SamplePdfIsTheNormalisedDensity) {
 TEST(Warp2D, SamplesFollowTheDensity) {
   Rng rng(14);
   const Case c = Cases()[1];
-  const Warp2D warp = MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
+  const Warp2D warp =
+      MakeWarp(Warp2D::Kind::kDensity, RandomTable(Slices(c) * c.h * c.w, rng), c.h, c.w, c.grids);
   const std::vector<double> p = {0.4, 0.9};
   // Counts in 8 x 8 bins against the density's integral over each bin (a fine midpoint rule): each within
   // 5 standard deviations of its binomial count.
@@ -363,7 +389,8 @@ TEST(Warp2D, SamplesFollowTheDensity) {
   std::vector<int> count(bins * bins, 0);
   for (int i = 0; i < n; ++i) {
     const Warp2DSample s = warp.Sample({rng.Uniform(), rng.Uniform()}, p);
-    const int bx = std::min(bins - 1, int(s.point[0] * bins)), by = std::min(bins - 1, int(s.point[1] * bins));
+    const int bx = std::min(bins - 1, int(s.point[0] * bins)),
+              by = std::min(bins - 1, int(s.point[1] * bins));
     ++count[size_t(by * bins + bx)];
   }
   for (int by = 0; by < bins; ++by) {
@@ -391,11 +418,13 @@ TEST(Warp2D, SamplesFollowTheDensity) {
 TEST(Warp2D, HandMadeTwoByTwoTable) {
   const Warp2D warp = MakeWarp(Warp2D::Kind::kDensity, {1, 3, 4, 2}, 2, 2);
   const auto f = [](double x, double y) { return (1 - y) * ((1 - x) + 3 * x) + y * ((1 - x) * 4 + 2 * x); };
-  const std::vector<std::array<double, 2>> us = {{0.1, 0.2}, {0.5, 0.5}, {0.9, 0.05}, {0.3, 0.8}, {0.75, 0.61}, {0.02, 0.97}};
+  const std::vector<std::array<double, 2>> us = {{0.1, 0.2}, {0.5, 0.5},   {0.9, 0.05},
+                                                 {0.3, 0.8}, {0.75, 0.61}, {0.02, 0.97}};
   for (const auto& u : us) {
     const double y = -2 + std::sqrt(4 + 5 * u[1]);
     const double a = 1 + 3 * y, b = 3 - y;
-    const double x = std::abs(b - a) < 1e-12 ? u[0] : (-a + std::sqrt(a * a + 2 * (b - a) * (2 + y) * u[0])) / (b - a);
+    const double x =
+        std::abs(b - a) < 1e-12 ? u[0] : (-a + std::sqrt(a * a + 2 * (b - a) * (2 + y) * u[0])) / (b - a);
     const Warp2DSample s = warp.Sample(u);
     EXPECT_NEAR(s.point[0], x, 1e-6) << "u = " << u[0] << ", " << u[1];
     EXPECT_NEAR(s.point[1], y, 1e-6) << "u = " << u[0] << ", " << u[1];
@@ -421,9 +450,11 @@ TEST(Warp2D, BlendsParameterSlices) {
   std::vector<float> both = a;
   both.insert(both.end(), b.begin(), b.end());
   const Warp2D blend = MakeWarp(Warp2D::Kind::kDensity, both, h, w, {{10.0f, 20.0f}});
-  const Warp2D only_a = MakeWarp(Warp2D::Kind::kDensity, a, h, w), only_b = MakeWarp(Warp2D::Kind::kDensity, b, h, w);
+  const Warp2D only_a = MakeWarp(Warp2D::Kind::kDensity, a, h, w),
+               only_b = MakeWarp(Warp2D::Kind::kDensity, b, h, w);
   const Warp2D values = MakeWarp(Warp2D::Kind::kInterpolant, both, h, w, {{10.0f, 20.0f}});
-  const Warp2D values_a = MakeWarp(Warp2D::Kind::kInterpolant, a, h, w), values_b = MakeWarp(Warp2D::Kind::kInterpolant, b, h, w);
+  const Warp2D values_a = MakeWarp(Warp2D::Kind::kInterpolant, a, h, w),
+               values_b = MakeWarp(Warp2D::Kind::kInterpolant, b, h, w);
   for (int i = 0; i < 200; ++i) {
     const std::array<double, 2> pt = {rng.Uniform(), rng.Uniform()};
     const double pa = only_a.Evaluate(pt), pb = only_b.Evaluate(pt);
@@ -434,7 +465,8 @@ TEST(Warp2D, BlendsParameterSlices) {
     EXPECT_NEAR(blend.Evaluate(pt, std::vector<double>{5.0}), pa, 1e-6 * pa);
     EXPECT_NEAR(blend.Evaluate(pt, std::vector<double>{25.0}), pb, 1e-6 * pb);
     // The interpolant blends the values themselves, without normalisation.
-    EXPECT_NEAR(values.Evaluate(pt, std::vector<double>{17.5}), 0.25 * values_a.Evaluate(pt) + 0.75 * values_b.Evaluate(pt), 1e-5);
+    EXPECT_NEAR(values.Evaluate(pt, std::vector<double>{17.5}),
+                0.25 * values_a.Evaluate(pt) + 0.75 * values_b.Evaluate(pt), 1e-5);
   }
 
   // Two parameters of two values each: the four slices blend with bilinear weights.
@@ -446,7 +478,8 @@ TEST(Warp2D, BlendsParameterSlices) {
     singles.push_back(MakeWarp(Warp2D::Kind::kDensity, s, h, w));
   }
   const Warp2D two = MakeWarp(Warp2D::Kind::kDensity, four, h, w, {{0.0f, 1.0f}, {0.0f, 2.0f}});
-  const std::vector<double> p = {0.3, 1.5};  // weights (0.7, 0.3) along the first, (0.25, 0.75) along the second
+  const std::vector<double> p = {0.3,
+                                 1.5};  // weights (0.7, 0.3) along the first, (0.25, 0.75) along the second
   const std::array<double, 2> pt = {0.42, 0.77};
   const double expected = 0.7 * 0.25 * singles[0].Evaluate(pt) + 0.7 * 0.75 * singles[1].Evaluate(pt) +
                           0.3 * 0.25 * singles[2].Evaluate(pt) + 0.3 * 0.75 * singles[3].Evaluate(pt);
@@ -461,15 +494,18 @@ TEST(Warp2D, RefusesBadTables) {
             "4 values; 1 slices of 2 x 3 need 6");
   EXPECT_EQ(Warp2D::Create(Warp2D::Kind::kDensity, std::vector<float>{1, -1, 3, 4}, 2, 2).status().message(),
             "value 1 (-1.000000) is negative; a density must be at least 0");
-  EXPECT_EQ(Warp2D::Create(Warp2D::Kind::kInterpolant, std::vector<float>{1, NAN, 3, 4}, 2, 2).status().message(),
-            "value 1 is not finite");
-  EXPECT_EQ(Warp2D::Create(Warp2D::Kind::kDensity, four, 2, 2, std::vector<std::vector<float>>(1)).status().message(),
+  EXPECT_EQ(
+      Warp2D::Create(Warp2D::Kind::kInterpolant, std::vector<float>{1, NAN, 3, 4}, 2, 2).status().message(),
+      "value 1 is not finite");
+  EXPECT_EQ(Warp2D::Create(Warp2D::Kind::kDensity, four, 2, 2, std::vector<std::vector<float>>(1))
+                .status()
+                .message(),
             "parameter 0: no grid values; expected at least one");
   const std::vector<float> eight = {1, 2, 3, 4, 0, 0, 0, 0};
   EXPECT_EQ(Warp2D::Create(Warp2D::Kind::kDensity, eight, 2, 2, {{1.0f, 1.0f}}).status().message(),
-            "parameter 0: value 1 (1.000000) does not exceed the one before (1.000000); expected increasing values");
-  EXPECT_EQ(Warp2D::Create(Warp2D::Kind::kDensity, eight, 2, 2, {{1.0f}, {1.0f, 2.0f}})
-                .status().message(),
+            "parameter 0: value 1 (1.000000) does not exceed the one before (1.000000); expected increasing "
+            "values");
+  EXPECT_EQ(Warp2D::Create(Warp2D::Kind::kDensity, eight, 2, 2, {{1.0f}, {1.0f, 2.0f}}).status().message(),
             "the slice at parameter indices [0, 1] integrates to 0; a density needs a positive integral");
   EXPECT_TRUE(Warp2D::Create(Warp2D::Kind::kInterpolant, eight, 2, 2, {{1.0f, 2.0f}}).ok());
 }

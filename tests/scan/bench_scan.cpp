@@ -37,9 +37,10 @@ int main() {
   for (const ScanPlan& p : plans) {
     const auto t0 = std::chrono::steady_clock::now();
     const PlanOrder o = OrderForTravel(p, k, start);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("| %s | %zu | %.1f | %.1f | %.3f | %.1f |\n", p.name.c_str(), p.geometries.size(), o.naive_travel_s,
-                o.travel_s, o.Ratio(), ms);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("| %s | %zu | %.1f | %.1f | %.3f | %.1f |\n", p.name.c_str(), p.geometries.size(),
+                o.naive_travel_s, o.travel_s, o.Ratio(), ms);
   }
   return 0;
 }

@@ -65,20 +65,23 @@ TEST(PlanTest, OrderingNeverWorseAndVisitsEachOnce) {
   EXPECT_LT(o.Ratio(), 0.8) << "random order should be much improved";
   // The reported time is the time of the reported order.
   double t = MoveTime({{0, 0}, {30, 180}}, p.geometries[o.order[0]], k);
-  for (size_t i = 1; i < o.order.size(); ++i) t += MoveTime(p.geometries[o.order[i - 1]], p.geometries[o.order[i]], k);
+  for (size_t i = 1; i < o.order.size(); ++i)
+    t += MoveTime(p.geometries[o.order[i - 1]], p.geometries[o.order[i]], k);
   EXPECT_NEAR(t, o.travel_s, 1e-9);
 }
 
 TEST(PlanTest, PlanFileKindsAndErrors) {
   auto inplane = ParsePlan(R"({"schema":"nacre.plan/1","kind":"in-plane","theta_i_deg":45,
-      "theta_o_min_deg":-60,"theta_o_max_deg":60,"step_deg":10})", "p.json");
+      "theta_o_min_deg":-60,"theta_o_max_deg":60,"step_deg":10})",
+                           "p.json");
   ASSERT_TRUE(inplane.ok()) << inplane.status().message();
   EXPECT_GT(inplane->geometries.size(), 10u);
   auto list = ParsePlan(R"({"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,30,180]]})", "p.json");
   ASSERT_TRUE(list.ok());
   EXPECT_EQ(list->geometries.size(), 1u);
   auto hemi = ParsePlan(R"({"schema":"nacre.plan/1","kind":"hemisphere","theta_i_deg":[15,45],
-      "theta_o_step_deg":15,"theta_o_max_deg":75,"phi_o_step_deg":30})", "p.json");
+      "theta_o_step_deg":15,"theta_o_max_deg":75,"phi_o_step_deg":30})",
+                        "p.json");
   ASSERT_TRUE(hemi.ok());
 
   const std::pair<const char*, const char*> bad[] = {
@@ -89,16 +92,21 @@ TEST(PlanTest, PlanFileKindsAndErrors) {
       {R"({"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,30]]})", "plan.geometries[0]"},
       {R"({"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,95,0]]})", "zenith angles"},
       {R"({"schema":"nacre.plan/1","kind":"in-plane","theta_i_deg":45,"theta_o_min_deg":-60,
-           "theta_o_max_deg":60,"step_deg":0})", "step_deg"},
+           "theta_o_max_deg":60,"step_deg":0})",
+       "step_deg"},
       // Found by reading for the fuzzer: a non-string schema and a non-number separation threw from
       // nlohmann, and a tiny step overflowed the geometry count.
       {R"({"schema":7,"kind":"list"})", "schema: expected"},
-      {R"({"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,1e999,0]]})", "JSON number '1e999' is out of range"},
-      {R"({"schema":"nacre.plan/1","kind":"astm-e2194","min_separation_deg":"5"})", "plan.min_separation_deg"},
+      {R"({"schema":"nacre.plan/1","kind":"list","geometries":[[45,0,1e999,0]]})",
+       "JSON number '1e999' is out of range"},
+      {R"({"schema":"nacre.plan/1","kind":"astm-e2194","min_separation_deg":"5"})",
+       "plan.min_separation_deg"},
       {R"({"schema":"nacre.plan/1","kind":"in-plane","theta_i_deg":45,"theta_o_min_deg":-60,
-           "theta_o_max_deg":60,"step_deg":1e-300})", "at most 1000000 (make the steps larger)"},
+           "theta_o_max_deg":60,"step_deg":1e-300})",
+       "at most 1000000 (make the steps larger)"},
       {R"({"schema":"nacre.plan/1","kind":"hemisphere","theta_i_deg":[15],"theta_o_step_deg":0.001,
-           "theta_o_max_deg":80,"phi_o_step_deg":0.01})", "at most 1000000"},
+           "theta_o_max_deg":80,"phi_o_step_deg":0.01})",
+       "at most 1000000"},
   };
   for (const auto& [text, expected] : bad) {
     auto r = ParsePlan(text, "p.json");

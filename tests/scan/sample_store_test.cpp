@@ -17,8 +17,9 @@ namespace {
 class SampleStoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() / ("nacre_store_" + std::to_string(::getpid()) + "_" +
-                                                     ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = std::filesystem::temp_directory_path() /
+           ("nacre_store_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     path_ = (dir_ / "scan.db").string();
@@ -138,8 +139,10 @@ TEST_F(SampleStoreTest, SecondWriterIsRefusedWhileTheFirstRuns) {
   ASSERT_TRUE((*first)->AddSample(Sample(0)).ok());
   auto second = SampleStore::OpenForResume(path_, plan_, nm);
   ASSERT_FALSE(second.ok());
-  EXPECT_EQ(second.status().message(),
-            path_ + ": another nacre scan is writing this sample store; wait for it to end, or choose another --out");
+  EXPECT_EQ(
+      second.status().message(),
+      path_ +
+          ": another nacre scan is writing this sample store; wait for it to end, or choose another --out");
   auto reader = SampleStore::OpenReadOnly(path_);
   ASSERT_TRUE(reader.ok()) << reader.status().message();
   EXPECT_EQ((*reader)->CompletedIndices().size(), 1u);

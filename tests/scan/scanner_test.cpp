@@ -70,9 +70,9 @@ class ScannerTest : public ::testing::Test {
         if (zl > z) z = zl, at = l;
       }
       if (z > 5)
-        ADD_FAILURE() << "geometry " << r.plan_index << " (" << r.geometry.out.theta_deg << ", " << r.geometry.out.phi_deg
-                      << ") band " << at << ": f " << r.f[at] << " model " << f[at] << " u " << r.u[at] << " info "
-                      << r.info_json;
+        ADD_FAILURE() << "geometry " << r.plan_index << " (" << r.geometry.out.theta_deg << ", "
+                      << r.geometry.out.phi_deg << ") band " << at << ": f " << r.f[at] << " model " << f[at]
+                      << " u " << r.u[at] << " info " << r.info_json;
       worst = std::max(worst, z);
     }
     return worst;
@@ -162,15 +162,16 @@ TEST_F(ScannerTest, ValuesAreBandMeansOfThePixels) {
   for (const SampleRecord& r : (*store)->Samples()) {
     const Vector3 wi = DirectionFromDeg(r.geometry.in), wo = DirectionFromDeg(r.geometry.out);
     const std::vector<double> band_means = seen.EvalSpectrum(wi, wo);
-    const std::vector<double> centres = Resample(rippled->wavelengths_nm(), through_aperture->EvalSpectrum(wi, wo), OutputGrid(o));
+    const std::vector<double> centres =
+        Resample(rippled->wavelengths_nm(), through_aperture->EvalSpectrum(wi, wo), OutputGrid(o));
     for (size_t l = 0; l < r.f.size(); ++l) {
       worst_bands = std::max(worst_bands, std::abs(r.f[l] - band_means[l]) / r.u[l]);
       worst_centres = std::max(worst_centres, std::abs(r.f[l] - centres[l]) / r.u[l]);
     }
   }
-  std::printf("rippled sample: worst |f - model| / u %.2f over the bands, %.1f at the band centres\n", worst_bands,
-              worst_centres);
-  EXPECT_LT(worst_bands, 5.0);    // 3 x 41 Gaussian values
+  std::printf("rippled sample: worst |f - model| / u %.2f over the bands, %.1f at the band centres\n",
+              worst_bands, worst_centres);
+  EXPECT_LT(worst_bands, 5.0);     // 3 x 41 Gaussian values
   EXPECT_GT(worst_centres, 20.0);  // the box moves the ripple's extremes by ~6 % of 0.6
 }
 
@@ -180,7 +181,7 @@ TEST_F(ScannerTest, ResilienceRunCompletesWithoutAcceptingCorruptData) {
   sim::FaultSpec faults;
   faults.corrupt = 1e-3;
   faults.drop = 0.01;
-  faults.disconnect_at_s = 400;  // after homing and lamp warm-up, during the scan
+  faults.disconnect_at_s = 400;      // after homing and lamp warm-up, during the scan
   faults.stalls.push_back({2, 50});  // detector zenith stalls when its arm reaches 50°
   sim::SimRig rig(RigOpts(faults, 11));
   sim::SimLinkTransport link(rig);
@@ -216,7 +217,8 @@ TEST_F(ScannerTest, ResilienceRunCompletesWithoutAcceptingCorruptData) {
     EXPECT_FALSE(f.reason.empty());
   }
   for (size_t i = 0; i < plan.geometries.size(); ++i) {
-    EXPECT_TRUE(seen[i] == 1 || seen[i] == 100) << "geometry " << i << " seen " << seen[i] << "\n" << summary->Report();
+    EXPECT_TRUE(seen[i] == 1 || seen[i] == 100) << "geometry " << i << " seen " << seen[i] << "\n"
+                                                << summary->Report();
     // The detector arm stalls for good at 50°: what lies beyond cannot be reached and must be reported as
     // failed (with the stall as its reason); everything else must have been measured.
     if (plan.geometries[i].out.theta_deg < 49.9) {
@@ -295,7 +297,8 @@ TEST_F(ScannerTest, KilledHostResumesWithoutLossOrRepeat) {
   const auto after = (*store)->Samples();
   ASSERT_EQ(after.size(), plan.geometries.size());
   for (const auto& b : before) {
-    const auto it = std::find_if(after.begin(), after.end(), [&](const SampleRecord& a) { return a.plan_index == b.plan_index; });
+    const auto it = std::find_if(after.begin(), after.end(),
+                                 [&](const SampleRecord& a) { return a.plan_index == b.plan_index; });
     ASSERT_NE(it, after.end());
     EXPECT_EQ(it->f, b.f) << "a sample written before the kill changed";
   }

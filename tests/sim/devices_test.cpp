@@ -1,13 +1,14 @@
 // Tests of the simulated devices: spectrometer noise statistics and saturation against the stated noise
 // model, lamp warm-up and failure, the thermal model and over-temperature, the motor's backlash, encoder,
 // switches and injected stall, the white tile, and the --faults parser.
+#include "sim/devices.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numeric>
 #include <random>
 
-#include "sim/devices.h"
 #include "sim/faults.h"
 #include "sim/spectrometer.h"
 #include "sim/white_tile.h"
@@ -69,7 +70,8 @@ TEST(SpectrometerTest, SaturatesAtFullWellAndAtTheAdcTop) {
   SimSpectrometer s;
   double mean, var;
   bool saturated;
-  // 10x the full well in 100 ms: every pixel sits at bias + full_well / gain, without noise beyond read noise.
+  // 10x the full well in 100 ms: every pixel sits at bias + full_well / gain, without noise beyond read
+  // noise.
   ScanStatistics(s, 9.0e6, 100, 2, &mean, &var, &saturated);
   EXPECT_TRUE(saturated);
   const double well_counts = s.params().bias_counts + s.params().full_well_e / s.params().gain_e_per_count;
@@ -128,7 +130,8 @@ TEST(LampTest, WarmUpFollowsTheTimeConstant) {
 }
 
 TEST(LampTest, PlanckShapeAndColourShiftDuringWarmUp) {
-  // At 3000 K the Planck peak is at 2.898e6 nm K / 3000 K = 966 nm (Wien), so the shape rises across the visible.
+  // At 3000 K the Planck peak is at 2.898e6 nm K / 3000 K = 966 nm (Wien), so the shape rises across the
+  // visible.
   double prev = 0;
   for (double nm = 380; nm <= 780; nm += 20) {
     const double v = SimLamp::WarmShape(nm, 3000);
@@ -162,7 +165,8 @@ TEST(ThermalTest, FirstOrderRiseAndFanFailure) {
   SimThermal hot(p);
   for (int i = 0; i < 200; ++i) hot.Step(1, true);
   EXPECT_TRUE(hot.fan_failed());
-  EXPECT_GT(hot.temperature_c(), 70.0);  // beyond the firmware's 70 °C limit (firmware-host/firmware/config.h)
+  EXPECT_GT(hot.temperature_c(),
+            70.0);  // beyond the firmware's 70 °C limit (firmware-host/firmware/config.h)
 }
 
 TEST(MotorTest, SlewEncoderAndBacklash) {
@@ -274,11 +278,12 @@ TEST(FaultSpecTest, BadTokensAreNamed) {
     const char* spec;
     const char* token;
   };
-  for (const Case& c : {Case{"drop=2", "'drop=2'"}, Case{"corrupt=1e-3,dup=x", "'dup=x'"},
-                        Case{"latency_ms=-1", "'latency_ms=-1'"}, Case{"stall=theta_q:3", "'stall=theta_q:3'"},
-                        Case{"stall=2", "'stall=2'"}, Case{"bogus=1", "'bogus=1'"}, Case{"drop", "'drop'"},
-                        Case{"drop=0.1,,dup=0.1", "''"}, Case{"drop=nan", "'drop=nan'"},
-                        Case{"disconnect_every_s=0", "'disconnect_every_s=0'"}}) {
+  for (const Case& c :
+       {Case{"drop=2", "'drop=2'"}, Case{"corrupt=1e-3,dup=x", "'dup=x'"},
+        Case{"latency_ms=-1", "'latency_ms=-1'"}, Case{"stall=theta_q:3", "'stall=theta_q:3'"},
+        Case{"stall=2", "'stall=2'"}, Case{"bogus=1", "'bogus=1'"}, Case{"drop", "'drop'"},
+        Case{"drop=0.1,,dup=0.1", "''"}, Case{"drop=nan", "'drop=nan'"},
+        Case{"disconnect_every_s=0", "'disconnect_every_s=0'"}}) {
     const StatusOr<FaultSpec> f = ParseFaultSpec(c.spec);
     ASSERT_FALSE(f.ok()) << c.spec;
     EXPECT_NE(f.status().message().find(c.token), std::string::npos) << f.status().message();

@@ -19,7 +19,8 @@ namespace {
 // f = a exp(-delta^2 / (2 sigma^2)), delta the angle between wo and the mirror of wi.
 class GaussianLobe final : public SpectralBrdf {
  public:
-  GaussianLobe(std::vector<double> nm, double a, double sigma_deg) : nm_(std::move(nm)), a_(a), sigma_(Radians(sigma_deg)) {}
+  GaussianLobe(std::vector<double> nm, double a, double sigma_deg)
+      : nm_(std::move(nm)), a_(a), sigma_(Radians(sigma_deg)) {}
   const std::vector<double>& wavelengths_nm() const override { return nm_; }
   void Eval(const Vector3& wi, const Vector3& wo, std::span<double> f) const override {
     const double c = std::clamp(MirrorAboutZ(wi).dot(wo), -1.0, 1.0);
@@ -51,7 +52,8 @@ TEST(SimHalTest, ApertureBlursANarrowPeakAsTheConvolutionPredicts) {
   // 10 * (2 sigma^2 / alpha^2) (1 - exp(-alpha^2 / (2 sigma^2))).
   const double alpha_deg = 1.0;
   o.aperture.detector_half_angle_deg = alpha_deg;
-  o.aperture.rings = 24;  // the cone rule converges slowly at a peak (its centre node is at the edge of its cell)
+  o.aperture.rings =
+      24;  // the cone rule converges slowly at a peak (its centre node is at the edge of its cell)
   o.aperture.nodes_per_ring = 8;
   SimHal blurred(o, fw::DefaultRigConfig());
   const double x = alpha_deg * alpha_deg / (2 * sigma_deg * sigma_deg);
@@ -185,7 +187,8 @@ TEST(SimHalTest, LampFailureAndOverTemperatureAreVisibleToTheFirmware) {
   hal.Step(2.0);
   EXPECT_FALSE(hal.LampOk());
   for (int i = 0; i < 300; ++i) hal.Step(1.0);
-  EXPECT_GT(hal.ReadTemperatureMc(proto::TemperatureSensor::kLampHousing), fw::DefaultRigConfig().over_temperature_mc);
+  EXPECT_GT(hal.ReadTemperatureMc(proto::TemperatureSensor::kLampHousing),
+            fw::DefaultRigConfig().over_temperature_mc);
 }
 
 TEST(SimHalTest, AxesPowerUpOffTheirSwitchesWithRawZero) {

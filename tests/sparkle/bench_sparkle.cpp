@@ -20,7 +20,9 @@ namespace {
 using namespace nacre;
 using Clock = std::chrono::steady_clock;
 
-double Ms(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double Ms(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 }  // namespace
 
@@ -28,9 +30,12 @@ int main(int argc, char** argv) {
   int threads = 2, repeats = 5;
   double field_mm = 10;
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--field-mm")) field_mm = std::atof(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--repeats")) repeats = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--threads"))
+      threads = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--field-mm"))
+      field_mm = std::atof(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--repeats"))
+      repeats = std::atoi(argv[i + 1]);
     else {
       std::fprintf(stderr, "bench_sparkle: unknown option %s\n", argv[i]);
       return 1;
@@ -38,7 +43,9 @@ int main(int argc, char** argv) {
   }
   const WavelengthGrid grid = WavelengthGrid::Uniform(380, 780, 20);
   const Colorimetry colour = *Colorimetry::Create(grid, Illuminant::kD65, Observer::k10Deg);
-  std::printf("| paint | field | pixels | flakes per image | field setup (ms) | 45° image (ms) | glints | diffuse image (ms) |\n");
+  std::printf(
+      "| paint | field | pixels | flakes per image | field setup (ms) | 45° image (ms) | glints | diffuse "
+      "image (ms) |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"silver_metallic", "white_pearl"}) {
     const auto paint = LoadPaint(std::string(NACRE_DATA_DIR) + "/paints/" + name + ".json");
@@ -67,8 +74,8 @@ int main(int argc, char** argv) {
       glints = a->glints;
     }
     const int side = sparkle::TextureCamera{10, field_mm}.Side();
-    std::printf("| %s | %g mm | %d x %d | %zu | %.0f | %.0f | %zu | %.0f |\n", name, field_mm, side, side, flakes,
-                bench::Median(setup), bench::Median(dir), glints, bench::Median(dif));
+    std::printf("| %s | %g mm | %d x %d | %zu | %.0f | %.0f | %zu | %.0f |\n", name, field_mm, side, side,
+                flakes, bench::Median(setup), bench::Median(dir), glints, bench::Median(dif));
   }
   return 0;
 }

@@ -25,9 +25,8 @@ struct FlakeSpec {
 
 // A clear coat over a basecoat of one flake (aluminium, or a TiO2-on-mica pearl) over a grey primer.
 Paint MakePaint(const FlakeSpec& s, const std::string& basecoat_extra = "", bool flakes = true) {
-  const std::string optics = s.kind == "mirror"
-                                 ? R"("kind": "mirror", "material": "Al", "thickness_um": 0.3)"
-                                 : R"("kind": "interference", "thickness_um": 0.5,
+  const std::string optics = s.kind == "mirror" ? R"("kind": "mirror", "material": "Al", "thickness_um": 0.3)"
+                                                : R"("kind": "interference", "thickness_um": 0.5,
                                       "stack": [{"material": "TiO2_rutile", "thickness_nm": 60},
                                                 {"material": "mica", "thickness_nm": 350},
                                                 {"material": "TiO2_rutile", "thickness_nm": 60}])";
@@ -82,13 +81,15 @@ TEST(FlakeFieldTest, NormalsFollowTheOrientationDistribution) {
   double z = 0;
   std::vector<double> e(40, 0);
   for (int i = 0; i < 80000; ++i) {
-    const double t = Radians(80) * (i + 0.5) / 80000, w = std::exp(-t * t / (2 * sigma * sigma)) * std::sin(t);
+    const double t = Radians(80) * (i + 0.5) / 80000,
+                 w = std::exp(-t * t / (2 * sigma * sigma)) * std::sin(t);
     z += w;
     e[static_cast<size_t>(t / Radians(2))] += w;
   }
   for (int b = 0; b < 20; ++b) {
     const double p = e[static_cast<size_t>(b)] / z;
-    EXPECT_NEAR(hist[static_cast<size_t>(b)] / n, p, 5 * std::sqrt(p * (1 - p) / n)) << "bin " << 2 * b << "°";
+    EXPECT_NEAR(hist[static_cast<size_t>(b)] / n, p, 5 * std::sqrt(p * (1 - p) / n))
+        << "bin " << 2 * b << "°";
   }
 }
 
@@ -116,13 +117,14 @@ TEST(FlakeFieldTest, FlakesStayPutWhenTheRegionOrANonFlakeParameterChanges) {
   for (const FlakeInstance& f : pigmented) {
     bool found = false;
     for (const FlakeInstance& g : small)
-      found = found || (g.x_um == f.x_um && g.y_um == f.y_um && g.depth_um == f.depth_um && g.normal == f.normal &&
-                        g.diameter_um == f.diameter_um);
+      found = found || (g.x_um == f.x_um && g.y_um == f.y_um && g.depth_um == f.depth_um &&
+                        g.normal == f.normal && g.diameter_um == f.diameter_um);
     EXPECT_TRUE(found) << "flake at " << f.x_um << ", " << f.y_um;
   }
   const FlakeField other_seed = FieldOf(MakePaint({}), 2);
   size_t same = 0;
-  other_seed.ForEachFlake(300, 300, 500, 450, [&](const FlakeInstance& f) { same += f.x_um == small[0].x_um; });
+  other_seed.ForEachFlake(300, 300, 500, 450,
+                          [&](const FlakeInstance& f) { same += f.x_um == small[0].x_um; });
   EXPECT_EQ(same, 0u);
 }
 
@@ -164,7 +166,8 @@ TEST(TextureCameraTest, ExpectedGlintsAreTheFastModelsDirectFlakeLight) {
           {"material": "TiO2_rutile", "thickness_nm": 60}, {"material": "mica", "thickness_nm": 350},
           {"material": "TiO2_rutile", "thickness_nm": 60}])";
     auto paint = ParsePaint(R"({ "schema": "nacre.paint/1", "name": "sparse", "layers": [
-        { "name": "base", "thickness_um": 6, "binder": { "n": 1.5 }, "flakes": [ { "name": "f", )" + optics +
+        { "name": "base", "thickness_um": 6, "binder": { "n": 1.5 }, "flakes": [ { "name": "f", )" +
+                            optics +
                             R"(, "pvc": 0.005, "diameter_um": 15, "orientation_sigma_deg": 12 } ] } ],
         "substrate": { "kind": "black" } })");
     ASSERT_TRUE(paint.ok()) << paint.status().message();
@@ -174,11 +177,13 @@ TEST(TextureCameraTest, ExpectedGlintsAreTheFastModelsDirectFlakeLight) {
     std::vector<double> f(nw), s(nw);
     for (const double ti : {15.0, 30.0, 45.0}) {
       for (const double dt : {0.0, 8.0}) {
-        const Vector3 wi = DirectionFromAngles(Radians(ti), 0), wo = DirectionFromAngles(Radians(ti + dt), kPi);
+        const Vector3 wi = DirectionFromAngles(Radians(ti), 0),
+                      wo = DirectionFromAngles(Radians(ti + dt), kPi);
         model->Eval(wi, wo, f);
         field.ExpectedBrdf(wi, wo, s);
         for (size_t l = 0; l < nw; l += 5) {
-          SCOPED_TRACE(kind + " " + std::to_string(ti) + "/" + std::to_string(dt) + " at " + std::to_string(Grid()[l]));
+          SCOPED_TRACE(kind + " " + std::to_string(ti) + "/" + std::to_string(dt) + " at " +
+                       std::to_string(Grid()[l]));
           EXPECT_LE(s[l], f[l] * 1.0001);
           EXPECT_GE(s[l], 0.92 * f[l]);
         }
@@ -251,7 +256,8 @@ TEST(SparkleTrendTest, GraininessGrowsWithDiameter) {
 
 TEST(SparkleTrendTest, APaintWithoutFlakesHasNoSparkle) {
   const Paint p = MakePaint({}, R"(, "pigments": [{ "name": "blue", "pvc": 0.05, "absorption_per_um": 1,
-      "scattering_per_um": 3 }])", /*flakes=*/false);
+      "scattering_per_um": 3 }])",
+                            /*flakes=*/false);
   EXPECT_TRUE(FieldOf(p).empty());
   for (const double inc : {15.0, 45.0, 75.0}) {
     const SparkleFigures f = SparkleOf(p, inc);

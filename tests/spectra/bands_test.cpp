@@ -33,7 +33,8 @@ TEST(BandsTest, WeightsGiveThePixelMeansOfTheInterpolant) {
   for (double model_step : {5.0, 10.0, 20.0}) {
     const std::vector<double> model_nm = Uniform(380, 780, model_step);
     std::vector<double> f(model_nm.size());
-    for (size_t j = 0; j < f.size(); ++j) f[j] = 0.5 + 0.4 * std::cos(2 * 3.14159265358979 * model_nm[j] / 47);
+    for (size_t j = 0; j < f.size(); ++j)
+      f[j] = 0.5 + 0.4 * std::cos(2 * 3.14159265358979 * model_nm[j] / 47);
     const std::vector<double> w = BandWeights(model_nm, centres, bands);
     const std::vector<double> at_pixels = Resample(model_nm, f, bands.pixel_nm);
     for (size_t k = 0; k < centres.size(); ++k) {

@@ -47,7 +47,8 @@ class ColorCliTest : public ::testing::Test {
   }
   Result Run(const std::string& args, const std::string& stdin_path = "") {
     const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    std::string cmd = std::string("'") + NACRE_BIN + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
+    std::string cmd =
+        std::string("'") + NACRE_BIN + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
     if (!stdin_path.empty()) cmd += " <'" + stdin_path + "'";
     const int raw = std::system(cmd.c_str());
     Result r;
@@ -90,7 +91,8 @@ TEST_F(ColorCliTest, ColorDiffReproducesSharma) {
 }
 
 TEST_F(ColorCliTest, ColorDiffFormulasAndFactors) {
-  const std::string in = Write("pairs.csv", "# two pairs\nL1,a1,b1,L2,a2,b2\n50,0,0,53,4,0\n40,10,10,44,10,10\n");
+  const std::string in =
+      Write("pairs.csv", "# two pairs\nL1,a1,b1,L2,a2,b2\n50,0,0,53,4,0\n40,10,10,44,10,10\n");
   Result r = Run("color-diff --formula cie76 --input '" + in + "'");
   ASSERT_EQ(r.status, 0) << r.err;
   CsvTable t = ParseOut(r);
@@ -144,12 +146,14 @@ TEST_F(ColorCliTest, ColorDiffRefusesValuesOutsideTheStatedRange) {
 
 TEST_F(ColorCliTest, ColorDiffBadInput) {
   const std::string good = Write("good.csv", "L1,a1,b1,L2,a2,b2\n50,0,0,53,4,0\n");
-  ExpectBadInput(Run("color-diff --formula cie3000 --input '" + good + "'"), "expected cie76, cie94 or cie2000");
+  ExpectBadInput(Run("color-diff --formula cie3000 --input '" + good + "'"),
+                 "expected cie76, cie94 or cie2000");
   ExpectBadInput(Run("color-diff --kC 0 --input '" + good + "'"), "kC = 0");
   ExpectBadInput(Run("color-diff --kH nan --input '" + good + "'"), "kH");
   ExpectBadInput(Run("color-diff --formula cie76 --kL 2 --input '" + good + "'"), "--kL");
   ExpectBadInput(Run("color-diff --cie94-constants textiles --input '" + good + "'"), "--cie94-constants");
-  ExpectBadInput(Run("color-diff --formula cie94 --cie94-constants paint --input '" + good + "'"), "textiles");
+  ExpectBadInput(Run("color-diff --formula cie94 --cie94-constants paint --input '" + good + "'"),
+                 "textiles");
   ExpectBadInput(Run("color-diff --input '" + (dir_ / "missing.csv").string() + "'"), "cannot open");
   ExpectBadInput(Run("color-diff"), "--input");
   const std::string no_b2 = Write("no_b2.csv", "L1,a1,b1,L2,a2\n50,0,0,53,4\n");
@@ -197,7 +201,8 @@ TEST_F(ColorCliTest, SpectrumToLabMatchesLibraryAndWarnsOnShortRange) {
   EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("400–700 nm"), std::string::npos) << r.err;
   const CsvTable t = ParseOut(r);
-  auto s = PiecewiseLinearSpectrum::Create({400, 450, 500, 550, 600, 700}, {0.05, 0.06, 0.2, 0.55, 0.7, 0.72});
+  auto s =
+      PiecewiseLinearSpectrum::Create({400, 450, 500, 550, 600, 700}, {0.05, 0.06, 0.2, 0.55, 0.7, 0.72});
   ASSERT_TRUE(s.ok());
   auto c = Colorimetry::Create(WavelengthGrid::Uniform(380, 780, 5), Illuminant::kD50, Observer::k2Deg);
   ASSERT_TRUE(c.ok());
@@ -215,13 +220,15 @@ TEST_F(ColorCliTest, SpectrumToLabMatchesLibraryAndWarnsOnShortRange) {
 
 TEST_F(ColorCliTest, SpectrumToLabBadInput) {
   const std::string good = Write("good.csv", "nm,value\n380,0.5\n780,0.5\n");
-  ExpectBadInput(Run("spectrum-to-lab --input '" + good + "' --illuminant F11"), "--illuminant: illuminant 'F11'");
+  ExpectBadInput(Run("spectrum-to-lab --input '" + good + "' --illuminant F11"),
+                 "--illuminant: illuminant 'F11'");
   ExpectBadInput(Run("spectrum-to-lab --input '" + good + "' --observer 5"), "--observer");
   ExpectBadInput(Run("spectrum-to-lab --input '" + good + "' --grid 2"), "--grid");
   const std::string neg = Write("neg.csv", "# measured\nnm,value\n380,0.5\n\n400,-0.01\n780,0.5\n");
   ExpectBadInput(Run("spectrum-to-lab --input '" + neg + "'"), "neg.csv:5: column 'value' = -0.01");
   const std::string order = Write("order.csv", "nm,value\n380,0.5\n500,0.5\n450,0.5\n");
-  ExpectBadInput(Run("spectrum-to-lab --input '" + order + "'"), "order.csv:4: column 'nm' = 450 is not greater");
+  ExpectBadInput(Run("spectrum-to-lab --input '" + order + "'"),
+                 "order.csv:4: column 'nm' = 450 is not greater");
   const std::string dup = Write("dup.csv", "nm,value\n380,0.5\n380,0.6\n");
   ExpectBadInput(Run("spectrum-to-lab --input '" + dup + "'"), "dup.csv:3");
   const std::string zero = Write("zero.csv", "nm,value\n0,0.5\n380,0.6\n");

@@ -27,8 +27,10 @@ std::vector<SharmaPair> LoadSharma() {
   if (!t.ok()) return out;
   auto col = [&](const char* n) { return static_cast<size_t>(t->Column(n)); };
   for (const auto& r : t->rows) {
-    out.push_back({static_cast<int>(r[col("pair")]), {r[col("L1")], r[col("a1")], r[col("b1")]},
-                   {r[col("L2")], r[col("a2")], r[col("b2")]}, r[col("dE00")]});
+    out.push_back({static_cast<int>(r[col("pair")]),
+                   {r[col("L1")], r[col("a1")], r[col("b1")]},
+                   {r[col("L2")], r[col("a2")], r[col("b2")]},
+                   r[col("dE00")]});
   }
   return out;
 }
@@ -172,7 +174,8 @@ TEST(DeltaE76, IsEuclideanDistance) {
   std::uniform_real_distribution<double> v(-100, 100);
   for (int n = 0; n < 1000; ++n) {
     const Lab x{v(rng), v(rng), v(rng)}, y{v(rng), v(rng), v(rng)};
-    const double e = std::sqrt((x.L - y.L) * (x.L - y.L) + (x.a - y.a) * (x.a - y.a) + (x.b - y.b) * (x.b - y.b));
+    const double e =
+        std::sqrt((x.L - y.L) * (x.L - y.L) + (x.a - y.a) * (x.a - y.a) + (x.b - y.b) * (x.b - y.b));
     EXPECT_NEAR(DeltaE76(x, y), e, 1e-12 * (1 + e));
     EXPECT_EQ(DeltaE76(x, y), DeltaE76(y, x));
     EXPECT_EQ(DeltaE76(x, x), 0);

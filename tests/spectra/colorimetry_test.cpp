@@ -70,9 +70,12 @@ TEST(Colorimetry, WhitePointsMatchCie15) {
     double x, y;
   };
   const Ref refs[] = {
-      {Illuminant::kD65, Observer::k2Deg, 0.31272, 0.32903}, {Illuminant::kD65, Observer::k10Deg, 0.31382, 0.33100},
-      {Illuminant::kD50, Observer::k2Deg, 0.34567, 0.35851}, {Illuminant::kD50, Observer::k10Deg, 0.34773, 0.35952},
-      {Illuminant::kA, Observer::k2Deg, 0.44757, 0.40745},   {Illuminant::kA, Observer::k10Deg, 0.45117, 0.40594},
+      {Illuminant::kD65, Observer::k2Deg, 0.31272, 0.32903},
+      {Illuminant::kD65, Observer::k10Deg, 0.31382, 0.33100},
+      {Illuminant::kD50, Observer::k2Deg, 0.34567, 0.35851},
+      {Illuminant::kD50, Observer::k10Deg, 0.34773, 0.35952},
+      {Illuminant::kA, Observer::k2Deg, 0.44757, 0.40745},
+      {Illuminant::kA, Observer::k10Deg, 0.45117, 0.40594},
   };
   for (const Ref& r : refs) {
     const Xyz w = WhitePoint(r.illuminant, r.observer);

@@ -65,7 +65,8 @@ int main() {
     return MedianNsPerCall(
         [&] {
           for (long i = 0; i < n; ++i)
-            g_sink = g_sink + f(labs[static_cast<size_t>(i & 1023)], labs[static_cast<size_t>((i * 7 + 3) & 1023)]);
+            g_sink = g_sink +
+                     f(labs[static_cast<size_t>(i & 1023)], labs[static_cast<size_t>((i * 7 + 3) & 1023)]);
         },
         n);
   };

@@ -118,7 +118,8 @@ TEST_F(StudioTest, BadChangesSayWhyAndChangeNothing) {
             "layers[2].pigments[0].pvc: 1.5 is outside [0, 1)");
   EXPECT_NE(studio_->Set(R"({"path": "layers[9].pvc", "value": 0.1})").message().find("not a numeric field"),
             std::string::npos);
-  EXPECT_NE(studio_->Set(R"({"path": "layers[2].pigments[0].pvc"})").message().find("value"), std::string::npos);
+  EXPECT_NE(studio_->Set(R"({"path": "layers[2].pigments[0].pvc"})").message().find("value"),
+            std::string::npos);
   EXPECT_NE(studio_->Set("not json").message().find("JSON object"), std::string::npos);
   EXPECT_EQ(studio_->StateJson(), before);
 }

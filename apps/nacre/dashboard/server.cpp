@@ -188,7 +188,8 @@ StatusOr<std::unique_ptr<Server>> Server::Start(ServerOptions options, std::shar
   std::unique_ptr<Server> s(new Server(std::move(options), std::move(log)));
   s->Routes();
   const ListenAddress& a = s->options_.listen;
-  const std::string where = s->options_.listen_option + ": cannot listen on " + a.host + " port " + std::to_string(a.port);
+  const std::string where =
+      s->options_.listen_option + ": cannot listen on " + a.host + " port " + std::to_string(a.port);
   if (a.port == 0) {
     s->port_ = s->http_->bind_to_any_port(a.host);
     if (s->port_ <= 0) return Status::Error(where + " (is the host an address of this machine?)");
@@ -236,7 +237,9 @@ void Server::Routes() {
     // Bodies are read only by POST routes, up to max_body, and only when declared by Content-Length: a
     // declared one over the limit is refused, a chunked one too.
     if (req.has_header("Transfer-Encoding")) {
-      PlainError(res, 400, posts ? "the " + name + " takes no chunked request body" : "the " + name + " takes no request body");
+      PlainError(res, 400,
+                 posts ? "the " + name + " takes no chunked request body"
+                       : "the " + name + " takes no request body");
       return httplib::Server::HandlerResponse::Handled;
     }
     if (req.has_header("Content-Length") &&
@@ -247,8 +250,9 @@ void Server::Routes() {
     const bool post = posts && req.method == "POST";
     if (req.method != "GET" && req.method != "HEAD" && !post) {
       res.set_header("Allow", posts ? "GET, HEAD, POST" : "GET, HEAD");
-      PlainError(res, 405, posts ? "the " + name + " does not serve " + req.method
-                                 : "the " + name + " is read-only: " + req.method + " is not served");
+      PlainError(res, 405,
+                 posts ? "the " + name + " does not serve " + req.method
+                       : "the " + name + " is read-only: " + req.method + " is not served");
       return httplib::Server::HandlerResponse::Handled;
     }
     if (post) {

@@ -6,17 +6,17 @@
 //
 // What the server enforces: it listens where it is told (the caller defaults to loopback); a request
 // whose Host header does not name this server gets 403 (DNS rebinding); only GET and HEAD are served,
-// and POST where an extra route takes it (any other method: 405); bodies over max_body (1 KiB) get 413, header lines over 8 KiB and malformed requests 400
-// (cpp-httplib's parser); at most 8 event streams at a time (the next gets 503), so that the page and
-// its script can always be served.
+// and POST where an extra route takes it (any other method: 405); bodies over max_body (1 KiB) get 413,
+// header lines over 8 KiB and malformed requests 400 (cpp-httplib's parser); at most 8 event streams at a
+// time (the next gets 503), so that the page and its script can always be served.
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
-#include <memory>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -79,7 +79,8 @@ struct ListenAddress {
 };
 // Parses "[HOST:]PORT" ("8080", "0.0.0.0:8080", "localhost:0", "[::1]:8080"); the host defaults to
 // 127.0.0.1. The error names the option, the value and what was expected.
-StatusOr<ListenAddress> ParseListenAddress(const std::string& spec, const std::string& option = "--dashboard");
+StatusOr<ListenAddress> ParseListenAddress(const std::string& spec,
+                                           const std::string& option = "--dashboard");
 
 // Whether a request's Host header names this server: "name" or "name:port" with the port this server
 // listens on, the name being localhost, an IP address literal (a DNS rebinding attack needs a name of
@@ -109,11 +110,11 @@ struct Route {
 
 struct ServerOptions {
   ListenAddress listen;
-  std::string name = "dashboard";         // in the messages
+  std::string name = "dashboard";             // in the messages
   std::string listen_option = "--dashboard";  // the option that gave the address, in the messages
-  std::string page_html;      // the page at /
-  std::string page_js;        // its script, at /page.js
-  std::string chart_js_path;  // served at /chart.js when readable; empty: none
+  std::string page_html;                      // the page at /
+  std::string page_js;                        // its script, at /page.js
+  std::string chart_js_path;                  // served at /chart.js when readable; empty: none
   int max_streams = 8;
   // The largest request body: a declared larger one gets 413. Only POST routes read one.
   size_t max_body = 1024;

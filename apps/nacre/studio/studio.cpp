@@ -45,7 +45,9 @@ class ZeroBrdf : public SpectralBrdf {
  public:
   explicit ZeroBrdf(std::vector<double> nm) : nm_(std::move(nm)) {}
   const std::vector<double>& wavelengths_nm() const override { return nm_; }
-  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override { std::fill(f.begin(), f.end(), 0.0); }
+  void Eval(const Vector3&, const Vector3&, std::span<double> f) const override {
+    std::fill(f.begin(), f.end(), 0.0);
+  }
   void SurfaceReflectance(double, std::span<double> r) const override { std::fill(r.begin(), r.end(), 0.0); }
   std::string Name() const override { return "zero"; }
 
@@ -81,9 +83,7 @@ Status WriteInDir(int dir_fd, const std::string& name, const std::string& text) 
 }
 
 dashboard::Reply JsonReply(int status, const std::string& body) { return {status, "application/json", body}; }
-dashboard::Reply ErrorReply(const Status& s) {
-  return JsonReply(400, json{{"error", s.message()}}.dump());
-}
+dashboard::Reply ErrorReply(const Status& s) { return JsonReply(400, json{{"error", s.message()}}.dump()); }
 
 }  // namespace
 
@@ -111,7 +111,8 @@ StatusOr<std::vector<Field>> NumericFields(const std::string& paint_json) {
 Status CheckFileName(const std::string& name) {
   if (name.empty()) return Status::Error("file name: empty");
   if (name.size() > 128) return Status::Error("file name: longer than 128 characters");
-  if (name[0] == '/') return Status::Error("file name '" + name + "': an absolute path; give a name in the studio's folder");
+  if (name[0] == '/')
+    return Status::Error("file name '" + name + "': an absolute path; give a name in the studio's folder");
   if (name.find('/') != std::string::npos || name.find("..") != std::string::npos)
     return Status::Error("file name '" + name + "': leaves the studio's folder (no '/' or '..')");
   if (name[0] == '.') return Status::Error("file name '" + name + "': starts with '.'");
@@ -135,11 +136,12 @@ StatusOr<std::string> EncodePng(int width, int height, const std::vector<unsigne
   }
   png_set_write_fn(png, &out, PngWrite, nullptr);
   png_set_compression_level(png, 1);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8, PNG_COLOR_TYPE_RGB,
-               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
+               PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
   for (int y = 0; y < height; ++y)
-    png_write_row(png, const_cast<png_bytep>(rgb8.data() + static_cast<size_t>(y) * static_cast<size_t>(width) * 3));
+    png_write_row(
+        png, const_cast<png_bytep>(rgb8.data() + static_cast<size_t>(y) * static_cast<size_t>(width) * 3));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
   return out;
@@ -207,7 +209,9 @@ std::vector<std::vector<double>> EvalAt(const SpectralBrdf& m, const std::vector
   const auto q = QueriesFor(g);
   m.EvalBatch(q, flat, {});
   std::vector<std::vector<double>> out;
-  for (size_t i = 0; i < g.size(); ++i) out.emplace_back(flat.begin() + static_cast<long>(i * nw), flat.begin() + static_cast<long>((i + 1) * nw));
+  for (size_t i = 0; i < g.size(); ++i)
+    out.emplace_back(flat.begin() + static_cast<long>(i * nw),
+                     flat.begin() + static_cast<long>((i + 1) * nw));
   return out;
 }
 
@@ -267,7 +271,8 @@ StatusOr<std::unique_ptr<Studio>> Studio::Create(const StudioOptions& options) {
     }
   for (const Geometry& g : m.geometries) {
     char b[96];
-    std::snprintf(b, sizeof b, "%g/%g -> %g/%g", g.in.theta_deg, g.in.phi_deg, g.out.theta_deg, g.out.phi_deg);
+    std::snprintf(b, sizeof b, "%g/%g -> %g/%g", g.in.theta_deg, g.in.phi_deg, g.out.theta_deg,
+                  g.out.phi_deg);
     m.geometry_labels.push_back(b);
   }
   NACRE_ASSIGN_OR_RETURN(m.ref_lab, LabOf(m.ref_nm, m.ref_f));
@@ -280,7 +285,8 @@ StatusOr<std::unique_ptr<Studio>> Studio::Create(const StudioOptions& options) {
   if (options.scene_path.empty()) {
     const std::string paint_abs = std::filesystem::absolute(options.paint_path).string();
     NACRE_ASSIGN_OR_RETURN(
-        auto scene, render::ParseScene(cli::SplitSphereSceneJson(paint_abs, paint_abs, cli::kStudioFraming), "."));
+        auto scene,
+        render::ParseScene(cli::SplitSphereSceneJson(paint_abs, paint_abs, cli::kStudioFraming), "."));
     NACRE_ASSIGN_OR_RETURN(auto env, render::Environment::Create(scene.light));
     NACRE_ASSIGN_OR_RETURN(auto tracer, render::Tracer::Create(scene));
     NACRE_ASSIGN_OR_RETURN(m.map, render::BuildRayMap(scene, env, tracer, ro));
@@ -325,7 +331,8 @@ Status Studio::Apply(const std::string& doc_text, Timing* timing) {
   t.model_ms = Ms(t1);
   t1 = Clock::now();
   std::vector<const SpectralBrdf*> slot_models;
-  for (size_t i = 0; i < m.map.slots.size(); ++i) slot_models.push_back(m.edited_slot[i] ? model->get() : m.zero.get());
+  for (size_t i = 0; i < m.map.slots.size(); ++i)
+    slot_models.push_back(m.edited_slot[i] ? model->get() : m.zero.get());
   auto image = render::Shade(m.map, slot_models, m.options.threads);
   if (!image.ok()) return image.status();
   for (size_t i = 0; i < image->rgb.size(); ++i) image->rgb[i] += m.fixed.rgb[i];
@@ -355,9 +362,12 @@ Status Studio::Apply(const std::string& doc_text, Timing* timing) {
 
 Status Studio::Set(const std::string& request_json, Timing* timing) {
   const json req = json::parse(request_json, nullptr, false);
-  if (req.is_discarded() || !req.is_object()) return Status::Error("expected a JSON object {\"path\": ..., \"value\": ...}");
-  if (!req.contains("path") || !req["path"].is_string()) return Status::Error("path: missing; expected a field's path");
-  if (!req.contains("value") || !req["value"].is_number()) return Status::Error("value: missing; expected a number");
+  if (req.is_discarded() || !req.is_object())
+    return Status::Error("expected a JSON object {\"path\": ..., \"value\": ...}");
+  if (!req.contains("path") || !req["path"].is_string())
+    return Status::Error("path: missing; expected a field's path");
+  if (!req.contains("value") || !req["value"].is_number())
+    return Status::Error("value: missing; expected a number");
   const std::string path = req["path"].get<std::string>();
   const double value = req["value"].get<double>();
   std::lock_guard<std::mutex> lock(mutex_);
@@ -425,32 +435,47 @@ std::string Studio::StateJsonLocked() const {
     const double de = DeltaE2000(m.lab[i], m.ref_lab[i]);
     sum += de;
     worst = std::max(worst, de);
-    rows.push_back({{"geometry", m.geometry_labels[i]}, {"aspecular_deg", m.aspecular[i]},
+    rows.push_back({{"geometry", m.geometry_labels[i]},
+                    {"aspecular_deg", m.aspecular[i]},
                     {"lab", {m.lab[i].L, m.lab[i].a, m.lab[i].b}},
                     {"reference_lab", {m.ref_lab[i].L, m.ref_lab[i].a, m.ref_lab[i].b}},
-                    {"dE00", de}, {"f", m.f[i]}, {"reference_f", m.ref_f[i]}});
+                    {"dE00", de},
+                    {"f", m.f[i]},
+                    {"reference_f", m.ref_f[i]}});
   }
   const Timing& t = m.timing;
   json out = {{"paint", m.options.paint_path},
               {"name", m.doc.value("name", "")},
               {"reference", {{"kind", m.reference_kind}, {"file", m.reference_name}}},
               {"version", m.version},
-              {"image", {{"url", "/image.png?v=" + std::to_string(m.version)}, {"width", m.map.width}, {"height", m.map.height}, {"ev", m.ev}}},
+              {"image",
+               {{"url", "/image.png?v=" + std::to_string(m.version)},
+                {"width", m.map.width},
+                {"height", m.map.height},
+                {"ev", m.ev}}},
               {"nm", m.edited->wavelengths_nm()},
               {"reference_nm", m.ref_nm},
               {"fields", fields},
               {"rows", rows},
               {"mean_dE00", rows.empty() ? 0.0 : sum / static_cast<double>(rows.size())},
               {"max_dE00", worst},
-              {"timing_ms", {{"parse", t.parse_ms}, {"model", t.model_ms}, {"shade", t.shade_ms},
-                             {"tonemap", t.tonemap_ms}, {"png", t.png_ms}, {"lab", t.lab_ms}, {"total", t.total_ms}}}};
+              {"timing_ms",
+               {{"parse", t.parse_ms},
+                {"model", t.model_ms},
+                {"shade", t.shade_ms},
+                {"tonemap", t.tonemap_ms},
+                {"png", t.png_ms},
+                {"lab", t.lab_ms},
+                {"total", t.total_ms}}}};
   return out.dump();
 }
 
 std::vector<dashboard::Route> Studio::Routes() {
   std::vector<dashboard::Route> r;
   r.push_back({"GET", "/studio.json", [this](const std::string&) { return JsonReply(200, StateJson()); }});
-  r.push_back({"GET", "/image.png", [this](const std::string&) { return dashboard::Reply{200, "image/png", Png()}; }});
+  r.push_back({"GET", "/image.png", [this](const std::string&) {
+                 return dashboard::Reply{200, "image/png", Png()};
+               }});
   r.push_back({"POST", "/set", [this](const std::string& body) {
                  const Status s = Set(body);
                  return s.ok() ? JsonReply(200, StateJson()) : ErrorReply(s);

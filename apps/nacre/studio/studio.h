@@ -21,7 +21,7 @@ namespace nacre::studio {
 
 // A numeric field of a paint document, with the validator's range (data/schema/paint.schema.json).
 struct Field {
-  std::string path;                // as the validator names it: "layers[1].pigments[0].pvc"
+  std::string path;                 // as the validator names it: "layers[1].pigments[0].pvc"
   std::vector<std::string> tokens;  // keys and indices from the root
   double value = 0;
   std::optional<double> min, max;  // the schema's bounds
