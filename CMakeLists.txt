@@ -1,7 +1,9 @@
 # Nacre: appearance of automotive effect paints.
-# One library target per folder; the physics (model/) links only the standard library and Eigen,
-# the firmware (firmware-host/) links nothing of the host's, and the device stack comes in only in drivers/;
-# render/ (scenes, ray maps, OpenEXR and PNG images) sits above model/.
+# One library target per folder, each depending only on the ones added before it: base/ (Status, checks,
+# geometry, CSV) below everything; the physics (model/) links only the standard library and Eigen; the
+# firmware (firmware-host/) links nothing of the host's; transport/ carries bytes for both the host
+# (drivers/) and the simulated rig (sim/), which do not depend on each other; render/ (scenes, ray maps,
+# OpenEXR and PNG images) sits above model/, and apps/ above everything.
 cmake_minimum_required(VERSION 3.25)
 project(Nacre VERSION 0.1.0 LANGUAGES CXX)
 
@@ -44,8 +46,10 @@ if(NACRE_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
 
+add_subdirectory(base)
 add_subdirectory(model)
 add_subdirectory(firmware-host)
+add_subdirectory(transport)
 add_subdirectory(sim)
 add_subdirectory(drivers)
 add_subdirectory(drivers/scan)

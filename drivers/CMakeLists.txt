@@ -1,6 +1,6 @@
-# drivers: the host side of the rig: transports (socket now; USB and serial later), the protocol client and
-# the rig API. Links no model code (only nacre_core for Status and nacre_protocol for the wire). See README.md.
+# drivers: the host side of the rig: the protocol client and the rig API over any transport (transport/;
+# the USB and serial backends are in usb/ and serial/). Links no model code: only nacre_base, nacre_transport
+# and nacre_protocol for the wire. See README.md.
 nacre_add_library(nacre_drivers
-  SOURCES socket_transport.cpp client.cpp rig.cpp
-  PUBLIC_LIBS nacre_core nacre_protocol)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_drivers)
+  SOURCES client.cpp rig.cpp
+  PUBLIC_LIBS nacre_base nacre_transport nacre_protocol)

@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
-#include "drivers/transport.h"
+#include "base/status.h"
 #include "firmware-host/protocol/frame.h"
 #include "firmware-host/protocol/messages.h"
-#include "model/core/status.h"
+#include "transport/transport.h"
 
 namespace nacre::drivers {
 

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <limits>
 
+#include "base/range.h"
 #include "firmware-host/protocol/units.h"
-#include "model/core/range.h"
 
 namespace nacre::drivers {
 namespace {

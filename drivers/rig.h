@@ -20,9 +20,9 @@
 #include <utility>
 #include <vector>
 
+#include "base/geometry.h"
+#include "base/status.h"
 #include "drivers/client.h"
-#include "model/core/geometry.h"
-#include "model/core/status.h"
 
 namespace nacre::drivers {
 

@@ -10,11 +10,9 @@ nacre_add_library(nacre_protocol SOURCES
   protocol/messages.cpp)
 target_compile_options(nacre_protocol PRIVATE ${NACRE_FIRMWARE_FLAGS})
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/firmware.cpp)
-  nacre_add_library(nacre_firmware SOURCES
-    firmware/config.cpp
-    firmware/motion.cpp
-    firmware/firmware.cpp
-    PUBLIC_LIBS nacre_protocol)
-  target_compile_options(nacre_firmware PRIVATE ${NACRE_FIRMWARE_FLAGS})
-endif()
+nacre_add_library(nacre_firmware SOURCES
+  firmware/config.cpp
+  firmware/motion.cpp
+  firmware/firmware.cpp
+  PUBLIC_LIBS nacre_protocol)
+target_compile_options(nacre_firmware PRIVATE ${NACRE_FIRMWARE_FLAGS})

@@ -6,7 +6,6 @@ nacre_add_library(nacre_render
   SOURCES scene.cpp light_spectra.cpp environment.cpp tracer.cpp raymap.cpp glints.cpp shade.cpp tensor_file.cpp warp2d.cpp rgl_export.cpp
   PUBLIC_LIBS nacre_core nacre_spectra nacre_sparkle Eigen3::Eigen Threads::Threads
   PRIVATE_LIBS nlohmann_json::nlohmann_json OpenEXR::OpenEXR PNG::PNG tinyobjloader::tinyobjloader)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_render)
 # g++ 12 reports a false -Wrestrict inside libstdc++'s string concatenation at -O3 (GCC bug 105329), as in
 # model/paint/paint_schema.cpp; only the scene parser's messages trigger it.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

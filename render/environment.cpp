@@ -15,7 +15,7 @@
 
 #include <Eigen/Dense>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/spectra/spectrum.h"
 
 namespace nacre::render {

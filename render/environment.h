@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "render/light_spectra.h"
 #include "render/scene.h"
 

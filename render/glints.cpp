@@ -6,7 +6,7 @@
 #include <cmath>
 #include <thread>
 
-#include "model/core/threads.h"
+#include "base/threads.h"
 #include "render/environment.h"
 
 namespace nacre::render {

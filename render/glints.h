@@ -29,7 +29,7 @@
 #include <span>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/sparkle/flake_field.h"
 #include "render/raymap.h"
 

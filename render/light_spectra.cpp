@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/spectra/cie.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"

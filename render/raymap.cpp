@@ -9,10 +9,10 @@
 #include <thread>
 #include <unordered_map>
 
-#include "model/core/geometry.h"
-#include "model/core/hash.h"
-#include "model/core/text_file.h"
-#include "model/core/threads.h"
+#include "base/geometry.h"
+#include "base/hash.h"
+#include "base/text_file.h"
+#include "base/threads.h"
 
 namespace nacre::render {
 namespace {

@@ -18,7 +18,7 @@
 #include <string_view>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "render/environment.h"
 #include "render/scene.h"
 #include "render/tracer.h"

@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
+#include "base/geometry.h"
+#include "base/status.h"
 #include "model/core/brdf.h"
-#include "model/core/geometry.h"
-#include "model/core/status.h"
 #include "render/tensor_file.h"
 #include "render/warp2d.h"
 

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "model/core/text_file.h"
+#include "base/text_file.h"
 
 namespace nacre::render {
 namespace {

@@ -17,7 +17,7 @@
 #include <map>
 #include <thread>
 
-#include "model/core/threads.h"
+#include "base/threads.h"
 #include "model/spectra/color_space.h"
 
 namespace nacre::render {

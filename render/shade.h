@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "base/status.h"
 #include "model/core/brdf.h"
-#include "model/core/status.h"
 #include "render/glints.h"
 #include "render/raymap.h"
 

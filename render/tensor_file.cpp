@@ -3,7 +3,7 @@
 #include <limits>
 #include <set>
 
-#include "model/core/text_file.h"
+#include "base/text_file.h"
 
 namespace nacre::render {
 namespace {

@@ -29,7 +29,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace nacre::render {
 

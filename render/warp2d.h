@@ -26,7 +26,7 @@
 #include <span>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace nacre::render {
 

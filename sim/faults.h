@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "sim/devices.h"
 
 namespace nacre::sim {

@@ -9,9 +9,9 @@
 #include <functional>
 #include <string>
 
-#include "drivers/socket_transport.h"
-#include "model/core/status.h"
+#include "base/status.h"
 #include "sim/rig.h"
+#include "transport/socket_transport.h"
 
 namespace nacre::sim {
 

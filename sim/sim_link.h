@@ -8,8 +8,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "drivers/transport.h"
 #include "sim/rig.h"
+#include "transport/transport.h"
 
 namespace nacre::sim {
 

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "model/core/check.h"
-#include "model/core/geometry.h"
+#include "base/check.h"
+#include "base/geometry.h"
 #include "sim/devices.h"
 
 namespace nacre::sim {

@@ -14,9 +14,8 @@ endif()
 target_compile_definitions(nacre PRIVATE NACRE_VERSION="${PROJECT_VERSION}" NACRE_ARCH_NOTE="${nacre_arch_note}")
 nacre_set_warnings(nacre)
 
-# Everything the subcommands use; an interface target so that the list lives in one place.
+# Everything the subcommands use, in one list: the physics, the rig stack and the images.
 add_library(nacre_apps_deps INTERFACE)
-target_link_libraries(nacre_apps_deps INTERFACE nacre_core nacre_spectra)
-# Folders append to NACRE_APP_LIBS (a global property) as their libraries appear.
-get_property(app_libs GLOBAL PROPERTY NACRE_APP_LIBS)
-target_link_libraries(nacre_apps_deps INTERFACE ${app_libs})
+target_link_libraries(nacre_apps_deps INTERFACE
+  nacre_base nacre_core nacre_spectra nacre_optics nacre_paint nacre_fast nacre_full nacre_fit nacre_sparkle
+  nacre_render nacre_transport nacre_drivers nacre_usb nacre_serial nacre_scan nacre_sim)

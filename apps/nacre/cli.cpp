@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <vector>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 namespace nacre::cli {
 namespace {

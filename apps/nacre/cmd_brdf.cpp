@@ -19,9 +19,9 @@
 #include <vector>
 
 #include "apps/nacre/cli.h"
+#include "base/csv.h"
+#include "base/geometry.h"
 #include "model/core/brdf.h"
-#include "model/core/csv.h"
-#include "model/core/geometry.h"
 #include "model/fast/fast_model.h"
 #include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"

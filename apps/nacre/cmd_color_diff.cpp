@@ -7,8 +7,8 @@
 #include <string>
 
 #include "apps/nacre/cli.h"
-#include "model/core/csv.h"
-#include "model/core/range.h"
+#include "base/csv.h"
+#include "base/range.h"
 #include "model/spectra/color_difference.h"
 
 namespace nacre::cli {

@@ -7,9 +7,9 @@
 
 #include "apps/nacre/cli.h"
 #include "apps/nacre/transport_options.h"
+#include "base/csv.h"
 #include "drivers/rig.h"
 #include "firmware-host/protocol/units.h"
-#include "model/core/csv.h"
 
 namespace nacre::cli {
 namespace {

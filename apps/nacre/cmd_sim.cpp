@@ -13,17 +13,17 @@
 #include <thread>
 
 #include "apps/nacre/cli.h"
+#include "base/text_file.h"
+#include "base/threads.h"
 #include "drivers/scan/plan.h"
-#include "drivers/socket_transport.h"
 #include "model/core/brdf_cache.h"
-#include "model/core/text_file.h"
-#include "model/core/threads.h"
 #include "model/fast/fast_model.h"
 #include "model/full/monte_carlo.h"
 #include "model/paint/paint.h"
 #include "sim/faults.h"
 #include "sim/rig.h"
 #include "sim/server.h"
+#include "transport/socket_transport.h"
 
 namespace nacre::cli {
 namespace {

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "apps/nacre/cli.h"
-#include "model/core/csv.h"
+#include "base/csv.h"
 #include "model/fast/slab.h"
 
 namespace nacre::cli {

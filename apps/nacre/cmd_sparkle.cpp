@@ -13,8 +13,8 @@
 #include <thread>
 
 #include "apps/nacre/cli.h"
-#include "model/core/csv.h"
-#include "model/core/threads.h"
+#include "base/csv.h"
+#include "base/threads.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "model/sparkle/texture_camera.h"

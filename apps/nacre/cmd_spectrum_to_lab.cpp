@@ -6,8 +6,8 @@
 #include <string>
 
 #include "apps/nacre/cli.h"
-#include "model/core/csv.h"
-#include "model/core/text_file.h"
+#include "base/csv.h"
+#include "base/text_file.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
 

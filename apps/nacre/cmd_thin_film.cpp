@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "apps/nacre/cli.h"
-#include "model/core/csv.h"
+#include "base/csv.h"
 #include "model/optics/thin_film.h"
 
 namespace nacre::cli {

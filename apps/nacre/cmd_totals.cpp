@@ -7,7 +7,7 @@
 #include <string>
 
 #include "apps/nacre/cli.h"
-#include "model/core/csv.h"
+#include "base/csv.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "model/spectra/color_space.h"

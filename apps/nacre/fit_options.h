@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "apps/nacre/cli.h"
-#include "model/core/text_file.h"
+#include "base/text_file.h"
 #include "model/fast/fast_model.h"
 #include "model/fit/fast_fit.h"
 #include "model/fit/fitter.h"

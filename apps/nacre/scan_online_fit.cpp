@@ -13,7 +13,7 @@
 #include <system_error>
 
 #include "apps/nacre/cli.h"
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 namespace nacre::cli {
 namespace {

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "base/status.h"
 #include "model/core/brdf.h"
-#include "model/core/status.h"
 #include "render/raymap.h"
 
 namespace nacre::cli {

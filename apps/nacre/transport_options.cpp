@@ -2,8 +2,8 @@
 
 #include "apps/nacre/cli.h"
 #include "drivers/serial/serial_transport.h"
-#include "drivers/socket_transport.h"
 #include "drivers/usb/usb_transport.h"
+#include "transport/socket_transport.h"
 
 namespace nacre::cli {
 

@@ -11,7 +11,7 @@
 #include <memory>
 #include <string>
 
-#include "drivers/transport.h"
+#include "transport/transport.h"
 
 namespace nacre::cli {
 

@@ -7,8 +7,8 @@
 #include <sstream>
 #include <tuple>
 
-#include "model/core/csv.h"
-#include "model/core/text_file.h"
+#include "base/csv.h"
+#include "base/text_file.h"
 
 namespace nacre::scan {
 namespace {

@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "model/core/geometry.h"
-#include "model/core/status.h"
+#include "base/geometry.h"
+#include "base/status.h"
 
 namespace nacre::scan {
 

@@ -12,7 +12,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 namespace nacre::scan {
 namespace {

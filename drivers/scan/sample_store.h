@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "base/status.h"
 #include "drivers/scan/plan.h"
-#include "model/core/status.h"
 
 struct sqlite3;
 

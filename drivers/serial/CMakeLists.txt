@@ -1,4 +1,3 @@
 # The serial backend of the rig transport (libserialport).
 pkg_check_modules(LIBSERIALPORT REQUIRED IMPORTED_TARGET libserialport)
-nacre_add_library(nacre_serial SOURCES serial_transport.cpp PUBLIC_LIBS nacre_core PRIVATE_LIBS PkgConfig::LIBSERIALPORT)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_serial)
+nacre_add_library(nacre_serial SOURCES serial_transport.cpp PUBLIC_LIBS nacre_transport PRIVATE_LIBS PkgConfig::LIBSERIALPORT)

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/transport.h"
+#include "transport/transport.h"
 
 namespace nacre::drivers {
 

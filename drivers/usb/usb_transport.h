@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/transport.h"
+#include "transport/transport.h"
 
 namespace nacre::drivers {
 

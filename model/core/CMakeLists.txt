@@ -1,1 +1,1 @@
-nacre_add_library(nacre_core SOURCES geometry.cpp csv.cpp aperture.cpp text_file.cpp brdf_cache.cpp PUBLIC_LIBS Eigen3::Eigen)
+nacre_add_library(nacre_core SOURCES aperture.cpp brdf_cache.cpp PUBLIC_LIBS nacre_base Eigen3::Eigen)

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "model/core/check.h"
+#include "base/check.h"
 
 namespace nacre {
 namespace {

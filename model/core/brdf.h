@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 
 namespace nacre {
 

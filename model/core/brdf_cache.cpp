@@ -11,8 +11,8 @@
 #include <sstream>
 #include <thread>
 
-#include "model/core/geometry.h"
-#include "model/core/hash.h"
+#include "base/geometry.h"
+#include "base/hash.h"
 
 namespace nacre {
 namespace {

@@ -17,8 +17,8 @@
 #include <memory>
 #include <string>
 
+#include "base/status.h"
 #include "model/core/brdf.h"
-#include "model/core/status.h"
 
 namespace nacre {
 

@@ -8,8 +8,8 @@
 #include <limits>
 #include <thread>
 
-#include "model/core/check.h"
-#include "model/core/threads.h"
+#include "base/check.h"
+#include "base/threads.h"
 #include "model/fast/adding.h"
 #include "model/fast/internal/doubling_start.h"
 #include "model/fast/internal/grid_single_scattering.h"

@@ -30,8 +30,8 @@
 #include <vector>
 
 #include "model/core/brdf.h"
-#include "model/core/geometry.h"
-#include "model/core/status.h"
+#include "base/geometry.h"
+#include "base/status.h"
 #include "model/paint/paint.h"
 #include "model/spectra/spectrum.h"
 

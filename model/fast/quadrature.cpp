@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "model/core/check.h"
+#include "base/check.h"
 
 namespace nacre::fast {
 

@@ -10,7 +10,7 @@
 // (SlabTest.OrderZeroSolveAgreesWithTheWholeModel), without its azimuth samples and higher orders.
 #pragma once
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace nacre::fast {
 

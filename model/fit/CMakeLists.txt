@@ -16,12 +16,7 @@ foreach(_config IN LISTS _nacre_ceres_configs)
   set_target_properties(Ceres::ceres PROPERTIES IMPORTED_LOCATION_${_config} "${NACRE_CERES_SHARED}")
 endforeach()
 set_target_properties(Ceres::ceres PROPERTIES IMPORTED_LOCATION "${NACRE_CERES_SHARED}")
-set(NACRE_FIT_LIBS nacre_core nacre_spectra nacre_paint)
-if(TARGET nacre_fast)
-  list(APPEND NACRE_FIT_LIBS nacre_fast)
-endif()
 nacre_add_library(nacre_fit
   SOURCES parameters.cpp samples.cpp fitter.cpp report.cpp
-  PUBLIC_LIBS ${NACRE_FIT_LIBS}
+  PUBLIC_LIBS nacre_core nacre_spectra nacre_paint nacre_fast
   PRIVATE_LIBS Ceres::ceres nlohmann_json::nlohmann_json)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_fit)

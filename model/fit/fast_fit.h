@@ -9,7 +9,7 @@
 #include <span>
 #include <vector>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/fast/fast_model.h"
 #include "model/fit/fitter.h"
 #include "model/paint/paint.h"

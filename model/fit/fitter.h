@@ -23,9 +23,9 @@
 #include <string>
 #include <vector>
 
+#include "base/status.h"
 #include "model/core/aperture.h"
 #include "model/core/brdf.h"
-#include "model/core/status.h"
 #include "model/fit/parameters.h"
 #include "model/fit/samples.h"
 #include "model/paint/paint.h"

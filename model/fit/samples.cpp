@@ -8,9 +8,9 @@
 #include <random>
 #include <sstream>
 
-#include "model/core/csv.h"
-#include "model/core/range.h"
-#include "model/core/text_file.h"
+#include "base/csv.h"
+#include "base/range.h"
+#include "base/text_file.h"
 
 namespace nacre {
 namespace {

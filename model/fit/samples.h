@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "base/geometry.h"
+#include "base/status.h"
 #include "model/core/aperture.h"
 #include "model/core/brdf.h"
-#include "model/core/geometry.h"
-#include "model/core/status.h"
 #include "model/spectra/bands.h"
 
 namespace nacre {

@@ -3,4 +3,3 @@
 nacre_add_library(nacre_full
   SOURCES monte_carlo.cpp flake_field.cpp flake_tables.cpp
   PUBLIC_LIBS nacre_core nacre_spectra nacre_optics nacre_paint Eigen3::Eigen Threads::Threads)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_full)

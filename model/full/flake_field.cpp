@@ -6,7 +6,7 @@
 #include <limits>
 #include <string>
 
-#include "model/core/check.h"
+#include "base/check.h"
 
 namespace nacre::full {
 namespace {

@@ -15,8 +15,8 @@
 #include <functional>
 #include <vector>
 
-#include "model/core/geometry.h"
-#include "model/core/status.h"
+#include "base/geometry.h"
+#include "base/status.h"
 #include "model/full/rng.h"
 
 namespace nacre::full {

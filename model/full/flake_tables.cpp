@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/optics/scattering.h"
 
 namespace nacre::full {

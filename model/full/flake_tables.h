@@ -9,7 +9,7 @@
 #include <optional>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/paint/flake_optics.h"
 #include "model/paint/paint.h"
 

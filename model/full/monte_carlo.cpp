@@ -13,7 +13,7 @@
 #include <memory>
 #include <thread>
 
-#include "model/core/threads.h"
+#include "base/threads.h"
 #include "model/full/flake_field.h"
 #include "model/full/flake_tables.h"
 #include "model/full/rng.h"

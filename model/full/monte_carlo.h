@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "model/core/brdf.h"
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/paint/paint.h"
 #include "model/spectra/spectrum.h"
 

@@ -7,4 +7,3 @@ nacre_embed_text(nacre_optics optics_al_mcpeak2015 ${optics_data}/Al_McPeak2015.
 nacre_embed_text(nacre_optics optics_ag_mcpeak2015 ${optics_data}/Ag_McPeak2015.csv)
 nacre_embed_text(nacre_optics optics_cu_mcpeak2015 ${optics_data}/Cu_McPeak2015.csv)
 nacre_embed_text(nacre_optics optics_fe2o3_querry1985_o ${optics_data}/Fe2O3_hematite_Querry1985_o.csv)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_optics)

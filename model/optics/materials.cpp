@@ -5,8 +5,8 @@
 #include <memory>
 #include <sstream>
 
-#include "model/core/check.h"
-#include "model/core/csv.h"
+#include "base/check.h"
+#include "base/csv.h"
 #include "model/spectra/spectrum.h"
 
 namespace nacre {

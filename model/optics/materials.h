@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace nacre {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/optics/materials.h"
 
 namespace nacre {

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 
 namespace nacre {
 

@@ -6,7 +6,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "model/core/check.h"
+#include "base/check.h"
 
 namespace nacre {
 namespace {

@@ -33,7 +33,7 @@
 #include <string_view>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/optics/fresnel.h"
 #include "model/optics/medium.h"
 

@@ -6,7 +6,6 @@ nacre_add_library(nacre_paint
 target_compile_definitions(nacre_paint PRIVATE VALIJSON_USE_EXCEPTIONS=1)
 # The schema is compiled in, so the tool validates without a data folder.
 nacre_embed_text(nacre_paint kPaintSchemaJson ${CMAKE_SOURCE_DIR}/data/schema/paint.schema.json)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_paint)
 # g++ 12 reports a false -Wrestrict inside libstdc++'s string code as inlined from valijson's headers
 # (GCC bug 105329); only the file that instantiates valijson needs it silenced.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

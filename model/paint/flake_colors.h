@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/paint/paint.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"

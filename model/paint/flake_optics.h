@@ -18,7 +18,7 @@
 #include <complex>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/optics/materials.h"
 #include "model/optics/thin_film.h"
 #include "model/paint/paint.h"

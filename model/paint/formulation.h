@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/paint/paint.h"
 
 namespace nacre {

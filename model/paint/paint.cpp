@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "model/core/text_file.h"
+#include "base/text_file.h"
 #include "model/optics/materials.h"
 #include "model/paint/paint_internal.h"
 #include "model/paint/spectrum_library.h"

@@ -7,7 +7,7 @@
 #include <sstream>
 #include <string>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/paint/paint.h"
 
 namespace nacre::paint_internal {

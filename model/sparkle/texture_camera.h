@@ -21,8 +21,8 @@
 #include <span>
 #include <vector>
 
+#include "base/status.h"
 #include "model/core/brdf.h"
-#include "model/core/status.h"
 #include "model/sparkle/flake_field.h"
 #include "model/spectra/colorimetry.h"
 

@@ -7,4 +7,3 @@ nacre_embed_text(nacre_spectra kCie1931Cmf1nm ${NACRE_SOURCE_DATA_DIR}/cie/cie19
 nacre_embed_text(nacre_spectra kCie1964Cmf1nm ${NACRE_SOURCE_DATA_DIR}/cie/cie1964_10deg_1nm_360_830.csv)
 nacre_embed_text(nacre_spectra kCieIlluminants5nm
                  ${NACRE_SOURCE_DATA_DIR}/cie/illuminants_A_D50_D65_5nm_300_780.csv)
-set_property(GLOBAL APPEND PROPERTY NACRE_APP_LIBS nacre_spectra)

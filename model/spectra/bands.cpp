@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "model/core/check.h"
+#include "base/check.h"
 
 namespace nacre {
 

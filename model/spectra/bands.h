@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "base/status.h"
 #include "model/core/brdf.h"
-#include "model/core/status.h"
 
 namespace nacre {
 

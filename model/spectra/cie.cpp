@@ -4,7 +4,7 @@
 #include <cctype>
 #include <cmath>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 namespace nacre::embedded {
 // Defined by the files CMake generates from data/cie/ (nacre_embed_text in CMakeLists.txt).

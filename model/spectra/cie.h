@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/spectra/spectrum.h"
 
 namespace nacre {

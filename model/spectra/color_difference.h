@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/spectra/color_space.h"
 
 namespace nacre {

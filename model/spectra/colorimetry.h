@@ -24,7 +24,7 @@
 #include <span>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 #include "model/spectra/cie.h"
 #include "model/spectra/spectrum.h"
 

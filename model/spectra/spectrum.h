@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace nacre {
 

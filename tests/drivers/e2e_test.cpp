@@ -19,13 +19,13 @@
 #include <thread>
 
 #include "drivers/rig.h"
-#include "drivers/socket_transport.h"
 #include "model/core/aperture.h"
 #include "model/spectra/spectrum.h"
 #include "sim/rig.h"
 #include "sim/server.h"
 #include "sim/sim_link.h"
 #include "tests/drivers/test_samples.h"
+#include "transport/socket_transport.h"
 
 extern char** environ;
 

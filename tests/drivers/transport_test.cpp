@@ -6,7 +6,7 @@
 
 #include <fstream>
 
-#include "drivers/socket_transport.h"
+#include "transport/socket_transport.h"
 
 namespace nacre::drivers {
 namespace {

@@ -25,7 +25,7 @@
 #include <string>
 #include <vector>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 

@@ -29,7 +29,7 @@
 #include <thread>
 #include <vector>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "tests/bench_timing.h"

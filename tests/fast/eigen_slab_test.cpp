@@ -11,7 +11,7 @@
 #include <random>
 #include <string>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/fast/adding.h"
 #include "model/fast/fast_model.h"
 #include "model/fast/quadrature.h"

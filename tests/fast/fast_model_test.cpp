@@ -7,7 +7,7 @@
 #include <cmath>
 #include <random>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 
 namespace nacre::fast {
 namespace {

@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 
 namespace nacre::fast {
 namespace {

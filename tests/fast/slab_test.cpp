@@ -8,7 +8,7 @@
 #include <limits>
 #include <string>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/fast/fast_model.h"
 #include "model/fast/internal/hg_order_zero.h"
 #include "model/paint/paint.h"

@@ -6,7 +6,7 @@
 #include <random>
 #include <sstream>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/fast/fast_model.h"
 
 namespace nacre::fast {

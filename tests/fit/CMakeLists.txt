@@ -3,16 +3,12 @@
 nacre_add_test(fit_parameters_test SOURCES parameters_test.cpp LIBS nacre_fit)
 nacre_add_test(fit_samples_test SOURCES samples_test.cpp LIBS nacre_fit)
 nacre_add_test(fit_fitter_test SOURCES fitter_test.cpp LIBS nacre_fit)
-if(TARGET nacre_fast)
-  # The fit with the real fast model (small grid, few nodes: seconds).
-  nacre_add_test(fit_fast_model_test SOURCES fast_model_fit_test.cpp LIBS nacre_fit nacre_fast)
-  nacre_add_bench(fit_bench SOURCES fit_bench.cpp LIBS nacre_fit nacre_fast nlohmann_json::nlohmann_json)
-endif()
-if(TARGET nacre)
-  add_test(NAME fit_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
-  set_tests_properties(fit_cli_test PROPERTIES TIMEOUT 300)
-endif()
-if(TARGET nacre AND NOT NACRE_SANITIZE)
+# The fit with the real fast model (small grid, few nodes: seconds).
+nacre_add_test(fit_fast_model_test SOURCES fast_model_fit_test.cpp LIBS nacre_fit nacre_fast)
+nacre_add_bench(fit_bench SOURCES fit_bench.cpp LIBS nacre_fit nacre_fast nlohmann_json::nlohmann_json)
+add_test(NAME fit_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
+set_tests_properties(fit_cli_test PROPERTIES TIMEOUT 300)
+if(NOT NACRE_SANITIZE)
   # The on-line refit during `nacre scan` against `nacre sim` (a separate process, Unix socket). Not in
   # the sanitizer build: there the instrumented simulator cannot answer the rig protocol's 200 ms request
   # deadline while it renders a geometry, so every geometry fails before the fit is reached.

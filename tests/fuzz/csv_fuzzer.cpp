@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 #include "model/fit/samples.h"
 
 namespace {

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "base/hash.h"
 #include "model/core/brdf.h"
-#include "model/core/hash.h"
 #include "model/spectra/spectrum.h"
 #include "render/raymap.h"
 #include "render/shade.h"

@@ -4,11 +4,9 @@ nacre_add_test(optics_thin_film_test SOURCES thin_film_test.cpp LIBS nacre_optic
 nacre_add_test(optics_materials_test SOURCES materials_test.cpp LIBS nacre_optics LABELS optics)
 
 # The command, run as a user runs it.
-if(TARGET nacre)
-  nacre_add_test(optics_thin_film_cli_test SOURCES thin_film_cli_test.cpp LIBS nacre_optics LABELS optics cli)
-  target_compile_definitions(optics_thin_film_cli_test PRIVATE NACRE_TOOL="$<TARGET_FILE:nacre>")
-  add_dependencies(optics_thin_film_cli_test nacre)
-endif()
+nacre_add_test(optics_thin_film_cli_test SOURCES thin_film_cli_test.cpp LIBS nacre_optics LABELS optics cli)
+target_compile_definitions(optics_thin_film_cli_test PRIVATE NACRE_TOOL="$<TARGET_FILE:nacre>")
+add_dependencies(optics_thin_film_cli_test nacre)
 
 # The seed corpus is copied into the build tree, since libFuzzer adds the inputs it finds to that folder.
 if(NACRE_FUZZ)

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <string>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 #include "model/optics/medium.h"
 
 namespace nacre {

@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "model/core/check.h"
+#include "base/check.h"
 #include "model/optics/medium.h"
 #include "model/optics/thin_film.h"
 

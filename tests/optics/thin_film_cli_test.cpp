@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 #include "model/optics/thin_film.h"
 
 namespace nacre {

@@ -6,10 +6,8 @@ nacre_add_test(glints_test SOURCES glints_test.cpp LIBS nacre_render nacre_fast 
 nacre_add_test(exchange_test SOURCES tensor_file_test.cpp LIBS nacre_render)
 # The RGL measured-BSDF export (pbrt-v4, Mitsuba 3) against the paints' fast model.
 nacre_add_test(rgl_export_test SOURCES rgl_export_test.cpp LIBS nacre_render nacre_fast nacre_paint)
-if(TARGET nacre)  # also under the sanitizers: bad input must not crash there either
-  add_test(NAME render_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
-  set_tests_properties(render_cli_test PROPERTIES TIMEOUT 300)
-endif()
+add_test(NAME render_cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})
+set_tests_properties(render_cli_test PROPERTIES TIMEOUT 300)
 nacre_add_bench(bench_render SOURCES bench_render.cpp LIBS nacre_render nacre_fast nacre_paint nacre_sparkle)
 nacre_add_bench(bench_export SOURCES bench_export.cpp LIBS nacre_render nacre_fast nacre_paint)
 # Fuzz targets (clang, NACRE_FUZZ; scripts/fuzz scene_fuzzer|raymap_fuzzer SECONDS).

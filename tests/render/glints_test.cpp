@@ -15,7 +15,7 @@
 #include <numeric>
 #include <string>
 
-#include "model/core/hash.h"
+#include "base/hash.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "model/sparkle/flake_field.h"

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "base/hash.h"
 #include "model/core/brdf.h"
-#include "model/core/hash.h"
 #include "model/fast/fast_model.h"
 #include "model/paint/paint.h"
 #include "model/spectra/cie.h"

@@ -12,7 +12,7 @@ nacre_add_fuzzer(plan_fuzzer SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/plan_fuzzer.
 # memory flat, under 1e-3 corrupted bytes, 1 % dropped frames and a disconnect every 50 samples. Not in the
 # sanitizer pass, as the other command-line tests (and its quarantine grows memory by design); the
 # in-process fault tests run there.
-if(TARGET nacre AND NOT NACRE_SANITIZE)
+if(NOT NACRE_SANITIZE)
   add_test(NAME scan_soak_cli_test
            COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/soak.py --nacre $<TARGET_FILE:nacre> --samples 200
                    --disconnect-every 50 --timeout-s 600)

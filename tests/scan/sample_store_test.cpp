@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 namespace nacre::scan {
 namespace {

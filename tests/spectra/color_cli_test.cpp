@@ -10,7 +10,7 @@
 #include <sstream>
 #include <string>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 #include "model/spectra/color_difference.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"

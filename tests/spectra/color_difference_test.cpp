@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 namespace nacre {
 namespace {

@@ -3,7 +3,7 @@
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 nacre_add_test(studio_test SOURCES studio_test.cpp LIBS nacre_studio nlohmann_json::nlohmann_json)
 nacre_add_bench(bench_studio SOURCES bench_studio.cpp LIBS nacre_studio nlohmann_json::nlohmann_json PkgConfig::HTTPLIB)
-if(TARGET nacre AND NOT NACRE_SANITIZE)
+if(NOT NACRE_SANITIZE)
   # Like dashboard_scan_test: the browser test is left out of the sanitizer build.
   add_test(NAME studio_browser_test
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/studio_test.sh $<TARGET_FILE:nacre> ${NACRE_SOURCE_DATA_DIR})

@@ -2,7 +2,7 @@
 # into the tool (nacre::embedded::dashboard_page_html and dashboard_page_js).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 nacre_add_library(nacre_dashboard SOURCES server.cpp
-                  PUBLIC_LIBS nacre_core Threads::Threads
+                  PUBLIC_LIBS nacre_base Threads::Threads
                   PRIVATE_LIBS PkgConfig::HTTPLIB)
 nacre_embed_text(nacre_dashboard dashboard_page_html ${CMAKE_CURRENT_SOURCE_DIR}/page.html)
 nacre_embed_text(nacre_dashboard dashboard_page_js ${CMAKE_CURRENT_SOURCE_DIR}/page.js)

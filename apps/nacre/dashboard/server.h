@@ -22,7 +22,7 @@
 #include <thread>
 #include <vector>
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace httplib {
 class Server;

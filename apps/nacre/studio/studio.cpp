@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/nacre/split_sphere_view.h"
-#include "model/core/text_file.h"
+#include "base/text_file.h"
 #include "model/fast/fast_model.h"
 #include "model/fit/samples.h"
 #include "model/paint/formulation.h"

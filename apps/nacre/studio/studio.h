@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "apps/nacre/dashboard/server.h"
+#include "base/geometry.h"
+#include "base/status.h"
 #include "model/core/brdf.h"
-#include "model/core/geometry.h"
-#include "model/core/status.h"
 #include "render/raymap.h"
 
 namespace nacre::studio {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 #include "model/fast/internal/stack_grid.h"
 #include "model/optics/scattering.h"
 

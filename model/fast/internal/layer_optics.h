@@ -11,8 +11,8 @@
 #include <utility>
 #include <vector>
 
-#include "model/core/geometry.h"
-#include "model/core/status.h"
+#include "base/geometry.h"
+#include "base/status.h"
 #include "model/optics/scattering.h"
 #include "model/paint/flake_optics.h"
 #include "model/paint/paint.h"

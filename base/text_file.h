@@ -6,7 +6,7 @@
 #include <string>
 #include <string_view>
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace nacre {
 

@@ -19,7 +19,7 @@
 #include <span>
 #include <string>
 
-#include "model/core/status.h"
+#include "base/status.h"
 
 namespace nacre::drivers {
 

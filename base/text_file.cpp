@@ -1,4 +1,4 @@
-#include "model/core/text_file.h"
+#include "base/text_file.h"
 
 #include <algorithm>
 #include <filesystem>

@@ -1,4 +1,4 @@
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 #include <gtest/gtest.h>
 

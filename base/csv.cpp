@@ -1,4 +1,4 @@
-#include "model/core/csv.h"
+#include "base/csv.h"
 
 #include <cerrno>
 #include <charconv>
@@ -8,7 +8,7 @@
 #include <ostream>
 #include <sstream>
 
-#include "model/core/text_file.h"
+#include "base/text_file.h"
 
 namespace nacre {
 namespace {

@@ -1,4 +1,4 @@
-#include "model/core/geometry.h"
+#include "base/geometry.h"
 
 #include <algorithm>
 

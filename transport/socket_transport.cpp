@@ -1,4 +1,4 @@
-#include "drivers/socket_transport.h"
+#include "transport/socket_transport.h"
 
 #include <arpa/inet.h>
 #include <fcntl.h>

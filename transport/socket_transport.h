@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "drivers/transport.h"
+#include "transport/transport.h"
 
 namespace nacre::drivers {
 

@@ -9,7 +9,7 @@
 #include <utility>
 #include <variant>
 
-#include "model/core/check.h"
+#include "base/check.h"
 
 namespace nacre {
 

@@ -1,4 +1,4 @@
-#include "model/core/status.h"
+#include "base/status.h"
 
 #include <gtest/gtest.h>
 

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <string>
 
-#include "model/core/csv.h"
-#include "model/core/status.h"
+#include "base/csv.h"
+#include "base/status.h"
 
 namespace nacre {
 
