@@ -32,11 +32,7 @@ RecordGeometry Geometry(const SurfaceRecord& r) {
   g.wo = Vec3(r.wo[0], r.wo[1], r.wo[2]).normalized();
   // The tracer's axis; a record without it (an older file): the largest component of the float normal.
   int a = RecordAxis(r);
-  if (a < 0) {
-    a = 0;
-    for (int i = 1; i < 3; ++i)
-      if (std::abs(g.n[i]) > std::abs(g.n[a])) a = i;
-  }
+  if (a < 0) a = LargestAxis(g.n);
   g.iu = (a + 1) % 3;
   g.iv = (a + 2) % 3;
   g.det = FootprintDet(r);

@@ -96,9 +96,7 @@ SurfaceRecord MakeRecord(const Vec3& d_raw, const Vec3& d_dx, const Vec3& d_dy, 
                          const Hit& hit, double unit_um) {
   SurfaceRecord r;
   const Vec3& n = hit.normal;
-  int a = 0;
-  for (int i = 1; i < 3; ++i)
-    if (std::abs(n[i]) > std::abs(n[a])) a = i;
+  const int a = LargestAxis(n);
   const int iu = (a + 1) % 3, iv = (a + 2) % 3;
   Vec3 eu = Vec3::Zero(), ev = Vec3::Zero();
   eu[iu] = 1;
@@ -138,9 +136,7 @@ void ToFloat3(const Vec3& v, float out[3]) {
 bool AxisConsistent(const SurfaceRecord& r) {
   const int a = RecordAxis(r);
   if (a < 0) return true;  // not kept (an older file): the glints take the largest component
-  for (int i = 0; i < 3; ++i)
-    if (std::abs(r.n[i]) > std::abs(r.n[a])) return false;
-  return true;
+  return std::abs(r.n[a]) >= std::abs(r.n[LargestAxis(r.n)]);
 }
 
 // A footprint the glints can afford: edges of at most kMaxFootprintEdgeUm, and not so thin that its

@@ -13,6 +13,7 @@
 // are merged on theta_o with the step r / 4.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -78,6 +79,15 @@ inline constexpr uint32_t kSunVisible = 1, kMirrorOpen = 2;
 // double normal, so that the glints project on the same axis at a tie (a 45° face), where the float
 // normal n may pick another. 0: not kept (a version-3 file traced before the axis was; the glints then take
 // n's largest component). The reader refuses an axis that is not one of n's largest components.
+// The projection axis of a normal n (Eigen's vector or float[3]): the index of its component largest in
+// magnitude, the first at a tie. A hit projects along it onto the plane of the other two.
+template <typename V>
+int LargestAxis(const V& n) {
+  int a = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(n[i]) > std::abs(n[a])) a = i;
+  return a;
+}
 inline constexpr uint32_t kAxisShift = 2, kAxisBits = 3u << kAxisShift;
 inline constexpr uint32_t AxisFlags(int axis) { return static_cast<uint32_t>(axis + 1) << kAxisShift; }
 // The record's projection axis (0, 1, 2), or -1 when the record does not keep it.

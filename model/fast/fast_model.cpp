@@ -17,6 +17,7 @@
 #include "model/fast/internal/kernel_samples.h"
 #include "model/fast/internal/layer_optics.h"
 #include "model/fast/internal/order_solve.h"
+#include "model/fast/internal/order_zero_totals.h"
 #include "model/fast/internal/polar_nodes.h"
 #include "model/fast/internal/shadow_hiding.h"
 #include "model/fast/internal/specular_env.h"
@@ -364,7 +365,7 @@ void FastModel::Impl::LayerOpticsAt(double lambda, const std::vector<double>& n_
       lo.sigma_a += p.pvc * std::max(0.0, p.absorption_per_um(lambda));
       // Membership must not depend on the wavelength (the kernel geometry is shared between them).
       const double ss = p.pvc * std::max(0.0, p.scattering_per_um(lambda));
-      if (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0) lo.hg.emplace_back(ss, std::clamp(p.g, -0.999, 0.999));
+      if (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0) lo.hg.emplace_back(ss, std::clamp(p.g, -kMaxAbsHgG, kMaxAbsHgG));
     }
     size_t fi = 0;
     for (const Flake& f : layer.flakes) {
@@ -1015,26 +1016,13 @@ FastTotals FastModel::Totals(double theta_i_rad) const {
   t.td.assign(nw, 0);
   for (size_t l = 0; l < nw; ++l) {
     const auto& pl = solve->per_lambda[l];
-    const int ng = pl.num_grid, ne = pl.num_escape, i = ng;
-    double r = 0;
-    for (int k = 0; k < ne; ++k) r += pl.grid_r0(k, i) * pl.w[k];
-    r /= pl.w[i];
-    t.r_sce[l] = r;
-    t.r_sci[l] = r + pl.grid_r0(i, i);
-    double rd = 0;
-    for (int j = 0; j < ne; ++j)
-      for (int k = 0; k < ne; ++k) rd += pl.w[k] * pl.grid_r0(k, j);
-    t.rd_sci[l] = 2 * rd;
-    if (pl.grid_t0.size() > 0) {
-      double tt = 0, td = 0;
-      for (int k = 0; k < ng; ++k)
-        if (pl.s[k] < pl.n_sub) tt += pl.grid_t0(k, i) * pl.w[k];
-      t.t[l] = tt / pl.w[i] + pl.grid_t0(i, i);
-      for (int j = 0; j < ne; ++j)
-        for (int k = 0; k < ng; ++k)
-          if (pl.s[k] < pl.n_sub) td += pl.w[k] * pl.grid_t0(k, j);
-      t.td[l] = 2 * td;
-    }
+    const OrderZeroTotals o =
+        SumOrderZero(pl.grid_r0, &pl.grid_t0, {pl.w.data(), static_cast<size_t>(pl.w.size())}, pl.s, pl.n_sub, pl.num_grid, pl.num_escape, pl.num_grid);
+    t.r_sce[l] = o.r_sce;
+    t.r_sci[l] = o.r_sci;
+    t.rd_sci[l] = o.rd_sci;
+    t.t[l] = o.t;
+    t.td[l] = o.td;
   }
   return t;
 }

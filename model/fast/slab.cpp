@@ -9,8 +9,10 @@
 #include "model/fast/adding.h"
 #include "model/fast/internal/hg_order_zero.h"
 #include "model/fast/internal/kernel_fourier.h"
+#include "model/fast/internal/kernel_samples.h"
 #include "model/fast/internal/layer_optics.h"
 #include "model/fast/internal/order_solve.h"
+#include "model/fast/internal/order_zero_totals.h"
 #include "model/fast/internal/stack_grid.h"
 #include "model/fast/quadrature.h"
 
@@ -31,8 +33,6 @@ constexpr double kSemiInfiniteDepth = 1e200;
 // sublayer_optical_depth 1/4096 gives a sublayer it solves exactly, so that the two agree
 // (SlabTest.OrderZeroSolveAgreesWithTheWholeModel).
 constexpr double kStartOpticalDepth = 1.0 / (4096 * 64);
-// As the fast model clamps a pigment's g (fast_model.cpp, LayerOpticsAt).
-constexpr double kMaxAbsG = 0.999;
 
 Status Validate(const SlabSpec& spec) {
   if (!(spec.albedo >= 0 && spec.albedo <= 1)) return Status::Error("albedo: must be in [0, 1]");
@@ -73,7 +73,7 @@ void MakeStack(const SlabSpec& spec, double depth, SlabStack* s) {
   if (spec.n_slide != 0 && !std::isinf(depth)) add(1, spec.n_slide);
   LayerOptics& lo = s->optics[s->slab];
   lo.sigma_a = 1 - spec.albedo;
-  if (spec.albedo > 0) lo.hg.emplace_back(spec.albedo, std::clamp(spec.g, -kMaxAbsG, kMaxAbsG));
+  if (spec.albedo > 0) lo.hg.emplace_back(spec.albedo, std::clamp(spec.g, -kMaxAbsHgG, kMaxAbsHgG));
   s->sub.kind = SubstrateKind::kTransparent;
   s->sub.n = 1;
 }
@@ -103,19 +103,11 @@ void MakeGrid(const SlabSpec& spec, const SlabStack& s, StackGrid* sg) {
   sg->N = sg->grid.size();
   sg->ng = sg->grid.num_grid;
   sg->n_in = sg->nu = 1;
-  const auto no_flakes = [](size_t) -> const double* { return nullptr; };
+  // The slab's kernel is its phase function's azimuthal mean (OrderZeroKernels), so every layer is sampled
+  // without the azimuth samples of the whole model's kernel.
   sg->lg.resize(sg->num_layers);
-  for (int L = 0; L < sg->num_layers; ++L) {
-    LayerGrid& g = sg->lg[L];
-    g.mu.resize(sg->N);
-    g.sigt = g.sigs = Eigen::VectorXd::Zero(sg->N);
-    for (int k = 0; k < sg->N; ++k) {
-      g.mu[k] = sg->grid.Mu(k, s.optics[L].n);
-      if (g.mu[k] > 0) Coefficients(s.optics[L], no_flakes, &g.sigt[k], &g.sigs[k]);
-    }
-    g.sigt_grid = g.sigt;
-    g.alpha = Eigen::VectorXd::Ones(sg->N);
-  }
+  const std::vector<char> every_node(sg->N, 1);
+  for (int L = 0; L < sg->num_layers; ++L) SampleLayerWithoutKernel(s.optics[L], every_node, sg->grid, &sg->lg[L]);
 }
 
 // The slab's order-0 kernels on the grid, straight from the azimuthal mean of its phase function
@@ -143,29 +135,11 @@ void OrderZeroKernels(const SlabStack& s, StackGrid* sg) {
   sg->k0[L] = RenormaliseOrderZero(KernelFourier{N, 1, 1}, lo, sg->grid.w, sg->ng, &g);
 }
 
-// UR1, UT1 at the user node and URU, UTU over the air nodes from the stack's order-0 operators, as
-// FastModel::Totals reads them (docs/model.md section 6).
+// UR1, UT1 at the user node and URU, UTU over the air nodes, as FastModel::Totals reads them.
 SlabResult TotalsOf(const StackGrid& sg, const StackBelow& st) {
-  const DirectionGrid& grid = sg.grid;
-  const std::vector<double>& w = grid.w;
-  const int ng = sg.ng, ne = grid.num_escape, i = ng;
-  const MatrixXd& r = st.r_top;
-  const MatrixXd& t = st.t_down;
-  SlabResult out;
-  double ur = 0, uru = 0, ut = 0, utu = 0;
-  for (int k = 0; k < ne; ++k) ur += r(k, i) * w[k];
-  out.ur1 = ur / w[i] + r(i, i);
-  for (int j = 0; j < ne; ++j)
-    for (int k = 0; k < ne; ++k) uru += w[k] * r(k, j);
-  out.uru = 2 * uru;
-  for (int k = 0; k < ng; ++k)
-    if (grid.s[k] < sg.sub->n) ut += t(k, i) * w[k];
-  out.ut1 = ut / w[i] + t(i, i);
-  for (int j = 0; j < ne; ++j)
-    for (int k = 0; k < ng; ++k)
-      if (grid.s[k] < sg.sub->n) utu += w[k] * t(k, j);
-  out.utu = 2 * utu;
-  return out;
+  const OrderZeroTotals t =
+      SumOrderZero(st.r_top, &st.t_down, sg.grid.w, sg.grid.s, sg.sub->n, sg.ng, sg.grid.num_escape, sg.ng);
+  return {t.r_sci, t.t, t.rd_sci, t.td};
 }
 
 }  // namespace

@@ -263,14 +263,19 @@ std::vector<std::pair<int, size_t>> Cases(const Args& a) {
 
 void PrintFitRow(int n, size_t np, const FitReport& r, const char* extra) {
   const double per_it = r.iterations > 0 ? double(r.model_evaluations) / r.iterations : 0;
-  int res = 0, jac = 0, ls = 0;
+  int res = 0, jac = 0, ls = 0, starts = 0, refreshed = 0;
+  // r.starts also holds the solves again after the model's discretisation was refreshed at the solution.
   for (const StartResult& s : r.starts) {
+    ++(s.after_refresh ? refreshed : starts);
     res += s.residual_evaluations;
     jac += s.jacobian_evaluations;
     ls += s.line_search_steps;
   }
-  std::printf("| %d | %zu | %zu | %d | %d / %d / %d | %ld | %.1f | %.1f | %.3f | %.4g | %.3f | %s%s |\n", n,
-              np, r.starts.size(), r.iterations, res, jac, ls, r.model_evaluations, per_it, r.seconds,
+  const std::string start_cell =
+      refreshed > 0 ? std::to_string(starts) + " + " + std::to_string(refreshed) + " refreshed"
+                    : std::to_string(starts);
+  std::printf("| %d | %zu | %s | %d | %d / %d / %d | %ld | %.1f | %.1f | %.3f | %.4g | %.3f | %s%s |\n", n,
+              np, start_cell.c_str(), r.iterations, res, jac, ls, r.model_evaluations, per_it, r.seconds,
               r.model_evaluations ? r.seconds / r.model_evaluations : 0.0, r.cost, r.mean_delta_e00,
               r.converged ? "yes" : "no", extra);
   std::fflush(stdout);

@@ -62,8 +62,28 @@ std::shared_ptr<const LayerGeom> BuildLayerGeom(const LayerOptics& lo, const Dir
   return gm;
 }
 
+void SampleLayerWithoutKernel(const LayerOptics& lo, const std::vector<char>& alive, const DirectionGrid& grid,
+                              LayerGrid* gp) {
+  LayerGrid& g = *gp;
+  const int N = grid.size();
+  g.mu.resize(N);
+  g.sigt = Eigen::VectorXd::Zero(N);
+  g.sigs = Eigen::VectorXd::Zero(N);
+  const auto no_flakes = [](size_t) -> const double* { return nullptr; };
+  for (int k = 0; k < N; ++k) {
+    g.mu[k] = alive[k] ? grid.Mu(k, lo.n) : 0;
+    if (g.mu[k] > 0) Coefficients(lo, no_flakes, &g.sigt[k], &g.sigs[k]);
+  }
+  g.sigt_grid = g.sigt;
+  g.alpha = Eigen::VectorXd::Ones(N);
+}
+
 void SampleLayer(const LayerOptics& lo, const std::vector<char>& alive, const DirectionGrid& grid, int nphi,
                  std::mutex* shared_mutex, std::shared_ptr<const LayerGeom>* shared, LayerGrid* gp) {
+  if (!lo.scatters() && lo.flakes.empty()) {
+    SampleLayerWithoutKernel(lo, alive, grid, gp);
+    return;
+  }
   LayerGrid& g = *gp;
   const int N = grid.size();
   const int J = nphi / 2 + 1;
@@ -75,13 +95,6 @@ void SampleLayer(const LayerOptics& lo, const std::vector<char>& alive, const Di
   g.alpha = Eigen::VectorXd::Ones(N);
   // Geometry: built once per solve (shared) or per wavelength (dispersive binder).
   std::shared_ptr<const LayerGeom> geo;
-  if (!lo.scatters() && lo.flakes.empty()) {
-    const auto no_flakes = [](size_t) -> const double* { return nullptr; };
-    for (int k = 0; k < N; ++k)
-      if (g.mu[k] > 0) Coefficients(lo, no_flakes, &g.sigt[k], &g.sigs[k]);
-    g.sigt_grid = g.sigt;
-    return;
-  }
   if (shared_mutex) {
     std::lock_guard<std::mutex> lock(*shared_mutex);
     if (!*shared) *shared = BuildLayerGeom(lo, grid, g.mu, nphi);

@@ -42,6 +42,11 @@ struct LayerGeom {
 std::shared_ptr<const LayerGeom> BuildLayerGeom(const LayerOptics& lo, const DirectionGrid& grid,
                                                 const Eigen::VectorXd& mu, int nphi);
 
+// Fills g for a layer sampled without its kernel: the cosines at the nodes alive in it and its true
+// coefficients without flakes (all a layer that does not scatter needs; SampleLayer's first case).
+void SampleLayerWithoutKernel(const LayerOptics& lo, const std::vector<char>& alive, const DirectionGrid& grid,
+                              LayerGrid* g);
+
 // Fills g (every field but alpha's renormalisation and sigt_max) for layer lo: cosines at the nodes alive
 // in it, true coefficients, and the kernel samples at this wavelength. shared_mutex not null: the geometry
 // is shared between wavelengths in *shared (built by the first wavelength that needs it).

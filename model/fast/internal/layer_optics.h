@@ -69,6 +69,10 @@ Status CheckFlake(const Flake& flake, const std::string& where);
 FlakeTable MakeFlakeTable(const FlakeOptics& optics, double lambda_nm);
 
 // ---------------------------------------------------------------------------------------------------
+// The largest |g| of a pigment's Henyey-Greenstein phase function that the solve takes: at |g| -> 1 the
+// phase function tends to a delta that no quadrature resolves, and 0.999 is already a lobe of about 2.6°.
+inline constexpr double kMaxAbsHgG = 0.999;
+
 // A layer's scatterers at one wavelength (concentrations at profile scale 1).
 struct LayerOptics {
   double n = 1.5;
