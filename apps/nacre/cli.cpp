@@ -108,6 +108,30 @@ void WarnDeprecated(const std::string& old_name, const std::string& new_name) {
   std::cerr << "nacre: " << old_name << " is deprecated; use " << new_name << std::endl;
 }
 
+CLI::Option* AddPaintOption(CLI::App* sub, std::string* path, const std::string& help, PaintArg form) {
+  return sub->add_option(form == PaintArg::kAlsoPositional ? "paint,--paint" : "--paint", *path, help);
+}
+
+void AddGeometryOptions(CLI::App* sub, std::string* geometry_csv, bool* astm) {
+  // Giving both, or neither, is the command's own error, as it may take a third way (scan's --plan).
+  sub->add_option(
+      "--geometry", *geometry_csv,
+      "CSV with header theta_i,phi_i,theta_o,phi_o in degrees (wi toward the light, wo toward the "
+      "detector)");
+  sub->add_flag("--astm-e2194", *astm, "the six ASTM E2194 multi-angle geometries (45° incidence)");
+}
+
+void AddColourOptions(CLI::App* sub, std::string* illuminant, std::string* observer,
+                      const std::string& when) {
+  const std::string note = when.empty() ? "" : " (" + when + ")";
+  sub->add_option("--illuminant", *illuminant, "D65, D50 or A" + note)->default_val("D65");
+  sub->add_option("--observer", *observer, "2 (CIE 1931) or 10 (CIE 1964) degrees" + note)->default_val("10");
+}
+
+CLI::Option* AddWavelengthGridOption(CLI::App* sub, std::string* step, const std::string& steps) {
+  return sub->add_option("--grid", *step, "wavelength step over 380-780 nm: " + steps)->default_val("10");
+}
+
 CLI::Option* AddResolutionDegOption(CLI::App* sub, double* resolution_deg, const std::string& help) {
   return sub->add_option("--resolution-deg", *resolution_deg, help)
       ->check(NumberIn(0.01, 10))

@@ -97,6 +97,24 @@ CLI::Option* AddDeprecatedSpelling(CLI::App* sub, const std::string& old_name, C
   old->each([old_name, new_name](const std::string&) { WarnDeprecated(old_name, new_name); });
   return old;
 }
+// Option groups that several commands share, each declared here once so that the names, values and help
+// agree (docs/commands/README.md, "Option names"):
+// - the paint: --paint P.json (`help` for a command-specific role, as fit's start composition); the commands
+//   that read nothing but the paint (flake-colors, formulation) also take it as their positional argument;
+enum class PaintArg { kOption, kAlsoPositional };
+CLI::Option* AddPaintOption(CLI::App* sub, std::string* path,
+                            const std::string& help = "paint composition (nacre.paint/1 JSON)",
+                            PaintArg form = PaintArg::kOption);
+// - the geometries: --geometry G.csv or --astm-e2194 (read with ReadGeometries below);
+void AddGeometryOptions(CLI::App* sub, std::string* geometry_csv, bool* astm);
+// - the colour: --illuminant D65|D50|A and --observer 2|10 (`when` says when they apply, as "with --output
+//   lab"); defaults D65 and 10;
+void AddColourOptions(CLI::App* sub, std::string* illuminant, std::string* observer,
+                      const std::string& when = "");
+// - the wavelength grid: --grid 10|5|1 nm over 380-780 nm (`steps` lists what the command takes), default 10.
+CLI::Option* AddWavelengthGridOption(CLI::App* sub, std::string* step,
+                                     const std::string& steps = "10, 5 or 1");
+
 // The ray map's merging step (render/raymap.h), [0.01, 10] degrees, default 0.5.
 CLI::Option* AddResolutionDegOption(CLI::App* sub, double* resolution_deg, const std::string& help);
 

@@ -247,17 +247,13 @@ void Setup(CLI::App& app) {
       "Spectral BRDF (sr^-1, top-surface mirror reflection excluded) of a paint at given geometries, or XYZ "
       "/ "
       "CIELAB of the reflectance factor pi f; prints theta_i,phi_i,theta_o,phi_o then the values");
-  sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
-  sub->add_option("--geometry", args->geometry,
-                  "CSV with header theta_i,phi_i,theta_o,phi_o in degrees (wi toward the light, wo toward "
-                  "the detector)");
-  sub->add_flag("--astm-e2194", args->astm, "the six ASTM E2194 multi-angle geometries (45° incidence)");
+  AddPaintOption(sub, &args->paint)->required();
+  AddGeometryOptions(sub, &args->geometry, &args->astm);
   sub->add_option("--model", args->model, std::string("paint model: ") + kModelNames)->default_val("fast");
   sub->add_option("--output", args->output, "spectral (f_<nm> columns), xyz or lab (of R = pi f)")
       ->default_val("spectral");
-  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A (xyz, lab)")->default_val("D65");
-  sub->add_option("--observer", args->observer, "2 or 10 degrees (xyz, lab)")->default_val("10");
-  sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
+  AddColourOptions(sub, &args->illuminant, &args->observer, "xyz, lab");
+  AddWavelengthGridOption(sub, &args->grid);
   AddThreadsOption(sub, &args->threads, "worker threads (0: all cores)")->default_val(0);
   sub->add_flag("--with-errors", args->with_errors, "also print standard errors (u_ columns; 0 for fast)");
   AddQuadratureOption(sub, &args->quadrature,

@@ -288,12 +288,10 @@ void Setup(CLI::App& app) {
                                      "The fast model, the full Monte Carlo model (explicit flakes) and the "
                                      "implicit-flake Monte Carlo side by "
                                      "side: Y, CIELAB, relative differences and CIEDE2000 per geometry");
-  sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
-  sub->add_option("--geometry", args->geometry, "CSV with header theta_i,phi_i,theta_o,phi_o in degrees");
-  sub->add_flag("--astm-e2194", args->astm, "the six ASTM E2194 multi-angle geometries (45° incidence)");
-  sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
-  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->default_val("D65");
-  sub->add_option("--observer", args->observer, "2 or 10 degrees")->default_val("10");
+  AddPaintOption(sub, &args->paint)->required();
+  AddGeometryOptions(sub, &args->geometry, &args->astm);
+  AddWavelengthGridOption(sub, &args->grid);
+  AddColourOptions(sub, &args->illuminant, &args->observer);
   AddDetectorConeOption(sub, &args->cone_deg, "detector cone half-angle in degrees")->default_val(2);
   sub->add_option("--target-rel-error", args->target_rel_error,
                   "Monte Carlo: stop at this relative standard error of every geometry's spectral mean")

@@ -98,7 +98,7 @@ void Setup(CLI::App& app) {
       "export",
       "Write a paint for other renderers: --format rgl-bsdf, the measured-BSDF tensor file of pbrt-v4's and "
       "Mitsuba 3's `measured` material (fast model, clear coat baked in as a GGX lobe; docs/export.md)");
-  sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
+  AddPaintOption(sub, &args->paint)->required();
   sub->add_option("--format", args->format, "file format: rgl-bsdf")->default_val("rgl-bsdf");
   sub->add_option("--out", args->out, "file to write (e.g. paint.bsdf)")->required();
   sub->add_option("--resolution", args->resolution,
@@ -106,7 +106,7 @@ void Setup(CLI::App& app) {
       ->check(NumberIn(static_cast<double>(render::kMinRglResolution),
                        static_cast<double>(render::kMaxRglResolution)))
       ->default_val(32);
-  sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10 or 5")->default_val("10");
+  AddWavelengthGridOption(sub, &args->grid, "10 or 5");
   sub->add_option("--coat-roughness", args->coat_roughness, "GGX alpha of the baked clear-coat reflection")
       ->check(NumberIn(render::kMinCoatRoughness, render::kMaxCoatRoughness))
       ->default_val(0.03);

@@ -190,7 +190,7 @@ void Setup(CLI::App& app) {
          "--samples", a->samples,
          "SAMPLES.csv: theta_i,phi_i,theta_o,phi_o,f_<nm>...,u_<nm>... (sidecar SAMPLES.json beside it)")
       ->required();
-  sub->add_option("--paint", a->paint, "Start composition (nacre.paint/1 JSON)")->required();
+  AddPaintOption(sub, &a->paint, "start composition (nacre.paint/1 JSON)")->required();
   AddFitSolverOptions(sub, &a->solver, "", /*required_free=*/true);
   sub->add_option("--out", a->out, "FITTED.json: the start composition with the fitted values")->required();
   sub->add_option("--report", a->report,
@@ -202,7 +202,7 @@ void Setup(CLI::App& app) {
                                  "Synthetic SAMPLES.csv/.json from a composition (fast model with aperture "
                                  "and noise, or the full model)");
   auto s = std::make_shared<SynthArgs>();
-  syn->add_option("--paint", s->paint, "Composition (nacre.paint/1 JSON)")->required();
+  AddPaintOption(syn, &s->paint)->required();
   syn->add_option(
       "--geometries", s->geometries,
       "astm (the 6 ASTM E2194 geometries), scan:N (N-geometry hemisphere scan) or astm+plane:N (the "
@@ -212,7 +212,7 @@ void Setup(CLI::App& app) {
   syn->add_option("--u-floor", s->absolute_u, "Absolute floor of u in sr^-1 (default 1e-4)")
       ->check(NumberIn(0, kInf, Ends::kOpenBelow));
   syn->add_option("--seed", s->seed, "Noise seed (default 1)");
-  syn->add_option("--grid", s->grid, "Wavelength step over 380-780 nm: 10, 5 or 1 (default 10)");
+  AddWavelengthGridOption(syn, &s->grid);
   syn->add_option("--out", s->out, "SAMPLES.csv to write (the sidecar goes beside it)")->required();
   syn->add_option("--model", s->model_name,
                   "fast (default) or full (Monte Carlo, explicit flakes; its detector cone = "

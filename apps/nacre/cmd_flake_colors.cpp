@@ -79,12 +79,10 @@ void Setup(CLI::App& app) {
       "flake-colors",
       "The interference colour of each flake of a paint: CIELAB of its reflectance at normal "
       "incidence inside its binder");
-  sub->add_option("paint", args->paint, "Paint document (nacre.paint/1 JSON)")->required();
-  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
-  sub->add_option("--observer", args->observer, "2 (CIE 1931) or 10 (CIE 1964) degrees")
-      ->capture_default_str();
-  CLI::Option* grid = sub->add_option("--grid", args->step, "Wavelength step over 380-780 nm: 10, 5 or 1")
-                          ->capture_default_str();
+  AddPaintOption(sub, &args->paint, "paint composition (nacre.paint/1 JSON)", PaintArg::kAlsoPositional)
+      ->required();
+  AddColourOptions(sub, &args->illuminant, &args->observer);
+  CLI::Option* grid = AddWavelengthGridOption(sub, &args->step);
   AddDeprecatedSpelling(sub, "--step", grid, &args->step);
   sub->add_flag("--spectra", args->spectra, "Also print every flake's R(lambda) as CSV after the table");
   sub->callback([args] { Run(*args); });

@@ -29,7 +29,8 @@ void Setup(CLI::App& app) {
       app.add_subcommand("formulation",
                          "Print a paint as a formulation sheet: per layer, each component's volume fraction, "
                          "volume and mass per litre, and the wet film thickness for the volume solids");
-  sub->add_option("paint", args->paint, "Paint document (nacre.paint/1 JSON)")->required();
+  AddPaintOption(sub, &args->paint, "paint composition (nacre.paint/1 JSON)", PaintArg::kAlsoPositional)
+      ->required();
   sub->add_option("--solids-fraction", args->solids_fraction,
                   "Volume solids of the wet paint, in (0, 1]: wet thickness = dry thickness / F")
       ->capture_default_str()

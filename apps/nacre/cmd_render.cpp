@@ -128,7 +128,7 @@ void Setup(CLI::App& app) {
       "1) and an optional sRGB PNG preview");
   sub->add_option("--raymap", args->raymap, "ray map written by nacre raymap");
   sub->add_option("--scene", args->scene, "scene file (nacre.scene/1), traced first");
-  sub->add_option("--paint", args->paint, "paint for every painted object (the left half of a split sphere)");
+  AddPaintOption(sub, &args->paint, "paint for every painted object (the left half of a split sphere)");
   sub->add_option("--paint-b", args->paint_b, "paint for the right half of every split sphere");
   sub->add_option("--out", args->out, "OpenEXR image to write")->required();
   sub->add_option("--png", args->png, "also write an sRGB PNG preview (tone map: docs/render.md)");

@@ -614,9 +614,7 @@ void Setup(CLI::App& app) {
   CLI::App* sub =
       app.add_subcommand("scan", "Measure a sample's BRDF at planned geometries, durably and resumably");
   AddTransportOptions(sub, &args->transport);
-  sub->add_option("--geometry", args->geometry_csv,
-                  "CSV of geometries: theta_i,phi_i,theta_o,phi_o (degrees)");
-  sub->add_flag("--astm-e2194", args->astm, "The ASTM E2194 multi-angle geometries");
+  AddGeometryOptions(sub, &args->geometry_csv, &args->astm);
   sub->add_option("--plan", args->plan_file,
                   "A plan file (nacre.plan/1: astm-e2194, in-plane, hemisphere, list)");
   sub->add_option("--out", args->out,
@@ -642,8 +640,7 @@ void Setup(CLI::App& app) {
   sub->add_option("--detector-half-angle-deg", args->detector_half_angle_deg,
                   "Detector aperture, for the comparison")
       ->capture_default_str();
-  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
-  sub->add_option("--observer", args->observer, "2 or 10 (degrees)")->capture_default_str();
+  AddColourOptions(sub, &args->illuminant, &args->observer, "for the comparison");
   sub->add_flag("--quiet", args->quiet, "No progress messages on stderr");
   sub->add_option(
       "--watchdog-ms", args->watchdog_ms,

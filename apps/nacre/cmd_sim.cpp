@@ -241,7 +241,7 @@ void Setup(CLI::App& app) {
   auto args = std::make_shared<SimArgs>();
   CLI::App* sub =
       app.add_subcommand("sim", "Run the simulated rig (firmware, devices, sample) over a socket");
-  sub->add_option("--paint", args->paint, "Paint composition (nacre.paint/1 JSON) to mount as the sample");
+  AddPaintOption(sub, &args->paint, "paint composition (nacre.paint/1 JSON) to mount as the sample");
   sub->add_flag("--white", args->white_sample, "Mount a white tile as the sample (no paint)");
   sub->add_option(
       "--model", args->model,

@@ -134,7 +134,7 @@ void Setup(CLI::App& app) {
       "Sparkle and graininess of a paint from a simulated texture camera along the normal of a flat sample: "
       "directional light at 15, 45 and 75 degrees (sparkle) and diffuse light (graininess); prints "
       "illumination,sparkle_area,sparkle_intensity,sparkle_grade,graininess (docs/sparkle.md)");
-  sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
+  AddPaintOption(sub, &args->paint)->required();
   sub->add_option("--pixel-um", args->pixel_um, "the camera's pixel on the sample, micrometres")
       ->check(NumberIn(0.5, 1000))
       ->default_val(10);

@@ -112,11 +112,8 @@ void Setup(CLI::App& app) {
                   "CSV file with header nm,value: reflectance factor at increasing wavelengths (nm), linear "
                   "between them, held constant beyond the ends ('-': stdin)")
       ->required();
-  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A")->capture_default_str();
-  sub->add_option("--observer", args->observer, "2 (CIE 1931) or 10 (CIE 1964), degrees")
-      ->capture_default_str();
-  sub->add_option("--grid", args->grid, "Wavelength step over 380-780 nm: 10, 5 or 1 (nm)")
-      ->capture_default_str();
+  AddColourOptions(sub, &args->illuminant, &args->observer);
+  AddWavelengthGridOption(sub, &args->grid);
   sub->callback([args] { Run(*args); });
 }
 

@@ -65,7 +65,7 @@ void Setup(CLI::App& app) {
       "Edit a paint's composition live in a browser: a slider per numeric field, the scene reshaded on "
       "each change, multi-angle CIELAB and dE00 against a reference, spectra; save as nacre.paint/1 or "
       "as the formulation sheet (docs/studio.md). Runs until Ctrl-C or SIGTERM");
-  sub->add_option("--paint", args->studio.paint_path, "paint to edit (nacre.paint/1 JSON)")->required();
+  AddPaintOption(sub, &args->studio.paint_path, "paint to edit (nacre.paint/1 JSON)")->required();
   sub->add_option(
       "--scene", args->studio.scene_path,
       "scene (nacre.scene/1); its left halves and whole objects show the edited paint, right halves the "

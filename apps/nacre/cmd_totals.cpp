@@ -68,15 +68,14 @@ void Setup(CLI::App& app) {
       "Directional-hemispherical reflectance (SCI with the specular parts, SCE without), transmittance and "
       "diffuse-illumination reflectance/transmittance of a paint (fast model); prints "
       "nm,R_sci,R_sce,T,Rd_sci,Td");
-  sub->add_option("--paint", args->paint, "paint composition (nacre.paint/1 JSON)")->required();
+  AddPaintOption(sub, &args->paint)->required();
   sub->add_option("--theta-i", args->theta_i_deg, "angle of incidence in degrees, in [0, 90)")
       ->default_val(8);
   sub->add_option("--output", args->output,
                   "spectral (one row per wavelength) or lab (CIELAB of R_sci, R_sce)")
       ->default_val("spectral");
-  sub->add_option("--illuminant", args->illuminant, "D65, D50 or A (with --output lab)")->default_val("D65");
-  sub->add_option("--observer", args->observer, "2 or 10 (degrees, with --output lab)")->default_val("10");
-  sub->add_option("--grid", args->grid, "wavelength step over 380-780 nm: 10, 5 or 1")->default_val("10");
+  AddColourOptions(sub, &args->illuminant, &args->observer, "with --output lab");
+  AddWavelengthGridOption(sub, &args->grid);
   AddThreadsOption(sub, &args->threads, "worker threads over wavelengths (0: all cores)")->default_val(0);
   AddQuadratureOption(sub, &args->quadrature,
                       "quadrature nodes on the escape cone and on each trapped segment")
