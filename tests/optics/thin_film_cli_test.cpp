@@ -2,54 +2,29 @@
 // evaluation of the same stack at full precision, and bad input must exit 2 with one line on stderr naming
 // the offending token.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cmath>
-#include <cstdio>
-#include <fstream>
 #include <numbers>
-#include <sstream>
 #include <string>
 
 #include "base/csv.h"
 #include "model/optics/thin_film.h"
+#include "tests/cli/nacre_process.h"
 
 namespace nacre {
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out, err;
-};
+using testing_cli::CountLines;
+using testing_cli::ToolResult;
 
-RunResult RunTool(const std::string& args) {
-  const std::string err_path = testing::TempDir() + "/thin_film_cli_stderr.txt";
-  const std::string command = std::string("'") + NACRE_TOOL + "' thin-film " + args + " 2>'" + err_path + "'";
-  RunResult r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0) r.out.append(buf, n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream err(err_path);
-  std::ostringstream ss;
-  ss << err.rdbuf();
-  r.err = ss.str();
-  return r;
-}
-
-int CountLines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
+ToolResult RunThinFilm(const std::string& args) {
+  return testing_cli::RunTool(NACRE_TOOL, "thin-film " + args);
 }
 
 TEST(ThinFilmCliTest, OutputEqualsLibrary) {
   const std::string stack_text = "1.5|TiO2_rutile:60|mica:300|TiO2_rutile:60|1.5";
-  const RunResult r = RunTool("--stack '" + stack_text + "' --nm 450,500:600:25 --theta-i 30");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const ToolResult r = RunThinFilm("--stack '" + stack_text + "' --nm 450,500:600:25 --theta-i 30");
+  ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.err, "");
   StatusOr<CsvTable> table = ParseCsv(r.out, "stdout", {"nm", "R_s", "R_p", "R", "T_s", "T_p", "T"});
   ASSERT_TRUE(table.ok()) << table.status().message() << "\n" << r.out;
@@ -75,8 +50,9 @@ TEST(ThinFilmCliTest, OutputEqualsLibrary) {
 
 TEST(ThinFilmCliTest, DefaultsBackSideAbsorptanceAndWarning) {
   // Default grid 380:780:10 (41 rows) at normal incidence; rutile below 430 nm is flagged on stderr.
-  const RunResult r = RunTool("--stack '1|TiO2_rutile:100|0.96+6.69i:15|1.52' --side back --absorptance");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const ToolResult r =
+      RunThinFilm("--stack '1|TiO2_rutile:100|0.96+6.69i:15|1.52' --side back --absorptance");
+  ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.err.find("warning"), std::string::npos);
   EXPECT_EQ(CountLines(r.err), 1);
   StatusOr<CsvTable> table = ParseCsv(r.out, "stdout", {"nm", "R", "T", "A_s", "A_p", "A"});
@@ -112,8 +88,8 @@ TEST(ThinFilmCliTest, BadInputExitsTwoNamingTheToken) {
       {"--nm 500", "--stack"},
   };
   for (const Case& c : cases) {
-    const RunResult r = RunTool(c.args);
-    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    const ToolResult r = RunThinFilm(c.args);
+    EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
     EXPECT_EQ(r.out, "") << c.args;
     EXPECT_EQ(CountLines(r.err), 1) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.must_contain), std::string::npos) << c.args << " -> " << r.err;

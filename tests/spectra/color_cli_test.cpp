@@ -1,29 +1,25 @@
 // Runs the built `nacre` binary's colour commands (color-diff, spectrum-to-lab) end to end: outputs,
 // bad input with exit status 2 and a one-line message naming the place, and agreement with the library.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 
 #include "base/csv.h"
 #include "model/spectra/color_difference.h"
 #include "model/spectra/color_space.h"
 #include "model/spectra/colorimetry.h"
+#include "tests/cli/nacre_process.h"
 
 namespace nacre {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int status = -1;
-  std::string out, err;
-};
+using Result = testing_cli::ToolResult;
 
 class ColorCliTest : public ::testing::Test {
  protected:
@@ -39,31 +35,11 @@ class ColorCliTest : public ::testing::Test {
     std::ofstream(p) << text;
     return p.string();
   }
-  static std::string Slurp(const fs::path& p) {
-    std::ifstream in(p);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+  static Result Run(const std::string& args, const std::string& stdin_path = "") {
+    return testing_cli::RunTool(NACRE_BIN, args, stdin_path);
   }
-  Result Run(const std::string& args, const std::string& stdin_path = "") {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    std::string cmd =
-        std::string("'") + NACRE_BIN + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
-    if (!stdin_path.empty()) cmd += " <'" + stdin_path + "'";
-    const int raw = std::system(cmd.c_str());
-    Result r;
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    r.out = Slurp(out);
-    r.err = Slurp(err);
-    return r;
-  }
-  // Bad input: exit status 2, nothing on stdout, one line on stderr containing `needle`.
-  void ExpectBadInput(const Result& r, const std::string& needle) {
-    EXPECT_EQ(r.status, 2) << r.err;
-    EXPECT_TRUE(r.out.empty()) << r.out;
-    ASSERT_FALSE(r.err.empty());
-    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "expected one line: " << r.err;
-    EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.err;
+  static void ExpectBadInput(const Result& r, const std::string& needle) {
+    testing_cli::ExpectBadInput(r, needle);
   }
 
   fs::path dir_;
