@@ -7,8 +7,9 @@
 
 namespace nacre::bench {
 
-// The median of v (the upper one of an even count).
+// The median of v (the upper one of an even count; 0 for none).
 inline double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }

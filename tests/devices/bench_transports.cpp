@@ -26,6 +26,7 @@
 #include "drivers/rig.h"
 #include "drivers/serial/serial_transport.h"
 #include "drivers/usb/usb_transport.h"
+#include "tests/bench_timing.h"
 #include "tests/devices/fake_serial_rig.h"
 #include "tests/devices/fake_usb_rig.h"
 #include "tests/devices/sim_endpoint.h"
@@ -37,12 +38,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr double kUsbFullSpeedBulkBytesPerS = 19 * 64 * 1000.0;  // USB 2.0 spec, table 5-9
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 struct Row {
   std::string transport, line;
@@ -142,7 +137,7 @@ int Run(int n, int runs) {
       "measured (spectra/s, median [min, max]) | ratio to limit |\n");
   std::printf("|---|---|---:|---:|---:|---:|---:|\n");
   for (const Row& r : rows) {
-    const double med = Median(r.rates);
+    const double med = nacre::bench::Median(r.rates);
     std::printf("| %s | %s | %.0f | %.0f + %.0f | %.1f | %.1f [%.1f, %.1f] | %.2f |\n", r.transport.c_str(),
                 r.line.c_str(), r.line_bytes_per_s, r.bytes_to_host, r.bytes_to_device, r.limit, med,
                 *std::min_element(r.rates.begin(), r.rates.end()),

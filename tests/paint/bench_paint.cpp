@@ -9,19 +9,14 @@
 
 #include "model/paint/flake_optics.h"
 #include "model/paint/paint.h"
+#include "tests/bench_timing.h"
 
 namespace {
 
+// Seconds per call of f, the median of 7 runs.
 template <typename F>
 double MedianSeconds(F&& f) {
-  std::vector<double> t;
-  for (int i = 0; i < 7; ++i) {
-    const auto a = std::chrono::steady_clock::now();
-    f();
-    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
-  }
-  std::sort(t.begin(), t.end());
-  return t[3];
+  return nacre::bench::MedianNsPerCall(f, 1, 7) * 1e-9;
 }
 
 }  // namespace

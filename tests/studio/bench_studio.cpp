@@ -18,6 +18,7 @@
 #include "apps/nacre/dashboard/server.h"
 #include "apps/nacre/studio/studio.h"
 #include "model/spectra/color_difference.h"
+#include "tests/bench_timing.h"
 // After Eigen (through the studio): OpenSSL's headers, which httplib includes, define a macro that
 // breaks Eigen's.
 #include <httplib.h>
@@ -30,11 +31,6 @@ std::vector<nacre::Lab> StartLab(const nacre::studio::Studio& s) {
   for (const auto& r : state["rows"])
     out.push_back({r["lab"][0].get<double>(), r["lab"][1].get<double>(), r["lab"][2].get<double>()});
   return out;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
 }
 
 }  // namespace
@@ -143,8 +139,9 @@ int main(int argc, char** argv) {
     std::printf("| %g | %s | %g | %s | %zu | %.0f | %.0f | %.1f | %.0f | %.1f | %.1f | %.0f | %.2f |\n",
                 s.resolution_deg, s.quadrature ? std::to_string(s.quadrature).c_str() : "default", s.step_nm,
                 s.polar_nodes ? std::to_string(s.polar_nodes).c_str() : "default", (*studio)->EntryCount(),
-                Median(end_to_end), *std::max_element(end_to_end.begin(), end_to_end.end()), Median(model),
-                Median(shade), Median(tone), Median(png), Median(lab_ms), lab_error);
+                nacre::bench::Median(end_to_end), *std::max_element(end_to_end.begin(), end_to_end.end()),
+                nacre::bench::Median(model), nacre::bench::Median(shade), nacre::bench::Median(tone),
+                nacre::bench::Median(png), nacre::bench::Median(lab_ms), lab_error);
     std::fflush(stdout);
   }
   return 0;
