@@ -245,9 +245,8 @@ StatusOr<std::unique_ptr<Studio>> Studio::Create(const StudioOptions& options) {
     }
   } else {
     if (!ref.empty()) {
-      auto rp = LoadPaint(ref);
-      if (!rp.ok()) return rp.status();
-      auto rm = Model(*rp, options);
+      NACRE_ASSIGN_OR_RETURN(const Paint rp, LoadPaint(ref));
+      auto rm = Model(rp, options);
       if (!rm.ok()) return rm.status().WithContext(ref);
       m.reference_model = std::move(rm).value();
       m.reference_kind = "paint";
@@ -322,38 +321,33 @@ Status Studio::Apply(const std::string& doc_text, Timing* timing) {
   Impl& m = *impl_;
   Timing t;
   const auto t0 = Clock::now();
-  auto paint = ParsePaint(doc_text);
-  if (!paint.ok()) return paint.status();
+  NACRE_ASSIGN_OR_RETURN(const Paint paint, ParsePaint(doc_text));
   t.parse_ms = Ms(t0);
   auto t1 = Clock::now();
-  auto model = Model(*paint, m.options);
-  if (!model.ok()) return model.status();
+  NACRE_ASSIGN_OR_RETURN(std::unique_ptr<SpectralBrdf> model, Model(paint, m.options));
   t.model_ms = Ms(t1);
   t1 = Clock::now();
   std::vector<const SpectralBrdf*> slot_models;
   for (size_t i = 0; i < m.map.slots.size(); ++i)
-    slot_models.push_back(m.edited_slot[i] ? model->get() : m.zero.get());
-  auto image = render::Shade(m.map, slot_models, m.options.threads);
-  if (!image.ok()) return image.status();
-  for (size_t i = 0; i < image->rgb.size(); ++i) image->rgb[i] += m.fixed.rgb[i];
+    slot_models.push_back(m.edited_slot[i] ? model.get() : m.zero.get());
+  NACRE_ASSIGN_OR_RETURN(auto image, render::Shade(m.map, slot_models, m.options.threads));
+  for (size_t i = 0; i < image.rgb.size(); ++i) image.rgb[i] += m.fixed.rgb[i];
   t.shade_ms = Ms(t1);
   t1 = Clock::now();
-  const auto rgb8 = render::ToneMap(*image, &m.ev);
+  const auto rgb8 = render::ToneMap(image, &m.ev);
   t.tonemap_ms = Ms(t1);
   t1 = Clock::now();
-  auto png = EncodePng(image->width, image->height, rgb8);
-  if (!png.ok()) return png.status();
+  NACRE_ASSIGN_OR_RETURN(auto png, EncodePng(image.width, image.height, rgb8));
   t.png_ms = Ms(t1);
   t1 = Clock::now();
-  auto f = EvalAt(**model, m.geometries);
-  auto lab = LabOf((*model)->wavelengths_nm(), f);
-  if (!lab.ok()) return lab.status();
+  auto f = EvalAt(*model, m.geometries);
+  NACRE_ASSIGN_OR_RETURN(auto lab, LabOf(model->wavelengths_nm(), f));
   t.lab_ms = Ms(t1);
   t.total_ms = Ms(t0);
-  m.edited = std::move(model).value();
-  m.png = std::move(png).value();
+  m.edited = std::move(model);
+  m.png = std::move(png);
   m.f = std::move(f);
-  m.lab = std::move(lab).value();
+  m.lab = std::move(lab);
   m.version++;
   m.timing = t;
   if (timing) *timing = t;
