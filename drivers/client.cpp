@@ -24,8 +24,6 @@ std::string Hex(uint32_t v) {
 
 }  // namespace
 
-int64_t Transport::NowUs() const { return drivers::NowUs(); }
-
 std::string DescribeFaults(uint32_t faults) {
   if (faults == 0) return "none";
   std::string s;

@@ -1,0 +1,14 @@
+#include "transport/transport.h"
+
+#include <chrono>
+
+namespace nacre::drivers {
+
+// The steady wall clock; the in-process simulator's link overrides it with its simulated time.
+int64_t Transport::NowUs() const {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace nacre::drivers
