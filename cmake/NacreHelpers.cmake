@@ -34,21 +34,36 @@ function(nacre_add_library name)
   nacre_set_warnings(${name})
 endfunction()
 
-# nacre_add_test(name SOURCES ... LIBS ... [LABELS ...] [TIMEOUT s] [ENV ...])
-# One GoogleTest executable per call; registered with CTest as a whole (one CTest entry per executable
-# keeps the 2-core CI cheap) and run from the source data folder's parent so tests can read data/.
+# nacre_add_test(name SOURCES ... LIBS ... [LABELS ...] [TIMEOUT s] [ENV ...] [SHARDS n])
+# One GoogleTest executable per call, run from the source data folder's parent so tests can read data/.
+# It is one CTest entry, or with SHARDS n > 1 the n shards of GoogleTest's own sharding (GTEST_TOTAL_SHARDS,
+# GTEST_SHARD_INDEX), name_shard0 ... name_shard<n-1>, which `ctest -j` runs side by side. One entry per
+# program rather than per case (gtest_discover_tests): a program's cases share what it builds once (models,
+# traced scenes), which one process per case would build again for each of the ~450 cases; the slow programs
+# are sharded instead.
 function(nacre_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS;ENV" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT;SHARDS" "SOURCES;LIBS;LABELS;ENV" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE NACRE_DATA_DIR="${NACRE_SOURCE_DATA_DIR}")
   nacre_set_warnings(${name})
-  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
-  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
-                       ENVIRONMENT "${ARG_ENV}")
+  if(ARG_SHARDS AND ARG_SHARDS GREATER 1)
+    math(EXPR last "${ARG_SHARDS} - 1")
+    foreach(i RANGE ${last})
+      set(env ${ARG_ENV})
+      list(APPEND env GTEST_TOTAL_SHARDS=${ARG_SHARDS} GTEST_SHARD_INDEX=${i})
+      add_test(NAME ${name}_shard${i} COMMAND ${name} --gtest_brief=1)
+      set_tests_properties(${name}_shard${i} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+                           ENVIRONMENT "${env}")
+    endforeach()
+  else()
+    add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+                         ENVIRONMENT "${ARG_ENV}")
+  endif()
   get_property(deferred DIRECTORY PROPERTY NACRE_TEST_KINDS_DEFERRED)
   if(NOT deferred)
     set_property(DIRECTORY PROPERTY NACRE_TEST_KINDS_DEFERRED ON)
@@ -66,8 +81,10 @@ set(NACRE_SLOW_TESTS full_fast_agreement_test protocol_model_spin_check nacre_cl
     scan_soak_cli_test dashboard_scan_test)
 function(nacre_label_tests)
   get_property(names DIRECTORY PROPERTY TESTS)
-  foreach(t ${names})
-    get_test_property(${t} LABELS labels)
+  foreach(test ${names})
+    set(t ${test})
+    string(REGEX REPLACE "_shard[0-9]+$" "" t "${t}")  # a shard is labelled as its program
+    get_test_property(${test} LABELS labels)
     if(labels MATCHES "fuzz")
       set(kind "")
     elseif(labels MATCHES "cli" OR t MATCHES "_cli_test$|^paint_cli_|_browser_test$|^dashboard_scan_test$|^command_reference_in_step$|^nacre_version$")
@@ -80,10 +97,10 @@ function(nacre_label_tests)
       set(kind unit)
     endif()
     if(kind)
-      set_property(TEST ${t} APPEND PROPERTY LABELS ${kind})
+      set_property(TEST ${test} APPEND PROPERTY LABELS ${kind})
     endif()
     if(t IN_LIST NACRE_SLOW_TESTS)
-      set_property(TEST ${t} APPEND PROPERTY LABELS slow)
+      set_property(TEST ${test} APPEND PROPERTY LABELS slow)
     endif()
   endforeach()
 endfunction()

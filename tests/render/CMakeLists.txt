@@ -2,7 +2,7 @@
 # the `nacre raymap` / `nacre render` commands end to end; the reshading benchmark.
 find_package(OpenEXR REQUIRED)  # the tests write EXR files of their own (one without R, G, B)
 nacre_add_test(render_test SOURCES render_test.cpp LIBS nacre_render nacre_fast nacre_paint OpenEXR::OpenEXR)
-nacre_add_test(glints_test SOURCES glints_test.cpp LIBS nacre_render nacre_fast nacre_paint nacre_sparkle)
+nacre_add_test(glints_test SOURCES glints_test.cpp LIBS nacre_render nacre_fast nacre_paint nacre_sparkle SHARDS 2)
 nacre_add_test(exchange_test SOURCES tensor_file_test.cpp LIBS nacre_render)
 # The RGL measured-BSDF export (pbrt-v4, Mitsuba 3) against the paints' fast model.
 nacre_add_test(rgl_export_test SOURCES rgl_export_test.cpp LIBS nacre_render nacre_fast nacre_paint)
