@@ -14,5 +14,8 @@ nacre_add_library(nacre_firmware SOURCES
   firmware/config.cpp
   firmware/motion.cpp
   firmware/firmware.cpp
+  firmware/motion_control.cpp
+  firmware/measurement.cpp
+  firmware/safety.cpp
   PUBLIC_LIBS nacre_protocol)
 target_compile_options(nacre_firmware PRIVATE ${NACRE_FIRMWARE_FLAGS})

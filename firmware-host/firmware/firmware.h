@@ -51,6 +51,9 @@ class Firmware {
   static constexpr int kReplaySlots = 8;
 
  private:
+  // The members are defined by concept: firmware.cpp (link, dispatch, reports), motion_control.cpp,
+  // measurement.cpp and safety.cpp; firmware_internal.h holds what they share.
+
   // ---- Link and dispatch ----
   void HandleFrame(Link link, const proto::FrameDecoder::Result& result);
   // Executes a request (size and flags already checked) and encodes its response into tx_; returns its size.
@@ -91,7 +94,12 @@ class Firmware {
   void StartNextLeg();
   void StartHomingAxis();
   void StepMotion();
-  void StepHoming();
+  void StepHoming();      // the axis being homed: StepHomingSeek or StepHomingMove, by home_step_
+  void StepHomingSeek();  // kSeekFast, kSeekSlow: toward the switch until it closes or the travel runs out
+  void StepHomingMove();  // kBackoff, kPostMove: to home_step_target_raw_, then the next step or axis
+  void BeginHomeStep(HomeStep step, int32_t target_raw);
+  void FailHoming();                        // latches kHomingFailed for the axis being homed and halts
+  void CommandHomingSetpoint(int32_t raw);  // of the axis being homed (to the HAL only when it changes)
   void FinishMotion(proto::ErrorCode result);
   void HaltMotion(proto::ErrorCode result);  // hold at the encoder positions at once
   void HoldAtEncoders();                     // setpoints := encoder positions on every axis

@@ -369,6 +369,85 @@ TEST(Payload, RejectsBadValuesWithTheFieldOffset) {
   EXPECT_EQ(offset, 16u);
 }
 
+// Decodes `valid`'s encoding after setting the bytes in `patches` (offset, value) and resizing it to `size`
+// (when given); returns the error code and the reported offset.
+struct Decoded {
+  ErrorCode code;
+  uint32_t offset;
+  bool operator==(const Decoded&) const = default;
+};
+template <typename M>
+Decoded DecodePatched(const M& valid, std::initializer_list<std::pair<size_t, int>> patches, int size = -1) {
+  std::vector<uint8_t> p(kMaxPayload);
+  p.resize(EncodePayload(valid, p));
+  for (const auto& [at, v] : patches) p.at(at) = static_cast<uint8_t>(v);
+  if (size >= 0) p.resize(static_cast<size_t>(size), 0);
+  M m;
+  uint32_t offset = 0xDEADBEEF;
+  const ErrorCode code = DecodePayload(p, &m, &offset);
+  return {code, offset};
+}
+constexpr ErrorCode kValue = ErrorCode::kPayloadValue;
+constexpr ErrorCode kLength = ErrorCode::kPayloadLength;
+
+// Every value check of every layout with the offset it reports (docs/protocol.md), and the order of the
+// errors: a fixed payload's size is judged before its values; a variable payload's header before its count's
+// implied size. messages.cpp derives these offsets from its field lists; this pins them.
+TEST(Payload, EveryValueCheckReportsItsFieldOffset) {
+  EXPECT_EQ(DecodePatched(IdentifyRequest{}, {}, 1), (Decoded{kLength, 0}));
+  EXPECT_EQ(DecodePatched(GetWavelengthsRequest{0, 1}, {{2, 0}}), (Decoded{kValue, 2}));
+  EXPECT_EQ(DecodePatched(GetWavelengthsRequest{0, 1}, {{2, 0}, {3, 1}}), (Decoded{kValue, 2}));
+  EXPECT_EQ(DecodePatched(HomeRequest{}, {{0, 0x10}}), (Decoded{kValue, 0}));
+  EXPECT_EQ(DecodePatched(SetShutterRequest{}, {{0, 2}}), (Decoded{kValue, 0}));
+  EXPECT_EQ(DecodePatched(SetLampRequest{}, {{0, 2}}), (Decoded{kValue, 0}));
+  EXPECT_EQ(DecodePatched(MeasureRequest{}, {{6, 2}}), (Decoded{kValue, 6}));
+  EXPECT_EQ(DecodePatched(MeasureRequest{}, {{7, 1}}), (Decoded{kValue, 7}));
+  EXPECT_EQ(DecodePatched(MeasureRequest{}, {{6, 2}, {7, 1}}), (Decoded{kValue, 6}));  // the first one
+  EXPECT_EQ(DecodePatched(MeasureRequest{}, {{6, 2}}, 7), (Decoded{kLength, 8}));      // size first
+  EXPECT_EQ(DecodePatched(SelectSlotRequest{}, {{0, 2}}), (Decoded{kValue, 0}));
+  EXPECT_EQ(DecodePatched(ReadSpectrumRequest{1, 0, 1}, {{6, 0}}), (Decoded{kValue, 6}));
+  EXPECT_EQ(DecodePatched(ReadSpectrumRequest{1, 0, 1}, {{6, 254}}), (Decoded{kValue, 6}));
+
+  for (const auto& [at, v] : {std::pair{40, 0x10}, {41, 0x10}, {42, 5}, {43, 2}, {48, 4}, {49, 2}, {50, 1}}) {
+    EXPECT_EQ(DecodePatched(StatusResponse{}, {{static_cast<size_t>(at), v}}),
+              (Decoded{kValue, uint32_t(at)}));
+  }
+  EXPECT_EQ(DecodePatched(StatusResponse{}, {{51, 1}}), (Decoded{kValue, 50}));  // u16 reserved
+  EXPECT_EQ(DecodePatched(StatusResponse{}, {{40, 0x10}}, 87), (Decoded{kLength, 88}));
+  // An axis record's direction and its three padding bytes are all reported at the direction.
+  EXPECT_EQ(DecodePatched(ConfigResponse{}, {{2 * 24 + 20, 0}}), (Decoded{kValue, 68}));
+  EXPECT_EQ(DecodePatched(ConfigResponse{}, {{1 * 24 + 22, 1}}), (Decoded{kValue, 44}));
+  EXPECT_EQ(DecodePatched(ConfigResponse{}, {{3 * 24 + 21, 1}, {1 * 24 + 23, 1}}), (Decoded{kValue, 44}));
+
+  WavelengthsResponse wl;
+  wl.count = 2;
+  EXPECT_EQ(DecodePatched(wl, {{2, 0}, {3, 1}}), (Decoded{kValue, 2}));  // count 256, before the size
+  EXPECT_EQ(DecodePatched(wl, {}, 3), (Decoded{kLength, 4}));
+  EXPECT_EQ(DecodePatched(wl, {}, 13), (Decoded{kLength, 12}));
+  EXPECT_EQ(DecodePatched(ErrorResponse{ErrorCode::kBusy, 0x10, 1}, {{0, 0}, {1, 0}}), (Decoded{kValue, 0}));
+  EXPECT_EQ(DecodePatched(ErrorResponse{ErrorCode::kBusy, 0x10, 1}, {{0, 0x34}, {1, 0x12}}),
+            (Decoded{kValue, 0}));
+  EXPECT_EQ(DecodePatched(ErrorResponse{ErrorCode::kBusy, 0x10, 1}, {{3, 1}}), (Decoded{kValue, 3}));
+
+  EXPECT_EQ(DecodePatched(MotionDoneEvent{}, {{4, 3}}), (Decoded{kValue, 4}));
+  EXPECT_EQ(DecodePatched(MotionDoneEvent{}, {{5, 1}}), (Decoded{kValue, 5}));
+  EXPECT_EQ(DecodePatched(MotionDoneEvent{}, {{6, 0x34}, {7, 0x12}}), (Decoded{kValue, 6}));
+  EXPECT_EQ(DecodePatched(FaultEvent{}, {{8, 0x34}, {9, 0x12}}), (Decoded{kValue, 8}));
+  EXPECT_EQ(DecodePatched(FaultEvent{}, {{10, 4}}), (Decoded{kValue, 10}));
+  EXPECT_EQ(DecodePatched(FaultEvent{}, {{11, 1}}), (Decoded{kValue, 11}));
+  SpectrumChunkEvent ch;
+  ch.total_pixels = 401;
+  ch.count = 2;
+  EXPECT_EQ(DecodePatched(ch, {{8, 254}}), (Decoded{kValue, 8}));  // count over the limit (and past the end)
+  EXPECT_EQ(DecodePatched(ch, {{6, 0x90}, {7, 1}}), (Decoded{kValue, 6}));  // first 400 + 2 > 401
+  EXPECT_EQ(DecodePatched(ch, {{10, 1}}), (Decoded{kValue, 10}));
+  EXPECT_EQ(DecodePatched(ch, {}, 11), (Decoded{kLength, 12}));
+  EXPECT_EQ(DecodePatched(ch, {}, 24), (Decoded{kLength, 20}));
+  EXPECT_EQ(DecodePatched(MeasurementDoneEvent{}, {{4, 0x34}, {5, 0x12}}), (Decoded{kValue, 4}));
+  EXPECT_EQ(DecodePatched(MeasurementDoneEvent{}, {{6, 2}}), (Decoded{kValue, 6}));
+  EXPECT_EQ(DecodePatched(MeasurementDoneEvent{}, {{7, 1}}), (Decoded{kValue, 7}));
+}
+
 TEST(Units, OneTableOfConversions) {
   EXPECT_EQ(MdegFromDeg(45.0), 45000);
   EXPECT_EQ(MdegFromDeg(-0.0005), -1);  // rounds half away from zero
