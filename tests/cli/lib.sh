@@ -4,6 +4,7 @@
 #   expect_bad PATTERN args...        exit 2, empty stdout, one stderr line matching PATTERN
 #   expect_ok PATTERN args...         exit 0, stdout matching PATTERN
 #   start_sim SOCKET args...          `nacre sim --socket SOCKET args...` in the background, waits for it
+#                                     to listen (up to 120 s while it runs)
 # A failed expectation prints a FAIL line and sets fail=1; the test ends with `exit $fail`.
 set -u
 nacre=$1
@@ -54,6 +55,8 @@ start_sim() {
   shift
   "$nacre" sim --socket "$socket" "$@" >"$tmp/sim.out" 2>"$tmp/sim.err" &
   sim_pid=$!
-  for _ in $(seq 100); do [[ -S $socket ]] && break; sleep 0.1; done
+  # Up to 120 s while it runs: a full-model simulator computes its prefill before it listens, which takes
+  # well over 10 s on a loaded machine.
+  for _ in $(seq 1200); do [[ -S $socket ]] && break; kill -0 "$sim_pid" 2>/dev/null || break; sleep 0.1; done
   [[ -S $socket ]] || { echo "FAIL: the simulated rig did not start: $(cat "$tmp/sim.err")"; exit 1; }
 }
