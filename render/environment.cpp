@@ -325,152 +325,234 @@ StatusOr<Environment> LoadEnvironmentExr(const std::string& path, double scale, 
   return env;
 }
 
-// The basis of a spectral image (docs/render.md, "Spectral environments"). Its texels are read twice, in
-// bands of rows, so that only K numbers a texel are kept, whatever the file's number of wavelengths:
-// once for their smallest spectrum and their Gram matrix, once for their coefficients and the residual.
-StatusOr<Environment> LoadSpectralEnvironment(const std::string& path, double scale, double rotation_deg) {
-  const std::vector<double> grid = WavelengthGrid::Default().nm();
-  const size_t nw = grid.size();
+namespace {
+
+// A spectral image's header against the paint model's grid: its units, and wavelengths covering the grid's.
+Status CheckSpectralHeader(const std::string& path, const Imf::Header& header,
+                           const std::vector<SpectralChannel>& ch, const std::vector<double>& grid) {
   const auto num = [](double v) {
     std::ostringstream o;
     o << v;
     return o.str();
   };
+  const auto* units = header.findTypedAttribute<Imf::StringAttribute>("emissiveUnits");
+  if (units != nullptr && units->value() != "W.m^-2.sr^-1")
+    return Status::Error(path + ": emissiveUnits is '" + units->value() +
+                         "'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the Spectral OpenEXR layout's)");
+  if (ch.front().nm > grid.front() || ch.back().nm < grid.back())
+    return Status::Error(path + ": the spectral channels cover " + num(ch.front().nm) + "-" + num(ch.back().nm) +
+                         " nm; expected at least " + num(grid.front()) + "-" + num(grid.back()) +
+                         " nm, the paint model's wavelengths");
+  return Status::Ok();
+}
+
+// Each node of the grid between two of the file's wavelengths (linear interpolation: lo and t), and the
+// factor from W m^-2 sr^-1 nm^-1 to the light's units (D65 of 1 cd/m^2 is 1), with the scene's scale.
+struct GridResampling {
+  std::vector<size_t> lo;
+  std::vector<double> t, to_light;
+  Eigen::VectorXd d65;
+};
+
+GridResampling ResampleOntoGrid(const std::vector<SpectralChannel>& ch, const std::vector<double>& grid,
+                                double scale) {
+  const size_t nw = grid.size(), nc = ch.size();
+  GridResampling rs;
+  rs.lo.resize(nw);
+  rs.t.resize(nw);
+  rs.to_light.resize(nw);
+  rs.d65 = Eigen::VectorXd::Zero(Eigen::Index(nw));
+  for (size_t l = 0; l < nw; ++l) {
+    size_t a = 0;
+    while (a + 2 < nc && ch[a + 1].nm <= grid[l]) ++a;
+    rs.lo[l] = a;
+    rs.t[l] = (grid[l] - ch[a].nm) / (ch[a + 1].nm - ch[a].nm);
+    rs.d65(Eigen::Index(l)) = D65RadiancePerCandela(grid[l]);
+    rs.to_light[l] = scale / rs.d65(Eigen::Index(l));
+  }
+  return rs;
+}
+
+// A spectral image's rows, read in bands so that only a band of the file's channels is held at a time.
+class SpectralRows {
+ public:
+  SpectralRows(Imf::InputFile& file, const std::string& path, const std::vector<SpectralChannel>& ch,
+               const GridResampling& rs, int width, int height, const Imath::Box2i& dw)
+      : file_(file), path_(path), ch_(ch), rs_(rs), width_(width), height_(height), dw_(dw),
+        band_(int(std::clamp<size_t>((size_t(1) << 22) / (size_t(width) * ch.size()), 1, size_t(height)))),
+        buf_(size_t(band_) * width * ch.size()), q_(Eigen::Index(rs.lo.size()), width) {}
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  // The current row's texels on the grid, one a column.
+  const Eigen::MatrixXd& q() const { return q_; }
+
+  // Every row in turn into q(), then row(j); an error for a value that is not finite.
+  template <typename Row>
+  Status Read(Row&& row) {
+    const size_t nc = ch_.size(), nw = rs_.lo.size();
+    for (int j0 = 0; j0 < height_; j0 += band_) {
+      const int j1 = std::min(height_, j0 + band_);
+      Imf::FrameBuffer fb;
+      const size_t xs = nc * sizeof(float), ys = xs * width_;
+      char* base = reinterpret_cast<char*>(buf_.data()) - (dw_.min.x * xs + size_t(dw_.min.y + j0) * ys);
+      for (size_t c = 0; c < nc; ++c) fb.insert(ch_[c].name, Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
+      file_.setFrameBuffer(fb);
+      file_.readPixels(dw_.min.y + j0, dw_.min.y + j1 - 1);
+      for (int j = j0; j < j1; ++j) {
+        for (int i = 0; i < width_; ++i) {
+          const float* v = &buf_[(size_t(j - j0) * width_ + i) * nc];
+          for (size_t c = 0; c < nc; ++c)
+            if (!std::isfinite(v[c]))
+              return Status::Error(path_ + ": pixel (" + std::to_string(i) + ", " + std::to_string(j) + ") channel " +
+                                   ch_[c].name + " is not finite");
+          for (size_t l = 0; l < nw; ++l) {  // negative radiance taken as 0, as in an RGB image
+            const double a = std::max(v[rs_.lo[l]], 0.0f), b = std::max(v[rs_.lo[l] + 1], 0.0f);
+            q_(Eigen::Index(l), i) = ((1 - rs_.t[l]) * a + rs_.t[l] * b) * rs_.to_light[l];
+          }
+        }
+        row(j);
+      }
+    }
+    return Status::Ok();
+  }
+
+ private:
+  Imf::InputFile& file_;
+  const std::string& path_;
+  const std::vector<SpectralChannel>& ch_;
+  const GridResampling& rs_;
+  int width_, height_;
+  Imath::Box2i dw_;
+  int band_;
+  std::vector<float> buf_;
+  Eigen::MatrixXd q_;
+};
+
+// Pass 1: the smallest spectrum and the Gram matrix of the texels in radiance, weighted by solid angle.
+Status GatherSpectra(SpectralRows& rows, const Eigen::VectorXd& d65, Eigen::VectorXd* cmin,
+                     Eigen::MatrixXd* gram) {
+  const Eigen::Index nw = d65.size();
+  *cmin = Eigen::VectorXd::Constant(nw, std::numeric_limits<double>::infinity());
+  *gram = Eigen::MatrixXd::Zero(nw, nw);
+  return rows.Read([&](int j) {
+    *cmin = cmin->cwiseMin(rows.q().rowwise().minCoeff());
+    const Eigen::MatrixXd r = d65.asDiagonal() * rows.q();
+    gram->noalias() += RowSolidAngle(j, rows.width(), rows.height()) * r * r.transpose();
+  });
+}
+
+// The basis, orthonormal in radiance: D65, the smallest spectrum, then the leading principal components
+// of what those two leave, until the residual is below kBasisResidual or there are kMaxLightChannels.
+std::vector<Eigen::VectorXd> OrthonormalLightBasis(const Eigen::VectorXd& d65, const Eigen::VectorXd& cmin,
+                                                   const Eigen::MatrixXd& gram, double total) {
+  const Eigen::Index nw = d65.size();
+  std::vector<Eigen::VectorXd> e;
+  const auto add = [&](Eigen::VectorXd v) {
+    const double norm = v.norm();
+    for (const Eigen::VectorXd& u : e) v -= u.dot(v) * u;
+    if (v.norm() > 1e-6 * norm && norm > 0) e.push_back(v.normalized());
+  };
+  add(d65);
+  add(d65.cwiseProduct(cmin));
+  Eigen::MatrixXd proj = Eigen::MatrixXd::Identity(nw, nw);
+  double captured = 0;
+  for (const Eigen::VectorXd& u : e) {
+    proj -= u * u.transpose();
+    captured += u.dot(gram * u);
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(proj * gram * proj);
+  for (Eigen::Index j = nw - 1; j >= 0 && e.size() < kMaxLightChannels; --j) {
+    if (total - captured <= kBasisResidual * kBasisResidual * total || eig.eigenvalues()(j) <= 1e-12 * total) break;
+    captured += eig.eigenvalues()(j);
+    add(eig.eigenvectors().col(j));
+  }
+  return e;
+}
+
+// Stored relative to D65 (B_k = |d65| e_k / d65, so that B_0 = 1 and a texel of D65 at 1 cd/m^2 has the
+// coefficients (1, 0, ...)) into spectra; returns the rows of the coefficients a_k = e_k . (d65 q) / |d65|.
+Eigen::MatrixXd StoreBasis(const std::vector<Eigen::VectorXd>& e, const Eigen::VectorXd& d65,
+                           std::vector<double>* spectra) {
+  const size_t k_count = e.size(), nw = size_t(d65.size());
+  const double s = d65.norm();
+  Eigen::MatrixXd proj_rows = Eigen::MatrixXd::Zero(Eigen::Index(k_count), Eigen::Index(nw));
+  spectra->resize(k_count * nw);
+  for (size_t k = 0; k < k_count; ++k)
+    for (size_t l = 0; l < nw; ++l) {
+      proj_rows(Eigen::Index(k), Eigen::Index(l)) = e[k](Eigen::Index(l)) * d65(Eigen::Index(l)) / s;
+      (*spectra)[k * nw + l] = k == 0 ? 1.0 : s * e[k](Eigen::Index(l)) / d65(Eigen::Index(l));
+    }
+  return proj_rows;
+}
+
+// Pass 2: the coefficients (as stored, in float) into texels, each texel's luminance less the constant's
+// (cmin's) into y (>= 0: the texel is at least the smallest spectrum everywhere), and into *err the
+// solid-angle-weighted squared radiance error of the texels' reconstruction from the stored basis spectra.
+Status ProjectTexels(SpectralRows& rows, const Eigen::MatrixXd& proj_rows, const std::vector<double>& spectra,
+                     const Eigen::VectorXd& d65, const Eigen::VectorXd& cmin, const std::vector<double>& wy,
+                     std::vector<float>* texels, std::vector<double>* y, double* err) {
+  const size_t k_count = size_t(proj_rows.rows());
+  const int width = rows.width(), height = rows.height();
+  const Eigen::Map<const Eigen::MatrixXd> basis(spectra.data(), d65.size(), Eigen::Index(k_count));
+  const Eigen::Map<const Eigen::VectorXd> ybar(wy.data(), d65.size());
+  const double y_min = ybar.dot(cmin);
+  texels->resize(size_t(width) * height * k_count);
+  y->assign(size_t(width) * height, 0.0);
+  *err = 0;
+  return rows.Read([&](int j) {
+    const Eigen::MatrixXd& q = rows.q();
+    const Eigen::MatrixXd a = proj_rows * q;
+    double row_err = 0;
+    Eigen::VectorXd af = Eigen::VectorXd::Zero(Eigen::Index(k_count));
+    for (int i = 0; i < width; ++i) {
+      const size_t px = size_t(j) * width + i;
+      for (size_t k = 0; k < k_count; ++k) {
+        (*texels)[px * k_count + k] = static_cast<float>(a(Eigen::Index(k), i));
+        af(Eigen::Index(k)) = (*texels)[px * k_count + k];
+      }
+      row_err += (d65.cwiseProduct(q.col(i) - basis * af)).squaredNorm();
+      (*y)[px] = std::max(0.0, ybar.dot(q.col(i)) - y_min);
+    }
+    *err += RowSolidAngle(j, width, height) * row_err;
+  });
+}
+
+}  // namespace
+
+// The basis of a spectral image (docs/render.md, "Spectral environments"). Its texels are read twice, in
+// bands of rows, so that only K numbers a texel are kept, whatever the file's number of wavelengths:
+// once for their smallest spectrum and their Gram matrix, once for their coefficients and the residual.
+StatusOr<Environment> LoadSpectralEnvironment(const std::string& path, double scale, double rotation_deg) {
+  const std::vector<double> grid = WavelengthGrid::Default().nm();
   Environment env;
   try {
     Imf::InputFile file(path.c_str());
     const Imf::Header& header = file.header();
     const std::vector<SpectralChannel> ch = SpectralChannels(path, header.channels()).value();
-    const size_t nc = ch.size();
-    const auto* units = header.findTypedAttribute<Imf::StringAttribute>("emissiveUnits");
-    if (units != nullptr && units->value() != "W.m^-2.sr^-1")
-      return Status::Error(path + ": emissiveUnits is '" + units->value() +
-                           "'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the Spectral OpenEXR layout's)");
-    if (ch.front().nm > grid.front() || ch.back().nm < grid.back())
-      return Status::Error(path + ": the spectral channels cover " + num(ch.front().nm) + "-" + num(ch.back().nm) +
-                           " nm; expected at least " + num(grid.front()) + "-" + num(grid.back()) +
-                           " nm, the paint model's wavelengths");
+    if (Status st = CheckSpectralHeader(path, header, ch, grid); !st.ok()) return st;
     int width = 0, height = 0;
     if (Status st = CheckLatLong(path, header, &width, &height); !st.ok()) return st;
-    const Imath::Box2i dw = header.dataWindow();
-    // Each node of the grid between two of the file's wavelengths (linear interpolation), and the factor
-    // from W m^-2 sr^-1 nm^-1 to the light's units (D65 of 1 cd/m^2 is 1), with the scene's scale.
-    std::vector<size_t> lo(nw);
-    std::vector<double> t(nw), to_light(nw);
-    Eigen::VectorXd d65 = Eigen::VectorXd::Zero(Eigen::Index(nw));
-    for (size_t l = 0; l < nw; ++l) {
-      size_t a = 0;
-      while (a + 2 < nc && ch[a + 1].nm <= grid[l]) ++a;
-      lo[l] = a;
-      t[l] = (grid[l] - ch[a].nm) / (ch[a + 1].nm - ch[a].nm);
-      d65(Eigen::Index(l)) = D65RadiancePerCandela(grid[l]);
-      to_light[l] = scale / d65(Eigen::Index(l));
-    }
-    const int band = int(std::clamp<size_t>((size_t(1) << 22) / (size_t(width) * nc), 1, size_t(height)));
-    std::vector<float> buf(size_t(band) * width * nc);
-    Eigen::MatrixXd q(Eigen::Index(nw), width);  // one row's texels on the grid
-    // Reads rows [j0, j1) into buf; `row` gets each of them on the grid.
-    const auto read = [&](auto&& row) -> Status {
-      for (int j0 = 0; j0 < height; j0 += band) {
-        const int j1 = std::min(height, j0 + band);
-        Imf::FrameBuffer fb;
-        const size_t xs = nc * sizeof(float), ys = xs * width;
-        char* base = reinterpret_cast<char*>(buf.data()) - (dw.min.x * xs + size_t(dw.min.y + j0) * ys);
-        for (size_t c = 0; c < nc; ++c) fb.insert(ch[c].name, Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
-        file.setFrameBuffer(fb);
-        file.readPixels(dw.min.y + j0, dw.min.y + j1 - 1);
-        for (int j = j0; j < j1; ++j) {
-          for (int i = 0; i < width; ++i) {
-            const float* v = &buf[(size_t(j - j0) * width + i) * nc];
-            for (size_t c = 0; c < nc; ++c)
-              if (!std::isfinite(v[c]))
-                return Status::Error(path + ": pixel (" + std::to_string(i) + ", " + std::to_string(j) + ") channel " +
-                                     ch[c].name + " is not finite");
-            for (size_t l = 0; l < nw; ++l) {  // negative radiance taken as 0, as in an RGB image
-              const double a = std::max(v[lo[l]], 0.0f), b = std::max(v[lo[l] + 1], 0.0f);
-              q(Eigen::Index(l), i) = ((1 - t[l]) * a + t[l] * b) * to_light[l];
-            }
-          }
-          row(j);
-        }
-      }
-      return Status::Ok();
-    };
-    // Pass 1: the smallest spectrum and the Gram matrix of the texels in radiance, weighted by solid angle.
-    Eigen::VectorXd cmin = Eigen::VectorXd::Constant(Eigen::Index(nw), std::numeric_limits<double>::infinity());
-    Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(Eigen::Index(nw), Eigen::Index(nw));
-    if (Status st = read([&](int j) {
-          cmin = cmin.cwiseMin(q.rowwise().minCoeff());
-          const Eigen::MatrixXd r = d65.asDiagonal() * q;
-          gram.noalias() += RowSolidAngle(j, width, height) * r * r.transpose();
-        });
-        !st.ok())
-      return st;
-    // The basis, orthonormal in radiance: D65, the smallest spectrum, then the leading principal components
-    // of what those two leave, until the residual is below kBasisResidual or there are kMaxLightChannels.
+    const GridResampling rs = ResampleOntoGrid(ch, grid, scale);
+    SpectralRows rows(file, path, ch, rs, width, height, header.dataWindow());
+    Eigen::VectorXd cmin;
+    Eigen::MatrixXd gram;
+    if (Status st = GatherSpectra(rows, rs.d65, &cmin, &gram); !st.ok()) return st;
     const double total = gram.trace();
-    std::vector<Eigen::VectorXd> e;
-    const auto add = [&](Eigen::VectorXd v) {
-      const double norm = v.norm();
-      for (const Eigen::VectorXd& u : e) v -= u.dot(v) * u;
-      if (v.norm() > 1e-6 * norm && norm > 0) e.push_back(v.normalized());
-    };
-    add(d65);
-    add(d65.cwiseProduct(cmin));
-    Eigen::MatrixXd proj = Eigen::MatrixXd::Identity(Eigen::Index(nw), Eigen::Index(nw));
-    double captured = 0;
-    for (const Eigen::VectorXd& u : e) {
-      proj -= u * u.transpose();
-      captured += u.dot(gram * u);
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(proj * gram * proj);
-    for (Eigen::Index j = Eigen::Index(nw) - 1; j >= 0 && e.size() < kMaxLightChannels; --j) {
-      if (total - captured <= kBasisResidual * kBasisResidual * total || eig.eigenvalues()(j) <= 1e-12 * total) break;
-      captured += eig.eigenvalues()(j);
-      add(eig.eigenvectors().col(j));
-    }
-    // Stored relative to D65 (B_k = |d65| e_k / d65, so that B_0 = 1 and a texel of D65 at 1 cd/m^2 has the
-    // coefficients (1, 0, ...)); coefficients a_k = e_k . (d65 q) / |d65|.
-    const size_t k_count = e.size();
-    const double s = d65.norm();
-    Eigen::MatrixXd proj_rows = Eigen::MatrixXd::Zero(Eigen::Index(k_count), Eigen::Index(nw));
+    const std::vector<Eigen::VectorXd> e = OrthonormalLightBasis(rs.d65, cmin, gram, total);
     env.basis_.nm = grid;
-    env.basis_.spectra.resize(k_count * nw);
-    for (size_t k = 0; k < k_count; ++k)
-      for (size_t l = 0; l < nw; ++l) {
-        proj_rows(Eigen::Index(k), Eigen::Index(l)) = e[k](Eigen::Index(l)) * d65(Eigen::Index(l)) / s;
-        env.basis_.spectra[k * nw + l] = k == 0 ? 1.0 : s * e[k](Eigen::Index(l)) / d65(Eigen::Index(l));
-      }
-    const Eigen::Map<const Eigen::MatrixXd> basis(env.basis_.spectra.data(), Eigen::Index(nw), Eigen::Index(k_count));
+    const Eigen::MatrixXd proj_rows = StoreBasis(e, rs.d65, &env.basis_.spectra);
     env.width_ = width;
     env.height_ = height;
-    env.k_ = k_count;
+    env.k_ = e.size();
     env.rotation_rad_ = Radians(rotation_deg);
     const Eigen::VectorXd a_min = proj_rows * cmin;
-    for (size_t k = 0; k < k_count; ++k) env.constant_[k] = a_min(Eigen::Index(k));
+    for (size_t k = 0; k < e.size(); ++k) env.constant_[k] = a_min(Eigen::Index(k));
     const std::vector<double> wy = LuminanceWeights(grid);
-    const Eigen::Map<const Eigen::VectorXd> ybar(wy.data(), Eigen::Index(nw));
-    const double y_min = ybar.dot(cmin);
-    // Pass 2: the coefficients (as stored, in float), the residual of their reconstruction and each
-    // texel's luminance less the constant's (>= 0: the texel is at least the smallest spectrum everywhere).
-    env.texels_.resize(size_t(width) * height * k_count);
-    std::vector<double> y(size_t(width) * height);
+    std::vector<double> y;
     double err = 0;
-    if (Status st = read([&](int j) {
-          const Eigen::MatrixXd a = proj_rows * q;
-          double row_err = 0;
-          Eigen::VectorXd af = Eigen::VectorXd::Zero(Eigen::Index(k_count));
-          for (int i = 0; i < width; ++i) {
-            const size_t px = size_t(j) * width + i;
-            for (size_t k = 0; k < k_count; ++k) {
-              env.texels_[px * k_count + k] = static_cast<float>(a(Eigen::Index(k), i));
-              af(Eigen::Index(k)) = env.texels_[px * k_count + k];
-            }
-            row_err += (d65.cwiseProduct(q.col(i) - basis * af)).squaredNorm();
-            y[px] = std::max(0.0, ybar.dot(q.col(i)) - y_min);
-          }
-          err += RowSolidAngle(j, width, height) * row_err;
-        });
+    if (Status st =
+            ProjectTexels(rows, proj_rows, env.basis_.spectra, rs.d65, cmin, wy, &env.texels_, &y, &err);
         !st.ok())
       return st;
     env.basis_.residual = total > 0 ? std::sqrt(err / total) : 0;
