@@ -6,14 +6,13 @@
 #include <ImfInputFile.h>
 #include <ImfStringAttribute.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <optional>
 #include <sstream>
-
-#include <Eigen/Dense>
 
 #include "base/geometry.h"
 #include "model/spectra/spectrum.h"
@@ -96,7 +95,8 @@ std::vector<float> Sky(int width, int height, const Vec3& sun) {
     if (w.y() <= 0) return 0.0;
     const double chi = std::acos(std::clamp(w.dot(s), -1.0, 1.0));
     const double gradation = 1 + a * std::exp(b / std::max(w.y(), 1e-6));
-    const double indicatrix = 1 + c * (std::exp(d * chi) - std::exp(d * kPi / 2)) + e * std::cos(chi) * std::cos(chi);
+    const double indicatrix =
+        1 + c * (std::exp(d * chi) - std::exp(d * kPi / 2)) + e * std::cos(chi) * std::cos(chi);
     return gradation * indicatrix;
   });
   Scale(rgb, kSkyIlluminanceLux / HorizontalIlluminance(width, height, rgb));
@@ -109,18 +109,19 @@ std::vector<float> Sky(int width, int height, const Vec3& sun) {
 
 }  // namespace
 
-StatusOr<Environment> Environment::FromImage(int width, int height, std::vector<float> rgb, double rotation_deg) {
+StatusOr<Environment> Environment::FromImage(int width, int height, std::vector<float> rgb,
+                                             double rotation_deg) {
   if (width < 2 || height < 1 || width != 2 * height)
-    return Status::Error("expected a latitude-longitude image twice as wide as high, got " + std::to_string(width) +
-                         " x " + std::to_string(height));
+    return Status::Error("expected a latitude-longitude image twice as wide as high, got " +
+                         std::to_string(width) + " x " + std::to_string(height));
   Environment env;
   env.width_ = width;
   env.height_ = height;
   env.rotation_rad_ = Radians(rotation_deg);
   for (size_t k = 0; k < rgb.size(); ++k) {
     if (!std::isfinite(rgb[k]))
-      return Status::Error("pixel (" + std::to_string((k / 3) % width) + ", " + std::to_string(k / 3 / width) +
-                           ") is not finite");
+      return Status::Error("pixel (" + std::to_string((k / 3) % width) + ", " +
+                           std::to_string(k / 3 / width) + ") is not finite");
     rgb[k] = std::max(rgb[k], 0.0f);
   }
   env.texels_ = std::move(rgb);
@@ -199,7 +200,9 @@ int LatLongPixel(const Vec3& world_dir, int width, int height, double rotation_r
   return j * width + i;
 }
 
-int Environment::Pixel(const Vec3& world_dir) const { return LatLongPixel(world_dir, width_, height_, rotation_rad_); }
+int Environment::Pixel(const Vec3& world_dir) const {
+  return LatLongPixel(world_dir, width_, height_, rotation_rad_);
+}
 
 LightValues Environment::Radiance(const Vec3& world_dir) const {
   const float* p = &texels_[size_t(Pixel(world_dir)) * k_];
@@ -267,18 +270,21 @@ struct SpectralChannel {
   double nm;
   std::string name;
 };
-StatusOr<std::vector<SpectralChannel>> SpectralChannels(const std::string& path, const Imf::ChannelList& list) {
+StatusOr<std::vector<SpectralChannel>> SpectralChannels(const std::string& path,
+                                                        const Imf::ChannelList& list) {
   std::vector<SpectralChannel> out;
   for (auto it = list.begin(); it != list.end(); ++it) {
     const std::string name = it.name();
     if (name.rfind("S0.", 0) != 0) continue;  // RGB, polarisation (S1-S3), reflective (T), anything else
     const std::optional<double> nm = ParseSpectralChannelName(name);
     if (!nm)
-      return Status::Error(path + ": channel " + name + " is not a Spectral OpenEXR emissive channel; expected "
+      return Status::Error(path + ": channel " + name +
+                           " is not a Spectral OpenEXR emissive channel; expected "
                            "S0.<wavelength>nm with a decimal comma, such as S0.550,000000nm");
     out.push_back({*nm, name});
   }
-  std::stable_sort(out.begin(), out.end(), [](const SpectralChannel& a, const SpectralChannel& b) { return a.nm < b.nm; });
+  std::stable_sort(out.begin(), out.end(),
+                   [](const SpectralChannel& a, const SpectralChannel& b) { return a.nm < b.nm; });
   for (size_t i = 1; i < out.size(); ++i)
     if (out[i].nm == out[i - 1].nm)
       return Status::Error(path + ": channels " + out[i - 1].name + " and " + out[i].name +
@@ -292,7 +298,8 @@ StatusOr<Environment> LoadSpectralEnvironment(const std::string& path, double sc
 
 StatusOr<Environment> LoadEnvironmentExr(const std::string& path, double scale, double rotation_deg) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) return Status::Error(path + ": is a directory; expected a file");
+  if (std::filesystem::is_directory(path, ec))
+    return Status::Error(path + ": is a directory; expected a file");
   if (!std::filesystem::exists(path, ec)) return Status::Error(path + ": cannot open the file");
   int width = 0, height = 0;
   std::vector<float> rgb;
@@ -303,7 +310,8 @@ StatusOr<Environment> LoadEnvironmentExr(const std::string& path, double scale, 
     if (!spectral.empty()) return LoadSpectralEnvironment(path, scale, rotation_deg);
     for (const char* c : {"R", "G", "B"})
       if (header.channels().findChannel(c) == nullptr)
-        return Status::Error(path + ": no " + c + " channel and no spectral channels; expected an RGB OpenEXR "
+        return Status::Error(path + ": no " + c +
+                             " channel and no spectral channels; expected an RGB OpenEXR "
                              "image or a spectral one (S0.<wavelength>nm channels, Spectral OpenEXR)");
     if (Status st = CheckLatLong(path, header, &width, &height); !st.ok()) return st;
     const Imath::Box2i dw = header.dataWindow();
@@ -337,12 +345,13 @@ Status CheckSpectralHeader(const std::string& path, const Imf::Header& header,
   };
   const auto* units = header.findTypedAttribute<Imf::StringAttribute>("emissiveUnits");
   if (units != nullptr && units->value() != "W.m^-2.sr^-1")
-    return Status::Error(path + ": emissiveUnits is '" + units->value() +
-                         "'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the Spectral OpenEXR layout's)");
+    return Status::Error(
+        path + ": emissiveUnits is '" + units->value() +
+        "'; expected 'W.m^-2.sr^-1' (spectral radiance per nm, the Spectral OpenEXR layout's)");
   if (ch.front().nm > grid.front() || ch.back().nm < grid.back())
-    return Status::Error(path + ": the spectral channels cover " + num(ch.front().nm) + "-" + num(ch.back().nm) +
-                         " nm; expected at least " + num(grid.front()) + "-" + num(grid.back()) +
-                         " nm, the paint model's wavelengths");
+    return Status::Error(path + ": the spectral channels cover " + num(ch.front().nm) + "-" +
+                         num(ch.back().nm) + " nm; expected at least " + num(grid.front()) + "-" +
+                         num(grid.back()) + " nm, the paint model's wavelengths");
   return Status::Ok();
 }
 
@@ -378,9 +387,16 @@ class SpectralRows {
  public:
   SpectralRows(Imf::InputFile& file, const std::string& path, const std::vector<SpectralChannel>& ch,
                const GridResampling& rs, int width, int height, const Imath::Box2i& dw)
-      : file_(file), path_(path), ch_(ch), rs_(rs), width_(width), height_(height), dw_(dw),
+      : file_(file),
+        path_(path),
+        ch_(ch),
+        rs_(rs),
+        width_(width),
+        height_(height),
+        dw_(dw),
         band_(int(std::clamp<size_t>((size_t(1) << 22) / (size_t(width) * ch.size()), 1, size_t(height)))),
-        buf_(size_t(band_) * width * ch.size()), q_(Eigen::Index(rs.lo.size()), width) {}
+        buf_(size_t(band_) * width * ch.size()),
+        q_(Eigen::Index(rs.lo.size()), width) {}
 
   int width() const { return width_; }
   int height() const { return height_; }
@@ -396,7 +412,8 @@ class SpectralRows {
       Imf::FrameBuffer fb;
       const size_t xs = nc * sizeof(float), ys = xs * width_;
       char* base = reinterpret_cast<char*>(buf_.data()) - (dw_.min.x * xs + size_t(dw_.min.y + j0) * ys);
-      for (size_t c = 0; c < nc; ++c) fb.insert(ch_[c].name, Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
+      for (size_t c = 0; c < nc; ++c)
+        fb.insert(ch_[c].name, Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
       file_.setFrameBuffer(fb);
       file_.readPixels(dw_.min.y + j0, dw_.min.y + j1 - 1);
       for (int j = j0; j < j1; ++j) {
@@ -404,8 +421,8 @@ class SpectralRows {
           const float* v = &buf_[(size_t(j - j0) * width_ + i) * nc];
           for (size_t c = 0; c < nc; ++c)
             if (!std::isfinite(v[c]))
-              return Status::Error(path_ + ": pixel (" + std::to_string(i) + ", " + std::to_string(j) + ") channel " +
-                                   ch_[c].name + " is not finite");
+              return Status::Error(path_ + ": pixel (" + std::to_string(i) + ", " + std::to_string(j) +
+                                   ") channel " + ch_[c].name + " is not finite");
           for (size_t l = 0; l < nw; ++l) {  // negative radiance taken as 0, as in an RGB image
             const double a = std::max(v[rs_.lo[l]], 0.0f), b = std::max(v[rs_.lo[l] + 1], 0.0f);
             q_(Eigen::Index(l), i) = ((1 - rs_.t[l]) * a + rs_.t[l] * b) * rs_.to_light[l];
@@ -463,7 +480,8 @@ std::vector<Eigen::VectorXd> OrthonormalLightBasis(const Eigen::VectorXd& d65, c
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(proj * gram * proj);
   for (Eigen::Index j = nw - 1; j >= 0 && e.size() < kMaxLightChannels; --j) {
-    if (total - captured <= kBasisResidual * kBasisResidual * total || eig.eigenvalues()(j) <= 1e-12 * total) break;
+    if (total - captured <= kBasisResidual * kBasisResidual * total || eig.eigenvalues()(j) <= 1e-12 * total)
+      break;
     captured += eig.eigenvalues()(j);
     add(eig.eigenvectors().col(j));
   }

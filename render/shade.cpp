@@ -49,11 +49,11 @@ StatusOr<GlintImage> SlotGlints(const RayMap& map, std::span<const SpectralBrdf*
   for (const SpectralBrdf* m : slot_models)
     if (m->wavelengths_nm() != slot_models[0]->wavelengths_nm())
       return Status::Error("the paints' models have different wavelengths");
-  NACRE_ASSIGN_OR_RETURN(
-      GlintImage glints,
-      ComputeGlints(map, sparkle.slot_fields, slot_models[0]->wavelengths_nm(), sparkle.options));
+  NACRE_ASSIGN_OR_RETURN(GlintImage glints, ComputeGlints(map, sparkle.slot_fields,
+                                                          slot_models[0]->wavelengths_nm(), sparkle.options));
   for (size_t s = 0; s < slot_models.size(); ++s)
-    if (sparkle.slot_fields[s] != nullptr && !sparkle.slot_fields[s]->empty()) (*field_of)[slot_models[s]] = sparkle.slot_fields[s];
+    if (sparkle.slot_fields[s] != nullptr && !sparkle.slot_fields[s]->empty())
+      (*field_of)[slot_models[s]] = sparkle.slot_fields[s];
   return glints;
 }
 
@@ -77,7 +77,9 @@ Eigen::MatrixXd EntryMatrixOperator(const RayMap& map, const std::vector<double>
   Eigen::MatrixXd p = Eigen::MatrixXd::Zero(Eigen::Index(nt), Eigen::Index(nw));
   for (size_t c = 0; c < 3; ++c)
     for (size_t k = 0; k < nk; ++k)
-      for (size_t l = 0; l < nw; ++l) p(Eigen::Index(nk * c + k), Eigen::Index(l)) = tw(Eigen::Index(c), Eigen::Index(l)) * basis[k * nw + l];
+      for (size_t l = 0; l < nw; ++l)
+        p(Eigen::Index(nk * c + k), Eigen::Index(l)) =
+            tw(Eigen::Index(c), Eigen::Index(l)) * basis[k * nw + l];
   return p;
 }
 
@@ -95,10 +97,12 @@ void Fold(const Eigen::MatrixXd& p, const std::vector<uint32_t>& ids, const std:
         (tab == &tables->table_s && (into == Into::kPlain || !tables->smoothing)))
       continue;
     for (size_t i = 0; i < ids.size(); ++i)
-      for (size_t r = 0; r < nt; ++r) (*tab)[size_t(ids[i]) * nt + r] = static_cast<float>(m(Eigen::Index(r), Eigen::Index(i)));
+      for (size_t r = 0; r < nt; ++r)
+        (*tab)[size_t(ids[i]) * nt + r] = static_cast<float>(m(Eigen::Index(r), Eigen::Index(i)));
     if (tables->nw_all > 0)
       for (size_t i = 0; i < ids.size(); ++i)
-        for (size_t l = 0; l < nw; ++l) (*ev)[size_t(ids[i]) * nw + l] = static_cast<float>(values[i * nw + l]);
+        for (size_t l = 0; l < nw; ++l)
+          (*ev)[size_t(ids[i]) * nw + l] = static_cast<float>(values[i * nw + l]);
   }
   st->tables_ms += Ms(t0);
 }
@@ -124,9 +128,8 @@ void EvaluateInParts(const SpectralBrdf& model, std::span<const SpectralBrdf::Qu
     const size_t b = queries.size() * k / parts, e = queries.size() * (k + 1) / parts;
     model.EvalBatch(queries.subspan(b, e - b), f.subspan(b * nw, (e - b) * nw), {});
     if (progress && parts > 1)
-      std::cerr << "render: paint " << paint_number << " of " << n_paints << ": " << e << " of " << queries.size()
-                << " entries evaluated ("
-                << std::lround(Ms(t0) / 1000) << " s)\n";
+      std::cerr << "render: paint " << paint_number << " of " << n_paints << ": " << e << " of "
+                << queries.size() << " entries evaluated (" << std::lround(Ms(t0) / 1000) << " s)\n";
   }
 }
 
@@ -209,8 +212,8 @@ void TabulateEntries(const RayMap& map, std::span<const SpectralBrdf* const> slo
     if (auto it = brdf_of.find(model); it != brdf_of.end()) {
       const auto field = tables->smoothing ? field_of.find(model) : field_of.end();
       const sparkle::FlakeField* flakes = field == field_of.end() ? nullptr : field->second;
-      TabulateBrdfEntries(*model, map, it->second, p, flakes, n_threads, progress, paint_number, models.size(),
-                          tables, st);
+      TabulateBrdfEntries(*model, map, it->second, p, flakes, n_threads, progress, paint_number,
+                          models.size(), tables, st);
     }
     if (auto it = mirror_of.find(model); it != mirror_of.end())
       TabulateMirrorEntries(*model, map, it->second, p, tables, st);
@@ -229,7 +232,8 @@ Image BaseImage(const RayMap& map) {
     return img;
   }
   const Eigen::MatrixXd tw = RgbWeights(map.light.nm);
-  const Eigen::Map<const Eigen::MatrixXd> basis(map.light.spectra.data(), Eigen::Index(map.light.nm.size()), Eigen::Index(nk));
+  const Eigen::Map<const Eigen::MatrixXd> basis(map.light.spectra.data(), Eigen::Index(map.light.nm.size()),
+                                                Eigen::Index(nk));
   const Eigen::MatrixXd to_rgb = tw * basis;
   img.rgb.assign(n_pixels * 3, 0.0f);
   for (size_t px = 0; px < n_pixels; ++px)
@@ -341,12 +345,14 @@ void ShadeSpectral(const RayMap& map, const EntryTables& tables, const GlintImag
 
 std::vector<std::string> SlotPaints(const RayMap& map, const std::string& paint, const std::string& paint_b) {
   std::vector<std::string> out;
-  for (const PaintSlot& s : map.slots) out.push_back(s.is_b ? (paint_b.empty() ? s.path : paint_b) : (paint.empty() ? s.path : paint));
+  for (const PaintSlot& s : map.slots)
+    out.push_back(s.is_b ? (paint_b.empty() ? s.path : paint_b) : (paint.empty() ? s.path : paint));
   return out;
 }
 
 StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> slot_models, int threads,
-                      ShadeStats* stats, SpectralImage* spectral, bool progress, const SparkleShade* sparkle) {
+                      ShadeStats* stats, SpectralImage* spectral, bool progress,
+                      const SparkleShade* sparkle) {
   if (slot_models.size() != map.slots.size())
     return Status::Error("expected " + std::to_string(map.slots.size()) + " paint model(s), got " +
                          std::to_string(slot_models.size()));
@@ -370,7 +376,8 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
     spectral->nm = slot_models[0]->wavelengths_nm();
     tables.nw_all = spectral->nm.size();
     for (const SpectralBrdf* m : slot_models)
-      if (m->wavelengths_nm() != spectral->nm) return Status::Error("the paints' models have different wavelengths");
+      if (m->wavelengths_nm() != spectral->nm)
+        return Status::Error("the paints' models have different wavelengths");
   }
   tables.entry_values.assign(tables.nw_all * map.entries.size(), 0.0f);
   tables.table_s.assign(smoothing ? tables.table.size() : 0, 0.0f);
@@ -378,7 +385,8 @@ StatusOr<Image> Shade(const RayMap& map, std::span<const SpectralBrdf* const> sl
   TabulateEntries(map, slot_models, field_of, n_threads, progress, &tables, &st);
 
   const auto t0 = std::chrono::steady_clock::now();
-  const Eigen::MatrixXd glint_tw = sparkling ? RgbWeights(slot_models[0]->wavelengths_nm()) : Eigen::MatrixXd();
+  const Eigen::MatrixXd glint_tw =
+      sparkling ? RgbWeights(slot_models[0]->wavelengths_nm()) : Eigen::MatrixXd();
   Image img = BaseImage(map);
   ParallelFor(size_t(map.width) * map.height, n_threads, [&](size_t begin, size_t end) {
     AccumulatePixels(map, tables, glints, sparkling, glint_tw, begin, end, &img);
@@ -397,7 +405,8 @@ Status WriteExr(const Image& image, const std::string& path, const SpectralImage
     Imf::addChromaticities(header, Imf::Chromaticities());  // Rec.709 primaries, D65 white
     Imf::addWhiteLuminance(header, 1.0f);
     if (spectral != nullptr) {
-      for (double nm : spectral->nm) header.channels().insert(SpectralChannelName(nm), Imf::Channel(Imf::FLOAT));
+      for (double nm : spectral->nm)
+        header.channels().insert(SpectralChannelName(nm), Imf::Channel(Imf::FLOAT));
       header.insert("spectralLayoutVersion", Imf::StringAttribute("1.0"));
       header.insert("emissiveUnits", Imf::StringAttribute("W.m^-2.sr^-1"));
     }
@@ -412,7 +421,8 @@ Status WriteExr(const Image& image, const std::string& path, const SpectralImage
       const size_t nw = spectral->nm.size(), sx = nw * sizeof(float), sy = sx * size_t(image.width);
       char* sbase = const_cast<char*>(reinterpret_cast<const char*>(spectral->values.data()));
       for (size_t l = 0; l < nw; ++l)
-        fb.insert(SpectralChannelName(spectral->nm[l]), Imf::Slice(Imf::FLOAT, sbase + l * sizeof(float), sx, sy));
+        fb.insert(SpectralChannelName(spectral->nm[l]),
+                  Imf::Slice(Imf::FLOAT, sbase + l * sizeof(float), sx, sy));
     }
     file.setFrameBuffer(fb);
     file.writePixels(image.height);
@@ -432,7 +442,8 @@ std::vector<unsigned char> ToneMap(const Image& image, const double* ev, double*
   } else {
     double sum = 0;
     for (size_t i = 0; i < n; ++i)
-      sum += std::log(1e-4 + std::max(0.0, Luminance({image.rgb[3 * i], image.rgb[3 * i + 1], image.rgb[3 * i + 2]})));
+      sum += std::log(
+          1e-4 + std::max(0.0, Luminance({image.rgb[3 * i], image.rgb[3 * i + 1], image.rgb[3 * i + 2]})));
     k = 0.18 / std::exp(sum / double(std::max<size_t>(n, 1)));
   }
   if (ev_used != nullptr) *ev_used = std::log2(k);
@@ -442,7 +453,8 @@ std::vector<unsigned char> ToneMap(const Image& image, const double* ev, double*
   constexpr int kSteps = 1 << 14;
   static const std::vector<unsigned char> encode = [] {
     std::vector<unsigned char> t(kSteps + 1);
-    for (int i = 0; i <= kSteps; ++i) t[size_t(i)] = static_cast<unsigned char>(std::lround(255 * SrgbEncode(double(i) / kSteps)));
+    for (int i = 0; i <= kSteps; ++i)
+      t[size_t(i)] = static_cast<unsigned char>(std::lround(255 * SrgbEncode(double(i) / kSteps)));
     return t;
   }();
   std::vector<unsigned char> out(n * 3);
@@ -451,7 +463,9 @@ std::vector<unsigned char> ToneMap(const Image& image, const double* ev, double*
     const float r = kf * image.rgb[3 * i], g = kf * image.rgb[3 * i + 1], b = kf * image.rgb[3 * i + 2];
     const float s = kSteps / (1 + std::max(0.0f, 0.2126f * r + 0.7152f * g + 0.0722f * b));
     // A table index for any value, NaN included (as 0): no float-to-integer conversion out of range.
-    const auto index = [](float v) { return v > 0 ? (v < kSteps ? size_t(v + 0.5f) : size_t(kSteps)) : size_t(0); };
+    const auto index = [](float v) {
+      return v > 0 ? (v < kSteps ? size_t(v + 0.5f) : size_t(kSteps)) : size_t(0);
+    };
     out[3 * i] = encode[index(r * s)];
     out[3 * i + 1] = encode[index(g * s)];
     out[3 * i + 2] = encode[index(b * s)];

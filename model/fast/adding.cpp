@@ -1,9 +1,8 @@
 #include "model/fast/adding.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <utility>
-
-#include <Eigen/LU>
 
 namespace nacre::fast {
 
@@ -42,7 +41,8 @@ void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, const UserNodes& u,
   // Incidence columns: A_Gi = -(R_GG S_Gi + R_Gi S_ii), X_Gi = A^-1 (T_Gi - A_Gi T_ii), X_ii = T_ii.
   MatrixXd xgi;
   if (b.ni > 0) {
-    const auto sgi = s.block(0, b.i0, g, b.ni), rgi = r.block(0, b.i0, g, b.ni), tgi = t.block(0, b.i0, g, b.ni);
+    const auto sgi = s.block(0, b.i0, g, b.ni), rgi = r.block(0, b.i0, g, b.ni),
+               tgi = t.block(0, b.i0, g, b.ni);
     const auto tii = td.segment(b.i0, b.ni), sii = sd.segment(b.i0, b.ni);
     MatrixXd agi = -(rgg * sgi);
     agi -= rgi * sii.asDiagonal();
@@ -98,16 +98,16 @@ void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, const UserNodes& u,
     MatrixXd tn = MatrixXd::Zero(n, n);
     tn.topLeftCorner(g, g) = d.topLeftCorner(g, g) * xgg;
     if (b.ni > 0)
-      tn.block(0, b.i0, g, b.ni) = d.topLeftCorner(g, g) * xgi +
-                                   d.block(0, b.i0, g, b.ni) * td.segment(b.i0, b.ni).asDiagonal();
+      tn.block(0, b.i0, g, b.ni) =
+          d.topLeftCorner(g, g) * xgi + d.block(0, b.i0, g, b.ni) * td.segment(b.i0, b.ni).asDiagonal();
     for (long k = g; k < n; ++k) tn(k, k) = d(k, k) * td[k];
     stack->t_down = std::move(tn);
   }
   stack->r_top = std::move(out);
 }
 
-void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t, const UserNodes& u,
-                       StackBelow* stack) {
+void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t,
+                       const UserNodes& u, StackBelow* stack) {
   const Blocks b(u);
   const long n = r_above.size(), g = b.g;
   const MatrixXd& s = stack->r_top;
@@ -134,7 +134,8 @@ void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const V
     const VectorXd f = r_below.segment(b.o0, b.no).cwiseQuotient(au.segment(b.ni, b.no));
     xog = f.asDiagonal() * (s.block(b.o0, 0, b.no, g) * xgg);
     if (b.ni > 0)
-      xoi = f.asDiagonal() * (s.block(b.o0, 0, b.no, g) * xgi + s.block(b.o0, b.i0, b.no, b.ni) * xii.asDiagonal());
+      xoi = f.asDiagonal() *
+            (s.block(b.o0, 0, b.no, g) * xgi + s.block(b.o0, b.i0, b.no, b.ni) * xii.asDiagonal());
   }
   // R_new = diag(t) S X + diag(r_above).
   MatrixXd out = MatrixXd::Zero(n, n);
@@ -145,8 +146,7 @@ void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const V
         t.head(g).asDiagonal() * (sgg * xgi + s.block(0, b.i0, g, b.ni) * xii.asDiagonal());
   if (b.no > 0) {
     const auto to = t.segment(b.o0, b.no), so = sd.segment(b.o0, b.no);
-    out.block(b.o0, 0, b.no, g) =
-        to.asDiagonal() * (s.block(b.o0, 0, b.no, g) * xgg + so.asDiagonal() * xog);
+    out.block(b.o0, 0, b.no, g) = to.asDiagonal() * (s.block(b.o0, 0, b.no, g) * xgg + so.asDiagonal() * xog);
     if (b.ni > 0)
       out.block(b.o0, b.i0, b.no, b.ni) =
           to.asDiagonal() * (s.block(b.o0, 0, b.no, g) * xgi + so.asDiagonal() * xoi +

@@ -50,8 +50,8 @@ struct UserNodes {
   int ng = 0, n_in = 0, n_out = 0;
 };
 void AddSymmetricOnTop(const MatrixXd& r, const MatrixXd& t, const UserNodes& u, StackBelow* stack);
-void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t, const UserNodes& u,
-                       StackBelow* stack);
+void AddInterfaceOnTop(const VectorXd& r_above, const VectorXd& r_below, const VectorXd& t,
+                       const UserNodes& u, StackBelow* stack);
 
 }  // namespace nacre::fast
 
@@ -77,9 +77,9 @@ void ConserveEnergy(const VectorXd& w, MatrixXd* r, MatrixXd* t);
 // R + T stays put to 1e-6 of its largest entry and has stopped settling: its change no longer falls (the
 // other modes are gone and what is left is rounding; for g = 0.9, n = 3, 8 nodes, with ConserveEnergy, the
 // change is 5e-8 at 134 mean free paths, 4e-15 at 268, 1e-16 from 536 on, and the test passes at 4290;
-// without ConserveEnergy an energy drift that doubles with each doubling took over from 268). From then on Extrapolate() gives the operators at any
-// greater thickness, infinity included, without further doubling. An absorbing slab does not pass the
-// test: its T falls faster than 1 / d.
+// without ConserveEnergy an energy drift that doubles with each doubling took over from 268). From then on
+// Extrapolate() gives the operators at any greater thickness, infinity included, without further doubling. An
+// absorbing slab does not pass the test: its T falls faster than 1 / d.
 class DiffusionTail {
  public:
   bool Observe(const MatrixXd& r, const MatrixXd& t, double thickness);

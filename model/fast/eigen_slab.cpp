@@ -1,12 +1,11 @@
 #include "model/fast/eigen_slab.h"
 
-#include <algorithm>
-#include <cmath>
-#include <limits>
-
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "model/fast/path_integrals.h"
 
@@ -156,7 +155,8 @@ UserRows SetUserNodeRows(const GeneratorSlab& g, double d, const GridModes& m, M
     }
   // Exit to the top (R) and to the bottom (T) per unit mode amplitude: the coefficients of the diag(p) /
   // diag(q) terms times the path integrals p, q per mode:
-  //   R: (B G+ + F G-) diag(p) a + (B G- + F G+) diag(q) b,  T: (F G+ + B G-) diag(q) a + (F G- + B G+) diag(p) b.
+  //   R: (B G+ + F G-) diag(p) a + (B G- + F G+) diag(q) b,  T: (F G+ + B G-) diag(q) a + (F G- + B G+)
+  //   diag(p) b.
   u_rows.up_a.resize(nus, ng);
   u_rows.up_b.resize(nus, ng);
   u_rows.dn_a.resize(nus, ng);

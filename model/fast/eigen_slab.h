@@ -20,9 +20,8 @@
 // read (see adding.h); their other entries are O(weight) and are returned as 0.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace nacre::fast {
 

@@ -51,7 +51,7 @@ struct FastModel::Impl {
   const FastModelOptions* opt = nullptr;
   std::vector<LayerSpec> layers;
   std::vector<std::vector<FlakeOptics>> flake_optics;  // per layer, flakes with pvc > 0
-  bool any_flakes = false;                               // any layer has a flake with pvc > 0
+  bool any_flakes = false;                             // any layer has a flake with pvc > 0
   // Per layer, flakes with pvc > 0: the (layer, flake) of the first flake with the same optics (the same
   // stack or mirror in the same binder), whose table at a wavelength this one reuses; itself if none.
   std::vector<std::vector<std::pair<int, int>>> same_optics;
@@ -69,11 +69,11 @@ struct FastModel::Impl {
   // Everything a solve keeps per wavelength.
   struct PerLambda {
     std::vector<LayerOptics> optics;
-    std::vector<MatrixXd> ms;        // smooth remainder per Fourier order, (n_out x n_in)
-    std::vector<double> mu_user;     // per user node (in copies, then out copies), per layer: [u * L + l]
-    std::vector<double> sigt_user;   // true sigma_t at scale 1, same layout
-    std::vector<SpecularEnv> env;    // per user node, true extinction
-    MatrixXd grid_r0;                // totals: m = 0 reflection, transfer form (grid + user)
+    std::vector<MatrixXd> ms;       // smooth remainder per Fourier order, (n_out x n_in)
+    std::vector<double> mu_user;    // per user node (in copies, then out copies), per layer: [u * L + l]
+    std::vector<double> sigt_user;  // true sigma_t at scale 1, same layout
+    std::vector<SpecularEnv> env;   // per user node, true extinction
+    MatrixXd grid_r0;               // totals: m = 0 reflection, transfer form (grid + user)
     MatrixXd grid_t0;
     VectorXd w;
     int num_escape = 0, num_grid = 0;
@@ -105,7 +105,8 @@ struct FastModel::Impl {
   void SolveLambda(Solve* solve, size_t l) const;
   // The stages of SolveLambda (one wavelength).
   void BeginLambda(const Solve& solve, size_t l, StackGrid* sg, PerLambda* out) const;
-  void LayerOpticsAt(double lambda, const std::vector<double>& n_layer, std::vector<LayerOptics>* optics) const;
+  void LayerOpticsAt(double lambda, const std::vector<double>& n_layer,
+                     std::vector<LayerOptics>* optics) const;
   void SampleLayers(Solve* solve, StackGrid* sg) const;
   void RenormaliseLayers(const KernelFourier& fourier, StackGrid* sg) const;
   void UserNodeData(const StackGrid& sg, PerLambda* out) const;
@@ -118,7 +119,8 @@ struct FastModel::Impl {
   void EvalQueries(std::span<const Query> queries, std::span<double> single, std::span<double> rest) const;
   // Many directions at linear cost: the remainder from one solve on polar nodes, interpolated; the exact
   // single scattering at every direction.
-  void EvalOnPolarNodes(std::span<const Query> queries, std::span<double> single, std::span<double> rest) const;
+  void EvalOnPolarNodes(std::span<const Query> queries, std::span<double> single,
+                        std::span<double> rest) const;
   // The exact single scattering of query q at one wavelength, given both directions' cosines in every
   // layer (mu_i[L], mu_o[L]) and their specular environments with the true extinction.
   double ExactSingle(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
@@ -142,7 +144,8 @@ namespace {
 double SharedWeight(const LayerOptics::FlakeData& f, double mu_i, double mu_o) {
   return std::clamp(1 - f.table.TAt(mu_i), 0.0, 1.0) * std::clamp(1 - f.table.TAt(mu_o), 0.0, 1.0) * f.c;
 }
-void SharedBlockersOf(const LayerOptics& lo, double mu_i, double mu_o, double scale, std::vector<SharedBlockers>* out) {
+void SharedBlockersOf(const LayerOptics& lo, double mu_i, double mu_o, double scale,
+                      std::vector<SharedBlockers>* out) {
   out->clear();
   for (const auto& f : lo.flakes) out->push_back({SharedWeight(f, mu_i, mu_o) * scale, f.diameter_um});
 }
@@ -160,7 +163,8 @@ double SharedFromSubstrate(const std::vector<LayerOptics>& optics, const std::ve
     const auto& subs = layers[L].sublayers;
     for (auto sl = subs.rbegin(); sl != subs.rend(); ++sl) {
       for (size_t f = 0; f < optics[L].flakes.size(); ++f)
-        e += weight(L, f) * sl->scale * SharedDepthFrom(s, sl->thickness_um, d, optics[L].flakes[f].diameter_um);
+        e += weight(L, f) * sl->scale *
+             SharedDepthFrom(s, sl->thickness_um, d, optics[L].flakes[f].diameter_um);
       s += sl->thickness_um * d;
     }
   }
@@ -216,7 +220,8 @@ double SnellS(const Vector3& w) { return std::min(1.0, std::sqrt(w.x() * w.x() +
 
 // The worker count for `n` independent items: the option (0 = all hardware threads), at most n.
 int WorkersFor(int threads_option, size_t n) {
-  return static_cast<int>(std::min<size_t>(static_cast<size_t>(ThreadCount(threads_option)), std::max<size_t>(n, 1)));
+  return static_cast<int>(
+      std::min<size_t>(static_cast<size_t>(ThreadCount(threads_option)), std::max<size_t>(n, 1)));
 }
 
 // fn(i) for every i in [0, n) on `workers` threads (on the calling thread alone if workers <= 1), each
@@ -239,8 +244,8 @@ void ForEachIndex(int workers, size_t n, const Fn& fn) {
 }  // namespace
 
 std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const std::vector<double>& in_s,
-                                                                       const std::vector<double>& out_s,
-                                                                       bool totals, int polar_nodes) const {
+                                                                        const std::vector<double>& out_s,
+                                                                        bool totals, int polar_nodes) const {
   {
     std::lock_guard<std::mutex> lock(cache_mutex);
     for (const auto& c : cache) {
@@ -258,7 +263,8 @@ std::shared_ptr<const FastModel::Impl::Solve> FastModel::Impl::GetSolve(const st
   solve->polar_nodes = polar_nodes;
   solve->shared_geometry = true;
   for (const Layer& layer : paint->layers)
-    solve->shared_geometry = solve->shared_geometry && layer.binder.cauchy_b_um2 == 0 && layer.binder.cauchy_c_um4 == 0;
+    solve->shared_geometry =
+        solve->shared_geometry && layer.binder.cauchy_b_um2 == 0 && layer.binder.cauchy_c_um4 == 0;
   solve->geom.resize(paint->layers.size());
   const size_t nw = opt->wavelengths.size();
   solve->per_lambda.resize(nw);
@@ -299,7 +305,8 @@ void FastModel::Impl::SolveLambda(Solve* solve, size_t l) const {
     const bool want_t = paint->substrate.kind == SubstrateKind::kTransparent;
     std::vector<char> exact_depth(sg.num_sub, 0);
     StackBelow st;
-    SolveOrder(sg, 0, kernels.Of(0), kernels.azimuth_free(), {want_t, opt->exact_thick_sublayers}, &exact_depth, &st);
+    SolveOrder(sg, 0, kernels.Of(0), kernels.azimuth_free(), {want_t, opt->exact_thick_sublayers},
+               &exact_depth, &st);
     out.grid_r0 = st.r_top;
     out.grid_t0 = want_t ? st.t_down : MatrixXd();
     out.orders = 1;
@@ -341,7 +348,8 @@ void FastModel::Impl::BeginLambda(const Solve& solve, size_t l, StackGrid* sg, P
   out.num_escape = grid.num_escape;
   out.num_grid = sg->ng;
   out.n_sub = sub.n;
-  if (sub.kind == SubstrateKind::kLambertian) out.lambertian_albedo = std::clamp(sub.albedo(lambda), 0.0, 1.0);
+  if (sub.kind == SubstrateKind::kLambertian)
+    out.lambertian_albedo = std::clamp(sub.albedo(lambda), 0.0, 1.0);
   if (sub.kind == SubstrateKind::kConductor) out.substrate_eta = FindMaterial(sub.material)->Index(lambda);
   sg->substrate_eta = out.substrate_eta;
 
@@ -365,7 +373,8 @@ void FastModel::Impl::LayerOpticsAt(double lambda, const std::vector<double>& n_
       lo.sigma_a += p.pvc * std::max(0.0, p.absorption_per_um(lambda));
       // Membership must not depend on the wavelength (the kernel geometry is shared between them).
       const double ss = p.pvc * std::max(0.0, p.scattering_per_um(lambda));
-      if (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0) lo.hg.emplace_back(ss, std::clamp(p.g, -kMaxAbsHgG, kMaxAbsHgG));
+      if (p.pvc > 0 && p.scattering_per_um.MaxValue() > 0)
+        lo.hg.emplace_back(ss, std::clamp(p.g, -kMaxAbsHgG, kMaxAbsHgG));
     }
     size_t fi = 0;
     for (const Flake& f : layer.flakes) {
@@ -439,8 +448,8 @@ void FastModel::Impl::MakeStarts(StackGrid* sg) const {
 // The Fourier series of the smooth remainder at wavelength l: per order, the grid's reflection at the user
 // pairs minus its own single scattering, until two consecutive orders change nothing (or the fixed
 // count); with the correlated paths' compensation of the remainder (PhantomCompensation).
-void FastModel::Impl::SolveFourierSeries(const Solve& solve, size_t l, const StackGrid& sg, OrderKernels* kernels,
-                                         PerLambda* out_p) const {
+void FastModel::Impl::SolveFourierSeries(const Solve& solve, size_t l, const StackGrid& sg,
+                                         OrderKernels* kernels, PerLambda* out_p) const {
   const FastModelOptions& o = *opt;
   PerLambda& out = *out_p;
   const int ng = sg.ng, n_in = sg.n_in, n_out = sg.n_out;
@@ -474,9 +483,10 @@ void FastModel::Impl::SolveFourierSeries(const Solve& solve, size_t l, const Sta
     if (m == 0 && compensate) PhantomCompensation(sg, out, km, st, exact_depth, &y_node);
     f -= grid_single.Of(km, exact_depth);
     const double change = (m == 0 ? 1 : 2) * f.cwiseAbs().maxCoeff();
-    const bool converged = solve.polar_nodes > 0
-                               ? ((m == 0 ? 1 : 2) * f.cwiseAbs().cwiseQuotient(pair_scale).maxCoeff() <= o.fourier_tolerance)
-                               : change <= o.fourier_tolerance * scale;
+    const bool converged =
+        solve.polar_nodes > 0
+            ? ((m == 0 ? 1 : 2) * f.cwiseAbs().cwiseQuotient(pair_scale).maxCoeff() <= o.fourier_tolerance)
+            : change <= o.fourier_tolerance * scale;
     out.ms.push_back(std::move(f));
     if (m > 0 && !fixed_orders) {
       quiet = converged ? quiet + 1 : 0;
@@ -574,7 +584,8 @@ void FastModel::Impl::PhantomCompensation(const StackGrid& sg, const PerLambda& 
       for (int j = 0; j < kAzimuths && direct > 0; ++j) {
         const double c = std::cos(kPi * (j + 0.5) / kAzimuths);
         auto separation = [&](int L) {
-          const double ti = grid.s[i] / (out.optics[L].n * lg[L].mu[i]), tk = grid.s[k] / (out.optics[L].n * lg[L].mu[k]);
+          const double ti = grid.s[i] / (out.optics[L].n * lg[L].mu[i]),
+                       tk = grid.s[k] / (out.optics[L].n * lg[L].mu[k]);
           return std::sqrt(std::max(0.0, ti * ti + tk * tk - 2 * ti * tk * c));
         };
         const double e = SharedFromSubstrate(out.optics, layers, separation, [&](int L, size_t f) {
@@ -594,8 +605,8 @@ void FastModel::Impl::PhantomCompensation(const StackGrid& sg, const PerLambda& 
   }
 }
 
-double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
-                                   const SpecularEnv& ei, const SpecularEnv& eo) const {
+double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const double* mu_i,
+                                    const double* mu_o, const SpecularEnv& ei, const SpecularEnv& eo) const {
   double ss = 0;
   const int num_layers = static_cast<int>(paint->layers.size());
   for (int L = 0; L < num_layers; ++L) {
@@ -643,7 +654,8 @@ double FastModel::Impl::ExactSingle(const PerLambda& pl, const Query& q, const d
   return ss;
 }
 
-double FastModel::Impl::SubstrateDirect(const PerLambda& pl, const SpecularEnv& ei, const SpecularEnv& eo) const {
+double FastModel::Impl::SubstrateDirect(const PerLambda& pl, const SpecularEnv& ei,
+                                        const SpecularEnv& eo) const {
   if (!(pl.lambertian_albedo > 0)) return 0;
   const int num_layers = static_cast<int>(paint->layers.size());
   const int last = static_cast<int>(index.layer_of.size()) - 1;
@@ -656,8 +668,9 @@ double FastModel::Impl::SubstrateDirect(const PerLambda& pl, const SpecularEnv& 
   return pl.lambertian_albedo / (kPi * n * n) * ai * ao;
 }
 
-double FastModel::Impl::SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i, const double* mu_o,
-                                         const SpecularEnv& ei, const SpecularEnv& eo) const {
+double FastModel::Impl::SubstrateHotSpot(const PerLambda& pl, const Query& q, const double* mu_i,
+                                         const double* mu_o, const SpecularEnv& ei,
+                                         const SpecularEnv& eo) const {
   if (!any_flakes) return 0;
   const int num_layers = static_cast<int>(paint->layers.size());
   for (int L = 0; L < num_layers; ++L)
@@ -685,7 +698,8 @@ void FourierWeights(const SpectralBrdf::Query& q, size_t orders, std::vector<dou
   const double phi_i = std::atan2(q.wi.y(), q.wi.x()), phi_o = std::atan2(q.wo.y(), q.wo.x());
   const double dphi = phi_o - phi_i - kPi;
   weight->resize(orders);
-  for (size_t m = 0; m < orders; ++m) (*weight)[m] = (m == 0 ? 1.0 : 2.0) * std::cos(static_cast<double>(m) * dphi);
+  for (size_t m = 0; m < orders; ++m)
+    (*weight)[m] = (m == 0 ? 1.0 : 2.0) * std::cos(static_cast<double>(m) * dphi);
 }
 
 // A table's thousands of queries are worth threads; a few geometries are not.
@@ -727,8 +741,8 @@ void FastModel::Impl::EvalQueries(std::span<const Query> queries, std::span<doub
       for (size_t m = 0; m < pl.ms.size(); ++m) r += weight[m] * pl.ms[m](b, a);
       const int ui = a, uo = n_in + b;
       single[qi * nw + l] = opt->exact_single_scattering
-                                ? ExactSingle(pl, q, &pl.mu_user[ui * num_layers], &pl.mu_user[uo * num_layers],
-                                              pl.env[ui], pl.env[uo])
+                                ? ExactSingle(pl, q, &pl.mu_user[ui * num_layers],
+                                              &pl.mu_user[uo * num_layers], pl.env[ui], pl.env[uo])
                                 : 0.0;
       // Multiple scattering is positive; a truncated Fourier series may dip just below zero far from
       // every lobe.
@@ -771,7 +785,8 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
     stacked[l].resize(static_cast<long>(pl.ms.size()) * M, M);
     for (size_t m = 0; m < pl.ms.size(); ++m)
       for (int a = 0; a < M; ++a)
-        for (int b = 0; b < M; ++b) stacked[l](static_cast<long>(m) * M + b, a) = pl.ms[m](at_out[b], at_in[a]);
+        for (int b = 0; b < M; ++b)
+          stacked[l](static_cast<long>(m) * M + b, a) = pl.ms[m](at_out[b], at_in[a]);
   }
   constexpr size_t kBlock = 128;
   const size_t num_blocks = (queries.size() + kBlock - 1) / kBlock;
@@ -799,8 +814,7 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
       for (size_t c = 0; c < nq; ++c) {
         const long cc = static_cast<long>(c);
         double r = 0;
-        for (long m = 0; m < orders; ++m)
-          r += weight(m, cc) * t.col(cc).segment(m * M, M).dot(wo.col(cc));
+        for (long m = 0; m < orders; ++m) r += weight(m, cc) * t.col(cc).segment(m * M, M).dot(wo.col(cc));
         rest[(q0 + c) * nw + l] = std::max(0.0, r);
       }
       if (!opt->exact_single_scattering) {
@@ -825,10 +839,10 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
             for (int j = 0; j < M; ++j) sigt += wt[j] * sigt_nodes[l][L * M + j];
             k[qq] = sigt * layers[L].sublayers[qq - index.first[L]].scale / mu[L];
           }
-          const double r_sub =
-              SubstrateSpecular(paint->substrate, pl.substrate_eta, mu[num_layers - 1], n_layer[num_layers - 1]);
-          FillSpecularEnv(std::sqrt(std::max(0.0, 1 - s * s)), std::span<const double>(mu, num_layers), k, n_layer,
-                          r_sub, layers, index, &scratch, side == 0 ? &env_i : &env_o);
+          const double r_sub = SubstrateSpecular(paint->substrate, pl.substrate_eta, mu[num_layers - 1],
+                                                 n_layer[num_layers - 1]);
+          FillSpecularEnv(std::sqrt(std::max(0.0, 1 - s * s)), std::span<const double>(mu, num_layers), k,
+                          n_layer, r_sub, layers, index, &scratch, side == 0 ? &env_i : &env_o);
         }
         single[(q0 + c) * nw + l] = ExactSingle(pl, q, mu_i.data(), mu_o.data(), env_i, env_o);
       }
@@ -842,8 +856,10 @@ void FastModel::Impl::EvalOnPolarNodes(std::span<const Query> queries, std::span
 Status FastModelOptions::Validate() const {
   if (escape_nodes < 1 || escape_nodes > 256) return Status::Error("escape_nodes: must be in [1, 256]");
   if (trapped_nodes < 1 || trapped_nodes > 256) return Status::Error("trapped_nodes: must be in [1, 256]");
-  if (!(fourier_tolerance > 0 && fourier_tolerance < 1)) return Status::Error("fourier_tolerance: must be in (0, 1)");
-  if (max_fourier_orders < 1 || max_fourier_orders > 2048) return Status::Error("max_fourier_orders: must be in [1, 2048]");
+  if (!(fourier_tolerance > 0 && fourier_tolerance < 1))
+    return Status::Error("fourier_tolerance: must be in (0, 1)");
+  if (max_fourier_orders < 1 || max_fourier_orders > 2048)
+    return Status::Error("max_fourier_orders: must be in [1, 2048]");
   if (max_exact_polar_angles < 2 || max_exact_polar_angles > 4096)
     return Status::Error("max_exact_polar_angles: must be in [2, 4096]");
   if (polar_nodes != 0 && (polar_nodes < 4 || polar_nodes > 128))
@@ -851,17 +867,21 @@ Status FastModelOptions::Validate() const {
   if (!(sublayer_optical_depth > 0 && sublayer_optical_depth <= 1))
     return Status::Error("sublayer_optical_depth: must be in (0, 1]");
   if (!fourier_orders.empty() && fourier_orders.size() != wavelengths.size())
-    return Status::Error("fourier_orders: has " + std::to_string(fourier_orders.size()) + " counts; expected none or one per wavelength (" +
+    return Status::Error("fourier_orders: has " + std::to_string(fourier_orders.size()) +
+                         " counts; expected none or one per wavelength (" +
                          std::to_string(wavelengths.size()) + ")");
   for (int k : fourier_orders)
-    if (k < 1 || k > max_fourier_orders) return Status::Error("fourier_orders: each count must be in [1, max_fourier_orders]");
+    if (k < 1 || k > max_fourier_orders)
+      return Status::Error("fourier_orders: each count must be in [1, max_fourier_orders]");
   if (azimuth_samples < 8 || azimuth_samples % 2 != 0 || azimuth_samples > 1 << 16)
     return Status::Error("azimuth_samples: must be even and in [8, 65536]");
   if (azimuth_samples < 2 * max_fourier_orders)
     return Status::Error("azimuth_samples: must be at least 2 * max_fourier_orders");
-  if (profile_sublayers < 0 || profile_sublayers > 256) return Status::Error("profile_sublayers: must be in [0, 256]");
+  if (profile_sublayers < 0 || profile_sublayers > 256)
+    return Status::Error("profile_sublayers: must be in [0, 256]");
   if (threads < 0) return Status::Error("threads: must be >= 0");
-  if (!(scattering_scale > 0 && scattering_scale <= 1)) return Status::Error("scattering_scale: must be in (0, 1]");
+  if (!(scattering_scale > 0 && scattering_scale <= 1))
+    return Status::Error("scattering_scale: must be in (0, 1]");
   if (!(grid_min_sigma_deg <= 90)) return Status::Error("grid_min_sigma_deg: must be <= 90");
   if (max_auto_escape_nodes < 1 || max_auto_escape_nodes > 256)
     return Status::Error("max_auto_escape_nodes: must be in [1, 256]");
@@ -876,7 +896,8 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
   NACRE_RETURN_IF_ERROR(options.Validate().WithContext("fast model options"));
   if (paint.layers.empty()) return Status::Error("layers: the fast model needs at least one layer");
   if (!options.grid_cut_layers.empty() && options.grid_cut_layers.size() != paint.layers.size() + 1)
-    return Status::Error("fast model options: grid_cut_layers has " + std::to_string(options.grid_cut_layers.size()) +
+    return Status::Error("fast model options: grid_cut_layers has " +
+                         std::to_string(options.grid_cut_layers.size()) +
                          " entries; expected one per layer and one for the substrate (" +
                          std::to_string(paint.layers.size() + 1) + ")");
   for (size_t L = 0; L < paint.layers.size(); ++L) {
@@ -922,12 +943,14 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
   im.grid_sigma_min_rad = effective.grid_min_sigma_deg > 0 ? Radians(effective.grid_min_sigma_deg) : 0.0;
   im.polar_ok = true;
   for (const Layer& layer : paint.layers)
-    for (double lambda : effective.wavelengths.nm()) im.polar_ok = im.polar_ok && layer.binder.n(lambda) >= kMinPolarIndex;
+    for (double lambda : effective.wavelengths.nm())
+      im.polar_ok = im.polar_ok && layer.binder.n(lambda) >= kMinPolarIndex;
   // Two flakes have the same optics when they have the same stack or mirror material (no tabulated
   // reflectance) in binders of the same dispersion.
   auto same_optics = [](const Flake& a, const Binder& ba, const Flake& b, const Binder& bb) {
     if (a.kind != b.kind || a.reflectance || b.reflectance || a.material != b.material) return false;
-    if (ba.cauchy_a != bb.cauchy_a || ba.cauchy_b_um2 != bb.cauchy_b_um2 || ba.cauchy_c_um4 != bb.cauchy_c_um4)
+    if (ba.cauchy_a != bb.cauchy_a || ba.cauchy_b_um2 != bb.cauchy_b_um2 ||
+        ba.cauchy_c_um4 != bb.cauchy_c_um4)
       return false;
     if (a.stack.size() != b.stack.size()) return false;
     for (size_t i = 0; i < a.stack.size(); ++i)
@@ -967,7 +990,8 @@ StatusOr<std::unique_ptr<FastModel>> FastModel::Create(const Paint& paint, const
     }
     LayerSpec spec;
     // One sublayer at the profile's mean scale, ScaleAt(1/2) (the profile is linear), unless asked to cut.
-    const int p = layer.depth_profile.IsUniform() || options.profile_sublayers == 0 ? 1 : options.profile_sublayers;
+    const int p =
+        layer.depth_profile.IsUniform() || options.profile_sublayers == 0 ? 1 : options.profile_sublayers;
     for (int q = 0; q < p; ++q)
       spec.sublayers.push_back({layer.thickness_um / p, layer.depth_profile.ScaleAt((q + 0.5) / p)});
     im.index.first.push_back(static_cast<int>(im.index.layer_of.size()));
@@ -1017,7 +1041,8 @@ FastTotals FastModel::Totals(double theta_i_rad) const {
   for (size_t l = 0; l < nw; ++l) {
     const auto& pl = solve->per_lambda[l];
     const OrderZeroTotals o =
-        SumOrderZero(pl.grid_r0, &pl.grid_t0, {pl.w.data(), static_cast<size_t>(pl.w.size())}, pl.s, pl.n_sub, pl.num_grid, pl.num_escape, pl.num_grid);
+        SumOrderZero(pl.grid_r0, &pl.grid_t0, {pl.w.data(), static_cast<size_t>(pl.w.size())}, pl.s, pl.n_sub,
+                     pl.num_grid, pl.num_escape, pl.num_grid);
     t.r_sce[l] = o.r_sce;
     t.r_sci[l] = o.r_sci;
     t.rd_sci[l] = o.rd_sci;
@@ -1067,7 +1092,8 @@ FastModelOptions WithGridFor(const Paint& paint, const FastModelOptions& options
   return effective;
 }
 
-FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options, std::span<const Geometry> geometries) {
+FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& options,
+                              std::span<const Geometry> geometries) {
   FastModelOptions fixed = WithGridFor(paint, options);
   fixed.refine_for_narrow_lobes = false;
   // A layer cuts the fixed grid when, at some wavelength, its index is a cut of the start composition's
@@ -1088,7 +1114,8 @@ FastModelOptions FixedGridFor(const Paint& paint, const FastModelOptions& option
     };
     for (size_t L = 0; L < num_layers; ++L)
       if (claim(m.n_layer[L])) cut[L] = true;
-    if (paint.substrate.kind == SubstrateKind::kTransparent && claim(paint.substrate.n)) cut[num_layers] = true;
+    if (paint.substrate.kind == SubstrateKind::kTransparent && claim(paint.substrate.n))
+      cut[num_layers] = true;
   }
   fixed.grid_cut_layers = std::move(cut);
   if (geometries.empty() || !fixed.fourier_orders.empty()) return fixed;

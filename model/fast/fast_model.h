@@ -29,9 +29,9 @@
 #include <string>
 #include <vector>
 
-#include "model/core/brdf.h"
 #include "base/geometry.h"
 #include "base/status.h"
+#include "model/core/brdf.h"
 #include "model/paint/paint.h"
 #include "model/spectra/spectrum.h"
 

@@ -107,7 +107,8 @@ void MakeGrid(const SlabSpec& spec, const SlabStack& s, StackGrid* sg) {
   // without the azimuth samples of the whole model's kernel.
   sg->lg.resize(sg->num_layers);
   const std::vector<char> every_node(sg->N, 1);
-  for (int L = 0; L < sg->num_layers; ++L) SampleLayerWithoutKernel(s.optics[L], every_node, sg->grid, &sg->lg[L]);
+  for (int L = 0; L < sg->num_layers; ++L)
+    SampleLayerWithoutKernel(s.optics[L], every_node, sg->grid, &sg->lg[L]);
 }
 
 // The slab's order-0 kernels on the grid, straight from the azimuthal mean of its phase function

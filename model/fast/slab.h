@@ -18,10 +18,10 @@ struct SlabSpec {
   double albedo = 1;
   double optical_depth = 1;  // +inf for a semi-infinite slab (as is any depth from 1e200 on: slab.cpp)
   double g = 0;
-  double n = 1;              // index of the slab
-  double n_slide = 0;        // 0: no slides; else the index of a glass slide on each face
-  double mu0 = 1;            // cosine of incidence in air
-  int quadrature = 16;       // nodes per hemisphere (split between the escape cone and trapped directions)
+  double n = 1;         // index of the slab
+  double n_slide = 0;   // 0: no slides; else the index of a glass slide on each face
+  double mu0 = 1;       // cosine of incidence in air
+  int quadrature = 16;  // nodes per hemisphere (split between the escape cone and trapped directions)
 };
 
 struct SlabResult {

@@ -41,7 +41,8 @@ double DrawShape(const FlakePlacement& t, Rng& rng, Disc* d, double* h) {
 
 // Draws a centre: depth s = -z / d kept h away from both faces (density linear with the depth profile),
 // then x, y uniform in the cell.
-Vector3 DrawCentre(double h, double cell_um, double depth_um, double scale_top, double scale_bottom, Rng& rng) {
+Vector3 DrawCentre(double h, double cell_um, double depth_um, double scale_top, double scale_bottom,
+                   Rng& rng) {
   double s;
   if (2 * h < depth_um) {
     const double s_lo = h / depth_um, s_hi = 1 - h / depth_um;
@@ -109,7 +110,7 @@ bool DiscMeetsSlab(const Vector3& c1, const Vector3& n1, double r1, const Vector
     mh = (mh - mh.dot(n1) * n1).normalized();
   }
   double lo = -r1, hi = r1;  // the line must cut disc 1 ...
-  if (sm > 0) {               // ... and |delta| <= gap
+  if (sm > 0) {              // ... and |delta| <= gap
     lo = std::max(lo, (h2 - gap) / sm);
     hi = std::min(hi, (h2 + gap) / sm);
   } else if (std::abs(h2) > gap) {
@@ -136,8 +137,8 @@ bool DiscMeetsSlab(const Vector3& c1, const Vector3& n1, double r1, const Vector
   // The chords overlap where g >= 0; g is concave in e (a sum of square roots of concave quadratics
   // minus a constant), so a ternary search finds its maximum.
   auto g = [&](double e) {
-    return std::sqrt(std::max(0.0, r1 * r1 - e * e)) + std::sqrt(std::max(0.0, -(v0 + e * w).squaredNorm() + r2 * r2)) -
-           std::abs(a2);
+    return std::sqrt(std::max(0.0, r1 * r1 - e * e)) +
+           std::sqrt(std::max(0.0, -(v0 + e * w).squaredNorm() + r2 * r2)) - std::abs(a2);
   };
   if (g(lo) >= 0 || g(hi) >= 0) return true;
   const double tol = 1e-9 * (r1 + r2);
@@ -159,7 +160,8 @@ bool DiscMeetsSlab(const Vector3& c1, const Vector3& n1, double r1, const Vector
 bool DiscsIntersect(const Vector3& c1, const Vector3& n1, double r1, const Vector3& c2, const Vector3& n2,
                     double r2, double gap) {
   if ((c2 - c1).squaredNorm() > (r1 + r2 + gap) * (r1 + r2 + gap)) return false;
-  return DiscMeetsSlab(c1, n1, r1, c2, n2, r2, gap) || (gap > 0 && DiscMeetsSlab(c2, n2, r2, c1, n1, r1, gap));
+  return DiscMeetsSlab(c1, n1, r1, c2, n2, r2, gap) ||
+         (gap > 0 && DiscMeetsSlab(c2, n2, r2, c1, n1, r1, gap));
 }
 
 namespace {
@@ -256,7 +258,8 @@ StatusOr<FlakeField> FlakeField::Generate(const std::vector<FlakePlacement>& typ
         delta.x() -= cell_um * std::round(delta.x() / cell_um);
         delta.y() -= cell_um * std::round(delta.y() / cell_um);
         return DiscsIntersect(Vector3::Zero(), d.normal, radius, delta, o.normal,
-                              field.radius_[static_cast<size_t>(j)], half_t + half_thickness[static_cast<size_t>(j)]);
+                              field.radius_[static_cast<size_t>(j)],
+                              half_t + half_thickness[static_cast<size_t>(j)]);
       });
       placed = !hit;
     }
@@ -390,8 +393,7 @@ void FlakeField::Traverse(const Vector3& p, const Vector3& w, double t_max, F&& 
 bool FlakeField::IntersectDisc(const Entry& e, double shift_x, double shift_y, const Vector3& p,
                                const Vector3& w, double* t) const {
   const Disc& d = discs_[e.disc];
-  const Vector3 c(d.center.x() + e.ox * cell_ + shift_x, d.center.y() + e.oy * cell_ + shift_y,
-                  d.center.z());
+  const Vector3 c(d.center.x() + e.ox * cell_ + shift_x, d.center.y() + e.oy * cell_ + shift_y, d.center.z());
   const double denom = w.dot(d.normal);
   if (std::abs(denom) < 1e-14) return false;
   const double tt = (c - p).dot(d.normal) / denom;
@@ -412,8 +414,7 @@ FlakeField::Hit FlakeField::Nearest(const Vector3& p, const Vector3& w, double t
       const Entry& e = entries_[k];
       if (e.disc == exclude) continue;
       double t;
-      if (IntersectDisc(e, sx, sy, p, w, &t) && t >= t_enter * (1 - 1e-12) && t <= t_exit &&
-          t < best.t) {
+      if (IntersectDisc(e, sx, sy, p, w, &t) && t >= t_enter * (1 - 1e-12) && t <= t_exit && t < best.t) {
         best.t = t;
         best.disc = e.disc;
       }

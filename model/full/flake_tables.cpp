@@ -1,6 +1,5 @@
 #include "model/full/flake_tables.h"
 
-
 #include <cmath>
 
 #include "base/geometry.h"

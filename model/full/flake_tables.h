@@ -15,7 +15,7 @@
 
 namespace nacre::full {
 
-inline constexpr int kSigmaMuNodes = 65;   // implicit extinction nodes, uniform in |mu| over [0, 1]
+inline constexpr int kSigmaMuNodes = 65;  // implicit extinction nodes, uniform in |mu| over [0, 1]
 
 class FlakeTables {
  public:
@@ -43,10 +43,10 @@ class FlakeTables {
 
  private:
   double c_per_um_ = 0, radius_um_ = 0, sigma_rad_ = 0;
-  double d_norm_ = 0;                  // 1 / \int exp(-theta^2 / 2 sigma^2) dw over the hemisphere
+  double d_norm_ = 0;  // 1 / \int exp(-theta^2 / 2 sigma^2) dw over the hemisphere
   std::vector<double> theta_nodes_, cdf_;
   std::optional<FlakeOpticsTable> table_;
-  std::vector<double> sigma_per_c_;    // [l * kSigmaMuNodes + i]
+  std::vector<double> sigma_per_c_;  // [l * kSigmaMuNodes + i]
 };
 
 }  // namespace nacre::full

@@ -1,6 +1,5 @@
 #include "model/full/monte_carlo.h"
 
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -25,8 +24,10 @@ namespace nacre {
 
 const char* ToString(FlakeTreatment t) {
   switch (t) {
-    case FlakeTreatment::kExplicit: return "explicit";
-    case FlakeTreatment::kImplicit: return "implicit";
+    case FlakeTreatment::kExplicit:
+      return "explicit";
+    case FlakeTreatment::kImplicit:
+      return "implicit";
   }
   return "?";
 }
@@ -39,8 +40,10 @@ StatusOr<FlakeTreatment> FlakeTreatmentFromString(const std::string& s) {
 
 const char* ToString(FlakePlacementMode m) {
   switch (m) {
-    case FlakePlacementMode::kIndependent: return "independent";
-    case FlakePlacementMode::kNonOverlapping: return "non-overlapping";
+    case FlakePlacementMode::kIndependent:
+      return "independent";
+    case FlakePlacementMode::kNonOverlapping:
+      return "non-overlapping";
   }
   return "?";
 }
@@ -102,26 +105,26 @@ struct MonteCarloBrdf::Impl {
     double d_um = 0;
     DepthProfile profile;
     double scale_max = 1;
-    std::vector<double> n;             // binder index per wavelength
+    std::vector<double> n;  // binder index per wavelength
     std::vector<PigmentData> pigments;
-    std::vector<double> sigma_t_pig;   // per wavelength, scale 1
+    std::vector<double> sigma_t_pig;  // per wavelength, scale 1
     std::vector<FlakeTables> flakes;
     std::vector<full::FlakePlacement> placements;
   };
   // Wavelengths traced together: one binder index per layer.
   struct Group {
-    std::vector<int> l;                   // wavelength indices
-    std::vector<double> n;                // per layer
-    std::vector<double> mu_pig;           // majorant of pigment extinction, per layer
-    std::vector<double> mu_flake_total;   // implicit: sum of c * scale_max, per layer
+    std::vector<int> l;                  // wavelength indices
+    std::vector<double> n;               // per layer
+    std::vector<double> mu_pig;          // majorant of pigment extinction, per layer
+    std::vector<double> mu_flake_total;  // implicit: sum of c * scale_max, per layer
   };
 
   FlakeTreatment mode = FlakeTreatment::kExplicit;
   std::vector<double> wl;
   std::vector<LayerData> layers;
   Substrate substrate;
-  std::vector<double> albedo;               // lambertian
-  std::vector<ComplexIndex> conductor_n;    // conductor
+  std::vector<double> albedo;             // lambertian
+  std::vector<ComplexIndex> conductor_n;  // conductor
   std::vector<Group> groups;
   double cell_um = 100;
   full::PlacementRule placement;
@@ -313,7 +316,8 @@ Status ResolveSubstrate(const Substrate& substrate, Impl* impl) {
     case SubstrateKind::kTransparent:
       if (!(substrate.n >= 1)) return Status::Error("substrate.n: must be >= 1");
       break;
-    case SubstrateKind::kBlack: break;
+    case SubstrateKind::kBlack:
+      break;
   }
   return Status::Ok();
 }
@@ -385,8 +389,8 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MonteCarloBrdf::Create(const Paint& pa
     impl->layers.push_back(std::move(ld));
   }
   BindOrientationSamplers(&impl->layers);
-  impl->cell_um = options.cell_um > 0 ? options.cell_um
-                                      : std::max({16 * max_diameter, 8 * total_thickness, 100.0});
+  impl->cell_um =
+      options.cell_um > 0 ? options.cell_um : std::max({16 * max_diameter, 8 * total_thickness, 100.0});
   if (impl->cell_um < 2.5 * max_diameter) {
     return Status::Error("cell size: " + std::to_string(impl->cell_um) + " um is below 2.5 flake diameters");
   }
@@ -505,8 +509,14 @@ class Walker {
   using Impl = MonteCarloBrdf::Impl;
   Walker(const Impl& m, const MonteCarloOptions& o, const Impl::Group& g, const std::vector<Cone>& cones,
          const Vector3& wi)
-      : m_(m), o_(o), g_(g), cones_(cones), wi_(wi), source_(MakeCone(wi, Radians(o.source_half_angle_deg))),
-        nwg_(g.l.size()), nq_(cones.size()) {
+      : m_(m),
+        o_(o),
+        g_(g),
+        cones_(cones),
+        wi_(wi),
+        source_(MakeCone(wi, Radians(o.source_half_angle_deg))),
+        nwg_(g.l.size()),
+        nq_(cones.size()) {
     w_.resize(nwg_);
     x_.resize(nq_ * nwg_);
     touched_.resize(nq_);
@@ -544,9 +554,8 @@ class Walker {
               fields_[k] = std::move(field).value();
               break;
             }
-            NACRE_CHECK(retry + 1 < kMaxRetries)
-                << "layers[" << k << "], flake placement, " << kMaxRetries
-                << " realisations in a row: " << field.status().message();
+            NACRE_CHECK(retry + 1 < kMaxRetries) << "layers[" << k << "], flake placement, " << kMaxRetries
+                                                 << " realisations in a row: " << field.status().message();
             ++tally->placement_retries;
           }
         }
@@ -764,13 +773,15 @@ class Walker {
     if (explicit_flakes && !ld.flakes.empty()) hit = fields_[li].Nearest(s.p, s.dir, tb, s.exclude);
     Vector3 pos;
     switch (FlyThroughVolume(rng, s, std::min(tb, hit.t), &pos)) {
-      case Collision::kAbsorbed: return false;
+      case Collision::kAbsorbed:
+        return false;
       case Collision::kScattered:
         s.p = pos;
         if (explicit_flakes) s.p = fields_[li].Wrap(s.p);
         s.exclude = -1;
         return Roulette(rng);
-      case Collision::kNone: break;
+      case Collision::kNone:
+        break;
     }
     if (hit.disc >= 0 && hit.t < tb) return HitExplicitFlake(rng, s, hit) && Roulette(rng);
     return ReachFace(rng, s, tb, tally);
@@ -863,12 +874,14 @@ class Walker {
     const double ci = std::abs(s.dir.dot(h));
     if (rng.Uniform() >= ci) return Collision::kNone;
     switch (ReflectOrTransmit(ft, ci, rng)) {
-      case FlakeOutcome::kAbsorbed: return Collision::kAbsorbed;
+      case FlakeOutcome::kAbsorbed:
+        return Collision::kAbsorbed;
       case FlakeOutcome::kReflected:
         s.dir = Reflect(s.dir, h).normalized();
         s.covered = smooth;
         return Collision::kScattered;
-      case FlakeOutcome::kTransmitted: break;
+      case FlakeOutcome::kTransmitted:
+        break;
     }
     return Collision::kNone;
   }
@@ -980,7 +993,8 @@ class Walker {
     const double nk = g_.n[static_cast<size_t>(s.layer)];
     const double mu_abs = std::abs(s.dir.z());
     switch (m_.substrate.kind) {
-      case SubstrateKind::kBlack: return false;
+      case SubstrateKind::kBlack:
+        return false;
       case SubstrateKind::kLambertian: {
         for (size_t k = 0; k < nwg_; ++k) w_[k] *= m_.albedo[static_cast<size_t>(g_.l[k])];
         if (o_.next_event) {
@@ -1280,7 +1294,8 @@ StatusOr<std::unique_ptr<MonteCarloBrdf>> MakeFullModel(const Paint& paint, Mont
   return MonteCarloBrdf::Create(paint, options);
 }
 
-StatusOr<std::unique_ptr<MonteCarloBrdf>> MakeImplicitMonteCarlo(const Paint& paint, MonteCarloOptions options) {
+StatusOr<std::unique_ptr<MonteCarloBrdf>> MakeImplicitMonteCarlo(const Paint& paint,
+                                                                 MonteCarloOptions options) {
   options.flakes = FlakeTreatment::kImplicit;
   return MonteCarloBrdf::Create(paint, options);
 }

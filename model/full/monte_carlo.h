@@ -22,8 +22,8 @@
 #include <string>
 #include <vector>
 
-#include "model/core/brdf.h"
 #include "base/status.h"
+#include "model/core/brdf.h"
 #include "model/paint/paint.h"
 #include "model/spectra/spectrum.h"
 
@@ -60,14 +60,14 @@ struct MonteCarloOptions {
   // after each round of paths_per_round paths. 0 disables the test (then max_paths or the time budget
   // stops the run).
   double target_rel_error = 0.01;
-  double time_budget_s = 0;         // per incidence direction; 0: none (not deterministic when it stops a run)
-  uint64_t min_paths = 1 << 16;     // per incidence direction and wavelength group
+  double time_budget_s = 0;      // per incidence direction; 0: none (not deterministic when it stops a run)
+  uint64_t min_paths = 1 << 16;  // per incidence direction and wavelength group
   uint64_t max_paths = 1ull << 24;  // idem
   uint64_t paths_per_batch = 2048;  // one flake realisation per batch (explicit flakes)
   int batches_per_round = 16;
-  int threads = 0;                  // 0: all hardware threads
-  bool progress = false;            // a progress line on stderr
-  bool next_event = true;           // false: only light leaving within the cone is counted (slower)
+  int threads = 0;         // 0: all hardware threads
+  bool progress = false;   // a progress line on stderr
+  bool next_event = true;  // false: only light leaving within the cone is counted (slower)
   // Side of the periodic cell for explicit flakes; 0: automatic, max(16 diameters, 8 paint thicknesses,
   // 100 um).
   double cell_um = 0;
@@ -81,12 +81,12 @@ struct MonteCarloOptions {
 // What a run did, per incidence direction.
 struct MonteCarloStats {
   Vector3 wi;
-  uint64_t paths = 0;            // summed over wavelength groups
+  uint64_t paths = 0;  // summed over wavelength groups
   int wavelength_groups = 0;
   double seconds = 0;
-  double max_rel_error = 0;      // largest relative standard error of a query's spectral mean
+  double max_rel_error = 0;  // largest relative standard error of a query's spectral mean
   bool reached_target = false;
-  double truncated_weight = 0;   // fraction of the incident power in walks cut at max_events
+  double truncated_weight = 0;  // fraction of the incident power in walks cut at max_events
   // Explicit flakes: realisations drawn, the thread time spent placing them (summed over threads), and
   // those redrawn because a hard-core placement gave up.
   uint64_t realisations = 0;
@@ -106,7 +106,8 @@ struct MonteCarloResult {
 
 class MonteCarloBrdf : public SpectralBrdf {
  public:
-  static StatusOr<std::unique_ptr<MonteCarloBrdf>> Create(const Paint& paint, const MonteCarloOptions& options);
+  static StatusOr<std::unique_ptr<MonteCarloBrdf>> Create(const Paint& paint,
+                                                          const MonteCarloOptions& options);
   ~MonteCarloBrdf() override;
 
   const std::vector<double>& wavelengths_nm() const override { return wavelengths_; }

@@ -11,14 +11,13 @@
 // against Eigen's solver one matrix at a time. The lanes' results are checked against Eigen's before timing.
 //
 // Times are medians of 7 batches, nanoseconds per call, one thread.
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "model/fast/eigen_slab.h"
 #include "tests/bench_timing.h"
@@ -34,7 +33,11 @@ volatile double g_sink = 0;  // keeps the timed work from being optimised away
 // Nanoseconds per call of fn, the median of 7 batches of `calls`.
 template <typename Fn>
 double MedianNs(long calls, const Fn& fn) {
-  return nacre::bench::MedianNsPerCall([&] { for (long i = 0; i < calls; ++i) fn(); }, calls, 7);
+  return nacre::bench::MedianNsPerCall(
+      [&] {
+        for (long i = 0; i < calls; ++i) fn();
+      },
+      calls, 7);
 }
 
 // Prints the first table's rows for n = N; returns Eigen's time for one eigendecomposition (ns), the
@@ -51,8 +54,14 @@ double Row() {
   }
   const MatrixXd s = a * a.transpose() + N * MatrixXd::Identity(N, N);
   const Fixed fa = a, fb = b, fs = s;
-  const double prod_d = MedianNs(20000, [&] { const MatrixXd c = a * b; g_sink = g_sink + c(0, 0); });
-  const double prod_f = MedianNs(20000, [&] { const Fixed c = fa * fb; g_sink = g_sink + c(0, 0); });
+  const double prod_d = MedianNs(20000, [&] {
+    const MatrixXd c = a * b;
+    g_sink = g_sink + c(0, 0);
+  });
+  const double prod_f = MedianNs(20000, [&] {
+    const Fixed c = fa * fb;
+    g_sink = g_sink + c(0, 0);
+  });
   const double eig_d = MedianNs(2000, [&] {
     const Eigen::SelfAdjointEigenSolver<MatrixXd> es(s);
     g_sink = g_sink + es.eigenvalues()[0];
@@ -80,8 +89,10 @@ double Row() {
   std::printf("| %d | symmetric eigendecomposition | %.0f | %.0f | %.2f |\n", N, eig_d, eig_f, eig_d / eig_f);
   std::printf("| %d | LU factorisation and solve | %.0f | %.0f | %.2f |\n", N, lu_d, lu_f, lu_d / lu_f);
   std::printf("| %d | SolveSlabExactly, 1 incidence + 6 viewing nodes | %.0f | | |\n", N, slab);
-  std::printf("| %d | 1150 of them (41 wavelengths x 14 orders x 2 layers), ms: eigendecompositions | %.2f | %.2f | |\n",
-              N, 1150 * eig_d * 1e-6, 1150 * eig_f * 1e-6);
+  std::printf(
+      "| %d | 1150 of them (41 wavelengths x 14 orders x 2 layers), ms: eigendecompositions | %.2f | %.2f | "
+      "|\n",
+      N, 1150 * eig_d * 1e-6, 1150 * eig_f * 1e-6);
   std::printf("| %d | 1150 of them, ms: SolveSlabExactly | %.2f | | |\n", N, 1150 * slab * 1e-6);
   return eig_d;
 }
@@ -232,7 +243,8 @@ void JacobiRow(double eigen_ns) {
 // eigen_ns: Eigen's time for one matrix, from the first table (Row).
 template <int N>
 void JacobiRows(double eigen_ns) {
-  std::printf("| %d | Eigen, one matrix | | | %.0f | %.0f | 1.00 | %.2f |\n", N, eigen_ns, eigen_ns, 1150 * eigen_ns * 1e-6);
+  std::printf("| %d | Eigen, one matrix | | | %.0f | %.0f | 1.00 | %.2f |\n", N, eigen_ns, eigen_ns,
+              1150 * eigen_ns * 1e-6);
   JacobiRow<N, 1>(eigen_ns);
   JacobiRow<N, 4>(eigen_ns);
   JacobiRow<N, 8>(eigen_ns);
@@ -245,8 +257,10 @@ int main() {
   std::printf("| n | operation | dynamic size (ns) | fixed size (ns) | ratio |\n|---|---|---|---|---|\n");
   const double eigen8 = Row<8>(), eigen16 = Row<16>();
   std::printf("\n## Eigendecomposition batched across wavelengths: W matrices in one Jacobi run (ns)\n\n");
-  std::printf("| n | lanes W | sweeps | worst error vs Eigen (relative) | per batch | per matrix | Eigen / per matrix | 1150 matrices (ms) |\n"
-              "|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| n | lanes W | sweeps | worst error vs Eigen (relative) | per batch | per matrix | Eigen / per "
+      "matrix | 1150 matrices (ms) |\n"
+      "|---|---|---|---|---|---|---|---|\n");
   JacobiRows<8>(eigen8);
   JacobiRows<16>(eigen16);
   return 0;

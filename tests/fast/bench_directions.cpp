@@ -64,7 +64,8 @@ struct Row {
 };
 
 // The reference values of the first k queries (one at a time: 2 user nodes per solve).
-std::vector<double> Reference(const nacre::Paint& paint, const std::vector<Query>& q, size_t k, int quadrature) {
+std::vector<double> Reference(const nacre::Paint& paint, const std::vector<Query>& q, size_t k,
+                              int quadrature) {
   FastModelOptions o;
   o.SetQuadrature(quadrature);
   o.fourier_tolerance = 1e-7;
@@ -72,7 +73,8 @@ std::vector<double> Reference(const nacre::Paint& paint, const std::vector<Query
   auto model = FastModel::Create(paint, o).value();
   const size_t nw = o.wavelengths.size();
   std::vector<double> f(k * nw);
-  for (size_t i = 0; i < k; ++i) model->EvalBatch(std::span<const Query>(&q[i], 1), std::span<double>(&f[i * nw], nw), {});
+  for (size_t i = 0; i < k; ++i)
+    model->EvalBatch(std::span<const Query>(&q[i], 1), std::span<double>(&f[i * nw], nw), {});
   return f;
 }
 
@@ -135,12 +137,18 @@ int main(int argc, char** argv) {
   int ref_q = 32;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--paint") paint_file = argv[i + 1];
-    else if (a == "--max-n") max_n = std::strtoul(argv[i + 1], nullptr, 10);
-    else if (a == "--reference-directions") k = std::strtoul(argv[i + 1], nullptr, 10);
-    else if (a == "--reference-quadrature") ref_q = std::atoi(argv[i + 1]);
-    else if (a == "--exact-up-to") exact_up_to = std::strtoul(argv[i + 1], nullptr, 10);
-    else if (a == "--sweep") sweep_n = std::strtoul(argv[i + 1], nullptr, 10);
+    if (a == "--paint")
+      paint_file = argv[i + 1];
+    else if (a == "--max-n")
+      max_n = std::strtoul(argv[i + 1], nullptr, 10);
+    else if (a == "--reference-directions")
+      k = std::strtoul(argv[i + 1], nullptr, 10);
+    else if (a == "--reference-quadrature")
+      ref_q = std::atoi(argv[i + 1]);
+    else if (a == "--exact-up-to")
+      exact_up_to = std::strtoul(argv[i + 1], nullptr, 10);
+    else if (a == "--sweep")
+      sweep_n = std::strtoul(argv[i + 1], nullptr, 10);
     else {
       std::fprintf(stderr, "bench_directions: unknown option %s\n", a.c_str());
       return 2;
@@ -151,22 +159,28 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", paint.status().message().c_str());
     return 2;
   }
-  const std::vector<double> ref = k > 0 ? Reference(*paint, RandomQueries(k), k, ref_q) : std::vector<double>();
-  std::printf("paint %s; reference %d + %d nodes, tolerance 1e-7, first %zu directions; one thread, CPU time\n\n",
-              paint_file.c_str(), ref_q, ref_q, k);
-  std::printf("| directions | solved at | cold (ms) | warm (ms) | peak memory (MB) | Fourier orders | max rel. error |\n");
+  const std::vector<double> ref =
+      k > 0 ? Reference(*paint, RandomQueries(k), k, ref_q) : std::vector<double>();
+  std::printf(
+      "paint %s; reference %d + %d nodes, tolerance 1e-7, first %zu directions; one thread, CPU time\n\n",
+      paint_file.c_str(), ref_q, ref_q, k);
+  std::printf(
+      "| directions | solved at | cold (ms) | warm (ms) | peak memory (MB) | Fourier orders | max rel. error "
+      "|\n");
   std::printf("|---|---|---|---|---|---|---|\n");
   for (size_t n = 10; n <= max_n; n *= 10)
     for (bool polar : {false, true}) {
       if (!polar && n > exact_up_to) continue;
       const Row r = InChild(*paint, n, polar ? FastModelOptions().polar_nodes : 0, ref, k);
-      std::printf("| %zu | %s | %.1f | %.1f | %.0f | %d | %.2e |\n", n, polar ? "polar nodes" : "its directions",
-                  r.cold_ms, r.warm_ms, r.peak_mb, r.orders, r.error);
+      std::printf("| %zu | %s | %.1f | %.1f | %.0f | %d | %.2e |\n", n,
+                  polar ? "polar nodes" : "its directions", r.cold_ms, r.warm_ms, r.peak_mb, r.orders,
+                  r.error);
       std::fflush(stdout);
     }
   if (sweep_n == 0) return 0;
   std::printf("\n%zu directions, the number of polar nodes varied:\n\n", sweep_n);
-  std::printf("| polar nodes | cold (ms) | warm (ms) | Fourier orders | max rel. error |\n|---|---|---|---|---|\n");
+  std::printf(
+      "| polar nodes | cold (ms) | warm (ms) | Fourier orders | max rel. error |\n|---|---|---|---|---|\n");
   for (int m : {8, 12, 16, 20, 24}) {
     const Row r = InChild(*paint, sweep_n, m, ref, k);
     std::printf("| %d | %.1f | %.1f | %d | %.2e |\n", m, r.cold_ms, r.warm_ms, r.orders, r.error);

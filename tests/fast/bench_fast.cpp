@@ -19,10 +19,10 @@
 // 4. Scaling with the number of layers.
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -40,7 +40,9 @@ using nacre::fast::FastModel;
 using nacre::fast::FastModelOptions;
 using Clock = std::chrono::steady_clock;
 
-double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
 // CPU time of the process in ms: on a shared, loaded machine it measures our work, not the queue.
 double CpuMs() {
   timespec t;
@@ -100,7 +102,8 @@ std::vector<double> EvalAstm(const nacre::Paint& paint, const FastModelOptions& 
 }
 
 // One cold BuildTable(nt, np) on a new model: CPU ms on one thread, wall ms on more (as EvalAstm).
-double TimeTable(const nacre::Paint& paint, const FastModelOptions& o, int nt, int np, size_t* entries, int* orders) {
+double TimeTable(const nacre::Paint& paint, const FastModelOptions& o, int nt, int np, size_t* entries,
+                 int* orders) {
   auto m = FastModel::Create(paint, o);
   const auto t0 = Clock::now();
   const double c0 = CpuMs();
@@ -124,7 +127,8 @@ void EvalAstmParts(const nacre::Paint& paint, const FastModelOptions& o, std::ve
 double MaxRelError(const std::vector<double>& a, const std::vector<double>& ref) {
   double e = 0, fmax = 0;
   for (double v : ref) fmax = std::max(fmax, std::abs(v));
-  for (size_t i = 0; i < a.size(); ++i) e = std::max(e, std::abs(a[i] - ref[i]) / std::max(std::abs(ref[i]), 1e-3 * fmax));
+  for (size_t i = 0; i < a.size(); ++i)
+    e = std::max(e, std::abs(a[i] - ref[i]) / std::max(std::abs(ref[i]), 1e-3 * fmax));
   return e;
 }
 
@@ -175,11 +179,13 @@ void SectionScatteringOrders(const nacre::Paint& paint, const std::string& pearl
     if (std::abs(nm[l] - 550) < std::abs(nm[l550] - 550)) l550 = l;
   for (size_t g = 0; g < 6; ++g) {
     const size_t i = g * nw + l550;
-    std::printf("| %s° | %.3f | %.3f | %.3f |\n", aspec[g], fine.single[i] / fine.f[i], fine.twice[i] / fine.f[i],
-                fine.more[i] / fine.f[i]);
+    std::printf("| %s° | %.3f | %.3f | %.3f |\n", aspec[g], fine.single[i] / fine.f[i],
+                fine.twice[i] / fine.f[i], fine.more[i] / fine.f[i]);
   }
-  std::printf("\n(shares of f at %.0f nm)\n\n| nodes | max error of f | of its twice-scattered part | of the rest |\n|---|---|---|---|\n",
-              nm[l550]);
+  std::printf(
+      "\n(shares of f at %.0f nm)\n\n| nodes | max error of f | of its twice-scattered part | of the rest "
+      "|\n|---|---|---|---|\n",
+      nm[l550]);
   double fmax = 0;
   for (double v : fine.f) fmax = std::max(fmax, v);
   for (int n : {3, 4, 6, 8}) {
@@ -210,7 +216,9 @@ std::vector<std::filesystem::path> ExamplePaints() {
 // each repetition running both (alternated, so that the machine's load falls on both alike).
 void SectionCorrelationCost(int reps) {
   const std::vector<std::filesystem::path> files = ExamplePaints();
-  std::printf("## Correlated paths: cost, 6 ASTM geometries, 41 wavelengths, 1 thread (CPU ms, median of %d)\n\n", reps);
+  std::printf(
+      "## Correlated paths: cost, 6 ASTM geometries, 41 wavelengths, 1 thread (CPU ms, median of %d)\n\n",
+      reps);
   std::printf("| paint | cold, on | cold, off | cold on / off | warm, on | warm, off | warm on / off |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
   for (const auto& path : files) {
@@ -227,8 +235,8 @@ void SectionCorrelationCost(int reps) {
         warm[on].push_back(t.warm_ms);
       }
     const double c1 = Median(cold[1]), c0 = Median(cold[0]), w1 = Median(warm[1]), w0 = Median(warm[0]);
-    std::printf("| %s | %.2f | %.2f | %.3f | %.4f | %.4f | %.2f |\n", path.filename().c_str(), c1, c0, c1 / c0, w1, w0,
-                w1 / w0);
+    std::printf("| %s | %.2f | %.2f | %.3f | %.4f | %.4f | %.2f |\n", path.filename().c_str(), c1, c0,
+                c1 / c0, w1, w0, w1 / w0);
   }
 }
 
@@ -251,7 +259,8 @@ int main(int argc, char** argv) {
   }
   if (only_orders) {  // section 3f alone
     const std::string file = std::string(NACRE_DATA_DIR) + "/paints/ershov_pearl_over_blue.json";
-    SectionScatteringOrders(*nacre::LoadPaint(file), file, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    SectionScatteringOrders(*nacre::LoadPaint(file), file,
+                            static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
     return 0;
   }
   if (correlation_cost) {
@@ -279,9 +288,11 @@ int main(int argc, char** argv) {
       }
       times.push_back(ms);
     }
-    std::printf("%s: %s, 41 wavelengths, %d thread(s), cold: median %.2f ms, min %.2f ms %s (%d runs)\n", only_paint.c_str(),
-                only_table > 0 ? ("table " + std::to_string(only_table) + " x " + std::to_string(only_table) + " x " +
-                                  std::to_string(2 * only_table)).c_str()
+    std::printf("%s: %s, 41 wavelengths, %d thread(s), cold: median %.2f ms, min %.2f ms %s (%d runs)\n",
+                only_paint.c_str(),
+                only_table > 0 ? ("table " + std::to_string(only_table) + " x " + std::to_string(only_table) +
+                                  " x " + std::to_string(2 * only_table))
+                                     .c_str()
                                : "6 ASTM geometries",
                 only_threads, Median(times), *std::min_element(times.begin(), times.end()),
                 only_threads == 1 ? "CPU" : "wall", only_reps);
@@ -293,8 +304,10 @@ int main(int argc, char** argv) {
   const std::vector<std::filesystem::path> files = ExamplePaints();
 
   std::printf("## 1. ASTM E2194 6 geometries, 41 wavelengths, default options (median of %d)\n\n", reps);
-  std::printf("| paint | layers | cold 1 thread (CPU ms) | warm 1 thread (CPU ms) | cold %d threads (wall ms) | warm %d threads (wall ms) | Fourier orders |\n",
-              hw, hw);
+  std::printf(
+      "| paint | layers | cold 1 thread (CPU ms) | warm 1 thread (CPU ms) | cold %d threads (wall ms) | warm "
+      "%d threads (wall ms) | Fourier orders |\n",
+      hw, hw);
   std::printf("|---|---|---|---|---|---|---|\n");
   for (const auto& path : files) {
     auto paint = nacre::LoadPaint(path.string());
@@ -307,8 +320,8 @@ int main(int argc, char** argv) {
     const Timing t1 = TimeAstm(*paint, o, reps);
     o.threads = hw;
     const Timing tn = TimeAstm(*paint, o, reps);
-    std::printf("| %s | %zu | %.2f | %.4f | %.2f | %.4f | %d |\n", path.filename().c_str(), paint->layers.size(),
-                t1.cold_ms, t1.warm_ms, tn.cold_ms, tn.warm_ms, t1.orders);
+    std::printf("| %s | %zu | %.2f | %.4f | %.2f | %.4f | %d |\n", path.filename().c_str(),
+                paint->layers.size(), t1.cold_ms, t1.warm_ms, tn.cold_ms, tn.warm_ms, t1.orders);
   }
 
   // The two-layer pearl of the goals: Ershov's pearl over blue if present, else the first paint.
@@ -318,7 +331,10 @@ int main(int argc, char** argv) {
 
   std::printf("\n## 2. Full table (BuildTable), %s, 41 wavelengths, cold (median of %d)\n\n",
               std::filesystem::path(pearl).filename().c_str(), reps);
-  std::printf("| n_theta | n_phi | entries | 1 thread (CPU ms) | %d threads (wall ms) | Fourier orders |\n|---|---|---|---|---|---|\n", hw);
+  std::printf(
+      "| n_theta | n_phi | entries | 1 thread (CPU ms) | %d threads (wall ms) | Fourier orders "
+      "|\n|---|---|---|---|---|---|\n",
+      hw);
   for (auto [nt, np] : std::vector<std::pair<int, int>>{{8, 16}, {16, 32}}) {
     double per_threads[2];
     size_t entries = 0;
@@ -330,7 +346,8 @@ int main(int argc, char** argv) {
       for (int r = 0; r < reps; ++r) times.push_back(TimeTable(paint, o, nt, np, &entries, &orders));
       per_threads[k] = Median(times);
     }
-    std::printf("| %d | %d | %zu | %.1f | %.1f | %d |\n", nt, np, entries, per_threads[0], per_threads[1], orders);
+    std::printf("| %d | %d | %zu | %.1f | %.1f | %d |\n", nt, np, entries, per_threads[0], per_threads[1],
+                orders);
   }
 
   std::printf("\n## 3. Time vs error, %s, 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n",
@@ -345,9 +362,13 @@ int main(int argc, char** argv) {
   ref_o.sublayer_optical_depth = 1.0 / 8192;
   double ref_ms = 0;
   const std::vector<double> ref = EvalAstm(paint, ref_o, &ref_ms);
-  std::printf("reference: %d escape nodes, %d trapped, tolerance 1e-7, sublayer tau 1/8192, 1024 azimuth samples (%.0f ms on %d threads)\n\n",
-              ref_o.escape_nodes, ref_o.trapped_nodes, ref_ms, hw);
-  std::printf("| varied | escape nodes | trapped | Fourier tol | sublayer tau | CPU time (ms) | max rel. error |\n|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "reference: %d escape nodes, %d trapped, tolerance 1e-7, sublayer tau 1/8192, 1024 azimuth samples "
+      "(%.0f ms on %d threads)\n\n",
+      ref_o.escape_nodes, ref_o.trapped_nodes, ref_ms, hw);
+  std::printf(
+      "| varied | escape nodes | trapped | Fourier tol | sublayer tau | CPU time (ms) | max rel. error "
+      "|\n|---|---|---|---|---|---|---|\n");
   std::FILE* csv = csv_path.empty() ? nullptr : std::fopen(csv_path.c_str(), "w");
   if (csv) std::fprintf(csv, "series,escape,trapped,tol,tau0,time_ms,error\n");
   auto row = [&](const char* what, FastModelOptions o) {
@@ -360,9 +381,11 @@ int main(int argc, char** argv) {
       times.push_back(ms);
     }
     const double ms = Median(times), err = MaxRelError(f, ref);
-    std::printf("| %s | %d | %d | %.0e | 1/%.0f | %.2f | %.2e |\n", what, o.escape_nodes, o.trapped_nodes, o.fourier_tolerance,
-                1 / o.sublayer_optical_depth, ms, err);
-    if (csv) std::fprintf(csv, "%s,%d,%d,%g,%g,%g,%g\n", what, o.escape_nodes, o.trapped_nodes, o.fourier_tolerance, o.sublayer_optical_depth, ms, err);
+    std::printf("| %s | %d | %d | %.0e | 1/%.0f | %.2f | %.2e |\n", what, o.escape_nodes, o.trapped_nodes,
+                o.fourier_tolerance, 1 / o.sublayer_optical_depth, ms, err);
+    if (csv)
+      std::fprintf(csv, "%s,%d,%d,%g,%g,%g,%g\n", what, o.escape_nodes, o.trapped_nodes, o.fourier_tolerance,
+                   o.sublayer_optical_depth, ms, err);
   };
   for (int n : {4, 6, 8, 10, 12, 16}) {
     FastModelOptions o;
@@ -388,8 +411,11 @@ int main(int argc, char** argv) {
     row("doubling only", o);
   }
   // Widened against real lobes on coarse grids (the widening was the default until 2026-12-14).
-  std::printf("\n## 3b. Grid lobes widened to 60° / escape nodes vs the real lobes (n + n/2 nodes), same reference\n\n");
-  std::printf("| escape nodes | trapped | grid lobes | CPU time (ms) | max rel. error |\n|---|---|---|---|---|\n");
+  std::printf(
+      "\n## 3b. Grid lobes widened to 60° / escape nodes vs the real lobes (n + n/2 nodes), same "
+      "reference\n\n");
+  std::printf(
+      "| escape nodes | trapped | grid lobes | CPU time (ms) | max rel. error |\n|---|---|---|---|---|\n");
   for (int n : {6, 8, 10, 12}) {
     for (bool widen : {true, false}) {
       FastModelOptions o;
@@ -400,7 +426,8 @@ int main(int argc, char** argv) {
       o.threads = 1;
       double ms = 0;
       const std::vector<double> f = EvalAstm(paint, o, &ms);
-      std::printf("| %d | %d | %s | %.2f | %.2e |\n", n, n / 2, widen ? "widened" : "real", ms, MaxRelError(f, ref));
+      std::printf("| %d | %d | %s | %.2f | %.2e |\n", n, n / 2, widen ? "widened" : "real", ms,
+                  MaxRelError(f, ref));
     }
   }
   if (csv) std::fclose(csv);
@@ -409,8 +436,12 @@ int main(int argc, char** argv) {
   // silver metallic with its flakes' sigma set to 3°, 2° and 1.5°, against 40 nodes.
   const std::string metallic = dir + "/silver_metallic.json";
   if (std::filesystem::exists(metallic)) {
-    std::printf("\n## 3c. Narrow lobes: silver_metallic.json with sigma set, real lobes, 8 trapped nodes, 6 ASTM geometries, 1 thread, cold\n\n");
-    std::printf("reference: 40 escape nodes, 20 trapped, tolerance 1e-7, sublayer tau 1/8192, 1024 azimuth samples\n\n");
+    std::printf(
+        "\n## 3c. Narrow lobes: silver_metallic.json with sigma set, real lobes, 8 trapped nodes, 6 ASTM "
+        "geometries, 1 thread, cold\n\n");
+    std::printf(
+        "reference: 40 escape nodes, 20 trapped, tolerance 1e-7, sublayer tau 1/8192, 1024 azimuth "
+        "samples\n\n");
     std::printf("| sigma (deg) | escape nodes | CPU time (ms) | max rel. error |\n|---|---|---|---|\n");
     for (double sigma : {3.0, 2.0, 1.5}) {
       nacre::Paint m = *nacre::LoadPaint(metallic);
@@ -437,8 +468,10 @@ int main(int argc, char** argv) {
 
   // Where the nodes go: escape cone vs trapped segment, on the three pearls (each against its own
   // reference).
-  std::printf("\n## 3d. Escape vs trapped nodes, 6 ASTM geometries, 41 wavelengths, 1 thread, cold; reference %d + %d nodes as above\n\n",
-              ref_o.escape_nodes, ref_o.trapped_nodes);
+  std::printf(
+      "\n## 3d. Escape vs trapped nodes, 6 ASTM geometries, 41 wavelengths, 1 thread, cold; reference %d + "
+      "%d nodes as above\n\n",
+      ref_o.escape_nodes, ref_o.trapped_nodes);
   std::printf("| paint | escape nodes | trapped | CPU time (ms) | max rel. error |\n|---|---|---|---|---|\n");
   for (const char* name : {"ershov_pearl_over_blue.json", "red_pearl_over_black.json", "white_pearl.json"}) {
     const std::string file = dir + "/" + name;
@@ -463,12 +496,16 @@ int main(int argc, char** argv) {
   }
 
   // Two ways of solving less that were measured and rejected (docs/benchmarks/fast.md §3e).
-  std::printf("\n## 3e. Solving less: fewer wavelengths, coarser high orders (6 ASTM geometries, default options)\n\n");
-  std::printf("Remainder solved at every s-th wavelength only and interpolated linearly between (its error against the\n"
-              "remainder solved at every wavelength, relative to the whole f):\n\n");
+  std::printf(
+      "\n## 3e. Solving less: fewer wavelengths, coarser high orders (6 ASTM geometries, default "
+      "options)\n\n");
+  std::printf(
+      "Remainder solved at every s-th wavelength only and interpolated linearly between (its error against "
+      "the\n"
+      "remainder solved at every wavelength, relative to the whole f):\n\n");
   std::printf("| paint | s = 2 | s = 4 |\n|---|---|---|\n");
-  for (const char* name : {"ershov_pearl_over_blue.json", "red_pearl_over_black.json", "white_pearl.json", "solid_blue.json",
-                           "silver_metallic.json"}) {
+  for (const char* name : {"ershov_pearl_over_blue.json", "red_pearl_over_black.json", "white_pearl.json",
+                           "solid_blue.json", "silver_metallic.json"}) {
     const std::string file = dir + "/" + name;
     if (!std::filesystem::exists(file)) continue;
     const nacre::Paint pp = *nacre::LoadPaint(file);
@@ -496,8 +533,9 @@ int main(int argc, char** argv) {
     }
     std::printf("\n");
   }
-  std::printf("\nOrders 0 .. k-1 on 8 + 8 nodes, orders >= k on 4 + 4 (%s, against the section 3 reference):\n\n",
-              std::filesystem::path(pearl).filename().c_str());
+  std::printf(
+      "\nOrders 0 .. k-1 on 8 + 8 nodes, orders >= k on 4 + 4 (%s, against the section 3 reference):\n\n",
+      std::filesystem::path(pearl).filename().c_str());
   std::printf("| k | max rel. error | 8 + 8 alone | 4 + 4 alone |\n|---|---|---|---|\n");
   {
     auto parts = [&](int nodes, int max_orders, std::vector<double>* single, std::vector<double>* rest) {
@@ -522,13 +560,16 @@ int main(int argc, char** argv) {
       parts(4, k, &tmp, &r4k);
       std::vector<double> f(s8.size());
       for (size_t i = 0; i < f.size(); ++i) f[i] = s8[i] + r8k[i] + (r4[i] - r4k[i]);
-      std::printf("| %d | %.2e | %.2e | %.2e |\n", k, MaxRelError(f, ref), MaxRelError(f8, ref), MaxRelError(f4, ref));
+      std::printf("| %d | %.2e | %.2e | %.2e |\n", k, MaxRelError(f, ref), MaxRelError(f8, ref),
+                  MaxRelError(f4, ref));
     }
   }
 
   SectionScatteringOrders(paint, pearl, hw);
 
-  std::printf("\n## 4. Scaling with the number of layers (copies of the pearl's flake layer), 6 ASTM geometries, 41 wavelengths, 1 thread, cold\n\n");
+  std::printf(
+      "\n## 4. Scaling with the number of layers (copies of the pearl's flake layer), 6 ASTM geometries, 41 "
+      "wavelengths, 1 thread, cold\n\n");
   std::printf("| layers | CPU time (ms) |\n|---|---|\n");
   for (int nl : {1, 2, 4, 8}) {
     nacre::Paint p = paint;

@@ -21,7 +21,6 @@
 namespace nacre::fast {
 namespace {
 
-
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
@@ -50,8 +49,8 @@ double BlockError(const MatrixXd& x, const MatrixXd& ref, int r0, int nr, int c0
 
 // Every block that is read (grid, viewing rows, incidence columns, viewing x incidence) of R and T within
 // `tol` of the reference; nodes [ng, ng + 2) are incidence, [ng + 2, ng + 4) viewing (RandomGenerator).
-void ExpectReadBlocksMatch(const MatrixXd& r, const MatrixXd& t, const MatrixXd& rd, const MatrixXd& td, int ng,
-                           double tol, const std::string& label) {
+void ExpectReadBlocksMatch(const MatrixXd& r, const MatrixXd& t, const MatrixXd& rd, const MatrixXd& td,
+                           int ng, double tol, const std::string& label) {
   const int in = ng, view = ng + 2;
   for (const auto& [x, ref, what] : {std::tuple{&r, &rd, "R"}, std::tuple{&t, &td, "T"}}) {
     EXPECT_LT(BlockError(*x, *ref, 0, ng, 0, ng), tol) << what << " grid, " << label;
@@ -78,7 +77,8 @@ TEST(EigenSlabTest, SlowModesAreSolved) {
       MatrixXd r, t, rd, td;
       ASSERT_TRUE(SolveSlabExactly(g, d, &r, &t)) << delta << " " << d;
       Doubled(g, d, &rd, &td);
-      ExpectReadBlocksMatch(r, t, rd, td, 10, 1e-7, "delta " + std::to_string(delta) + ", d " + std::to_string(d));
+      ExpectReadBlocksMatch(r, t, rd, td, 10, 1e-7,
+                            "delta " + std::to_string(delta) + ", d " + std::to_string(d));
     }
   }
 }
@@ -245,7 +245,8 @@ TEST(EigenSlabTest, FastModelMatchesThinStartDoubling) {
     double fmax = 0;
     for (double v : fd) fmax = std::max(fmax, v);
     for (size_t i = 0; i < fe.size(); ++i)
-      EXPECT_NEAR(fe[i], fd[i], 3e-4 * std::max(fd[i], 1e-2 * fmax)) << entry.path().filename() << " value " << i;
+      EXPECT_NEAR(fe[i], fd[i], 3e-4 * std::max(fd[i], 1e-2 * fmax))
+          << entry.path().filename() << " value " << i;
   }
 }
 

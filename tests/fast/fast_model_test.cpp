@@ -65,7 +65,8 @@ Paint TwoLayerPearl(double sigma_deg = 8) {
 
 FastModelOptions Options(int nw = 1) {
   FastModelOptions o;
-  o.wavelengths = nw == 1 ? WavelengthGrid::Uniform(550, 550, 1) : WavelengthGrid::Uniform(400, 700, 300.0 / (nw - 1));
+  o.wavelengths =
+      nw == 1 ? WavelengthGrid::Uniform(550, 550, 1) : WavelengthGrid::Uniform(400, 700, 300.0 / (nw - 1));
   return o;
 }
 
@@ -86,7 +87,8 @@ Paint RandomPaint(std::mt19937& rng) {
   const int layers = 1 + static_cast<int>(u(rng) * 2.99);
   for (int L = 0; L < layers; ++L) {
     Layer l = MakeLayer(1 + 40 * u(rng), 1.3 + 0.4 * u(rng));
-    if (u(rng) < 0.7) l.pigments.push_back(MakePigment(0.1 * u(rng), 3 * u(rng), 5 * u(rng), -0.5 + 1.4 * u(rng)));
+    if (u(rng) < 0.7)
+      l.pigments.push_back(MakePigment(0.1 * u(rng), 3 * u(rng), 5 * u(rng), -0.5 + 1.4 * u(rng)));
     if (u(rng) < 0.6) l.flakes.push_back(MirrorFlake(0.1 * u(rng), 3 + 25 * u(rng), 0.5 + 0.5 * u(rng)));
     if (u(rng) < 0.3) {
       l.depth_profile.pvc_scale_top = 2 * u(rng);
@@ -175,7 +177,8 @@ TEST(FastModelTest, IntegratedBrdfMatchesTotals) {
   std::vector<SpectralBrdf::Query> q;
   const int nt = 24, np = 24;
   for (int a = 0; a < nt; ++a)
-    for (int b = 0; b < np; ++b) q.push_back({wi, Dir(Degrees(std::acos(1 - (a + 0.5) / nt)), 360.0 * (b + 0.5) / np)});
+    for (int b = 0; b < np; ++b)
+      q.push_back({wi, Dir(Degrees(std::acos(1 - (a + 0.5) / nt)), 360.0 * (b + 0.5) / np)});
   std::vector<double> f(q.size());
   m->EvalBatch(q, f, {});
   double rho = 0;
@@ -211,15 +214,17 @@ TEST(FastModelTest, ThinFlakeLayerMatchesClosedForm) {
     return 1 - 0.5 * (rs * rs + rp * rp);
   };
   const double c = pvc / t_um;
-  for (auto [ti, to, po] : {std::tuple{45.0, 30.0, 180.0}, {20.0, 25.0, 170.0}, {60.0, 50.0, 185.0}, {10.0, 0.0, 0.0}}) {
+  for (auto [ti, to, po] :
+       {std::tuple{45.0, 30.0, 180.0}, {20.0, 25.0, 170.0}, {60.0, 50.0, 185.0}, {10.0, 0.0, 0.0}}) {
     const Vector3 wi = Dir(ti, 0), wo = Dir(to, po);
-    const Vector3 pin(-wi.x() / n, -wi.y() / n, -std::sqrt(1 - (wi.x() * wi.x() + wi.y() * wi.y()) / (n * n)));
+    const Vector3 pin(-wi.x() / n, -wi.y() / n,
+                      -std::sqrt(1 - (wi.x() * wi.x() + wi.y() * wi.y()) / (n * n)));
     const Vector3 pout(wo.x() / n, wo.y() / n, std::sqrt(1 - (wo.x() * wo.x() + wo.y() * wo.y()) / (n * n)));
     const Vector3 h = (pout - pin).normalized();
     const double th = std::acos(h.z());
     const double D = std::exp(-th * th / (2 * s * s)) / z;
-    const double expect = fresnel_t(wi.z()) * fresnel_t(wo.z()) * c * rho * D * d_um /
-                          (4 * n * n * -pin.z() * pout.z());
+    const double expect =
+        fresnel_t(wi.z()) * fresnel_t(wo.z()) * c * rho * D * d_um / (4 * n * n * -pin.z() * pout.z());
     const double got = EvalOne(*m, wi, wo);
     EXPECT_NEAR(got, expect, 0.01 * expect) << ti << " " << to << " " << po;
   }
@@ -277,7 +282,8 @@ TEST(FastModelTest, DepthProfileActsThroughOpticalDepthOnly) {
   top.layers[1].depth_profile = {1.8, 0.0};
   auto m_top = Make(top, cut);
   double worst = 0, top_diff = 0;
-  for (auto [ti, to, po] : {std::tuple{45.0, 60.0, 180.0}, {45.0, 20.0, 180.0}, {45.0, 65.0, 0.0}, {10.0, 70.0, 90.0}}) {
+  for (auto [ti, to, po] :
+       {std::tuple{45.0, 60.0, 180.0}, {45.0, 20.0, 180.0}, {45.0, 65.0, 0.0}, {10.0, 70.0, 90.0}}) {
     const Vector3 wi = Dir(ti, 0), wo = Dir(to, po);
     const double ref = EvalOne(*m_uniform, wi, wo);
     ASSERT_GT(ref, 0);
@@ -291,7 +297,8 @@ TEST(FastModelTest, DepthProfileActsThroughOpticalDepthOnly) {
   Paint thicker = p;
   thicker.layers[1].depth_profile = {0.9, 1.3};
   auto m_thicker = Make(thicker, cut);
-  EXPECT_GT(std::abs(EvalOne(*m_thicker, Dir(45, 0), Dir(60, 180)) - EvalOne(*m_uniform, Dir(45, 0), Dir(60, 180))) /
+  EXPECT_GT(std::abs(EvalOne(*m_thicker, Dir(45, 0), Dir(60, 180)) -
+                     EvalOne(*m_uniform, Dir(45, 0), Dir(60, 180))) /
                 EvalOne(*m_uniform, Dir(45, 0), Dir(60, 180)),
             1e-3);
 }
@@ -308,13 +315,15 @@ TEST(FastModelTest, IsotropicLayerOnlyAttenuatesAboveOrderZero) {
   Layer base = MakeLayer(10, 1.5);
   base.pigments.push_back(MakePigment(0.04, 0.5, 1.0, 0.0));
   p.layers.push_back(base);
-  p.substrate.kind = SubstrateKind::kConductor;  // a mirror below: the orders m >= 1 come back through the base
+  p.substrate.kind =
+      SubstrateKind::kConductor;  // a mirror below: the orders m >= 1 come back through the base
   p.substrate.material = "Al";
   Paint q = p;
   q.layers[2].pigments[0].g = 1e-7;
   auto iso = Make(p, Options()), solved = Make(q, Options());
   double worst = 0;
-  for (auto [ti, to, po] : {std::tuple{45.0, 30.0, 180.0}, {45.0, 60.0, 180.0}, {45.0, 65.0, 0.0}, {20.0, 50.0, 90.0}}) {
+  for (auto [ti, to, po] :
+       {std::tuple{45.0, 30.0, 180.0}, {45.0, 60.0, 180.0}, {45.0, 65.0, 0.0}, {20.0, 50.0, 90.0}}) {
     const double a = EvalOne(*iso, Dir(ti, 0), Dir(to, po)), b = EvalOne(*solved, Dir(ti, 0), Dir(to, po));
     ASSERT_GT(b, 0);
     worst = std::max(worst, std::abs(a - b) / b);
@@ -336,7 +345,8 @@ TEST(FastModelTest, RemainderIsSecondOrderInTheScattering) {
     o.scattering_scale = s;
     o.fourier_tolerance = 1e-10;  // relative to the largest term, which is single scattering, O(s)
     std::vector<SpectralBrdf::Query> q;
-    for (auto [ti, to, po] : {std::tuple{45.0, 30.0, 180.0}, {45.0, 60.0, 180.0}, {45.0, 20.0, 0.0}, {30.0, 50.0, 100.0}})
+    for (auto [ti, to, po] :
+         {std::tuple{45.0, 30.0, 180.0}, {45.0, 60.0, 180.0}, {45.0, 20.0, 0.0}, {30.0, 50.0, 100.0}})
       q.push_back({Dir(ti, 0), Dir(to, po)});
     single->assign(q.size(), 0);
     rest->assign(q.size(), 0);
@@ -367,7 +377,8 @@ TEST(FastModelTest, ConvergesUnderRefinement) {
     o.sublayer_optical_depth = tau0;
     auto m = Make(p, o);
     std::vector<double> v;
-    for (const auto& g : AstmE2194Geometries()) v.push_back(EvalOne(*m, DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)));
+    for (const auto& g : AstmE2194Geometries())
+      v.push_back(EvalOne(*m, DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)));
     return v;
   };
   const auto ref = eval(24, 1e-6, 1.0 / 4096);
@@ -553,7 +564,9 @@ TEST(FastModelTest, TableMatchesEval) {
   EXPECT_EQ(table.theta_deg.front(), 0);
   EXPECT_LT(table.theta_deg.back(), 90);
   auto single = Make(p, o);
-  auto at = [&](int a, int b, int c, int l) { return table.f[((static_cast<size_t>(a) * nt + b) * np + c) * nw + l]; };
+  auto at = [&](int a, int b, int c, int l) {
+    return table.f[((static_cast<size_t>(a) * nt + b) * np + c) * nw + l];
+  };
   for (int a = 0; a < nt; ++a)
     for (int b = 0; b < nt; ++b)
       for (int c = 0; c < np; c += 3) {
@@ -561,10 +574,12 @@ TEST(FastModelTest, TableMatchesEval) {
                                             DirectionFromDeg({table.theta_deg[b], table.phi_deg[c]}));
         for (int l = 0; l < nw; ++l) {
           EXPECT_GE(at(a, b, c, l), 0);
-          EXPECT_NEAR(at(a, b, c, l), f[l], 1e-6 * std::max(f[l], 1e-3)) << a << " " << b << " " << c << " " << l;
+          EXPECT_NEAR(at(a, b, c, l), f[l], 1e-6 * std::max(f[l], 1e-3))
+              << a << " " << b << " " << c << " " << l;
           // Reciprocity on the table's own axes: (a, 0) -> (b, phi) equals (b, 0) -> (a, -phi).
           const int mirror = (np - c) % np;
-          EXPECT_NEAR(at(a, b, c, l), at(b, a, mirror, l), 1e-4 * std::max(at(a, b, c, l), 1e-3)) << a << " " << b << " " << c;
+          EXPECT_NEAR(at(a, b, c, l), at(b, a, mirror, l), 1e-4 * std::max(at(a, b, c, l), 1e-3))
+              << a << " " << b << " " << c;
         }
       }
 }
@@ -576,7 +591,8 @@ TEST(FastModelTest, BatchEqualsSingleAndIsThreadIndependent) {
   o.threads = 3;
   auto m3 = Make(p, o);
   std::vector<SpectralBrdf::Query> q;
-  for (const auto& g : AstmE2194Geometries()) q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
+  for (const auto& g : AstmE2194Geometries())
+    q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
   std::vector<double> f1(q.size() * 7), f3(q.size() * 7);
   m1->EvalBatch(q, f1, {});
   m3->EvalBatch(q, f3, {});
@@ -604,7 +620,9 @@ std::vector<SpectralBrdf::Query> RandomQueries(int n, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<SpectralBrdf::Query> q;
-  for (int i = 0; i < n; ++i) q.push_back({Dir(Degrees(std::acos(u(rng))), 360 * u(rng)), Dir(Degrees(std::acos(u(rng))), 360 * u(rng))});
+  for (int i = 0; i < n; ++i)
+    q.push_back(
+        {Dir(Degrees(std::acos(u(rng))), 360 * u(rng)), Dir(Degrees(std::acos(u(rng))), 360 * u(rng))});
   return q;
 }
 
@@ -638,7 +656,8 @@ TEST(FastModelTest, ManyDirectionsAgreeWithTheirOwnNodes) {
     batch->EvalBatch(q, f, {});
     auto single = Make(p, o);
     for (size_t i = 0; i < q.size(); ++i)
-      single->EvalBatch(std::span<const SpectralBrdf::Query>(&q[i], 1), std::span<double>(&one[i * nw], nw), {});
+      single->EvalBatch(std::span<const SpectralBrdf::Query>(&q[i], 1), std::span<double>(&one[i * nw], nw),
+                        {});
     double fmax = 0, worst = 0;
     for (double v : one) fmax = std::max(fmax, v);
     for (size_t i = 0; i < f.size(); ++i) {

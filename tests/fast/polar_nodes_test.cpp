@@ -53,7 +53,10 @@ TEST(PolarNodesTest, ExactForPolynomialsAndGeometricForAnalyticFunctions) {
   const PolarNodes nodes(8);
   auto cubic = [](double t) { return 1 - 2 * t + 0.5 * t * t * t; };
   for (double t : {0.0, 0.3, 1.0, kPi / 2})
-    EXPECT_NEAR(Interpolate(nodes, t, +[](double x) { return 1 - 2 * x + 0.5 * x * x * x; }), cubic(t), 1e-13) << t;
+    EXPECT_NEAR(Interpolate(
+                    nodes, t, +[](double x) { return 1 - 2 * x + 0.5 * x * x * x; }),
+                cubic(t), 1e-13)
+        << t;
   auto analytic = +[](double x) { return std::exp(std::sin(3 * x)) * std::cos(x); };
   std::vector<double> err;
   for (int n : {8, 16, 24}) {

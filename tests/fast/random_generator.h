@@ -1,10 +1,9 @@
 // A random reciprocal generator of one sublayer, shared by the exact-sublayer tests and bench_dense.
 #pragma once
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <random>
-
-#include <Eigen/Core>
 
 #include "model/fast/eigen_slab.h"
 #include "model/fast/quadrature.h"
@@ -14,8 +13,8 @@ namespace nacre::fast {
 // F = S_f W, B = S_b W with S symmetric, extinction `absorb` times what scatters out (absorb = 1:
 // conservative). Nodes [ng, ng + n_incidence) are incidence user nodes, the next n_viewing viewing ones.
 // flat_k: weak coupling with one common extinction, so every mode sits near the beams' exponent.
-inline GeneratorSlab RandomGenerator(std::mt19937* rng, int ng, double absorb, bool flat_k, int n_incidence = 2,
-                                     int n_viewing = 2) {
+inline GeneratorSlab RandomGenerator(std::mt19937* rng, int ng, double absorb, bool flat_k,
+                                     int n_incidence = 2, int n_viewing = 2) {
   std::uniform_real_distribution<double> u(0, 1);
   const int n = ng + n_incidence + n_viewing;
   GeneratorSlab g;

@@ -48,8 +48,8 @@ TEST(ShadowHidingTest, SharedDepthIsTheOverlapIntegral) {
   EXPECT_NEAR(SharedDepth(1e3, 0.7, 15), 4 * 15 / (3 * kPi * 0.7), 1e-12);
   EXPECT_EQ(SharedDepth(0, 1, 15), 0);
   // A segment that starts where the rays are already s0 apart is the difference of two depths.
-  EXPECT_NEAR(SharedDepthFrom(3.0, 4.0, 0.5, 15), SharedDepthBrute(10.0, 0.5, 15) - SharedDepthBrute(6.0, 0.5, 15),
-              1e-6);
+  EXPECT_NEAR(SharedDepthFrom(3.0, 4.0, 0.5, 15),
+              SharedDepthBrute(10.0, 0.5, 15) - SharedDepthBrute(6.0, 0.5, 15), 1e-6);
   EXPECT_NEAR(SharedDepthFrom(3.0, 4.0, 0, 15), 4.0 * OverlapOverArea(3.0, 15), 1e-12);
   EXPECT_EQ(SharedDepthFrom(16.0, 4.0, 0.5, 15), 0);
   // The effective diameter of a distribution is E[D^3] / E[D^2]: the mean when all are alike.
@@ -64,11 +64,13 @@ TEST(ShadowHidingTest, DepthIntegralAgreesWithBruteForce) {
   };
   // Dilute to dense mirror flakes (K = 2 c / mu', b = c), a pearl-like partial blocker, two sizes, a
   // sublayer below the top of its layer, and coincident rays.
-  const std::vector<Case> cases = {
-      {2 * 0.0033 / 0.88, 0, 20, 1.06, {{0.0033, 15}}},   {2 * 0.167 / 0.88, 0, 20, 1.06, {{0.167, 15}}},
-      {2 * 0.67 / 0.88, 0, 20, 0.53, {{0.67, 50}}},       {2 * 0.1 / 0.9, 0, 20, 0.2, {{0.1 * 0.04, 15}}},
-      {0.5, 0, 30, 0.8, {{0.1, 5}, {0.1, 50}}},           {0.4, 6, 4, 0.5, {{0.2, 15}}},
-      {0.4, 0, 20, 0, {{0.2, 15}}}};
+  const std::vector<Case> cases = {{2 * 0.0033 / 0.88, 0, 20, 1.06, {{0.0033, 15}}},
+                                   {2 * 0.167 / 0.88, 0, 20, 1.06, {{0.167, 15}}},
+                                   {2 * 0.67 / 0.88, 0, 20, 0.53, {{0.67, 50}}},
+                                   {2 * 0.1 / 0.9, 0, 20, 0.2, {{0.1 * 0.04, 15}}},
+                                   {0.5, 0, 30, 0.8, {{0.1, 5}, {0.1, 50}}},
+                                   {0.4, 6, 4, 0.5, {{0.2, 15}}},
+                                   {0.4, 0, 20, 0, {{0.2, 15}}}};
   double worst = 0;
   for (const Case& c : cases) {
     // int_0^h exp(-K z + sum_f b_f S_f(z0 + z)) dz by a fine midpoint rule.
@@ -98,7 +100,8 @@ TEST(ShadowHidingTest, DepthIntegralAgreesWithBruteForce) {
   EXPECT_NEAR(CorrelatedPathIntegral(0.5, 0, std::numeric_limits<double>::infinity(), 0.7, one),
               CorrelatedPathIntegral(0.5, 0, 400, 0.7, one), 1e-9);
   // Coincident rays through mirror flakes: one path free, exactly.
-  EXPECT_NEAR(CorrelatedPathIntegral(0.4, 0, 20, 0, one), PathIntegral(0.2, 20), 1e-6 * PathIntegral(0.2, 20));
+  EXPECT_NEAR(CorrelatedPathIntegral(0.4, 0, 20, 0, one), PathIntegral(0.2, 20),
+              1e-6 * PathIntegral(0.2, 20));
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -107,7 +110,8 @@ TEST(ShadowHidingTest, DepthIntegralAgreesWithBruteForce) {
 // The accuracy sweep's paint (one 20 um flake layer in n = 1.5 over a lambertian substrate), on a substrate
 // of the given albedo.
 Paint FlakeCoat(FlakeKind kind, double pvc, double diameter_um, double sigma_deg, double albedo) {
-  Paint p = testing::SweepPaint(kind == FlakeKind::kMirror ? "metallic" : "pearl", pvc, diameter_um, sigma_deg, 20);
+  Paint p =
+      testing::SweepPaint(kind == FlakeKind::kMirror ? "metallic" : "pearl", pvc, diameter_um, sigma_deg, 20);
   p.substrate.albedo = PiecewiseLinearSpectrum::Constant(albedo);
   return p;
 }
@@ -129,7 +133,8 @@ std::vector<double> Eval(const Paint& p, bool correlated, const std::vector<Spec
 
 std::vector<SpectralBrdf::Query> Astm() {
   std::vector<SpectralBrdf::Query> q;
-  for (const auto& g : AstmE2194Geometries()) q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
+  for (const auto& g : AstmE2194Geometries())
+    q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
   return q;
 }
 
@@ -213,7 +218,8 @@ double LargestReflectance(std::initializer_list<double> sigmas, double albedo, b
         const Vector3 wi = DirectionFromDeg({theta_i, 0});
         std::vector<SpectralBrdf::Query> q;
         for (double m : mu)
-          for (int k = 0; k < nphi; ++k) q.push_back({wi, DirectionFromDeg({Degrees(std::acos(m)), 360.0 * (k + 0.5) / nphi})});
+          for (int k = 0; k < nphi; ++k)
+            q.push_back({wi, DirectionFromDeg({Degrees(std::acos(m)), 360.0 * (k + 0.5) / nphi})});
         std::vector<double> f_on(q.size() * 3), f_off(q.size() * 3);
         (*on)->EvalBatch(q, f_on, {});
         (*off)->EvalBatch(q, f_off, {});
@@ -229,7 +235,8 @@ double LargestReflectance(std::initializer_list<double> sigmas, double albedo, b
           worst = std::max(worst, total);
           if (expect_below_one) {
             EXPECT_LE(total, 1.0) << (kind == FlakeKind::kMirror ? "Al" : "pearl") << " sigma " << sigma
-                                  << " theta_i " << theta_i << " lambda " << l << ": " << t.r_sci[l] << " + " << extra;
+                                  << " theta_i " << theta_i << " lambda " << l << ": " << t.r_sci[l] << " + "
+                                  << extra;
           }
         }
       }
@@ -247,7 +254,8 @@ TEST(ShadowHidingTest, EnergyStaysBelowOneOnTheSweepsExtremes) {
   const double narrow = LargestReflectance({3.0}, 0.3, true);
   const double lossless = LargestReflectance({3.0, 10.0, 25.0}, 1.0, false);
   std::cout << "largest directional-hemispherical reflectance with correlated paths, grey primer: " << real
-            << " (sigma 10, 25 deg), " << narrow << " (sigma 3 deg); over a white substrate: " << lossless << "\n";
+            << " (sigma 10, 25 deg), " << narrow << " (sigma 3 deg); over a white substrate: " << lossless
+            << "\n";
   EXPECT_GT(real, 0.3);  // the integration sees the light at all
 }
 

@@ -147,7 +147,8 @@ TEST(SlabTest, SemiInfiniteConservative) {
   struct Case {
     double g, n, slide;
   };
-  for (const Case& c : {Case{0.5, 1.4, 0}, Case{0.9, 3, 0}, Case{0, 1, 0}, Case{-0.5, 1.5, 1.5}, Case{0.99, 4, 0}})
+  for (const Case& c :
+       {Case{0.5, 1.4, 0}, Case{0.9, 3, 0}, Case{0, 1, 0}, Case{-0.5, 1.5, 1.5}, Case{0.99, 4, 0}})
     for (int k : {2, 4, 8, 16, 32, 64}) {
       const SlabResult r = Solve(1, inf, c.g, c.n, c.slide, k);
       EXPECT_LE(r.ur1, 1 + 1e-14) << c.g << " " << c.n << " " << k;

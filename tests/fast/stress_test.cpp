@@ -49,7 +49,9 @@ Paint RandomExtremePaint(std::mt19937& rng) {
         f.material = "Al";
       } else {
         f.kind = FlakeKind::kInterference;
-        f.stack = {{"TiO2_rutile", 20 + 150 * u(rng)}, {"mica", 100 + 400 * u(rng)}, {"TiO2_rutile", 20 + 150 * u(rng)}};
+        f.stack = {{"TiO2_rutile", 20 + 150 * u(rng)},
+                   {"mica", 100 + 400 * u(rng)},
+                   {"TiO2_rutile", 20 + 150 * u(rng)}};
       }
       l.flakes.push_back(f);
     }
@@ -80,9 +82,11 @@ std::string Describe(const Paint& p) {
   for (const Layer& l : p.layers) {
     os << "[d " << l.thickness_um << " n " << l.binder.cauchy_a << " b " << l.binder.cauchy_b_um2;
     for (const Pigment& q : l.pigments)
-      os << " pig(pvc " << q.pvc << " g " << q.g << " a " << q.absorption_per_um(550) << " s " << q.scattering_per_um(550) << ")";
+      os << " pig(pvc " << q.pvc << " g " << q.g << " a " << q.absorption_per_um(550) << " s "
+         << q.scattering_per_um(550) << ")";
     for (const Flake& f : l.flakes)
-      os << " flake(" << ToString(f.kind) << " pvc " << f.pvc << " t " << f.thickness_um << " sigma " << f.orientation_sigma_deg << ")";
+      os << " flake(" << ToString(f.kind) << " pvc " << f.pvc << " t " << f.thickness_um << " sigma "
+         << f.orientation_sigma_deg << ")";
     os << " profile " << l.depth_profile.pvc_scale_top << ".." << l.depth_profile.pvc_scale_bottom << "] ";
   }
   os << "substrate " << ToString(p.substrate.kind) << " n " << p.substrate.n;
@@ -112,12 +116,15 @@ TEST(FastStressTest, ThousandExtremeCompositions) {
     const std::vector<double> f = (*m)->EvalSpectrum(wi, wo);
     const FastTotals t = (*m)->Totals(Radians(ti));
     for (size_t l = 0; l < f.size(); ++l) {
-      const bool bad = !std::isfinite(f[l]) || f[l] < 0 || !std::isfinite(t.r_sci[l]) || !std::isfinite(t.t[l]) ||
-                       t.r_sci[l] + t.t[l] > 1 + 1e-6 || t.rd_sci[l] + t.td[l] > 1 + 1e-6 || t.r_sce[l] < -1e-9;
+      const bool bad = !std::isfinite(f[l]) || f[l] < 0 || !std::isfinite(t.r_sci[l]) ||
+                       !std::isfinite(t.t[l]) || t.r_sci[l] + t.t[l] > 1 + 1e-6 ||
+                       t.rd_sci[l] + t.td[l] > 1 + 1e-6 || t.r_sce[l] < -1e-9;
       worst_energy = std::max(worst_energy, t.r_sci[l] + t.t[l]);
       if (bad && failures++ < 10)
-        ADD_FAILURE() << "composition " << c << " lambda " << l << ": f " << f[l] << " R " << t.r_sci[l] << " T "
-                      << t.t[l] << " Rd " << t.rd_sci[l] << " Td " << t.td[l] << " theta_i " << ti << "\n" << Describe(p);
+        ADD_FAILURE() << "composition " << c << " lambda " << l << ": f " << f[l] << " R " << t.r_sci[l]
+                      << " T " << t.t[l] << " Rd " << t.rd_sci[l] << " Td " << t.td[l] << " theta_i " << ti
+                      << "\n"
+                      << Describe(p);
     }
   }
   EXPECT_EQ(failures, 0);

@@ -3,7 +3,8 @@
 // E2194 geometries; the implicit-flake Monte Carlo is run alongside as the check that the fast model
 // solves its own equations. Writes one CSV row per case and geometry (stdout or --out FILE), which
 // docs/img/full_accuracy.gp plots. Usage:
-//   full_accuracy_sweep [--out FILE] [--target 0.02] [--budget-s S] [--max-paths N] [--type T] [--pvc-max P] [--quick]
+//   full_accuracy_sweep [--out FILE] [--target 0.02] [--budget-s S] [--max-paths N] [--type T] [--pvc-max P]
+//   [--quick]
 // (--budget-s: seconds per Monte Carlo run, default 20, or 3 with --quick; --max-paths per run, default 2^22;
 // --type, --pvc-max: only the cases of that flake type / at most that pvc)
 //   full_accuracy_sweep --rescore OLD.csv [--out FILE]
@@ -42,16 +43,18 @@ struct Case {
 constexpr double kConeDeg = 2;
 
 constexpr const char* kHeader =
-    "sweep,type,pvc,diameter_um,sigma_deg,thickness_um,aspecular_deg,lambda_nm,f_fast,f_fast_independent,f_full,"
+    "sweep,type,pvc,diameter_um,sigma_deg,thickness_um,aspecular_deg,lambda_nm,f_fast,f_fast_independent,f_"
+    "full,"
     "u_full,f_implicit,u_implicit,rel_fast_full,rel_fast_implicit,seconds_full,seconds_implicit";
 
-std::string Row(const Case& c, double aspecular_deg, double lambda_nm, double f_fast, double f_indep, double f_full,
-                double u_full, double f_impl, double u_impl, double s_full, double s_impl) {
+std::string Row(const Case& c, double aspecular_deg, double lambda_nm, double f_fast, double f_indep,
+                double f_full, double u_full, double f_impl, double u_impl, double s_full, double s_impl) {
   char buf[512];
-  std::snprintf(buf, sizeof(buf), "%s,%s,%g,%g,%g,%g,%g,%g,%.6g,%.6g,%.6g,%.3g,%.6g,%.3g,%.5f,%.5f,%.2f,%.2f\n",
-                c.sweep.c_str(), c.type.c_str(), c.pvc, c.diameter_um, c.sigma_deg, c.thickness_um, aspecular_deg,
-                lambda_nm, f_fast, f_indep, f_full, u_full, f_impl, u_impl, (f_fast - f_full) / f_full,
-                (f_indep - f_impl) / f_impl, s_full, s_impl);
+  std::snprintf(buf, sizeof(buf),
+                "%s,%s,%g,%g,%g,%g,%g,%g,%.6g,%.6g,%.6g,%.3g,%.6g,%.3g,%.5f,%.5f,%.2f,%.2f\n",
+                c.sweep.c_str(), c.type.c_str(), c.pvc, c.diameter_um, c.sigma_deg, c.thickness_um,
+                aspecular_deg, lambda_nm, f_fast, f_indep, f_full, u_full, f_impl, u_impl,
+                (f_fast - f_full) / f_full, (f_indep - f_impl) / f_impl, s_full, s_impl);
   return buf;
 }
 
@@ -98,15 +101,16 @@ int Rescore(const std::string& in_path, std::ostream& os) {
     for (size_t i = 0; i < names.size(); ++i) r[names[i]] = cells[i];
     rows.push_back(std::move(r));
   }
-  os << "# full_accuracy_sweep --rescore " << in_path << ": Monte Carlo columns from that file\n" << kHeader << "\n";
+  os << "# full_accuracy_sweep --rescore " << in_path << ": Monte Carlo columns from that file\n"
+     << kHeader << "\n";
   const auto& geos = AstmE2194Geometries();
   std::vector<SpectralBrdf::Query> q;
   for (const auto& g : geos) q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
   auto num = [](const std::map<std::string, std::string>& r, const char* k) { return std::stod(r.at(k)); };
   for (size_t r0 = 0; r0 < rows.size();) {
     const auto& first = rows[r0];
-    const Case c{first.at("type"), num(first, "pvc"), num(first, "diameter_um"), num(first, "sigma_deg"),
-                 num(first, "thickness_um"), first.at("sweep")};
+    const Case c{first.at("type"),        num(first, "pvc"),          num(first, "diameter_um"),
+                 num(first, "sigma_deg"), num(first, "thickness_um"), first.at("sweep")};
     size_t r1 = r0;
     std::vector<double> wl;
     while (r1 < rows.size() && rows[r1].at("type") == c.type && num(rows[r1], "pvc") == c.pvc &&
@@ -132,7 +136,8 @@ int Rescore(const std::string& in_path, std::ostream& os) {
         return 2;
       }
       os << Row(c, geos[i].aspecular_deg, wl[l], f_fast[k], f_indep[k], num(r, "f_full"), num(r, "u_full"),
-                num(r, "f_implicit"), num(r, "u_implicit"), num(r, "seconds_full"), num(r, "seconds_implicit"));
+                num(r, "f_implicit"), num(r, "u_implicit"), num(r, "seconds_full"),
+                num(r, "seconds_implicit"));
     }
     os.flush();
     r0 = r1;
@@ -167,13 +172,14 @@ int Main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--quick")) {
       quick = true;
     } else {
-      std::cerr << "usage: full_accuracy_sweep [--out FILE] [--target REL] [--budget-s S] [--max-paths N] [--type metallic|pearl] [--pvc-max P] [--quick] [--rescore OLD.csv]\n";
+      std::cerr << "usage: full_accuracy_sweep [--out FILE] [--target REL] [--budget-s S] [--max-paths N] "
+                   "[--type metallic|pearl] [--pvc-max P] [--quick] [--rescore OLD.csv]\n";
       return 2;
     }
   }
   std::vector<Case> cases;
-  const std::vector<double> pvcs = quick ? std::vector<double>{0.005, 0.05, 0.2}
-                                         : std::vector<double>{0.001, 0.005, 0.02, 0.05, 0.1, 0.2};
+  const std::vector<double> pvcs =
+      quick ? std::vector<double>{0.005, 0.05, 0.2} : std::vector<double>{0.001, 0.005, 0.02, 0.05, 0.1, 0.2};
   const std::vector<double> diameters = quick ? std::vector<double>{5, 50} : std::vector<double>{5, 15, 50};
   for (const char* type : {"metallic", "pearl"}) {
     for (double d : diameters)
@@ -181,7 +187,8 @@ int Main(int argc, char** argv) {
     for (double s : {3.0, 25.0}) cases.push_back({type, 0.05, 15, s, 20, "spread"});
     for (double t : {8.0, 60.0}) cases.push_back({type, 0.05, 15, 10, t, "thickness"});
   }
-  std::erase_if(cases, [&](const Case& c) { return (!only_type.empty() && c.type != only_type) || c.pvc > pvc_max; });
+  std::erase_if(
+      cases, [&](const Case& c) { return (!only_type.empty() && c.type != only_type) || c.pvc > pvc_max; });
   const std::vector<double> wl = {450, 550, 650};
   const double cone_deg = kConeDeg;
   std::vector<SpectralBrdf::Query> q;
@@ -226,8 +233,8 @@ int Main(int argc, char** argv) {
               << c.thickness_um << ": full " << rf.stats[0].paths << " paths " << rf.stats[0].seconds
               << " s, implicit " << ri.stats[0].paths << " paths " << ri.stats[0].seconds << " s\n";
   }
-  std::cerr << "total "
-            << std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count() << " s\n";
+  std::cerr << "total " << std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count()
+            << " s\n";
   return 0;
 }
 

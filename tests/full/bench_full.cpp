@@ -35,13 +35,20 @@ int Main(int argc, char** argv) {
   std::vector<std::string> paints;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--target" && i + 1 < argc) target = std::atof(argv[++i]);
-    else if (a == "--budget-s" && i + 1 < argc) budget = std::atof(argv[++i]);
-    else if (a == "--threads" && i + 1 < argc) threads = std::atoi(argv[++i]);
-    else if (a == "--error-vs-time" && i + 1 < argc) evt = argv[++i];
-    else if (a == "--mode" && i + 1 < argc) mode = argv[++i];
-    else if (a == "--max-log2" && i + 1 < argc) max_log2 = std::atoi(argv[++i]);
-    else if (!a.empty() && a[0] != '-') paints.push_back(a);
+    if (a == "--target" && i + 1 < argc)
+      target = std::atof(argv[++i]);
+    else if (a == "--budget-s" && i + 1 < argc)
+      budget = std::atof(argv[++i]);
+    else if (a == "--threads" && i + 1 < argc)
+      threads = std::atoi(argv[++i]);
+    else if (a == "--error-vs-time" && i + 1 < argc)
+      evt = argv[++i];
+    else if (a == "--mode" && i + 1 < argc)
+      mode = argv[++i];
+    else if (a == "--max-log2" && i + 1 < argc)
+      max_log2 = std::atoi(argv[++i]);
+    else if (!a.empty() && a[0] != '-')
+      paints.push_back(a);
     else {
       std::cerr << "bad argument " << a << "\n";
       return 2;
@@ -62,8 +69,8 @@ int Main(int argc, char** argv) {
       if (!m.ok()) return std::cerr << m.status().message() << "\n", 2;
       const MonteCarloResult r = (*m)->Run(q);
       const auto& s = r.stats[0];
-      std::printf("%llu,%.3f,%.5f,%.5f\n", static_cast<unsigned long long>(s.paths), s.seconds, s.max_rel_error,
-                  s.max_rel_error * std::sqrt(s.seconds));
+      std::printf("%llu,%.3f,%.5f,%.5f\n", static_cast<unsigned long long>(s.paths), s.seconds,
+                  s.max_rel_error, s.max_rel_error * std::sqrt(s.seconds));
       std::fflush(stdout);
     }
     return 0;
@@ -74,8 +81,9 @@ int Main(int argc, char** argv) {
     }
     std::sort(paints.begin(), paints.end());
   }
-  std::printf("| paint | model | paths | seconds | max rel. error | reached %.3g |\n|---|---|---|---|---|---|\n",
-              target);
+  std::printf(
+      "| paint | model | paths | seconds | max rel. error | reached %.3g |\n|---|---|---|---|---|---|\n",
+      target);
   for (const auto& path : paints) {
     auto paint = LoadPaint(path);
     if (!paint.ok()) {

@@ -66,7 +66,8 @@ void ExpectAgreement(const std::string& name, const Paint& paint, const std::vec
   for (size_t k = 0; k < r.f.size(); ++k) {
     EXPECT_TRUE(std::isfinite(r.f[k]) && r.f[k] >= 0 && std::isfinite(r.u[k]) && r.u[k] >= 0)
         << name << " value " << k << ": mc " << r.f[k] << " +- " << r.u[k];
-    EXPECT_TRUE(std::isfinite(f_fast[k]) && f_fast[k] >= 0) << name << " value " << k << ": fast " << f_fast[k];
+    EXPECT_TRUE(std::isfinite(f_fast[k]) && f_fast[k] >= 0)
+        << name << " value " << k << ": fast " << f_fast[k];
   }
   return;
 #endif
@@ -75,8 +76,8 @@ void ExpectAgreement(const std::string& name, const Paint& paint, const std::vec
     for (size_t l = 0; l < wl.size(); ++l) {
       const size_t k = i * wl.size() + l;
       const double tol = sigmas * r.u[k] + 0.005 * std::abs(f_fast[k]);
-      EXPECT_NEAR(r.f[k], f_fast[k], tol) << name << " query " << i << " lambda " << wl[l] << ": mc "
-                                          << r.f[k] << " +- " << r.u[k];
+      EXPECT_NEAR(r.f[k], f_fast[k], tol)
+          << name << " query " << i << " lambda " << wl[l] << ": mc " << r.f[k] << " +- " << r.u[k];
       const double z = (r.f[k] - f_fast[k]) / std::hypot(r.u[k], 0.005 * f_fast[k] / 3);
       chi2 += z * z;
     }
@@ -111,9 +112,9 @@ TEST(FastAgreementTest, DensePearlOverManyWavelengths) {
   std::vector<double> wl;
   for (double l = 380; l <= 780; l += 20) wl.push_back(l);
   const std::vector<SpectralBrdf::Query> q = {
-      {DirectionFromDeg({45, 0}), DirectionFromDeg({65, 0})},    // aspecular 110°
-      {DirectionFromDeg({45, 0}), DirectionFromDeg({30, 0})},    // aspecular 75°
-      {DirectionFromDeg({45, 0}), DirectionFromDeg({0, 0})}};    // aspecular 45°
+      {DirectionFromDeg({45, 0}), DirectionFromDeg({65, 0})},  // aspecular 110°
+      {DirectionFromDeg({45, 0}), DirectionFromDeg({30, 0})},  // aspecular 75°
+      {DirectionFromDeg({45, 0}), DirectionFromDeg({0, 0})}};  // aspecular 45°
   ExpectAgreement("dense pearl", paint, wl, q, 1 << 20, 4, 2);
 }
 
@@ -139,7 +140,8 @@ TEST(FastAgreementTest, CorrelatedPathsMatchTheFullModel) {
     double pvc, diameter_um, goal;
   };
   std::vector<SpectralBrdf::Query> q;
-  for (const auto& g : AstmE2194Geometries()) q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
+  for (const auto& g : AstmE2194Geometries())
+    q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
   const std::vector<double> wl = {450, 550, 650};
   for (const SweepCase& c : {SweepCase{"metallic", 0.02, 5, 0.05}, SweepCase{"metallic", 0.02, 50, 0.05},
                              SweepCase{"pearl", 0.05, 5, 0.02}}) {
@@ -164,8 +166,9 @@ TEST(FastAgreementTest, CorrelatedPathsMatchTheFullModel) {
       u2 += std::pow(r.u[k] / r.f[k] / n, 2);
     }
     const double u = std::sqrt(u2);
-    std::printf("%s pvc %g D %g: mean (fast - full) / full %+.2f %% correlated, %+.2f %% independent (u %.2f %%)\n",
-                c.type, c.pvc, c.diameter_um, 100 * d_on, 100 * d_off, 100 * u);
+    std::printf(
+        "%s pvc %g D %g: mean (fast - full) / full %+.2f %% correlated, %+.2f %% independent (u %.2f %%)\n",
+        c.type, c.pvc, c.diameter_um, 100 * d_on, 100 * d_off, 100 * u);
     EXPECT_LT(std::abs(d_on), c.goal + 2 * u) << c.type << " pvc " << c.pvc;
     EXPECT_GT(std::abs(d_off) - std::abs(d_on), 3 * u) << c.type << " pvc " << c.pvc;
   }

@@ -8,7 +8,8 @@
 
 namespace nacre::testing {
 
-Paint SweepPaint(const std::string& type, double pvc, double diameter_um, double sigma_deg, double thickness_um) {
+Paint SweepPaint(const std::string& type, double pvc, double diameter_um, double sigma_deg,
+                 double thickness_um) {
   Paint p;
   p.name = type;
   Layer l;

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "model/core/brdf.h"
 #include "base/status.h"
+#include "model/core/brdf.h"
 #include "model/paint/paint.h"
 
 namespace nacre::testing {
@@ -15,7 +15,8 @@ namespace nacre::testing {
 // One flake layer of thickness_um (binder n = 1.5, no pigment) over a grey Lambertian primer (albedo 0.3).
 // type "metallic": aluminium mirror flakes, t = 0.3 um; otherwise ("pearl") TiO2 / mica / TiO2
 // 60 / 300 / 60 nm interference flakes, t = 0.42 um.
-Paint SweepPaint(const std::string& type, double pvc, double diameter_um, double sigma_deg, double thickness_um);
+Paint SweepPaint(const std::string& type, double pvc, double diameter_um, double sigma_deg,
+                 double thickness_um);
 
 // The fast model of `paint` on the wavelengths wl, averaged over a detector cone of half-angle cone_deg
 // (ApertureAveragedBrdf with `rings` rings, no source cone), at every query: f[q * wl.size() + l], the

@@ -163,7 +163,8 @@ TEST(FlakeFieldTest, DiscsIntersectWithGapAgreesWithSampling) {
   Rng rng(23);
   int gap_only = 0;
 #ifdef NACRE_SANITIZED
-  const int cases = 50;  // the sampling costs 70 s for 300 cases under the sanitizers; 300 in the Release pass
+  const int cases =
+      50;  // the sampling costs 70 s for 300 cases under the sanitizers; 300 in the Release pass
 #else
   const int cases = 300;
 #endif
@@ -254,7 +255,8 @@ TEST(FlakeFieldTest, NonOverlappingPlacesNoIntersectingDiscs) {
       ASSERT_GT(f->discs().size(), 50u);
       EXPECT_EQ(IntersectingPairs(*f, t, true), 0) << "pvc " << c.pvc << " seed " << seed;
       Rng rng2(seed);
-      auto g = FlakeField::Generate(Flakes(c.pvc, c.diameter, t, Radians(10)), c.cell, d, 1, 1, independent, rng2);
+      auto g =
+          FlakeField::Generate(Flakes(c.pvc, c.diameter, t, Radians(10)), c.cell, d, 1, 1, independent, rng2);
       independent_pairs += IntersectingPairs(*g, 0, false);
     }
     // The check can fail: independent positions do interpenetrate (about one cut per disc here).

@@ -154,7 +154,8 @@ TEST(MonteCarloTest, SemiInfiniteSlabMatchesChandrasekhar) {
 }
 
 // An optically thin pigment layer under a smooth interface: f tends to the single-scattering formula
-//   f_ss = T_F(i) T_F(o) sigma_s p(cos) (1 - e^{-dK}) / (n^2 mu_i' mu_o' K),  K = sigma_t (1/mu_i' + 1/mu_o').
+//   f_ss = T_F(i) T_F(o) sigma_s p(cos) (1 - e^{-dK}) / (n^2 mu_i' mu_o' K),  K = sigma_t (1/mu_i' +
+//   1/mu_o').
 TEST(MonteCarloTest, ThinLayerMatchesSingleScattering) {
   const double n = 1.5, d = 1.0, sigma_s = 0.004, g = 0.5;
   Paint p = PigmentSlab(n, d, sigma_s, 0, g, SubstrateKind::kBlack);
@@ -299,7 +300,8 @@ TEST(MonteCarloTest, VanishingFlakesGivePigmentOnly) {
   o.min_paths = o.max_paths = 1 << 16;
   const MonteCarloResult a = (*MonteCarloBrdf::Create(base, o))->Run(q);
   const MonteCarloResult b = (*MonteCarloBrdf::Create(flaky, o))->Run(q);
-  for (size_t i = 0; i < q.size(); ++i) ExpectAgree(b.f[i], b.u[i], a.f[i], a.u[i], 4, 0.002, std::to_string(i));
+  for (size_t i = 0; i < q.size(); ++i)
+    ExpectAgree(b.f[i], b.u[i], a.f[i], a.u[i], 4, 0.002, std::to_string(i));
 }
 
 // Dilute small flakes: explicit discs and the implicit (independent-scattering) medium agree.
@@ -313,7 +315,8 @@ TEST(MonteCarloTest, DiluteExplicitFlakesMatchImplicit) {
   const MonteCarloResult e = (*MonteCarloBrdf::Create(p, o))->Run(q);
   o.flakes = FlakeTreatment::kImplicit;
   const MonteCarloResult i = (*MonteCarloBrdf::Create(p, o))->Run(q);
-  for (size_t k = 0; k < q.size(); ++k) ExpectAgree(e.f[k], e.u[k], i.f[k], i.u[k], 4, 0.03, std::to_string(k));
+  for (size_t k = 0; k < q.size(); ++k)
+    ExpectAgree(e.f[k], e.u[k], i.f[k], i.u[k], 4, 0.03, std::to_string(k));
 }
 
 // The explicit answer does not depend on the periodic cell once it is a few diameters wide.

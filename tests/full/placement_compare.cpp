@@ -59,7 +59,8 @@ int Main(int argc, char** argv) {
           std::cerr << "--cases: '" << item << "'; expected pvc:D\n";
           return 2;
         }
-        cases.push_back({std::atof(item.substr(0, colon).c_str()), std::atof(item.substr(colon + 1).c_str())});
+        cases.push_back(
+            {std::atof(item.substr(0, colon).c_str()), std::atof(item.substr(colon + 1).c_str())});
       }
     } else {
       std::cerr << "usage: full_placement_compare [--target REL] [--max-paths N] [--threads N] "
@@ -73,10 +74,13 @@ int Main(int argc, char** argv) {
     q.push_back({DirectionFromDeg(g.geometry.in), DirectionFromDeg(g.geometry.out)});
   }
   const size_t nw = wl.size();
-  std::printf("Al mirror flakes, t 0.3 um, sigma 10 deg, layer 20 um, n 1.5, grey primer 0.3; cone %g deg; "
-              "target rel. error %g, at most %.0f paths\n\n", cone_deg, target, max_paths);
-  std::printf("| pvc | D (um) | aspecular | nm | f_fast | f_full independent | f_full non-overlapping | "
-              "hard/indep - 1 | fast/indep - 1 | fast/hard - 1 |\n");
+  std::printf(
+      "Al mirror flakes, t 0.3 um, sigma 10 deg, layer 20 um, n 1.5, grey primer 0.3; cone %g deg; "
+      "target rel. error %g, at most %.0f paths\n\n",
+      cone_deg, target, max_paths);
+  std::printf(
+      "| pvc | D (um) | aspecular | nm | f_fast | f_full independent | f_full non-overlapping | "
+      "hard/indep - 1 | fast/indep - 1 | fast/hard - 1 |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
   std::ostringstream timing;
   timing << "| pvc | D (um) | placement | discs / realisation | realisations | ms / realisation | "
@@ -91,7 +95,8 @@ int Main(int argc, char** argv) {
     }
     const std::vector<double>& f_fast = *fast_or;
     MonteCarloResult r[2];
-    const FlakePlacementMode modes[2] = {FlakePlacementMode::kIndependent, FlakePlacementMode::kNonOverlapping};
+    const FlakePlacementMode modes[2] = {FlakePlacementMode::kIndependent,
+                                         FlakePlacementMode::kNonOverlapping};
     {
       // A concentration the hard core cannot reach is refused before any path: listed, not compared.
       MonteCarloOptions mo;
@@ -138,9 +143,11 @@ int Main(int argc, char** argv) {
         const double fi = r[0].f[k], ui = r[0].u[k], fh = r[1].f[k], uh = r[1].u[k];
         const double ratio = fh / fi - 1;
         const double u_ratio = (fh / fi) * std::hypot(ui / fi, uh / fh);
-        std::printf("| %g | %g | %g | %g | %.4g | %.4g ± %.2g | %.4g ± %.2g | %+.1f ± %.1f %% | %+.1f %% | %+.1f %% |\n",
-                    c.pvc, c.diameter_um, AstmE2194Geometries()[i].aspecular_deg, wl[l], f_fast[k], fi, ui, fh,
-                    uh, 100 * ratio, 100 * u_ratio, 100 * (f_fast[k] / fi - 1), 100 * (f_fast[k] / fh - 1));
+        std::printf(
+            "| %g | %g | %g | %g | %.4g | %.4g ± %.2g | %.4g ± %.2g | %+.1f ± %.1f %% | %+.1f %% | %+.1f %% "
+            "|\n",
+            c.pvc, c.diameter_um, AstmE2194Geometries()[i].aspecular_deg, wl[l], f_fast[k], fi, ui, fh, uh,
+            100 * ratio, 100 * u_ratio, 100 * (f_fast[k] / fi - 1), 100 * (f_fast[k] / fh - 1));
       }
     }
     std::fflush(stdout);

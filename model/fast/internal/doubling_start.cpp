@@ -14,7 +14,8 @@ constexpr double kTwoPi = 2 * kPi;
 }  // namespace
 
 void ThinStart(const LayerGrid& g, const LayerOptics& lo, const std::array<Eigen::MatrixXd, 2>& k0,
-               const std::vector<double>& W, int ng, const Sublayer& sl, double tau0, Start* s0, bool size_only) {
+               const std::vector<double>& W, int ng, const Sublayer& sl, double tau0, Start* s0,
+               bool size_only) {
   const int N = static_cast<int>(g.mu.size());
   s0->kk.resize(N);
   for (int k = 0; k < N; ++k) s0->kk[k] = g.mu[k] > 0 ? sl.scale * g.sigt_grid[k] / g.mu[k] : 0;
@@ -51,7 +52,8 @@ void ThinStart(const LayerGrid& g, const LayerOptics& lo, const std::array<Eigen
                     kt(k, i) * CrossIntegral(s0->kk[i], s0->kk[k], d0));
     }
     const double sig_a = g.sigt[i] - g.sigs[i];
-    const double albedo = g.sigt_grid[i] > 0 ? std::clamp((g.sigt_grid[i] - sig_a) / g.sigt_grid[i], 0.0, 1.0) : 0;
+    const double albedo =
+        g.sigt_grid[i] > 0 ? std::clamp((g.sigt_grid[i] - sig_a) / g.sigt_grid[i], 0.0, 1.0) : 0;
     const double missing = std::max(0.0, albedo * (1 - e) - scattered);
     s0->e[i] = std::min(1.0, e + albedo * missing);
   }

@@ -5,10 +5,9 @@
 // docs/model.md section 2.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/fast/internal/specular_env.h"
 
@@ -34,6 +33,7 @@ struct Start {
 // delta part). size_only: just the thickness d0 and the number of doublings nd (a sublayer that will be
 // solved exactly, or doubled from the finer start, never reads the rest of this one).
 void ThinStart(const LayerGrid& g, const LayerOptics& lo, const std::array<Eigen::MatrixXd, 2>& k0,
-               const std::vector<double>& w, int ng, const Sublayer& sl, double tau0, Start* s0, bool size_only);
+               const std::vector<double>& w, int ng, const Sublayer& sl, double tau0, Start* s0,
+               bool size_only);
 
 }  // namespace nacre::fast

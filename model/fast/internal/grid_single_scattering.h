@@ -6,10 +6,9 @@
 // solved exactly (the same for most orders): they are made once per pattern. docs/model.md section 2.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/fast/internal/kernel_fourier.h"
 

@@ -128,7 +128,8 @@ Kernels OrderKernels::Of(int m) {
         blk.coef[t] = MatrixXd::Zero(static_cast<long>(N) * (N + 1) / 2, kOrderBlock);
         if (blk.varying[t].empty()) continue;
         const MatrixXd v = blk.gathered[t] * c;
-        for (size_t q = 0; q < blk.varying[t].size(); ++q) blk.coef[t].row(blk.varying[t][q]) = v.row(static_cast<long>(q));
+        for (size_t q = 0; q < blk.varying[t].size(); ++q)
+          blk.coef[t].row(blk.varying[t][q]) = v.row(static_cast<long>(q));
       }
     }
     for (int t = 0; t < 2; ++t) km[L][t] = fourier_.Unpack(blk.coef[t], m - blk.m0);

@@ -5,10 +5,9 @@
 // conserve energy); and the orders m >= 1 computed in blocks of consecutive orders. docs/model.md section 2.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace nacre::fast {
 

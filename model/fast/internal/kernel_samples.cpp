@@ -26,7 +26,8 @@ std::shared_ptr<const LayerGeom> BuildLayerGeom(const LayerOptics& lo, const Dir
   gm->h.assign(gm->F, std::vector<double>(static_cast<size_t>(N) * kCosBins, 0.0));
   for (int f = 0; f < gm->F; ++f)
     for (int k = 0; k < N; ++k)
-      if (mu[k] > 0) ProjectedCosineWeights(*lo.flakes[f].d_true, mu[k], &gm->h[f][static_cast<size_t>(k) * kCosBins]);
+      if (mu[k] > 0)
+        ProjectedCosineWeights(*lo.flakes[f].d_true, mu[k], &gm->h[f][static_cast<size_t>(k) * kCosBins]);
   for (int t = 0; t < 2; ++t)
     for (int k = 0; k < N; ++k) {
       if (mu[k] <= 0) continue;
@@ -62,8 +63,8 @@ std::shared_ptr<const LayerGeom> BuildLayerGeom(const LayerOptics& lo, const Dir
   return gm;
 }
 
-void SampleLayerWithoutKernel(const LayerOptics& lo, const std::vector<char>& alive, const DirectionGrid& grid,
-                              LayerGrid* gp) {
+void SampleLayerWithoutKernel(const LayerOptics& lo, const std::vector<char>& alive,
+                              const DirectionGrid& grid, LayerGrid* gp) {
   LayerGrid& g = *gp;
   const int N = grid.size();
   g.mu.resize(N);

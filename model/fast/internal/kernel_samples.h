@@ -6,11 +6,10 @@
 // docs/model.md section 2.
 #pragma once
 
+#include <Eigen/Core>
 #include <memory>
 #include <mutex>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/fast/internal/layer_optics.h"
 #include "model/fast/quadrature.h"
@@ -25,15 +24,15 @@ struct LayerGrid;
 // N (N + 1) / 2), t = 0 reflection, 1 transmission.
 struct FlakeSample {
   size_t idx;
-  int bin;          // flake optics bin below |p_in . h|
-  double frac;      // linear weight of bin + 1
-  double d;         // D_grid(h)
+  int bin;      // flake optics bin below |p_in . h|
+  double frac;  // linear weight of bin + 1
+  double d;     // D_grid(h)
 };
 struct LayerGeom {
   int P = 0, F = 0;
-  std::vector<double> hg;                        // [idx * P + p]
-  std::vector<std::vector<FlakeSample>> flake;   // per flake: the samples where D_grid > 0, idx ascending
-  std::vector<std::vector<double>> h;            // per flake: [k * kCosBins + b]
+  std::vector<double> hg;                       // [idx * P + p]
+  std::vector<std::vector<FlakeSample>> flake;  // per flake: the samples where D_grid > 0, idx ascending
+  std::vector<std::vector<double>> h;           // per flake: [k * kCosBins + b]
 };
 
 // The geometry of layer lo's kernel on `grid` (mu: the layer's node cosines, 0 where a node is not alive)
@@ -44,8 +43,8 @@ std::shared_ptr<const LayerGeom> BuildLayerGeom(const LayerOptics& lo, const Dir
 
 // Fills g for a layer sampled without its kernel: the cosines at the nodes alive in it and its true
 // coefficients without flakes (all a layer that does not scatter needs; SampleLayer's first case).
-void SampleLayerWithoutKernel(const LayerOptics& lo, const std::vector<char>& alive, const DirectionGrid& grid,
-                              LayerGrid* g);
+void SampleLayerWithoutKernel(const LayerOptics& lo, const std::vector<char>& alive,
+                              const DirectionGrid& grid, LayerGrid* g);
 
 // Fills g (every field but alpha's renormalisation and sigt_max) for layer lo: cosines at the nodes alive
 // in it, true coefficients, and the kernel samples at this wavelength. shared_mutex not null: the geometry

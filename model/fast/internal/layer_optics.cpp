@@ -13,7 +13,8 @@ Orientation MakeOrientation(double sigma_rad) {
   o.cos_theta_max = std::cos(o.theta_max) * (1 - 1e-12);
   GaussLegendre(kThetaNodes, 0, o.theta_max, &o.x, &o.w);
   double z = 0;
-  for (int q = 0; q < kThetaNodes; ++q) z += o.w[q] * std::exp(-o.x[q] * o.x[q] * o.inv_two_sigma2) * std::sin(o.x[q]);
+  for (int q = 0; q < kThetaNodes; ++q)
+    z += o.w[q] * std::exp(-o.x[q] * o.x[q] * o.inv_two_sigma2) * std::sin(o.x[q]);
   o.inv_norm = 1 / ((2 * kPi) * z);
   return o;
 }

@@ -19,7 +19,8 @@
 
 namespace nacre::fast {
 
-inline constexpr int kCosBins = 129;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
+inline constexpr int kCosBins =
+    129;  // flake optics tabulated on cos(incidence on the flake), uniform in [0, 1]
 
 // ---------------------------------------------------------------------------------------------------
 // Flake orientation: D(h) = exp(-theta_h^2 / 2 sigma^2) / Z over the upper hemisphere, int D dw = 1.
@@ -76,11 +77,11 @@ inline constexpr double kMaxAbsHgG = 0.999;
 // A layer's scatterers at one wavelength (concentrations at profile scale 1).
 struct LayerOptics {
   double n = 1.5;
-  double sigma_a = 0;                        // pigments' absorption, per um
-  double kernel_scale = 1;                   // FastModelOptions::scattering_scale
+  double sigma_a = 0;                         // pigments' absorption, per um
+  double kernel_scale = 1;                    // FastModelOptions::scattering_scale
   std::vector<std::pair<double, double>> hg;  // pigments: (sigma_s per um, g)
   struct FlakeData {
-    double c = 0;  // area per volume, per um
+    double c = 0;            // area per volume, per um
     double diameter_um = 0;  // for the correlated paths: SharedDiameter of the flake's distribution
     const Orientation* d_true = nullptr;  // the real spread, and the grid's (widened only on request)
     const Orientation* d_grid = nullptr;

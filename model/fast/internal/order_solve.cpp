@@ -48,8 +48,8 @@ void SubstrateBelow(const StackGrid& sg, int m, bool want_t, StackBelow* st) {
 
 // A thick sublayer of layer L (thickness d, extinction kk per node, start s0): exactly in depth from its
 // generator's modes at order m, added on *st. False when the modes are not usable (nothing is changed).
-bool AddExactSublayer(const StackGrid& sg, int L, const Kernels& km, const Start& s0, const VectorXd& kk, double d,
-                      bool want_t, StackBelow* st) {
+bool AddExactSublayer(const StackGrid& sg, int L, const Kernels& km, const Start& s0, const VectorXd& kk,
+                      double d, bool want_t, StackBelow* st) {
   const int N = sg.N, ng = sg.ng, n_in = sg.n_in;
   const std::vector<double>& W = sg.grid.w;
   const LayerGrid& g = sg.lg[L];

@@ -3,9 +3,8 @@
 // FastModel::Totals and the lean slab solve (slab.h) both read them here.
 #pragma once
 
-#include <span>
-
 #include <Eigen/Core>
+#include <span>
 
 namespace nacre::fast {
 

@@ -55,7 +55,8 @@ double SharedDepthFrom(double s0, double h, double d, double diameter_um) {
   return SharedDepth(z0 + h, d, diameter_um) - SharedDepth(z0, d, diameter_um);
 }
 
-double CorrelatedPathIntegral(double K, double z0, double h, double d, std::span<const SharedBlockers> blockers) {
+double CorrelatedPathIntegral(double K, double z0, double h, double d,
+                              std::span<const SharedBlockers> blockers) {
   double z_sat = 0;  // below z0: where the last blocker type saturates
   bool any = false;
   for (const SharedBlockers& b : blockers) {

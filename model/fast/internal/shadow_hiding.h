@@ -42,7 +42,8 @@ struct SharedBlockers {
 // lies z0 below the top of its flake layer, the two paths correlated: int_0^h exp(-K z) exp(E(z0 + z)) dz
 // with E = sum_f b_f S_f, K the two paths' independent extinction per unit depth in the sublayer
 // (K >= sum_f b_f) and d their lateral separation per unit depth. PathIntegral(K, h) when every b_f is 0.
-double CorrelatedPathIntegral(double K, double z0, double h, double d, std::span<const SharedBlockers> blockers);
+double CorrelatedPathIntegral(double K, double z0, double h, double d,
+                              std::span<const SharedBlockers> blockers);
 
 // Effective diameter of a normal diameter distribution (mean, standard deviation) for the correlation:
 // E[D^3] / E[D^2], which gives the saturated S of the mixture exactly.

@@ -17,8 +17,9 @@ SpecularEnv MakeSpecularEnv(double mu_air, std::span<const double> mu_layer, std
 }
 
 void FillSpecularEnv(double mu_air, std::span<const double> mu_layer, std::span<const double> k,
-                     std::span<const double> n_layer, double r_substrate, const std::vector<LayerSpec>& layers,
-                     const StackIndex& index, SpecularEnvScratch* scratch, SpecularEnv* out) {
+                     std::span<const double> n_layer, double r_substrate,
+                     const std::vector<LayerSpec>& layers, const StackIndex& index,
+                     SpecularEnvScratch* scratch, SpecularEnv* out) {
   const int num_sub = static_cast<int>(index.layer_of.size());
   SpecularEnv& env = *out;
   env.a_down.resize(num_sub);

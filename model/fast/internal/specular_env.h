@@ -44,7 +44,8 @@ struct SpecularEnvScratch {
   std::vector<double> t, t_top, r_up, r_down;
 };
 void FillSpecularEnv(double mu_air, std::span<const double> mu_layer, std::span<const double> k,
-                     std::span<const double> n_layer, double r_substrate, const std::vector<LayerSpec>& layers,
-                     const StackIndex& index, SpecularEnvScratch* scratch, SpecularEnv* env);
+                     std::span<const double> n_layer, double r_substrate,
+                     const std::vector<LayerSpec>& layers, const StackIndex& index,
+                     SpecularEnvScratch* scratch, SpecularEnv* env);
 
 }  // namespace nacre::fast

@@ -19,7 +19,9 @@ double SubstrateSpecular(const Substrate& sub, std::complex<double> eta, double 
   }
 }
 
-double StackGrid::SubstrateSpecularAt(double mu, double n) const { return SubstrateSpecular(*sub, substrate_eta, mu, n); }
+double StackGrid::SubstrateSpecularAt(double mu, double n) const {
+  return SubstrateSpecular(*sub, substrate_eta, mu, n);
+}
 
 SpecularEnv StackGrid::MakeEnv(int node, bool grid_ext, const std::vector<char>& exact) const {
   std::vector<double> k(num_sub), mu(num_layers);
@@ -30,14 +32,16 @@ SpecularEnv StackGrid::MakeEnv(int node, bool grid_ext, const std::vector<char>&
     k[q] = (grid_ext ? lg[L].sigt_grid[node] : lg[L].sigt[node]) * sl.scale / mu[L];
     const bool exact_q = !exact.empty() && exact[q] == 1;
     const Start& st_q = (!exact.empty() && exact[q] == 2) ? starts_fine[q] : starts[q];
-    if (grid_ext && !exact_q && st_q.e.size() > 0 && st_q.e[node] > 0) k[q] = -std::log(st_q.e[node]) / st_q.d0;
+    if (grid_ext && !exact_q && st_q.e.size() > 0 && st_q.e[node] > 0)
+      k[q] = -std::log(st_q.e[node]) / st_q.d0;
   }
   const double mu_air = std::sqrt(std::max(0.0, 1 - grid.s[node] * grid.s[node]));
   return MakeSpecularEnv(mu_air, mu, std::move(k), n_layer,
                          SubstrateSpecularAt(mu[num_layers - 1], n_layer[num_layers - 1]), *layers, *index);
 }
 
-void StackGrid::InterfaceOps(int La, int Lb, Eigen::VectorXd* ra, Eigen::VectorXd* rb, Eigen::VectorXd* t) const {
+void StackGrid::InterfaceOps(int La, int Lb, Eigen::VectorXd* ra, Eigen::VectorXd* rb,
+                             Eigen::VectorXd* t) const {
   const double n_a = La < 0 ? 1.0 : n_layer[La];
   const double n_b = Lb >= num_layers ? sub->n : n_layer[Lb];
   ra->setZero(N);
@@ -85,8 +89,7 @@ std::vector<std::vector<char>> LiveNodes(const Paint& paint, const DirectionGrid
       bool live = (L == 0 && grid.s[k] < 1);
       for (int q = L; q < end; ++q) live = live || layer_scatters[q];
       if (end == num_layers)
-        live = live || sub.kind == SubstrateKind::kLambertian ||
-               (transparent && grid.s[k] < sub.n);
+        live = live || sub.kind == SubstrateKind::kLambertian || (transparent && grid.s[k] < sub.n);
       for (int q = L; q < end; ++q) alive[q][k] = live;
       L = end;
     }

@@ -6,11 +6,10 @@
 // reflectance. Also the pruning of the nodes that hold no light in a layer. docs/model.md sections 2-3.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <complex>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/fast/internal/doubling_start.h"
 #include "model/fast/internal/layer_optics.h"
@@ -37,13 +36,14 @@ struct StackGrid {
   const std::vector<LayerOptics>* optics = nullptr;  // per layer, at this wavelength
   double lambda = 0;
   int num_layers = 0;
-  int num_sub = 0;  // flattened sublayers
-  std::vector<double> n_layer;  // binder index per layer
+  int num_sub = 0;                     // flattened sublayers
+  std::vector<double> n_layer;         // binder index per layer
   std::complex<double> substrate_eta;  // a conductor substrate's index at this wavelength
   DirectionGrid grid;
   int N = 0, ng = 0, n_in = 0, n_out = 0, nu = 0;  // nodes; grid nodes; incidence, viewing, all user nodes
-  std::vector<LayerGrid> lg;                         // per layer
-  std::vector<std::array<Eigen::MatrixXd, 2>> k0;  // per scattering layer: order-0 kernels (reflection, transmission)
+  std::vector<LayerGrid> lg;                       // per layer
+  std::vector<std::array<Eigen::MatrixXd, 2>>
+      k0;  // per scattering layer: order-0 kernels (reflection, transmission)
   std::vector<Start> starts;
   // For sublayers meant to be solved exactly: the start of the doubling they fall back to, 64 times
   // thinner. The fallback serves the orders the exact solution cannot (a conservative medium's m = 0); its
