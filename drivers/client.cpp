@@ -10,12 +10,6 @@
 namespace nacre::drivers {
 namespace {
 
-int64_t NowUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 std::string Hex(uint32_t v) {
   char buf[16];
   std::snprintf(buf, sizeof(buf), "0x%04x", v);
@@ -123,12 +117,12 @@ StatusOr<bool> ProtocolClient::Pump(int timeout_ms, std::optional<uint16_t> want
   int64_t remaining_us = static_cast<int64_t>(std::max(0, timeout_ms)) * 1000;
   bool answered = false;
   while (true) {
-    const int64_t t0 = NowUs();
+    const int64_t t0 = SteadyNowUs();
     NACRE_ASSIGN_OR_RETURN(size_t n, transport_.Read(buf, static_cast<int>((remaining_us + 999) / 1000)));
     // A Read that returned nothing waited its whole timeout (in the transport's time, which for the
     // in-process simulator is simulated time); otherwise charge the wall-clock time it took.
     if (n == 0) return answered;
-    remaining_us -= std::max<int64_t>(NowUs() - t0, 0);
+    remaining_us -= std::max<int64_t>(SteadyNowUs() - t0, 0);
     stats_.bytes_in += n;
     proto::FrameDecoder::Result result;
     size_t events_before = events_.size();

@@ -38,6 +38,10 @@ class Transport {
   virtual int64_t NowUs() const;
 };
 
+// Microseconds on the steady wall clock: Transport::NowUs unless a transport keeps its own time, and the
+// client's measure of how long a Read really took.
+int64_t SteadyNowUs();
+
 // Opens a transport from an address: "unix:PATH", "tcp:127.0.0.1:PORT" (or "tcp:localhost:PORT"), or a
 // bare PATH (a Unix socket). The transport is returned connected.
 StatusOr<std::unique_ptr<Transport>> OpenTransport(const std::string& address);
