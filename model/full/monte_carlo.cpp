@@ -928,9 +928,8 @@ class Walker {
   // (tallied), or onto the substrate; false when the path ends.
   bool ReachFace(Rng& rng, PathState& s, double tb, Tally* tally) {
     s.p = s.p + tb * s.dir;
-    if (m_.mode == FlakeTreatment::kExplicit)
-      s.p = Vector3(s.p.x() - m_.cell_um * std::floor(s.p.x() / m_.cell_um),
-                    s.p.y() - m_.cell_um * std::floor(s.p.y() / m_.cell_um), s.p.z());
+    // Every layer's field has the model's cell, so the current layer's wraps for all of them.
+    if (m_.mode == FlakeTreatment::kExplicit) s.p = fields_[static_cast<size_t>(s.layer)].Wrap(s.p);
     s.exclude = -1;
     const size_t li = static_cast<size_t>(s.layer);
     const double nk = g_.n[li];
